@@ -1,0 +1,497 @@
+"""CMAC (Albus / UNH style) associative memory: the one home of hashing, receptive fields,
+quantization, lookup, delta-rule learning, usage statistics and persistence.
+
+Seed references: §2.5, §2.6.2.2 (qnt_vec), §4.6.4.5 (delta rule, eq. 4.8), §4.8.2.7 (usage),
+§4.8.9 (additive hashing and its memory-size anomaly), §4.8.10.2 (bitmapping), Appendix B.
+
+Structure
+---------
+* ``d`` inputs are quantized per coordinate: ``q_i = floor(x_i / quantization_i)`` (physical
+  units per codon).
+* ``C`` layers ("generalization"). Layer ``k`` displaces coordinate ``i`` by
+  ``o_ki = (k * disp_i) mod C`` with ``disp`` the first ``d`` odd integers (UNH uniform lattice);
+  its cell is ``c_ki = floor((q_i + o_ki) / C)`` and the position inside the cell is
+  ``r_ki = (q_i + o_ki) mod C``.
+* The physical address of layer ``k`` is a hash of ``(k, c_k)`` modulo the memory size ``M``:
+  ``mixed`` (splitmix64 chain, well mixed, default) or ``unh`` (the seed's additive
+  per-coordinate random tables followed by a modulus, kept to reproduce §4.8.9).
+* Activation ``a_k`` is 1 (rectangular) or the linear taper (mean over coordinates of a
+  triangular profile peaking at the cell centre, in ``(0, 1]``).
+* Response ``y = sum_k a_k w[addr_k]``; learning ``w[addr_k] += eta (t - y) a_k / sum_j a_j^2``,
+  which for rectangular fields is eq. 4.8 (``eta (t - y) / C``): ``eta = 1`` learns in one shot.
+
+Two implementations of the single-sample path exist on purpose: ``*_numpy`` (vectorised numpy,
+readable reference) and the numba kernels (``cmac_lookup``/``cmac_learn``, used by the planner's
+compiled loop). Tests assert they agree.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import json
+import os
+import tempfile
+import zipfile
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+from numba import njit
+
+from .errors import ConfigError, MemoryFileError
+
+FORMAT_VERSION = 1
+FIELD_RECTANGULAR = 0
+FIELD_TAPERED = 1
+HASH_MIXED = 0
+HASH_UNH = 1
+_FIELDS = {"rectangular": FIELD_RECTANGULAR, "tapered": FIELD_TAPERED}
+_HASHES = {"mixed": HASH_MIXED, "unh": HASH_UNH}
+UNH_TABLE_SIZE = 4096
+UNH_TABLE_RANGE = 1 << 22
+
+_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
+_M1 = np.uint64(0xBF58476D1CE4E5B9)
+_M2 = np.uint64(0x94D049BB133111EB)
+
+
+@dataclass(frozen=True)
+class CMACConfig:
+    """Immutable structure of a CMAC. ``quantization`` is in physical units per codon."""
+
+    input_dims: int
+    output_dims: int
+    quantization: tuple[float, ...]
+    generalization: int = 64
+    memory_size: int = 20000
+    field: str = "rectangular"
+    hashing: str = "mixed"
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "quantization", tuple(float(q) for q in self.quantization))
+        self.validate()
+
+    def validate(self) -> None:
+        if not isinstance(self.input_dims, (int, np.integer)) or self.input_dims < 1:
+            raise ConfigError(f"CMAC input_dims must be a positive integer, got {self.input_dims!r}")
+        if not isinstance(self.output_dims, (int, np.integer)) or self.output_dims < 1:
+            raise ConfigError(f"CMAC output_dims must be a positive integer, got {self.output_dims!r}")
+        if len(self.quantization) != self.input_dims:
+            raise ConfigError(
+                f"CMAC quantization has {len(self.quantization)} entries but input_dims is "
+                f"{self.input_dims}: give one quantization (units per codon) per input coordinate")
+        if not all(np.isfinite(q) and q > 0 for q in self.quantization):
+            raise ConfigError(f"CMAC quantization entries must be finite and > 0, got {self.quantization}")
+        if not isinstance(self.generalization, (int, np.integer)) or not 1 <= self.generalization <= 4096:
+            raise ConfigError(f"CMAC generalization must be an integer in [1, 4096], got {self.generalization!r}")
+        if not isinstance(self.memory_size, (int, np.integer)) or not 1 <= self.memory_size <= 1 << 31:
+            raise ConfigError(f"CMAC memory_size must be an integer in [1, 2^31], got {self.memory_size!r}")
+        if self.field not in _FIELDS:
+            raise ConfigError(f"CMAC field must be one of {sorted(_FIELDS)}, got {self.field!r}")
+        if self.hashing not in _HASHES:
+            raise ConfigError(f"CMAC hashing must be one of {sorted(_HASHES)}, got {self.hashing!r}")
+
+    def to_json(self) -> str:
+        return json.dumps(asdict(self), sort_keys=True)
+
+    @classmethod
+    def from_json(cls, text: str) -> "CMACConfig":
+        data = json.loads(text)
+        data["quantization"] = tuple(data["quantization"])
+        return cls(**data)
+
+
+# ---------------------------------------------------------------------------------------------
+# Compiled kernels. `tables` is the tuple built by CMAC.kernel_tables():
+#   (inv_quant f8[d], disp i8[d], C, M, hashing, field, seed u8, unh i8[d, T], unh_layer i8[C])
+# ---------------------------------------------------------------------------------------------
+
+
+@njit(cache=True, inline="always")
+def _mix64(z):
+    z = (z ^ (z >> np.uint64(30))) * _M1
+    z = (z ^ (z >> np.uint64(27))) * _M2
+    return z ^ (z >> np.uint64(31))
+
+
+@njit(cache=True)
+def cmac_addresses(x, tables, addr, act):
+    """Fill ``addr`` (int64[C]) and ``act`` (float64[C]); return sum of act**2."""
+    inv_q, disp, C, M, hashing, fld, seed, unh, unh_layer = tables
+    d = x.shape[0]
+    T = unh.shape[1]
+    ss = 0.0
+    for k in range(C):
+        h = _mix64(seed + np.uint64(k + 1) * _GOLDEN)
+        hv = unh_layer[k]
+        taper = 0.0
+        for i in range(d):
+            q = np.int64(np.floor(x[i] * inv_q[i]))
+            s = q + (k * disp[i]) % C
+            c = s // C  # floor division (s may be negative)
+            r = s - c * C
+            if hashing == 0:
+                h = _mix64(h ^ (np.uint64(c & 0xFFFFFFFFFFFF) + np.uint64(i) * _GOLDEN))
+            else:
+                hv += unh[i, c % T]
+            if fld == 1:
+                taper += 1.0 - abs(2.0 * (r + 0.5) / C - 1.0)
+        if hashing == 0:
+            addr[k] = np.int64(h % np.uint64(M))
+        else:
+            addr[k] = hv % M
+        a = 1.0 if fld == 0 else taper / d
+        act[k] = a
+        ss += a * a
+    return ss
+
+
+@njit(cache=True)
+def cmac_lookup_addr(weights, addr, act, out):
+    m = weights.shape[1]
+    for j in range(m):
+        out[j] = 0.0
+    for k in range(addr.shape[0]):
+        a = act[k]
+        row = addr[k]
+        for j in range(m):
+            out[j] += a * weights[row, j]
+
+
+@njit(cache=True)
+def cmac_learn_addr(weights, counts, addr, act, ss, target, eta, work):
+    """One delta-rule step at pre-computed addresses; ``work`` (float64[m]) is scratch."""
+    cmac_lookup_addr(weights, addr, act, work)
+    m = weights.shape[1]
+    for j in range(m):
+        work[j] = eta * (target[j] - work[j]) / ss
+    for k in range(addr.shape[0]):
+        a = act[k]
+        row = addr[k]
+        for j in range(m):
+            weights[row, j] += work[j] * a
+        if counts[row] < 4294967295:
+            counts[row] += 1
+
+
+@njit(cache=True)
+def cmac_lookup(weights, bitmap, tables, x, addr, act, out):
+    cmac_addresses(x, tables, addr, act)
+    for k in range(addr.shape[0]):
+        bitmap[addr[k]] = 1
+    cmac_lookup_addr(weights, addr, act, out)
+
+
+@njit(cache=True)
+def cmac_learn(weights, bitmap, counts, tables, x, target, eta, addr, act, work):
+    ss = cmac_addresses(x, tables, addr, act)
+    for k in range(addr.shape[0]):
+        bitmap[addr[k]] = 1
+    cmac_learn_addr(weights, counts, addr, act, ss, target, eta, work)
+
+
+@njit(cache=True)
+def _learn_batch(weights, bitmap, counts, tables, xs, targets, eta, addr, act, work):
+    for s in range(xs.shape[0]):
+        cmac_learn(weights, bitmap, counts, tables, xs[s], targets[s], eta, addr, act, work)
+
+
+@njit(cache=True)
+def _lookup_batch(weights, bitmap, tables, xs, addr, act, out):
+    for s in range(xs.shape[0]):
+        cmac_lookup(weights, bitmap, tables, xs[s], addr, act, out[s])
+
+
+@njit(cache=True)
+def _virtual_keys(x, tables, keys):
+    """Full 64-bit key of each layer's virtual cell (before the modulus), for collision stats."""
+    inv_q, disp, C, M, hashing, fld, seed, unh, unh_layer = tables
+    d = x.shape[0]
+    for k in range(C):
+        h = _mix64(seed + np.uint64(k + 1) * _GOLDEN)
+        for i in range(d):
+            q = np.int64(np.floor(x[i] * inv_q[i]))
+            s = q + (k * disp[i]) % C
+            c = s // C
+            h = _mix64(h ^ (np.uint64(c & 0xFFFFFFFFFFFF) + np.uint64(i) * _GOLDEN))
+        keys[k] = h
+
+
+def _odd_displacements(d: int) -> np.ndarray:
+    return np.arange(1, 2 * d, 2, dtype=np.int64)
+
+
+@dataclass
+class CollisionStats:
+    """Hashing statistics over a set of visited inputs (Appendix B)."""
+
+    samples: int
+    virtual_cells: int          # distinct (layer, cell) pairs addressed
+    physical_cells: int         # distinct physical addresses they map to
+    shared_physical_cells: int  # physical cells that two or more virtual cells map to
+    intra_sample_collisions: float  # mean number of layers per sample sharing an address
+
+    @property
+    def collision_fraction(self) -> float:
+        return 0.0 if self.virtual_cells == 0 else 1.0 - self.physical_cells / self.virtual_cells
+
+
+class CMAC:
+    """A CMAC with mutable weights, access bitmap and per-cell training counts."""
+
+    def __init__(self, config: CMACConfig):
+        self.config = config
+        C, M, d, m = config.generalization, config.memory_size, config.input_dims, config.output_dims
+        self.weights = np.zeros((M, m), dtype=np.float64)
+        self.bitmap = np.zeros(M, dtype=np.uint8)
+        self.counts = np.zeros(M, dtype=np.uint32)
+        rng = np.random.default_rng(np.random.SeedSequence([config.seed, 0xC3AC]))
+        self._unh = rng.integers(0, UNH_TABLE_RANGE, size=(d, UNH_TABLE_SIZE), dtype=np.int64)
+        self._unh_layer = rng.integers(0, UNH_TABLE_RANGE, size=C, dtype=np.int64)
+        self._inv_q = 1.0 / np.asarray(config.quantization, dtype=np.float64)
+        self._disp = _odd_displacements(d)
+        self._tables = (self._inv_q, self._disp, np.int64(C), np.int64(M),
+                        np.int64(_HASHES[config.hashing]), np.int64(_FIELDS[config.field]),
+                        np.uint64(config.seed & 0xFFFFFFFFFFFFFFFF), self._unh, self._unh_layer)
+        self._addr = np.zeros(C, dtype=np.int64)
+        self._act = np.zeros(C, dtype=np.float64)
+        self._work = np.zeros(m, dtype=np.float64)
+
+    # -- compiled single-sample path -------------------------------------------------------
+    @property
+    def tables(self) -> tuple:
+        """The tuple the numba kernels take (see ``cmac_addresses``)."""
+        return self._tables
+
+    def _check_x(self, x: Any) -> np.ndarray:
+        x = np.asarray(x, dtype=np.float64)
+        if x.shape != (self.config.input_dims,):
+            raise ValueError(f"CMAC input must have shape ({self.config.input_dims},), got {x.shape}")
+        if not np.all(np.isfinite(x)):
+            raise ValueError(f"CMAC input must be finite, got {x}")
+        return x
+
+    def lookup(self, x: Sequence[float]) -> np.ndarray:
+        out = np.zeros(self.config.output_dims)
+        cmac_lookup(self.weights, self.bitmap, self._tables, self._check_x(x), self._addr, self._act, out)
+        return out
+
+    def learn(self, x: Sequence[float], target: Sequence[float], eta: float = 1.0) -> None:
+        t = np.asarray(target, dtype=np.float64)
+        if t.shape != (self.config.output_dims,) or not np.all(np.isfinite(t)):
+            raise ValueError(f"CMAC target must be finite with shape ({self.config.output_dims},), got {t}")
+        cmac_learn(self.weights, self.bitmap, self.counts, self._tables, self._check_x(x), t,
+                   float(eta), self._addr, self._act, self._work)
+
+    def learn_batch(self, xs: np.ndarray, targets: np.ndarray, eta: float = 1.0) -> None:
+        """Sequential delta-rule steps over rows (sample order matters, as online)."""
+        xs = np.ascontiguousarray(xs, dtype=np.float64)
+        targets = np.ascontiguousarray(targets, dtype=np.float64)
+        if xs.ndim != 2 or xs.shape[1] != self.config.input_dims or targets.shape != (len(xs), self.config.output_dims):
+            raise ValueError(f"learn_batch wants xs (N, {self.config.input_dims}) and targets "
+                             f"(N, {self.config.output_dims}); got {xs.shape} and {targets.shape}")
+        if not (np.all(np.isfinite(xs)) and np.all(np.isfinite(targets))):
+            raise ValueError("learn_batch inputs and targets must be finite")
+        _learn_batch(self.weights, self.bitmap, self.counts, self._tables, xs, targets, float(eta),
+                     self._addr, self._act, self._work)
+
+    def lookup_batch(self, xs: np.ndarray) -> np.ndarray:
+        xs = np.ascontiguousarray(xs, dtype=np.float64)
+        if xs.ndim != 2 or xs.shape[1] != self.config.input_dims:
+            raise ValueError(f"lookup_batch wants xs of shape (N, {self.config.input_dims}), got {xs.shape}")
+        out = np.zeros((len(xs), self.config.output_dims))
+        _lookup_batch(self.weights, self.bitmap, self._tables, xs, self._addr, self._act, out)
+        return out
+
+    def addresses(self, x: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
+        addr = np.zeros(self.config.generalization, dtype=np.int64)
+        act = np.zeros(self.config.generalization)
+        cmac_addresses(self._check_x(x), self._tables, addr, act)
+        return addr, act
+
+    def experience(self, x: Sequence[float]) -> float:
+        """Mean number of training updates of the cells ``x`` activates (local training level)."""
+        addr, _ = self.addresses(x)
+        return float(self.counts[addr].mean())
+
+    # -- plain numpy reference path --------------------------------------------------------
+    def addresses_numpy(self, x: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
+        cfg = self.config
+        x = self._check_x(x)
+        C, M, d = cfg.generalization, cfg.memory_size, cfg.input_dims
+        k = np.arange(C, dtype=np.int64)
+        q = np.floor(x * self._inv_q).astype(np.int64)
+        s = q[None, :] + (k[:, None] * self._disp[None, :]) % C   # (C, d)
+        c = s // C
+        r = s - c * C
+        with np.errstate(over="ignore"):
+            if cfg.hashing == "mixed":
+                h = _mix64_np(np.uint64(cfg.seed) + (k + 1).astype(np.uint64) * _GOLDEN)
+                for i in range(d):
+                    h = _mix64_np(h ^ ((c[:, i] & 0xFFFFFFFFFFFF).astype(np.uint64) + np.uint64(i) * _GOLDEN))
+                addr = (h % np.uint64(M)).astype(np.int64)
+            else:
+                hv = self._unh_layer.copy()
+                for i in range(d):
+                    hv = hv + self._unh[i, c[:, i] % UNH_TABLE_SIZE]
+                addr = hv % M
+        if cfg.field == "rectangular":
+            act = np.ones(C)
+        else:
+            act = (1.0 - np.abs(2.0 * (r + 0.5) / C - 1.0)).mean(axis=1)
+        return addr, act
+
+    def lookup_numpy(self, x: Sequence[float]) -> np.ndarray:
+        addr, act = self.addresses_numpy(x)
+        self.bitmap[addr] = 1
+        return act @ self.weights[addr]
+
+    def learn_numpy(self, x: Sequence[float], target: Sequence[float], eta: float = 1.0) -> None:
+        addr, act = self.addresses_numpy(x)
+        self.bitmap[addr] = 1
+        y = act @ self.weights[addr]
+        delta = eta * (np.asarray(target, dtype=np.float64) - y) / float(act @ act)
+        np.add.at(self.weights, addr, act[:, None] * delta[None, :])
+        np.add.at(self.counts, addr, 1)
+
+    # -- statistics ------------------------------------------------------------------------
+    def memory_vectors(self) -> int:
+        """U: physical vectors with any non-zero weight (§4.8.2.7)."""
+        return int(np.count_nonzero(np.any(self.weights != 0.0, axis=1)))
+
+    def memory_fraction(self) -> float:
+        """u = U / M."""
+        return self.memory_vectors() / self.config.memory_size
+
+    def bitmap_count(self) -> int:
+        """Physical vectors accessed since the bitmap was last cleared (§4.8.10.2)."""
+        return int(np.count_nonzero(self.bitmap))
+
+    def clear_bitmap(self) -> None:
+        self.bitmap[:] = 0
+
+    def clear(self) -> None:
+        self.weights[:] = 0.0
+        self.bitmap[:] = 0
+        self.counts[:] = 0
+
+    def collision_stats(self, xs: np.ndarray) -> CollisionStats:
+        xs = np.asarray(xs, dtype=np.float64)
+        C = self.config.generalization
+        keys = np.zeros(C, dtype=np.uint64)
+        addr = np.zeros(C, dtype=np.int64)
+        act = np.zeros(C)
+        owners: dict[int, set[int]] = {}
+        intra = 0
+        for x in xs:
+            x = self._check_x(x)
+            _virtual_keys(x, self._tables, keys)
+            cmac_addresses(x, self._tables, addr, act)
+            intra += C - len(np.unique(addr))
+            for k in range(C):
+                owners.setdefault(int(addr[k]), set()).add((k << 64) | int(keys[k]))
+        virtual = set().union(*owners.values()) if owners else set()
+        return CollisionStats(
+            samples=len(xs), virtual_cells=len(virtual), physical_cells=len(owners),
+            shared_physical_cells=sum(1 for v in owners.values() if len(v) > 1),
+            intra_sample_collisions=intra / max(len(xs), 1))
+
+    # -- persistence -----------------------------------------------------------------------
+    def _checksum(self) -> str:
+        h = hashlib.sha256()
+        h.update(self.config.to_json().encode())
+        for arr in (self.weights, self.counts):
+            h.update(np.ascontiguousarray(arr).tobytes())
+        return h.hexdigest()
+
+    def save(self, path: str | os.PathLike[str], metadata: dict[str, Any] | None = None) -> Path:
+        """Atomically write weights + config + checksum (temp file, fsync, rename, fsync dir)."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        header = {"format": "artforms-cmac", "version": FORMAT_VERSION, "config": asdict(self.config),
+                  "checksum": self._checksum(), "metadata": metadata or {}}
+        buf = io.BytesIO()
+        np.savez_compressed(buf, header=np.frombuffer(json.dumps(header).encode(), dtype=np.uint8),
+                            weights=self.weights, counts=self.counts, bitmap=self.bitmap)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+        try:
+            with os.fdopen(fd, "wb") as f:
+                f.write(buf.getbuffer())
+                f.flush()
+                os.fsync(f.fileno())
+            os.replace(tmp, path)
+        except BaseException:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+            raise
+        dfd = os.open(path.parent, os.O_RDONLY)
+        try:
+            os.fsync(dfd)
+        finally:
+            os.close(dfd)
+        return path
+
+    @staticmethod
+    def read_header(path: str | os.PathLike[str]) -> dict[str, Any]:
+        path = Path(path)
+        if not path.is_file():
+            raise MemoryFileError(f"memory file {path} does not exist")
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                header = json.loads(bytes(z["header"]).decode())
+        except (zipfile.BadZipFile, ValueError, KeyError, OSError, EOFError, json.JSONDecodeError) as e:
+            raise MemoryFileError(
+                f"memory file {path} is not a readable ARTFORMS memory (truncated or corrupt: {e}); "
+                "restore it from a backup or delete it to start with an empty memory") from e
+        if header.get("format") != "artforms-cmac":
+            raise MemoryFileError(f"{path} is not an ARTFORMS CMAC memory file")
+        if header.get("version") != FORMAT_VERSION:
+            raise MemoryFileError(f"{path} has memory format version {header.get('version')}, "
+                                  f"this build reads version {FORMAT_VERSION}")
+        return header
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str], expect: CMACConfig | None = None) -> "CMAC":
+        """Load a memory; refuse a corrupt file or one whose config differs from ``expect``."""
+        path = Path(path)
+        header = cls.read_header(path)
+        cfg_data = dict(header["config"])
+        cfg_data["quantization"] = tuple(cfg_data["quantization"])
+        try:
+            config = CMACConfig(**cfg_data)
+        except (TypeError, ConfigError) as e:
+            raise MemoryFileError(f"{path} holds an invalid CMAC configuration: {e}") from e
+        if expect is not None and config != expect:
+            diffs = {k: (v, getattr(expect, k)) for k, v in asdict(config).items()
+                     if getattr(expect, k) != (tuple(v) if isinstance(v, list) else v)}
+            raise MemoryFileError(
+                f"memory file {path} was made for a different CMAC (file vs expected: {diffs}); "
+                "use a matching configuration or a new memory_file")
+        cmac = cls(config)
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                weights, counts, bitmap = z["weights"], z["counts"], z["bitmap"]
+        except (zipfile.BadZipFile, ValueError, KeyError, OSError, EOFError) as e:
+            raise MemoryFileError(f"memory file {path} is truncated or corrupt ({e})") from e
+        if weights.shape != cmac.weights.shape or counts.shape != cmac.counts.shape:
+            raise MemoryFileError(f"memory file {path} arrays do not match its configuration")
+        cmac.weights[:] = weights
+        cmac.counts[:] = counts
+        cmac.bitmap[:] = bitmap
+        if cmac._checksum() != header["checksum"]:
+            raise MemoryFileError(f"memory file {path} fails its checksum (altered or corrupt); "
+                                  "restore it from a backup or delete it")
+        return cmac
+
+
+def _mix64_np(z: np.ndarray) -> np.ndarray:
+    z = (z ^ (z >> np.uint64(30))) * _M1
+    z = (z ^ (z >> np.uint64(27))) * _M2
+    return z ^ (z >> np.uint64(31))
+
+
+__all__ = ["CMAC", "CMACConfig", "CollisionStats", "cmac_lookup", "cmac_learn", "cmac_addresses",
+           "cmac_lookup_addr", "cmac_learn_addr", "FORMAT_VERSION"]

@@ -1,0 +1,67 @@
+"""ament_python package `artforms_ros`; also pip-installable (pip install .[ros,test])."""
+from glob import glob
+
+from setuptools import find_packages, setup
+
+PACKAGE = "artforms_ros"
+
+# The PyPI ROS 2 wheels are only for machines without a ROS distribution: a distribution's
+# own rclpy must never be shadowed, so they are an optional extra.
+ROS_WHEELS = [
+    "ros-rclpy",
+    "ros-rmw-fastrtps-cpp",
+    "ros-std-msgs",
+    "ros-std-srvs",
+    "ros-geometry-msgs",
+    "ros-sensor-msgs",
+    "ros-diagnostic-msgs",
+    "ros-visualization-msgs",
+    "ros-trajectory-msgs",
+    "ros-rosgraph-msgs",
+    "ros-builtin-interfaces",
+]
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(include=["artforms_ros", "artforms_ros.*", "servo_sim", "servo_sim.*",
+                                    "task_sim", "task_sim.*"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
+        (f"share/{PACKAGE}", ["package.xml"]),
+        (f"share/{PACKAGE}/config", glob("config/*.yaml") + glob("config/*.tgt")),
+        (f"share/{PACKAGE}/launch", glob("launch/*.py")),
+    ],
+    package_data={"artforms_ros": ["data/*"]},
+    include_package_data=True,
+    python_requires=">=3.10",
+    install_requires=[
+        "setuptools",
+        "numpy>=1.24",
+        "numba>=0.58",
+        "pyyaml>=6",
+        "matplotlib>=3.6",
+        "rosbags>=0.10",
+        "mcap>=1.1",
+        "mcap-ros2-support>=0.5",
+    ],
+    extras_require={
+        "ros": ROS_WHEELS,
+        "test": ["pytest>=7"],
+    },
+    zip_safe=True,
+    maintainer="ARTFORMS-ROS developers",
+    maintainer_email="artforms-ros@example.org",
+    description="ARTFORMS-2 CMAC trajectory planner as a ROS 2 TASK/PRIM/SERVO hierarchy",
+    license="Apache-2.0",
+    tests_require=["pytest"],
+    entry_points={
+        "console_scripts": [
+            "artforms = artforms_ros.cli:main",
+            "artforms_prim = artforms_ros.prim_node:main",
+            "task_sim = task_sim.task_node:main",
+            "servo_sim = servo_sim.servo_node:main",
+            "joint_command_bridge = servo_sim.bridge_node:main",
+        ],
+    },
+)
