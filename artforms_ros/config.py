@@ -1,0 +1,330 @@
+"""The one parameter schema of ARTFORMS-ROS (planner, arm, CMAC and task sequencing).
+
+Every applicable ARM.INI parameter of the seed's Appendix F has an entry here, under its seed
+name where that is a clear name and with its unit in the name where it has one (angles are in
+degrees in configuration files because every seed value is; the code and the ROS topics use
+radians). The ROS nodes declare their parameters from this table, so a YAML file, a node
+parameter and the documentation (``artforms params``) never disagree.
+
+A configuration file is YAML with the parameters under the key ``artforms`` (or at top level,
+or in ROS form ``<node>: {ros__parameters: {...}}``). Unknown keys are refused.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Iterable, Mapping
+
+import yaml
+
+from .errors import ConfigError
+
+
+@dataclass(frozen=True)
+class Param:
+    name: str
+    default: Any
+    kind: str                 # "int" | "float" | "bool" | "str" | "float_list" | "point_list"
+    description: str
+    unit: str = ""
+    arm_ini: str = ""         # the seed's ARM.INI name (Appendix F part II), "" if new
+    low: float | None = None
+    high: float | None = None
+    length: str | None = None  # "n" (num_joints), "n-1", or None
+    choices: tuple[Any, ...] | None = None
+    structural: bool = False   # read-only once a node is running (shapes memories)
+
+
+P = Param
+SCHEMA: tuple[Param, ...] = (
+    # --- arm ---------------------------------------------------------------------------
+    P("num_joints", 3, "int", "number of joints (2 is not redundant)", "", "num_joints", 2, 64, structural=True),
+    P("linkages", [10.0, 12.0, 15.0], "float_list", "link lengths, base to hand", "lu", "linkages",
+      1e-6, None, "n", structural=True),
+    P("home_posture_deg", [90.0, 90.0, 90.0], "float_list",
+      "initial (home) joint angles; 180 is straight, equal angles < 180 are the curvate arm", "deg", "joints",
+      -720.0, 720.0, "n"),
+    P("min_joints_deg", [10.0, 10.0, 10.0], "float_list", "lower joint stops", "deg", "min_joints",
+      -720.0, 720.0, "n"),
+    P("max_joints_deg", [210.0, 210.0, 210.0], "float_list", "upper joint stops", "deg", "max_joints",
+      -720.0, 720.0, "n"),
+    P("ratchet", True, "bool", "once every non-base joint is inside [90, 180] deg those become hard stops "
+      "(section 4.4.1.1)", "", "ratchet"),
+    # --- CMAC (LTM) ----------------------------------------------------------------------
+    P("general", 64, "int", "CMAC generalization C: cells per receptive field (overlapping layers)", "cells",
+      "general", 1, 4096, structural=True),
+    P("quantization_hand", 0.04, "float", "codon width of the two hand-direction inputs (seed q_h = 4 "
+      "in 1/100 direction-cosine units)", "direction cosine", "quantization", 1e-6, 2.0, structural=True),
+    P("quantization_joint_deg", 0.8, "float", "codon width of each joint input (seed q_j = 8 in 1/10 deg)",
+      "deg", "quantization", 1e-6, 360.0, structural=True),
+    P("memsize", 20000, "int", "physical CMAC memory size M", "vectors", "memsize", 1, 1 << 28, structural=True),
+    P("tapered", "rectangular", "str", "receptive field shape", "", "tapered",
+      choices=("rectangular", "tapered"), structural=True),
+    P("hashing", "mixed", "str", "address hash: well-mixed integer hash, or the seed's additive tables + "
+      "modulus (reproduces the memory-size anomaly of section 4.8.9)", "", "", choices=("mixed", "unh"),
+      structural=True),
+    P("cmac_seed", 0, "int", "seed of the CMAC hash tables", "", "", 0, 2**31 - 1, structural=True),
+    P("eta", 0.5, "float", "CMAC learning rate (ARM.INI stores it as a power of 1/2: eta = 1 there means "
+      "0.5)", "", "eta", 1e-6, 1.0),
+    # --- postural constraints (section 4.6) ---------------------------------------------
+    P("constraints", 5, "int", "postural constraint: 5 = curvate (eq. 4.7), 0 = none", "", "constraints",
+      choices=(0, 5)),
+    P("kv", [1.0, 1.0], "float_list", "K vector: constraint coefficients of the non-base joints", "",
+      "kv", -100.0, 100.0, "n-1"),
+    P("lambda", 0.5, "float", "postural constraint rate of eq. 4.7 in the seed's units; the joint "
+      "change it adds is lambda / joint_scale times the constraint residual", "", "lambda", 0.0, 100.0),
+    P("joint_scale", 10.0, "float", "the seed's ratio of joint-increment to joint-angle resolution "
+      "(0.01 deg vs 0.1 deg); divides lambda", "", "joint scale", 1e-6, 1e6),
+    # --- AGC, critics, heuristics (sections 2.4.3, 3.2, 4.8.12) -------------------------
+    P("step_length", 1.0, "float", "nominal hand step (the seed's unit step)", "lu", "", 1e-6, 1e6),
+    P("agc_threshold_deg", 0.1, "float", "per-joint recall size below which the LTM holds no data here "
+      "(sum |dtheta| < n * threshold -> code 9)", "deg", "agc_threshold", 0.0, 90.0),
+    P("agc_low", 0.8, "float", "AGC accepts a predicted hand step of at least this many step lengths", "",
+      "", 0.01, 10.0),
+    P("agc_high", 1.2, "float", "AGC accepts a predicted hand step of at most this many step lengths", "",
+      "", 0.01, 10.0),
+    P("agc_iterations", 5, "int", "AGC rescaling tries before a suggestion is abandoned (code 8)", "", "",
+      1, 100),
+    P("max_step_deg", 2.0, "float", "largest per-joint change a heuristic suggests", "deg", "max_step",
+      1e-6, 90.0),
+    P("heuristic_mode", 6, "int", "a-priori heuristic: 6 = Berkinblitt synergy, 0 = random flailing, "
+      "1-5 = the seed's structured random modes", "", "heuristic mode", choices=(0, 1, 2, 3, 4, 5, 6)),
+    P("fallback_heuristic_mode", 0, "int", "heuristic used after the first suggestion of a step fails", "",
+      "", choices=(0, 1, 2, 3, 4, 5, 6)),
+    P("heuristic_tries", 50, "int", "suggestions tried per step before the step is given up", "", "", 1,
+      100000),
+    P("phi_0_deg", 0.0, "float", "inner angle of the critics' allowed cone (ARM.INI stores cos(phi_0))",
+      "deg", "phi_0", 0.0, 180.0),
+    P("phi_90_deg", 90.0, "float", "outer angle of the critics' allowed cone; 90 never lets the hand-target "
+      "distance grow (ARM.INI stores cos(phi_90))", "deg", "phi_90", 0.0, 180.0),
+    P("noise", 0.0, "float", "variance of the uniform white noise added to the critics' dot product, as a "
+      "fraction of cos(phi_0) - cos(phi_90) (section 4.8.12)", "", "noise", 0.0, 10.0),
+    P("no_adaptive_critic", False, "bool", "disable the training critic on LTM moves", "",
+      "no_adaptive critic"),
+    P("teacher", 0, "int", "training context: 0 = observed (direct inverse), 1 = desired, 2 = both", "",
+      "teacher", choices=(0, 1, 2)),
+    # --- task / experiment ---------------------------------------------------------------
+    P("acura", 1.0, "float", "target radius: a segment ends when the hand is this close", "lu", "acura",
+      1e-6, 1e6),
+    P("max_passes", 1000, "int", "path segments to execute", "segments", "max_passes", 1, 10**8),
+    P("practices", 1, "int", "times each path segment is executed before the next", "", "practices", 1,
+      10**6),
+    P("restart_mode", 1, "int", "1 = chained trajectories, 0 = sequential (radial) reaching from home",
+      "", "restart_mode", choices=(0, 1)),
+    P("target_mode", 0, "int", "0 = all targets at once; k > 0 = start with one target and add one every "
+      "k segments", "segments", "target_mode", 0, 10**6),
+    P("targets", [[0.0, 25.0]], "point_list", "hand-space targets in visiting order", "lu", "xtgt/ytgt"),
+    P("target_file_name", "", "str", "file of targets (one 'x y' per line); overrides targets", "",
+      "target_file_name"),
+    P("wander", 0.0, "float", "random displacement of a target each time it becomes active "
+      "(non-repetitive trajectories, section 4.8.11); 0 = off", "lu", "", 0.0, 1e6),
+    P("max_steps_per_segment", 300, "int", "steps after which a segment is abandoned as failed", "", "", 1,
+      10**7),
+    P("seed", 0, "int", "seed of the planner's random heuristics and critic noise", "", "", 0, 2**63 - 1),
+    P("draw_at_target", True, "bool", "write arm-posture plots at the targets (first and last pass)", "",
+      "draw_at_target"),
+    P("memory_file", "", "str", "CMAC memory to load at start and save to (the seed's cmac_name)", "",
+      "cmac_name"),
+)
+SCHEMA_BY_NAME: dict[str, Param] = {p.name: p for p in SCHEMA}
+
+# ARM.INI parameters deliberately absent, with why (shown by `artforms params`).
+NOT_APPLICABLE: dict[str, str] = {
+    "cmac_id, constrainer_id, inhibitor_id, repeller_id, retina_id": "UNH_CMAC TSR handles; memories are objects",
+    "dontask, dont_show, pause_arm, sounds, scale_factor, script_file": "DOS console/screen options",
+    "real_robot, smooth": "SCORBOT serial link; a real arm replaces the servo_sim node instead",
+    "record, playback": "runs are recorded to MCAP by `artforms run`; `artforms playback` trains from bags",
+    "dontinhibit, dontrepel": "ARTFORMS-1 inhibitor/repeller layers are not built yet (always off)",
+    "dontnormalize": "endpoint control (seed section 6.3.2, future work) is not built; steps are unit",
+    "nodot, dontretrain": "the joint-space dot-product retraining heuristic is off, as in the seed runs",
+}
+
+
+def _as_float(name: str, v: Any) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise ConfigError(f"parameter '{name}' must be a number, got {v!r}")
+    f = float(v)
+    if not math.isfinite(f):
+        raise ConfigError(f"parameter '{name}' must be finite, got {v!r}")
+    return f
+
+
+def _check_range(p: Param, v: float, where: str = "") -> None:
+    if p.low is not None and v < p.low or p.high is not None and v > p.high:
+        lo = "-inf" if p.low is None else p.low
+        hi = "inf" if p.high is None else p.high
+        raise ConfigError(f"parameter '{p.name}'{where} = {v} is out of range [{lo}, {hi}]"
+                          + (f" ({p.unit})" if p.unit else ""))
+
+
+def coerce(p: Param, v: Any) -> Any:
+    """Check one value against its schema entry and return it in canonical form."""
+    if p.kind == "int":
+        if isinstance(v, bool) or not isinstance(v, int):
+            if isinstance(v, float) and v.is_integer():
+                v = int(v)
+            else:
+                raise ConfigError(f"parameter '{p.name}' must be an integer, got {v!r}")
+        _check_range(p, v)
+    elif p.kind == "float":
+        v = _as_float(p.name, v)
+        _check_range(p, v)
+    elif p.kind == "bool":
+        if not isinstance(v, bool):
+            raise ConfigError(f"parameter '{p.name}' must be true or false, got {v!r}")
+    elif p.kind == "str":
+        if not isinstance(v, str):
+            raise ConfigError(f"parameter '{p.name}' must be a string, got {v!r}")
+    elif p.kind == "float_list":
+        if not isinstance(v, (list, tuple)):
+            raise ConfigError(f"parameter '{p.name}' must be a list of numbers, got {v!r}")
+        v = [_as_float(p.name, x) for x in v]
+        for i, x in enumerate(v):
+            _check_range(p, x, f"[{i}]")
+    elif p.kind == "point_list":
+        if not isinstance(v, (list, tuple)) or not v:
+            raise ConfigError(f"parameter '{p.name}' must be a non-empty list of [x, y] points, got {v!r}")
+        pts = []
+        for i, pt in enumerate(v):
+            if not isinstance(pt, (list, tuple)) or len(pt) != 2:
+                raise ConfigError(f"parameter '{p.name}'[{i}] must be an [x, y] pair, got {pt!r}")
+            pts.append([_as_float(f"{p.name}[{i}]", pt[0]), _as_float(f"{p.name}[{i}]", pt[1])])
+        v = pts
+    if p.choices is not None and v not in p.choices:
+        raise ConfigError(f"parameter '{p.name}' = {v!r} is not one of {list(p.choices)}")
+    return v
+
+
+class Config(dict):
+    """A validated parameter set: every schema name present, values canonical. Read with
+    ``cfg["name"]`` or ``cfg.name``."""
+
+    def __getattr__(self, name: str) -> Any:
+        try:
+            return self[name]
+        except KeyError as e:
+            raise AttributeError(name) from e
+
+    @property
+    def n(self) -> int:
+        return int(self["num_joints"])
+
+
+def _defaults_for(n: int) -> dict[str, Any]:
+    d = {p.name: p.default for p in SCHEMA}
+    d["num_joints"] = n
+    if n != 3:  # the list defaults are the seed's 3-joint values; scale them to n joints
+        d["linkages"] = [10.0] * n
+        d["home_posture_deg"] = [90.0] + [150.0] * (n - 1)
+        d["min_joints_deg"] = [10.0] * n
+        d["max_joints_deg"] = [210.0] * n
+        d["kv"] = [1.0] * (n - 1)
+    return d
+
+
+def make_config(values: Mapping[str, Any] | None = None, *, source: str = "configuration") -> Config:
+    """Validate ``values`` (missing keys take defaults) and return a Config."""
+    values = dict(values or {})
+    unknown = sorted(set(values) - set(SCHEMA_BY_NAME))
+    if unknown:
+        close = {u: [p for p in SCHEMA_BY_NAME if p.split("_")[0] == u.split("_")[0]][:3] for u in unknown}
+        raise ConfigError(f"unknown parameter(s) {unknown} in {source}; known parameters are listed by "
+                          f"`artforms params` (similar names: {close})")
+    n = coerce(SCHEMA_BY_NAME["num_joints"], values.get("num_joints", 3))
+    cfg = _defaults_for(n)
+    for k, v in values.items():
+        cfg[k] = coerce(SCHEMA_BY_NAME[k], v)
+    for p in SCHEMA:
+        if p.length is not None:
+            want = n if p.length == "n" else n - 1
+            if len(cfg[p.name]) != want:
+                raise ConfigError(f"parameter '{p.name}' has {len(cfg[p.name])} entries but num_joints = {n} "
+                                  f"needs {want} ({p.description})")
+    lo, hi = cfg["min_joints_deg"], cfg["max_joints_deg"]
+    for i, (a, b) in enumerate(zip(lo, hi)):
+        if a >= b:
+            raise ConfigError(f"min_joints_deg[{i}] = {a} must be below max_joints_deg[{i}] = {b}")
+    if cfg["agc_low"] >= cfg["agc_high"]:
+        raise ConfigError(f"agc_low ({cfg['agc_low']}) must be below agc_high ({cfg['agc_high']})")
+    if cfg["phi_0_deg"] > cfg["phi_90_deg"]:
+        raise ConfigError(f"phi_0_deg ({cfg['phi_0_deg']}) must not exceed phi_90_deg ({cfg['phi_90_deg']})")
+    if cfg["target_file_name"]:
+        cfg["targets"] = read_target_file(cfg["target_file_name"])
+    return Config(cfg)
+
+
+def read_target_file(path: str | Path) -> list[list[float]]:
+    """Targets file: one target per line, 'x y' or 'x, y'; '#' starts a comment."""
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"target_file_name {str(path)!r} does not exist")
+    pts: list[list[float]] = []
+    for lineno, line in enumerate(path.read_text().splitlines(), 1):
+        line = line.split("#", 1)[0].replace(",", " ").strip()
+        if not line:
+            continue
+        parts = line.split()
+        try:
+            x, y = (float(s) for s in parts)
+        except ValueError as e:
+            raise ConfigError(f"{path}:{lineno}: expected 'x y', got {line!r}") from e
+        if not (math.isfinite(x) and math.isfinite(y)):
+            raise ConfigError(f"{path}:{lineno}: target must be finite, got {line!r}")
+        pts.append([x, y])
+    if not pts:
+        raise ConfigError(f"target file {path} holds no targets")
+    return pts
+
+
+def _extract_params(doc: Any, path: str) -> dict[str, Any]:
+    if doc is None:
+        return {}
+    if not isinstance(doc, dict):
+        raise ConfigError(f"{path}: expected a mapping of parameters, got {type(doc).__name__}")
+    if "artforms" in doc and isinstance(doc["artforms"], dict):
+        return dict(doc["artforms"])
+    # ROS parameter-file form: {node_or_/**: {ros__parameters: {...}}}; merge every node's set
+    if doc and all(isinstance(v, dict) and "ros__parameters" in v for v in doc.values()):
+        merged: dict[str, Any] = {}
+        for v in doc.values():
+            merged.update(v["ros__parameters"])
+        return merged
+    return dict(doc)
+
+
+def load_config(path: str | Path | None = None, overrides: Mapping[str, Any] | None = None) -> Config:
+    """Load and validate a YAML configuration; ``overrides`` win over the file."""
+    values: dict[str, Any] = {}
+    if path is not None:
+        p = Path(path)
+        if not p.is_file():
+            raise ConfigError(f"configuration file {str(p)!r} does not exist")
+        try:
+            doc = yaml.safe_load(p.read_text())
+        except yaml.YAMLError as e:
+            raise ConfigError(f"{p}: not valid YAML ({e})") from e
+        values = _extract_params(doc, str(p))
+        tf = values.get("target_file_name")
+        if isinstance(tf, str) and tf and not Path(tf).is_absolute():
+            values["target_file_name"] = str((p.parent / tf).resolve())
+    values.update(overrides or {})
+    return make_config(values, source=str(path) if path else "overrides")
+
+
+def describe_parameters() -> Iterable[str]:
+    """Lines documenting every parameter (for `artforms params` and the README)."""
+    for p in SCHEMA:
+        unit = f" [{p.unit}]" if p.unit else ""
+        seed = f" (ARM.INI: {p.arm_ini})" if p.arm_ini else ""
+        rng = ""
+        if p.choices is not None:
+            rng = f" one of {list(p.choices)}"
+        elif p.low is not None or p.high is not None:
+            rng = f" range [{p.low if p.low is not None else '-inf'}, {p.high if p.high is not None else 'inf'}]"
+        yield f"{p.name}{unit} = {p.default!r}{seed}{rng}: {p.description}"
+    yield ""
+    yield "ARM.INI parameters not applicable here:"
+    for k, why in NOT_APPLICABLE.items():
+        yield f"  {k}: {why}"

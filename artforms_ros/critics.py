@@ -1,0 +1,58 @@
+"""Critics and step-size control (§2.4.3, §3.2.3-3.2.4, §4.8.12; Appendix F part III).
+
+The analytic forward model of the arm stands in for the plant ("world as model"), as in the
+seed's experiments. A move passes the allowed-cone critic when the cosine between the desired
+hand direction and the predicted hand step lies in [cos(phi_90), cos(phi_0)], after optional
+zero-mean uniform noise is added to that dot product. The AGC scales a joint move until the
+predicted hand step is within [agc_low, agc_high] step lengths, assuming local linearity
+(Appendix C).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from .arm import clamp_joints, fk
+from .rng import uniform
+
+AGC_OK = 0
+AGC_ZERO = 1      # the move produces no hand motion
+AGC_NO_FIT = 2    # could not land in the window within the allowed iterations
+
+
+@njit(cache=True)
+def cone_critic(dx, dy, sx, sy, cos_phi0, cos_phi90, noise_amp, rng):
+    """True when the hand step (sx, sy) lies inside the allowed cone around direction (dx, dy)."""
+    L = np.sqrt(sx * sx + sy * sy)
+    if L <= 0.0:
+        return False
+    c = (dx * sx + dy * sy) / L
+    if noise_amp > 0.0:
+        c += noise_amp * (2.0 * uniform(rng) - 1.0)
+    return cos_phi90 - 1e-12 <= c <= cos_phi0 + 1e-12
+
+
+@njit(cache=True)
+def agc(theta, hx, hy, dth, links, lo, hi, step, agc_low, agc_high, iterations, trial):
+    """Scale ``dth`` in place toward a unit hand step. ``trial`` receives the clamped posture.
+    Returns (status, sx, sy)."""
+    n = theta.shape[0]
+    sx = 0.0
+    sy = 0.0
+    for _ in range(iterations):
+        for i in range(n):
+            trial[i] = theta[i] + dth[i]
+        clamp_joints(trial, lo, hi, trial)
+        x, y = fk(trial, links)
+        sx = x - hx
+        sy = y - hy
+        L = np.sqrt(sx * sx + sy * sy)
+        if L < 1e-9 * step:
+            return AGC_ZERO, sx, sy
+        if agc_low * step <= L <= agc_high * step:
+            return AGC_OK, sx, sy
+        f = step / L
+        for i in range(n):
+            dth[i] *= f
+    return AGC_NO_FIT, sx, sy

@@ -1,0 +1,207 @@
+"""Per-path-segment error metrics (§4.8.2), accumulated step by step inside the planner's
+compiled loop and turned into densities at the end of each segment.
+
+``pathlength`` is the straight-line distance from the hand at the start of the segment to its
+target (lu), so every metric is a density over the trajectory as in the seed:
+
+* postural error density  e_p = sqrt(sum_steps sum_i f_i(theta)^2 / pathlength)   (eq. 4.8;
+  f_i the constraint residuals of eq. 4.7 in degrees, evaluated at each step's new posture)
+* joint effort density    e_j = sqrt(sum_steps sum_i dtheta_i^2 / pathlength)       (eq. 4.9, deg)
+* hand effort density     e_h = sum_steps h / pathlength                             (eq. 4.10;
+  h = |s| sin(angle between the hand step s and the desired direction), Fig. 4.12)
+* step size density       e_stp = steps / pathlength                                 (eq. 4.11)
+* heuristic step density  heuristic steps / pathlength                               (4.8.2.5)
+* generalization slew rate e_s = max over steps of sum_i |v_i^j - v_i^{j-1}| / q_i / C * 100
+  (eq. 4.12, v the CMAC input vector (direction, posture), q its quantization)
+* memory vectors U and saturation u = U / M (§4.8.2.7), read after the segment.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from dataclasses import asdict, dataclass, fields
+from pathlib import Path
+from typing import Iterable, Sequence
+
+import numpy as np
+from numba import njit
+
+# accumulator slots (float64 array)
+A_STEPS = 0
+A_HEUR = 1
+A_POST = 2
+A_JOINT = 3
+A_HAND = 4
+A_SLEW = 5
+A_STEPLEN = 6
+A_NOMOVE = 7
+A_HAS_PREV = 8
+A_CODES = 9           # 13 counters: failure codes 0..12 of Appendix F part VII
+N_CODES = 13
+ACC_SIZE = A_CODES + N_CODES
+RAD2DEG = 180.0 / math.pi
+
+
+def new_accumulator() -> np.ndarray:
+    return np.zeros(ACC_SIZE)
+
+
+@njit(cache=True)
+def reset_accumulator(acc):
+    for i in range(acc.shape[0]):
+        acc[i] = 0.0
+
+
+@njit(cache=True)
+def count_code(acc, code):
+    if 0 < code < N_CODES:
+        acc[A_CODES + code] += 1.0
+
+
+@njit(cache=True)
+def accumulate_step(acc, theta_new, dtheta, sx, sy, dx, dy, heuristic, kv, x, prev_x, inv_q, C):
+    """Add one executed step. x is the step's (desired-context) CMAC input; prev_x is updated."""
+    n = theta_new.shape[0]
+    acc[A_STEPS] += 1.0
+    if heuristic:
+        acc[A_HEUR] += 1.0
+    post = 0.0
+    for i in range(1, n - 1):
+        f = (kv[i - 1] * theta_new[i] - kv[i] * theta_new[i + 1]) * RAD2DEG
+        post += f * f
+    acc[A_POST] += post
+    je = 0.0
+    for i in range(n):
+        dd = dtheta[i] * RAD2DEG
+        je += dd * dd
+    acc[A_JOINT] += je
+    acc[A_HAND] += abs(sx * dy - sy * dx)
+    acc[A_STEPLEN] += np.sqrt(sx * sx + sy * sy)
+    if acc[A_HAS_PREV] > 0.0:
+        s = 0.0
+        for i in range(x.shape[0]):
+            s += abs(x[i] - prev_x[i]) * inv_q[i]
+        s = s / C * 100.0
+        if s > acc[A_SLEW]:
+            acc[A_SLEW] = s
+    for i in range(x.shape[0]):
+        prev_x[i] = x[i]
+    acc[A_HAS_PREV] = 1.0
+
+
+@dataclass
+class SegmentMetrics:
+    """One CSV row: the metrics of one path segment."""
+
+    segment: int
+    target_index: int
+    target_x: float
+    target_y: float
+    completed: bool
+    steps: int
+    pathlength: float
+    postural_error: float
+    joint_effort: float
+    hand_effort: float
+    step_size: float
+    heuristic_density: float
+    heuristic_steps: int
+    slew_rate: float
+    memory_vectors: int
+    memory_fraction: float
+    no_move_steps: int
+    failure_codes: str
+    wall_time_s: float
+
+    @classmethod
+    def from_accumulator(cls, acc: np.ndarray, *, segment: int, target_index: int, target: Sequence[float],
+                         completed: bool, pathlength: float, memory_vectors: int, memory_fraction: float,
+                         wall_time_s: float) -> "SegmentMetrics":
+        L = max(float(pathlength), 1e-9)
+        codes = {c: int(acc[A_CODES + c]) for c in range(1, N_CODES) if acc[A_CODES + c] > 0}
+        return cls(
+            segment=segment, target_index=target_index, target_x=float(target[0]), target_y=float(target[1]),
+            completed=bool(completed), steps=int(acc[A_STEPS]), pathlength=float(pathlength),
+            postural_error=math.sqrt(acc[A_POST] / L), joint_effort=math.sqrt(acc[A_JOINT] / L),
+            hand_effort=acc[A_HAND] / L, step_size=acc[A_STEPS] / L, heuristic_density=acc[A_HEUR] / L,
+            heuristic_steps=int(acc[A_HEUR]), slew_rate=float(acc[A_SLEW]), memory_vectors=int(memory_vectors),
+            memory_fraction=float(memory_fraction), no_move_steps=int(acc[A_NOMOVE]),
+            failure_codes=" ".join(f"{c}:{k}" for c, k in codes.items()), wall_time_s=float(wall_time_s))
+
+    def as_diagnostics(self) -> dict[str, str]:
+        return {k: (f"{v:.6g}" if isinstance(v, float) else str(v)) for k, v in asdict(self).items()}
+
+
+CSV_FIELDS = [f.name for f in fields(SegmentMetrics)]
+
+
+class MetricsWriter:
+    """Appends SegmentMetrics rows to a CSV file, flushing each row (nothing lost on a crash)."""
+
+    def __init__(self, path: str | Path):
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._f = open(self.path, "w", newline="")
+        self._w = csv.DictWriter(self._f, fieldnames=CSV_FIELDS)
+        self._w.writeheader()
+
+    def write(self, m: SegmentMetrics) -> None:
+        self._w.writerow(asdict(m))
+        self._f.flush()
+
+    def close(self) -> None:
+        if not self._f.closed:
+            self._f.close()
+
+    def __enter__(self) -> "MetricsWriter":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def read_metrics(path: str | Path) -> list[dict[str, float]]:
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    out = []
+    for r in rows:
+        row: dict[str, float] = {}
+        for k, v in r.items():
+            if k == "failure_codes":
+                continue
+            row[k] = float(v == "True") if v in ("True", "False") else float(v)
+        out.append(row)
+    return out
+
+
+def summarize(rows: Iterable[SegmentMetrics], *, memory_vectors: int, memory_fraction: float, wall_time_s: float,
+              total_steps: int, window: int = 100) -> dict[str, float | int]:
+    """The learning summary (``summary.json``; also printed by ``artforms run``)."""
+    rows = list(rows)
+    last = rows[-window:]
+
+    def mean(attr: str) -> float:
+        return float(np.mean([getattr(r, attr) for r in last])) if last else float("nan")
+
+    return {
+        "segments": len(rows),
+        "completed_segments": sum(1 for r in rows if r.completed),
+        "memory_vectors": int(memory_vectors),
+        "memory_fraction": float(memory_fraction),
+        "heuristic_steps_last_100": int(sum(r.heuristic_steps for r in last)),
+        "heuristic_density_last_100": mean("heuristic_density"),
+        "postural_error_last_100": mean("postural_error"),
+        "hand_effort_last_100": mean("hand_effort"),
+        "joint_effort_last_100": mean("joint_effort"),
+        "step_size_last_100": mean("step_size"),
+        "slew_rate_last_100": mean("slew_rate"),
+        "total_steps": int(total_steps),
+        "steps_per_second": float(total_steps / wall_time_s) if wall_time_s > 0 else float("nan"),
+        "wall_time_s": float(wall_time_s),
+    }
+
+
+def write_summary(path: str | Path, summary: dict) -> None:
+    Path(path).write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n")

@@ -1,0 +1,35 @@
+"""A tiny splitmix64 generator usable inside numba kernels, one state per planner, so runs are
+reproducible from a seed and independent of numpy's or numba's global generators."""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+_INC = np.uint64(0x9E3779B97F4A7C15)
+_M1 = np.uint64(0xBF58476D1CE4E5B9)
+_M2 = np.uint64(0x94D049BB133111EB)
+
+
+def make_state(seed: int) -> np.ndarray:
+    return np.array([np.uint64(seed & 0xFFFFFFFFFFFFFFFF) ^ np.uint64(0x5DEECE66D)], dtype=np.uint64)
+
+
+@njit(cache=True)
+def next_u64(state):
+    state[0] += _INC
+    z = state[0]
+    z = (z ^ (z >> np.uint64(30))) * _M1
+    z = (z ^ (z >> np.uint64(27))) * _M2
+    return z ^ (z >> np.uint64(31))
+
+
+@njit(cache=True)
+def uniform(state):
+    """Uniform in [0, 1)."""
+    return np.float64(next_u64(state) >> np.uint64(11)) * (1.0 / 9007199254740992.0)
+
+
+@njit(cache=True)
+def sign(state):
+    return 1.0 if uniform(state) < 0.5 else -1.0
