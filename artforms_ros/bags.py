@@ -181,9 +181,9 @@ def joint_state(names: Sequence[str] = (), position: Sequence[float] = (), veloc
     """sensor_msgs/JointState (arrays as float64; empty velocity/effort allowed as in ROS)."""
     return msg_class("sensor_msgs/msg/JointState")(
         header=header(stamp_ns, frame_id), name=[str(n) for n in names],
-        position=np.asarray(position, dtype=np.float64).reshape(-1),
-        velocity=np.asarray(velocity, dtype=np.float64).reshape(-1),
-        effort=np.asarray(effort, dtype=np.float64).reshape(-1))
+        position=np.ascontiguousarray(position, dtype=np.float64).reshape(-1),
+        velocity=np.ascontiguousarray(velocity, dtype=np.float64).reshape(-1),
+        effort=np.ascontiguousarray(effort, dtype=np.float64).reshape(-1))
 
 
 def clock(stamp_ns: int):
@@ -232,7 +232,8 @@ class BagWriter:
     ``chunk_size`` bounds the bytes held in memory before a chunk goes to disk; :meth:`flush`
     forces the pending chunk out (the recorder calls it periodically, so a SIGKILL loses at
     most one flush period). Chunks are not compressed (rosbag2's MCAP default), which also
-    lets a cut-off chunk be salvaged.
+    lets a cut-off chunk be salvaged. Not thread-safe: write from one thread (the recorder's
+    single-threaded executor does).
     """
 
     def __init__(self, path: str | os.PathLike, topics: Mapping[str, Any], *, chunk_size: int = 256 * 1024,
@@ -258,6 +259,7 @@ class BagWriter:
         self._writer = Writer(self._file, chunk_size=chunk_size, compression=CompressionType.NONE,
                               enable_crcs=True, enable_data_crcs=True)
         self._writer.start(profile="ros2", library="artforms_ros bags.py (mcap python)")
+        self._file.flush()  # the file is recognisably MCAP from the start
         schema_ids: dict[str, int] = {}
         self._channel: dict[str, int] = {}
         for info in self.topics.values():
@@ -274,8 +276,8 @@ class BagWriter:
     @staticmethod
     def _topic_info(name: str, spec: Any) -> TopicInfo:
         if isinstance(spec, TopicInfo):
-            info = TopicInfo(name, normalize_msgtype(spec.msgtype), copy.deepcopy(list(spec.qos)), spec.msgdef, spec.encoding,
-                             spec.type_hash)
+            info = TopicInfo(name, normalize_msgtype(spec.msgtype), copy.deepcopy(list(spec.qos)), spec.msgdef,
+                             spec.encoding, spec.type_hash)
         else:
             if isinstance(spec, str):
                 msgtype, qos = spec, None
@@ -293,7 +295,8 @@ class BagWriter:
         return info
 
     # -- writing
-    def write(self, topic: str, timestamp_ns: int, data: bytes | memoryview, publish_time_ns: int | None = None) -> None:
+    def write(self, topic: str, timestamp_ns: int, data: bytes | memoryview,
+              publish_time_ns: int | None = None) -> None:
         """Append one already CDR-serialized message; ``timestamp_ns`` is the log (receive) time."""
         if self._closed:
             raise BagError(f"bag {self.path} is closed; cannot write to {topic!r}")
@@ -481,6 +484,9 @@ class _Scanner:
             raise BagError(f"cannot open bag file {self.path}: {exc}") from exc
         with fh:
             head = fh.read(8)
+            if head != _MAGIC and len(head) < 8 and _MAGIC.startswith(head):
+                self.truncated = True  # the writer died before (or while) writing the magic
+                return
             if head != _MAGIC:
                 raise BagError(f"{self.path} is not an MCAP file (bad magic {head[:8]!r})")
             # The closing magic is the last thing a writer puts down: a file that ends with it was
@@ -663,7 +669,8 @@ def find_topic(available: Iterable[str], name: str) -> str | None:
     return cands[0] if cands else None
 
 
-def _iter_files(path, want: Iterable[str] | None, on_info=None) -> Iterator[tuple[str, str, _Scanner, int, int, bytes]]:
+def _iter_files(path, want: set[str] | None) -> Iterator[tuple[Path, _Scanner, int, int, bytes]]:
+    """(file, scanner, channel id, log time, data) of the wanted topics' messages, file by file."""
     files = _bag_files(path)
     for f in files:
         sc = _Scanner(f)
@@ -683,8 +690,6 @@ def _iter_files(path, want: Iterable[str] | None, on_info=None) -> Iterator[tupl
                    f"reached the disk ({sc.salvaged_unverified} of them from a cut-off chunk, without CRC). "
                    "Use artforms_ros.bags.recover_bag() to rewrite it into a valid bag.")
             warnings.warn(msg, BagTruncatedWarning, stacklevel=4)
-        if on_info is not None:
-            on_info(f, sc)
 
 
 def _resolve_wanted(path, topics: Iterable[str] | None) -> set[str] | None:

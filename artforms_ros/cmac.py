@@ -105,9 +105,13 @@ class CMACConfig:
 
 
 # ---------------------------------------------------------------------------------------------
-# Compiled kernels. `tables` is the tuple built by CMAC.kernel_tables():
-#   (inv_quant f8[d], disp i8[d], C, M, hashing, field, seed u8, unh i8[d, T], unh_layer i8[C])
+# Compiled kernels. `tables` is the tuple built by CMAC (see CMAC.tables):
+#   (inv_quant f8[d], offsets i8[C, d], ipar i8[5] = (C, M, hashing, field, seed), unh i8[d+1, T],
+#    qbuf i8[2, d] scratch)
+# The last row of `unh` is the per-layer table of the additive hash. The kernels are not
+# re-entrant per CMAC (qbuf is shared scratch): use one thread per CMAC.
 # ---------------------------------------------------------------------------------------------
+_PRIME = np.uint64(0x100000001B3)
 
 
 @njit(cache=True, inline="always")
@@ -119,28 +123,47 @@ def _mix64(z):
 
 @njit(cache=True)
 def cmac_addresses(x, tables, addr, act):
-    """Fill ``addr`` (int64[C]) and ``act`` (float64[C]); return sum of act**2."""
-    inv_q, disp, C, M, hashing, fld, seed, unh, unh_layer = tables
+    """Fill ``addr`` (int64[C]) and ``act`` (float64[C]); return sum of act**2.
+
+    Per coordinate the quantized value q = a*C + b is split once, so each layer's cell is
+    a + [b + o_ki >= C] and its in-cell position b + o_ki (mod C): no division per layer."""
+    inv_q, off, ipar, unh, qbuf = tables
+    C = ipar[0]
+    M = ipar[1]
+    hashing = ipar[2]
+    fld = ipar[3]
+    seed = np.uint64(ipar[4])
     d = x.shape[0]
     T = unh.shape[1]
+    qa = qbuf[0]
+    qb = qbuf[1]
+    for i in range(d):
+        q = np.int64(np.floor(x[i] * inv_q[i]))
+        a = q // C
+        qa[i] = a
+        qb[i] = q - a * C
+    Mu = np.uint64(M)
     ss = 0.0
     for k in range(C):
-        h = _mix64(seed + np.uint64(k + 1) * _GOLDEN)
-        hv = unh_layer[k]
+        if hashing == 0:
+            h = seed ^ (np.uint64(k + 1) * _GOLDEN)
+        else:
+            hv = unh[d, k % T]
         taper = 0.0
         for i in range(d):
-            q = np.int64(np.floor(x[i] * inv_q[i]))
-            s = q + (k * disp[i]) % C
-            c = s // C  # floor division (s may be negative)
-            r = s - c * C
+            r = qb[i] + off[k, i]
+            c = qa[i]
+            if r >= C:
+                r -= C
+                c += 1
             if hashing == 0:
-                h = _mix64(h ^ (np.uint64(c & 0xFFFFFFFFFFFF) + np.uint64(i) * _GOLDEN))
+                h = (h ^ np.uint64(c & 0xFFFFFFFFFFFF)) * _PRIME
             else:
                 hv += unh[i, c % T]
             if fld == 1:
                 taper += 1.0 - abs(2.0 * (r + 0.5) / C - 1.0)
         if hashing == 0:
-            addr[k] = np.int64(h % np.uint64(M))
+            addr[k] = np.int64(_mix64(h) % Mu)
         else:
             addr[k] = hv % M
         a = 1.0 if fld == 0 else taper / d
@@ -194,6 +217,17 @@ def cmac_learn(weights, bitmap, counts, tables, x, target, eta, addr, act, work)
 
 
 @njit(cache=True)
+def cmac_lookup_learn(weights, bitmap, counts, tables, x, target, eta, addr, act, out, work):
+    """Recall at x into ``out`` (the response before learning), then learn ``target`` there;
+    the addresses are computed once (the seed's rembr() + learn() on the same inp_vec)."""
+    ss = cmac_addresses(x, tables, addr, act)
+    for k in range(addr.shape[0]):
+        bitmap[addr[k]] = 1
+    cmac_lookup_addr(weights, addr, act, out)
+    cmac_learn_addr(weights, counts, addr, act, ss, target, eta, work)
+
+
+@njit(cache=True)
 def _learn_batch(weights, bitmap, counts, tables, xs, targets, eta, addr, act, work):
     for s in range(xs.shape[0]):
         cmac_learn(weights, bitmap, counts, tables, xs[s], targets[s], eta, addr, act, work)
@@ -208,16 +242,17 @@ def _lookup_batch(weights, bitmap, tables, xs, addr, act, out):
 @njit(cache=True)
 def _virtual_keys(x, tables, keys):
     """Full 64-bit key of each layer's virtual cell (before the modulus), for collision stats."""
-    inv_q, disp, C, M, hashing, fld, seed, unh, unh_layer = tables
+    inv_q, off, ipar, unh, qbuf = tables
+    C = ipar[0]
+    seed = np.uint64(ipar[4])
     d = x.shape[0]
     for k in range(C):
-        h = _mix64(seed + np.uint64(k + 1) * _GOLDEN)
+        h = seed ^ (np.uint64(k + 1) * _GOLDEN)
         for i in range(d):
             q = np.int64(np.floor(x[i] * inv_q[i]))
-            s = q + (k * disp[i]) % C
-            c = s // C
-            h = _mix64(h ^ (np.uint64(c & 0xFFFFFFFFFFFF) + np.uint64(i) * _GOLDEN))
-        keys[k] = h
+            c = (q + off[k, i]) // C
+            h = (h ^ np.uint64(c & 0xFFFFFFFFFFFF)) * _PRIME
+        keys[k] = _mix64(h)
 
 
 def _odd_displacements(d: int) -> np.ndarray:
@@ -249,20 +284,21 @@ class CMAC:
         self.bitmap = np.zeros(M, dtype=np.uint8)
         self.counts = np.zeros(M, dtype=np.uint32)
         rng = np.random.default_rng(np.random.SeedSequence([config.seed, 0xC3AC]))
-        self._unh = rng.integers(0, UNH_TABLE_RANGE, size=(d, UNH_TABLE_SIZE), dtype=np.int64)
-        self._unh_layer = rng.integers(0, UNH_TABLE_RANGE, size=C, dtype=np.int64)
+        # rows 0..d-1: per-coordinate random tables; row d: per-layer table (additive hash)
+        self._unh = rng.integers(0, UNH_TABLE_RANGE, size=(d + 1, max(UNH_TABLE_SIZE, C)), dtype=np.int64)
         self._inv_q = 1.0 / np.asarray(config.quantization, dtype=np.float64)
         self._disp = _odd_displacements(d)
-        self._tables = (self._inv_q, self._disp, np.int64(C), np.int64(M),
-                        np.int64(_HASHES[config.hashing]), np.int64(_FIELDS[config.field]),
-                        np.uint64(config.seed & 0xFFFFFFFFFFFFFFFF), self._unh, self._unh_layer)
+        self._off = (np.arange(C, dtype=np.int64)[:, None] * self._disp[None, :]) % C
+        ipar = np.array([C, M, _HASHES[config.hashing], _FIELDS[config.field],
+                         np.uint64(config.seed & 0xFFFFFFFFFFFFFFFF).astype(np.int64)], dtype=np.int64)
+        self._tables = (self._inv_q, self._off, ipar, self._unh, np.zeros((2, d), dtype=np.int64))
         self._addr = np.zeros(C, dtype=np.int64)
         self._act = np.zeros(C, dtype=np.float64)
         self._work = np.zeros(m, dtype=np.float64)
 
     # -- compiled single-sample path -------------------------------------------------------
     @property
-    def tables(self) -> tuple:
+    def tables(self) -> tuple:  # (inv_quant, offsets, ipar, unh, qbuf)
         """The tuple the numba kernels take (see ``cmac_addresses``)."""
         return self._tables
 
@@ -329,14 +365,15 @@ class CMAC:
         r = s - c * C
         with np.errstate(over="ignore"):
             if cfg.hashing == "mixed":
-                h = _mix64_np(np.uint64(cfg.seed) + (k + 1).astype(np.uint64) * _GOLDEN)
+                h = np.uint64(cfg.seed) ^ ((k + 1).astype(np.uint64) * _GOLDEN)
                 for i in range(d):
-                    h = _mix64_np(h ^ ((c[:, i] & 0xFFFFFFFFFFFF).astype(np.uint64) + np.uint64(i) * _GOLDEN))
-                addr = (h % np.uint64(M)).astype(np.int64)
+                    h = (h ^ (c[:, i] & 0xFFFFFFFFFFFF).astype(np.uint64)) * _PRIME
+                addr = (_mix64_np(h) % np.uint64(M)).astype(np.int64)
             else:
-                hv = self._unh_layer.copy()
+                T = self._unh.shape[1]
+                hv = self._unh[d, k % T].copy()
                 for i in range(d):
-                    hv = hv + self._unh[i, c[:, i] % UNH_TABLE_SIZE]
+                    hv = hv + self._unh[i, c[:, i] % T]
                 addr = hv % M
         if cfg.field == "rectangular":
             act = np.ones(C)

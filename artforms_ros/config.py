@@ -87,6 +87,8 @@ SCHEMA: tuple[Param, ...] = (
       "", 0.01, 10.0),
     P("agc_iterations", 5, "int", "AGC rescaling tries before a suggestion is abandoned (code 8)", "", "",
       1, 100),
+    P("agc_max_gain", 1e9, "float", "largest factor the AGC may scale a move by (the seed sets no limit)", "",
+      "", 1.0, 1e9),
     P("max_step_deg", 2.0, "float", "largest per-joint change a heuristic suggests", "deg", "max_step",
       1e-6, 90.0),
     P("heuristic_mode", 6, "int", "a-priori heuristic: 6 = Berkinblitt synergy, 0 = random flailing, "

@@ -34,12 +34,14 @@ def cone_critic(dx, dy, sx, sy, cos_phi0, cos_phi90, noise_amp, rng):
 
 
 @njit(cache=True)
-def agc(theta, hx, hy, dth, links, lo, hi, step, agc_low, agc_high, iterations, trial):
+def agc(theta, hx, hy, dth, links, lo, hi, step, agc_low, agc_high, iterations, max_gain, trial):
     """Scale ``dth`` in place toward a unit hand step. ``trial`` receives the clamped posture.
-    Returns (status, sx, sy)."""
+    The total scale factor may not exceed ``max_gain`` (a move that barely moves the hand is
+    mostly null-space motion; amplifying it would amplify that too). Returns (status, sx, sy)."""
     n = theta.shape[0]
     sx = 0.0
     sy = 0.0
+    gain = 1.0
     for _ in range(iterations):
         for i in range(n):
             trial[i] = theta[i] + dth[i]
@@ -53,6 +55,9 @@ def agc(theta, hx, hy, dth, links, lo, hi, step, agc_low, agc_high, iterations, 
         if agc_low * step <= L <= agc_high * step:
             return AGC_OK, sx, sy
         f = step / L
+        gain *= f
+        if gain > max_gain:
+            return AGC_NO_FIT, sx, sy
         for i in range(n):
             dth[i] *= f
     return AGC_NO_FIT, sx, sy

@@ -33,6 +33,7 @@ class ExperimentResult:
     first_pass: list[tuple[int, np.ndarray]] = field(default_factory=list)   # (target index, posture)
     last_pass: list[tuple[int, np.ndarray]] = field(default_factory=list)
     hand_paths_first: list[np.ndarray] = field(default_factory=list)
+    end_postures: list[np.ndarray] = field(default_factory=list)   # posture at the end of every segment
     out_dir: Path | None = None
 
 
@@ -106,6 +107,7 @@ def run_experiment(cfg: Config, *, segments: int | None = None, out_dir: str | P
             m = planner.end_segment(done, segment=plan.segment, target_index=plan.target_index,
                                     wall_time_s=time.perf_counter() - t0)
             rows.append(m)
+            result.end_postures.append(theta.copy())
             if writer:
                 writer.write(m)
             if on_segment:

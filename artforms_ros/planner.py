@@ -41,7 +41,7 @@ from .metrics import (A_NOMOVE, SegmentMetrics, accumulate_step, count_code, new
 from .rng import make_state
 
 # float parameters
-F_AGC_THR, F_AGC_LO, F_AGC_HI, F_MAX_STEP, F_COS0, F_COS90, F_NOISE, F_ETA, F_GAIN, F_ACURA, F_STEP = range(11)
+F_AGC_THR, F_AGC_LO, F_AGC_HI, F_MAX_STEP, F_COS0, F_COS90, F_NOISE, F_ETA, F_GAIN, F_ACURA, F_STEP, F_AGC_MAX = range(12)
 # int parameters
 I_HMODE, I_FALLBACK, I_HTRIES, I_AGC_IT, I_TEACHER, I_CONSTRAINTS, I_TRAIN_CRITIC = range(7)
 
@@ -65,7 +65,8 @@ def parameter_arrays(cfg: Config) -> tuple[np.ndarray, np.ndarray]:
     cos0 = math.cos(math.radians(cfg["phi_0_deg"]))
     cos90 = math.cos(math.radians(cfg["phi_90_deg"]))
     noise_amp = math.sqrt(3.0 * cfg["noise"] * max(cos0 - cos90, 0.0))  # uniform: var = a^2 / 3
-    fp = np.zeros(11)
+    fp = np.zeros(12)
+    fp[F_AGC_MAX] = cfg["agc_max_gain"]
     fp[F_AGC_THR] = math.radians(cfg["agc_threshold_deg"])
     fp[F_AGC_LO] = cfg["agc_low"]
     fp[F_AGC_HI] = cfg["agc_high"]
@@ -134,7 +135,7 @@ def plan_step(theta, hx, hy, tx, ty, links, lo, hi, W, bitmap, tables, fp, ip, r
     for i in range(n):
         s += abs(y[i])
     if s >= n * fp[F_AGC_THR] and s > 0.0:
-        st, sx, sy = agc(theta, hx, hy, y, links, lo, hi, step, fp[F_AGC_LO], fp[F_AGC_HI], ip[I_AGC_IT], trial)
+        st, sx, sy = agc(theta, hx, hy, y, links, lo, hi, step, fp[F_AGC_LO], fp[F_AGC_HI], ip[I_AGC_IT], fp[F_AGC_MAX], trial)
         if st == AGC_OK:
             if ip[I_TRAIN_CRITIC] == 0 or cone_critic(dx, dy, sx, sy, fp[F_COS0], fp[F_COS90], fp[F_NOISE], rng):
                 for i in range(n):
@@ -151,7 +152,7 @@ def plan_step(theta, hx, hy, tx, ty, links, lo, hi, W, bitmap, tables, fp, ip, r
         if c != 0:
             count_code(acc, c)
             continue
-        st, sx, sy = agc(theta, hx, hy, y, links, lo, hi, step, fp[F_AGC_LO], fp[F_AGC_HI], ip[I_AGC_IT], trial)
+        st, sx, sy = agc(theta, hx, hy, y, links, lo, hi, step, fp[F_AGC_LO], fp[F_AGC_HI], ip[I_AGC_IT], fp[F_AGC_MAX], trial)
         if st != AGC_OK:
             count_code(acc, 5 if st == AGC_ZERO else 8)
             continue

@@ -1,0 +1,325 @@
+"""bags.py: rosbag2/MCAP writing and reading without ROS, checked against rosbags and mcap_ros2."""
+
+from __future__ import annotations
+
+import shutil
+import struct
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from artforms_ros import bags
+from artforms_ros.errors import BagError
+
+N = 120
+
+
+def _write_sample(path: Path, chunk_size: int = 4096) -> Path:
+    topics = bags.contract_topics(["target", "joint_states", "hand_position", "diagnostics", "/clock"])
+    diag = bags.msg_class("diagnostic_msgs/msg/DiagnosticArray")
+    status = bags.msg_class("diagnostic_msgs/msg/DiagnosticStatus")
+    kv = bags.msg_class("diagnostic_msgs/msg/KeyValue")
+    with bags.BagWriter(path, topics, chunk_size=chunk_size) as w:
+        w.write_msg("/clock", 1_000, bags.clock(5_000_000_123))
+        w.write_msg("target", 2_000, bags.point(3.5, -2.25, 0.0))
+        for i in range(N):
+            t = 10_000 + 1_000 * i
+            w.write_msg("joint_states", t, bags.joint_state(["j1", "j2", "j3"], [0.1 * i, 2.0, -1.5 - i],
+                                                           velocity=[1.0, 0.0, 0.5], stamp_ns=t + 7))
+            # raw CDR path, as the recorder uses it
+            w.write("hand_position", t + 100, bags.serialize(bags.point(i * 0.25, 1.0 / (i + 1), 0.0)))
+        w.write_msg("diagnostics", 500_000, diag(header=bags.header(500_000, "arm"), status=[status(
+            level=1, name="segment", message="done", hardware_id="sim",
+            values=[kv(key="postural_error", value="0.125")])]))
+    return path
+
+
+@pytest.fixture()
+def sample(tmp_path: Path) -> Path:
+    return _write_sample(tmp_path / "run1")
+
+
+def _expected_js(i: int):
+    return [0.1 * i, 2.0, -1.5 - i]
+
+
+def test_layout_one_mcap_and_metadata(sample: Path):
+    files = sorted(p.name for p in sample.iterdir())
+    assert files == ["metadata.yaml", "run1_0.mcap"]
+    meta = yaml.safe_load((sample / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert meta["version"] == 9 and meta["storage_identifier"] == "mcap"
+    assert meta["relative_file_paths"] == ["run1_0.mcap"]
+    assert meta["message_count"] == 2 * N + 3
+    by = {t["topic_metadata"]["name"]: t for t in meta["topics_with_message_count"]}
+    assert by["joint_states"]["topic_metadata"]["type"] == "sensor_msgs/msg/JointState"
+    assert by["joint_states"]["message_count"] == N
+    assert by["hand_position"]["message_count"] == N
+    assert by["target"]["message_count"] == 1
+    assert by["/clock"]["topic_metadata"]["type"] == "rosgraph_msgs/msg/Clock"
+    tq = by["target"]["topic_metadata"]["offered_qos_profiles"][0]
+    assert (tq["reliability"], tq["durability"], tq["depth"]) == ("reliable", "transient_local", 1)
+    jq = by["joint_states"]["topic_metadata"]["offered_qos_profiles"][0]
+    assert jq["reliability"] == "best_effort"
+    assert by["target"]["topic_metadata"]["type_description_hash"].startswith("RIHS01_")
+    assert meta["starting_time"]["nanoseconds_since_epoch"] == 1_000
+    assert meta["duration"]["nanoseconds"] == 500_000 - 1_000
+    assert "&id" not in (sample / "metadata.yaml").read_text()  # no YAML aliases
+
+
+def test_roundtrip_rosbags(sample: Path):
+    from rosbags.rosbag2 import Reader
+    from rosbags.typesys import Stores, get_typestore
+    store = get_typestore(Stores.ROS2_JAZZY)
+    with Reader(sample) as reader:
+        conns = {c.topic: c for c in reader.connections}
+        assert conns["joint_states"].msgcount == N
+        assert conns["target"].ext.offered_qos_profiles[0].durability.name == "TRANSIENT_LOCAL"
+        js, hand = [], []
+        for c, t, raw in reader.messages():
+            msg = store.deserialize_cdr(raw, c.msgtype)
+            if c.topic == "joint_states":
+                js.append((t, msg))
+            elif c.topic == "hand_position":
+                hand.append((t, msg))
+            elif c.topic == "target":
+                assert (msg.x, msg.y) == (3.5, -2.25)
+    assert len(js) == N and len(hand) == N
+    for i, (t, m) in enumerate(js):
+        assert t == 10_000 + 1_000 * i
+        assert list(m.name) == ["j1", "j2", "j3"]
+        np.testing.assert_array_equal(m.position, _expected_js(i))
+        assert m.header.stamp.nanosec == t + 7
+    for i, (t, m) in enumerate(hand):
+        assert (m.x, m.y) == (i * 0.25, 1.0 / (i + 1))
+
+
+@pytest.mark.filterwarnings("ignore::DeprecationWarning")  # mcap_ros2.reader's own notice
+def test_roundtrip_mcap_ros2_with_crcs(sample: Path):
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+    from mcap_ros2.reader import read_ros2_messages
+
+    mcap_file = sample / "run1_0.mcap"
+    js = [m for m in read_ros2_messages(str(mcap_file), topics=["joint_states"])]
+    assert len(js) == N
+    for i, m in enumerate(js):
+        assert list(m.ros_msg.position) == _expected_js(i)
+        assert m.log_time_ns == 10_000 + 1_000 * i
+        assert m.schema.encoding == "ros2msg" and m.schema.name == "sensor_msgs/msg/JointState"
+    with open(mcap_file, "rb") as fh:
+        reader = make_reader(fh, validate_crcs=True, decoder_factories=[DecoderFactory()])
+        summary = reader.get_summary()
+        assert reader.get_header().profile == "ros2"
+        assert summary.statistics.message_count == 2 * N + 3
+        assert all(ci.compression == "" for ci in summary.chunk_indexes)
+        assert len(summary.chunk_indexes) > 1  # small chunks: several, each with a CRC
+        chans = {c.topic: c for c in summary.channels.values()}
+        assert "transient_local" in chans["target"].metadata["offered_qos_profiles"]
+        assert chans["target"].metadata["topic_type_hash"].startswith("RIHS01_")
+        decoded = {ch.topic: m for _s, ch, _r, m in reader.iter_decoded_messages(topics=["diagnostics", "/clock"])}
+        assert decoded["diagnostics"].status[0].values[0].value == "0.125"
+        assert decoded["/clock"].clock.sec == 5 and decoded["/clock"].clock.nanosec == 123
+        names = {m.name for m in reader.iter_metadata()}
+        assert "rosbag2" in names
+    # every chunk really carries a CRC
+    with open(mcap_file, "rb") as fh:
+        for ci in summary.chunk_indexes:
+            fh.seek(ci.chunk_start_offset + 9 + 24)
+            assert struct.unpack("<I", fh.read(4))[0] != 0
+
+
+def test_read_messages_values_and_filter(sample: Path):
+    msgs = list(bags.read_messages(sample))
+    assert len(msgs) == 2 * N + 3
+    js = list(bags.read_messages(sample, topics=["joint_states"]))
+    assert [m.topic for m in js] == ["joint_states"] * N
+    assert [m.timestamp_ns for m in js] == [10_000 + 1_000 * i for i in range(N)]
+    for i, (_topic, _t, m) in enumerate(js):
+        np.testing.assert_array_equal(m.position, _expected_js(i))
+        np.testing.assert_array_equal(m.velocity, [1.0, 0.0, 0.5])
+    # bare .mcap file and topic given as absolute name of a relative topic is not matched by accident
+    assert len(list(bags.read_messages(sample / "run1_0.mcap", topics="hand_position"))) == N
+    assert list(bags.read_messages(sample, topics=["nonexistent"])) == []
+
+
+def test_reads_foreign_writers(tmp_path: Path):
+    """Bags from rosbags' own writer (no CRCs) and bare files from mcap_ros2 (zstd) read too."""
+    from mcap_ros2.writer import Writer as McapRos2Writer
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    store = bags.typestore()
+    with Writer(tmp_path / "rb", version=9, storage_plugin=StoragePlugin.MCAP) as w:
+        c = w.add_connection("/joint_states", "sensor_msgs/msg/JointState", typestore=store)
+        for i in range(5):
+            w.write(c, 100 + i, bags.serialize(bags.joint_state(["a", "b"], [i, -i])))
+    got = list(bags.read_messages(tmp_path / "rb"))
+    assert [list(m.message.position) for m in got] == [[i, -i] for i in range(5)]
+    with open(tmp_path / "m2.mcap", "wb") as fh:
+        w2 = McapRos2Writer(fh)
+        schema = w2.register_msgdef("geometry_msgs/msg/Point", "float64 x\nfloat64 y\nfloat64 z\n")
+        for i in range(7):
+            w2.write_message("/hand_position", schema, {"x": float(i), "y": 2.0, "z": 0.0}, log_time=i)
+        w2.finish()
+    got = list(bags.read_messages(tmp_path / "m2.mcap", topics=["hand_position"]))
+    assert [(m.timestamp_ns, m.message.x) for m in got] == [(i, float(i)) for i in range(7)]
+
+
+def test_custom_type_from_embedded_schema(tmp_path: Path):
+    """A type the typestore does not know is decoded from the definition the bag carries."""
+    from rosbags.typesys import Stores, get_typestore, get_types_from_msg
+    other = get_typestore(Stores.ROS2_JAZZY)
+    msgdef = "float64 torque\nstring label\n"
+    other.register(get_types_from_msg(msgdef, "arm_msgs/msg/Probe"))
+    cls = other.types["arm_msgs/msg/Probe"]
+    info = bags.TopicInfo("probe", "arm_msgs/msg/Probe", [], msgdef, "ros2msg", "")
+    with bags.BagWriter(tmp_path / "c", {"probe": info}) as w:
+        w.write("probe", 5, bytes(other.serialize_cdr(cls(torque=1.5, label="x"), "arm_msgs/msg/Probe")))
+    (m,) = list(bags.read_messages(tmp_path / "c"))
+    assert (m.message.torque, m.message.label) == (1.5, "x")
+
+
+def _message_ends(data: bytes, payloads: list[bytes]) -> list[int]:
+    """Byte offset just past each message's payload (uncompressed chunks hold payloads verbatim)."""
+    ends, pos = [], 0
+    for p in payloads:
+        i = data.find(p, pos)
+        assert i >= 0
+        ends.append(i + len(p))
+        pos = i + len(p)
+    return ends
+
+
+def test_truncated_copy_yields_every_complete_message_and_recovers(sample: Path, tmp_path: Path):
+    src = sample / "run1_0.mcap"
+    data = src.read_bytes()
+    full = list(bags.read_raw(sample))
+    ends = _message_ends(data, [m.data for m in full])
+    rng = np.random.default_rng(3)
+    cuts = sorted(set(rng.integers(9, ends[-1] + 200, size=60).tolist()) | {ends[N], ends[N] - 1, len(data) - 1})
+    cut_dir = tmp_path / "cut"
+    cut_dir.mkdir()
+    for cut in cuts:
+        f = cut_dir / "killed.mcap"
+        f.write_bytes(data[:cut])
+        with pytest.warns(bags.BagTruncatedWarning):
+            got = list(bags.read_raw(f))
+        complete = sum(1 for e in ends if e <= cut)
+        assert got == full[:complete], f"cut at {cut}: got {len(got)}, expected {complete}"
+
+    # a killed recorder leaves a directory with the .mcap and no metadata.yaml
+    killed = tmp_path / "killed"
+    killed.mkdir()
+    cut = ends[N]  # somewhere in the middle
+    (killed / "killed_0.mcap").write_bytes(data[:cut])
+    complete = sum(1 for e in ends if e <= cut)
+    with pytest.warns(bags.BagTruncatedWarning):
+        decoded = list(bags.read_messages(killed))
+    assert len(decoded) == complete
+    info = bags.recover_bag(killed, tmp_path / "fixed")
+    assert not info.truncated and info.message_count == complete
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a recovered bag reads without any warning
+        again = list(bags.read_raw(tmp_path / "fixed"))
+    assert again == full[:complete]
+    # and the recovered bag is a proper rosbag2 bag for rosbags, with QoS kept
+    from rosbags.rosbag2 import Reader
+    with Reader(tmp_path / "fixed") as reader:
+        assert sum(c.msgcount for c in reader.connections) == complete
+        conns = {c.topic: c for c in reader.connections}
+        assert conns["target"].ext.offered_qos_profiles[0].durability.name == "TRANSIENT_LOCAL"
+        assert len(list(reader.messages())) == complete
+
+
+def test_bit_flips_raise_bag_error(sample: Path, tmp_path: Path):
+    data = (sample / "run1_0.mcap").read_bytes()
+    f = tmp_path / "flipped.mcap"
+    rng = np.random.default_rng(11)
+    positions = sorted(set(rng.integers(0, len(data), size=150).tolist()) | {0, 8, 20, len(data) // 2,
+                                                                               len(data) - 1, len(data) - 20})
+    for pos in positions:
+        for bit in (0, 7):
+            b = bytearray(data)
+            b[pos] ^= 1 << bit
+            f.write_bytes(bytes(b))
+            with warnings.catch_warnings():
+                warnings.simplefilter("error")  # a flip must not pass as mere truncation
+                with pytest.raises(BagError):
+                    list(bags.read_raw(f))
+
+
+def test_bit_flip_in_payload_of_a_bag_dir(sample: Path, tmp_path: Path):
+    bad = tmp_path / "bad"
+    shutil.copytree(sample, bad)
+    f = bad / "run1_0.mcap"
+    data = bytearray(f.read_bytes())
+    i = data.find(bags.serialize(bags.point(10 * 0.25, 1.0 / 11, 0.0)))
+    data[i + 6] ^= 0x04
+    f.write_bytes(bytes(data))
+    with pytest.raises(BagError, match="chunk CRC mismatch"):
+        list(bags.read_messages(bad))
+
+
+def test_data_section_and_summary_crcs(sample: Path, tmp_path: Path):
+    """Flips outside any chunk: a message index (data section CRC) and the summary (summary CRC)."""
+    data = (sample / "run1_0.mcap").read_bytes()
+    pos, index_at, data_end = 8, None, None
+    while data_end is None:
+        op, length = struct.unpack_from("<BQ", data, pos)
+        if op == 0x07 and index_at is None:
+            index_at = pos
+        if op == 0x0F:
+            data_end = pos
+        pos += 9 + length
+    f = tmp_path / "x.mcap"
+    for where, what in ((index_at + 9 + 8, "data section CRC"), (data_end + 9 + 4 + 30, "summary CRC")):
+        b = bytearray(data)
+        b[where] ^= 0x20
+        f.write_bytes(bytes(b))
+        with pytest.raises(BagError, match=what):
+            list(bags.read_raw(f))
+
+
+def test_clear_errors(tmp_path: Path, sample: Path):
+    with pytest.raises(BagError, match="does not exist"):
+        list(bags.read_messages(tmp_path / "nope"))
+    junk = tmp_path / "junk.mcap"
+    junk.write_bytes(b"this is not an mcap file at all")
+    with pytest.raises(BagError, match="not an MCAP file"):
+        list(bags.read_messages(junk))
+    empty = tmp_path / "emptydir"
+    empty.mkdir()
+    with pytest.raises(BagError, match="no .mcap"):
+        list(bags.read_messages(empty))
+    with pytest.raises(BagError, match="exists already"):
+        bags.BagWriter(sample, {"target": ("geometry_msgs/Point", "latched")})
+    with pytest.raises(BagError, match="QoS"):
+        bags.BagWriter(tmp_path / "q", {"target": ("geometry_msgs/Point", "nonsense")})
+    with pytest.raises(BagError, match="not in the topic contract"):
+        bags.contract_topics(["elbow"])
+
+
+def test_close_in_finally_after_error(tmp_path: Path):
+    w = bags.BagWriter(tmp_path / "e", {"target": ("geometry_msgs/msg/Point", "latched")})
+    try:
+        w.write_msg("target", 1, bags.point(1, 2))
+        with pytest.raises(BagError, match="not declared"):
+            w.write("markers", 2, b"")
+    finally:
+        w.close()
+    w.close()  # idempotent
+    with pytest.raises(BagError, match="closed"):
+        w.write_msg("target", 3, bags.point())
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert [m.message.y for m in bags.read_messages(tmp_path / "e")] == [2.0]
+
+
+def test_core_modules_do_not_import_rclpy():
+    import subprocess
+    import sys
+    code = ("import sys, artforms_ros.bags, artforms_ros.playback; "
+            "bad = [m for m in sys.modules if m.split('.')[0] in ('rclpy', 'rosbag2_py')]; "
+            "assert not bad, bad")
+    subprocess.run([sys.executable, "-c", code], check=True)

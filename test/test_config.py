@@ -1,0 +1,59 @@
+import math
+
+import pytest
+import yaml
+
+from artforms_ros.config import SCHEMA, describe_parameters, load_config, make_config
+from artforms_ros.errors import ConfigError
+
+
+def test_shipped_configs_load(config_dir):
+    for p in sorted(config_dir.glob("*.yaml")):
+        cfg = load_config(p)
+        assert len(cfg["linkages"]) == cfg.n
+        assert len(cfg["targets"]) >= 1
+
+
+def test_unknown_key_is_named(tmp_path):
+    f = tmp_path / "c.yaml"
+    f.write_text(yaml.safe_dump({"artforms": {"num_joints": 3, "lamda": 0.5}}))
+    with pytest.raises(ConfigError, match="lamda"):
+        load_config(f)
+
+
+def test_wrong_length_array_names_parameter_and_num_joints():
+    with pytest.raises(ConfigError, match=r"linkages.*num_joints = 4"):
+        make_config({"num_joints": 4, "linkages": [1, 2, 3]})
+    with pytest.raises(ConfigError, match="kv"):
+        make_config({"kv": [1, 1, 1]})
+
+
+@pytest.mark.parametrize("key,value,pattern", [
+    ("general", 0, "out of range"), ("eta", 1.5, "out of range"), ("memsize", -3, "out of range"),
+    ("phi_90_deg", 200.0, "out of range"), ("heuristic_mode", 7, "not one of"), ("tapered", "round", "not one of"),
+    ("lambda", float("nan"), "finite"), ("ratchet", "yes", "true or false"), ("num_joints", 2.5, "integer"),
+    ("targets", [[1.0]], r"\[x, y\]"), ("min_joints_deg", [10, 10, 300], "below max_joints_deg"),
+])
+def test_out_of_range_or_mistyped_values(key, value, pattern):
+    with pytest.raises(ConfigError, match=pattern):
+        make_config({key: value})
+
+
+def test_ros_parameter_file_form_and_target_file(tmp_path):
+    (tmp_path / "t.tgt").write_text("# x y\n1 20\n-2, 21\n")
+    f = tmp_path / "p.yaml"
+    f.write_text(yaml.safe_dump({"artforms_prim": {"ros__parameters": {"memsize": 1000, "target_file_name": "t.tgt"}}}))
+    cfg = load_config(f)
+    assert cfg["memsize"] == 1000 and cfg["targets"] == [[1.0, 20.0], [-2.0, 21.0]]
+    (tmp_path / "bad.tgt").write_text("1 nan\n")
+    with pytest.raises(ConfigError, match="finite"):
+        make_config({"target_file_name": str(tmp_path / "bad.tgt")})
+
+
+def test_n_joint_defaults_scale_and_schema_is_documented():
+    cfg = make_config({"num_joints": 6})
+    assert len(cfg["kv"]) == 5 and len(cfg["home_posture_deg"]) == 6
+    text = "\n".join(describe_parameters())
+    for p in SCHEMA:
+        assert p.name in text and p.description
+    assert math.isclose(make_config({})["eta"], 0.5)

@@ -1,0 +1,117 @@
+import math
+
+import numpy as np
+import pytest
+
+from artforms_ros.config import load_config, make_config
+from artforms_ros.errors import JointStateError, TargetError
+from artforms_ros.experiment import run_experiment
+from artforms_ros.planner import ArtformsPlanner, Proposal
+
+
+@pytest.fixture
+def chained(config_dir):
+    return load_config(config_dir / "seed_3joint_chained.yaml")
+
+
+def test_short_chained_run_converges(chained):
+    res = run_experiment(chained, segments=80, progress=False)
+    rows = res.rows
+    assert all(r.completed for r in rows)
+    assert sum(r.heuristic_steps for r in rows[-16:]) == 0
+    assert sum(r.heuristic_steps for r in rows[:8]) > 0          # it did start from nothing
+    first = np.mean([r.postural_error for r in rows[:8]])
+    last = np.mean([r.postural_error for r in rows[-16:]])
+    assert last < 0.25 * first
+    assert np.mean([r.hand_effort for r in rows[-16:]]) < np.mean([r.hand_effort for r in rows[:8]])
+    assert 0 < res.summary["memory_vectors"] < 20000
+
+
+def test_split_propose_observe_equals_fused_loop(chained):
+    """The ROS path (propose -> plant -> observe) learns exactly what the fused loop learns."""
+    a, b = ArtformsPlanner(chained), ArtformsPlanner(chained)
+    ta, tb = a.home.copy(), b.home.copy()
+    for k in range(12):
+        tgt = np.array(chained["targets"][k % 8])
+        a.begin_segment(a.arm.hand(ta), tgt)
+        a.run_kinematic_segment(ta, tgt)
+        b.begin_segment(b.arm.hand(tb), tgt)
+        for _ in range(chained["max_steps_per_segment"]):
+            h = b.arm.hand(tb)
+            if b.reached(h):
+                break
+            p = b.propose(tb, h)
+            if not p.ok:
+                continue
+            t1 = b.arm.clamp(p.command)
+            b.observe(tb, h, t1, b.arm.hand(t1), p)
+            tb = t1
+        np.testing.assert_array_equal(ta, tb)
+    np.testing.assert_array_equal(a.ltm.weights, b.ltm.weights)
+    np.testing.assert_array_equal(a.acc, b.acc)
+
+
+def test_metrics_match_hand_computed_values_on_a_scripted_path():
+    cfg = make_config({"num_joints": 3, "targets": [[0.0, 25.0]], "general": 64})
+    p = ArtformsPlanner(cfg)
+    D = np.radians
+    thetas = [D([90, 120, 125]), D([91, 121, 124]), D([92.5, 121.5, 122])]
+    hands = [p.arm.hand(t) for t in thetas]
+    target = np.array([0.0, 25.0])
+    p.begin_segment(hands[0], target)
+    dirs, heur = [], [True, False]
+    for i in range(2):
+        d = (target - hands[i]) / np.linalg.norm(target - hands[i])
+        dirs.append(d)
+        prop = Proposal(command=thetas[i + 1], ok=True, heuristic=heur[i], direction=d)
+        p.observe(thetas[i], hands[i], thetas[i + 1], hands[i + 1], prop)
+    m = p.end_segment(False, segment=0, target_index=0, wall_time_s=0.0)
+    L = float(np.linalg.norm(target - hands[0]))
+    deg = np.degrees
+    post = sum((deg(t[1]) - deg(t[2])) ** 2 for t in thetas[1:])
+    joint = sum(float(np.sum(deg(thetas[i + 1] - thetas[i]) ** 2)) for i in range(2))
+    hand = 0.0
+    for i in range(2):
+        s = hands[i + 1] - hands[i]
+        ang = math.acos(np.dot(s, dirs[i]) / np.linalg.norm(s))
+        hand += np.linalg.norm(s) * math.sin(ang)          # Fig. 4.12: h = s sin(theta)
+    q = np.array([0.04, 0.04] + [math.radians(0.8)] * 3)
+    x0 = np.r_[dirs[0], thetas[0]]
+    x1 = np.r_[dirs[1], thetas[1]]
+    slew = np.sum(np.abs(x1 - x0) / q) / 64 * 100
+    assert m.steps == 2 and m.heuristic_steps == 1
+    assert m.pathlength == pytest.approx(L)
+    assert m.postural_error == pytest.approx(math.sqrt(post / L))
+    assert m.joint_effort == pytest.approx(math.sqrt(joint / L))
+    assert m.hand_effort == pytest.approx(hand / L)
+    assert m.step_size == pytest.approx(2 / L)
+    assert m.heuristic_density == pytest.approx(1 / L)
+    assert m.slew_rate == pytest.approx(slew)
+
+
+def test_sequential_reaching_and_practices_run(config_dir):
+    cfg = load_config(config_dir / "seed_3joint_sequential.yaml", {"practices": 2})
+    res = run_experiment(cfg, segments=24, progress=False)
+    assert len(res.rows) == 24 and all(r.completed for r in res.rows)
+    assert [r.target_index for r in res.rows[:4]] == [0, 0, 1, 1]
+
+
+@pytest.mark.parametrize("overrides", [{"teacher": 1}, {"teacher": 2}, {"heuristic_mode": 0},
+                                       {"tapered": "tapered"}, {"hashing": "unh"}, {"constraints": 0},
+                                       {"noise": 0.05}, {"no_adaptive_critic": True}, {"ratchet": True}])
+def test_options_run(chained, overrides):
+    cfg = make_config({**chained, **overrides})
+    res = run_experiment(cfg, segments=16, progress=False)
+    assert sum(r.completed for r in res.rows) >= 12
+
+
+def test_bad_targets_and_postures_are_refused(chained):
+    p = ArtformsPlanner(chained)
+    with pytest.raises(TargetError, match="finite"):
+        p.check_target([float("nan"), 1.0])
+    with pytest.raises(TargetError, match="out of reach"):
+        p.check_target([100.0, 0.0])
+    with pytest.raises(JointStateError, match="3"):
+        p.propose(np.zeros(4), np.zeros(2), [0.0, 20.0])
+    with pytest.raises(JointStateError, match="finite"):
+        p.propose([0.0, float("inf"), 1.0], np.zeros(2), [0.0, 20.0])

@@ -1,0 +1,191 @@
+"""recorder_node.BagRecorder: in-process with a private Context, and as a process (SIGTERM, SIGKILL)."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip("rclpy")
+
+from rclpy.context import Context  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+
+from artforms_ros import bags  # noqa: E402
+from artforms_ros.playback import extract_motion  # noqa: E402
+
+DOMAIN_ID = 140 + os.getpid() % 90  # test-specific, away from the default 0
+
+
+@pytest.fixture(autouse=True)
+def _isolated_ros(monkeypatch):
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(DOMAIN_ID))
+
+
+@pytest.fixture()
+def ctx():
+    context = Context()
+    rclpy.init(context=context, domain_id=DOMAIN_ID)
+    try:
+        yield context
+    finally:
+        rclpy.try_shutdown(context=context)
+
+
+def _spin_until(executor, cond, timeout: float) -> bool:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if cond():
+            return True
+        executor.spin_once(timeout_sec=0.02)
+    return cond()
+
+
+def test_recorder_in_process(ctx, tmp_path: Path):
+    from geometry_msgs.msg import Point
+    from sensor_msgs.msg import JointState
+
+    from artforms_ros.recorder_node import BagRecorder, qos_profile
+
+    pub = Node("test_publisher", context=ctx)
+    executor = SingleThreadedExecutor(context=ctx)
+    rec = None
+    try:
+        target = pub.create_publisher(Point, "target", qos_profile("latched"))
+        js = pub.create_publisher(JointState, "joint_states", qos_profile("reliable"))
+        hand = pub.create_publisher(Point, "hand_position", qos_profile("sensor_data"))
+        target.publish(Point(x=3.0, y=4.0, z=0.0))  # before the recorder exists: latched
+        out = tmp_path / "rec"
+        rec = BagRecorder(str(out), ["target", "joint_states", "hand_position"], context=ctx)
+        executor.add_node(pub)
+        executor.add_node(rec)
+        assert _spin_until(executor, lambda: js.get_subscription_count() > 0 and hand.get_subscription_count() > 0
+                           and rec.counts["/target"] == 1, timeout=10.0), "recorder did not connect"
+        n = 40
+        for i in range(n):
+            js.publish(JointState(name=["a", "b", "c"], position=[0.01 * i, 2.5, 2.8]))
+            hand.publish(Point(x=float(i), y=-1.0, z=0.0))
+            executor.spin_once(timeout_sec=0.0)
+        assert _spin_until(executor, lambda: rec.counts["/joint_states"] == n and rec.counts["/hand_position"] == n,
+                           timeout=5.0), f"only got {rec.counts}"
+    finally:
+        if rec is not None:
+            rec.destroy_node()  # closes the bag
+        pub.destroy_node()
+        executor.shutdown(timeout_sec=1.0)
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        msgs = list(bags.read_messages(out))
+    by_topic: dict[str, list] = {}
+    for m in msgs:
+        by_topic.setdefault(m.topic, []).append(m)
+    assert [(m.message.x, m.message.y) for m in by_topic["/target"]] == [(3.0, 4.0)]
+    np.testing.assert_allclose([m.message.position[0] for m in by_topic["/joint_states"]], 0.01 * np.arange(n))
+    assert [m.message.x for m in by_topic["/hand_position"]] == [float(i) for i in range(n)]
+    ts = [m.timestamp_ns for m in by_topic["/joint_states"]]
+    assert ts == sorted(ts) and abs(ts[0] - time.time_ns()) < 60e9  # receive times, ROS (wall) time
+    info = bags.bag_info(out)
+    assert info.topics["/target"].qos[0]["durability"] == "transient_local"
+    assert info.topics["/joint_states"].count == n
+    stretches = extract_motion(out)
+    assert len(stretches) == 1 and len(stretches[0]) == n and stretches[0].hand is not None
+
+
+def _start_recorder(out: Path, topics: str, flush_period: float) -> subprocess.Popen:
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=str(DOMAIN_ID),
+               PYTHONUNBUFFERED="1")
+    return subprocess.Popen(
+        [sys.executable, "-m", "artforms_ros.recorder_node", "--ros-args", "-p", f"output:={out}",
+         "-p", f"topics:={topics}", "-p", f"flush_period:={flush_period}"],
+        env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+
+
+def _wait_file(path: Path, proc: subprocess.Popen, timeout: float) -> None:
+    deadline = time.monotonic() + timeout
+    while not path.exists():
+        if proc.poll() is not None or time.monotonic() > deadline:
+            proc.kill()
+            raise AssertionError(f"recorder did not start: {proc.communicate()[0]}")
+        time.sleep(0.05)
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT], ids=["SIGTERM", "SIGINT"])
+def test_recorder_process_closes_bag_on_signal(tmp_path: Path, sig):
+    out = tmp_path / "sig"
+    proc = _start_recorder(out, "['joint_states','target']", 1.0)
+    try:
+        _wait_file(out / "sig_0.mcap", proc, 20.0)
+        time.sleep(0.3)
+        proc.send_signal(sig)
+        output, _ = proc.communicate(timeout=15)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert proc.returncode == 0, output
+    assert (out / "metadata.yaml").is_file(), output
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a properly closed bag: no truncation warning
+        assert list(bags.read_messages(out)) == []
+    assert set(bags.bag_info(out).topics) == {"/joint_states", "/target"}
+
+
+def test_recorder_process_sigkill_leaves_recoverable_bag(ctx, tmp_path: Path):
+    from sensor_msgs.msg import JointState
+
+    from artforms_ros.recorder_node import qos_profile
+
+    out = tmp_path / "killed"
+    proc = _start_recorder(out, "['joint_states']", 0.1)
+    pub = Node("test_kill_publisher", context=ctx)
+    executor = SingleThreadedExecutor(context=ctx)
+    executor.add_node(pub)
+    try:
+        mcap_file = out / "killed_0.mcap"
+        _wait_file(mcap_file, proc, 20.0)
+        js = pub.create_publisher(JointState, "joint_states", qos_profile("reliable"))
+        assert _spin_until(executor, lambda: js.get_subscription_count() > 0, timeout=15.0), "no discovery"
+        sent = 0
+
+        def on_disk() -> int:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", bags.BagTruncatedWarning)
+                return sum(1 for _ in bags.read_raw(mcap_file))
+
+        deadline = time.monotonic() + 15.0
+        while time.monotonic() < deadline and on_disk() < 20:
+            for _ in range(5):
+                js.publish(JointState(name=["a", "b"], position=[float(sent), 1.0]))
+                sent += 1
+            executor.spin_once(timeout_sec=0.02)
+        assert on_disk() >= 20, "recorder did not flush messages to disk"
+        proc.send_signal(signal.SIGKILL)
+        proc.communicate(timeout=10)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+        pub.destroy_node()
+        executor.shutdown(timeout_sec=1.0)
+
+    assert not (out / "metadata.yaml").exists()
+    with pytest.warns(bags.BagTruncatedWarning):
+        got = list(bags.read_messages(out))
+    assert len(got) >= 20
+    xs = [m.message.position[0] for m in got]
+    assert xs == sorted(xs) and len(set(xs)) == len(xs) and max(xs) < sent
+    info = bags.recover_bag(out, tmp_path / "fixed")
+    assert not info.truncated and info.message_count == len(got)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert [m.message.position[0] for m in bags.read_messages(tmp_path / "fixed")] == xs
