@@ -77,6 +77,8 @@ SCHEMA: tuple[Param, ...] = (
       "change it adds is lambda / joint_scale times the constraint residual", "", "lambda", 0.0, 100.0),
     P("joint_scale", 10.0, "float", "the seed's ratio of joint-increment to joint-angle resolution "
       "(0.01 deg vs 0.1 deg); divides lambda", "", "joint scale", 1e-6, 1e6),
+    P("postural_step_max_deg", 1e6, "float", "per-joint bound on one postural constraint step (the seed sets "
+      "none)", "deg", "", 1e-6, 1e6),
     # --- AGC, critics, heuristics (sections 2.4.3, 3.2, 4.8.12) -------------------------
     P("step_length", 1.0, "float", "nominal hand step (the seed's unit step)", "lu", "", 1e-6, 1e6),
     P("agc_threshold_deg", 0.1, "float", "per-joint recall size below which the LTM holds no data here "

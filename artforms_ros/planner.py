@@ -41,7 +41,7 @@ from .metrics import (A_NOMOVE, SegmentMetrics, accumulate_step, count_code, new
 from .rng import make_state
 
 # float parameters
-F_AGC_THR, F_AGC_LO, F_AGC_HI, F_MAX_STEP, F_COS0, F_COS90, F_NOISE, F_ETA, F_GAIN, F_ACURA, F_STEP, F_AGC_MAX = range(12)
+F_AGC_THR, F_AGC_LO, F_AGC_HI, F_MAX_STEP, F_COS0, F_COS90, F_NOISE, F_ETA, F_GAIN, F_ACURA, F_STEP, F_AGC_MAX, F_PMAX = range(13)
 # int parameters
 I_HMODE, I_FALLBACK, I_HTRIES, I_AGC_IT, I_TEACHER, I_CONSTRAINTS, I_TRAIN_CRITIC = range(7)
 
@@ -65,7 +65,8 @@ def parameter_arrays(cfg: Config) -> tuple[np.ndarray, np.ndarray]:
     cos0 = math.cos(math.radians(cfg["phi_0_deg"]))
     cos90 = math.cos(math.radians(cfg["phi_90_deg"]))
     noise_amp = math.sqrt(3.0 * cfg["noise"] * max(cos0 - cos90, 0.0))  # uniform: var = a^2 / 3
-    fp = np.zeros(12)
+    fp = np.zeros(13)
+    fp[F_PMAX] = math.radians(cfg["postural_step_max_deg"])
     fp[F_AGC_MAX] = cfg["agc_max_gain"]
     fp[F_AGC_THR] = math.radians(cfg["agc_threshold_deg"])
     fp[F_AGC_LO] = cfg["agc_low"]
@@ -175,8 +176,9 @@ def _train_at(x, theta0, dth, W, bitmap, counts, tables, fp, ip, kv, ws, constra
     if constrain:
         cmac_lookup_addr(W, addr, act, y)
         postural_step(theta0, kv, fp[F_GAIN], ddj)
+        pmax = fp[F_PMAX]
         for i in range(y.shape[0]):
-            y[i] += ddj[i]
+            y[i] += min(max(ddj[i], -pmax), pmax)
         cmac_learn_addr(W, counts, addr, act, ss, y, fp[F_ETA], work)
 
 

@@ -32,15 +32,21 @@ def _heur_after(res: ExperimentResult, first: int) -> int:
     return int(sum(r.heuristic_steps for r in res.rows[first:]))
 
 
-def pass_consistency(res: ExperimentResult, n_targets: int) -> list[float]:
-    """Max joint change (deg) at the targets between consecutive passes, per pass."""
+def pass_consistency(res: ExperimentResult, n_targets: int) -> tuple[list[float], list[float]]:
+    """(max, mean) absolute joint change (deg) of the postures at the targets from one pass to
+    the next, per pass."""
     post = np.degrees(np.array(res.end_postures))
-    out = []
+    mx, mean = [], []
     for p in range(1, len(post) // n_targets):
-        a = post[(p - 1) * n_targets:p * n_targets]
-        b = post[p * n_targets:(p + 1) * n_targets]
-        out.append(float(np.max(np.abs(a - b))))
-    return out
+        d = np.abs(post[p * n_targets:(p + 1) * n_targets] - post[(p - 1) * n_targets:p * n_targets])
+        mx.append(float(d.max()))
+        mean.append(float(d.mean()))
+    return mx, mean
+
+
+def _settled(series: list[float], limit: float) -> int | None:
+    """First pass (1-based) from which every later value stays below ``limit``."""
+    return next((i + 1 for i in range(len(series)) if all(c < limit for c in series[i:])), None)
 
 
 def reproduce(out: Path, quick: bool = False) -> Path:
@@ -60,11 +66,13 @@ def reproduce(out: Path, quick: bool = False) -> Path:
     res = {k: _run(k, c, out, S, o) for k, (c, o) in runs.items()}
     lines += ["## Seed §4.4, Figs. 4.2-4.5: postural drift and memory use (3 joints, P4 = (64, 4, 8, 20000))", "",
               f"{S} path segments each. Heuristic steps are summed over segments 100-{S}.", "",
-              "| run | completed | memory vectors U (seed) | heuristic steps, seg >= 100 | postural error (last 100) "
-              "| hand effort (last 100) | slew rate % (last 100) |", "|---|---|---|---|---|---|---|"]
+              "| run | completed | U after 120 segments | U at the end (seed's final count) | heuristic steps, seg >= 100 "
+              "| postural error (last 100) | hand effort (last 100) | slew rate % (last 100) |",
+              "|---|---|---|---|---|---|---|---|"]
     for k, r in res.items():
         s = r.summary
-        lines.append(f"| {k} | {s['completed_segments']}/{s['segments']} | {s['memory_vectors']} ({SEED_MEMORY[k]}) | "
+        u120 = r.rows[min(119, len(r.rows) - 1)].memory_vectors
+        lines.append(f"| {k} | {s['completed_segments']}/{s['segments']} | {u120} | {s['memory_vectors']} ({SEED_MEMORY[k]}) | "
                      f"{_heur_after(r, 100)} | {s['postural_error_last_100']:.3f} | {s['hand_effort_last_100']:.4f} | "
                      f"{s['slew_rate_last_100']:.2f} |")
     lines += ["", "Posture plots: `<run>/postures.png` (first and last pass), learning curves `<run>/metrics.png`.", ""]
@@ -87,12 +95,14 @@ def reproduce(out: Path, quick: bool = False) -> Path:
     S9 = 150 if quick else 300
     r9 = _run("fig4_21_9joint_uncurl", "seed_9joint_uncurl.yaml", out, S9)
     nt = len(r9.planner.cfg["targets"])
-    cons = pass_consistency(r9, nt)
-    plot_curves(list(range(1, len(cons) + 1)), {"max joint change at the targets": cons},
+    cons, cons_mean = pass_consistency(r9, nt)
+    plot_curves(list(range(1, len(cons) + 1)), {"max joint change at the targets": cons,
+                                                "mean joint change at the targets": cons_mean},
                 out / "fig4_21_9joint_uncurl" / "pass_consistency.png", "pass", "deg",
                 "9 joints: change of target postures from the previous pass", logy=True)
     first_pass = r9.rows[:nt]
-    settled = next((i + 1 for i in range(len(cons)) if all(c < 2.0 for c in cons[i:])), None)
+    settled5 = _settled(cons, 5.0)
+    settled_mean = _settled(cons_mean, 1.0)
     s9 = r9.summary
     lines += ["## Figs. 4.21/4.22: 9-joint arm uncurling from a folded start (C 128, M 44000, ratchet)", "",
               f"{S9} segments; {s9['completed_segments']}/{s9['segments']} completed; memory vectors "
@@ -100,15 +110,16 @@ def reproduce(out: Path, quick: bool = False) -> Path:
               "First pass (segment, completed, postural error density): " +
               ", ".join(f"({r.segment}, {int(r.completed)}, {r.postural_error:.1f})" for r in first_pass), "",
               f"Postural error density, mean of the last 100 segments: {s9['postural_error_last_100']:.2f}.", "",
-              "Max change of the posture at the targets from one pass to the next (deg), per pass: " +
-              ", ".join(f"{c:.2f}" for c in cons), "",
-              f"Target postures stay within 2 deg of the previous pass from pass {settled} on "
-              f"(segment {settled * nt if settled else 'n/a'})." if settled else
-              "Target postures never settled within 2 deg pass to pass.", "",
+              "Change of the postures at the targets from one pass to the next (deg), max over joints and "
+              "targets, per pass: " + ", ".join(f"{c:.2f}" for c in cons), "",
+              "... and the mean over joints and targets: " + ", ".join(f"{c:.2f}" for c in cons_mean), "",
+              f"The max change stays below 5 deg from pass {settled5} (segment {settled5 * nt if settled5 else 'n/a'}); "
+              f"the mean change stays below 1 deg from pass {settled_mean} "
+              f"(segment {settled_mean * nt if settled_mean else 'n/a'}).", "",
               "Plots: `fig4_21_9joint_uncurl/postures.png`, `pass_consistency.png`, `metrics.png`.", ""]
     lines += [f"Total wall time: {time.perf_counter() - t0:.1f} s.", ""]
     report = out / "report.md"
     report.write_text("\n".join(lines))
     (out / "report.json").write_text(json.dumps({"runs": {k: r.summary for k, r in res.items()}, "slew": slews,
-                                                 "nine_joint": s9, "nine_joint_consistency": cons}, indent=2))
+                                                 "nine_joint": s9, "nine_joint_consistency_max": cons, "nine_joint_consistency_mean": cons_mean}, indent=2))
     return report

@@ -115,3 +115,16 @@ def test_bad_targets_and_postures_are_refused(chained):
         p.propose(np.zeros(4), np.zeros(2), [0.0, 20.0])
     with pytest.raises(JointStateError, match="finite"):
         p.propose([0.0, float("inf"), 1.0], np.zeros(2), [0.0, 20.0])
+
+
+def test_nine_joint_arm_uncurls_from_a_folded_start(config_dir):
+    """Seed Figs. 4.21-4.23: the folded 9-joint arm reaches every target of its first pass and
+    its postural error falls as it uncurls; later passes are curvate."""
+    cfg = load_config(config_dir / "seed_9joint_uncurl.yaml")
+    res = run_experiment(cfg, segments=40, progress=False)
+    rows = res.rows
+    assert all(r.completed for r in rows)
+    assert rows[0].postural_error > 100
+    assert max(r.postural_error for r in rows[-8:]) < 0.3 * rows[0].postural_error
+    theta = np.degrees(res.end_postures[-1][1:])
+    assert np.all((theta >= 90 - 1e-9) & (theta <= 180 + 1e-9))   # ratchet engaged and held
