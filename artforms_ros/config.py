@@ -126,6 +126,22 @@ SCHEMA: tuple[Param, ...] = (
       "(non-repetitive trajectories, section 4.8.11); 0 = off", "lu", "", 0.0, 1e6),
     P("max_steps_per_segment", 300, "int", "steps after which a segment is abandoned as failed", "", "", 1,
       10**7),
+    # --- obstacles (section 5.3: R-CMAC retina + K-CMAC constraint field) ----------------
+    P("obstacles", [], "points", "exterior obstacle centres presented to the R-CMAC retina (the seed's "
+      "mouse-placed obstacles); empty = none", "lu", ""),
+    P("obstacle_radius", 1.0, "float", "radius of an obstacle (contact sensing, clearance metric, markers)",
+      "lu", "", 0.0, 1e6),
+    P("obstacle_onset", 0, "int", "path segment at which the obstacles are presented (0 = from the start)",
+      "segments", "", 0, 10**8),
+    P("retina_general", 64, "int", "R-CMAC generalization", "cells", "", 1, 4096, structural=True),
+    P("retina_quantization", 0.125, "float", "R-CMAC codon width (the seed: 1 screen pixel at 8 px/lu)", "lu",
+      "", 1e-6, 1e6, structural=True),
+    P("retina_memsize", 10000, "int", "R-CMAC memory size (half the LTM in the seed)", "vectors", "", 1, 1 << 28,
+      structural=True),
+    P("retina_threshold", 0.2, "float", "R-CMAC response above which an elbow is near an obstacle", "", "", 0.0,
+      1.0),
+    P("k_gain", 0.1, "float", "K change per unit retina response, applied as (+1, -1, +1) around the joint "
+      "(AdjustKVector: 10 in units of 1/100)", "", "", 0.0, 10.0),
     P("seed", 0, "int", "seed of the planner's random heuristics and critic noise", "", "", 0, 2**63 - 1),
     P("draw_at_target", True, "bool", "write arm-posture plots at the targets (first and last pass)", "",
       "draw_at_target"),
@@ -187,8 +203,8 @@ def coerce(p: Param, v: Any) -> Any:
         v = [_as_float(p.name, x) for x in v]
         for i, x in enumerate(v):
             _check_range(p, x, f"[{i}]")
-    elif p.kind == "point_list":
-        if not isinstance(v, (list, tuple)) or not v:
+    elif p.kind in ("point_list", "points"):
+        if not isinstance(v, (list, tuple)) or (p.kind == "point_list" and not v):
             raise ConfigError(f"parameter '{p.name}' must be a non-empty list of [x, y] points, got {v!r}")
         pts = []
         for i, pt in enumerate(v):

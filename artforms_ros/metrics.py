@@ -40,18 +40,33 @@ A_NOMOVE = 7
 A_HAS_PREV = 8
 A_CODES = 9           # 13 counters: failure codes 0..12 of Appendix F part VII
 N_CODES = 13
-ACC_SIZE = A_CODES + N_CODES
+A_CLEAR = A_CODES + N_CODES   # smallest link-obstacle clearance seen (lu; inf without obstacles)
+A_CONTACT = A_CLEAR + 1       # steps with a link inside an obstacle
+A_KADJ = A_CLEAR + 2          # K-vector adjustments made by the retina
+ACC_SIZE = A_CLEAR + 3
 RAD2DEG = 180.0 / math.pi
 
 
 def new_accumulator() -> np.ndarray:
-    return np.zeros(ACC_SIZE)
+    acc = np.zeros(ACC_SIZE)
+    acc[A_CLEAR] = np.inf
+    return acc
 
 
 @njit(cache=True)
 def reset_accumulator(acc):
     for i in range(acc.shape[0]):
         acc[i] = 0.0
+    acc[A_CLEAR] = np.inf
+
+
+@njit(cache=True)
+def accumulate_obstacles(acc, clear, adjustments):
+    if clear < acc[A_CLEAR]:
+        acc[A_CLEAR] = clear
+    if clear < 0.0:
+        acc[A_CONTACT] += 1.0
+    acc[A_KADJ] += adjustments
 
 
 @njit(cache=True)
@@ -112,6 +127,9 @@ class SegmentMetrics:
     memory_vectors: int
     memory_fraction: float
     no_move_steps: int
+    clearance: float
+    contact_steps: int
+    k_adjustments: int
     failure_codes: str
     wall_time_s: float
 
@@ -128,6 +146,8 @@ class SegmentMetrics:
             hand_effort=acc[A_HAND] / L, step_size=acc[A_STEPS] / L, heuristic_density=acc[A_HEUR] / L,
             heuristic_steps=int(acc[A_HEUR]), slew_rate=float(acc[A_SLEW]), memory_vectors=int(memory_vectors),
             memory_fraction=float(memory_fraction), no_move_steps=int(acc[A_NOMOVE]),
+            clearance=float(acc[A_CLEAR]) if np.isfinite(acc[A_CLEAR]) else float("nan"),
+            contact_steps=int(acc[A_CONTACT]), k_adjustments=int(acc[A_KADJ]),
             failure_codes=" ".join(f"{c}:{k}" for c, k in codes.items()), wall_time_s=float(wall_time_s))
 
     def as_diagnostics(self) -> dict[str, str]:

@@ -32,12 +32,12 @@ from numba import njit
 from .arm import PlanarArm, clamp_joints, fk, ratchet_update
 from .cmac import CMAC, CMACConfig, cmac_addresses, cmac_learn_addr, cmac_lookup, cmac_lookup_addr
 from .config import Config
-from .constraints import postural_step
+from .constraints import MAX_OBSTACLES, clearance, local_k, obstacle_step, postural_step
 from .critics import AGC_OK, AGC_ZERO, agc, cone_critic
 from .errors import JointStateError, MemoryFileError, TargetError
 from .heuristics import suggest
-from .metrics import (A_NOMOVE, SegmentMetrics, accumulate_step, count_code, new_accumulator,
-                      reset_accumulator)
+from .metrics import (A_NOMOVE, SegmentMetrics, accumulate_obstacles, accumulate_step, count_code,
+                      new_accumulator, reset_accumulator)
 from .rng import make_state
 
 # float parameters
@@ -106,17 +106,18 @@ class Workspace:
         self.dth = np.zeros(n)
         self.ddj = np.zeros(n)
         self.prev_x = np.zeros(n + 2)
+        self.kloc = np.zeros(n - 1)
 
     def as_tuple(self) -> tuple:
         return (self.xd, self.xt, self.addr, self.act, self.y, self.trial, self.pts, self.jac, self.work,
-                self.dth, self.ddj, self.prev_x)
+                self.dth, self.ddj, self.prev_x, self.kloc)
 
 
 @njit(cache=True)
 def plan_step(theta, hx, hy, tx, ty, links, lo, hi, W, bitmap, tables, fp, ip, rng, ws, cmd, acc):
     """Choose the next move. Writes the commanded posture to ``cmd``; returns (status, source).
     ``ws.xd`` holds the desired context afterwards."""
-    xd, xt, addr, act, y, trial, pts, jac, work, dth, ddj, prev_x = ws
+    xd, xt, addr, act, y, trial, pts, jac, work, dth, ddj, prev_x, kloc = ws
     n = theta.shape[0]
     dx = tx - hx
     dy = ty - hy
@@ -167,15 +168,19 @@ def plan_step(theta, hx, hy, tx, ty, links, lo, hi, W, bitmap, tables, fp, ip, r
 
 
 @njit(cache=True)
-def _train_at(x, theta0, dth, W, bitmap, counts, tables, fp, ip, kv, ws, constrain):
-    xd, xt, addr, act, y, trial, pts, jac, work, _dth, ddj, prev_x = ws
+def _train_at(x, theta0, dth, W, bitmap, counts, tables, fp, ip, kv, ws, obs, constrain):
+    xd, xt, addr, act, y, trial, pts, jac, work, _dth, ddj, prev_x, kloc = ws
     ss = cmac_addresses(x, tables, addr, act)
     for k in range(addr.shape[0]):
         bitmap[addr[k]] = 1
     cmac_learn_addr(W, counts, addr, act, ss, dth, fp[F_ETA], work)
     if constrain:
         cmac_lookup_addr(W, addr, act, y)
-        postural_step(theta0, kv, fp[F_GAIN], ddj)
+        if obs[0][0] != 0:
+            local_k(obs, x, kv, kloc)
+            postural_step(theta0, kloc, fp[F_GAIN], ddj)
+        else:
+            postural_step(theta0, kv, fp[F_GAIN], ddj)
         pmax = fp[F_PMAX]
         for i in range(y.shape[0]):
             y[i] += min(max(ddj[i], -pmax), pmax)
@@ -183,9 +188,11 @@ def _train_at(x, theta0, dth, W, bitmap, counts, tables, fp, ip, kv, ws, constra
 
 
 @njit(cache=True)
-def train_step(theta0, h0x, h0y, theta1, h1x, h1y, dx, dy, tx, ty, W, bitmap, counts, tables, fp, ip, kv, ws):
-    """Learn what the plant did. Returns a code: 0 trained, 1 no joint motion, 2 no hand motion."""
-    xd, xt, addr, act, y, trial, pts, jac, work, dth, ddj, prev_x = ws
+def train_step(theta0, h0x, h0y, theta1, h1x, h1y, dx, dy, tx, ty, W, bitmap, counts, tables, fp, ip, kv, ws, obs,
+               links):
+    """Learn what the plant did. Returns (code, k_adjustments): code 0 trained, 1 no joint
+    motion, 2 no hand motion; k_adjustments = elbows the retina found near an obstacle."""
+    xd, xt, addr, act, y, trial, pts, jac, work, dth, ddj, prev_x, kloc = ws
     n = theta0.shape[0]
     moved = False
     for i in range(n):
@@ -193,37 +200,38 @@ def train_step(theta0, h0x, h0y, theta1, h1x, h1y, dx, dy, tx, ty, W, bitmap, co
         if dth[i] != 0.0:
             moved = True
     if not moved:
-        return 1
+        return 1, 0
     sx = h1x - h0x
     sy = h1y - h0y
     L = np.sqrt(sx * sx + sy * sy)
     if L <= 0.0:
-        return 2
+        return 2, 0
     rx = tx - h1x
     ry = ty - h1y
     constrain = ip[I_CONSTRAINTS] != 0 and np.sqrt(rx * rx + ry * ry) > fp[F_ACURA]
     teacher = ip[I_TEACHER]
-    if teacher == 0 or teacher == 2:
-        xt[0] = sx / L
-        xt[1] = sy / L
+    nadj = 0
+    for pass_ in range(2):
+        if pass_ == 0 and not (teacher == 0 or teacher == 2):
+            continue
+        if pass_ == 1 and not (teacher == 1 or teacher == 2):
+            continue
+        xt[0] = sx / L if pass_ == 0 else dx
+        xt[1] = sy / L if pass_ == 0 else dy
         for i in range(n):
             xt[2 + i] = theta0[i]
-        _train_at(xt, theta0, dth, W, bitmap, counts, tables, fp, ip, kv, ws, constrain)
-    if teacher == 1 or teacher == 2:
-        xt[0] = dx
-        xt[1] = dy
-        for i in range(n):
-            xt[2 + i] = theta0[i]
-        _train_at(xt, theta0, dth, W, bitmap, counts, tables, fp, ip, kv, ws, constrain)
-    return 0
+        if obs[0][0] != 0 and constrain and nadj == 0:
+            nadj = obstacle_step(theta1, links, pts, xt, obs, fp[F_ETA])
+        _train_at(xt, theta0, dth, W, bitmap, counts, tables, fp, ip, kv, ws, obs, constrain)
+    return 0, nadj
 
 
 @njit(cache=True)
 def kinematic_segment(theta, tx, ty, max_steps, links, lo, hi, ratchet, engaged, W, bitmap, counts, tables,
-                      fp, ip, kv, rng, ws, acc, inv_q, C):
+                      fp, ip, kv, rng, ws, obs, acc, inv_q, C):
     """Run one path segment on a kinematic plant (joint stops, ratchet). ``theta`` is updated in
     place. Returns (completed, steps_taken)."""
-    xd, xt, addr, act, y, trial, pts, jac, work, dth, ddj, prev_x = ws
+    xd, xt, addr, act, y, trial, pts, jac, work, dth, ddj, prev_x, kloc = ws
     n = theta.shape[0]
     cmd = np.empty(n)
     theta1 = np.empty(n)
@@ -243,9 +251,11 @@ def kinematic_segment(theta, tx, ty, max_steps, links, lo, hi, ratchet, engaged,
             continue
         clamp_joints(cmd, lo, hi, theta1)
         h1x, h1y = fk(theta1, links)
-        code = train_step(theta, hx, hy, theta1, h1x, h1y, rx / dist, ry / dist, tx, ty, W, bitmap, counts, tables,
-                          fp, ip, kv, ws)
+        code, nadj = train_step(theta, hx, hy, theta1, h1x, h1y, rx / dist, ry / dist, tx, ty, W, bitmap, counts,
+                                tables, fp, ip, kv, ws, obs, links)
         count_code(acc, code)
+        if obs[0][1] > 0:
+            accumulate_obstacles(acc, clearance(theta1, links, pts, obs), nadj)
         for i in range(n):
             dth[i] = theta1[i] - theta[i]
         accumulate_step(acc, theta1, dth, h1x - hx, h1y - hy, rx / dist, ry / dist, src == SOURCE_HEURISTIC, kv, xd,
@@ -291,6 +301,68 @@ class ArtformsPlanner:
         self.segment_start: np.ndarray | None = None
         self.segment_target: np.ndarray | None = None
         self.total_steps = 0
+        self._init_obstacle_layer(cfg)
+
+    # -- obstacle layer (section 5.3) ---------------------------------------------------------
+    def _init_obstacle_layer(self, cfg: Config) -> None:
+        n, C = cfg.n, cfg["general"]
+        rq = cfg["retina_quantization"]
+        self.retina = CMAC(CMACConfig(input_dims=2, output_dims=1, quantization=(rq, rq),
+                                      generalization=cfg["retina_general"], memory_size=cfg["retina_memsize"],
+                                      seed=cfg["cmac_seed"] + 1))
+        kc = ltm_config(cfg)
+        self.kcmac = CMAC(CMACConfig(input_dims=kc.input_dims, output_dims=n - 1, quantization=kc.quantization,
+                                     generalization=kc.generalization, memory_size=kc.memory_size, field=kc.field,
+                                     hashing=kc.hashing, seed=cfg["cmac_seed"] + 2))
+        self._obs_state = np.zeros(2, dtype=np.int64)
+        self._obs_fp = np.array([cfg["retina_threshold"], cfg["k_gain"]])
+        self._obs_centers = np.zeros((MAX_OBSTACLES, 3))
+        Cr = cfg["retina_general"]
+        self._obs = (self._obs_state, self.retina.weights, self.retina.bitmap, self.retina.tables, self.kcmac.weights,
+                     self.kcmac.bitmap, self.kcmac.counts, self.kcmac.tables, self._obs_fp, self._obs_centers,
+                     np.zeros(Cr, dtype=np.int64), np.zeros(Cr), np.zeros(1), np.zeros(C, dtype=np.int64),
+                     np.zeros(C), np.zeros(n - 1), np.zeros(n - 1))
+
+    @property
+    def obstacles(self) -> np.ndarray:
+        """Presented obstacles as rows (x, y, radius)."""
+        return self._obs_centers[: self._obs_state[1]].copy()
+
+    def add_obstacle(self, point: object, radius: float | None = None) -> None:
+        """Present an exterior obstacle: train the retina (R-CMAC) to 1.0 there with eta = 1."""
+        p = np.asarray(point, dtype=np.float64).reshape(-1)[:2]
+        if p.shape[0] != 2 or not np.all(np.isfinite(p)):
+            raise TargetError(f"obstacle must be a finite (x, y), got {point!r}")
+        self.retina.learn(p, [1.0], eta=1.0)
+        k = int(self._obs_state[1])
+        if k < MAX_OBSTACLES:
+            self._obs_centers[k] = (p[0], p[1], self.cfg["obstacle_radius"] if radius is None else radius)
+            self._obs_state[1] = k + 1
+        self._obs_state[0] = 1
+
+    def touch(self, point: object) -> None:
+        """A contact reported by the arm's touch sheath (section 5.3.2.1): mark it on the retina."""
+        p = np.asarray(point, dtype=np.float64).reshape(-1)[:2]
+        if p.shape[0] != 2 or not np.all(np.isfinite(p)):
+            raise TargetError(f"contact point must be a finite (x, y), got {point!r}")
+        self.retina.learn(p, [1.0], eta=1.0)
+        self._obs_state[0] = 1
+
+    def clear_obstacles(self) -> None:
+        """Forget the retina (a short-term memory); the learned K field stays in the K-CMAC."""
+        self.retina.clear()
+        self._obs_state[:] = 0
+
+    def local_k(self, theta: object, direction: object) -> np.ndarray:
+        """The K vector the postural step uses at context (direction, theta)."""
+        x = np.concatenate([np.asarray(direction, dtype=np.float64)[:2], self.check_posture(theta)])
+        out = np.zeros(self.num_joints - 1)
+        local_k(self._obs, x, self.kv, out)
+        return out
+
+    def clearance(self, theta: object) -> float:
+        """Smallest distance from a link to a presented obstacle's surface (inf without obstacles)."""
+        return float(clearance(self.check_posture(theta), self.arm.links, self.ws.pts, self._obs))
 
     # -- input validation ---------------------------------------------------------------
     @property
@@ -362,9 +434,12 @@ class ArtformsPlanner:
         assert tgt is not None
         d = proposal.direction
         xd = np.concatenate([d, t0])
-        code = train_step(t0, h0[0], h0[1], t1, h1[0], h1[1], d[0], d[1], tgt[0], tgt[1], self.ltm.weights,
-                          self.ltm.bitmap, self.ltm.counts, self.ltm.tables, self.fp, self.ip, self.kv, self._ws)
+        code, nadj = train_step(t0, h0[0], h0[1], t1, h1[0], h1[1], d[0], d[1], tgt[0], tgt[1], self.ltm.weights,
+                                self.ltm.bitmap, self.ltm.counts, self.ltm.tables, self.fp, self.ip, self.kv, self._ws,
+                                self._obs, self.arm.links)
         count_code(self.acc, code)
+        if self._obs_state[1] > 0:
+            accumulate_obstacles(self.acc, clearance(t1, self.arm.links, self.ws.pts, self._obs), nadj)
         accumulate_step(self.acc, t1, t1 - t0, h1[0] - h0[0], h1[1] - h0[1], d[0], d[1], proposal.heuristic, self.kv,
                         xd, self.ws.prev_x, self._inv_q, self.cfg["general"])
         self.arm.update_ratchet(t1)
@@ -374,10 +449,11 @@ class ArtformsPlanner:
     def train_exemplar(self, theta0: np.ndarray, hand0: np.ndarray, theta1: np.ndarray, hand1: np.ndarray) -> int:
         """Playback training (§4.8.10.1): direct inverse + postural step from a recorded move."""
         far = np.asarray(hand1, dtype=np.float64)[:2] + 1e9  # no CloseEnough() skip in playback
-        return int(train_step(np.asarray(theta0, dtype=np.float64), hand0[0], hand0[1],
-                              np.asarray(theta1, dtype=np.float64), hand1[0], hand1[1], 0.0, 0.0, far[0], far[1],
-                              self.ltm.weights, self.ltm.bitmap, self.ltm.counts, self.ltm.tables, self.fp,
-                              self._playback_ip(), self.kv, self._ws))
+        code, _ = train_step(np.asarray(theta0, dtype=np.float64), hand0[0], hand0[1],
+                             np.asarray(theta1, dtype=np.float64), hand1[0], hand1[1], 0.0, 0.0, far[0], far[1],
+                             self.ltm.weights, self.ltm.bitmap, self.ltm.counts, self.ltm.tables, self.fp,
+                             self._playback_ip(), self.kv, self._ws, self._obs, self.arm.links)
+        return int(code)
 
     def _playback_ip(self) -> np.ndarray:
         ip = self.ip.copy()
@@ -394,8 +470,8 @@ class ArtformsPlanner:
                                         int(max_steps or self.cfg["max_steps_per_segment"]), self.arm.links,
                                         self.arm.min_joints, self.arm.max_joints, bool(self.cfg["ratchet"]),
                                         self._engaged, self.ltm.weights, self.ltm.bitmap, self.ltm.counts,
-                                        self.ltm.tables, self.fp, self.ip, self.kv, self.rng, self._ws, self.acc,
-                                        self._inv_q, self.cfg["general"])
+                                        self.ltm.tables, self.fp, self.ip, self.kv, self.rng, self._ws, self._obs,
+                                        self.acc, self._inv_q, self.cfg["general"])
         self.arm.ratchet_engaged = bool(self._engaged[0])
         self.total_steps += int(steps)
         return bool(done), int(steps)
