@@ -138,7 +138,7 @@ SCHEMA: tuple[Param, ...] = (
       "", 1e-6, 1e6, structural=True),
     P("retina_memsize", 10000, "int", "R-CMAC memory size (half the LTM in the seed)", "vectors", "", 1, 1 << 28,
       structural=True),
-    P("retina_threshold", 0.2, "float", "R-CMAC response above which an elbow is near an obstacle", "", "", 0.0,
+    P("retina_threshold", 0.5, "float", "R-CMAC response above which an elbow is near an obstacle", "", "", 0.0,
       1.0),
     P("k_gain", 0.1, "float", "K change per unit retina response, applied as (+1, -1, +1) around the joint "
       "(AdjustKVector: 10 in units of 1/100)", "", "", 0.0, 10.0),

@@ -89,6 +89,9 @@ def run_experiment(cfg: Config, *, segments: int | None = None, out_dir: str | P
     t_run = time.perf_counter()
     try:
         for plan in seq:
+            if plan.segment == cfg["obstacle_onset"]:
+                for ob in cfg["obstacles"]:
+                    planner.add_obstacle(ob)
             if plan.restart == RESTART_HOME:
                 theta = planner.arm.clamp(planner.home)
             elif plan.restart == RESTART_SEGMENT:

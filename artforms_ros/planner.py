@@ -322,6 +322,15 @@ class ArtformsPlanner:
                      self.kcmac.bitmap, self.kcmac.counts, self.kcmac.tables, self._obs_fp, self._obs_centers,
                      np.zeros(Cr, dtype=np.int64), np.zeros(Cr), np.zeros(1), np.zeros(C, dtype=np.int64),
                      np.zeros(C), np.zeros(n - 1), np.zeros(n - 1))
+        for ob in cfg["obstacles"]:  # known for the clearance metric; the retina sees them when presented
+            self._register_obstacle(np.asarray(ob, dtype=np.float64), cfg["obstacle_radius"])
+
+    def _register_obstacle(self, p: np.ndarray, radius: float) -> None:
+        k = int(self._obs_state[1])
+        if any(np.allclose(self._obs_centers[i, :2], p) for i in range(k)) or k >= MAX_OBSTACLES:
+            return
+        self._obs_centers[k] = (p[0], p[1], radius)
+        self._obs_state[1] = k + 1
 
     @property
     def obstacles(self) -> np.ndarray:
@@ -334,10 +343,7 @@ class ArtformsPlanner:
         if p.shape[0] != 2 or not np.all(np.isfinite(p)):
             raise TargetError(f"obstacle must be a finite (x, y), got {point!r}")
         self.retina.learn(p, [1.0], eta=1.0)
-        k = int(self._obs_state[1])
-        if k < MAX_OBSTACLES:
-            self._obs_centers[k] = (p[0], p[1], self.cfg["obstacle_radius"] if radius is None else radius)
-            self._obs_state[1] = k + 1
+        self._register_obstacle(p, self.cfg["obstacle_radius"] if radius is None else float(radius))
         self._obs_state[0] = 1
 
     def touch(self, point: object) -> None:
@@ -351,7 +357,7 @@ class ArtformsPlanner:
     def clear_obstacles(self) -> None:
         """Forget the retina (a short-term memory); the learned K field stays in the K-CMAC."""
         self.retina.clear()
-        self._obs_state[:] = 0
+        self._obs_state[0] = 0
 
     def local_k(self, theta: object, direction: object) -> np.ndarray:
         """The K vector the postural step uses at context (direction, theta)."""

@@ -65,6 +65,8 @@ def plot_postures(arm: "PlanarArm", targets: Sequence[Sequence[float]], result: 
             for p in result.hand_paths_first:
                 ax.plot(p[:, 0], p[:, 1], color="tab:orange", lw=0.8)
         ax.scatter(tg[:, 0], tg[:, 1], color="red", s=25, zorder=5)
+        for ox, oy, orad in result.planner.obstacles:
+            ax.add_patch(plt.Circle((ox, oy), orad, color="k", alpha=0.35))
         for i, t in enumerate(tg):
             ax.annotate(str(i + 1), t, fontsize=7, xytext=(3, 3), textcoords="offset points")
         ax.plot(0, 0, "ks")

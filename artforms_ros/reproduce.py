@@ -117,6 +117,24 @@ def reproduce(out: Path, quick: bool = False) -> Path:
               f"the mean change stays below 1 deg from pass {settled_mean} "
               f"(segment {settled_mean * nt if settled_mean else 'n/a'}).", "",
               "Plots: `fig4_21_9joint_uncurl/postures.png`, `pass_consistency.png`, `metrics.png`.", ""]
+    # --- Section 5.5: obstacle avoidance -----------------------------------------------------------
+    ro = _run("sec5_5_4joint_obstacle", "seed_4joint_obstacle.yaml", out, 500)
+    on = ro.planner.cfg["obstacle_onset"]
+    windows = [("40 segments before the obstacle is presented", on - 40, on),
+               ("first pass after", on, on + 8), ("segments onset+8 .. onset+40", on + 8, on + 40),
+               ("last 40 segments", len(ro.rows) - 40, len(ro.rows))]
+    lines += ["## Section 5.5: obstacle avoidance with the learned K field (4 joints)", "",
+              f"500 segments, chained; obstacle at {ro.planner.cfg['obstacles']} (radius "
+              f"{ro.planner.cfg['obstacle_radius']}) presented to the retina at segment {on}; "
+              f"{ro.summary['completed_segments']}/500 completed.", "",
+              "| window | mean min clearance (lu) | contact steps | K adjustments | heuristic steps | hand effort "
+              "| memory vectors at end |", "|---|---|---|---|---|---|---|"]
+    for label, a, b in windows:
+        w = ro.rows[a:b]
+        lines.append(f"| {label} | {np.nanmean([r.clearance for r in w]):.2f} | {sum(r.contact_steps for r in w)} | "
+                     f"{sum(r.k_adjustments for r in w)} | {sum(r.heuristic_steps for r in w)} | "
+                     f"{np.mean([r.hand_effort for r in w]):.3f} | {w[-1].memory_vectors} |")
+    lines += ["", "Postures: `sec5_5_4joint_obstacle/postures.png` (obstacle drawn grey).", ""]
     lines += [f"Total wall time: {time.perf_counter() - t0:.1f} s.", ""]
     report = out / "report.md"
     report.write_text("\n".join(lines))

@@ -128,3 +128,32 @@ def test_nine_joint_arm_uncurls_from_a_folded_start(config_dir):
     assert max(r.postural_error for r in rows[-8:]) < 0.3 * rows[0].postural_error
     theta = np.degrees(res.end_postures[-1][1:])
     assert np.all((theta >= 90 - 1e-9) & (theta <= 180 + 1e-9))   # ratchet engaged and held
+
+
+def test_obstacle_field_moves_the_elbows_clear(config_dir):
+    """Seed §5.3/5.5: once the obstacle is on the retina, the K-CMAC bends the posture so the
+    links keep clear of it, while every segment still completes."""
+    cfg = load_config(config_dir / "seed_4joint_obstacle.yaml", {"obstacle_onset": 160})
+    res = run_experiment(cfg, segments=320, progress=False)
+    rows = res.rows
+    assert all(r.completed for r in rows)
+    before, after = rows[120:160], rows[-40:]
+    assert all(r.k_adjustments == 0 for r in before)               # nothing on the retina yet
+    assert sum(r.contact_steps for r in before) > 0                 # the learned path touches it
+    assert sum(r.contact_steps for r in after) == 0
+    assert np.mean([r.clearance for r in after]) > np.mean([r.clearance for r in before]) + 0.5
+    assert sum(r.k_adjustments for r in rows[160:170]) > 0
+    assert sum(r.heuristic_steps for r in after) == 0
+    p = res.planner
+    k_far = p.local_k(np.radians([0.0, 170.0, 170.0, 170.0]), [0.0, -1.0])  # a context never visited
+    np.testing.assert_allclose(k_far, p.kv)                           # an empty K-CMAC means the configured K
+    p.clear_obstacles()
+    assert p.retina.memory_vectors() == 0 and p.kcmac.memory_vectors() > 0
+
+
+def test_bad_obstacle_points_are_refused(chained):
+    p = ArtformsPlanner(chained)
+    with pytest.raises(TargetError, match="finite"):
+        p.add_obstacle([float("nan"), 0.0])
+    with pytest.raises(TargetError, match="finite"):
+        p.touch([0.0, float("inf")])
