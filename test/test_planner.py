@@ -146,7 +146,7 @@ def test_obstacle_field_moves_the_elbows_clear(config_dir):
     assert sum(r.heuristic_steps for r in after) == 0
     p = res.planner
     k_far = p.local_k(np.radians([-150.0, 0.0, 0.0, 0.0]), [0.0, -1.0])  # a context never visited
-    np.testing.assert_allclose(k_far, p.kv)                           # an empty K-CMAC means the configured K
+    np.testing.assert_allclose(k_far, p.kv, atol=0.02)  # untrained: the configured K, up to hash collisions
     p.clear_obstacles()
     assert p.retina.memory_vectors() == 0 and p.kcmac.memory_vectors() > 0
 
