@@ -3,6 +3,9 @@ simulation speed measurement.
 
     .venv/bin/python -m servo_sim.tracking_bench --out runs/servo_bench
 
+tracks, by default, the joint commands of one converged pass of an in-process PRIM run on 3 and
+6 joints (``--synthetic`` uses a smooth planner-like loop instead) and
+
 writes ``tracking_<n>j.csv``, ``tracking.png`` and ``summary.json`` and prints the numbers.
 """
 
@@ -52,6 +55,40 @@ def planner_like_loop(num_joints: int, steps: int = 40, max_step_deg: float = 1.
     d = np.diff(np.vstack([shape, shape[:1]]), axis=0)
     scale = np.radians(max_step_deg) / np.abs(d).max()
     return home + scale * shape
+
+
+def prim_trajectory(num_joints: int, segments: int = 300, seed: int = 0) -> np.ndarray:
+    """Joint commands of one converged pass of an in-process PRIM run (the planner's chained
+    octagon, ``config/targets_8.tgt``) for a ``num_joints`` arm: the posture after every step."""
+    from artforms_ros.config import load_config, make_config
+    from artforms_ros.experiment import run_experiment
+    from artforms_ros.paths import config_file
+
+    if num_joints == 3:
+        cfg = load_config(config_file("seed_3joint_chained.yaml"), {"seed": seed})
+    else:
+        base = load_config(config_file("seed_3joint_chained.yaml"))
+        cfg = make_config({**{k: base[k] for k in ("targets", "general", "quantization_hand", "quantization_joint_deg",
+                                                   "memsize", "eta", "lambda", "constraints", "acura")},
+                           "num_joints": num_joints, "linkages": [37.0 / num_joints] * num_joints,
+                           "home_posture_deg": [90.0] + [150.0] * (num_joints - 1), "phi_90_deg": 135.0,
+                           "general": 128, "memsize": 30000, "ratchet": True, "seed": seed})  # seed: C doubled for 6 joints
+    res = run_experiment(cfg, segments=segments, progress=False, plots=False)
+    planner = res.planner
+    theta = res.end_postures[-1].copy()
+    traj = [theta.copy()]
+    targets = cfg["targets"]
+    start = (len(res.rows)) % len(targets)
+    for k in range(len(targets)):
+        tgt = targets[(start + k) % len(targets)]
+        planner.begin_segment(planner.arm.hand(theta), tgt)
+        for _ in range(cfg["max_steps_per_segment"]):
+            done, steps = planner.run_kinematic_segment(theta, tgt, max_steps=1)
+            if steps:
+                traj.append(theta.copy())
+            if done or steps == 0:
+                break
+    return np.array(traj[:-1]) if np.allclose(traj[0], traj[-1], atol=1e-9) else np.array(traj)
 
 
 def run_repetitions(sim: ServoSimulator, trajectory: np.ndarray, repetitions: int,
@@ -165,6 +202,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--gain-mode", choices=("coupled", "decoupled"), default=None)
     ap.add_argument("--eta", type=float, default=None)
     ap.add_argument("--no-speed", action="store_true", help="skip the 9-joint speed measurement")
+    ap.add_argument("--synthetic", action="store_true",
+                    help="track a synthetic planner-like loop instead of a trajectory from a PRIM run")
     args = ap.parse_args(argv)
     out = Path(args.out)
     over = {k: v for k, v in (("step_time", args.step_time), ("bandwidth_hz", args.bandwidth),
@@ -174,7 +213,12 @@ def main(argv: list[str] | None = None) -> int:
           f"eta={ctrl.eta} C={ctrl.cmac_generalization} quantization(q, qd, qdd)={ctrl.quantization()}")
     results = []
     for n in args.joints:
-        r = run_tracking_benchmark(n, args.repetitions, out_dir=out, controller=ctrl)
+        traj = None if args.synthetic else prim_trajectory(n)
+        if traj is not None:
+            print(f"{n} joints: PRIM trajectory of {len(traj)} commands, largest joint step "
+                  f"{np.degrees(np.abs(np.diff(traj, axis=0)).max()):.2f} deg")
+        r = run_tracking_benchmark(n, args.repetitions, trajectory=traj, out_dir=out, controller=ctrl)
+        r["trajectory"] = "synthetic" if traj is None else "prim"
         results.append(r)
         print(f"{n} joints: rep  PD-only(deg)  PD+CMAC(deg)  ratio")
         for i in range(args.repetitions):
