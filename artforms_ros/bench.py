@@ -136,4 +136,8 @@ def run_bench(quick: bool = False) -> dict[str, Any]:
     res["planner_9joint_heuristic_steps_during_bench"] = r9["heuristic_steps"]
     res.update(bench_dls(3))
     res.update(bench_dls(9))
+    from servo_sim.tracking_bench import measure_speed
+
+    sp = measure_speed(9, sim_seconds=10.0 if quick else 20.0)
+    res["servo_9joint_1khz_realtime_factor"] = sp["speed_factor"]
     return res

@@ -4,6 +4,7 @@
     artforms bench [--json] [--quick]
     artforms params
     artforms reproduce [--out DIR] [--quick]
+    artforms servo-bench [--out DIR] [--joints 3 6] ...
     artforms run ...          (the ROS hierarchy; see `artforms run --help`)
     artforms playback BAG --out OUT.npz [--memory IN.npz] [--config FILE]
 """
@@ -94,6 +95,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--quick", action="store_true", help="fewer segments (a smoke run, not the figures)")
     r.set_defaults(fn=_cmd_reproduce)
 
+    sub.add_parser("servo-bench", help="SERVO tracking benchmark (PD vs PD + CMAC) and 9-joint sim speed; "
+                   "options: `artforms servo-bench --help`")
+
     for extra in ("ros_cli",):  # optional subcommands that need rclpy or other extras
         try:
             mod = __import__(f"artforms_ros.{extra}", fromlist=["register"])
@@ -104,6 +108,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv[:1] == ["servo-bench"]:  # its own option parser (servo_sim.tracking_bench)
+        from servo_sim.tracking_bench import main as tracking_main
+
+        return tracking_main(argv[1:])
     parser = build_parser()
     a = parser.parse_args(argv)
     logging.basicConfig(level=logging.DEBUG if a.verbose else logging.INFO, format="%(levelname)s %(name)s: %(message)s")

@@ -162,3 +162,42 @@ def _traced_segment(planner: ArtformsPlanner, theta: np.ndarray, target, path: l
 
 def fresh_memory(cfg: Config) -> CMAC:
     return CMAC(ltm_config(cfg))
+
+
+def record_passes(planner: ArtformsPlanner, theta: np.ndarray, targets, bag_path: str | Path, *, passes: int = 1,
+                  start_index: int = 0, dt: float = 0.02, joint_names=None, train: bool = True) -> dict:
+    """Run ``passes`` chained passes round ``targets`` from ``theta`` and record the arm's motion
+    to a rosbag2/MCAP bag (``joint_states`` + ``hand_position``, one sample per step, ``dt``
+    seconds apart), as the seed recorded "a set of chained trajectory moves" for playback
+    (§4.8.10.1). ``theta`` is updated in place. With ``train=False`` the LTM is not changed
+    (the moves still come from it)."""
+    from .bags import BagWriter, joint_state, point
+
+    names = list(joint_names or [f"joint_{i + 1}" for i in range(planner.num_joints)])
+    saved = None if train else (planner.ltm.weights.copy(), planner.ltm.counts.copy())
+    t_ns = 0
+    samples = 0
+    with BagWriter(bag_path, {"joint_states": ("sensor_msgs/msg/JointState", "sensor_data"),
+                              "hand_position": ("geometry_msgs/msg/Point", "sensor_data")}) as bag:
+        def write(th: np.ndarray) -> None:
+            nonlocal t_ns, samples
+            h = planner.arm.hand(th)
+            bag.write_msg("joint_states", t_ns, joint_state(names, th, stamp_ns=t_ns))
+            bag.write_msg("hand_position", t_ns, point(float(h[0]), float(h[1]), 0.0))
+            t_ns += int(dt * 1e9)
+            samples += 1
+
+        write(theta)
+        for p in range(passes):
+            for k in range(len(targets)):
+                tgt = targets[(start_index + k) % len(targets)]
+                planner.begin_segment(planner.arm.hand(theta), tgt)
+                for _ in range(planner.cfg["max_steps_per_segment"]):
+                    done, steps = planner.run_kinematic_segment(theta, tgt, max_steps=1)
+                    if steps:
+                        write(theta)
+                    if done or steps == 0:
+                        break
+    if saved is not None:
+        planner.ltm.weights[:], planner.ltm.counts[:] = saved
+    return {"samples": samples, "bag": str(bag_path)}
