@@ -54,7 +54,6 @@ setup(
     maintainer_email="artforms-ros@example.org",
     description="ARTFORMS-2 CMAC trajectory planner as a ROS 2 TASK/PRIM/SERVO hierarchy",
     license="Apache-2.0",
-    tests_require=["pytest"],
     entry_points={
         "console_scripts": [
             "artforms = artforms_ros.cli:main",

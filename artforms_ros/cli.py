@@ -54,9 +54,9 @@ def _cmd_bench(a: argparse.Namespace) -> int:
 
 
 def _cmd_params(a: argparse.Namespace) -> int:
-    from .config import describe_parameters
+    from .config import describe_parameters, parameters_markdown
 
-    for line in describe_parameters():
+    for line in (parameters_markdown() if a.markdown else describe_parameters()):
         print(line)
     return 0
 
@@ -88,6 +88,7 @@ def build_parser() -> argparse.ArgumentParser:
     b.set_defaults(fn=_cmd_bench)
 
     pa = sub.add_parser("params", help="document every configuration parameter")
+    pa.add_argument("--markdown", action="store_true", help="as a Markdown table (docs/parameters.md)")
     pa.set_defaults(fn=_cmd_params)
 
     r = sub.add_parser("reproduce", help="run the seed reproductions and write report.md with plots")

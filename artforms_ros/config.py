@@ -333,6 +333,26 @@ def load_config(path: str | Path | None = None, overrides: Mapping[str, Any] | N
     return make_config(values, source=str(path) if path else "overrides")
 
 
+def parameters_markdown() -> Iterable[str]:
+    """The parameter table as Markdown (docs/parameters.md is generated from this)."""
+    yield "| parameter | default | unit | range / choices | ARM.INI | read-only at run time | description |"
+    yield "|---|---|---|---|---|---|---|"
+    for p in SCHEMA:
+        if p.choices is not None:
+            rng = ", ".join(map(str, p.choices))
+        elif p.low is not None or p.high is not None:
+            rng = f"[{p.low if p.low is not None else '-inf'}, {p.high if p.high is not None else 'inf'}]"
+        else:
+            rng = ""
+        yield (f"| `{p.name}` | `{p.default!r}` | {p.unit} | {rng} | {p.arm_ini} | {'yes' if p.structural else ''} "
+               f"| {p.description} |")
+    yield ""
+    yield "ARM.INI parameters that do not apply:"
+    yield ""
+    for k, why in NOT_APPLICABLE.items():
+        yield f"- `{k}`: {why}"
+
+
 def describe_parameters() -> Iterable[str]:
     """Lines documenting every parameter (for `artforms params` and the README)."""
     for p in SCHEMA:

@@ -57,3 +57,10 @@ def test_n_joint_defaults_scale_and_schema_is_documented():
     for p in SCHEMA:
         assert p.name in text and p.description
     assert math.isclose(make_config({})["eta"], 0.5)
+
+
+def test_docs_parameters_md_is_current(config_dir):
+    from artforms_ros.config import parameters_markdown
+
+    doc = (config_dir.parent / "docs" / "parameters.md").read_text()
+    assert "\n".join(parameters_markdown()) in doc, "regenerate docs/parameters.md with `artforms params --markdown`"
