@@ -49,6 +49,49 @@ def _settled(series: list[float], limit: float) -> int | None:
     return next((i + 1 for i in range(len(series)) if all(c < limit for c in series[i:])), None)
 
 
+SEED_TABLE_4_1 = {3: "1501 -> 973..1076 (28-35%)", 4: "1400 -> 908..1149 (18-35%)", 6: "2840 -> 1371..2698 (5-50%)"}
+
+
+def table_4_1(out: Path, segments: int, resume: int = 40) -> list[str]:
+    """Seed §4.8.10.1: converge a chained run, record passes of its motion to a bag, play the bag
+    into an EMPTY memory (`train_from_bag`, the same code as `artforms playback`), resume normal
+    training for ``resume`` segments (5 passes), and compare memory use."""
+    import shutil
+
+    from .cmac import CMAC
+    from .experiment import record_passes
+    from .playback import train_from_bag
+
+    lines = ["## Table 4.1: memory use reduced by playback training", "",
+             f"Each arm trains {segments} chained segments; then 1 or 2 converged passes are recorded to a bag "
+             "(joint_states + hand_position), the bag is played into an empty memory, and normal training resumes "
+             f"for {resume} segments. Reduction = 1 - U(after) / U(original).", "",
+             "| arm | original U | recorded passes | U after playback | U after resuming | reduction | "
+             "heuristic steps while resuming | completed | seed |", "|---|---|---|---|---|---|---|---|---|"]
+    for n, name in ((3, "seed_3joint_chained.yaml"), (4, "seed_4joint_chained.yaml"), (6, "seed_6joint_chained.yaml")):
+        cfg = load_config(config_file(name))
+        print(f"[reproduce] table 4.1: {n} joints", flush=True)
+        base = run_experiment(cfg, segments=segments, progress=False, plots=False)
+        u0 = base.planner.ltm.memory_vectors()
+        for passes in (1, 2):
+            theta = base.end_postures[-1].copy()
+            bag = out / "table4_1" / f"{n}joint_{passes}pass_bag"
+            shutil.rmtree(bag, ignore_errors=True)
+            bag.parent.mkdir(parents=True, exist_ok=True)
+            record_passes(base.planner, theta, cfg["targets"], bag, passes=passes,
+                          start_index=segments % len(cfg["targets"]), train=False)
+            pb = train_from_bag(bag, cfg, out=bag.parent / f"{n}joint_{passes}pass_playback.npz")
+            mem = CMAC(pb.planner.ltm.config)
+            mem.weights[:], mem.counts[:] = pb.planner.ltm.weights, pb.planner.ltm.counts
+            r2 = run_experiment(cfg, segments=resume, ltm=mem, progress=False, plots=False)
+            u1 = mem.memory_vectors()
+            lines.append(f"| {n} joints, M {cfg['memsize']} | {u0} | {passes} | {pb.memory_vectors_after} | {u1} | "
+                         f"{100 * (1 - u1 / u0):.0f}% | {sum(r.heuristic_steps for r in r2.rows)} | "
+                         f"{r2.summary['completed_segments']}/{resume} | {SEED_TABLE_4_1[n]} |")
+    lines += ["", "Bags and playback memories: `table4_1/`.", ""]
+    return lines
+
+
 def reproduce(out: Path, quick: bool = False) -> Path:
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
@@ -117,6 +160,8 @@ def reproduce(out: Path, quick: bool = False) -> Path:
               f"the mean change stays below 1 deg from pass {settled_mean} "
               f"(segment {settled_mean * nt if settled_mean else 'n/a'}).", "",
               "Plots: `fig4_21_9joint_uncurl/postures.png`, `pass_consistency.png`, `metrics.png`.", ""]
+    # --- Table 4.1: playback training ------------------------------------------------------------
+    lines += table_4_1(out, S)
     # --- Section 5.5: obstacle avoidance -----------------------------------------------------------
     ro = _run("sec5_5_4joint_obstacle", "seed_4joint_obstacle.yaml", out, 500)
     on = ro.planner.cfg["obstacle_onset"]
