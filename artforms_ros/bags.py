@@ -83,7 +83,7 @@ QOS_PROFILES: dict[str, dict[str, Any]] = {
 #: The topic contract of DESIGN §3: relative name -> (message type, QoS profile name).
 CONTRACT_TOPICS: dict[str, tuple[str, str]] = {
     "target": ("geometry_msgs/msg/Point", "latched"),
-    "obstacle": ("geometry_msgs/msg/Point", "reliable"),
+    "obstacle": ("geometry_msgs/msg/Point", "latched"),   # TASK offers depth = number of obstacles
     "joint_command": ("sensor_msgs/msg/JointState", "reliable"),
     "joint_states": ("sensor_msgs/msg/JointState", "sensor_data"),
     "hand_position": ("geometry_msgs/msg/Point", "sensor_data"),

@@ -36,7 +36,7 @@ import numpy as np
 from .bags import bag_info, find_topic, read_messages
 from .errors import BagError
 
-__all__ = ["MotionStretch", "MotionStats", "MotionStretches", "extract_motion", "cut_unit_steps",
+__all__ = ["MotionStretch", "MotionStats", "MotionStretches", "PlaybackTraining", "extract_motion", "cut_unit_steps", "train_from_bag",
            "cut_all_unit_steps"]
 
 
@@ -305,3 +305,81 @@ def cut_all_unit_steps(stretches: Sequence[MotionStretch], step_length: float = 
 # =============================================================================================
 # Playback training (added by the lead)
 # =============================================================================================
+
+# Training: exemplars -> memory (seed §4.8.10.1, Table 4.1). Each unit hand step cut from the
+# recorded motion is one exemplar: ArtformsPlanner.train_exemplar learns the observed joint change
+# at the observed context (direct inverse, teacher mode 0) and then the postural step (eq. 4.7)
+# at the same context, exactly what the online planner learns after an executed step. The arm
+# (links, joint count) comes from the configuration; the bag needs only joint_states (and, if it
+# has them, hand_position; without them the hand comes from the configuration's kinematics).
+
+
+@dataclass
+class PlaybackTraining:
+    """What :func:`train_from_bag` did."""
+
+    memory_vectors_before: int
+    memory_vectors_after: int
+    steps_cut: int                   # unit hand steps cut from the motion
+    steps_trained: int               # of those, trained (code 0)
+    codes: dict[int, int]            # train_step codes: 0 trained, 1 no joint motion, 2 no hand motion
+    stretches: int
+    stats: MotionStats
+    out: str | None = None
+    warnings: list[str] = field(default_factory=list)
+    planner: object | None = None    # the ArtformsPlanner holding the trained memory
+
+    def as_dict(self) -> dict:
+        return {"memory_vectors_before": self.memory_vectors_before, "memory_vectors_after": self.memory_vectors_after,
+                "steps_cut": self.steps_cut, "steps_trained": self.steps_trained,
+                "codes": {str(k): v for k, v in self.codes.items()}, "stretches": self.stretches,
+                "joint_states_read": self.stats.joint_states, "hand_positions_read": self.stats.hand_positions,
+                "samples_used": self.stats.accepted, "messages_rejected": self.stats.rejected,
+                "unmatched_samples": self.stats.unmatched, "out": self.out, "warnings": list(self.warnings)}
+
+
+def train_from_bag(bag: str | os.PathLike, cfg, *, memory=None, out: str | os.PathLike | None = None,
+                   joint_names: Sequence[str] | None = None, joint_states_topic: str = "joint_states",
+                   hand_topic: str | None = "hand_position", **extract_kwargs) -> PlaybackTraining:
+    """Train an LTM from the motion recorded in ``bag`` (a rosbag2 directory or .mcap file).
+
+    ``cfg``: the Config whose arm and CMAC the memory is for. ``memory``: a CMAC, a memory file
+    path (refused with MemoryFileError if it does not match ``cfg``) or None for an empty memory.
+    ``out``: save the trained memory there atomically (CMAC.save). A truncated bag (writer
+    killed) gives every complete message; its BagTruncatedWarning is re-issued and listed in
+    ``warnings``. Raises BagError when the bag's joint count does not match the configuration."""
+    import warnings as _warnings
+
+    from .cmac import CMAC
+    from .planner import ArtformsPlanner, ltm_config
+
+    ltm = None
+    if memory is not None:
+        ltm = memory if isinstance(memory, CMAC) else CMAC.load(memory, expect=ltm_config(cfg))
+    planner = ArtformsPlanner(cfg, ltm=ltm)
+    before = planner.ltm.memory_vectors()
+    with _warnings.catch_warnings(record=True) as caught:
+        _warnings.simplefilter("always")
+        stretches = extract_motion(bag, joint_states_topic, hand_topic, joint_names, **extract_kwargs)
+    texts = [str(w.message) for w in caught]
+    for w in caught:
+        _warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    codes: dict[int, int] = {}
+    cut = 0
+    if stretches:
+        n = stretches[0].theta.shape[1]
+        if n != cfg.n:
+            raise BagError(f"the bag's {joint_states_topic} have {n} joints {list(stretches[0].joint_names)}, the "
+                           f"configuration's arm has {cfg.n}; use a matching --config")
+        th0, h0, th1, h1 = cut_all_unit_steps(stretches, float(cfg["step_length"]), links=cfg["linkages"])
+        cut = int(th0.shape[0])
+        for k in range(cut):
+            c = planner.train_exemplar(th0[k], h0[k], th1[k], h1[k])
+            codes[c] = codes.get(c, 0) + 1
+    if out is not None:
+        planner.ltm.save(out, metadata={"source": "artforms playback", "bag": str(bag), "steps": cut,
+                                        "trained": codes.get(0, 0)})
+    return PlaybackTraining(memory_vectors_before=before, memory_vectors_after=planner.ltm.memory_vectors(),
+                            steps_cut=cut, steps_trained=codes.get(0, 0), codes=codes, stretches=len(stretches),
+                            stats=stretches.stats, out=None if out is None else str(out), warnings=texts,
+                            planner=planner)

@@ -1,0 +1,360 @@
+"""ROS parameters of the hierarchy's nodes, declared from the ONE schema (``config.SCHEMA``).
+
+Every node (``task_sim``, ``artforms_prim``, ``servo_sim``) declares
+
+* ``config_file`` (string): a configuration YAML, as a path or as the name of a shipped file in
+  ``config/`` (default ``seed_3joint_chained.yaml``);
+* every parameter of ``config.SCHEMA``, with a ParameterDescriptor built from the schema entry:
+  the description names the unit and the seed's ARM.INI name, ``FloatingPointRange`` /
+  ``IntegerRange`` where the schema sets ``low``/``high`` (scalars only: ROS ranges do not apply
+  to arrays, the array bounds are checked by ``config.make_config``), the choices and list
+  lengths in ``additional_constraints``, ``read_only`` for structural parameters (they shape the
+  memories), dynamic typing off. The declared default is the value from ``config_file``, so
+  ``ros2 param get`` shows what the node really uses;
+* its node-specific parameters (:data:`NODE_PARAMS`).
+
+Start-up (:func:`load_node_config`): load ``config_file`` with ``config.load_config``, then the
+explicitly set ROS parameters (``--ros-args -p name:=value``, a ``--params-file``, or
+``parameter_overrides=`` in tests) override it, and the whole set is validated by
+``config.make_config``. Anything wrong raises :class:`~artforms_ros.errors.ConfigError` with a
+message naming the parameter; so does a parameter that no node declares (rclpy itself ignores
+those silently), e.g. ``-p bogus:=1``. Integer values given for double parameters
+(``-p acura:=1``) are accepted as doubles. ``targets`` and ``obstacles`` (lists of points in YAML) are flat
+double arrays ``[x0, y0, x1, y1, ...]`` as ROS parameters; setting it explicitly disables a
+``target_file_name`` that came from the config file.
+
+At run time the schema parameters that are not structural may be set (``ros2 param set``): the
+new set is validated with ``make_config`` and handed to the node's ``apply_config(cfg)``; nodes
+that cannot apply a change at run time refuse it with a reason.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Callable, Iterable, Mapping
+
+from .config import SCHEMA, SCHEMA_BY_NAME, Config, Param, load_config, make_config
+from .errors import ConfigError
+from .paths import DEFAULT_CONFIG, config_file
+
+__all__ = ["NodeParam", "COMMON_PARAMS", "NODE_PARAMS", "declare_node_parameters", "load_node_config",
+           "default_joint_names", "NodeSetup"]
+
+INT64_MAX = 2**63 - 1
+
+
+@dataclass(frozen=True)
+class NodeParam:
+    """A node-specific parameter (not part of the shared configuration)."""
+
+    name: str
+    default: Any
+    kind: str            # int | float | bool | str | float_list | str_list
+    description: str
+    unit: str = ""
+    low: float | None = None
+    high: float | None = None
+    read_only: bool = False
+    choices: tuple[Any, ...] | None = None
+
+
+N = NodeParam
+COMMON_PARAMS: tuple[NodeParam, ...] = (
+    N("config_file", DEFAULT_CONFIG, "str", "configuration YAML: a path or the name of a shipped file in config/",
+      read_only=True),
+    N("joint_names", [], "str_list", "joint names in arm order (empty: joint_1 .. joint_n)", read_only=True),
+)
+
+NODE_PARAMS: dict[str, tuple[NodeParam, ...]] = {
+    "artforms_prim": (
+        N("output_dir", "runs/prim", "str", "where metrics.csv, summary.json and (by default) memory.npz go"),
+        N("step_timeout", 0.25, "float", "step anyway when the arm has not settled this long after a command",
+          "s", 1e-3, 3600.0),
+        N("settle_tolerance_deg", 0.05, "float", "the arm has settled when every joint is this close to the "
+          "command", "deg", 0.0, 90.0),
+        N("settle_velocity", 1e-3, "float", "... or when it moved and every joint is slower than this", "rad/s",
+          0.0, 1e3),
+        N("hand_timeout", 0.5, "float", "hand_position older than this is stale: use forward kinematics "
+          "(logged)", "s", 1e-3, 3600.0),
+        N("autosave_period", 30.0, "float", "save the memory atomically this often (0 = only on shutdown)", "s",
+          0.0, 1e6),
+        N("home_timeout", 10.0, "float", "go_home / go_segment_start give up after this long", "s", 0.01, 3600.0),
+        N("frame_id", "base_link", "str", "frame of the markers"),
+        N("marker_rate", 10.0, "float", "markers are published at most this often (and at each segment end; "
+          "0 = segment ends only)", "Hz", 0.0, 1000.0),
+        N("diagnostics_period", 1.0, "float", "period of the health status on diagnostics", "s", 0.01, 3600.0),
+        N("resume", True, "bool", "append to an existing metrics.csv (a restarted PRIM resumes its run)"),
+    ),
+    "servo_sim": (
+        N("rate_limit_deg", 0.0, "float", "largest joint change executed per command (0 = none)", "deg", 0.0,
+          360.0),
+        N("publish_rate", 20.0, "float", "periodic joint_states/hand_position while no command arrives (late "
+          "joiners, stale commands)", "Hz", 0.0, 1000.0),
+        N("link_radius", 0.0, "float", "thickness of the links for contact detection", "lu", 0.0, 1e6),
+        N("contact_period", 0.02, "float", "contact is published at most this often", "s", 0.0, 3600.0),
+    ),
+    "task_sim": (
+        N("segments", 0, "int", "path segments to run (0 = max_passes of the configuration)", "segments", 0,
+          10**8),
+        N("segment_timeout", 30.0, "float", "a segment not reached after this long is reported failed", "s",
+          0.01, 1e6),
+        N("startup_timeout", 60.0, "float", "give up when PRIM and SERVO are not up after this long", "s", 0.1,
+          1e6),
+        N("restart_timeout", 15.0, "float", "wait this long for go_home / go_segment_start", "s", 0.1, 1e6),
+        N("progress_every", 10, "int", "log a progress line every this many segments", "segments", 1, 10**8),
+        N("output_dir", "", "str", "write task.json (per-segment results) here ('' = nowhere)"),
+        N("exit_when_done", True, "bool", "exit (code 0) when every segment is done"),
+        N("settle_delay", 0.0, "float", "pause after a segment before the next target", "s", 0.0, 3600.0),
+        N("wait_for_nodes", [], "str_list", "before the first target, wait until these nodes (e.g. the recorder "
+          "'bag_recorder') subscribe to target and are matched"),
+        N("start_delay", 0.0, "float", "extra wait after everything is up, before the first target (lets a "
+          "recorder finish matching the other nodes' publishers)", "s", 0.0, 3600.0),
+    ),
+}
+
+
+def default_joint_names(n: int) -> list[str]:
+    return [f"joint_{i + 1}" for i in range(n)]
+
+
+# ---------------------------------------------------------------------------------------------
+# ROS <-> schema value conversion
+
+def _to_ros(kind: str, value: Any) -> Any:
+    if kind in ("point_list", "points"):
+        return [float(c) for pt in value for c in pt]
+    if kind == "float_list":
+        return [float(v) for v in value]
+    if kind == "float":
+        return float(value)
+    if kind == "str_list":
+        return [str(v) for v in value]
+    return value
+
+
+def _from_ros(name: str, kind: str, value: Any) -> Any:
+    if kind in ("point_list", "points"):
+        flat = list(value)
+        if len(flat) % 2:
+            raise ConfigError(f"parameter '{name}' must be a flat list [x0, y0, x1, y1, ...] with an even number "
+                              f"of entries, got {len(flat)}")
+        return [[flat[i], flat[i + 1]] for i in range(0, len(flat), 2)]
+    if kind in ("float_list", "str_list"):
+        return list(value)
+    return value
+
+
+def _ros_type(kind: str):
+    from rclpy.parameter import Parameter
+
+    return {"int": Parameter.Type.INTEGER, "float": Parameter.Type.DOUBLE, "bool": Parameter.Type.BOOL,
+            "str": Parameter.Type.STRING, "float_list": Parameter.Type.DOUBLE_ARRAY,
+            "point_list": Parameter.Type.DOUBLE_ARRAY, "points": Parameter.Type.DOUBLE_ARRAY, "str_list": Parameter.Type.STRING_ARRAY}[kind]
+
+
+def _descriptor(name: str, kind: str, description: str, unit: str, low, high, read_only: bool, choices,
+                extra: str = ""):
+    from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+
+    text = description + (f" [{unit}]" if unit else "")
+    d = ParameterDescriptor(name=name, type=int(_ros_type(kind).value), description=text, read_only=read_only,
+                            dynamic_typing=False)
+    cons = []
+    if choices is not None:
+        cons.append(f"one of {list(choices)}")
+    if extra:
+        cons.append(extra)
+    if kind == "float" and (low is not None or high is not None):
+        d.floating_point_range = [FloatingPointRange(from_value=float(-math.inf if low is None else low),
+                                                     to_value=float(math.inf if high is None else high), step=0.0)]
+    elif kind == "int" and (low is not None or high is not None) and choices is None:
+        d.integer_range = [IntegerRange(from_value=int(-INT64_MAX if low is None else low),
+                                        to_value=int(INT64_MAX if high is None else min(high, INT64_MAX)), step=1)]
+    elif kind in ("float_list", "point_list", "points") and (low is not None or high is not None):
+        cons.append(f"each entry in [{'-inf' if low is None else low}, {'inf' if high is None else high}]")
+    d.additional_constraints = "; ".join(cons)
+    return d
+
+
+def _schema_descriptor(p: Param):
+    extra = ""
+    if p.length is not None:
+        extra = f"{'num_joints' if p.length == 'n' else 'num_joints - 1'} entries"
+    if p.kind in ("point_list", "points"):
+        extra = "flat list [x0, y0, x1, y1, ...]"
+    desc = p.description + (f" (ARM.INI: {p.arm_ini})" if p.arm_ini else "")
+    if p.structural:
+        desc += "; structural: fixed while the node runs"
+    return _descriptor(p.name, p.kind, desc, p.unit, p.low, p.high, p.structural, p.choices, extra)
+
+
+def _declare(node, name: str, kind: str, default: Any, descriptor) -> Any:
+    """Declare one parameter; return its value (the override if one was given) in schema form."""
+    from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+    from rclpy.parameter import Parameter
+
+    ros_default = _to_ros(kind, default)
+    overrides = getattr(node, "_parameter_overrides", {}) or {}
+    try:
+        if isinstance(ros_default, list) and not ros_default:
+            # rclpy cannot infer an array type from []: declare it typed and set [] if not overridden
+            node.declare_parameter(name, _ros_type(kind), descriptor)
+            if name not in overrides:
+                return []
+        else:
+            node.declare_parameter(name, ros_default, descriptor)
+    except InvalidParameterTypeException:
+        ov = overrides.get(name)
+        given = ov.value if ov is not None else None
+        coerced = None
+        if kind == "float" and isinstance(given, int) and not isinstance(given, bool):
+            coerced = float(given)
+        elif kind in ("float_list", "point_list", "points") and isinstance(given, (list, tuple)) and all(
+                isinstance(v, (int, float)) and not isinstance(v, bool) for v in given):
+            coerced = [float(v) for v in given]
+        if coerced is None:
+            want = _ros_type(kind).name.lower()
+            raise ConfigError(f"parameter '{name}' must be of type {want}, got {given!r}") from None
+        if name in node._parameters:  # declared typed-uninitialized before the error
+            node.undeclare_parameter(name)
+        try:
+            node.declare_parameter(name, coerced, descriptor, ignore_override=True)
+        except InvalidParameterValueException as e:
+            raise ConfigError(f"parameter '{name}' = {given!r} is invalid: {e}") from None
+    except InvalidParameterValueException as e:
+        ov = overrides.get(name)
+        raise ConfigError(f"parameter '{name}' = {getattr(ov, 'value', '?')!r} is out of range or invalid "
+                          f"({descriptor.additional_constraints or _range_text(descriptor)})") from e
+    return _from_ros(name, kind, node.get_parameter(name).value)
+
+
+def _range_text(d) -> str:
+    if d.floating_point_range:
+        r = d.floating_point_range[0]
+        return f"range [{r.from_value}, {r.to_value}]"
+    if d.integer_range:
+        r = d.integer_range[0]
+        return f"range [{r.from_value}, {r.to_value}]"
+    return "see its description"
+
+
+def _check_node_param(p: NodeParam, v: Any) -> Any:
+    if p.kind == "float":
+        if not isinstance(v, (int, float)) or isinstance(v, bool) or not math.isfinite(float(v)):
+            raise ConfigError(f"parameter '{p.name}' must be a finite number, got {v!r}")
+        v = float(v)
+    if p.kind in ("float", "int") and (p.low is not None and v < p.low or p.high is not None and v > p.high):
+        raise ConfigError(f"parameter '{p.name}' = {v} is out of range [{p.low}, {p.high}]"
+                          + (f" ({p.unit})" if p.unit else ""))
+    if p.kind == "float_list" and not all(math.isfinite(float(x)) for x in v):
+        raise ConfigError(f"parameter '{p.name}' must hold finite numbers, got {v!r}")
+    if p.choices is not None and v not in p.choices:
+        raise ConfigError(f"parameter '{p.name}' = {v!r} is not one of {list(p.choices)}")
+    return v
+
+
+@dataclass
+class NodeSetup:
+    """What :func:`load_node_config` returns: the validated configuration, the node-specific
+    parameter values, the joint names and the resolved configuration file."""
+
+    cfg: Config
+    params: dict[str, Any]
+    joint_names: list[str]
+    config_path: str
+
+
+def declare_node_parameters(node, node_kind: str) -> NodeSetup:
+    """Declare and validate every parameter of ``node`` (see the module docstring).
+
+    Raises ConfigError naming the parameter on anything wrong, including unknown parameters."""
+    if node_kind not in NODE_PARAMS:
+        raise ValueError(f"unknown node kind {node_kind!r}")
+    own = COMMON_PARAMS + NODE_PARAMS[node_kind]
+    overrides = dict(getattr(node, "_parameter_overrides", {}) or {})
+    known = {p.name for p in own} | set(SCHEMA_BY_NAME) | {"use_sim_time", "start_type_description_service"}
+    unknown = sorted(set(overrides) - known)
+    if unknown:
+        others = sorted({p.name for kind, ps in NODE_PARAMS.items() if kind != node_kind for p in ps} & set(unknown))
+        hint = f" ({others} belong to other nodes)" if others else ""
+        raise ConfigError(f"unknown parameter(s) {unknown} for node {node.get_name()}{hint}; this node declares "
+                          f"{sorted(p.name for p in own)} and the configuration parameters listed by "
+                          f"`artforms params`")
+    values: dict[str, Any] = {}
+    for p in own[:1]:  # config_file first: it supplies the defaults of the rest
+        values[p.name] = _declare(node, p.name, p.kind, p.default,
+                                  _descriptor(p.name, p.kind, p.description, p.unit, p.low, p.high, p.read_only,
+                                              p.choices))
+    path = config_file(values["config_file"])
+    base = load_config(path)
+    cfg_values: dict[str, Any] = {}
+    for sp in SCHEMA:
+        cfg_values[sp.name] = _declare(node, sp.name, sp.kind, base[sp.name], _schema_descriptor(sp))
+    if "targets" in overrides and "target_file_name" not in overrides:
+        cfg_values["target_file_name"] = ""   # explicit targets win over the file's target file
+    cfg = make_config(cfg_values, source=f"{path} + ROS parameters of {node.get_name()}")
+    for p in own[1:]:
+        v = _declare(node, p.name, p.kind, p.default,
+                     _descriptor(p.name, p.kind, p.description, p.unit, p.low, p.high, p.read_only, p.choices))
+        values[p.name] = _check_node_param(p, v)
+    names = [str(x) for x in values.pop("joint_names")] or default_joint_names(cfg.n)
+    if len(names) != cfg.n or len(set(names)) != len(names) or not all(names):
+        raise ConfigError(f"parameter 'joint_names' must hold {cfg.n} distinct non-empty names (num_joints = "
+                          f"{cfg.n}), got {names}")
+    return NodeSetup(cfg=cfg, params=values, joint_names=names, config_path=str(path))
+
+
+def load_node_config(node, node_kind: str, apply: Callable[[Config], None] | None = None,
+                     runtime: Iterable[str] = ()) -> NodeSetup:
+    """Declare + validate (:func:`declare_node_parameters`) and install a set-parameters
+    callback: schema parameters are validated with make_config and given to ``apply`` (refused
+    when ``apply`` is None); node-specific parameters in ``runtime`` may change (the node reads
+    them again), the others are refused."""
+    from rcl_interfaces.msg import SetParametersResult
+
+    setup = declare_node_parameters(node, node_kind)
+    own = {p.name: p for p in COMMON_PARAMS + NODE_PARAMS[node_kind]}
+    runtime = set(runtime)
+
+    def on_set(params) -> SetParametersResult:
+        changed_cfg: dict[str, Any] = {}
+        for prm in params:
+            if prm.name in SCHEMA_BY_NAME:
+                sp = SCHEMA_BY_NAME[prm.name]
+                changed_cfg[prm.name] = _from_ros(sp.name, sp.kind, prm.value)
+            elif prm.name in own:
+                if prm.name not in runtime:
+                    return SetParametersResult(successful=False,
+                                               reason=f"'{prm.name}' takes effect only at start-up; restart the node")
+                try:
+                    setup.params[prm.name] = _check_node_param(own[prm.name], prm.value)
+                except ConfigError as e:
+                    return SetParametersResult(successful=False, reason=str(e))
+        if changed_cfg:
+            if apply is None:
+                return SetParametersResult(successful=False,
+                                           reason="this node applies configuration changes only at start-up")
+            try:
+                new = make_config({**setup.cfg, **changed_cfg}, source="parameter change")
+                apply(new)
+            except ConfigError as e:
+                return SetParametersResult(successful=False, reason=str(e))
+            setup.cfg = new
+        return SetParametersResult(successful=True)
+
+    node.add_on_set_parameters_callback(on_set)
+    return setup
+
+
+def ros_args_for(params: Mapping[str, Any]) -> list[str]:
+    """``--ros-args -p name:=value ...`` for a subprocess (values JSON-encoded, a YAML subset)."""
+    import json
+
+    out = ["--ros-args"]
+    for k, v in params.items():
+        if k.startswith("__"):
+            out += ["-r", f"{k}:={v}"]
+        else:
+            out += ["-p", f"{k}:={json.dumps(v)}"]
+    return out

@@ -1,0 +1,53 @@
+"""ROS 2 launch file: the TASK/PRIM/SERVO hierarchy plus a recorder (what ``artforms run`` does).
+
+    ros2 launch artforms_ros hierarchy_launch.py [config:=seed_3joint_chained.yaml] [segments:=100]
+        [record:=true] [bag:=bags/run_1] [output_dir:=runs/launch]
+
+Needs a ROS 2 distribution (launch, launch_ros); set ROS_DOMAIN_ID and
+ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST in the environment as ``artforms run`` does. The whole
+launch shuts down when ``task_sim`` exits (an OnProcessExit handler), which stops PRIM (it saves
+its memory and summary.json), SERVO and the recorder with SIGINT.
+"""
+
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument, EmitEvent, LogInfo, RegisterEventHandler
+from launch.conditions import IfCondition
+from launch.event_handlers import OnProcessExit
+from launch.events import Shutdown
+from launch.substitutions import LaunchConfiguration
+from launch_ros.actions import Node
+
+
+def generate_launch_description():
+    config = LaunchConfiguration("config")
+    segments = LaunchConfiguration("segments")
+    record = LaunchConfiguration("record")
+    bag = LaunchConfiguration("bag")
+    output_dir = LaunchConfiguration("output_dir")
+
+    servo = Node(package="artforms_ros", executable="servo_sim", name="servo_sim", output="screen",
+                 parameters=[{"config_file": config}])
+    prim = Node(package="artforms_ros", executable="artforms_prim", name="artforms_prim", output="screen",
+                parameters=[{"config_file": config, "output_dir": output_dir}])
+    task = Node(package="artforms_ros", executable="task_sim", name="task_sim", output="screen",
+                parameters=[{"config_file": config, "segments": segments, "output_dir": output_dir}])
+    recorder = Node(package="artforms_ros", executable="artforms_record", name="bag_recorder", output="screen",
+                    parameters=[{"output": bag, "queue_depth": 1000}], condition=IfCondition(record))
+
+    return LaunchDescription([
+        DeclareLaunchArgument("config", default_value="seed_3joint_chained.yaml",
+                              description="configuration YAML (path or shipped name)"),
+        DeclareLaunchArgument("segments", default_value="0", description="path segments (0 = max_passes)"),
+        DeclareLaunchArgument("record", default_value="true", description="record every contract topic"),
+        DeclareLaunchArgument("bag", default_value="bags/run_launch", description="bag directory (must not exist)"),
+        DeclareLaunchArgument("output_dir", default_value="runs/launch",
+                              description="metrics.csv, summary.json, memory.npz"),
+        recorder,
+        servo,
+        prim,
+        task,
+        RegisterEventHandler(OnProcessExit(target_action=task, on_exit=[
+            LogInfo(msg="task_sim finished: shutting the hierarchy down"),
+            EmitEvent(event=Shutdown(reason="task_sim finished")),
+        ])),
+    ])

@@ -1,0 +1,285 @@
+"""``task_sim``: the TASK level as a ROS 2 node (DESIGN §3, §6).
+
+Sequences the configured targets with :class:`task_sim.sequencer.Sequencer` (chained or radial
+``restart_mode``, ``practices``, ``segments`` (0: ``max_passes``), gradual introduction
+``target_mode``, random ``wander``) after checking reach: a target outside the arm's annulus is
+reported (log + ``diagnostics``) and skipped, never chased.
+
+Per segment: the target is published on ``target`` (latched: transient local, depth 1, so a
+late or restarted PRIM gets the current one) and, from segment ``obstacle_onset`` on, the
+configuration's ``obstacles`` on ``obstacle`` (Point: centre, z = ``obstacle_radius``; latched at depth = their number, and re-published
+with every target so a recorder that joined late still records them). The segment is
+*reached* when ``hand_position`` comes within ``acura`` of the target; it *fails* after
+``segment_timeout`` s or when PRIM reports it abandoned (``diagnostics`` status
+``artforms_prim: segment`` with ``state = abandoned``). Restarts: before a radial segment TASK
+calls PRIM's ``go_home`` service, before a repeated practice ``go_segment_start``
+(std_srvs/Trigger; PRIM answers when the arm has settled), then issues the target.
+
+Start-up: TASK waits until ``hand_position`` has been seen (SERVO up), PRIM's ``go_home``
+service is available (PRIM up) and the nodes in ``wait_for_nodes`` (``artforms run`` passes the
+recorder) subscribe to ``target``, every subscriber of ``target``/``obstacle`` in the graph is
+matched, then ``start_delay`` s more; at
+most ``startup_timeout`` s (then exit code 1). Progress: a
+log line ``progress: k/N segments, r reached, f failed`` every ``progress_every`` segments and
+a ``task_sim: progress`` status on ``diagnostics``; at the end a summary line
+``task finished: ...``, ``<output_dir>/task.json`` (per-segment results, skipped targets) if
+``output_dir`` is set, and exit code 0 (``exit_when_done``) -- that is how ``artforms run``
+knows the run is over. A non-finite ``hand_position`` is rejected and counted.
+
+Run: ``task_sim --ros-args -p config_file:=seed_3joint_chained.yaml -p segments:=20``
+(``ros2 run artforms_ros task_sim ...`` on a distribution).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from rclpy.node import Node
+
+from artforms_ros.arm import PlanarArm
+
+from .sequencer import RESTART_HOME, RESTART_SEGMENT, Sequencer
+
+NODE_NAME = "task_sim"
+PRIM_NAME = "artforms_prim"
+
+
+class TaskNode(Node):
+    """The TASK node. ``prim`` is PRIM's node name (its services ``<prim>/go_home`` are looked up
+    relative to this node's namespace); ``**kwargs`` go to rclpy's Node."""
+
+    def __init__(self, *, node_name: str = NODE_NAME, prim: str = PRIM_NAME, **kwargs: Any):
+        super().__init__(node_name, **kwargs)
+        from diagnostic_msgs.msg import DiagnosticArray
+        from geometry_msgs.msg import Point
+        from std_srvs.srv import Trigger
+
+        from artforms_ros.errors import ConfigError
+        from artforms_ros.recorder_node import qos_profile
+        from artforms_ros.ros_params import load_node_config
+        from artforms_ros.ros_util import Throttle, qos
+
+        from rclpy.task import Future
+
+        self.done = False
+        self.finished = Future()   # run_node spins until it completes
+        self.exit_code = 0
+        setup = load_node_config(self, NODE_NAME, runtime=("segment_timeout", "progress_every", "settle_delay"))
+        self.cfg = cfg = setup.cfg
+        self.p = setup.params
+        self.arm = PlanarArm(np.asarray(cfg["linkages"]), np.radians(cfg["min_joints_deg"]),
+                             np.radians(cfg["max_joints_deg"]))
+        self.obstacles = [(float(x), float(y), float(cfg["obstacle_radius"])) for x, y in cfg["obstacles"]]
+        segments = int(self.p["segments"]) or int(cfg["max_passes"])
+        self.segments = segments
+        try:
+            self.seq = Sequencer(cfg["targets"], segments=segments, chained=cfg["restart_mode"] == 1,
+                                 practices=cfg["practices"], target_mode=cfg["target_mode"], wander=cfg["wander"],
+                                 seed=cfg["seed"], reachable=lambda pt: self.arm.reachable(pt))
+        except ValueError as e:
+            raise ConfigError(f"parameter 'targets': {e}") from None
+        for s in self.seq.skipped:
+            self.get_logger().warning(f"target {s.target_index} at ({s.target[0]:.3f}, {s.target[1]:.3f}) skipped: "
+                                      f"{s.reason} (reach annulus up to {self.arm.reach:.3f} lu)")
+        self._plans = iter(self.seq)
+        self.throttle = Throttle(2.0)
+        self.counts = {"rejected_hand": 0, "publish_errors": 0}
+        self.pub_target = self.create_publisher(Point, "target", qos("target"))
+        self.pub_obstacle = self.create_publisher(Point, "obstacle",
+                                                  qos_profile("latched", max(1, len(self.obstacles))))
+        self.pub_diag = self.create_publisher(DiagnosticArray, "diagnostics", qos("diagnostics"))
+        self.create_subscription(Point, "hand_position", self._on_hand, qos("hand_position", 1))
+        self.create_subscription(DiagnosticArray, "diagnostics", self._on_diag, qos("diagnostics", 50))
+        self.cli_home = self.create_client(Trigger, f"{prim}/go_home")
+        self.cli_start = self.create_client(Trigger, f"{prim}/go_segment_start")
+        self._prim_segment_status = f"{prim}: segment"
+        self._Trigger = Trigger
+        self._Point = Point
+        self.hand: np.ndarray | None = None
+        self.state = "waiting"        # waiting | restarting | reaching | pause | done
+        self.t0 = time.monotonic()
+        self.t_state = self.t0
+        self.plan = None
+        self.results: list[dict[str, Any]] = []
+        self._restart_future = None
+        self._t_up = None
+        self._abandoned = False
+        self.create_timer(0.01, self._on_tick)
+        self.get_logger().info(
+            f"{segments} segments over {len(cfg['targets']) - len(self.seq.skipped)} targets "
+            f"({'chained' if cfg['restart_mode'] == 1 else 'radial'}, practices {cfg['practices']}, "
+            f"target_mode {cfg['target_mode']}, wander {cfg['wander']} lu), {len(self.obstacles)} obstacles; "
+            f"waiting for SERVO (hand_position) and PRIM ({self.cli_home.srv_name})")
+
+    # -- callbacks ----------------------------------------------------------------------------
+    def _on_hand(self, msg) -> None:
+        if not (math.isfinite(msg.x) and math.isfinite(msg.y)):
+            self.counts["rejected_hand"] += 1
+            if self.throttle.ok("bad_hand"):
+                self.get_logger().warning(f"hand_position rejected: not finite ({msg.x}, {msg.y})")
+            return
+        self.hand = np.array((msg.x, msg.y))
+        if self.state == "reaching":
+            self._check_reached(time.monotonic())
+
+    def _on_diag(self, msg) -> None:
+        if self.state != "reaching":
+            return
+        for s in msg.status:
+            if s.name == self._prim_segment_status and any(kv.key == "state" and kv.value == "abandoned"
+                                                           for kv in s.values):
+                self._abandoned = True
+
+    def _on_tick(self) -> None:
+        now = time.monotonic()
+        if self.state == "waiting":
+            if self.hand is not None and self.cli_home.service_is_ready() and self._others_up():
+                if self._t_up is None:
+                    self._t_up = now
+                    self.get_logger().info(f"SERVO and PRIM{' and ' + str(self.p['wait_for_nodes']) if self.p['wait_for_nodes'] else ''} "
+                                           f"are up after {now - self.t0:.1f} s; starting")
+                if now - self._t_up >= self.p["start_delay"]:
+                    self.t_run = now
+                    self._next(now)
+            elif now - self.t0 > self.p["startup_timeout"]:
+                missing = [w for w, ok in (("SERVO (no hand_position)", self.hand is not None),
+                                           (f"PRIM (no {self.cli_home.srv_name})", self.cli_home.service_is_ready()))
+                           if not ok]
+                self.get_logger().error(f"giving up after {self.p['startup_timeout']} s: {missing} not up")
+                self._finish(now, exit_code=1)
+        elif self.state == "reaching":
+            if self._abandoned:
+                self._segment_done(now, False, "abandoned by PRIM")
+            elif now - self.t_state > self.p["segment_timeout"]:
+                self._segment_done(now, False, f"timeout after {self.p['segment_timeout']} s")
+        elif self.state == "restarting":
+            fut = self._restart_future
+            if fut is not None and fut.done():
+                res = fut.result()
+                if res is None or not res.success:
+                    self.get_logger().warning(f"restart before segment {self.plan.segment} failed: "
+                                              f"{getattr(res, 'message', 'no answer')}; issuing the target anyway")
+                self._issue(now)
+            elif now - self.t_state > self.p["restart_timeout"]:
+                self.get_logger().warning(f"restart before segment {self.plan.segment}: no answer within "
+                                          f"{self.p['restart_timeout']} s; issuing the target anyway")
+                self._issue(now)
+        elif self.state == "pause":
+            if now - self.t_state >= self.p["settle_delay"]:
+                self._next(now)
+
+    def _others_up(self) -> bool:
+        """The nodes of ``wait_for_nodes`` subscribe to target, and every subscriber of target and
+        obstacle that the graph shows is matched to TASK's publishers (so none misses the start)."""
+        want = set(self.p["wait_for_nodes"])
+        if want:
+            have = {i.node_name for i in self.get_subscriptions_info_by_topic(self.pub_target.topic_name)}
+            if not want <= have:
+                return False
+        for pub in (self.pub_target, self.pub_obstacle):
+            if pub.get_subscription_count() < self.count_subscribers(pub.topic_name):
+                return False
+        return True
+
+    # -- sequencing ---------------------------------------------------------------------------
+    def _next(self, now: float) -> None:
+        self.plan = next(self._plans, None)
+        if self.plan is None:
+            self._finish(now)
+            return
+        if self.plan.restart in (RESTART_HOME, RESTART_SEGMENT) and self.plan.segment > 0:
+            cli = self.cli_home if self.plan.restart == RESTART_HOME else self.cli_start
+            self._restart_future = cli.call_async(self._Trigger.Request())
+            self._set_state("restarting", now)
+            return
+        self._issue(now)
+
+    def _issue(self, now: float) -> None:
+        from artforms_ros.ros_util import safe_publish
+
+        tx, ty = self.plan.target
+        for ob in (self.obstacles if self.plan.segment >= self.cfg["obstacle_onset"] else ()):
+            safe_publish(self.pub_obstacle, self._Point(x=float(ob[0]), y=float(ob[1]), z=float(ob[2])), self.counts)
+        safe_publish(self.pub_target, self._Point(x=float(tx), y=float(ty), z=0.0), self.counts)
+        self._abandoned = False
+        self._set_state("reaching", now)
+        self.hand_at_issue = None if self.hand is None else self.hand.copy()
+        self._check_reached(now)
+
+    def _check_reached(self, now: float) -> None:
+        if self.hand is None or self.plan is None:
+            return
+        if float(np.hypot(self.hand[0] - self.plan.target[0], self.hand[1] - self.plan.target[1])) <= self.cfg["acura"]:
+            self._segment_done(now, True, "")
+
+    def _segment_done(self, now: float, reached: bool, why: str) -> None:
+        plan = self.plan
+        dt = now - self.t_state
+        self.results.append({"segment": plan.segment, "target_index": plan.target_index,
+                             "target": list(plan.target), "reached": bool(reached), "time_s": dt,
+                             "restart": plan.restart, "practice": plan.practice, "reason": why})
+        if not reached:
+            self.get_logger().warning(f"segment {plan.segment} (target {plan.target_index}) failed: {why}")
+        k = len(self.results)
+        if k % int(self.p["progress_every"]) == 0 or k == self.segments:
+            self._progress(now)
+        if self.p["settle_delay"] > 0:
+            self._set_state("pause", now)
+        else:
+            self._next(now)
+
+    def _set_state(self, state: str, now: float) -> None:
+        self.state = state
+        self.t_state = now
+
+    def _tally(self) -> dict[str, Any]:
+        reached = sum(1 for r in self.results if r["reached"])
+        return {"segments": len(self.results), "of": self.segments, "reached": reached,
+                "failed": len(self.results) - reached, "skipped_targets": len(self.seq.skipped),
+                "elapsed_s": time.monotonic() - getattr(self, "t_run", self.t0)}
+
+    def _progress(self, now: float) -> None:
+        from artforms_ros.ros_util import diag_array, diag_status, safe_publish
+
+        t = self._tally()
+        self.get_logger().info(f"progress: {t['segments']}/{t['of']} segments, {t['reached']} reached, "
+                               f"{t['failed']} failed, {t['elapsed_s']:.1f} s")
+        safe_publish(self.pub_diag, diag_array(self, [diag_status(f"{self.get_name()}: progress", t)]), self.counts)
+
+    def _finish(self, now: float, exit_code: int = 0) -> None:
+        if self.state == "done":
+            return
+        self.state = "done"
+        t = self._tally()
+        self.get_logger().info(f"task finished: {t['segments']}/{t['of']} segments, {t['reached']} reached, "
+                               f"{t['failed']} failed, {t['skipped_targets']} targets skipped, "
+                               f"{t['elapsed_s']:.1f} s")
+        if self.p["output_dir"]:
+            out = Path(self.p["output_dir"])
+            out.mkdir(parents=True, exist_ok=True)
+            doc = {**t, "exit_code": exit_code, "results": self.results,
+                   "skipped": [{"target_index": s.target_index, "target": list(s.target), "reason": s.reason}
+                               for s in self.seq.skipped]}
+            tmp = out / ".task.json.tmp"
+            tmp.write_text(json.dumps(doc, indent=2) + "\n")
+            tmp.replace(out / "task.json")
+        self.exit_code = exit_code
+        if self.p["exit_when_done"] or exit_code:
+            self.done = True
+            self.finished.set_result(exit_code)
+
+
+def main(args: list[str] | None = None) -> int:
+    from artforms_ros.ros_util import run_node
+
+    return run_node(lambda: TaskNode(), args, NODE_NAME)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,290 @@
+"""TASK / PRIM / SERVO nodes in one process with a private rclpy Context (bounded spinning).
+
+Bad input and faults: bad JointStates (wrong length, unknown names, NaN) rejected and counted,
+NaN/inf targets rejected with a log line while every node keeps running, unreachable targets
+reported and skipped by TASK, radial + practices restarts (go_home / go_segment_start), the
+memory services, markers.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip("rclpy")
+
+from geometry_msgs.msg import Point  # noqa: E402
+from rclpy.context import Context  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+
+from artforms_ros.cmac import CMAC  # noqa: E402
+from artforms_ros.prim_node import LEVEL_COLOURS, PrimNode  # noqa: E402
+from artforms_ros.ros_util import JointStateFilter, qos  # noqa: E402
+from servo_sim.servo_node import ServoNode  # noqa: E402
+from task_sim.task_node import TaskNode  # noqa: E402
+
+DOMAIN_ID = 40 + os.getpid() % 20   # 40..59, this file only
+
+
+@pytest.fixture()
+def ros(monkeypatch, tmp_path):
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(DOMAIN_ID))
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=DOMAIN_ID)
+    h = Harness(ctx, tmp_path)
+    try:
+        yield h
+    finally:
+        h.close()
+        rclpy.try_shutdown(context=ctx)
+
+
+class Harness:
+    def __init__(self, ctx, tmp: Path):
+        self.ctx = ctx
+        self.tmp = tmp
+        self.executor = SingleThreadedExecutor(context=ctx)
+        self.nodes: list[Node] = []
+        self.probe = self.add(Node("probe", context=ctx))
+        self.pub_target = self.probe.create_publisher(Point, "target", qos("target"))
+        self.pub_js = self.probe.create_publisher(JointState, "joint_states", qos("joint_states"))
+        self.pub_cmd = self.probe.create_publisher(JointState, "joint_command", qos("joint_command"))
+        self.pub_hand = self.probe.create_publisher(Point, "hand_position", qos("hand_position"))
+
+    def add(self, node):
+        self.nodes.append(node)
+        self.executor.add_node(node)
+        return node
+
+    def params(self, **kw):
+        return [Parameter(k, value=v) for k, v in kw.items()]
+
+    def prim(self, **kw):
+        kw.setdefault("output_dir", str(self.tmp / "prim"))
+        kw.setdefault("autosave_period", 0.0)
+        return self.add(PrimNode(context=self.ctx, parameter_overrides=self.params(**kw)))
+
+    def servo(self, **kw):
+        return self.add(ServoNode(context=self.ctx, parameter_overrides=self.params(**kw)))
+
+    def task(self, **kw):
+        kw.setdefault("output_dir", str(self.tmp / "task"))
+        kw.setdefault("exit_when_done", True)
+        return self.add(TaskNode(context=self.ctx, parameter_overrides=self.params(**kw)))
+
+    def spin_until(self, cond, timeout=10.0) -> bool:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if cond():
+                return True
+            self.executor.spin_once(timeout_sec=0.005)
+        return bool(cond())
+
+    def spin_for(self, seconds: float) -> None:
+        self.spin_until(lambda: False, seconds)
+
+    def close(self):
+        for n in self.nodes:
+            if hasattr(n, "on_shutdown"):
+                n.on_shutdown()
+            self.executor.remove_node(n)
+            n.destroy_node()
+        self.executor.shutdown(timeout_sec=1.0)
+
+
+def js(names, pos):
+    m = JointState()
+    m.name = list(names)
+    m.position = [float(p) for p in pos]
+    return m
+
+
+def test_joint_state_filter_reorders_and_rejects():
+    f = JointStateFilter(["joint_1", "joint_2", "joint_3"])
+    assert f.position(js(["joint_3", "joint_1", "joint_2"], [3, 1, 2])).tolist() == [1, 2, 3]
+    assert f.position(js([], [1, 2, 3])).tolist() == [1, 2, 3]   # no names: arm order
+    for bad, reason in ((js(["joint_1", "joint_2"], [1, 2]), "wrong_length"),
+                        (js(["a", "b", "c"], [1, 2, 3]), "unknown_names"),
+                        (js(["joint_1", "joint_1", "joint_2"], [1, 2, 3]), "unknown_names"),
+                        (js(["joint_1", "joint_2", "joint_3"], [1, math.nan, 3]), "non_finite"),
+                        (js(["joint_1", "joint_2", "joint_3"], [1, math.inf, 3]), "non_finite")):
+        with pytest.raises(ValueError):
+            f.position(bad)
+    assert f.rejected == {"wrong_length": 1, "unknown_names": 2, "non_finite": 2}
+
+
+def test_bad_joint_states_rejected_nodes_keep_running(ros, capfd):
+    prim = ros.prim()
+    servo = ros.servo()
+    assert ros.spin_until(lambda: prim.theta is not None), "PRIM never got joint_states"
+    bad = [js(["joint_1", "joint_2"], [1.0, 2.0]), js(["a", "b", "c"], [1.0, 2.0, 3.0]),
+           js(["joint_1", "joint_2", "joint_3"], [math.nan, 2.0, 2.0])]
+    assert ros.spin_until(lambda: ros.pub_js.get_subscription_count() > 0 and ros.pub_cmd.get_subscription_count() > 0)
+    for m in bad:
+        ros.pub_js.publish(m)
+        ros.pub_cmd.publish(m)
+    assert ros.spin_until(lambda: all(v >= 1 for v in prim.filter.rejected.values())
+                          and all(v >= 1 for v in servo.filter.rejected.values()), 5.0), \
+        (prim.filter.rejected, servo.filter.rejected)
+    # a command with names in another order is accepted and executed
+    q = np.radians([95.0, 125.0, 118.0])
+    ros.pub_cmd.publish(js(["joint_3", "joint_1", "joint_2"], [q[2], q[0], q[1]]))
+    assert ros.spin_until(lambda: np.allclose(servo.plant.q, q))
+    # ... and both nodes still work: PRIM reaches a target through SERVO
+    ros.pub_target.publish(Point(x=9.0, y=22.0))
+    assert ros.spin_until(lambda: prim.mode == "reached", 15.0), prim.mode
+    assert prim.planner.total_steps > 0
+    err = capfd.readouterr().err
+    assert "joint_states rejected" in err and "joint_command rejected" in err
+
+
+def test_nan_inf_target_rejected_with_log_and_everything_keeps_running(ros, capfd):
+    prim = ros.prim()
+    servo = ros.servo()
+    task = ros.task(segments=4, progress_every=1)
+    assert ros.spin_until(lambda: task.state == "reaching" and prim.planner.total_steps > 0, 10.0)
+    for bad in (Point(x=math.nan, y=1.0), Point(x=math.inf, y=0.0), Point(x=1.0, y=-math.inf)):
+        ros.pub_target.publish(bad)
+        ros.pub_hand.publish(bad)      # TASK and PRIM must reject a non-finite hand too
+    ros.pub_js.publish(js(["joint_1", "joint_2", "joint_3"], [math.nan] * 3))
+    assert ros.spin_until(lambda: task.done, 30.0), task.results
+    assert prim.counts["rejected_targets"] == 3
+    assert task.counts["rejected_hand"] >= 1 and prim.counts["rejected_hand"] >= 1
+    assert [r["reached"] for r in task.results] == [True] * 4
+    assert servo.counts["commands"] > 0
+    err = capfd.readouterr().err
+    assert "target rejected and ignored" in err and "not a finite" in err.replace("must be a finite", "not a finite")
+    assert "hand_position rejected" in err
+
+
+def test_unreachable_target_reported_and_skipped(ros, capfd):
+    prim = ros.prim()
+    ros.servo()
+    task = ros.task(segments=4, targets=[9.0, 22.0, 100.0, 0.0, -9.0, 22.0])
+    assert [s.target_index for s in task.seq.skipped] == [1]
+    assert ros.spin_until(lambda: task.done, 30.0), task.results
+    assert [r["target_index"] for r in task.results] == [0, 2, 0, 2]
+    assert all(r["reached"] for r in task.results)
+    # an unreachable target sent straight to PRIM is refused, PRIM keeps its segment
+    ros.pub_target.publish(Point(x=100.0, y=0.0))
+    assert ros.spin_until(lambda: prim.counts["rejected_targets"] == 1, 5.0)
+    err = capfd.readouterr().err
+    assert "target 1 at (100.000, 0.000) skipped: out of reach" in err
+    assert "out of reach" in err and "target rejected and ignored" in err
+    import json
+    doc = json.loads((ros.tmp / "task" / "task.json").read_text())
+    assert doc["skipped"][0]["target_index"] == 1 and doc["reached"] == 4
+
+
+@pytest.mark.parametrize("restart_mode, practices, restarts, targets", [
+    (0, 1, ["home", "home", "home", "home"], [0, 1, 2, 3]),                           # radial
+    (1, 2, ["none", "segment_start", "none", "segment_start"], [0, 0, 1, 1]),         # practices
+])
+def test_restarts_through_prim_services(ros, restart_mode, practices, restarts, targets):
+    prim = ros.prim()
+    servo = ros.servo()
+    task = ros.task(segments=4, restart_mode=restart_mode, practices=practices, restart_timeout=5.0)
+    starts = []
+    orig = prim._begin_segment
+
+    def spy(tgt, now):
+        starts.append(servo.plant.q.copy())
+        orig(tgt, now)
+
+    prim._begin_segment = spy
+    assert ros.spin_until(lambda: task.done, 60.0), (task.state, task.results)
+    assert all(r["reached"] for r in task.results), task.results
+    assert [r["restart"] for r in task.results] == restarts
+    assert [r["target_index"] for r in task.results] == targets
+    if restart_mode == 0:   # every segment starts from home
+        assert all(np.allclose(q, prim.planner.home) for q in starts)
+    else:                   # a practice starts where the segment it repeats started
+        assert np.allclose(starts[1], starts[0]) and np.allclose(starts[3], starts[2])
+        assert not np.allclose(starts[2], starts[0])
+
+
+def test_memory_services_and_go_home(ros):
+    from std_srvs.srv import Trigger
+
+    prim = ros.prim()
+    servo = ros.servo()
+    ros.pub_target.publish(Point(x=9.0, y=22.0))
+    assert ros.spin_until(lambda: prim.mode == "reached", 15.0)
+    vectors = prim.planner.ltm.memory_vectors()
+    assert vectors > 0
+
+    def call(name):
+        cli = ros.probe.create_client(Trigger, f"artforms_prim/{name}")
+        assert ros.spin_until(cli.service_is_ready, 5.0)
+        fut = cli.call_async(Trigger.Request())
+        assert ros.spin_until(fut.done, 15.0)
+        return fut.result()
+
+    r = call("save_memory")
+    assert r.success, r.message
+    assert CMAC.load(prim.memory_path).memory_vectors() == vectors
+    r = call("go_home")
+    assert r.success, r.message
+    assert np.allclose(servo.plant.q, prim.planner.home)
+    r = call("clear_memory")
+    assert r.success and prim.planner.ltm.memory_vectors() == 0
+    assert CMAC.load(prim.memory_path).memory_vectors() == vectors   # the file keeps the saved memory
+
+
+def test_markers_show_arm_coloured_by_experience_target_and_obstacle(ros):
+    from visualization_msgs.msg import Marker, MarkerArray
+
+    got = []
+    ros.probe.create_subscription(MarkerArray, "markers", got.append, qos("markers"))
+    from artforms_ros.recorder_node import qos_profile
+    pub_obs = ros.probe.create_publisher(Point, "obstacle", qos_profile("latched", 4))
+    prim = ros.prim(marker_rate=20.0)
+    ros.servo()
+    pub_obs.publish(Point(x=-4.7, y=1.7, z=1.0))
+    ros.pub_target.publish(Point(x=9.0, y=22.0))
+    assert ros.spin_until(lambda: prim.mode == "reached" and len(prim.obstacles) == 1, 15.0)
+    n0 = len(got)
+    assert ros.spin_until(lambda: len(got) > n0, 5.0)
+    ms = {(m.ns, m.id): m for m in got[-1].markers}
+    arm = ms[("arm", 0)]
+    assert arm.type == Marker.LINE_STRIP and len(arm.points) == prim.cfg.n + 1
+    assert arm.header.frame_id == "base_link"
+    assert (round(arm.color.r, 3), round(arm.color.g, 3), round(arm.color.b, 3)) in \
+        {tuple(round(c, 3) for c in col) for col in LEVEL_COLOURS}
+    assert arm.text != "grey"          # trained along the path just driven
+    assert ms[("target", 0)].type == Marker.SPHERE and ms[("target", 0)].pose.position.x == pytest.approx(9.0)
+    assert ms[("obstacles", 0)].type == Marker.CYLINDER
+    assert ms[("obstacles", 0)].scale.x == pytest.approx(2.0)
+
+
+def test_rate_limited_servo_prim_still_reaches(ros):
+    """SERVO executes at most rate_limit_deg per command: the arm stops short of the command,
+    PRIM sees it moved and at rest, trains on what it actually did and steps on."""
+    prim = ros.prim(step_timeout=5.0)
+    servo = ros.servo(rate_limit_deg=0.3)
+    ros.pub_target.publish(Point(x=9.0, y=22.0))
+    assert ros.spin_until(lambda: prim.mode == "reached", 30.0), (prim.mode, prim.seg_steps)
+    assert servo.counts["rate_limited"] > 0
+    assert prim.counts["step_timeouts"] == 0      # settled by "moved and at rest", not by the timeout
+
+
+def test_prim_without_hand_position_falls_back_to_kinematics(ros, capfd):
+    """A real arm's driver may publish joint_states only: PRIM logs it and uses forward kinematics."""
+    prim = ros.prim()
+    ros.probe.create_subscription(JointState, "joint_command", lambda m: ros.pub_js.publish(m), qos("joint_command"))
+    home = prim.planner.home
+    assert ros.spin_until(lambda: ros.pub_js.get_subscription_count() > 0)
+    ros.pub_js.publish(js(["joint_1", "joint_2", "joint_3"], home))
+    ros.pub_target.publish(Point(x=9.0, y=22.0))
+    assert ros.spin_until(lambda: prim.mode == "reached", 15.0), prim.mode
+    assert prim.counts["hand_fallbacks"] > 0 and prim.planner.total_steps > 5
+    assert "using forward kinematics" in capfd.readouterr().err

@@ -1,0 +1,121 @@
+"""Node parameters: declared from config.SCHEMA with descriptors, loaded from config/*.yaml,
+validated at start-up; unknown or nonsensical parameters fail start-up clearly."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+rclpy = pytest.importorskip("rclpy")
+
+from rclpy.context import Context  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+
+from artforms_ros.errors import ConfigError  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+DOMAIN_ID = 60 + os.getpid() % 10   # 60..69
+
+
+@pytest.fixture()
+def ctx(monkeypatch):
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(DOMAIN_ID))
+    c = Context()
+    rclpy.init(context=c, domain_id=DOMAIN_ID)
+    try:
+        yield c
+    finally:
+        rclpy.try_shutdown(context=c)
+
+
+def _env():
+    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN_ID), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+               PYTHONPATH=str(ROOT))
+    return env
+
+
+MODULES = {"artforms_prim": "artforms_ros.prim_node", "servo_sim": "servo_sim.servo_node",
+           "task_sim": "task_sim.task_node"}
+
+
+def _start(module, *ros_args, cwd):
+    return subprocess.Popen([sys.executable, "-m", module, "--ros-args", *ros_args], stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, env=_env(), cwd=cwd, text=True, start_new_session=True)
+
+
+def _finish(p, timeout=60):
+    try:
+        out, _ = p.communicate(timeout=timeout)
+    finally:
+        if p.poll() is None:
+            os.killpg(p.pid, 9)
+            p.wait()
+    return p.returncode, out
+
+
+def test_unknown_parameter_fails_startup_clearly(tmp_path):
+    procs = {name: _start(mod, "-p", "bogus_param:=1", "-p", "output_dir:=" + str(tmp_path), cwd=tmp_path)
+             if name != "servo_sim" else _start(mod, "-p", "bogus_param:=1", cwd=tmp_path)
+             for name, mod in MODULES.items()}
+    for name, p in procs.items():
+        rc, out = _finish(p)
+        assert rc == 2, f"{name}: rc {rc}\n{out}"
+        assert "FATAL" in out and "unknown parameter(s) ['bogus_param']" in out, out
+
+
+def test_bad_values_fail_startup_naming_the_parameter(tmp_path):
+    cases = [("servo_sim", ["-p", "acura:=-1.0"], "acura"),
+             ("servo_sim", ["-p", "linkages:=[10.0, 12.0]"], "linkages"),
+             ("task_sim", ["-p", "config_file:=no_such_config.yaml"], "no_such_config"),
+             ("artforms_prim", ["-p", "step_timeout:=-2.0", "-p", f"output_dir:={tmp_path}"], "step_timeout"),
+             ("servo_sim", ["-p", "num_joints:=three"], "num_joints")]
+    procs = [(name, want, _start(MODULES[name], *args, cwd=tmp_path)) for name, args, want in cases]
+    for name, want, p in procs:
+        rc, out = _finish(p)
+        assert rc == 2, f"{name} {want}: rc {rc}\n{out}"
+        assert "FATAL" in out and want in out, out
+
+
+def test_descriptors_overrides_and_runtime_changes(ctx, tmp_path):
+    from artforms_ros.planner import F_ETA
+    from artforms_ros.prim_node import PrimNode
+
+    node = PrimNode(context=ctx, parameter_overrides=[
+        Parameter("output_dir", value=str(tmp_path)), Parameter("acura", value=2),   # int for a double: accepted
+        Parameter("targets", value=[9.0, 22.0, -9.0, 22.0]), Parameter("autosave_period", value=0.0)])
+    try:
+        assert node.cfg["acura"] == 2.0 and node.get_parameter("acura").value == 2.0
+        assert node.cfg["targets"] == [[9.0, 22.0], [-9.0, 22.0]] and node.cfg["target_file_name"] == ""
+        assert node.cfg["linkages"] == [10.0, 12.0, 15.0]      # from the default config file
+        d = node.describe_parameter("memsize")
+        assert d.read_only and "vectors" in d.description
+        d = node.describe_parameter("acura")
+        assert not d.read_only and d.floating_point_range[0].from_value == pytest.approx(1e-6)
+        assert "ARM.INI: acura" in d.description and "[lu]" in d.description
+        assert node.describe_parameter("heuristic_mode").additional_constraints.startswith("one of")
+        assert node.set_parameters([Parameter("eta", value=0.25)])[0].successful
+        assert node.planner.fp[F_ETA] == 0.25
+        assert not node.set_parameters([Parameter("memsize", value=10)])[0].successful      # read-only
+        r = node.set_parameters([Parameter("agc_low", value=5.0)])[0]                         # > agc_high
+        assert not r.successful and "agc_low" in r.reason
+        r = node.set_parameters([Parameter("output_dir", value="/elsewhere")])[0]
+        assert not r.successful and "start-up" in r.reason
+    finally:
+        node.on_shutdown()
+        node.destroy_node()
+
+
+def test_in_process_bad_config_raises_config_error(ctx, tmp_path):
+    from servo_sim.servo_node import ServoNode
+
+    with pytest.raises(ConfigError, match="linkages"):
+        ServoNode(context=ctx, parameter_overrides=[Parameter("linkages", value=[1.0, 2.0])])
+    with pytest.raises(ConfigError, match="joint_names"):
+        ServoNode(context=ctx, parameter_overrides=[Parameter("joint_names", value=["a", "a", "b"])])
+    with pytest.raises(ConfigError, match="acura"):
+        ServoNode(context=ctx, parameter_overrides=[Parameter("acura", value="far")])
