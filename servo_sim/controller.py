@@ -1,31 +1,45 @@
 """SERVO controller: quintic command interpolation, fixed-gain PD, CMAC inverse-dynamics feedforward.
 
-The Miller/Glanz/Kraft scheme (§2.5.2, Fig. 2.5): a crude fixed-gain linear controller works in
-parallel with a CMAC that learns the arm's inverse dynamics from what it *observes*,
+A crude fixed-gain linear controller works in parallel with a CMAC that learns the arm's inverse
+dynamics (§2.5.2, Fig. 2.5, Miller/Glanz/Kraft); the CMAC is always *queried* at the desired state:
 
-    train:  CMAC(q_k, qd_k, (qd_{k+1} - qd_k)/dt)  <-  tau_k      (the torque that was applied)
     query:  tau_ff = CMAC(q_des, qd_des, qdd_des)
-    apply:  tau = sat(tau_ff + Kp (q_des - q) + Kd (qd_des - qd)),
+    apply:  tau = sat(tau_ff + Kp (q_des - q) + Kd (qd_des - qd)).
 
-so the torque the feedback had to add on one pass becomes part of the anticipated (feedforward)
-torque on the next: over repetitions the feedback error, and with it the feedback torque, shrinks.
-At the fixed point the CMAC returns, at the desired state, the torque that produces it, and the PD
-term is left with the residue only.
+Two ways of training it (``ControllerConfig.training``):
+
+* ``'desired'`` (default; feedback-error learning, Kawato): at the desired state, delta rule
+  toward the torque that was applied, ``CMAC(x_des) <- tau``. Because the response there is
+  tau_ff, the error (tau - tau_ff) is the feedback torque: ``w += eta tau_fb a / sum a^2``. The
+  training addresses are the lookup addresses, so what is learnt is exactly what is used; at the
+  fixed point tau_fb = 0, the arm follows the desired state and the CMAC returns the applied
+  torque there, i.e. the inverse dynamics at the desired states. On a repeated motion this is an
+  iterative learning controller whose learning filter is the CMAC's generalization; with the
+  coupled PD (all modes zeta = 1) Re T(jw) > 0 at every frequency, so small eta converges
+  monotonically (measured over 30 repetitions, servo_sim/README.md).
+* ``'observed'`` (the Miller/Glanz/Kraft scheme as in the seed): at the observed state and its
+  change over the tick, ``CMAC(q_k, qd_k, (qd_{k+1} - qd_k)/dt) <- tau_k``. It needs the observed
+  states to come near the desired ones for what is learnt to be used, so it converges more slowly
+  and fills about four times more memory (measured; both variants meet the benchmark target).
 
 CMAC layout: one CMAC (``artforms_ros.cmac.CMAC``) with 3n inputs ``(q_0..q_{n-1}, qd_0.., qdd_0..)``
 and n outputs (the joint torques), so the coupling torques of a joint's neighbours are learnt as
 well. Quantization is per input *kind* (rad, rad/s, rad/s^2 per codon), the same for every joint.
-By default it follows the step time T of the interpolation, because a planner step of a few
-degrees over T has its peak velocity ~ 1/T and peak acceleration ~ 1/T^2: one receptive field
+By default it follows the step time T of the interpolation (a planner step of a few degrees over
+T has its peak velocity ~ 1/T and peak acceleration ~ 1/T^2); with C = 64 one receptive field
 (generalization C x quantization) spans
 
-    0.2 rad,   0.12/T rad/s,   0.32/T^2 rad/s^2        (T = 0.4 s: 0.2 rad, 0.3 rad/s, 2 rad/s^2)
+    2 rad,   0.48/T rad/s,   0.32/T^2 rad/s^2        (T = 0.4 s: 2 rad, 1.2 rad/s, 2 rad/s^2)
 
-i.e. about 1.7 times the peak velocity and acceleration of a 2-degree minimum-jerk step. Wider
-fields cannot tell accelerating from braking within a step, so the CMAC degenerates into an
-integrator of the feedback torque (tried: the error grows); narrower ones do not carry what was
-learnt at the observed states over to the desired states the PD loop misses them by (tried: the
-error falls only slowly). See servo_sim/README.md for the measured comparison.
+Position is coarse because M(q) varies slowly (cosines of the relative angles) and a coarse
+position field is what carries the learning over to other postures; acceleration is the finest
+because the torque depends on it most steeply (tau ~ M qdd) and a field must still tell
+accelerating from braking within one step (about 1/3 of the peak acceleration of a 6-degree
+step). C = 64 layers keep the resolution inside a field (width / 64). Measured alternatives
+(servo_sim/README.md): narrower position/velocity fields (0.2 rad, 0.3 rad/s) learn the
+benchmark motion as well but carry less over to other motions; wider acceleration fields
+(4-8 rad/s^2) leave a larger residual; the old C = 32, 0.2 rad / 0.3 rad/s fields with
+'observed' training reach only 52 % of the PD error on the 6-joint PRIM trajectory.
 
 Gains: ``gain_mode='coupled'`` (default) uses constant gain matrices Kp = w^2 M(q0),
 Kd = 2 zeta w M(q0) from the inertia at the start posture - still a fixed-gain linear controller,
@@ -33,8 +47,9 @@ blind to posture and to the dynamics of the motion, but every mode of the chain 
 bandwidth and damping. ``'decoupled'`` gives each joint its own gains from its effective inertia
 1/(M^-1)_jj; on long chains this leaves slow, lightly damped coupled modes (zeta_mode =
 zeta sqrt(mu), mu the eigenvalues of M^-1 diag(1/(M^-1)_jj)), and the learning loop then
-destabilises them (measured: 6 joints diverge). Gains scaled by M_jj are not offered: they put
-eigenvalues of M^-1 Kd near 1e4 /s on a 6-link chain, beyond what a 1 kHz loop can sample.
+destabilises them (measured with 'observed' training: 6 joints diverge). Gains scaled by M_jj are
+not offered: they put eigenvalues of M^-1 Kd near 1e4 /s on a 6-link chain, beyond what a 1 kHz
+loop can sample.
 
 Interpolation: each command starts a quintic from the current desired (position, velocity,
 acceleration) to the new command at rest, over ``step_time``: position, velocity and
@@ -53,10 +68,11 @@ from numba import njit
 from artforms_ros.cmac import CMACConfig, cmac_lookup
 from artforms_ros.errors import ConfigError
 
-FIELD_WIDTH_Q = 0.2         # rad, per receptive field
-FIELD_WIDTH_QD = 0.12       # rad/s x step_time
+FIELD_WIDTH_Q = 2.0         # rad, per receptive field
+FIELD_WIDTH_QD = 0.48       # rad/s x step_time
 FIELD_WIDTH_QDD = 0.32      # rad/s^2 x step_time^2
 GAIN_MODES = ("decoupled", "coupled")
+TRAINING_MODES = ("observed", "desired")
 
 
 @dataclass
@@ -67,8 +83,11 @@ class ControllerConfig:
     chosen once at start-up from ``bandwidth_hz`` and ``damping`` (w = 2 pi bandwidth_hz) and the
     inertia at the start posture: gain_mode 'coupled' Kp = w^2 M(q0), Kd = 2 zeta w M(q0) (gain
     matrices); 'decoupled' kp_j = I_j w^2, kd_j = 2 zeta w I_j with I_j = 1/(M^-1)_jj. Fixed after.
-    feedforward: add the CMAC torque; learning: train the CMAC on the observed response.
+    feedforward: add the CMAC torque; learning: train the CMAC.
     eta: delta-rule rate per training sample (eq. 4.8 scaling: eta = 1 learns a sample in one shot);
+    training: 'desired' (feedback-error learning at the desired state: CMAC(x_des) <- applied
+    torque, i.e. w += eta tau_fb) or 'observed' (Miller/Glanz/Kraft: CMAC(observed q, qd, qdd)
+    <- applied torque); see the module docstring.
     train_every: train every k-th control tick.
     cmac_quantization: (q, qd, qdd) units per codon for every joint, or 3n values; None derives
     them from step_time (module docstring).
@@ -82,9 +101,10 @@ class ControllerConfig:
     gain_mode: str = "coupled"
     feedforward: bool = True
     learning: bool = True
-    eta: float = 0.1
+    eta: float = 0.2
+    training: str = "desired"
     train_every: int = 1
-    cmac_generalization: int = 32
+    cmac_generalization: int = 64
     cmac_memory_size: int = 1 << 18
     cmac_quantization: Sequence[float] | None = None
     cmac_field: str = "rectangular"
@@ -105,6 +125,8 @@ class ControllerConfig:
                 raise ConfigError(f"{name} must be true or false, got {getattr(self, name)!r}")
         if not isinstance(self.train_every, (int, np.integer)) or isinstance(self.train_every, bool) or self.train_every < 1:
             raise ConfigError(f"train_every must be an integer >= 1, got {self.train_every!r}")
+        if self.training not in TRAINING_MODES:
+            raise ConfigError(f"training must be one of {TRAINING_MODES}, got {self.training!r}")
         if self.gain_mode not in GAIN_MODES:
             raise ConfigError(f"gain_mode must be one of {GAIN_MODES}, got {self.gain_mode!r}")
         if (self.kp is None) != (self.kd is None):

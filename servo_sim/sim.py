@@ -12,7 +12,9 @@ Typical use by a node::
     sim.save_feedforward(path)  # atomically, like the planner's memory
 
 The whole 1 kHz loop of one ``advance`` call (interpolation, PD + CMAC lookup, CMAC training, RK4,
-joint stops) is a single compiled numba kernel.
+joint stops) is a single compiled numba kernel. ``ControllerConfig.training`` selects how the
+CMAC is trained (see servo_sim/controller.py): 'desired' (default, feedback-error learning at the
+desired state) or 'observed' (Miller/Glanz/Kraft, at the observed state).
 """
 
 from __future__ import annotations
@@ -26,10 +28,10 @@ import numpy as np
 from numba import njit
 
 from artforms_ros.arm import fk, joint_positions
-from artforms_ros.cmac import CMAC, cmac_learn
+from artforms_ros.cmac import CMAC, cmac_addresses, cmac_learn, cmac_learn_addr
 from artforms_ros.errors import ConfigError
 
-from .controller import ControllerConfig, control_torque, quintic_coefficients, quintic_eval
+from .controller import TRAINING_MODES, ControllerConfig, control_torque, quintic_coefficients, quintic_eval
 from .dynamics import (ArmDynamicsConfig, Contact, apply_joint_stops, dyn_params, energy_kernel,
                        link_contacts, mass_bias, rk4_step)
 
@@ -106,18 +108,23 @@ class ServoState:
 @njit(cache=True)
 def servo_loop(ticks, dt, S, sc, coef,
                K, inertia, grav, fric, tau_max, lo, hi,
-               kp, kd, ff_on, learn_on, eta, train_every,
+               kp, kd, ff_on, learn_on, eta, train_every, train_mode,
                weights, bitmap, counts, tables, addr, act, work, xin, xl,
                M, h, cs, wk, log_q, log_qd, log_qdes, log_tau):
-    """Run ``ticks`` control ticks of dt: desired state, (train), PD + FF, RK4, joint stops.
-    Logs row k of log_* when k < log_*.shape[0]; accumulates the squared tracking error."""
+    """Run ``ticks`` control ticks of dt: desired state, PD + FF, CMAC training, RK4, joint stops.
+    train_mode 0 ('observed'): delta rule at the observed state of the previous tick toward the
+    torque applied during it; 1 ('desired'): delta rule at the desired state (the lookup's
+    addresses) toward the torque applied now, i.e. w += eta tau_fb a / sum a^2. 'observed' does
+    not train on a tick the arm spent on a joint stop (its observed acceleration is then the stop's
+    impulse, not the arm's dynamics); 'desired' trains on every (k-th) tick. Logs row k of log_*
+    when k < log_*.shape[0]; accumulates the squared tracking error."""
     n = S.shape[1]
     q = S[Q]
     qd = S[QD]
     for k in range(ticks):
         # 1. train on what the arm did over the previous tick: (q, qd, observed qdd) -> applied tau
         tick = np.int64(sc[TICK])
-        if learn_on and sc[HAVE_PREV] > 0.0 and sc[STOPPED] == 0.0 and tick % train_every == 0:
+        if train_mode == 0 and learn_on and sc[HAVE_PREV] > 0.0 and sc[STOPPED] == 0.0 and tick % train_every == 0:
             for i in range(n):
                 xl[i] = S[QP, i]
                 xl[n + i] = S[QDP, i]
@@ -128,6 +135,24 @@ def servo_loop(ticks, dt, S, sc, coef,
         # 3. control torque
         control_torque(S[QDES], S[VDES], S[ADES], q, qd, kp, kd, tau_max, ff_on, weights, bitmap,
                        tables, xin, addr, act, S[FF], S[FB], S[TAU])
+        # 3b. feedback-error learning at the desired state (the addresses of the lookup):
+        #     target the applied torque, so the error is tau - ff = the PD torque (unsaturated)
+        #     It trains also while the arm is on a joint stop: the PD torque then still says how
+        #     the chain missed the desired state (measured: skipping those ticks leaves 6 joints
+        #     at 2-3x the error on a path whose base commands clamp at a stop). Targets are the
+        #     applied, saturated torques, so the weights cannot wind up beyond the torque limits.
+        if train_mode == 1 and learn_on and tick % train_every == 0:
+            if not ff_on:   # the lookup did not run: address the desired state here
+                for i in range(n):
+                    xin[i] = S[QDES, i]
+                    xin[n + i] = S[VDES, i]
+                    xin[2 * n + i] = S[ADES, i]
+                cmac_addresses(xin, tables, addr, act)
+            ss = 0.0
+            for kk in range(addr.shape[0]):
+                ss += act[kk] * act[kk]
+                bitmap[addr[kk]] = 1
+            cmac_learn_addr(weights, counts, addr, act, ss, S[TAU], eta, work)
         err = 0.0
         for i in range(n):
             e = S[QDES, i] - q[i]
@@ -183,6 +208,7 @@ class ServoSimulator:
         self.learning_enabled = bool(ccfg.learning)
         self.eta = float(ccfg.eta)
         self.step_time = float(ccfg.step_time)
+        self._train_mode = TRAINING_MODES.index(ccfg.training)
         self.reset(config.initial_joints)
         mass_bias(self.S[Q], np.zeros(n), self._p.K, self._p.inertia, self._p.grav, self._p.friction,
                   self._M, self._h, self._cs)
@@ -252,7 +278,7 @@ class ServoSimulator:
         servo_loop(ticks, self.config.dt, self.S, self.sc, self.coef,
                    p.K, p.inertia, p.grav, p.friction, p.torque_limits, p.lo, p.hi,
                    self.kp, self.kd, self.feedforward_enabled, self.learning_enabled, self.eta,
-                   int(self.config.controller.train_every),
+                   int(self.config.controller.train_every), self._train_mode,
                    c.weights, c.bitmap, c.counts, c.tables, self._addr, self._act, self._work, self._xin,
                    self._xl, self._M, self._h, self._cs, self._wk, lq, lv, lqd, lt)
         return {"q": lq, "qd": lv, "q_des": lqd, "tau": lt} if log else None

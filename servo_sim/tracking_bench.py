@@ -16,13 +16,16 @@ import csv
 import json
 import time
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .controller import ControllerConfig
 from .dynamics import ArmDynamicsConfig
 from .sim import ServoConfig, ServoSimulator
+
+if TYPE_CHECKING:
+    from artforms_ros.cmac import CMAC
 
 
 def benchmark_arm(num_joints: int, gravity: float = 0.0) -> ArmDynamicsConfig:
@@ -91,6 +94,63 @@ def prim_trajectory(num_joints: int, segments: int = 300, seed: int = 0) -> np.n
     return np.array(traj[:-1]) if np.allclose(traj[0], traj[-1], atol=1e-9) else np.array(traj)
 
 
+def desired_states(trajectory: np.ndarray, step_time: float, dt: float = 1e-3, every: int = 10) -> np.ndarray:
+    """The CMAC inputs (q_des, qd_des, qdd_des) of one pass of ``trajectory`` (every ``every``-th
+    tick), as the interpolator produces them: for collision statistics."""
+    from .controller import quintic_coefficients, quintic_sample
+    n = trajectory.shape[1]
+    p, v, a = trajectory[0].copy(), np.zeros(n), np.zeros(n)
+    rows = []
+    steps = int(round(step_time / dt))
+    for k in range(1, len(trajectory) + 1):
+        c = quintic_coefficients(p, v, a, trajectory[k % len(trajectory)], step_time)
+        for t in range(0, steps, every):
+            rows.append(np.concatenate(quintic_sample(c, step_time, t * dt)))
+        p, v, a = quintic_sample(c, step_time, step_time)
+    return np.array(rows)
+
+
+def generalisation_trajectories(num_joints: int, trajectory: np.ndarray, prim: bool = True) -> dict[str, np.ndarray]:
+    """Other motions to try a feedforward trained on ``trajectory`` on: earlier (not yet converged)
+    passes of the same PRIM run (other postures, other steps), the path backwards (the same
+    postures with opposite velocities), and the synthetic 1.5-degree loop around the path's mean
+    posture (slow small steps) and at the home posture (a region the training never visited)."""
+    out: dict[str, np.ndarray] = {}
+    if prim:
+        out["prim_pass_2"] = prim_trajectory(num_joints, segments=16)
+        out["prim_pass_5"] = prim_trajectory(num_joints, segments=40)
+    out["reversed"] = trajectory[::-1].copy()
+    out["synthetic_at_mean_posture"] = planner_like_loop(num_joints, home=trajectory.mean(axis=0))
+    out["synthetic_at_home"] = planner_like_loop(num_joints)
+    return out
+
+
+def generalisation_check(trained: "CMAC", num_joints: int, others: dict[str, np.ndarray],
+                         controller: ControllerConfig, dynamics: ArmDynamicsConfig) -> dict[str, dict[str, float]]:
+    """RMS (rad) of one pass of each motion in ``others`` with PD only, with PD + the trained CMAC
+    frozen (no further learning) and with learning on from the trained CMAC and from a fresh one."""
+    from artforms_ros.cmac import CMAC
+
+    res: dict[str, dict[str, float]] = {}
+    lo, hi = dynamics.min_joints, dynamics.max_joints
+    for name, traj in others.items():
+        q0 = np.clip(traj[0], lo, hi)
+        row: dict[str, float] = {}
+        for label, ff, learn, start in (("pd", False, False, None), ("frozen", True, False, trained),
+                                        ("learning_from_trained", True, True, trained),
+                                        ("learning_from_fresh", True, True, None)):
+            cfg = ControllerConfig(**{**controller.__dict__, "feedforward": ff, "learning": learn})
+            mem = None
+            if start is not None:
+                mem = CMAC(start.config)
+                mem.weights[:] = start.weights
+            sim = ServoSimulator(ServoConfig(dynamics=dynamics, controller=cfg, initial_joints=q0), feedforward=mem)
+            row[label] = run_repetitions(sim, traj, 1, controller.step_time)[0]
+        row["frozen_ratio"] = row["frozen"] / row["pd"]
+        res[name] = row
+    return res
+
+
 def run_repetitions(sim: ServoSimulator, trajectory: np.ndarray, repetitions: int,
                     step_time: float) -> list[float]:
     """Drive ``trajectory`` (commands, n) ``repetitions`` times, one command every step_time;
@@ -108,9 +168,12 @@ def run_repetitions(sim: ServoSimulator, trajectory: np.ndarray, repetitions: in
 
 def run_tracking_benchmark(num_joints: int, repetitions: int = 10, trajectory: np.ndarray | None = None,
                            out_dir: str | Path | None = None, controller: ControllerConfig | None = None,
-                           dynamics: ArmDynamicsConfig | None = None) -> dict[str, Any]:
+                           dynamics: ArmDynamicsConfig | None = None,
+                           generalisation: dict[str, np.ndarray] | None = None) -> dict[str, Any]:
     """Same trajectory repeated with PD only and with PD + CMAC (fresh CMAC). Returns per-repetition
-    RMS errors (rad), their ratio and the first repetition reaching <= 10 % of the PD-only error."""
+    RMS errors (rad), their ratio and the first repetition reaching <= 10 % of the PD-only error;
+    with ``generalisation`` (name -> trajectory) also ``generalisation_check`` of the CMAC
+    trained here on those motions."""
     ctrl = controller or ControllerConfig()
     dyn = dynamics or benchmark_arm(num_joints)
     traj = planner_like_loop(num_joints) if trajectory is None else np.asarray(trajectory, dtype=np.float64)
@@ -126,6 +189,8 @@ def run_tracking_benchmark(num_joints: int, repetitions: int = 10, trajectory: n
         results[f"{name}_wall_s"] = time.perf_counter() - t0
         if ff:
             results["cmac_memory_vectors"] = sim.cmac.memory_vectors()
+            results["cmac_memory_fraction"] = sim.cmac.memory_fraction()
+            trained = sim.cmac
         results[f"{name}_stop_hits"] = sim.stop_hits
         results["kp"] = sim.kp.tolist()
         results["kd"] = sim.kd.tolist()
@@ -134,6 +199,8 @@ def run_tracking_benchmark(num_joints: int, repetitions: int = 10, trajectory: n
     results["ratio"] = ratio.tolist()
     hit = np.nonzero(ratio <= 0.10)[0]
     results["rep_reaching_10pct"] = int(hit[0]) + 1 if hit.size else None
+    if generalisation:
+        results["generalisation"] = generalisation_check(trained, num_joints, generalisation, ctrl, dyn)
     if out_dir is not None:
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
@@ -161,7 +228,7 @@ def plot_tracking(results: list[dict[str, Any]], path: str | Path) -> Path:
     ax.set_ylabel("RMS joint tracking error (deg)")
     ax.set_title("SERVO: PD vs PD + CMAC feedforward on a repeated joint path")
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=8, loc="center right", ncol=2)
     fig.tight_layout()
     path = Path(path)
     fig.savefig(path, dpi=120)
@@ -201,30 +268,49 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--bandwidth", type=float, default=None, help="PD bandwidth (Hz)")
     ap.add_argument("--gain-mode", choices=("coupled", "decoupled"), default=None)
     ap.add_argument("--eta", type=float, default=None)
+    ap.add_argument("--training", choices=("desired", "observed"), default=None,
+                    help="CMAC training: feedback-error learning at the desired state (default) or "
+                         "the Miller/Glanz/Kraft scheme at the observed state")
+    ap.add_argument("--generalization", type=int, default=None,
+                    help="CMAC generalization C (the default fields keep their width)")
+    ap.add_argument("--no-generalisation-check", action="store_true",
+                    help="skip running the trained feedforward on other motions")
     ap.add_argument("--no-speed", action="store_true", help="skip the 9-joint speed measurement")
     ap.add_argument("--synthetic", action="store_true",
                     help="track a synthetic planner-like loop instead of a trajectory from a PRIM run")
     args = ap.parse_args(argv)
     out = Path(args.out)
     over = {k: v for k, v in (("step_time", args.step_time), ("bandwidth_hz", args.bandwidth),
-                              ("gain_mode", args.gain_mode), ("eta", args.eta)) if v is not None}
+                              ("gain_mode", args.gain_mode), ("eta", args.eta), ("training", args.training),
+                              ("cmac_generalization", args.generalization)) if v is not None}
     ctrl = ControllerConfig(**over)
     print(f"controller: gain_mode={ctrl.gain_mode} bandwidth={ctrl.bandwidth_hz} Hz step_time={ctrl.step_time} s "
-          f"eta={ctrl.eta} C={ctrl.cmac_generalization} quantization(q, qd, qdd)={ctrl.quantization()}")
+          f"training={ctrl.training} eta={ctrl.eta} C={ctrl.cmac_generalization} "
+          f"quantization(q, qd, qdd)={tuple(round(q, 6) for q in ctrl.quantization())}")
     results = []
     for n in args.joints:
         traj = None if args.synthetic else prim_trajectory(n)
         if traj is not None:
             print(f"{n} joints: PRIM trajectory of {len(traj)} commands, largest joint step "
                   f"{np.degrees(np.abs(np.diff(traj, axis=0)).max()):.2f} deg")
-        r = run_tracking_benchmark(n, args.repetitions, trajectory=traj, out_dir=out, controller=ctrl)
+        base = planner_like_loop(n) if traj is None else traj
+        others = None if args.no_generalisation_check else generalisation_trajectories(n, base, prim=traj is not None)
+        r = run_tracking_benchmark(n, args.repetitions, trajectory=traj, out_dir=out, controller=ctrl,
+                                   generalisation=others)
         r["trajectory"] = "synthetic" if traj is None else "prim"
         results.append(r)
         print(f"{n} joints: rep  PD-only(deg)  PD+CMAC(deg)  ratio")
         for i in range(args.repetitions):
             print(f"  {i + 1:3d}  {np.degrees(r['pd'][i]):11.5f}  {np.degrees(r['pd_cmac'][i]):11.5f}  {r['ratio'][i]:6.3f}")
         print(f"  <= 10 % of PD-only first at repetition: {r['rep_reaching_10pct']}  "
-              f"(wall {r['pd_wall_s']:.2f} s PD, {r['pd_cmac_wall_s']:.2f} s PD+CMAC)")
+              f"(wall {r['pd_wall_s']:.2f} s PD, {r['pd_cmac_wall_s']:.2f} s PD+CMAC; CMAC u = U/M = "
+              f"{r['cmac_memory_fraction']:.4f}; stop-contact ticks {r['pd_stop_hits']} PD, {r['pd_cmac_stop_hits']} PD+CMAC)")
+        if "generalisation" in r:
+            print(f"  generalisation (one pass, deg RMS): motion  PD  PD+trained-CMAC-frozen  ratio  "
+                  f"learning-from-trained  learning-from-fresh")
+            for name, g in r["generalisation"].items():
+                print(f"    {name:26s} {np.degrees(g['pd']):8.4f} {np.degrees(g['frozen']):8.4f} {g['frozen_ratio']:6.3f} "
+                      f"{np.degrees(g['learning_from_trained']):8.4f} {np.degrees(g['learning_from_fresh']):8.4f}")
     png = plot_tracking(results, out / "tracking.png")
     speed = None
     if not args.no_speed:

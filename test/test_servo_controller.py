@@ -81,7 +81,7 @@ def test_quantization_follows_step_time():
     ({"bandwidth_hz": float("nan")}, "bandwidth_hz"), ({"gain_mode": "auto"}, "gain_mode"),
     ({"kp": 1.0}, "kp"), ({"train_every": 0}, "train_every"), ({"feedforward": "yes"}, "feedforward"),
     ({"cmac_quantization": (0.1, 0.2)}, "cmac_quantization"), ({"cmac_generalization": 0}, "cmac_"),
-    ({"cmac_field": "round"}, "cmac_"),
+    ({"cmac_field": "round"}, "cmac_"), ({"training": "applied"}, "training"),
 ])
 def test_controller_config_validation(kw, field):
     with pytest.raises(ConfigError, match=field):

@@ -7,7 +7,7 @@ from artforms_ros.arm import fk
 from artforms_ros.errors import ConfigError, MemoryFileError
 from servo_sim.controller import ControllerConfig
 from servo_sim.dynamics import ArmDynamicsConfig
-from servo_sim.sim import ServoConfig, ServoSimulator
+from servo_sim.sim import T_SEG, ServoConfig, ServoSimulator
 from servo_sim.tracking_bench import benchmark_arm, planner_like_loop, run_repetitions
 
 
@@ -26,6 +26,58 @@ def test_cmac_feedforward_reduces_tracking_error_over_repetitions():
     assert rms_ff[-1] < 0.5 * rms_pd[-1]
     assert rms_ff[-1] < rms_ff[0]
     assert ff.cmac.memory_vectors() > 0
+
+
+@pytest.mark.parametrize("training", ["desired", "observed"])
+def test_both_training_modes_learn(training):
+    pd, traj = _sim(ff=False)
+    rms_pd = run_repetitions(pd, traj, 1, pd.step_time)[0]
+    ff, _ = _sim(ff=True, training=training)
+    rms_ff = run_repetitions(ff, traj, 4, ff.step_time)
+    assert rms_ff[-1] < 0.5 * rms_pd and rms_ff[-1] < rms_ff[0]
+
+
+def test_feedback_error_learning_step_is_the_delta_rule_at_the_desired_state():
+    """One tick of 'desired' training: the CMAC at the desired state moves by eta (tau - ff)
+    (rectangular fields: the eq. 4.8 delta rule toward the applied torque, whose error is the
+    PD torque)."""
+    sim, traj = _sim(ff=True, eta=0.3)
+    sim.command(traj[1])
+    sim.advance(0.05)
+    before = sim.cmac.weights.copy()
+    sim.advance(0.001)
+    st = sim.state()
+    sim.sc[T_SEG] -= 0.001                   # the desired state of the tick just run
+    x = np.concatenate(sim.desired())
+    sim.sc[T_SEG] += 0.001
+    after = sim.cmac.lookup(x)
+    sim.cmac.weights[:] = before
+    y0 = sim.cmac.lookup(x)
+    np.testing.assert_allclose(y0, st.feedforward, atol=1e-12)
+    np.testing.assert_allclose(after - y0, 0.3 * (st.effort - st.feedforward), rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(st.effort - st.feedforward, st.feedback, rtol=1e-12)   # unsaturated
+
+
+def test_learning_without_feedforward_trains_but_applies_nothing():
+    sim, traj = _sim(ff=True)
+    sim.feedforward_enabled = False
+    run_repetitions(sim, traj, 1, sim.step_time)
+    assert sim.cmac.memory_vectors() > 0
+    assert np.all(sim.state().feedforward == 0.0)
+
+
+def test_trained_feedforward_carries_over_to_the_reversed_path():
+    """Trained on a loop, frozen, the feedforward also helps on the same loop run backwards
+    (same postures, opposite velocities): it is a function of the desired state, not of time."""
+    ff, traj = _sim(ff=True)
+    run_repetitions(ff, traj, 3, ff.step_time)
+    back = traj[::-1].copy()
+    pd, _ = _sim(ff=False)
+    pd.reset(back[0])
+    rms_pd = run_repetitions(pd, back, 1, pd.step_time)[0]
+    ff.reset(back[0])
+    ff.learning_enabled = False
+    assert run_repetitions(ff, back, 1, ff.step_time)[0] < 0.85 * rms_pd   # measured 0.67
 
 
 def test_feedforward_save_load_round_trip(tmp_path):
