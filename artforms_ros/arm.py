@@ -54,6 +54,19 @@ def joint_positions(theta, links, out):
 
 
 @njit(cache=True)
+def closest_on_segment(ax, ay, bx, by, cx, cy):
+    """Closest point (px, py) on segment a-b to point c, and its distance to c."""
+    dx = bx - ax
+    dy = by - ay
+    L2 = dx * dx + dy * dy
+    t = 0.0 if L2 <= 0.0 else ((cx - ax) * dx + (cy - ay) * dy) / L2
+    t = min(max(t, 0.0), 1.0)
+    px = ax + t * dx
+    py = ay + t * dy
+    return px, py, np.sqrt((px - cx) ** 2 + (py - cy) ** 2)
+
+
+@njit(cache=True)
 def jacobian(theta, links, pts, jac):
     """Hand Jacobian d(x, y)/d(theta) into jac[2, n]; pts is (n+1, 2) scratch."""
     joint_positions(theta, links, pts)

@@ -73,7 +73,7 @@ def postural_step_np(theta: np.ndarray, kv: np.ndarray, gain: float) -> np.ndarr
 #               ofp f8[2] = (threshold, k_gain), centers f8[MAX, 3] (x, y, r),
 #               raddr, ract, rout, kaddr, kact, kvec, kwork)
 # ---------------------------------------------------------------------------------------------
-from .arm import joint_positions  # noqa: E402
+from .arm import closest_on_segment, joint_positions  # noqa: E402
 from .cmac import cmac_addresses, cmac_learn_addr, cmac_lookup, cmac_lookup_addr  # noqa: E402
 
 MAX_OBSTACLES = 64
@@ -135,16 +135,7 @@ def clearance(theta, links, pts, obs):
         cy = centers[o, 1]
         r = centers[o, 2]
         for i in range(n):
-            ax = pts[i, 0]
-            ay = pts[i, 1]
-            bx = pts[i + 1, 0] - ax
-            by = pts[i + 1, 1] - ay
-            L2 = bx * bx + by * by
-            t = 0.0 if L2 <= 0.0 else ((cx - ax) * bx + (cy - ay) * by) / L2
-            t = min(max(t, 0.0), 1.0)
-            dx = ax + t * bx - cx
-            dy = ay + t * by - cy
-            dist = np.sqrt(dx * dx + dy * dy) - r
-            if dist < best:
-                best = dist
+            _, _, d = closest_on_segment(pts[i, 0], pts[i, 1], pts[i + 1, 0], pts[i + 1, 1], cx, cy)
+            if d - r < best:
+                best = d - r
     return best

@@ -56,7 +56,7 @@ from typing import NamedTuple, Sequence
 import numpy as np
 from numba import njit
 
-from artforms_ros.arm import joint_positions
+from artforms_ros.arm import closest_on_segment, joint_positions
 from artforms_ros.errors import ConfigError
 
 LINK_MODELS = ("rod", "point")
@@ -407,22 +407,9 @@ def contacts_kernel(pts, centres, radii, link_radius, out):
     nlinks = pts.shape[0] - 1
     cnt = 0
     for i in range(nlinks):
-        ax = pts[i, 0]
-        ay = pts[i, 1]
-        dx = pts[i + 1, 0] - ax
-        dy = pts[i + 1, 1] - ay
-        ll = dx * dx + dy * dy
         for o in range(centres.shape[0]):
-            cx = centres[o, 0]
-            cy = centres[o, 1]
-            t = ((cx - ax) * dx + (cy - ay) * dy) / ll if ll > 0.0 else 0.0
-            if t < 0.0:
-                t = 0.0
-            elif t > 1.0:
-                t = 1.0
-            px = ax + t * dx
-            py = ay + t * dy
-            d = np.sqrt((px - cx) ** 2 + (py - cy) ** 2)
+            px, py, d = closest_on_segment(pts[i, 0], pts[i, 1], pts[i + 1, 0], pts[i + 1, 1],
+                                           centres[o, 0], centres[o, 1])
             depth = radii[o] + link_radius - d
             if depth >= 0.0 and cnt < out.shape[0]:
                 out[cnt, 0] = i

@@ -34,27 +34,11 @@ from typing import Any, Sequence
 import numpy as np
 from rclpy.node import Node
 
-from artforms_ros.arm import PlanarArm, fk, joint_positions
+from artforms_ros.arm import PlanarArm, fk
 from artforms_ros.errors import JointStateError
+from servo_sim.dynamics import link_contacts
 
 NODE_NAME = "servo_sim"
-
-
-def segment_circle_contacts(pts: np.ndarray, obstacles: np.ndarray, link_radius: float = 0.0):
-    """Links (pts[i] -> pts[i+1]) touching circles (cx, cy, r): list of (link, obstacle, point)."""
-    out = []
-    for j in range(obstacles.shape[0]):
-        c = obstacles[j, :2]
-        r = obstacles[j, 2] + link_radius
-        for i in range(pts.shape[0] - 1):
-            a, b = pts[i], pts[i + 1]
-            ab = b - a
-            L2 = float(ab @ ab)
-            s = 0.0 if L2 == 0.0 else min(1.0, max(0.0, float((c - a) @ ab) / L2))
-            p = a + s * ab
-            if float(np.hypot(*(p - c))) <= r:
-                out.append((i, j, p))
-    return out
 
 
 class KinematicPlant:
@@ -67,7 +51,6 @@ class KinematicPlant:
         self.obstacles = np.zeros((0, 3))
         self.clamped = False
         self.limited = False
-        self._pts = np.zeros((arm.num_joints + 1, 2))
 
     def command(self, q: Sequence[float]) -> np.ndarray:
         q = np.asarray(q, dtype=np.float64)
@@ -100,10 +83,8 @@ class KinematicPlant:
         self.obstacles = np.asarray(obstacles, dtype=np.float64).reshape(-1, 3)
 
     def contacts(self, link_radius: float = 0.0):
-        if self.obstacles.shape[0] == 0:
-            return []
-        joint_positions(self.q, self.arm.links, self._pts)
-        return segment_circle_contacts(self._pts, self.obstacles, link_radius)
+        """Links touching an obstacle: [servo_sim.dynamics.Contact(link, obstacle, point, depth)]."""
+        return link_contacts(self.q, self.arm.links, self.obstacles, link_radius)
 
 
 class ServoNode(Node):
@@ -228,7 +209,7 @@ class ServoNode(Node):
                 contacts = self.plant.contacts(float(self.p["link_radius"]))
                 if contacts:
                     self._last_contact = now
-                    link, _, p = contacts[0]
+                    link, p = contacts[0].link, contacts[0].point
                     self.counts["contacts"] += 1
                     safe_publish(self.pub_contact, self._Point(x=float(p[0]), y=float(p[1]), z=float(link)),
                                  self.counts)
