@@ -300,16 +300,9 @@ def recorder_main(args: list[str] | None = None) -> int:
     """The recorder process of ``artforms run``: recorder_node.BagRecorder plus a log line
     ``recorder matched publishers`` once each of RECORDER_WAIT_TOPICS has a matched publisher
     (the launcher starts TASK only then, so the bag holds the run from its first step)."""
-    import rclpy
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from .recorder_node import main as recorder_node_main
 
-    from .recorder_node import BagRecorder
-
-    rclpy.init(args=args if args is not None else sys.argv)
-    node = None
-    executor = None
-    try:
-        node = BagRecorder()
+    def announce_when_matched(node) -> None:
         want = {node.resolve_topic_name(t) for t in RECORDER_WAIT_TOPICS}
         subs = [s for s in node._subs if s.topic_name in want]
         state = {"said": False}
@@ -320,19 +313,8 @@ def recorder_main(args: list[str] | None = None) -> int:
                 node.get_logger().info(f"recorder matched publishers on {sorted(want)}")
 
         node.create_timer(0.05, check)
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.close()
-            if executor is not None:
-                executor.shutdown(timeout_sec=1.0)
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+
+    return recorder_node_main(args if args is not None else sys.argv, setup=announce_when_matched)
 
 
 def _in_main_thread() -> bool:

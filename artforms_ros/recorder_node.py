@@ -139,13 +139,17 @@ class BagRecorder(Node):
             super().destroy_node()
 
 
-def main(args: list[str] | None = None) -> int:
-    """Console entry (``artforms_record``): record until SIGINT/SIGTERM, then close the bag."""
+def main(args: list[str] | None = None, setup=None) -> int:
+    """Console entry (``artforms_record``): record until SIGINT/SIGTERM, then close the bag.
+    ``setup(node)``, if given, runs once the recorder exists (``artforms run`` adds a readiness
+    announcement this way)."""
     rclpy.init(args=args)
     node = None
     executor = None
     try:
         node = BagRecorder()
+        if setup is not None:
+            setup(node)
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         executor.spin()
