@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 from numba import njit
@@ -481,6 +482,32 @@ class ArtformsPlanner:
         self.arm.ratchet_engaged = bool(self._engaged[0])
         self.total_steps += int(steps)
         return bool(done), int(steps)
+
+    # -- persistence ---------------------------------------------------------------------------
+    @staticmethod
+    def k_field_path(memory_path: str | Path) -> Path:
+        """Where the K-CMAC (the learned constraint field) is kept beside an LTM file."""
+        p = Path(memory_path)
+        return p.with_name(p.stem + ".kfield" + p.suffix)
+
+    def save_memory(self, path: str | Path, metadata: dict | None = None) -> Path:
+        """Atomically save the LTM to ``path`` and, once obstacles have shaped it, the K-CMAC
+        beside it (``k_field_path``); the retina is a short-term memory and is not saved."""
+        out = self.ltm.save(path, metadata=metadata)
+        if self.kcmac.memory_vectors() > 0:
+            self.kcmac.save(self.k_field_path(path), metadata=metadata)
+        return out
+
+    @classmethod
+    def from_memory(cls, cfg: Config, path: str | Path) -> "ArtformsPlanner":
+        """A planner whose LTM (and K field, if saved) come from ``path``; MemoryFileError when a
+        file is corrupt or was made for another configuration."""
+        planner = cls(cfg, ltm=CMAC.load(path, expect=ltm_config(cfg)))
+        kpath = cls.k_field_path(path)
+        if kpath.is_file():
+            k = CMAC.load(kpath, expect=planner.kcmac.config)
+            planner.kcmac.weights[:], planner.kcmac.counts[:] = k.weights, k.counts
+        return planner
 
     def local_experience(self, theta: np.ndarray, direction: np.ndarray) -> float:
         """Training level of the LTM around (direction, theta): mean update count of its cells."""

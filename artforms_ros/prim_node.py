@@ -33,7 +33,7 @@ settled at the posture (or ``home_timeout`` passed, success False):
   ``go_segment_start``  end it and command the posture the last segment started from.
 Memory: loaded from ``memory_file`` (default ``<output_dir>/memory.npz``) if it exists (a
 corrupt or mismatched file stops start-up with a clear message); saved atomically
-(CMAC.save: temp file, fsync, rename) every ``autosave_period`` s and on shutdown. Services
+(ArtformsPlanner.save_memory: temp file, fsync, rename; the K field beside it) every ``autosave_period`` s and on shutdown. Services
 ``save_memory`` and ``clear_memory`` (std_srvs/Trigger). On shutdown ``summary.json``
 (metrics.summarize, plus the DDS step rate: ``steps_per_second`` = this process's planning
 steps / its active stepping time, i.e. the time segments were being worked on;
@@ -69,11 +69,10 @@ import numpy as np
 from rclpy.node import Node
 from rclpy.task import Future
 
-from .cmac import CMAC
 from .config import Config
 from .errors import ConfigError, JointStateError, TargetError
 from .metrics import CSV_FIELDS, SegmentMetrics, summarize, write_summary
-from .planner import ArtformsPlanner, Proposal, ltm_config, parameter_arrays
+from .planner import ArtformsPlanner, Proposal, parameter_arrays
 
 NODE_NAME = "artforms_prim"
 RUNTIME_CHANGEABLE = {"eta", "lambda", "joint_scale", "step_length", "agc_threshold_deg", "agc_low", "agc_high",
@@ -199,11 +198,12 @@ class PrimNode(Node):
         self.out_dir = Path(self.p["output_dir"])
         self.out_dir.mkdir(parents=True, exist_ok=True)
         self.memory_path = Path(self.cfg["memory_file"]) if self.cfg["memory_file"] else self.out_dir / "memory.npz"
-        ltm = None
-        if self.memory_path.is_file():
-            ltm = CMAC.load(self.memory_path, expect=ltm_config(self.cfg))  # MemoryFileError: fatal, clear
-            self.get_logger().info(f"memory loaded from {self.memory_path}: {ltm.memory_vectors()} vectors")
-        self.planner = ArtformsPlanner(self.cfg, ltm=ltm)
+        if self.memory_path.is_file():  # MemoryFileError: fatal, with a clear message
+            self.planner = ArtformsPlanner.from_memory(self.cfg, self.memory_path)
+            self.get_logger().info(f"memory loaded from {self.memory_path}: {self.planner.ltm.memory_vectors()} "
+                                   f"vectors (K field: {self.planner.kcmac.memory_vectors()})")
+        else:
+            self.planner = ArtformsPlanner(self.cfg)
         _warm_up(self.cfg)
         self.metrics = _MetricsAppender(self.out_dir / "metrics.csv", bool(self.p["resume"]))
         self.filter = JointStateFilter(self.names)
@@ -561,9 +561,9 @@ class PrimNode(Node):
 
     # -- persistence -----------------------------------------------------------------------------
     def save_memory(self, why: str) -> None:
-        self.planner.ltm.save(self.memory_path, metadata={"source": f"artforms_prim {why}",
-                                                          "segments": self.seg_index,
-                                                          "steps": self.planner.total_steps})
+        self.planner.save_memory(self.memory_path, metadata={"source": f"artforms_prim {why}",
+                                                             "segments": self.seg_index,
+                                                             "steps": self.planner.total_steps})
 
     def _autosave(self) -> None:
         try:

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from artforms_ros.config import load_config, make_config
-from artforms_ros.errors import JointStateError, TargetError
+from artforms_ros.errors import JointStateError, MemoryFileError, TargetError
 from artforms_ros.experiment import run_experiment
 from artforms_ros.planner import ArtformsPlanner, Proposal
 
@@ -157,3 +157,18 @@ def test_bad_obstacle_points_are_refused(chained):
         p.add_obstacle([float("nan"), 0.0])
     with pytest.raises(TargetError, match="finite"):
         p.touch([0.0, float("inf")])
+
+
+def test_memory_and_k_field_persist_together(config_dir, tmp_path):
+    cfg = load_config(config_dir / "seed_4joint_obstacle.yaml", {"obstacle_onset": 8})
+    res = run_experiment(cfg, segments=40, progress=False)
+    p = res.planner
+    assert p.kcmac.memory_vectors() > 0
+    path = p.save_memory(tmp_path / "m.npz")
+    assert ArtformsPlanner.k_field_path(path).is_file()
+    q = ArtformsPlanner.from_memory(cfg, path)
+    np.testing.assert_array_equal(q.ltm.weights, p.ltm.weights)
+    np.testing.assert_array_equal(q.kcmac.weights, p.kcmac.weights)
+    other = load_config(config_dir / "seed_3joint_chained.yaml")
+    with pytest.raises(MemoryFileError, match="different CMAC"):
+        ArtformsPlanner.from_memory(other, path)
