@@ -89,3 +89,57 @@ class DLSController:
                                   self.acura, self.mu, self.kv, self.null_gain, max_steps, self._pts, self._jac,
                                   self._dth, self._ddj)
         return bool(done), int(steps)
+
+
+def run_dls_experiment(cfg, segments: int, *, mu: float = 0.5, null_gain: float | None = None):
+    """The DLS comparator on the same targets, sequencing and metrics as the planner's in-process
+    experiment (``artforms compare``). ``null_gain`` defaults to the planner's postural gain
+    (lambda / joint_scale), applied in the Jacobian's null space. Returns SegmentMetrics rows."""
+    import time
+
+    from task_sim.sequencer import RESTART_HOME, RESTART_SEGMENT
+
+    from .experiment import make_sequencer
+    from .metrics import SegmentMetrics, accumulate_step, new_accumulator
+    from .planner import ArtformsPlanner
+
+    planner = ArtformsPlanner(cfg)   # for the arm model, home posture and sequencing only
+    arm = planner.arm
+    gain = cfg["lambda"] / cfg["joint_scale"] if null_gain is None else null_gain
+    ctl = DLSController(arm.links, arm.min_joints, arm.max_joints, mu=mu, step=cfg["step_length"], acura=cfg["acura"],
+                        kv=np.asarray(cfg["kv"]), null_gain=gain)
+    inv_q = 1.0 / np.asarray(planner.ltm.config.quantization)
+    theta = arm.clamp(planner.home)
+    start = theta.copy()
+    rows = []
+    for plan in make_sequencer(cfg, planner, segments):
+        if plan.restart == RESTART_HOME:
+            theta = arm.clamp(planner.home)
+        elif plan.restart == RESTART_SEGMENT:
+            theta = start.copy()
+        start = theta.copy()
+        tgt = np.asarray(plan.target)
+        acc = new_accumulator()
+        prev = np.zeros(len(theta) + 2)
+        h0 = arm.hand(theta)
+        t0 = time.perf_counter()
+        done = False
+        for _ in range(cfg["max_steps_per_segment"]):
+            h = arm.hand(theta)
+            r = tgt - h
+            dist = float(np.hypot(*r))
+            if dist <= cfg["acura"]:
+                done = True
+                break
+            before = theta.copy()
+            ctl.segment(theta, tgt, max_steps=1)
+            h1 = arm.hand(theta)
+            d = r / dist
+            accumulate_step(acc, theta, theta - before, h1[0] - h[0], h1[1] - h[1], d[0], d[1], False,
+                            np.asarray(cfg["kv"], dtype=np.float64), np.concatenate([d, before]), prev, inv_q,
+                            cfg["general"])
+        rows.append(SegmentMetrics.from_accumulator(
+            acc, segment=plan.segment, target_index=plan.target_index, target=tgt, completed=done,
+            pathlength=float(np.hypot(*(tgt - h0))), memory_vectors=0, memory_fraction=0.0,
+            wall_time_s=time.perf_counter() - t0))
+    return rows

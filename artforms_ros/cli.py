@@ -4,6 +4,7 @@
     artforms bench [--json] [--quick]
     artforms params
     artforms reproduce [--out DIR] [--quick]
+    artforms compare [--config FILE] [--segments N]
     artforms servo-bench [--out DIR] [--joints 3 6] ...
     artforms run ...          (the ROS hierarchy; see `artforms run --help`)
     artforms playback BAG --out OUT.npz [--memory IN.npz] [--config FILE]
@@ -69,6 +70,29 @@ def _cmd_reproduce(a: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_compare(a: argparse.Namespace) -> int:
+    import numpy as np
+
+    from .baseline import run_dls_experiment
+    from .config import load_config
+    from .experiment import run_experiment
+    from .paths import config_file
+
+    cfg = load_config(config_file(a.config))
+    segs = a.segments or cfg["max_passes"]
+    art = run_experiment(cfg, segments=segs, progress=False, plots=False).rows
+    dls = run_dls_experiment(cfg, segs, mu=a.mu)
+    last = min(a.window, segs)
+    keys = ("completed", "steps", "hand_effort", "postural_error", "joint_effort", "step_size", "heuristic_density")
+    print(f"{cfg.n}-joint arm, {segs} segments, means over the last {last}:")
+    print(f"{'metric':<20}{'ARTFORMS (learned, no model)':>30}{'DLS (analytic Jacobian)':>26}")
+    for k in keys:
+        va = float(np.mean([getattr(r, k) for r in art[-last:]]))
+        vd = float(np.mean([getattr(r, k) for r in dls[-last:]]))
+        print(f"{k:<20}{va:>30.4f}{vd:>26.4f}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="artforms", description="ARTFORMS-2 CMAC trajectory planner (Rudolph 1992)")
     p.add_argument("-v", "--verbose", action="store_true")
@@ -95,6 +119,13 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--out", default="runs/reproduce")
     r.add_argument("--quick", action="store_true", help="fewer segments (a smoke run, not the figures)")
     r.set_defaults(fn=_cmd_reproduce)
+
+    c = sub.add_parser("compare", help="the planner against damped-least-squares IK on the same targets and metrics")
+    c.add_argument("--config", default="seed_3joint_chained.yaml")
+    c.add_argument("--segments", type=int, default=None)
+    c.add_argument("--window", type=int, default=100, help="segments averaged at the end")
+    c.add_argument("--mu", type=float, default=0.5, help="DLS damping")
+    c.set_defaults(fn=_cmd_compare)
 
     sub.add_parser("servo-bench", help="SERVO tracking benchmark (PD vs PD + CMAC) and 9-joint sim speed; "
                    "options: `artforms servo-bench --help`")

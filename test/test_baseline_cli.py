@@ -1,0 +1,55 @@
+import json
+
+import numpy as np
+
+from artforms_ros.baseline import DLSController, run_dls_experiment
+from artforms_ros.cli import main
+from artforms_ros.config import load_config
+
+
+def test_dls_step_moves_the_hand_along_the_requested_direction():
+    links = np.array([10.0, 12.0, 15.0])
+    ctl = DLSController(links, np.radians([-720] * 3), np.radians([720] * 3), mu=0.01)
+    from artforms_ros.arm import PlanarArm
+
+    arm = PlanarArm(links, np.radians([-720] * 3), np.radians([720] * 3))
+    th = np.radians([60.0, 130.0, 120.0])
+    d = np.array([0.6, 0.8])
+    dth = ctl.step_once(th, 0.1 * d)
+    moved = arm.hand(th + dth) - arm.hand(th)
+    np.testing.assert_allclose(moved, 0.1 * d, atol=2e-3)
+
+
+def test_dls_experiment_completes_with_straight_paths(config_dir):
+    cfg = load_config(config_dir / "seed_3joint_chained.yaml")
+    rows = run_dls_experiment(cfg, 16)
+    assert all(r.completed for r in rows)
+    assert np.mean([r.hand_effort for r in rows]) < 0.1
+
+
+def test_cli_experiment_writes_every_output(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert main(["experiment", "--config", "seed_3joint_chained.yaml", "--segments", "24", "--out", str(out),
+                 "--quiet"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    for k in ("segments", "completed_segments", "memory_vectors", "memory_fraction", "heuristic_steps_last_100",
+              "postural_error_last_100", "hand_effort_last_100", "slew_rate_last_100", "steps_per_second",
+              "wall_time_s"):
+        assert k in summary
+    assert summary["segments"] == 24
+    for f in ("metrics.csv", "metrics.png", "postures.png", "memory.npz"):
+        assert (out / f).stat().st_size > 0
+    assert len((out / "metrics.csv").read_text().splitlines()) == 25
+
+
+def test_cli_reports_config_errors_clearly(tmp_path, capsys):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("artforms:\n  num_joints: 3\n  memsize: -1\n")
+    assert main(["experiment", "--config", str(bad), "--segments", "2", "--out", str(tmp_path / "o")]) == 2
+    assert "memsize" in capsys.readouterr().err
+
+
+def test_cli_compare_prints_both_columns(capsys):
+    assert main(["compare", "--segments", "16", "--window", "8"]) == 0
+    out = capsys.readouterr().out
+    assert "ARTFORMS" in out and "DLS" in out and "hand_effort" in out
