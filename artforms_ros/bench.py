@@ -121,7 +121,24 @@ def bench_dls(n: int) -> dict[str, float]:
     return {f"dls_step_{n}joint_us": us}
 
 
-def run_bench(quick: bool = False) -> dict[str, Any]:
+def bench_dds(quick: bool = False) -> dict[str, Any]:
+    """Planning steps per second of the full hierarchy (three processes over DDS on this
+    machine), without and with the recorder."""
+    try:
+        from .launcher import bench_hierarchy
+    except ImportError as e:  # no rclpy on this machine
+        return {"dds_error": f"rclpy unavailable: {e}"}
+    out: dict[str, Any] = {}
+    for record in (False, True):
+        r = bench_hierarchy(segments=60 if quick else 200, record=record)
+        tag = "with_recorder" if record else "no_recorder"
+        out[f"dds_{tag}_steps_per_second"] = r["dds_steps_per_second"]
+        out[f"dds_{tag}_end_to_end_steps_per_second"] = r["dds_end_to_end_steps_per_second"]
+        out[f"dds_{tag}_completed_segments"] = f"{r['dds_completed_segments']}/{r['dds_segments']}"
+    return out
+
+
+def run_bench(quick: bool = False, hierarchy: bool = True) -> dict[str, Any]:
     res: dict[str, Any] = {"machine": f"{platform.machine()} {platform.processor() or ''}".strip(),
                            "python": platform.python_version()}
     res.update(bench_cmac("rectangular"))
@@ -140,4 +157,6 @@ def run_bench(quick: bool = False) -> dict[str, Any]:
 
     sp = measure_speed(9, sim_seconds=10.0 if quick else 20.0)
     res["servo_9joint_1khz_realtime_factor"] = sp["speed_factor"]
+    if hierarchy:
+        res.update(bench_dds(quick))
     return res

@@ -44,7 +44,7 @@ def _cmd_experiment(a: argparse.Namespace) -> int:
 def _cmd_bench(a: argparse.Namespace) -> int:
     from .bench import run_bench
 
-    res = run_bench(quick=a.quick)
+    res = run_bench(quick=a.quick, hierarchy=not a.no_dds)
     if a.json:
         print(json.dumps(res, indent=2, sort_keys=True))
     else:
@@ -109,6 +109,7 @@ def build_parser() -> argparse.ArgumentParser:
     b = sub.add_parser("bench", help="speed figures measured on this machine")
     b.add_argument("--json", action="store_true")
     b.add_argument("--quick", action="store_true", help="shorter training before timing")
+    b.add_argument("--no-dds", action="store_true", help="skip the hierarchy-over-DDS measurement")
     b.set_defaults(fn=_cmd_bench)
 
     pa = sub.add_parser("params", help="document every configuration parameter")

@@ -53,3 +53,12 @@ def test_cli_compare_prints_both_columns(capsys):
     assert main(["compare", "--segments", "16", "--window", "8"]) == 0
     out = capsys.readouterr().out
     assert "ARTFORMS" in out and "DLS" in out and "hand_effort" in out
+
+
+def test_bench_quick_reports_every_figure(capsys):
+    assert main(["bench", "--quick", "--json", "--no-dds"]) == 0
+    res = json.loads(capsys.readouterr().out)
+    for k in ("cmac_rectangular_compiled_lookup_us", "cmac_rectangular_compiled_in_loop_lookup_learn_us",
+              "cmac_tapered_numpy_lookup_learn_us", "planner_3joint_trained_steps_per_second",
+              "planner_9joint_trained_steps_per_second", "dls_step_3joint_us", "servo_9joint_1khz_realtime_factor"):
+        assert res[k] > 0, k
