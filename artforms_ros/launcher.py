@@ -27,8 +27,8 @@ Ctrl-C/SIGTERM of the launcher or when a node dies, so no process is left behind
 dies early raises :class:`HierarchyError` with the tail of its log.
 
 Outputs: ``<out>/metrics.csv``, ``summary.json``, ``memory.npz`` (or the config's
-``memory_file``), ``task.json``, ``logs/``; the bag in ``record`` (default
-``bags/run_<timestamp>``).
+``memory_file``), ``servo_feedforward.npz`` (the dynamic servo's learned CMAC feedforward),
+``task.json``, ``logs/``; the bag in ``record`` (default ``bags/run_<timestamp>``).
 """
 
 from __future__ import annotations
@@ -217,7 +217,8 @@ def run_hierarchy(config: str | os.PathLike = DEFAULT_CONFIG, *, segments: int |
     extra = {k: dict(v) for k, v in (node_params or {}).items()}
     common = {"config_file": str(cfg_path)}
     params = {
-        "servo_sim": {**common, **extra.get("servo_sim", {})},
+        # the dynamic arm's learned feedforward persists next to PRIM's memory
+        "servo_sim": {**common, "feedforward_file": str(out / "servo_feedforward.npz"), **extra.get("servo_sim", {})},
         "artforms_prim": {**common, "output_dir": str(out), **extra.get("artforms_prim", {})},
         "task_sim": {**common, "output_dir": str(out), **({"segments": int(segments)} if segments else {}),
                      **({"wait_for_nodes": [NODE_NAMES["recorder"]]} if bag else {}),

@@ -6,6 +6,11 @@
         plus a recorder; prints the learning summary (the keys of summary.json) and where the
         bag and memory went. Exit 0 on success, non-zero with a message if a node failed.
 
+    artforms check-driver [--namespace NS] [--config FILE] [--joint-names a,b,c] [--timeout S]
+                          [--tolerance-deg D] [--hand-tolerance L] [--stale S] [--domain-id D] [--json]
+        Drive whatever node answers in NS in place of servo_sim through a short scripted sequence
+        and report PASS/FAIL per rule (check_driver.py). Exit 0 if every rule passes, else 1.
+
     artforms playback BAG --out OUT.npz [--memory IN.npz] [--config FILE]
         Train a memory from the joint_states (+ hand_position) recorded in BAG
         (playback.train_from_bag); prints memory vectors before and after, the unit steps used
@@ -64,6 +69,12 @@ def _cmd_playback(a: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_check_driver(a: argparse.Namespace) -> int:
+    from .check_driver import cli
+
+    return cli(a)
+
+
 def register(sub) -> None:
     r = sub.add_parser("run", help="the TASK/PRIM/SERVO hierarchy as ROS 2 processes over DDS, recorded to MCAP")
     r.add_argument("--config", default=DEFAULT_CONFIG, help="YAML file or shipped config name")
@@ -82,3 +93,16 @@ def register(sub) -> None:
     p.add_argument("--memory", default=None, help="start from this memory (must match the configuration)")
     p.add_argument("--config", default=DEFAULT_CONFIG, help="configuration of the arm and CMAC")
     p.set_defaults(fn=_cmd_playback)
+
+    c = sub.add_parser("check-driver", help="check that the node in place of servo_sim honours the topic contract")
+    c.add_argument("--namespace", default="", help="namespace of the arm's topics (default: none)")
+    c.add_argument("--config", default=DEFAULT_CONFIG, help="configuration of the arm (links, joint stops)")
+    c.add_argument("--joint-names", default=None, help="comma-separated joint names (default joint_1 .. joint_n)")
+    c.add_argument("--timeout", type=float, default=10.0, help="seconds to wait for each response")
+    c.add_argument("--tolerance-deg", type=float, default=0.05, help="reached / drift / limit tolerance (deg)")
+    c.add_argument("--hand-tolerance", type=float, default=None,
+                   help="hand_position vs forward kinematics (lu; default 1%% of the reach)")
+    c.add_argument("--stale", type=float, default=1.5, help="seconds without commands in the stale-command rule")
+    c.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: the environment's)")
+    c.add_argument("--json", action="store_true", help="print the report as JSON")
+    c.set_defaults(fn=_cmd_check_driver)

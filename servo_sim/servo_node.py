@@ -1,26 +1,78 @@
 """``servo_sim``: the SERVO level as a ROS 2 node (DESIGN §3, §5).
 
-In this version the arm inside is *kinematic* (:class:`KinematicPlant`): every accepted
-``joint_command`` is executed at once -- clamped to the joint stops (reported), optionally
-limited to ``rate_limit_deg`` per joint and command -- and ``hand_position`` then
-``joint_states`` are published immediately (position; velocity 0: the arm is at rest after each
-move; effort 0). That order lets PRIM see the new hand before the posture it belongs to. While
-no command arrives the state is also published at ``publish_rate`` Hz, so late joiners (TASK,
-a restarted PRIM) see the arm. The dynamic simulator (``servo_sim.sim.ServoSimulator``) will
-replace the plant behind the same small interface (``command(q) -> q_used``, ``advance(dt)``,
-``state()``, ``hold()``, ``settled(tol)``, ``set_obstacles``, ``contacts()``); the node's topics
-and parameters stay.
+The arm inside (parameter ``plant``):
+
+* ``dynamic`` (default): :class:`servo_sim.sim.ServoSimulator` -- planar rigid-body dynamics
+  at 1 kHz (RK4, hard joint stops, viscous friction, torque limits) driven by a fixed-gain PD
+  plus a CMAC inverse-dynamics feedforward that learns online (feedback-error learning). Each
+  command starts a quintic interpolation over ``step_time`` from the current desired state to
+  the command, at rest. Links, joint stops, home posture and obstacles come from the
+  configuration; masses, friction, torque limits, gravity, gains and the CMAC are node
+  parameters (defaults derived from the links, see :func:`dynamics_config`).
+* ``kinematic``: :class:`KinematicPlant` -- every accepted command is executed at once
+  (clamped, optionally rate-limited); for fast tests and comparisons. It has no time:
+  ``real_time_factor`` and ``/clock`` do not apply to it.
+
+Time (``real_time_factor``, dynamic plant):
+
+* ``0`` (default) -- event-driven: on each accepted command the simulation runs (compiled, at
+  1 kHz of simulated time) until the command is *executed*, then ``hand_position`` and
+  ``joint_states`` are published (in that order: PRIM pairs a posture with the hand published
+  just before it). The simulated world stands still between commands, so the hierarchy steps as
+  fast as DDS allows.
+
+A command is executed when, after its interpolation has ended, the arm has *settled* (every
+joint within ``settle_tolerance_deg`` = 0.0005 deg of it and slower than ``settle_velocity`` =
+1e-3 rad/s: kinematic-plant precision, 100 x inside PRIM's 0.05 deg), or is *at rest* (it came
+within ``rest_tolerance_deg`` = 0.01 deg and ``rest_time`` = 0.1 s more did not settle it: e.g.
+a chain pressed on a joint stop, whose sampled velocities never vanish, or the feedforward's
+integral action ringing at the 0.001-deg level), or ``settle_timeout`` (2 s) passed after the
+interpolation ended. The interpolation takes ``step_time`` (0.15 s), longer for a large change:
+its peak joint speed is at most ``max_joint_velocity`` (1 rad/s; a planner step of 1-2 deg is
+unaffected, a 40-deg jump takes 1.3 s) -- large steps at full speed saturate the torques, and the
+feedforward learning from them destabilised the 9-joint arm. Gains follow the posture
+(``gain_schedule``): derived from the inertia where each command starts.
+* ``1`` -- a wall timer (200 Hz) advances the simulation in lock-step with the wall clock;
+  ``> 1`` -- faster by that factor (if the computer cannot keep up, the lag is dropped and
+  reported in ``diagnostics``). The state is published at ``publish_rate`` Hz and at once when
+  a command has settled.
+
+Whenever ``real_time_factor != 1`` the node publishes ``/clock`` (rosgraph_msgs/Clock, the
+contract's ``clock`` QoS; ``publish_clock``) with the simulated time, and stamps
+``joint_states`` with it. Other nodes *may* run with ``use_sim_time`` when
+``real_time_factor > 0``; with ``0`` they must not (simulated time stands still between commands,
+so sim-time timers would stall): PRIM and TASK measure every timeout on the wall clock
+(``time.monotonic``) by design, and ``artforms run`` does not set ``use_sim_time``. The servo
+itself refuses ``use_sim_time`` (it is the clock).
+
+Watchdog (as MoveIt Servo / ros2_control do, adapted to one-shot posture commands): a command is
+*executed* when the arm has settled on it or ``settle_timeout`` passed. When no new command
+arrives for ``command_timeout`` after that (wall time in event-driven mode, simulated time
+otherwise) the servo *holds the current (measured) posture* -- it stops pushing toward an old
+command, e.g. one it could not reach -- and reports it once (log line, ``stale_holds`` count,
+``state = holding`` and WARN level in ``diagnostics``). The next valid command resumes.
+The clock starts only once the previous command has been executed because a planner that
+commands one step at a time and waits for the arm to settle (PRIM) is not stale while the arm
+is still moving.
+
+Validation: a ``joint_command`` with wrong length, unknown/missing names or NaN/inf positions is
+rejected (throttled log line, counted per reason) and the arm keeps its posture; a command
+outside the joint stops is clamped (counted, throttled log line). Names may come in any order.
+``diagnostics`` (diagnostic_msgs/DiagnosticArray, status ``servo_sim: health``, key/values) at
+1 Hz and within 0.1 s of any rejection, clamp, hold or resume.
+
+Feedforward persistence (``feedforward_file``, '' = none): loaded at start if the file exists --
+a corrupt file or one made for another arm/CMAC stops start-up with a clear message (as PRIM does
+with its memory; move the file away or set ``feedforward_file:=''`` to start empty) -- and saved
+atomically (temp file, fsync, rename) every ``autosave_period`` s and on shutdown.
 
 Topics (relative names, contract QoS from ``bags.CONTRACT_TOPICS``):
-  sub ``joint_command`` (JointState, positions in any name order), ``obstacle`` (Point: centre,
-  ``z`` > 0 is the radius, else the configuration's ``obstacle_radius``; the simulator needs the world's obstacles to
-  sense contact -- a real arm's driver ignores this topic);
-  pub ``joint_states``, ``hand_position``, ``contact`` (Point: closest point on a link that
-  touches an obstacle, at most every ``contact_period`` s; z = link index), ``diagnostics``
-  (1 Hz: commands accepted / rejected by reason / clamped / rate-limited, contacts).
-
-A bad ``joint_command`` (wrong length, unknown/missing names, NaN/inf) is rejected with a
-throttled log line, counted, and the arm holds its posture; the node keeps running.
+  sub ``joint_command`` (JointState), ``obstacle`` (Point: centre, ``z`` > 0 is the radius, else
+  the configuration's ``obstacle_radius``; the simulator needs the world's obstacles to sense
+  contact -- a real arm's driver ignores this topic);
+  pub ``joint_states`` (position rad, velocity rad/s, effort = applied torque), ``hand_position``,
+  ``contact`` (Point: closest point on a link that touches an obstacle, at most every
+  ``contact_period`` s; z = link index), ``diagnostics``, ``/clock``.
 
 Run: ``servo_sim --ros-args -p config_file:=seed_3joint_chained.yaml`` (or
 ``ros2 run artforms_ros servo_sim ...`` on a distribution).
@@ -28,21 +80,33 @@ Run: ``servo_sim --ros-args -p config_file:=seed_3joint_chained.yaml`` (or
 
 from __future__ import annotations
 
+import math
 import sys
-from typing import Any, Sequence
+import time
+from pathlib import Path
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 from rclpy.node import Node
 
 from artforms_ros.arm import PlanarArm, fk
-from artforms_ros.errors import JointStateError
+from artforms_ros.errors import ConfigError, JointStateError, MemoryFileError
 from servo_sim.dynamics import link_contacts
 
 NODE_NAME = "servo_sim"
+#: node parameters that may change while the node runs (``ros2 param set``)
+RUNTIME = ("rate_limit_deg", "max_joint_velocity", "contact_period", "command_timeout", "settle_tolerance_deg",
+           "settle_velocity", "rest_tolerance_deg", "rest_time", "settle_timeout", "feedforward", "feedforward_learning",
+           "feedforward_eta", "autosave_period")
+SIM_TIMER_PERIOD = 0.005      # s of wall time between simulation updates when running against the clock
+FRICTION_RATE = 0.5           # /s: default viscous friction = this x M_jj(home)
+TORQUE_ACCEL = 300.0          # rad/s^2: default torque limit = this x M_jj(home) + gravity torque
 
 
 class KinematicPlant:
     """A kinematic arm: moves to each command at once (joint stops, optional rate limit)."""
+
+    kind = "kinematic"
 
     def __init__(self, arm: PlanarArm, q0: Sequence[float], rate_limit: float = 0.0):
         self.arm = arm
@@ -51,6 +115,10 @@ class KinematicPlant:
         self.obstacles = np.zeros((0, 3))
         self.clamped = False
         self.limited = False
+
+    @property
+    def time(self) -> float:
+        return 0.0
 
     def command(self, q: Sequence[float]) -> np.ndarray:
         q = np.asarray(q, dtype=np.float64)
@@ -68,10 +136,14 @@ class KinematicPlant:
     def advance(self, sim_seconds: float) -> None:  # kinematic: nothing happens between commands
         return None
 
+    def run_until_settled(self, tol: float, vel_tol: float, max_seconds: float, rest_tol: float | None = None,
+                          rest_time: float = 0.0) -> float:
+        return 0.0
+
     def hold(self) -> None:
         return None
 
-    def settled(self, tol: float = 0.0) -> bool:
+    def settled(self, tol: float = 0.0, vel_tol: float = 0.0) -> bool:
         return True
 
     def state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -87,80 +159,402 @@ class KinematicPlant:
         return link_contacts(self.q, self.arm.links, self.obstacles, link_radius)
 
 
+class DynamicPlant:
+    """:class:`~servo_sim.sim.ServoSimulator` behind the plant interface of the node."""
+
+    kind = "dynamic"
+
+    def __init__(self, sim, rate_limit: float = 0.0, gain_schedule: bool = False, max_velocity: float = 0.0):
+        from servo_sim.dynamics import dyn_params
+
+        self.sim = sim
+        self.rate_limit = float(rate_limit)
+        self.max_velocity = float(max_velocity)   # rad/s peak of the interpolation, 0 = none
+        self.last_duration = sim.step_time
+        ccfg = sim.config.controller
+        # explicit kp/kd are constant by definition; derived gains may follow the posture
+        self.gain_schedule = bool(gain_schedule) and ccfg.kp is None
+        n = sim.n
+        self._dp = dyn_params(sim.config.dynamics)
+        self._M, self._h, self._cs = np.zeros((n, n)), np.zeros(n), np.zeros((4, n))
+        dcfg = sim.config.dynamics
+        self.links = dcfg.links
+        self.lo, self.hi = dcfg.min_joints, dcfg.max_joints
+        self.obstacles = np.zeros((0, 3))
+        self.clamped = False
+        self.limited = False
+
+    @property
+    def q(self) -> np.ndarray:
+        """Measured posture (rad)."""
+        return self.sim.measured()[0]
+
+    @property
+    def time(self) -> float:
+        return self.sim.time
+
+    def command(self, q: Sequence[float]) -> np.ndarray:
+        q = np.asarray(q, dtype=np.float64)
+        if self.rate_limit > 0:
+            cur = self.sim.measured()[0]
+            dq = np.clip(q - cur, -self.rate_limit, self.rate_limit)
+            self.limited = bool(np.any(dq != q - cur))
+            q = cur + dq
+        else:
+            self.limited = False
+        qc = np.clip(q, self.lo, self.hi)
+        self.clamped = bool(np.any(qc != q))
+        if self.gain_schedule:
+            self.schedule_gains()
+        T = self.sim.step_time
+        if self.max_velocity > 0:   # a quintic to rest peaks at 1.875 x (change / duration)
+            T = max(T, 1.875 * float(np.max(np.abs(qc - self.sim.desired()[0]))) / self.max_velocity)
+        self.last_duration = T
+        self.sim.command(qc, step_time=T)
+        return qc
+
+    def schedule_gains(self) -> None:
+        """PD gains from the inertia at the measured posture (fixed while this command runs)."""
+        from servo_sim.dynamics import mass_bias
+
+        dp = self._dp
+        q = self.sim.measured()[0]
+        mass_bias(q, np.zeros_like(q), dp.K, dp.inertia, dp.grav, dp.friction, self._M, self._h, self._cs)
+        self.sim.kp, self.sim.kd = self.sim.config.controller.gains(self._M.copy())
+
+    def advance(self, sim_seconds: float) -> None:
+        self.sim.advance(sim_seconds)
+
+    def run_until_settled(self, tol: float, vel_tol: float, max_seconds: float, rest_tol: float | None = None,
+                          rest_time: float = 0.0) -> float:
+        """Simulate until settled (tol, vel_tol) or, with ``rest_tol``: until within rest_tol
+        (position only) and then at most ``rest_time`` more for tol; at most ``max_seconds``."""
+        if rest_tol is None or rest_tol <= tol:
+            return self.sim.advance_until_settled(max_seconds, tol, vel_tol)
+        ran = self.sim.advance_until_settled(max_seconds, rest_tol, math.inf)
+        if ran < max_seconds - 0.5e-3 and not self.sim.settled(tol, vel_tol):
+            ran += self.sim.advance_until_settled(min(rest_time, max_seconds - ran), tol, vel_tol)
+        return ran
+
+    def hold(self) -> None:
+        self.sim.hold()
+
+    def settled(self, tol: float, vel_tol: float) -> bool:
+        return self.sim.settled(tol, vel_tol)
+
+    def state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(position, velocity, effort, hand). The velocity is the position change over the last
+        1 ms tick, as an encoder-based driver reports it: on a joint stop the simulator's state
+        velocity stays non-zero although the chain does not move (the stop impulses), and PRIM's
+        "moved and at rest" test must see the arm at rest there."""
+        from servo_sim.sim import Q, QP
+
+        S = self.sim.S
+        q, _, tau = self.sim.measured()
+        v = (S[Q] - S[QP]) / self.sim.config.dt
+        return q, v, tau, np.array(fk(q, self.links))
+
+    def set_obstacles(self, obstacles: Sequence[Sequence[float]]) -> None:
+        self.obstacles = np.asarray(obstacles, dtype=np.float64).reshape(-1, 3)
+        self.sim.set_obstacles(self.obstacles)
+
+    def contacts(self, link_radius: float = 0.0):
+        return link_contacts(self.sim.S[0], self.links, self.obstacles, link_radius)
+
+
+# ---------------------------------------------------------------------------------------------
+# building the dynamic plant from the configuration + node parameters
+
+
+def _per_joint(name: str, values: Sequence[float], n: int, default: np.ndarray, positive: bool = True) -> np.ndarray:
+    if len(values) == 0:
+        return default
+    arr = np.asarray(values, dtype=np.float64).reshape(-1)
+    if arr.shape[0] == 1:
+        arr = np.full(n, arr[0])
+    if arr.shape[0] != n:
+        raise ConfigError(f"parameter '{name}' must hold 1 or {n} values (num_joints = {n}), got {len(values)}")
+    if not np.all(np.isfinite(arr)) or (np.any(arr <= 0) if positive else np.any(arr < 0)):
+        raise ConfigError(f"parameter '{name}' must hold finite values {'> 0' if positive else '>= 0'}, "
+                          f"got {list(values)}")
+    return arr
+
+
+def dynamics_config(cfg: Mapping[str, Any], p: Mapping[str, Any]):
+    """The :class:`~servo_sim.dynamics.ArmDynamicsConfig` of the configured arm.
+
+    Defaults scale with the arm, so any configuration gets a well-behaved servo: link masses
+    ``mass_per_length`` x length; viscous friction ``FRICTION_RATE`` (0.5 /s) x M_jj at the home
+    posture (a 2-s velocity time constant per joint); torque limits ``TORQUE_ACCEL`` (300 rad/s^2)
+    x M_jj(home) plus the largest gravity torque the joint can see (g x sum over the links it
+    carries of mass x farthest lever) -- about 30 x the peak acceleration of a planner step of a
+    few degrees over ``step_time``."""
+    from servo_sim.dynamics import ArmDynamicsConfig, dyn_params, mass_bias
+
+    links = np.asarray(cfg["linkages"], dtype=np.float64)
+    n = links.shape[0]
+    lo, hi = np.radians(cfg["min_joints_deg"]), np.radians(cfg["max_joints_deg"])
+    masses = _per_joint("link_masses", p["link_masses"], n, float(p["mass_per_length"]) * links)
+    g = float(p["gravity"])
+    base = ArmDynamicsConfig(links=links, masses=masses, link_model=p["link_model"], gravity=g,
+                             min_joints=lo, max_joints=hi)
+    home = np.clip(np.radians(cfg["home_posture_deg"]), lo, hi)
+    dp = dyn_params(base)
+    M, h, cs = np.zeros((n, n)), np.zeros(n), np.zeros((4, n))
+    mass_bias(home, np.zeros(n), dp.K, dp.inertia, dp.grav, dp.friction, M, h, cs)
+    mjj = np.diag(M).copy()
+    r = links / 2.0 if p["link_model"] == "rod" else links
+    grav_t = np.array([abs(g) * sum(masses[i] * (links[j:i].sum() + r[i]) for i in range(j, n)) for j in range(n)])
+    friction = _per_joint("friction", p["friction"], n, FRICTION_RATE * mjj, positive=False)
+    torque = _per_joint("torque_limits", p["torque_limits"], n, TORQUE_ACCEL * mjj + grav_t)
+    return ArmDynamicsConfig(links=links, masses=masses, link_model=p["link_model"], friction=friction,
+                             torque_limits=torque, gravity=g, min_joints=lo, max_joints=hi)
+
+
+def controller_config(p: Mapping[str, Any], n: int):
+    from servo_sim.controller import ControllerConfig
+
+    kp, kd = list(p["kp"]), list(p["kd"])
+    if bool(kp) != bool(kd):
+        raise ConfigError("parameters 'kp' and 'kd' must be given together (or both left empty to use bandwidth_hz)")
+    quant = list(p["feedforward_quantization"]) or None
+    try:
+        return ControllerConfig(
+            kp=_per_joint("kp", kp, n, None, positive=False) if kp else None,
+            kd=_per_joint("kd", kd, n, None, positive=False) if kd else None,
+            bandwidth_hz=float(p["bandwidth_hz"]), damping=float(p["damping"]), gain_mode=p["gain_mode"],
+            feedforward=bool(p["feedforward"]), learning=bool(p["feedforward_learning"]),
+            eta=float(p["feedforward_eta"]), training=p["feedforward_training"],
+            cmac_generalization=int(p["feedforward_generalization"]),
+            cmac_memory_size=int(p["feedforward_memory_size"]), cmac_quantization=quant,
+            step_time=float(p["step_time"]))
+    except ConfigError as e:
+        raise ConfigError(f"servo controller parameters: {e}") from None
+
+
+def make_simulator(cfg: Mapping[str, Any], p: Mapping[str, Any], link_radius: float = 0.0):
+    """ServoSimulator for the configured arm at its home posture (clamped to the stops)."""
+    from servo_sim.sim import ServoConfig, ServoSimulator
+
+    dyn = dynamics_config(cfg, p)
+    ctrl = controller_config(p, dyn.num_joints)
+    try:
+        ctrl.cmac_config(dyn.num_joints)
+    except ConfigError as e:
+        raise ConfigError(f"parameter 'feedforward_quantization': {e}") from None
+    home = np.clip(np.radians(cfg["home_posture_deg"]), dyn.min_joints, dyn.max_joints)
+    return ServoSimulator(ServoConfig(dynamics=dyn, controller=ctrl, dt=1e-3, initial_joints=home,
+                                      link_radius=link_radius))
+
+
+def _time_msg(t: float):
+    from builtin_interfaces.msg import Time
+
+    sec = int(math.floor(t))
+    return Time(sec=sec, nanosec=min(999_999_999, int(round((t - sec) * 1e9))))
+
+
+# ---------------------------------------------------------------------------------------------
+
+
 class ServoNode(Node):
     """The SERVO node; ``**kwargs`` go to rclpy's Node (context=, parameter_overrides=, ...)."""
 
     def __init__(self, *, node_name: str = NODE_NAME, plant: Any | None = None, **kwargs: Any):
         super().__init__(node_name, **kwargs)
+        from diagnostic_msgs.msg import DiagnosticArray
         from geometry_msgs.msg import Point
         from sensor_msgs.msg import JointState
 
-        from artforms_ros.ros_params import load_node_config
         from artforms_ros.recorder_node import qos_profile
+        from artforms_ros.ros_params import load_node_config
         from artforms_ros.ros_util import JointStateFilter, Throttle, qos
 
-        setup = load_node_config(self, NODE_NAME, runtime=("rate_limit_deg", "contact_period"))
+        setup = load_node_config(self, NODE_NAME, runtime=RUNTIME)
         self.setup = setup
         self.cfg = cfg = setup.cfg
-        self.p = setup.params
+        self.p = p = setup.params
         self.names = setup.joint_names
+        if self.get_parameter("use_sim_time").value:
+            raise ConfigError("use_sim_time must not be set on servo_sim: it is the source of simulated time "
+                              "(/clock)")
         self.arm = PlanarArm(np.asarray(cfg["linkages"]), np.radians(cfg["min_joints_deg"]),
                              np.radians(cfg["max_joints_deg"]), ratchet=False)
         home = np.radians(np.asarray(cfg["home_posture_deg"], dtype=np.float64))
-        self.plant = plant if plant is not None else KinematicPlant(self.arm, home,
-                                                                    np.radians(self.p["rate_limit_deg"]))
+        self.ff_path: Path | None = None
+        rate_limit = math.radians(p["rate_limit_deg"])
+        if plant is not None:
+            self.plant = plant
+        elif p["plant"] == "kinematic":
+            self.plant = KinematicPlant(self.arm, home, rate_limit)
+        else:
+            self.plant = DynamicPlant(make_simulator(cfg, p, float(p["link_radius"])), rate_limit,
+                                      bool(p["gain_schedule"]), float(p["max_joint_velocity"]))
+            if p["feedforward_file"]:
+                self.ff_path = Path(p["feedforward_file"])
+                if self.ff_path.is_file():
+                    try:
+                        self.plant.sim.load_feedforward(self.ff_path)
+                    except MemoryFileError as e:
+                        raise MemoryFileError(
+                            f"feedforward_file {self.ff_path} cannot be used: {e}. Move it away (or set "
+                            f"feedforward_file:='') to start with an empty feedforward") from None
+                    self.get_logger().info(f"feedforward loaded from {self.ff_path}: "
+                                           f"{self.plant.sim.cmac.memory_vectors()} vectors")
+        self.kind = getattr(self.plant, "kind", "custom")
+        self.dynamic = self.kind == "dynamic"
+        rtf = float(p["real_time_factor"])
+        self.rtf = rtf if self.dynamic else 0.0
+        self.event_driven = self.rtf == 0.0
+        self.clocked = self.dynamic and self.rtf != 1.0 and bool(p["publish_clock"])
         self.filter = JointStateFilter(self.names)
         self.throttle = Throttle(2.0)
-        self.counts: dict[str, int] = {"commands": 0, "clamped": 0, "rate_limited": 0, "contacts": 0,
-                                       "publish_errors": 0, "obstacles": 0}
+        self.counts: dict[str, int] = {"commands": 0, "clamped": 0, "rate_limited": 0, "stale_holds": 0,
+                                       "settled": 0, "at_rest": 0, "settle_timeouts": 0, "contacts": 0,
+                                       "publish_errors": 0, "obstacles": 0, "autosaves": 0}
+        self.state = "idle"              # idle (no command yet) | moving | settled | unsettled | holding
+        self.holding = False
+        self._pending = False            # realtime mode: a command is being executed
+        self._t_rest: float | None = None  # realtime mode: when the arm came within rest_tolerance_deg
+        self._t_cmd_sim = 0.0
+        self._t_done_wall: float | None = None
+        self._t_done_sim = 0.0
+        self.sim_time_executed = 0.0     # simulated s spent on commands (event-driven)
+        self.lag_s = 0.0                 # realtime mode: simulated time dropped (could not keep up)
         self._Point = Point
         self.pub_js = self.create_publisher(JointState, "joint_states", qos("joint_states"))
         self.pub_hand = self.create_publisher(Point, "hand_position", qos("hand_position"))
         self.pub_contact = self.create_publisher(Point, "contact", qos("contact"))
-        from diagnostic_msgs.msg import DiagnosticArray
-
         self.pub_diag = self.create_publisher(DiagnosticArray, "diagnostics", qos("diagnostics"))
+        self.pub_clock = None
+        if self.clocked:
+            from rosgraph_msgs.msg import Clock
+
+            self._Clock = Clock
+            self.pub_clock = self.create_publisher(Clock, "/clock", qos("/clock"))
         self.create_subscription(JointState, "joint_command", self._on_command, qos("joint_command", 100))
         # obstacles are latched by TASK: ask for their history (a volatile publisher still matches)
         self.create_subscription(Point, "obstacle", self._on_obstacle, qos_profile("latched", 32))
         self._obstacles: list[tuple[float, float, float]] = []
         self._last_pub = 0.0
         self._last_contact = -1e9
-        rate = float(self.p["publish_rate"])
+        rate = float(p["publish_rate"])
         self._period = 1.0 / rate if rate > 0 else 0.0
-        self._next_health = self._now() + 1.0
-        self.create_timer(self._period if rate > 0 else 0.1, self._on_timer)
+        now = self._now()
+        self._next_health = now + 1.0
+        self._last_health = -math.inf
+        self._diag_dirty = False
+        self._next_autosave = now + float(p["autosave_period"])
+        self._wall_anchor = now
+        self._sim_anchor = self.plant.time
+        if self.event_driven:
+            self.create_timer(self._period if rate > 0 else 0.1, self._on_timer)
+        else:
+            self.create_timer(SIM_TIMER_PERIOD, self._on_timer)
         self._js_msg = JointState()
         self._js_msg.name = list(self.names)
         self._hand_msg = Point()
         self.publish_state()
-        self.get_logger().info(
-            f"kinematic arm of {cfg.n} joints {self.names}, links {cfg['linkages']} lu, home "
-            f"{cfg['home_posture_deg']} deg, rate limit {self.p['rate_limit_deg']} deg/command")
+        self._publish_clock()
+        self.get_logger().info(self._describe())
+
+    def _describe(self) -> str:
+        cfg, p = self.cfg, self.p
+        arm = (f"{cfg.n} joints {self.names}, links {cfg['linkages']} lu, home {cfg['home_posture_deg']} deg, "
+               f"rate limit {p['rate_limit_deg']} deg/command")
+        if not self.dynamic:
+            extra = " (real_time_factor does not apply)" if float(p["real_time_factor"]) != 0 else ""
+            return f"{self.kind} arm of {arm}{extra}"
+        sim = self.plant.sim
+        d = sim.config.dynamics
+        mode = ("event-driven (real_time_factor 0)" if self.event_driven
+                else f"real_time_factor {self.rtf:g}")
+        return (f"dynamic arm of {arm}; masses {np.round(d.masses, 4).tolist()} kg ({d.link_model}), friction "
+                f"{np.round(d.friction, 3).tolist()}, torque limits {np.round(d.torque_limits, 1).tolist()}, "
+                f"gravity {d.gravity:g}; PD {p['bandwidth_hz']} Hz {p['gain_mode']}"
+                f"{' scheduled per command' if self.plant.gain_schedule else ' fixed'}, step_time {p['step_time']} s; "
+                f"feedforward {'on' if sim.feedforward_enabled else 'off'} (learning "
+                f"{'on' if sim.learning_enabled else 'off'}, eta {sim.eta}, C {p['feedforward_generalization']}, "
+                f"file {self.ff_path or 'none'}); {mode}, settle {p['settle_tolerance_deg']} deg / "
+                f"{p['settle_velocity']} rad/s within {p['settle_timeout']} s, command_timeout "
+                f"{p['command_timeout']} s{', publishing /clock' if self.clocked else ''}")
 
     # -- callbacks --------------------------------------------------------------------------
     def _on_command(self, msg) -> None:
         try:
             q = self.filter.position(msg)
         except JointStateError as e:
+            self._diag_dirty = True
             if self.throttle.ok("bad_command"):
                 self.get_logger().warning(f"joint_command rejected (holding posture): {e} "
                                           f"[{self.filter.rejected_total} rejected so far]")
             return
         self.counts["commands"] += 1
-        self.plant.command(q)
+        self._apply_runtime()
+        used = self.plant.command(q)
         if getattr(self.plant, "clamped", False):
             self.counts["clamped"] += 1
+            self._diag_dirty = True
             if self.throttle.ok("clamped"):
-                self.get_logger().info(f"joint_command clamped to the joint stops "
-                                       f"[{self.counts['clamped']} commands so far]")
+                self.get_logger().info(f"joint_command clamped to the joint stops: "
+                                       f"{np.degrees(q).round(3).tolist()} -> {np.degrees(used).round(3).tolist()} "
+                                       f"deg [{self.counts['clamped']} commands so far]")
         if getattr(self.plant, "limited", False):
             self.counts["rate_limited"] += 1
+        if self.holding:
+            self.holding = False
+            self._diag_dirty = True
+            if self.throttle.ok("resume"):
+                self.get_logger().info("joint_command received: resuming")
+        self.state = "moving"
+        if self.event_driven:
+            self._execute()
+        else:
+            self._pending = True
+            self._t_cmd_sim = self.plant.time
+
+    def _apply_runtime(self) -> None:
+        if self.dynamic:
+            sim = self.plant.sim
+            sim.feedforward_enabled = bool(self.p["feedforward"])
+            sim.learning_enabled = bool(self.p["feedforward_learning"])
+            sim.eta = float(self.p["feedforward_eta"])
+        if hasattr(self.plant, "rate_limit"):
+            self.plant.rate_limit = math.radians(self.p["rate_limit_deg"])
+        if hasattr(self.plant, "max_velocity"):
+            self.plant.max_velocity = float(self.p["max_joint_velocity"])
+
+    def _settle_args(self) -> tuple[float, float]:
+        return math.radians(self.p["settle_tolerance_deg"]), float(self.p["settle_velocity"])
+
+    def _run(self) -> str:
+        """Event-driven execution of the current segment; returns how it ended (see _executed)."""
+        tol, vtol = self._settle_args()
+        rest = math.radians(self.p["rest_tolerance_deg"])
+        bound = float(getattr(self.plant, "last_duration", 0.0)) + float(self.p["settle_timeout"])
+        self.sim_time_executed += self.plant.run_until_settled(tol, vtol, bound, rest, float(self.p["rest_time"]))
+        if self.plant.settled(tol, vtol):
+            return "settled"
+        return "at_rest" if self.plant.settled(rest, math.inf) else "unsettled"
+
+    def _execute(self) -> None:
+        """Event-driven: simulate the command until executed (settled, at rest, settle_timeout),
+        then publish."""
+        self._executed(self._run())
         self.publish_state()
+        self._publish_clock()
+
+    def _executed(self, how: str) -> None:
+        """The current command is executed: how = settled | at_rest | unsettled (settle_timeout)."""
+        self._pending = False
+        self._t_rest = None
+        self._t_done_wall = self._now()
+        self._t_done_sim = self.plant.time
+        if self.state == "moving":
+            self.state = how
+            self.counts[{"settled": "settled", "at_rest": "at_rest", "unsettled": "settle_timeouts"}[how]] += 1
 
     def _on_obstacle(self, msg) -> None:
-        import math
-
         if not (math.isfinite(msg.x) and math.isfinite(msg.y) and math.isfinite(msg.z)):
             if self.throttle.ok("bad_obstacle"):
                 self.get_logger().warning(f"obstacle rejected: not finite ({msg.x}, {msg.y}, {msg.z})")
@@ -176,19 +570,91 @@ class ServoNode(Node):
 
     def _on_timer(self) -> None:
         now = self._now()
+        if not self.event_driven:
+            self._step_realtime(now)
         if self._period > 0 and now - self._last_pub >= 0.9 * self._period:
             self.publish_state()
-        if now >= self._next_health:
+        self._watchdog(now)
+        if self.ff_path is not None and self.p["autosave_period"] > 0 and now >= self._next_autosave:
+            self._next_autosave = now + float(self.p["autosave_period"])
+            self._autosave()
+        if now >= self._next_health or (self._diag_dirty and now - self._last_health >= 0.1):
             self._next_health = now + 1.0
-            self._publish_health()
+            self._publish_health(now)
+
+    def _step_realtime(self, now: float) -> None:
+        """Advance the simulation to rtf x (wall time since the anchor); publish at settle."""
+        dt = 1e-3
+        need = self._sim_anchor + self.rtf * (now - self._wall_anchor) - self.plant.time
+        cap = max(0.05, 4.0 * self.rtf * SIM_TIMER_PERIOD)
+        if need > cap:   # cannot keep up (or the process was paused): drop the excess, report it
+            self.lag_s += need - cap
+            need = cap
+            self._wall_anchor = now
+            self._sim_anchor = self.plant.time + need
+        if need < 0.5 * dt:
+            return
+        if self._pending:
+            tol, vtol = self._settle_args()
+            ran = self.plant.run_until_settled(tol, vtol, need)
+            t = self.plant.time
+            if self.plant.settled(tol, vtol):
+                self._executed("settled")
+                self.publish_state()
+            elif self.plant.settled(math.radians(self.p["rest_tolerance_deg"]), math.inf):
+                if self._t_rest is None:
+                    self._t_rest = t
+                elif t - self._t_rest >= float(self.p["rest_time"]):
+                    self._executed("at_rest")
+                    self.publish_state()
+            else:
+                self._t_rest = None
+            bound = float(self.plant.last_duration) + float(self.p["settle_timeout"])
+            if self._pending and t - self._t_cmd_sim >= bound:
+                self._executed("unsettled")
+            if need - ran >= 0.5 * dt:
+                self.plant.advance(need - ran)
+        else:
+            self.plant.advance(need)
+        self._publish_clock()
+
+    def _watchdog(self, now: float) -> None:
+        if self._t_done_wall is None or self.holding or self._pending:
+            return
+        idle = now - self._t_done_wall if self.event_driven else self.plant.time - self._t_done_sim
+        if idle < float(self.p["command_timeout"]):
+            return
+        self.holding = True
+        self.state = "holding"
+        self.counts["stale_holds"] += 1
+        self._diag_dirty = True
+        if self.throttle.ok("stale"):
+            self.get_logger().info(f"no joint_command for {idle:.3f} s (command_timeout "
+                                   f"{self.p['command_timeout']} s) after the last one was executed: holding "
+                                   f"the current posture [{self.counts['stale_holds']} times so far]")
+        self.plant.hold()
+        if self.event_driven:
+            self._run()
+            self.publish_state()
+            self._publish_clock()
 
     @staticmethod
     def _now() -> float:
-        import time
-
         return time.monotonic()
 
     # -- publishing ------------------------------------------------------------------------
+    def _stamp(self):
+        if self.clocked:
+            return _time_msg(self.plant.time)
+        return self.get_clock().now().to_msg()
+
+    def _publish_clock(self) -> None:
+        if self.pub_clock is None:
+            return
+        from artforms_ros.ros_util import safe_publish
+
+        safe_publish(self.pub_clock, self._Clock(clock=_time_msg(self.plant.time)), self.counts)
+
     def publish_state(self) -> None:
         from artforms_ros.ros_util import safe_publish
 
@@ -197,7 +663,7 @@ class ServoNode(Node):
         h.x, h.y, h.z = float(hand[0]), float(hand[1]), 0.0
         safe_publish(self.pub_hand, h, self.counts)
         js = self._js_msg
-        js.header.stamp = self.get_clock().now().to_msg()
+        js.header.stamp = self._stamp()
         js.position = q.tolist()
         js.velocity = v.tolist()
         js.effort = e.tolist()
@@ -209,19 +675,60 @@ class ServoNode(Node):
                 contacts = self.plant.contacts(float(self.p["link_radius"]))
                 if contacts:
                     self._last_contact = now
-                    link, p = contacts[0].link, contacts[0].point
+                    link, pt = contacts[0].link, contacts[0].point
                     self.counts["contacts"] += 1
-                    safe_publish(self.pub_contact, self._Point(x=float(p[0]), y=float(p[1]), z=float(link)),
+                    safe_publish(self.pub_contact, self._Point(x=float(pt[0]), y=float(pt[1]), z=float(link)),
                                  self.counts)
 
-    def health(self) -> dict[str, Any]:
-        return {**self.counts, **self.filter.stats()}
+    def health(self, reset: bool = False) -> dict[str, Any]:
+        """Health key/values; ``tracking_rms_deg`` is over the 1 kHz ticks since the last reset."""
+        out: dict[str, Any] = {"plant": self.kind, "state": self.state,
+                               "real_time_factor": self.rtf, "sim_time": float(self.plant.time),
+                               **self.counts, "rejected": self.filter.rejected_total, **self.filter.stats()}
+        if self.dynamic:
+            sim = self.plant.sim
+            sse, cnt = sim.tracking_sse(reset=reset)
+            out.update({"feedforward": bool(sim.feedforward_enabled),
+                        "feedforward_learning": bool(sim.learning_enabled),
+                        "tracking_rms_deg": math.degrees(math.sqrt(sse / cnt)) if cnt else 0.0,
+                        "stop_hits": sim.stop_hits, "lag_s": self.lag_s,
+                        "sim_s_per_command": self.sim_time_executed / max(1, self.counts["commands"])})
+        return out
 
-    def _publish_health(self) -> None:
+    def _publish_health(self, now: float | None = None) -> None:
         from artforms_ros.ros_util import diag_array, diag_status, safe_publish
 
-        safe_publish(self.pub_diag, diag_array(self, [diag_status(f"{self.get_name()}: health", self.health())]),
-                     self.counts)
+        self._last_health = self._now() if now is None else now
+        self._diag_dirty = False
+        level = 1 if self.holding else 0
+        msg = (f"holding: no joint_command for {self.p['command_timeout']} s" if self.holding else self.state)
+        safe_publish(self.pub_diag, diag_array(self, [diag_status(f"{self.get_name()}: health", self.health(True),
+                                                                  level, msg)]), self.counts)
+
+    # -- persistence -----------------------------------------------------------------------
+    def save_feedforward(self, why: str) -> Path | None:
+        if self.ff_path is None or not self.dynamic:
+            return None
+        sim = self.plant.sim
+        return sim.save_feedforward(self.ff_path, metadata={"source": f"servo_sim {why}", "sim_time": sim.time,
+                                                            "commands": self.counts["commands"]})
+
+    def _autosave(self) -> None:
+        try:
+            self.save_feedforward("autosave")
+            self.counts["autosaves"] += 1
+        except Exception as e:
+            self.get_logger().error(f"autosave of the feedforward to {self.ff_path} failed: {e}")
+
+    def on_shutdown(self) -> None:
+        """Save the feedforward (run_node calls this in finally)."""
+        if getattr(self, "_shut", False):
+            return
+        self._shut = True
+        path = self.save_feedforward("shutdown")
+        if path is not None:
+            print(f"[{NODE_NAME}] saved feedforward {path} ({self.plant.sim.cmac.memory_vectors()} vectors)",
+                  file=sys.stderr, flush=True)
 
 
 def main(args: list[str] | None = None) -> int:

@@ -180,6 +180,34 @@ def servo_loop(ticks, dt, S, sc, coef,
         sc[TICK] += 1.0
 
 
+@njit(cache=True)
+def servo_loop_until_settled(max_ticks, min_ticks, tol, vel_tol, dt, S, sc, coef,
+                             K, inertia, grav, fric, tau_max, lo, hi,
+                             kp, kd, ff_on, learn_on, eta, train_every, train_mode,
+                             weights, bitmap, counts, tables, addr, act, work, xin, xl,
+                             M, h, cs, wk, nolog):
+    """Run ticks (one servo_loop tick at a time, compiled: no per-tick call overhead) until the
+    current segment has ended and every joint is within ``tol`` of the target and slower than
+    ``vel_tol`` -- but at least ``min_ticks`` and at most ``max_ticks``. Returns the ticks run."""
+    n = S.shape[1]
+    k = 0
+    while k < max_ticks:
+        if k >= min_ticks and sc[T_SEG] >= sc[T_LEN]:
+            ok = True
+            for i in range(n):
+                if abs(S[Q, i] - S[TARGET, i]) > tol or abs(S[QD, i]) > vel_tol:
+                    ok = False
+                    break
+            if ok:
+                return k
+        servo_loop(1, dt, S, sc, coef, K, inertia, grav, fric, tau_max, lo, hi,
+                   kp, kd, ff_on, learn_on, eta, train_every, train_mode,
+                   weights, bitmap, counts, tables, addr, act, work, xin, xl,
+                   M, h, cs, wk, nolog, nolog, nolog, nolog)
+        k += 1
+    return k
+
+
 class ServoSimulator:
     """Simulated SERVO level: planar arm dynamics driven by PD + CMAC feedforward at 1/dt Hz."""
 
@@ -283,6 +311,26 @@ class ServoSimulator:
                    self._xl, self._M, self._h, self._cs, self._wk, lq, lv, lqd, lt)
         return {"q": lq, "qd": lv, "q_des": lqd, "tau": lt} if log else None
 
+    def advance_until_settled(self, max_seconds: float, tol: float = 0.5 * np.pi / 180.0,
+                              vel_tol: float = 0.05, min_seconds: float = 0.0) -> float:
+        """Simulate (compiled) until :meth:`settled` (tol, vel_tol) holds, for at least
+        ``min_seconds`` and at most ``max_seconds`` of simulated time; returns the simulated
+        seconds run. Event-driven use: one call per command."""
+        dt = self.config.dt
+        max_ticks = int(round(float(max_seconds) / dt))
+        min_ticks = int(round(float(min_seconds) / dt))
+        if max_ticks <= 0:
+            return 0.0
+        p = self._p
+        c = self.cmac
+        k = servo_loop_until_settled(max_ticks, min_ticks, float(tol), float(vel_tol), dt, self.S, self.sc,
+                                     self.coef, p.K, p.inertia, p.grav, p.friction, p.torque_limits, p.lo, p.hi,
+                                     self.kp, self.kd, self.feedforward_enabled, self.learning_enabled, self.eta,
+                                     int(self.config.controller.train_every), self._train_mode,
+                                     c.weights, c.bitmap, c.counts, c.tables, self._addr, self._act, self._work,
+                                     self._xin, self._xl, self._M, self._h, self._cs, self._wk, self._nolog)
+        return k * dt
+
     # -- observation ------------------------------------------------------------------------------
     @property
     def time(self) -> float:
@@ -301,6 +349,11 @@ class ServoSimulator:
             desired_position=S[QDES].copy(), desired_velocity=S[VDES].copy(), target=S[TARGET].copy(),
             feedforward=S[FF].copy(), feedback=S[FB].copy(),
             hand=np.array(fk(q, self.config.dynamics.links)), contacts=self.contacts())
+
+    def measured(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(position, velocity, applied torque) copies: the joint_states of a node, without the
+        forward kinematics and contact search of :meth:`state`."""
+        return self.S[Q].copy(), self.S[QD].copy(), self.S[TAU].copy()
 
     def contacts(self) -> list[Contact]:
         if self.config.obstacles.shape[0] == 0:
@@ -356,4 +409,4 @@ class ServoSimulator:
         self.cmac.bitmap[:] = loaded.bitmap
 
 
-__all__ = ["ServoConfig", "ServoState", "ServoSimulator", "servo_loop"]
+__all__ = ["ServoConfig", "ServoState", "ServoSimulator", "servo_loop", "servo_loop_until_settled"]

@@ -1,0 +1,478 @@
+"""``artforms check-driver``: does the node in place of ``servo_sim`` honour the topic contract?
+
+A client node in the given namespace drives whatever answers on ``joint_command`` /
+``joint_states`` / ``hand_position`` (``servo_sim``, a real arm's driver, a bridge to
+ros2_control) through a short scripted sequence and reports PASS/FAIL per rule, with a reason:
+
+``responds``
+    ``joint_states`` arrive within ``timeout`` carrying exactly the configured joint names (any
+    order) and positions that pass validation, and something subscribes to ``joint_command``.
+``reaches_commands``
+    three small commands from the current posture (+-2 deg per joint, alternating signs, then
+    back) are each reached: a ``joint_states`` sample received after the command has every joint
+    within ``tolerance_deg`` of it (default 0.05 deg, PRIM's ``settle_tolerance_deg``) within
+    ``timeout``.
+``honours_limits``
+    a command ``beyond_deg`` (5 deg) past the joint stop nearest to the current posture: no
+    ``joint_states`` sample may report any joint beyond its stop by more than ``tolerance_deg``
+    while the arm moves and comes to rest (clamping to the stop or refusing the command both
+    pass; the reason says which was seen). The arm is then commanded back.
+``hand_position``
+    ``hand_position`` is published, updates after moves, and at rest agrees with the forward
+    kinematics of the reported joints (the configuration's links and the seed's angle
+    convention) within ``hand_tolerance`` (default 1 % of the arm's reach) at every posture the
+    sequence visited.
+``survives_stale_command``
+    no command for ``stale_s`` (default 1.5 s, 15 x servo_sim's ``command_timeout``):
+    ``joint_states`` keep coming (no gap longer than ``max_gap_s`` = 0.5 s), the posture does not
+    drift by more than ``tolerance_deg``, and afterwards a new command is accepted and reached.
+
+Exit code 0 when every rule passes, 1 otherwise. Discovery stays on this machine unless
+``ROS_AUTOMATIC_DISCOVERY_RANGE`` says otherwise; the domain is ``ROS_DOMAIN_ID`` (or
+``--domain-id``).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import time
+from dataclasses import asdict, dataclass, field
+from typing import Any, Callable, Sequence
+
+import numpy as np
+
+from .arm import fk
+from .errors import JointStateError
+
+RULES = ("responds", "reaches_commands", "honours_limits", "hand_position", "survives_stale_command")
+
+
+@dataclass
+class RuleResult:
+    rule: str
+    passed: bool
+    reason: str
+    details: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass
+class CheckReport:
+    namespace: str
+    joint_names: list[str]
+    results: list[RuleResult]
+    elapsed_s: float
+
+    @property
+    def passed(self) -> bool:
+        return all(r.passed for r in self.results) and len(self.results) == len(RULES)
+
+    def result(self, rule: str) -> RuleResult:
+        return next(r for r in self.results if r.rule == rule)
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"namespace": self.namespace, "joint_names": self.joint_names, "passed": self.passed,
+                "elapsed_s": round(self.elapsed_s, 3), "results": [asdict(r) for r in self.results]}
+
+    def text(self) -> str:
+        lines = [f"check-driver {self.namespace or '/'} ({len(self.joint_names)} joints {self.joint_names}):"]
+        for r in self.results:
+            lines.append(f"  {'PASS' if r.passed else 'FAIL'}  {r.rule}: {r.reason}")
+        lines.append(f"{'PASSED' if self.passed else 'FAILED'}: {sum(r.passed for r in self.results)}/{len(RULES)} "
+                     f"rules in {self.elapsed_s:.1f} s")
+        return "\n".join(lines)
+
+
+@dataclass
+class CheckOptions:
+    timeout: float = 10.0            # s per wait (discovery takes ~3 s across processes)
+    tolerance_deg: float = 0.05      # reached / drift / beyond-limit tolerance
+    step_deg: float = 2.0            # size of the small commands
+    beyond_deg: float = 5.0          # how far past the stop the limit command goes
+    hand_tolerance: float | None = None   # lu; None = 1 % of the reach
+    stale_s: float = 1.5
+    max_gap_s: float = 0.5
+    rest_s: float = 0.5              # "at rest": the posture changed < tolerance over this long
+
+
+def _make_checker_node(names: Sequence[str], namespace: str, context):
+    from geometry_msgs.msg import Point
+    from rclpy.node import Node
+    from sensor_msgs.msg import JointState
+
+    from .ros_util import JointStateFilter, qos
+
+    class DriverChecker(Node):
+        def __init__(self):
+            super().__init__("artforms_check_driver", namespace=namespace or "", context=context)
+            self.filter = JointStateFilter(names)
+            self.names = list(names)
+            self.js_count = 0
+            self.js_bad = 0
+            self.js_error = ""
+            self.js_names: tuple[str, ...] = ()
+            self.q: np.ndarray | None = None
+            self.v: np.ndarray | None = None
+            self.js_t = -math.inf
+            self.js_times: list[float] = []
+            self.samples: list[tuple[float, np.ndarray]] = []
+            self.hand: np.ndarray | None = None
+            self.hand_t = -math.inf
+            self.hand_count = 0
+            self.create_subscription(JointState, "joint_states", self._on_js, qos("joint_states", 100))
+            self.create_subscription(Point, "hand_position", self._on_hand, qos("hand_position", 100))
+            self.pub = self.create_publisher(JointState, "joint_command", qos("joint_command"))
+            self._msg = JointState()
+            self._msg.name = list(names)
+
+        def _on_js(self, msg) -> None:
+            now = time.monotonic()
+            try:
+                q = self.filter.position(msg)
+            except JointStateError as e:
+                self.js_bad += 1
+                self.js_error = str(e)
+                return
+            self.js_count += 1
+            self.js_names = tuple(msg.name)
+            self.q = q
+            self.v = self.filter.velocity(msg)
+            self.js_t = now
+            self.js_times.append(now)
+            self.samples.append((now, q))
+            if len(self.samples) > 20000:
+                del self.samples[:10000]
+                del self.js_times[:10000]
+
+        def _on_hand(self, msg) -> None:
+            if math.isfinite(msg.x) and math.isfinite(msg.y):
+                self.hand = np.array((msg.x, msg.y))
+                self.hand_t = time.monotonic()
+                self.hand_count += 1
+
+        def send(self, q: np.ndarray) -> float:
+            from .ros_util import safe_publish
+
+            self._msg.header.stamp = self.get_clock().now().to_msg()
+            self._msg.position = [float(v) for v in q]
+            safe_publish(self.pub, self._msg)
+            return time.monotonic()
+
+    return DriverChecker()
+
+
+class _Sequence:
+    """The scripted sequence (see the module docstring)."""
+
+    def __init__(self, node, executor, cfg, opts: CheckOptions, log: Callable[[str], None]):
+        self.node = node
+        self.ex = executor
+        self.cfg = cfg
+        self.o = opts
+        self.log = log
+        self.links = np.asarray(cfg["linkages"], dtype=np.float64)
+        self.lo = np.radians(np.asarray(cfg["min_joints_deg"], dtype=np.float64))
+        self.hi = np.radians(np.asarray(cfg["max_joints_deg"], dtype=np.float64))
+        self.tol = math.radians(opts.tolerance_deg)
+        self.hand_tol = opts.hand_tolerance if opts.hand_tolerance is not None else 0.01 * float(self.links.sum())
+        self.rest_postures: list[tuple[np.ndarray, np.ndarray | None, float]] = []   # (q, hand, hand time)
+
+    # -- spinning ------------------------------------------------------------------------------
+    def spin_until(self, cond: Callable[[], bool], timeout: float) -> bool:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if cond():
+                return True
+            self.ex.spin_once(timeout_sec=0.005)
+        return bool(cond())
+
+    def spin_for(self, seconds: float) -> None:
+        self.spin_until(lambda: False, seconds)
+
+    def topic(self, name: str) -> str:
+        return self.node.resolve_topic_name(name)
+
+    # -- helpers ---------------------------------------------------------------------------------
+    def inside(self, q: np.ndarray, margin_deg: float) -> np.ndarray:
+        m = math.radians(margin_deg)
+        lo, hi = self.lo + m, self.hi - m
+        return np.where(lo <= hi, np.clip(q, lo, hi), 0.5 * (self.lo + self.hi))
+
+    def reach(self, cmd: np.ndarray, what: str) -> tuple[bool, str, dict[str, Any]]:
+        n = self.node
+        t0 = n.send(cmd)
+
+        def ok() -> bool:
+            return n.js_t > t0 and n.q is not None and float(np.max(np.abs(n.q - cmd))) <= self.tol
+
+        reached = self.spin_until(ok, self.o.timeout)
+        dt = time.monotonic() - t0
+        err = np.abs(n.q - cmd) if n.q is not None else np.full(len(cmd), math.inf)
+        j = int(np.argmax(err))
+        det = {"command_deg": np.degrees(cmd).round(4).tolist(), "time_s": round(dt, 3),
+               "max_error_deg": round(math.degrees(float(err[j])), 5)}
+        if reached:
+            self.record_rest()
+            return True, f"{what} reached in {dt:.2f} s", det
+        got = "no joint_states after the command" if n.js_t <= t0 else (
+            f"{n.names[j]} still {math.degrees(float(err[j])):.3f} deg away (tolerance {self.o.tolerance_deg} deg)")
+        return False, f"{what} not reached within {self.o.timeout} s: {got}", det
+
+    def record_rest(self) -> None:
+        """After a move: let the hand catch up, remember (posture, hand) for the hand rule."""
+        n = self.node
+        t = time.monotonic()
+        self.spin_until(lambda: (n.hand_t > t or n.hand_count == 0) and n.js_t > t, 0.3)
+        self.rest_postures.append((n.q.copy(), None if n.hand is None else n.hand.copy(), n.hand_t))
+
+    def at_rest(self, since: float) -> bool:
+        """The posture changed less than the tolerance over the last rest_s (and rest_s has passed)."""
+        n = self.node
+        now = time.monotonic()
+        if now - since < self.o.rest_s:
+            return False
+        recent = [q for t, q in n.samples if t >= now - self.o.rest_s and t > since]
+        if len(recent) < 2:
+            return False
+        arr = np.array(recent)
+        return float(np.max(arr.max(axis=0) - arr.min(axis=0))) <= self.tol
+
+    # -- the rules ---------------------------------------------------------------------------------
+    def responds(self) -> RuleResult:
+        n = self.node
+        js_topic, cmd_topic = self.topic("joint_states"), self.topic("joint_command")
+        got = self.spin_until(lambda: n.js_count > 0, self.o.timeout)
+        if got:   # the driver's other endpoints are discovered with its joint_states publisher
+            self.spin_until(lambda: n.pub.get_subscription_count() > 0, self.o.timeout)
+            self.spin_until(lambda: n.hand_count > 0, min(self.o.timeout, 1.0))
+        det = {"joint_states_publishers": n.count_publishers(js_topic),
+               "joint_command_subscribers": n.pub.get_subscription_count(), "joint_states_received": n.js_count,
+               "joint_states_rejected": n.js_bad}
+        if not got:
+            if n.js_bad:
+                return RuleResult("responds", False, f"joint_states on {js_topic} do not fit the configured joints "
+                                  f"{n.names}: {n.js_error}", det)
+            return RuleResult("responds", False, f"no joint_states on {js_topic} within {self.o.timeout} s "
+                              f"({det['joint_states_publishers']} publishers)", det)
+        if set(n.js_names) != set(n.names):
+            return RuleResult("responds", False, f"joint_states carry names {list(n.js_names)}, the configuration "
+                              f"has {n.names} (set joint_names to the robot's names)", det)
+        if n.pub.get_subscription_count() == 0:
+            return RuleResult("responds", False, f"nothing subscribes to {cmd_topic}", det)
+        self.rest_postures.append((n.q.copy(), None if n.hand is None else n.hand.copy(), n.hand_t))
+        det["posture_deg"] = np.degrees(n.q).round(3).tolist()
+        return RuleResult("responds", True, f"joint_states with names {n.names} on {js_topic}; {cmd_topic} has "
+                          f"{det['joint_command_subscribers']} subscriber(s)", det)
+
+    def reaches(self) -> RuleResult:
+        n = self.node
+        q0 = self.inside(n.q.copy(), self.o.step_deg + 1.0)
+        sign = np.array([1.0 if i % 2 == 0 else -1.0 for i in range(len(q0))])
+        d = math.radians(self.o.step_deg) * sign
+        cmds = [q0 + d, q0 - d, q0]
+        dets = []
+        for k, c in enumerate(cmds):
+            ok, why, det = self.reach(c, f"command {k + 1}/{len(cmds)}")
+            dets.append(det)
+            if not ok:
+                return RuleResult("reaches_commands", False, why, {"commands": dets})
+        times = [d_["time_s"] for d_ in dets]
+        return RuleResult("reaches_commands", True, f"{len(cmds)} commands of {self.o.step_deg} deg per joint reached "
+                          f"within {self.o.tolerance_deg} deg in {min(times):.2f}-{max(times):.2f} s",
+                          {"commands": dets})
+
+    def limits(self) -> RuleResult:
+        n = self.node
+        q_back = n.q.copy()
+        dist = np.concatenate([q_back - self.lo, self.hi - q_back])
+        dist = np.where(np.isfinite(dist), dist, np.inf)
+        k = int(np.argmin(dist))
+        nj = len(q_back)
+        j, upper = k % nj, k >= nj
+        beyond = math.radians(self.o.beyond_deg)
+        limit = self.hi[j] if upper else self.lo[j]
+        cmd = q_back.copy()
+        cmd[j] = limit + beyond if upper else limit - beyond
+        side = "upper" if upper else "lower"
+        t0 = n.send(cmd)
+        self.spin_until(lambda: n.js_t > t0 and self.at_rest(t0), self.o.timeout)
+        samples = [q for t, q in n.samples if t > t0]
+        det = {"joint": n.names[j], "limit": side, "limit_deg": round(math.degrees(limit), 4),
+               "command_deg": round(math.degrees(cmd[j]), 4), "samples": len(samples)}
+        result: RuleResult
+        if not samples:
+            result = RuleResult("honours_limits", False, f"no joint_states after a command beyond the {side} limit of "
+                                f"{n.names[j]}", det)
+        else:
+            arr = np.array(samples)
+            over = np.maximum(arr - self.hi, self.lo - arr)          # > 0: beyond a stop
+            worst = float(over.max())
+            wj = int(np.unravel_index(int(np.argmax(over)), over.shape)[1])
+            final = arr[-1]
+            det["final_deg"] = round(math.degrees(final[j]), 4)
+            det["worst_beyond_deg"] = round(math.degrees(worst), 4)
+            if worst > self.tol:
+                result = RuleResult("honours_limits", False, f"{n.names[wj]} reported {math.degrees(worst):.3f} deg "
+                                    f"beyond its stop [{math.degrees(self.lo[wj]):.1f}, "
+                                    f"{math.degrees(self.hi[wj]):.1f}] "
+                                    f"deg after a command {self.o.beyond_deg} deg past the {side} limit of "
+                                    f"{n.names[j]}", det)
+            else:
+                gap = abs(float(final[j] - limit))
+                how = (f"clamped: ends {math.degrees(gap):.3f} deg from the limit" if gap <= math.radians(1.0)
+                       else f"stayed {math.degrees(gap):.2f} deg inside (command refused or stopped short)")
+                result = RuleResult("honours_limits", True, f"command {self.o.beyond_deg} deg past the {side} limit "
+                                    f"of {n.names[j]} ({math.degrees(limit):.1f} deg): {how}, never beyond", det)
+        ok, why, _ = self.reach(q_back, "return from the limit")
+        det["returned"] = ok
+        if not ok:
+            self.log(f"warning: {why}")
+        return result
+
+    def hand(self) -> RuleResult:
+        n = self.node
+        topic = self.topic("hand_position")
+        if n.hand_count == 0:
+            return RuleResult("hand_position", False, f"no hand_position on {topic} (PRIM and TASK need the observed "
+                              f"hand; publish forward kinematics or the robot's TF end point)", {})
+        rows, worst = [], 0.0
+        prev_hand = prev_fk = None
+        stale_updates = 0
+        for q, h, _ in self.rest_postures:
+            f = np.array(fk(q, self.links))
+            if h is None:
+                continue
+            d = float(np.hypot(*(h - f)))
+            worst = max(worst, d)
+            rows.append({"posture_deg": np.degrees(q).round(3).tolist(), "hand": h.round(4).tolist(),
+                         "fk": f.round(4).tolist(), "distance": round(d, 5)})
+            if prev_hand is not None and float(np.hypot(*(f - prev_fk))) > 2 * self.hand_tol \
+                    and float(np.hypot(*(h - prev_hand))) < 1e-9:
+                stale_updates += 1
+            prev_hand, prev_fk = h, f
+        det = {"postures": rows, "tolerance": self.hand_tol, "worst_distance": round(worst, 5)}
+        if not rows:
+            return RuleResult("hand_position", False, f"hand_position on {topic} never arrived after a move", det)
+        if stale_updates:
+            return RuleResult("hand_position", False, f"hand_position did not update after {stale_updates} move(s)",
+                              det)
+        if worst > self.hand_tol:
+            bad = max(rows, key=lambda r: r["distance"])
+            return RuleResult("hand_position", False, f"hand_position {bad['hand']} is {bad['distance']:.4f} lu from "
+                              f"the forward kinematics {bad['fk']} of the reported joints (tolerance "
+                              f"{self.hand_tol:.4g} lu; links {self.links.tolist()}, 180 deg = straight)", det)
+        return RuleResult("hand_position", True, f"updates after moves and matches the forward kinematics within "
+                          f"{worst:.2g} lu at {len(rows)} postures (tolerance {self.hand_tol:.3g} lu)", det)
+
+    def stale(self) -> RuleResult:
+        n = self.node
+        q_start = n.q.copy()
+        t0 = time.monotonic()
+        self.spin_for(self.o.stale_s)
+        t1 = time.monotonic()
+        times = [t for t in n.js_times if t0 <= t <= t1]
+        gaps = np.diff([t0, *times, t1])
+        max_gap = float(gaps.max())
+        drift = max((float(np.max(np.abs(q - q_start))) for t, q in n.samples if t0 <= t <= t1), default=0.0)
+        det = {"quiet_s": self.o.stale_s, "joint_states": len(times), "max_gap_s": round(max_gap, 3),
+               "drift_deg": round(math.degrees(drift), 5)}
+        if max_gap > self.o.max_gap_s:
+            return RuleResult("survives_stale_command", False, f"joint_states stopped while no command came: a gap of "
+                              f"{max_gap:.2f} s in {self.o.stale_s} s without commands ({len(times)} messages; the "
+                              f"contract wants state published continuously)", det)
+        if drift > self.tol:
+            return RuleResult("survives_stale_command", False, f"the posture drifted {math.degrees(drift):.3f} deg "
+                              f"while no command came (tolerance {self.o.tolerance_deg} deg)", det)
+        sign = np.array([1.0 if i % 2 == 0 else -1.0 for i in range(len(q_start))])
+        cmd = self.inside(q_start + math.radians(0.5 * self.o.step_deg) * sign, 0.5)
+        ok, why, rdet = self.reach(cmd, "the command after the quiet period")
+        det["after"] = rdet
+        if not ok:
+            return RuleResult("survives_stale_command", False, why, det)
+        return RuleResult("survives_stale_command", True, f"kept publishing ({len(times)} joint_states, largest gap "
+                          f"{max_gap:.2f} s) and held within {math.degrees(drift):.4f} deg for {self.o.stale_s} s "
+                          f"without commands, then {why}", det)
+
+    def run(self) -> list[RuleResult]:
+        out = [self.responds()]
+        self.log(("PASS" if out[0].passed else "FAIL") + f"  responds: {out[0].reason}")
+        if not out[0].passed:
+            return out + [RuleResult(r, False, "not checked: the driver does not respond") for r in RULES[1:]]
+        for name, fn in (("reaches_commands", self.reaches), ("honours_limits", self.limits),
+                         ("hand_position", self.hand), ("survives_stale_command", self.stale)):
+            if self.node.q is None:
+                out.append(RuleResult(name, False, "not checked: no joint_states"))
+                continue
+            r = fn()
+            out.append(r)
+            self.log(("PASS" if r.passed else "FAIL") + f"  {name}: {r.reason}")
+        return out
+
+
+def check_driver(namespace: str = "", config: str | os.PathLike | None = None, *,
+                 joint_names: Sequence[str] | None = None, options: CheckOptions | None = None,
+                 context=None, domain_id: int | None = None, extra_nodes: Sequence[Any] = (),
+                 log: Callable[[str], None] | None = None) -> CheckReport:
+    """Run the check (module docstring). ``context``: an initialised rclpy Context to use (else a
+    private one is created from the environment / ``domain_id`` and shut down at the end);
+    ``extra_nodes`` are spun in the same executor (tests: in-process stand-in drivers)."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+
+    from .config import load_config
+    from .paths import DEFAULT_CONFIG, config_file
+    from .ros_params import default_joint_names
+
+    cfg = load_config(config_file(config or DEFAULT_CONFIG))
+    names = list(joint_names) if joint_names else default_joint_names(cfg.n)
+    if len(names) != cfg.n:
+        from .errors import ConfigError
+
+        raise ConfigError(f"joint names {names} do not fit the configuration's {cfg.n} joints")
+    opts = options or CheckOptions()
+    log = log or (lambda s: None)
+    own = context is None
+    ctx = Context() if own else context
+    if own:
+        rclpy.init(context=ctx, domain_id=domain_id)
+    t0 = time.monotonic()
+    node = None
+    ex = SingleThreadedExecutor(context=ctx)
+    try:
+        node = _make_checker_node(names, namespace, ctx)
+        ex.add_node(node)
+        for x in extra_nodes:
+            ex.add_node(x)
+        results = _Sequence(node, ex, cfg, opts, log).run()
+    finally:
+        for x in extra_nodes:
+            ex.remove_node(x)
+        if node is not None:
+            ex.remove_node(node)
+            node.destroy_node()
+        ex.shutdown(timeout_sec=1.0)
+        if own:
+            rclpy.try_shutdown(context=ctx)
+    return CheckReport(namespace=namespace, joint_names=names, results=results, elapsed_s=time.monotonic() - t0)
+
+
+def cli(a) -> int:
+    """``artforms check-driver`` (argparse namespace from ros_cli)."""
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    if a.domain_id is not None:
+        os.environ["ROS_DOMAIN_ID"] = str(a.domain_id)
+    opts = CheckOptions(timeout=a.timeout, tolerance_deg=a.tolerance_deg, hand_tolerance=a.hand_tolerance,
+                        stale_s=a.stale)
+    names = [s for s in a.joint_names.split(",") if s] if a.joint_names else None
+    printer = None if a.json else (lambda s: print(s, flush=True))
+    if printer:
+        printer(f"check-driver: namespace {a.namespace or '/'}, ROS_DOMAIN_ID={os.environ.get('ROS_DOMAIN_ID', '0')}, "
+                f"discovery {os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE']}, config {a.config}")
+    rep = check_driver(a.namespace, a.config, joint_names=names, options=opts, log=printer)
+    print(json.dumps(rep.as_dict(), indent=2) if a.json else rep.text().splitlines()[-1])
+    return 0 if rep.passed else 1
+
+
+__all__ = ["RULES", "RuleResult", "CheckReport", "CheckOptions", "check_driver", "cli"]

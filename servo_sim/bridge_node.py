@@ -1,0 +1,146 @@
+"""``joint_command_bridge``: drive a ros2_control robot from the hierarchy's ``joint_command``.
+
+Subscribes ``joint_command`` (sensor_msgs/JointState, the contract's reliable QoS; names in any
+order), validates it like ``servo_sim`` does (wrong length, unknown/missing names, NaN/inf ->
+rejected with a throttled log line and counted; the node keeps running), orders it by the
+configured ``joint_names`` (default ``joint_1 .. joint_n``; set them to the robot's names),
+optionally clamps it to the configuration's joint stops (``clamp_to_limits``, counted), and
+publishes, by ``output``:
+
+* ``trajectory`` -- trajectory_msgs/JointTrajectory on ``output_topic`` (default
+  ``joint_trajectory_controller/joint_trajectory``): ``joint_names`` set, header stamp 0
+  ("start now"), ONE point with the positions, zero velocities (the controller then plans a
+  spline that ends at rest) and ``time_from_start = step_time``. Each new command replaces the
+  controller's current trajectory (joint_trajectory_controller's usual behaviour), so PRIM's
+  stop-and-go steps become short, smooth moves.
+* ``forward`` -- std_msgs/Float64MultiArray on ``output_topic`` (default
+  ``forward_position_controller/commands``): ``data`` = the positions in ``joint_names`` order
+  (what forward_command_controller's position variant expects; no layout).
+
+Outputs are published reliable / volatile / keep-last 10, which matches the default QoS of both
+controllers' subscriptions. Angles stay in radians; the hierarchy's angle convention (180 deg =
+straight, see README "Using a real arm") must match the robot's joint zero, or the robot's
+driver must offset it. ``diagnostics`` every ``diagnostics_period`` (``<node>: health``:
+accepted, rejected per reason, clamped, published, publish_errors).
+
+Run: ``joint_command_bridge --ros-args -p config_file:=my_arm.yaml -p output:=trajectory
+-p joint_names:="['shoulder', 'elbow', 'wrist']"``.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from typing import Any
+
+import numpy as np
+from rclpy.node import Node
+
+from artforms_ros.errors import JointStateError
+
+NODE_NAME = "joint_command_bridge"
+DEFAULT_TOPICS = {"trajectory": "joint_trajectory_controller/joint_trajectory",
+                  "forward": "forward_position_controller/commands"}
+
+
+class JointCommandBridge(Node):
+    """joint_command -> JointTrajectory | Float64MultiArray; ``**kwargs`` go to rclpy's Node."""
+
+    def __init__(self, *, node_name: str = NODE_NAME, **kwargs: Any):
+        super().__init__(node_name, **kwargs)
+        from diagnostic_msgs.msg import DiagnosticArray
+        from sensor_msgs.msg import JointState
+
+        from artforms_ros.recorder_node import qos_profile
+        from artforms_ros.ros_params import load_node_config
+        from artforms_ros.ros_util import JointStateFilter, Throttle, qos
+
+        setup = load_node_config(self, NODE_NAME, runtime=("step_time", "clamp_to_limits", "diagnostics_period"))
+        self.cfg = cfg = setup.cfg
+        self.p = setup.params
+        self.names = setup.joint_names
+        self.lo = np.radians(np.asarray(cfg["min_joints_deg"], dtype=np.float64))
+        self.hi = np.radians(np.asarray(cfg["max_joints_deg"], dtype=np.float64))
+        self.output = str(self.p["output"])
+        self.topic = str(self.p["output_topic"]) or DEFAULT_TOPICS[self.output]
+        self.filter = JointStateFilter(self.names)
+        self.throttle = Throttle(2.0)
+        self.counts = {"published": 0, "clamped": 0, "publish_errors": 0}
+        if self.output == "trajectory":
+            from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+            self._JT, self._JTP = JointTrajectory, JointTrajectoryPoint
+            self.pub = self.create_publisher(JointTrajectory, self.topic, qos_profile("reliable"))
+        else:
+            from std_msgs.msg import Float64MultiArray
+
+            self._F64 = Float64MultiArray
+            self.pub = self.create_publisher(Float64MultiArray, self.topic, qos_profile("reliable"))
+        self.pub_diag = self.create_publisher(DiagnosticArray, "diagnostics", qos("diagnostics"))
+        self.create_subscription(JointState, "joint_command", self._on_command, qos("joint_command", 100))
+        self._period = float(self.p["diagnostics_period"])
+        self.create_timer(self._period, self._publish_health)
+        self.get_logger().info(f"joint_command -> {self.pub.topic_name} "
+                               f"({'JointTrajectory' if self.output == 'trajectory' else 'Float64MultiArray'}), "
+                               f"joints {self.names}, step_time {self.p['step_time']} s, "
+                               f"clamp_to_limits {self.p['clamp_to_limits']}")
+
+    def _on_command(self, msg) -> None:
+        from artforms_ros.ros_util import safe_publish
+
+        try:
+            q = self.filter.position(msg)
+        except JointStateError as e:
+            if self.throttle.ok("bad_command"):
+                self.get_logger().warning(f"joint_command rejected: {e} [{self.filter.rejected_total} rejected so far]")
+            return
+        if self.p["clamp_to_limits"]:
+            qc = np.clip(q, self.lo, self.hi)
+            if np.any(qc != q):
+                self.counts["clamped"] += 1
+                if self.throttle.ok("clamped"):
+                    self.get_logger().info(f"joint_command clamped to the joint stops "
+                                           f"[{self.counts['clamped']} so far]")
+            q = qc
+        out = self.convert(q)
+        if safe_publish(self.pub, out, self.counts):
+            self.counts["published"] += 1
+
+    def convert(self, q: np.ndarray):
+        """The output message for positions ``q`` (rad, in joint_names order)."""
+        if self.output == "trajectory":
+            from builtin_interfaces.msg import Duration
+
+            t = float(self.p["step_time"])
+            sec = int(math.floor(t))
+            m = self._JT()
+            m.joint_names = list(self.names)
+            pt = self._JTP()
+            pt.positions = [float(v) for v in q]
+            pt.velocities = [0.0] * len(self.names)
+            pt.time_from_start = Duration(sec=sec, nanosec=int(round((t - sec) * 1e9)))
+            m.points = [pt]
+            return m
+        m = self._F64()
+        m.data = [float(v) for v in q]
+        return m
+
+    def health(self) -> dict[str, Any]:
+        return {"output": self.output, "topic": self.pub.topic_name, **self.counts,
+                "rejected": self.filter.rejected_total, **self.filter.stats()}
+
+    def _publish_health(self) -> None:
+        from artforms_ros.ros_util import diag_array, diag_status, safe_publish
+
+        safe_publish(self.pub_diag, diag_array(self, [diag_status(f"{self.get_name()}: health", self.health())]),
+                     self.counts)
+
+
+def main(args: list[str] | None = None) -> int:
+    from artforms_ros.ros_util import run_node
+
+    return run_node(lambda: JointCommandBridge(), args, NODE_NAME)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,122 @@
+"""joint_command_bridge: joint_command -> JointTrajectory (joint_trajectory_controller) or
+Float64MultiArray (forward position controller); validation, ordering, clamping. In-process with
+a private rclpy Context (domains 25..27, this file only)."""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+
+import pytest
+
+rclpy = pytest.importorskip("rclpy")
+
+from rclpy.context import Context  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+from std_msgs.msg import Float64MultiArray  # noqa: E402
+from trajectory_msgs.msg import JointTrajectory  # noqa: E402
+
+from artforms_ros.errors import ConfigError  # noqa: E402
+from artforms_ros.recorder_node import qos_profile  # noqa: E402
+from artforms_ros.ros_util import qos  # noqa: E402
+from servo_sim.bridge_node import JointCommandBridge  # noqa: E402
+
+DOMAIN_ID = 25 + os.getpid() % 3   # 25..27
+ROBOT = ["shoulder", "elbow", "wrist"]
+
+
+@pytest.fixture()
+def ctx(monkeypatch):
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(DOMAIN_ID))
+    c = Context()
+    rclpy.init(context=c, domain_id=DOMAIN_ID)
+    try:
+        yield c
+    finally:
+        rclpy.try_shutdown(context=c)
+
+
+def spin_until(ex, cond, timeout=5.0):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if cond():
+            return True
+        ex.spin_once(timeout_sec=0.005)
+    return bool(cond())
+
+
+def js(names, pos):
+    m = JointState()
+    m.name = list(names)
+    m.position = [float(p) for p in pos]
+    return m
+
+
+@pytest.mark.parametrize("output, msg_type, topic", [
+    ("trajectory", JointTrajectory, "/joint_trajectory_controller/joint_trajectory"),
+    ("forward", Float64MultiArray, "/forward_position_controller/commands"),
+])
+def test_bridge_outputs_ordered_commands_and_rejects_bad_ones(ctx, output, msg_type, topic):
+    bridge = JointCommandBridge(context=ctx, parameter_overrides=[
+        Parameter("output", value=output), Parameter("joint_names", value=ROBOT), Parameter("step_time", value=0.2)])
+    probe = Node("probe", context=ctx)
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(bridge)
+    ex.add_node(probe)
+    got = []
+    try:
+        assert bridge.pub.topic_name == topic
+        probe.create_subscription(msg_type, topic, got.append, qos_profile("reliable"))
+        pub = probe.create_publisher(JointState, "joint_command", qos("joint_command"))
+        assert spin_until(ex, lambda: pub.get_subscription_count() > 0 and bridge.pub.get_subscription_count() > 0)
+        q = [math.radians(91.0), math.radians(121.0), math.radians(119.0)]
+        pub.publish(js(["wrist", "shoulder", "elbow"], [q[2], q[0], q[1]]))      # any order in
+        assert spin_until(ex, lambda: len(got) == 1)
+        m = got[0]
+        if output == "trajectory":
+            assert list(m.joint_names) == ROBOT and len(m.points) == 1
+            assert list(m.points[0].positions) == pytest.approx(q)                 # ordered by joint_names
+            assert list(m.points[0].velocities) == [0.0, 0.0, 0.0]
+            assert (m.points[0].time_from_start.sec, m.points[0].time_from_start.nanosec) == (0, 200_000_000)
+            assert (m.header.stamp.sec, m.header.stamp.nanosec) == (0, 0)          # start now
+        else:
+            assert list(m.data) == pytest.approx(q)
+        # invalid commands: rejected, counted, nothing published, the bridge keeps running
+        for bad in (js(ROBOT, [math.nan, 1.0, 1.0]), js(ROBOT[:2], [1.0, 1.0]), js(["a", "b", "c"], [1.0, 1.0, 1.0]),
+                    js(ROBOT, [1.0, math.inf, 1.0])):
+            pub.publish(bad)
+        assert spin_until(ex, lambda: bridge.filter.rejected_total == 4)
+        assert bridge.filter.rejected == {"wrong_length": 1, "unknown_names": 1, "non_finite": 2}
+        # beyond the configuration's stops [10, 210] deg: clamped and counted
+        pub.publish(js(ROBOT, [math.radians(250.0), q[1], math.radians(-5.0)]))
+        assert spin_until(ex, lambda: len(got) == 2)
+        vals = list(got[1].points[0].positions) if output == "trajectory" else list(got[1].data)
+        assert vals == pytest.approx([math.radians(210.0), q[1], math.radians(10.0)])
+        assert bridge.counts["clamped"] == 1 and bridge.counts["published"] == 2
+        h = bridge.health()
+        assert h["rejected"] == 4 and h["accepted"] == 2 and h["output"] == output
+    finally:
+        for n in (bridge, probe):
+            ex.remove_node(n)
+            n.destroy_node()
+        ex.shutdown(timeout_sec=1.0)
+
+
+def test_bridge_custom_topic_and_bad_parameters(ctx):
+    b = JointCommandBridge(context=ctx, parameter_overrides=[Parameter("output", value="forward"),
+                                                             Parameter("output_topic", value="arm/commands"),
+                                                             Parameter("clamp_to_limits", value=False)])
+    try:
+        assert b.pub.topic_name == "/arm/commands"
+        assert b.convert([1.0, 2.0, 3.0]).data.tolist() == [1.0, 2.0, 3.0]
+    finally:
+        b.destroy_node()
+    with pytest.raises(ConfigError, match="output"):
+        JointCommandBridge(context=ctx, parameter_overrides=[Parameter("output", value="velocity")])
+    with pytest.raises(ConfigError, match="joint_names"):
+        JointCommandBridge(context=ctx, parameter_overrides=[Parameter("joint_names", value=["a", "b"])])

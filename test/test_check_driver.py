@@ -1,0 +1,170 @@
+"""`artforms check-driver`: passes against real servo_sim processes (kinematic and dynamic plant,
+in a namespace), fails with the right rule and reason against deliberately broken stand-in
+drivers (in-process, private rclpy Context). Domains 28..39, this file only."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip("rclpy")
+
+from geometry_msgs.msg import Point  # noqa: E402
+from rclpy.context import Context  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+
+from artforms_ros.arm import fk  # noqa: E402
+from artforms_ros.check_driver import RULES, CheckOptions, check_driver  # noqa: E402
+from artforms_ros.launcher import node_env  # noqa: E402
+from artforms_ros.ros_util import JointStateFilter, qos  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+BASE = 28 + (os.getpid() % 3) * 4    # 28..39: BASE, BASE + 1 (processes), BASE + 2 (in-process)
+NAMES = ["joint_1", "joint_2", "joint_3"]
+LINKS = np.array([10.0, 12.0, 15.0])
+LO, HI = math.radians(10.0), math.radians(210.0)
+
+
+def test_check_driver_passes_against_servo_sim_processes(tmp_path):
+    """Both plants, each in its own namespace and domain, checked through the CLI (--json)."""
+    procs = []
+    try:
+        for k, plant in enumerate(("kinematic", "dynamic")):
+            env = node_env(BASE + k)
+            log = open(tmp_path / f"servo_{plant}.log", "wb")
+            procs.append((plant, subprocess.Popen(
+                [sys.executable, "-m", "servo_sim.servo_node", "--ros-args", "-r", "__ns:=/arm1", "-p",
+                 f"plant:={plant}"], env=env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True), log))
+        checks = [subprocess.Popen([sys.executable, "-m", "artforms_ros.cli", "check-driver", "--namespace", "/arm1",
+                                    "--json", "--timeout", "15"], env=node_env(BASE + k), stdout=subprocess.PIPE,
+                                   stderr=subprocess.PIPE, text=True, start_new_session=True)
+                  for k in range(2)]
+        for (plant, _, _), c in zip(procs, checks):
+            out, err = c.communicate(timeout=90)
+            assert c.returncode == 0, f"{plant}: rc {c.returncode}\n{out}\n{err}"
+            rep = json.loads(out)
+            assert rep["passed"] and [r["rule"] for r in rep["results"]] == list(RULES)
+            assert all(r["passed"] for r in rep["results"]), rep
+            assert rep["namespace"] == "/arm1"
+            limit = next(r for r in rep["results"] if r["rule"] == "honours_limits")
+            assert "clamped" in limit["reason"] and limit["details"]["worst_beyond_deg"] <= 0.0
+    finally:
+        for _, p, log in procs:
+            if p.poll() is None:
+                os.killpg(p.pid, 2)
+                try:
+                    p.wait(timeout=10)
+                except subprocess.TimeoutExpired:
+                    os.killpg(p.pid, 9)
+                    p.wait()
+            log.close()
+
+
+# ---------------------------------------------------------------------------------------------
+# broken stand-ins
+
+class StandIn(Node):
+    """A minimal driver honouring the contract, with switches to break one rule each."""
+
+    def __init__(self, ctx, *, clamp=True, hand=True, idle_stop_s=None, hand_offset=0.0):
+        super().__init__("standin", namespace="/arm", context=ctx)
+        self.clamp, self.with_hand, self.idle_stop_s, self.hand_offset = clamp, hand, idle_stop_s, hand_offset
+        self.q = np.radians([90.0, 120.0, 120.0])
+        self.filter = JointStateFilter(NAMES)
+        self.t_cmd = None
+        self.pub_js = self.create_publisher(JointState, "joint_states", qos("joint_states"))
+        self.pub_hand = self.create_publisher(Point, "hand_position", qos("hand_position"))
+        self.create_subscription(JointState, "joint_command", self.on_cmd, qos("joint_command"))
+        self.create_timer(0.02, self.on_timer)
+
+    def on_cmd(self, msg):
+        try:
+            q = self.filter.position(msg)
+        except ValueError:
+            return
+        self.q = np.clip(q, LO, HI) if self.clamp else q
+        self.t_cmd = time.monotonic()
+        self.publish()
+
+    def on_timer(self):
+        if self.idle_stop_s is not None and self.t_cmd is not None and time.monotonic() - self.t_cmd > self.idle_stop_s:
+            return            # broken: goes silent when the commands stop
+        self.publish()
+
+    def publish(self):
+        if self.with_hand:
+            x, y = fk(self.q, LINKS)
+            self.pub_hand.publish(Point(x=float(x) + self.hand_offset, y=float(y)))
+        m = JointState()
+        m.name = list(NAMES)
+        m.position = self.q.tolist()
+        self.pub_js.publish(m)
+
+
+@pytest.fixture()
+def ctx(monkeypatch):
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(BASE + 2))
+    c = Context()
+    rclpy.init(context=c, domain_id=BASE + 2)
+    try:
+        yield c
+    finally:
+        rclpy.try_shutdown(context=c)
+
+
+def run_against(ctx, standin, **opts):
+    try:
+        return check_driver("/arm", "seed_3joint_chained.yaml", context=ctx, extra_nodes=[standin],
+                            options=CheckOptions(timeout=3.0, **opts))
+    finally:
+        standin.destroy_node()
+
+
+def assert_only(rep, failing: str, reason_part: str):
+    bad = [r.rule for r in rep.results if not r.passed]
+    assert bad == [failing], rep.text()
+    assert reason_part in rep.result(failing).reason, rep.result(failing).reason
+    assert not rep.passed
+
+
+def test_correct_stand_in_passes(ctx):
+    rep = run_against(ctx, StandIn(ctx))
+    assert rep.passed, rep.text()
+
+
+@pytest.mark.parametrize("broken, rule, reason", [
+    (dict(clamp=False), "honours_limits", "beyond its stop"),
+    (dict(hand=False), "hand_position", "no hand_position"),
+    (dict(hand_offset=2.0), "hand_position", "from the forward kinematics"),
+    (dict(idle_stop_s=0.3), "survives_stale_command", "joint_states stopped while no command came"),
+])
+def test_broken_stand_ins_fail_the_right_rule_with_the_reason(ctx, broken, rule, reason):
+    assert_only(run_against(ctx, StandIn(ctx, **broken)), rule, reason)
+
+
+def test_nothing_there_fails_responds_and_skips_the_rest(ctx):
+    rep = check_driver("/nobody", "seed_3joint_chained.yaml", context=ctx, options=CheckOptions(timeout=0.5))
+    assert not rep.passed
+    assert "no joint_states on /nobody/joint_states" in rep.result("responds").reason
+    assert all(r.reason.startswith("not checked") for r in rep.results[1:])
+
+
+def test_wrong_joint_names_fail_responds(ctx):
+    s = StandIn(ctx)
+    try:
+        rep = check_driver("/arm", "seed_3joint_chained.yaml", joint_names=["a", "b", "c"], context=ctx,
+                           extra_nodes=[s], options=CheckOptions(timeout=1.0))
+    finally:
+        s.destroy_node()
+    assert not rep.result("responds").passed
+    assert "do not fit the configured joints" in rep.result("responds").reason

@@ -1,0 +1,381 @@
+"""servo_sim node: watchdog, command validation and clamping, event-driven stepping and /clock,
+real-time factors, feedforward persistence, parameters. In-process with a private rclpy Context
+(domains 20..24, this file only), bounded spinning."""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip("rclpy")
+
+from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
+from geometry_msgs.msg import Point  # noqa: E402
+from rclpy.context import Context  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+from rosgraph_msgs.msg import Clock  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+
+from artforms_ros.errors import ConfigError, MemoryFileError  # noqa: E402
+from artforms_ros.ros_util import qos  # noqa: E402
+from servo_sim.servo_node import ServoNode  # noqa: E402
+
+DOMAIN_ID = 20 + os.getpid() % 5   # 20..24
+NAMES = ["joint_1", "joint_2", "joint_3"]
+HOME = np.radians([90.0, 120.0, 120.0])
+LO, HI = math.radians(10.0), math.radians(210.0)
+
+
+class Harness:
+    def __init__(self, ctx, tmp: Path):
+        self.ctx = ctx
+        self.tmp = tmp
+        self.executor = SingleThreadedExecutor(context=ctx)
+        self.nodes: list[Node] = []
+        self.probe = self.add(Node("probe", context=ctx))
+        self.pub_cmd = self.probe.create_publisher(JointState, "joint_command", qos("joint_command"))
+        self.events: list[tuple[str, float, object]] = []   # (topic, arrival time, msg) in arrival order
+        # hand first: callbacks of one executor wait run in creation order (PRIM does the same)
+        self.probe.create_subscription(Point, "hand_position", lambda m: self._got("hand", m),
+                                       qos("hand_position", 100))
+        self.probe.create_subscription(JointState, "joint_states", lambda m: self._got("js", m),
+                                       qos("joint_states", 100))
+        self.probe.create_subscription(DiagnosticArray, "diagnostics", lambda m: self._got("diag", m),
+                                       qos("diagnostics", 100))
+        self.probe.create_subscription(Clock, "/clock", lambda m: self._got("clock", m), qos("/clock"))
+
+    def _got(self, topic, msg):
+        self.events.append((topic, time.monotonic(), msg))
+
+    def of(self, topic, after=-math.inf):
+        return [m for t, ts, m in self.events if t == topic and ts > after]
+
+    def add(self, node):
+        self.nodes.append(node)
+        self.executor.add_node(node)
+        return node
+
+    def servo(self, **kw):
+        return self.add(ServoNode(context=self.ctx, parameter_overrides=[Parameter(k, value=v) for k, v in kw.items()]))
+
+    def spin_until(self, cond, timeout=5.0) -> bool:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if cond():
+                return True
+            self.executor.spin_once(timeout_sec=0.005)
+        return bool(cond())
+
+    def spin_for(self, seconds):
+        self.spin_until(lambda: False, seconds)
+
+    def connected(self, servo) -> bool:
+        return self.spin_until(lambda: self.pub_cmd.get_subscription_count() > 0 and len(self.of("js")) > 0)
+
+    def send(self, pos, names=NAMES) -> float:
+        m = JointState()
+        m.name = list(names)
+        m.position = [float(p) for p in pos]
+        t = time.monotonic()
+        self.pub_cmd.publish(m)
+        return t
+
+    def remove(self, node):
+        if hasattr(node, "on_shutdown"):
+            node.on_shutdown()
+        self.executor.remove_node(node)
+        self.nodes.remove(node)
+        node.destroy_node()
+
+    def close(self):
+        for n in list(self.nodes):
+            self.remove(n)
+        self.executor.shutdown(timeout_sec=1.0)
+
+
+@pytest.fixture()
+def ros(monkeypatch, tmp_path):
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(DOMAIN_ID))
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=DOMAIN_ID)
+    h = Harness(ctx, tmp_path)
+    try:
+        yield h
+    finally:
+        h.close()
+        rclpy.try_shutdown(context=ctx)
+
+
+def last_health(h, after=-math.inf):
+    for m in reversed(h.of("diag", after)):
+        for s in m.status:
+            if s.name == "servo_sim: health":
+                return {kv.key: kv.value for kv in s.values}, s
+    return None, None
+
+
+# -- watchdog ---------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("plant", ["dynamic", "kinematic"])
+def test_watchdog_holds_posture_reports_once_and_resumes(ros, plant):
+    servo = ros.servo(plant=plant, command_timeout=0.1)
+    assert ros.connected(servo)
+    assert servo.state == "idle" and servo.counts["stale_holds"] == 0   # not armed before the first command
+    ros.spin_for(0.2)
+    assert servo.counts["stale_holds"] == 0
+    q = HOME + np.radians([2.0, -2.0, 1.0])
+    ros.send(q)
+    assert ros.spin_until(lambda: servo.counts["commands"] == 1 and servo.state in ("settled", "at_rest"))
+    t_exec = time.monotonic()
+    assert ros.spin_until(lambda: servo.holding, 1.0), "no hold after command_timeout"
+    assert time.monotonic() - t_exec >= 0.08
+    assert servo.counts["stale_holds"] == 1 and servo.state == "holding"
+    q_hold = servo.plant.q.copy()
+    ros.spin_for(0.4)                                  # reported once, posture held
+    assert servo.counts["stale_holds"] == 1
+    assert np.max(np.abs(servo.plant.q - q_hold)) < math.radians(0.001)
+    assert np.max(np.abs(servo.plant.q - q)) < math.radians(0.01)
+    vals, status = last_health(ros)
+    assert vals["state"] == "holding" and vals["stale_holds"] == "1" and status.level == b"\x01"
+    # the next valid command resumes; a new stale period is a new report
+    ros.send(HOME)
+    assert ros.spin_until(lambda: not servo.holding and servo.counts["commands"] == 2)
+    assert np.max(np.abs(servo.plant.q - HOME)) < math.radians(0.01)
+    assert ros.spin_until(lambda: servo.counts["stale_holds"] == 2, 1.0)
+
+
+def test_watchdog_clock_starts_when_the_command_is_executed_realtime(ros):
+    """Against the clock (rtf 1) a command takes ~step_time to execute: no hold while moving."""
+    servo = ros.servo(real_time_factor=1.0, command_timeout=0.05, step_time=0.3)
+    assert ros.connected(servo)
+    ros.send(HOME + np.radians([3.0, 3.0, -3.0]))
+    assert ros.spin_until(lambda: servo.counts["commands"] == 1)
+    t_cmd_sim = servo.plant.time
+    assert ros.spin_until(lambda: servo.holding, 3.0)
+    # the hold came only after the 0.3 s interpolation ended, the arm settled, + command_timeout
+    assert servo.plant.time - t_cmd_sim >= 0.3 + 0.05
+    assert servo.counts["settled"] + servo.counts["at_rest"] == 1 and servo.counts["stale_holds"] == 1
+
+
+# -- validation ---------------------------------------------------------------------------------
+
+def test_bad_commands_rejected_counted_logged_throttled(ros, capfd):
+    servo = ros.servo()
+    assert ros.connected(servo)
+    q0 = servo.plant.q.copy()
+    bad = [([math.nan, 2.0, 2.0], NAMES, "non_finite"), ([math.inf, 2.0, 2.0], NAMES, "non_finite"),
+           ([1.0, -math.inf, 2.0], NAMES, "non_finite"),
+           ([1.0, 2.0], NAMES[:2], "wrong_length"), ([1.0, 2.0, 2.0, 2.0], NAMES + ["joint_4"], "wrong_length"),
+           ([1.0, 2.0, 2.0], ["joint_1", "joint_2", "elbow"], "unknown_names"),      # unknown + missing
+           ([1.0, 2.0, 2.0], ["joint_1", "joint_1", "joint_2"], "unknown_names")]    # duplicate, missing
+    t0 = time.monotonic()
+    for pos, names, _ in bad:
+        ros.send(pos, names)
+    want = {"non_finite": 3, "wrong_length": 2, "unknown_names": 2}
+    assert ros.spin_until(lambda: servo.filter.rejected == want), servo.filter.rejected
+    assert servo.counts["commands"] == 0
+    assert np.array_equal(servo.plant.q, q0)                  # the arm held its posture
+    # counted in diagnostics, published on change (well before the 1 Hz period)
+    assert ros.spin_until(lambda: (last_health(ros, t0)[0] or {}).get("rejected") == "7", 0.5)
+    vals, _ = last_health(ros, t0)
+    assert (vals["rejected_non_finite"], vals["rejected_wrong_length"],
+            vals["rejected_unknown_names"]) == ("3", "2", "2")
+    err = capfd.readouterr().err
+    assert err.count("joint_command rejected") == 1            # throttled: one line for the burst
+    # still running: a valid command is executed
+    ros.send(HOME + np.radians([1.0, 1.0, 1.0]))
+    assert ros.spin_until(lambda: servo.counts["commands"] == 1 and servo.state in ("settled", "at_rest"))
+
+
+def test_command_outside_limits_clamped_and_reported(ros, capfd):
+    servo = ros.servo()
+    assert ros.connected(servo)
+    t0 = time.monotonic()
+    ros.send([HOME[0], HI + math.radians(20.0), LO - math.radians(3.0)])
+    assert ros.spin_until(lambda: servo.counts["clamped"] == 1 and servo.state in ("settled", "at_rest"), 5.0)
+    q = servo.plant.q
+    assert LO <= q.min() and q.max() <= HI
+    assert abs(q[1] - HI) < math.radians(0.01) and abs(q[2] - LO) < math.radians(0.01)
+    assert ros.spin_until(lambda: (last_health(ros, t0)[0] or {}).get("clamped") == "1", 0.5)
+    # every joint_states sample stayed inside the stops; at rest on the stops the velocity is ~0
+    # (PRIM's "moved and at rest" test must fire when a clamped command is not reached)
+    assert all(LO - 1e-12 <= min(m.position) and max(m.position) <= HI + 1e-12 for m in ros.of("js", t0))
+    assert ros.spin_until(lambda: len(ros.of("js", t0)) > 0)
+    assert np.max(np.abs(ros.of("js", t0)[-1].velocity)) <= 1e-3
+    assert "clamped to the joint stops" in capfd.readouterr().err
+
+
+# -- event-driven stepping and /clock -----------------------------------------------------------
+
+def test_event_driven_step_publishes_settled_hand_then_joint_states_and_clock(ros):
+    servo = ros.servo()          # dynamic, real_time_factor 0
+    assert servo.event_driven and servo.clocked
+    assert ros.connected(servo)
+    assert ros.spin_until(lambda: len(ros.of("clock")) > 0)
+    c0 = ros.of("clock")[-1].clock
+    t_before = c0.sec + c0.nanosec * 1e-9
+    ros.spin_for(0.3)                                     # the simulated world stands still between commands
+    c = ros.of("clock")[-1].clock
+    assert c.sec + c.nanosec * 1e-9 == pytest.approx(t_before)
+    q = HOME + np.radians([1.5, -1.0, 2.0])
+    t0 = ros.send(q)
+    assert ros.spin_until(lambda: any(np.max(np.abs(np.array(m.position) - q)) <= math.radians(0.0005)
+                                      for m in ros.of("js", t0)), 3.0)
+    from artforms_ros.arm import fk
+
+    # event-driven: no intermediate states, only the posture before the command and the settled one
+    err = [np.max(np.abs(np.array(m.position) - q)) for m in ros.of("js", t0)]
+    assert all(e <= math.radians(0.0005) or np.allclose(m.position, HOME, atol=1e-9)
+               for e, m in zip(err, ros.of("js", t0)))
+    after = [(t, m) for t, ts, m in ros.events if ts > t0 and t in ("js", "hand")]
+    first = next(i for i, (t, m) in enumerate(after)
+                 if t == "js" and np.max(np.abs(np.array(m.position) - q)) <= math.radians(0.0005))
+    js = after[first][1]
+    assert np.max(np.abs(js.velocity)) <= 1e-3
+    assert after[first - 1][0] == "hand", "hand_position must come just before the joint_states"
+    hand = after[first - 1][1]
+    assert np.allclose((hand.x, hand.y), fk(np.array(js.position), np.array([10.0, 12.0, 15.0])), atol=1e-9)
+    # simulated time advanced by at least the interpolation; joint_states are stamped with it
+    assert ros.spin_until(lambda: len(ros.of("clock", t0)) > 0)
+    c1 = ros.of("clock", t0)[-1].clock
+    t_after = c1.sec + c1.nanosec * 1e-9
+    assert t_after - t_before >= 0.15
+    assert js.header.stamp.sec + js.header.stamp.nanosec * 1e-9 == pytest.approx(t_after, abs=1e-6)
+
+
+def test_prim_steps_on_the_dynamic_arm_with_wall_clock_timeouts(ros):
+    """rtf 0: PRIM (wall-clock step_timeout) reaches a target through the dynamic servo, never
+    timing out a step; simulated time moved only while the servo executed commands."""
+    from artforms_ros.prim_node import PrimNode
+
+    prim = ros.add(PrimNode(context=ros.ctx, parameter_overrides=[
+        Parameter("output_dir", value=str(ros.tmp / "prim")), Parameter("autosave_period", value=0.0)]))
+    servo = ros.servo()
+    assert ros.spin_until(lambda: prim.theta is not None)
+    pub = ros.probe.create_publisher(Point, "target", qos("target"))
+    t0 = time.monotonic()
+    pub.publish(Point(x=9.0, y=22.0))
+    assert ros.spin_until(lambda: prim.mode == "reached", 15.0), prim.mode
+    wall = time.monotonic() - t0
+    assert prim.planner.total_steps > 5 and prim.counts["step_timeouts"] == 0
+    assert servo.counts["commands"] == prim.planner.total_steps
+    # each step simulated >= step_time: simulated time ran far ahead of the wall clock
+    assert servo.plant.time >= 0.15 * servo.counts["commands"] > wall
+
+
+@pytest.mark.parametrize("rtf, clocked", [(1.0, False), (4.0, True)])
+def test_real_time_factor_paces_the_simulation(ros, rtf, clocked):
+    servo = ros.servo(real_time_factor=rtf)
+    assert not servo.event_driven and servo.clocked == clocked
+    assert ros.connected(servo)
+    ros.spin_for(0.2)
+    s0, w0 = servo.plant.time, time.monotonic()
+    ros.send(HOME + np.radians([2.0, 2.0, 2.0]))
+    ros.spin_for(0.8)
+    ratio = (servo.plant.time - s0) / (time.monotonic() - w0)
+    assert 0.75 * rtf <= ratio <= 1.1 * rtf, ratio
+    assert servo.state in ("settled", "at_rest", "holding")
+    assert (len(ros.of("clock", w0)) > 0) == clocked
+    # joint_states at ~publish_rate (50 Hz) while running against the clock
+    n = len([m for m in ros.of("js", w0)])
+    assert 25 <= n <= 80, n
+
+
+# -- feedforward persistence ----------------------------------------------------------------------
+
+def test_feedforward_saved_on_shutdown_autosaved_and_loaded(ros, capfd):
+    from artforms_ros.cmac import CMAC
+
+    path = ros.tmp / "ff.npz"
+    servo = ros.servo(feedforward_file=str(path), autosave_period=0.3)
+    assert ros.connected(servo)
+    for k in range(3):
+        ros.send(HOME + np.radians([2.0 * (k + 1), -1.0, 1.0]))
+        assert ros.spin_until(lambda: servo.counts["commands"] == k + 1)
+    assert ros.spin_until(lambda: servo.counts["autosaves"] >= 1, 2.0)
+    assert path.is_file() and not list(ros.tmp.glob(".ff.npz*"))
+    ros.send(HOME)
+    assert ros.spin_until(lambda: servo.counts["commands"] == 4)
+    vectors = servo.plant.sim.cmac.memory_vectors()
+    assert vectors > 0
+    ros.remove(servo)                                          # on_shutdown saves
+    assert CMAC.load(path).memory_vectors() == vectors
+    assert "saved feedforward" in capfd.readouterr().err
+    again = ros.servo(feedforward_file=str(path))
+    assert again.plant.sim.cmac.memory_vectors() == vectors
+    assert np.array_equal(again.plant.sim.cmac.weights, CMAC.load(path).weights)
+    assert "feedforward loaded from" in capfd.readouterr().err
+    ros.remove(again)
+
+
+def test_corrupt_or_mismatched_feedforward_file_refused_clearly(ros):
+    bad = ros.tmp / "bad.npz"
+    bad.write_bytes(b"not a memory file at all")
+    with pytest.raises(MemoryFileError, match=r"cannot be used.*feedforward_file:=''"):
+        ros.servo(feedforward_file=str(bad))
+    ok = ros.tmp / "ok.npz"
+    s = ros.servo(feedforward_file=str(ok))
+    ros.remove(s)
+    assert ok.is_file()
+    with pytest.raises(MemoryFileError, match="cannot be used"):     # made for another CMAC
+        ros.servo(feedforward_file=str(ok), feedforward_generalization=32)
+    bad.write_bytes(ok.read_bytes()[:1000])                          # truncated
+    with pytest.raises(MemoryFileError):
+        ros.servo(feedforward_file=str(bad))
+
+
+# -- parameters ---------------------------------------------------------------------------------
+
+def test_parameters_descriptors_runtime_changes_and_refusals(ros):
+    servo = ros.servo(bandwidth_hz=8, feedforward=False)     # int for a double: accepted
+    d = servo.describe_parameter("plant")
+    assert d.read_only and "one of ['dynamic', 'kinematic']" in d.additional_constraints
+    d = servo.describe_parameter("real_time_factor")
+    assert d.read_only and d.floating_point_range[0].to_value == pytest.approx(1000.0)
+    assert servo.describe_parameter("command_timeout").floating_point_range[0].from_value == pytest.approx(0.001)
+    assert not servo.plant.sim.feedforward_enabled
+    assert servo.set_parameters([Parameter("feedforward", value=True)])[0].successful
+    assert servo.set_parameters([Parameter("command_timeout", value=0.5)])[0].successful
+    ros.send(HOME)
+    assert ros.spin_until(lambda: servo.counts["commands"] == 1)
+    assert servo.plant.sim.feedforward_enabled and servo.p["command_timeout"] == 0.5
+    assert not servo.set_parameters([Parameter("plant", value="kinematic")])[0].successful
+    assert not servo.set_parameters([Parameter("real_time_factor", value=2.0)])[0].successful
+    with pytest.raises(ConfigError, match="use_sim_time"):
+        ros.servo(use_sim_time=True)
+    with pytest.raises(ConfigError, match="plant"):
+        ros.servo(plant="hydraulic")
+    with pytest.raises(ConfigError, match="link_masses"):
+        ros.servo(link_masses=[1.0, 2.0])
+    with pytest.raises(ConfigError, match="kp"):
+        ros.servo(kp=[100.0])
+    with pytest.raises(ConfigError, match="real_time_factor"):
+        ros.servo(real_time_factor=-1.0)
+
+
+def test_dynamics_defaults_scale_with_the_arm():
+    from artforms_ros.config import load_config
+    from artforms_ros.paths import config_file
+    from artforms_ros.ros_params import NODE_PARAMS
+    from servo_sim.servo_node import dynamics_config
+
+    p = {x.name: x.default for x in NODE_PARAMS["servo_sim"]}
+    d = dynamics_config(load_config(config_file("seed_3joint_chained.yaml")), p)
+    assert d.masses.tolist() == pytest.approx([1.0, 1.2, 1.5])
+    assert np.all(d.friction > 0) and np.all(np.isfinite(d.torque_limits)) and d.gravity == 0.0
+    assert d.torque_limits[0] > d.torque_limits[1] > d.torque_limits[2]       # the base carries the chain
+    g = dynamics_config(load_config(config_file("seed_3joint_chained.yaml")), {**p, "gravity": 9.81})
+    # torque limits leave room for holding the stretched arm against gravity
+    assert np.all(g.torque_limits - d.torque_limits >= 9.81 * 1.5 * 7.5 - 1e-9)
+    explicit = dynamics_config(load_config(config_file("seed_3joint_chained.yaml")),
+                               {**p, "link_masses": [2.0], "friction": [0.0, 1.0, 2.0], "torque_limits": [5.0]})
+    assert explicit.masses.tolist() == [2.0] * 3 and explicit.friction.tolist() == [0.0, 1.0, 2.0]
+    assert explicit.torque_limits.tolist() == [5.0] * 3
