@@ -25,8 +25,9 @@ def generate_launch_description():
     bag = LaunchConfiguration("bag")
     output_dir = LaunchConfiguration("output_dir")
 
+    feedforward = LaunchConfiguration("feedforward_file")
     servo = Node(package="artforms_ros", executable="servo_sim", name="servo_sim", output="screen",
-                 parameters=[{"config_file": config}])
+                 parameters=[{"config_file": config, "feedforward_file": feedforward}])
     prim = Node(package="artforms_ros", executable="artforms_prim", name="artforms_prim", output="screen",
                 parameters=[{"config_file": config, "output_dir": output_dir}])
     task = Node(package="artforms_ros", executable="task_sim", name="task_sim", output="screen",
@@ -42,6 +43,8 @@ def generate_launch_description():
         DeclareLaunchArgument("bag", default_value="bags/run_launch", description="bag directory (must not exist)"),
         DeclareLaunchArgument("output_dir", default_value="runs/launch",
                               description="metrics.csv, summary.json, memory.npz"),
+        DeclareLaunchArgument("feedforward_file", default_value="runs/launch/servo_feedforward.npz",
+                              description="the SERVO's learned CMAC feedforward (loaded if present, saved)"),
         recorder,
         servo,
         prim,
