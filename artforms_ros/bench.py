@@ -123,15 +123,16 @@ def bench_dls(n: int) -> dict[str, float]:
 
 def bench_dds(quick: bool = False) -> dict[str, Any]:
     """Planning steps per second of the full hierarchy (three processes over DDS on this
-    machine), without and with the recorder."""
+    machine), on the kinematic and the dynamic arm, without and with the recorder; 200 segments
+    from an empty memory."""
     try:
         from .launcher import bench_hierarchy
     except ImportError as e:  # no rclpy on this machine
         return {"dds_error": f"rclpy unavailable: {e}"}
     out: dict[str, Any] = {}
-    for record in (False, True):
-        r = bench_hierarchy(segments=60 if quick else 200, record=record)
-        tag = "with_recorder" if record else "no_recorder"
+    for plant, record in (("kinematic", False), ("kinematic", True), ("dynamic", False), ("dynamic", True)):
+        r = bench_hierarchy(segments=60 if quick else 200, record=record, plant=plant)
+        tag = f"{plant}_" + ("with_recorder" if record else "no_recorder")
         out[f"dds_{tag}_steps_per_second"] = r["dds_steps_per_second"]
         out[f"dds_{tag}_end_to_end_steps_per_second"] = r["dds_end_to_end_steps_per_second"]
         out[f"dds_{tag}_completed_segments"] = f"{r['dds_completed_segments']}/{r['dds_segments']}"

@@ -355,7 +355,8 @@ def _stop_all(procs: dict[str, NodeProcess], grace_s: float) -> dict[str, int]:
 
 
 def bench_hierarchy(config: str | os.PathLike = DEFAULT_CONFIG, segments: int = 80, *, record: bool = False,
-                    domain_id: int | None = None, out_dir: str | os.PathLike | None = None) -> dict[str, Any]:
+                    domain_id: int | None = None, out_dir: str | os.PathLike | None = None,
+                    plant: str = "dynamic") -> dict[str, Any]:
     """Planning steps per second of the full hierarchy over DDS (three processes, optionally
     with the recorder), from PRIM's own counters: steps / active stepping time (PRIM's
     summary.json). Also the run's wall time and the end-to-end rate including TASK's target
@@ -367,7 +368,8 @@ def bench_hierarchy(config: str | os.PathLike = DEFAULT_CONFIG, segments: int = 
     try:
         res = run_hierarchy(config, segments=segments, record=(tmp / "bag") if record else False,
                             out_dir=tmp / "out", domain_id=domain_id, progress=False,
-                            node_params={"artforms_prim": {"marker_rate": 10.0}}, timeout_s=300)
+                            node_params={"artforms_prim": {"marker_rate": 10.0}, "servo_sim": {"plant": plant}},
+                            timeout_s=300)
         s = res.summary
         elapsed = float(res.task.get("elapsed_s", float("nan")))
         return {
