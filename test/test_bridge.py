@@ -9,10 +9,10 @@ import os
 import time
 
 import pytest
+from ros_testing import private_context
 
 rclpy = pytest.importorskip("rclpy")
 
-from rclpy.context import Context  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
@@ -31,14 +31,8 @@ ROBOT = ["shoulder", "elbow", "wrist"]
 
 @pytest.fixture()
 def ctx(monkeypatch):
-    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    monkeypatch.setenv("ROS_DOMAIN_ID", str(DOMAIN_ID))
-    c = Context()
-    rclpy.init(context=c, domain_id=DOMAIN_ID)
-    try:
+    with private_context(monkeypatch, DOMAIN_ID) as c:
         yield c
-    finally:
-        rclpy.try_shutdown(context=c)
 
 
 def spin_until(ex, cond, timeout=5.0):

@@ -15,11 +15,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from ros_testing import private_context
 
 rclpy = pytest.importorskip("rclpy")
 
 from geometry_msgs.msg import Point  # noqa: E402
-from rclpy.context import Context  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
@@ -36,16 +36,12 @@ DOMAIN_ID = 40 + os.getpid() % 20   # 40..59, this file only
 
 @pytest.fixture()
 def ros(monkeypatch, tmp_path):
-    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    monkeypatch.setenv("ROS_DOMAIN_ID", str(DOMAIN_ID))
-    ctx = Context()
-    rclpy.init(context=ctx, domain_id=DOMAIN_ID)
-    h = Harness(ctx, tmp_path)
-    try:
-        yield h
-    finally:
-        h.close()
-        rclpy.try_shutdown(context=ctx)
+    with private_context(monkeypatch, DOMAIN_ID) as ctx:
+        h = Harness(ctx, tmp_path)
+        try:
+            yield h
+        finally:
+            h.close()
 
 
 class Harness:

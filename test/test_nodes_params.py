@@ -9,10 +9,10 @@ import sys
 from pathlib import Path
 
 import pytest
+from ros_testing import private_context
 
 rclpy = pytest.importorskip("rclpy")
 
-from rclpy.context import Context  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 
 from artforms_ros.errors import ConfigError  # noqa: E402
@@ -23,14 +23,8 @@ DOMAIN_ID = 60 + os.getpid() % 10   # 60..69
 
 @pytest.fixture()
 def ctx(monkeypatch):
-    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    monkeypatch.setenv("ROS_DOMAIN_ID", str(DOMAIN_ID))
-    c = Context()
-    rclpy.init(context=c, domain_id=DOMAIN_ID)
-    try:
+    with private_context(monkeypatch, DOMAIN_ID) as c:
         yield c
-    finally:
-        rclpy.try_shutdown(context=c)
 
 
 def _env():
