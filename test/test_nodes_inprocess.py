@@ -10,19 +10,15 @@ from __future__ import annotations
 
 import math
 import os
-import time
 from pathlib import Path
 
 import numpy as np
 import pytest
-from ros_testing import private_context
+from ros_testing import NodeHarness, private_context
 
 rclpy = pytest.importorskip("rclpy")
 
 from geometry_msgs.msg import Point  # noqa: E402
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
-from rclpy.node import Node  # noqa: E402
-from rclpy.parameter import Parameter  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
 from artforms_ros.cmac import CMAC  # noqa: E402
@@ -44,25 +40,13 @@ def ros(monkeypatch, tmp_path):
             h.close()
 
 
-class Harness:
+class Harness(NodeHarness):
     def __init__(self, ctx, tmp: Path):
-        self.ctx = ctx
-        self.tmp = tmp
-        self.executor = SingleThreadedExecutor(context=ctx)
-        self.nodes: list[Node] = []
-        self.probe = self.add(Node("probe", context=ctx))
+        super().__init__(ctx, tmp)
         self.pub_target = self.probe.create_publisher(Point, "target", qos("target"))
         self.pub_js = self.probe.create_publisher(JointState, "joint_states", qos("joint_states"))
         self.pub_cmd = self.probe.create_publisher(JointState, "joint_command", qos("joint_command"))
         self.pub_hand = self.probe.create_publisher(Point, "hand_position", qos("hand_position"))
-
-    def add(self, node):
-        self.nodes.append(node)
-        self.executor.add_node(node)
-        return node
-
-    def params(self, **kw):
-        return [Parameter(k, value=v) for k, v in kw.items()]
 
     def prim(self, **kw):
         kw.setdefault("output_dir", str(self.tmp / "prim"))
@@ -76,25 +60,6 @@ class Harness:
         kw.setdefault("output_dir", str(self.tmp / "task"))
         kw.setdefault("exit_when_done", True)
         return self.add(TaskNode(context=self.ctx, parameter_overrides=self.params(**kw)))
-
-    def spin_until(self, cond, timeout=10.0) -> bool:
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            if cond():
-                return True
-            self.executor.spin_once(timeout_sec=0.005)
-        return bool(cond())
-
-    def spin_for(self, seconds: float) -> None:
-        self.spin_until(lambda: False, seconds)
-
-    def close(self):
-        for n in self.nodes:
-            if hasattr(n, "on_shutdown"):
-                n.on_shutdown()
-            self.executor.remove_node(n)
-            n.destroy_node()
-        self.executor.shutdown(timeout_sec=1.0)
 
 
 def js(names, pos):

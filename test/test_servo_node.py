@@ -11,20 +11,18 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from ros_testing import private_context
+from ros_testing import NodeHarness, private_context
 
 rclpy = pytest.importorskip("rclpy")
 
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from geometry_msgs.msg import Point  # noqa: E402
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
-from rclpy.node import Node  # noqa: E402
-from rclpy.parameter import Parameter  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
 from artforms_ros.errors import ConfigError, MemoryFileError  # noqa: E402
 from artforms_ros.ros_util import qos  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
 from servo_sim.servo_node import ServoNode  # noqa: E402
 
 DOMAIN_ID = 20 + os.getpid() % 5   # 20..24
@@ -33,13 +31,11 @@ HOME = np.radians([90.0, 120.0, 120.0])
 LO, HI = math.radians(10.0), math.radians(210.0)
 
 
-class Harness:
+class Harness(NodeHarness):
+    DEFAULT_TIMEOUT = 5.0
+
     def __init__(self, ctx, tmp: Path):
-        self.ctx = ctx
-        self.tmp = tmp
-        self.executor = SingleThreadedExecutor(context=ctx)
-        self.nodes: list[Node] = []
-        self.probe = self.add(Node("probe", context=ctx))
+        super().__init__(ctx, tmp)
         self.pub_cmd = self.probe.create_publisher(JointState, "joint_command", qos("joint_command"))
         self.events: list[tuple[str, float, object]] = []   # (topic, arrival time, msg) in arrival order
         # hand first: callbacks of one executor wait run in creation order (PRIM does the same)
@@ -57,24 +53,8 @@ class Harness:
     def of(self, topic, after=-math.inf):
         return [m for t, ts, m in self.events if t == topic and ts > after]
 
-    def add(self, node):
-        self.nodes.append(node)
-        self.executor.add_node(node)
-        return node
-
     def servo(self, **kw):
-        return self.add(ServoNode(context=self.ctx, parameter_overrides=[Parameter(k, value=v) for k, v in kw.items()]))
-
-    def spin_until(self, cond, timeout=5.0) -> bool:
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            if cond():
-                return True
-            self.executor.spin_once(timeout_sec=0.005)
-        return bool(cond())
-
-    def spin_for(self, seconds):
-        self.spin_until(lambda: False, seconds)
+        return self.add(ServoNode(context=self.ctx, parameter_overrides=self.params(**kw)))
 
     def connected(self, servo) -> bool:
         return self.spin_until(lambda: self.pub_cmd.get_subscription_count() > 0 and len(self.of("js")) > 0)
@@ -86,18 +66,6 @@ class Harness:
         t = time.monotonic()
         self.pub_cmd.publish(m)
         return t
-
-    def remove(self, node):
-        if hasattr(node, "on_shutdown"):
-            node.on_shutdown()
-        self.executor.remove_node(node)
-        self.nodes.remove(node)
-        node.destroy_node()
-
-    def close(self):
-        for n in list(self.nodes):
-            self.remove(n)
-        self.executor.shutdown(timeout_sec=1.0)
 
 
 @pytest.fixture()
