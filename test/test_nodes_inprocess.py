@@ -113,9 +113,11 @@ def test_nan_inf_target_rejected_with_log_and_everything_keeps_running(ros, capf
     servo = ros.servo()
     task = ros.task(segments=4, progress_every=1)
     assert ros.spin_until(lambda: task.state == "reaching" and prim.planner.total_steps > 0, 10.0)
-    for bad in (Point(x=math.nan, y=1.0), Point(x=math.inf, y=0.0), Point(x=1.0, y=-math.inf)):
+    for k, bad in enumerate((Point(x=math.nan, y=1.0), Point(x=math.inf, y=0.0), Point(x=1.0, y=-math.inf))):
         ros.pub_target.publish(bad)
         ros.pub_hand.publish(bad)      # TASK and PRIM must reject a non-finite hand too
+        # the target topic keeps only the last sample (latched, depth 1): let each one arrive
+        assert ros.spin_until(lambda: prim.counts["rejected_targets"] > k, 5.0), prim.counts
     ros.pub_js.publish(js(["joint_1", "joint_2", "joint_3"], [math.nan] * 3))
     assert ros.spin_until(lambda: task.done, 30.0), task.results
     assert prim.counts["rejected_targets"] == 3
