@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .arm import clamp_joints, fk
+from .arm import fk
 from .rng import uniform
 
 AGC_OK = 0
@@ -44,8 +44,12 @@ def agc(theta, hx, hy, dth, links, lo, hi, step, agc_low, agc_high, iterations, 
     gain = 1.0
     for _ in range(iterations):
         for i in range(n):
-            trial[i] = theta[i] + dth[i]
-        clamp_joints(trial, lo, hi, trial)
+            # a joint already past a stop (a real arm overshoots a tightened ratchet stop) is not
+            # snapped back by the prediction: the stop only blocks moving further out
+            v = theta[i] + dth[i]
+            lo_i = min(lo[i], theta[i])
+            hi_i = max(hi[i], theta[i])
+            trial[i] = lo_i if v < lo_i else (hi_i if v > hi_i else v)
         x, y = fk(trial, links)
         sx = x - hx
         sy = y - hy

@@ -172,3 +172,19 @@ def test_memory_and_k_field_persist_together(config_dir, tmp_path):
     other = load_config(config_dir / "seed_3joint_chained.yaml")
     with pytest.raises(MemoryFileError, match="different CMAC"):
         ArtformsPlanner.from_memory(other, path)
+
+
+def test_a_joint_past_a_tightened_stop_does_not_stall_the_planner(config_dir):
+    """A real (dynamic) arm can overshoot a ratchet stop a little; the AGC must not count the
+    snap back to the stop as the move's hand step (it would reject every move: code 8)."""
+    cfg = load_config(config_dir / "seed_3joint_chained.yaml", {"ratchet": True})
+    p = ArtformsPlanner(cfg)
+    assert p.arm.update_ratchet(np.radians([90.0, 120.0, 120.0]))
+    theta = np.radians([60.0, 84.0, 186.0])          # joints 1 and 2 six degrees past their stops
+    hand = p.arm.hand(theta)
+    p.begin_segment(hand, [0.0, 30.0])
+    prop = p.propose(theta, hand)
+    assert prop.ok
+    step = np.hypot(*(p.arm.hand(prop.command) - hand))
+    assert 0.8 <= step <= 1.2
+    assert np.max(np.abs(np.degrees(prop.command - theta))) < 4.0   # a step, not a snap onto the stops
