@@ -73,6 +73,7 @@ from .config import Config
 from .errors import ConfigError, JointStateError, TargetError
 from .metrics import CSV_FIELDS, SegmentMetrics, summarize, write_summary
 from .planner import ArtformsPlanner, Proposal, parameter_arrays
+from .ros_util import finite_hand
 
 NODE_NAME = "artforms_prim"
 RUNTIME_CHANGEABLE = {"eta", "lambda", "joint_scale", "step_length", "agc_threshold_deg", "agc_low", "agc_high",
@@ -284,12 +285,10 @@ class PrimNode(Node):
 
     # -- callbacks ------------------------------------------------------------------------
     def _on_hand(self, msg) -> None:
-        if not (math.isfinite(msg.x) and math.isfinite(msg.y)):
-            self.counts["rejected_hand"] += 1
-            if self.throttle.ok("bad_hand"):
-                self.get_logger().warning(f"hand_position rejected: not finite ({msg.x}, {msg.y})")
+        hand = finite_hand(self, msg)
+        if hand is None:
             return
-        self.hand = np.array((msg.x, msg.y))
+        self.hand = hand
         self.hand_t = time.monotonic()
         self.hand_seq += 1
         if self.pending is not None:

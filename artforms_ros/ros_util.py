@@ -31,7 +31,7 @@ import numpy as np
 from .bags import CONTRACT_TOPICS
 from .errors import ArtformsError, ConfigError, JointStateError
 
-__all__ = ["qos", "JointStateFilter", "Throttle", "safe_publish", "joint_state_msg", "diag_status",
+__all__ = ["qos", "JointStateFilter", "Throttle", "finite_hand", "safe_publish", "joint_state_msg", "diag_status",
            "diag_array", "run_node", "spin_until", "EXIT_CONFIG"]
 
 EXIT_CONFIG = 2
@@ -124,6 +124,17 @@ class JointStateFilter:
 
     def stats(self) -> dict[str, int]:
         return {"accepted": self.accepted, **{f"rejected_{k}": v for k, v in self.rejected.items()}}
+
+
+def finite_hand(node, msg) -> np.ndarray | None:
+    """The (x, y) of a hand_position Point, or None after counting (``node.counts['rejected_hand']``)
+    and logging (throttled by ``node.throttle``) a non-finite one."""
+    if math.isfinite(msg.x) and math.isfinite(msg.y):
+        return np.array((msg.x, msg.y))
+    node.counts["rejected_hand"] += 1
+    if node.throttle.ok("bad_hand"):
+        node.get_logger().warning(f"hand_position rejected: not finite ({msg.x}, {msg.y})")
+    return None
 
 
 def safe_publish(pub, msg, counter: dict | None = None, key: str = "publish_errors") -> bool:

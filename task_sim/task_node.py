@@ -33,7 +33,6 @@ Run: ``task_sim --ros-args -p config_file:=seed_3joint_chained.yaml -p segments:
 from __future__ import annotations
 
 import json
-import math
 import sys
 import time
 from pathlib import Path
@@ -43,6 +42,7 @@ import numpy as np
 from rclpy.node import Node
 
 from artforms_ros.arm import PlanarArm
+from artforms_ros.ros_util import finite_hand
 
 from .sequencer import RESTART_HOME, RESTART_SEGMENT, Sequencer
 
@@ -119,12 +119,10 @@ class TaskNode(Node):
 
     # -- callbacks ----------------------------------------------------------------------------
     def _on_hand(self, msg) -> None:
-        if not (math.isfinite(msg.x) and math.isfinite(msg.y)):
-            self.counts["rejected_hand"] += 1
-            if self.throttle.ok("bad_hand"):
-                self.get_logger().warning(f"hand_position rejected: not finite ({msg.x}, {msg.y})")
+        hand = finite_hand(self, msg)
+        if hand is None:
             return
-        self.hand = np.array((msg.x, msg.y))
+        self.hand = hand
         if self.state == "reaching":
             self._check_reached(time.monotonic())
 
