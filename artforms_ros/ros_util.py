@@ -11,7 +11,7 @@
   not flood the log).
 * :func:`safe_publish` -- ``publish()`` can raise ``RCLError`` under flood (PLATFORM.md): it
   is caught and counted, never fatal.
-* :func:`joint_state_msg`, :func:`diag_status`, :func:`diag_array` -- message builders.
+* :func:`diag_status`, :func:`diag_array` -- message builders.
 * :func:`run_node` -- the main() idiom of every node: ``rclpy.init`` with rclpy's own
   SIGINT/SIGTERM handlers, a SingleThreadedExecutor spun until the node's ``finished`` future
   completes (TASK) or forever (PRIM, SERVO), ``KeyboardInterrupt``/``ExternalShutdownException`` as a normal stop, a clear
@@ -31,8 +31,8 @@ import numpy as np
 from .bags import CONTRACT_TOPICS
 from .errors import ArtformsError, ConfigError, JointStateError
 
-__all__ = ["qos", "JointStateFilter", "Throttle", "finite_hand", "safe_publish", "joint_state_msg", "diag_status",
-           "diag_array", "run_node", "spin_until", "EXIT_CONFIG"]
+__all__ = ["qos", "JointStateFilter", "Throttle", "finite_hand", "safe_publish", "diag_status",
+           "diag_array", "run_node", "EXIT_CONFIG"]
 
 EXIT_CONFIG = 2
 
@@ -148,22 +148,6 @@ def safe_publish(pub, msg, counter: dict | None = None, key: str = "publish_erro
         return False
 
 
-def joint_state_msg(names: Sequence[str], position: np.ndarray, velocity: np.ndarray | None = None,
-                    effort: np.ndarray | None = None, stamp=None):
-    from sensor_msgs.msg import JointState
-
-    m = JointState()
-    if stamp is not None:
-        m.header.stamp = stamp
-    m.name = list(names)
-    m.position = np.asarray(position, dtype=np.float64).tolist()
-    if velocity is not None:
-        m.velocity = np.asarray(velocity, dtype=np.float64).tolist()
-    if effort is not None:
-        m.effort = np.asarray(effort, dtype=np.float64).tolist()
-    return m
-
-
 def diag_status(name: str, values: Mapping[str, Any], level: int = 0, message: str = "", hardware_id: str = ""):
     from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 
@@ -184,16 +168,6 @@ def diag_array(node, statuses: Sequence[Any]):
     a.header.stamp = node.get_clock().now().to_msg()
     a.status = list(statuses)
     return a
-
-
-def spin_until(executor, cond: Callable[[], bool], timeout: float, step: float = 0.01) -> bool:
-    """Spin ``executor`` until ``cond()`` or the deadline; returns cond()."""
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if cond():
-            return True
-        executor.spin_once(timeout_sec=step)
-    return bool(cond())
 
 
 def run_node(make: Callable[[], Any], args: list[str] | None = None, name: str = "node") -> int:

@@ -1,25 +1,22 @@
-"""Shared helpers of the node tests: a private rclpy Context on a test-specific domain, with
-DDS discovery kept on this machine."""
+"""Helpers of the node tests (fixtures are in conftest.py): the one bounded :func:`spin_until`
+and :class:`NodeHarness` (nodes of one private Context on one executor, a probe node, teardown)."""
 
 from __future__ import annotations
 
-from contextlib import contextmanager
-from typing import Iterator
+import time
+from typing import Callable
 
-import rclpy
 from rclpy.context import Context
 
 
-@contextmanager
-def private_context(monkeypatch, domain_id: int) -> Iterator[Context]:
-    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain_id))
-    ctx = Context()
-    rclpy.init(context=ctx, domain_id=domain_id)
-    try:
-        yield ctx
-    finally:
-        rclpy.try_shutdown(context=ctx)
+def spin_until(executor, cond: Callable[[], bool], timeout: float = 10.0, step: float = 0.005) -> bool:
+    """Spin ``executor`` until ``cond()`` holds or ``timeout`` s passed; returns ``cond()``."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if cond():
+            return True
+        executor.spin_once(timeout_sec=step)
+    return bool(cond())
 
 
 class NodeHarness:
@@ -57,14 +54,7 @@ class NodeHarness:
         node.destroy_node()
 
     def spin_until(self, cond, timeout: float | None = None) -> bool:
-        import time
-
-        deadline = time.monotonic() + (self.DEFAULT_TIMEOUT if timeout is None else timeout)
-        while time.monotonic() < deadline:
-            if cond():
-                return True
-            self.executor.spin_once(timeout_sec=0.005)
-        return bool(cond())
+        return spin_until(self.executor, cond, self.DEFAULT_TIMEOUT if timeout is None else timeout)
 
     def spin_for(self, seconds: float) -> None:
         self.spin_until(lambda: False, seconds)

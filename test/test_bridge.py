@@ -1,17 +1,13 @@
 """joint_command_bridge: joint_command -> JointTrajectory (joint_trajectory_controller) or
 Float64MultiArray (forward position controller); validation, ordering, clamping. In-process with
-a private rclpy Context (domains 25..27, this file only)."""
+a private rclpy Context on a leased domain."""
 
 from __future__ import annotations
 
 import math
-import os
-import time
 
 import pytest
-from ros_testing import private_context
-
-rclpy = pytest.importorskip("rclpy")
+from ros_testing import spin_until
 
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
@@ -25,23 +21,12 @@ from artforms_ros.recorder_node import qos_profile  # noqa: E402
 from artforms_ros.ros_util import qos  # noqa: E402
 from servo_sim.bridge_node import JointCommandBridge  # noqa: E402
 
-DOMAIN_ID = 25 + os.getpid() % 3   # 25..27
 ROBOT = ["shoulder", "elbow", "wrist"]
 
 
 @pytest.fixture()
-def ctx(monkeypatch):
-    with private_context(monkeypatch, DOMAIN_ID) as c:
-        yield c
-
-
-def spin_until(ex, cond, timeout=5.0):
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if cond():
-            return True
-        ex.spin_once(timeout_sec=0.005)
-    return bool(cond())
+def ctx(ros_context):
+    return ros_context
 
 
 def js(names, pos):

@@ -1,6 +1,6 @@
 """`artforms check-driver`: passes against real servo_sim processes (kinematic and dynamic plant,
 in a namespace), fails with the right rule and reason against deliberately broken stand-in
-drivers (in-process, private rclpy Context). Domains 28..39, this file only."""
+drivers (in-process, private rclpy Context). Each on a leased domain."""
 
 from __future__ import annotations
 
@@ -15,10 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-rclpy = pytest.importorskip("rclpy")
-
 from geometry_msgs.msg import Point  # noqa: E402
-from rclpy.context import Context  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
@@ -28,24 +25,24 @@ from artforms_ros.launcher import node_env  # noqa: E402
 from artforms_ros.ros_util import JointStateFilter, qos  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
-BASE = 28 + (os.getpid() % 3) * 4    # 28..39: BASE, BASE + 1 (processes), BASE + 2 (in-process)
 NAMES = ["joint_1", "joint_2", "joint_3"]
 LINKS = np.array([10.0, 12.0, 15.0])
 LO, HI = math.radians(10.0), math.radians(210.0)
 
 
-def test_check_driver_passes_against_servo_sim_processes(tmp_path):
+def test_check_driver_passes_against_servo_sim_processes(tmp_path, ros_domains):
     """Both plants, each in its own namespace and domain, checked through the CLI (--json)."""
+    doms = [ros_domains(), ros_domains()]
     procs = []
     try:
         for k, plant in enumerate(("kinematic", "dynamic")):
-            env = node_env(BASE + k)
+            env = node_env(doms[k])
             log = open(tmp_path / f"servo_{plant}.log", "wb")
             procs.append((plant, subprocess.Popen(
                 [sys.executable, "-m", "servo_sim.servo_node", "--ros-args", "-r", "__ns:=/arm1", "-p",
                  f"plant:={plant}"], env=env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True), log))
         checks = [subprocess.Popen([sys.executable, "-m", "artforms_ros.cli", "check-driver", "--namespace", "/arm1",
-                                    "--json", "--timeout", "15"], env=node_env(BASE + k), stdout=subprocess.PIPE,
+                                    "--json", "--timeout", "15"], env=node_env(doms[k]), stdout=subprocess.PIPE,
                                    stderr=subprocess.PIPE, text=True, start_new_session=True)
                   for k in range(2)]
         for (plant, _, _), c in zip(procs, checks):
@@ -111,15 +108,8 @@ class StandIn(Node):
 
 
 @pytest.fixture()
-def ctx(monkeypatch):
-    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    monkeypatch.setenv("ROS_DOMAIN_ID", str(BASE + 2))
-    c = Context()
-    rclpy.init(context=c, domain_id=BASE + 2)
-    try:
-        yield c
-    finally:
-        rclpy.try_shutdown(context=c)
+def ctx(ros_context):
+    return ros_context
 
 
 def run_against(ctx, standin, **opts):

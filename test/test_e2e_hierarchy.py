@@ -5,23 +5,18 @@ SIGKILLing the recorder still gives every complete message to playback."""
 from __future__ import annotations
 
 import json
-import os
 import time
 import warnings
 from pathlib import Path
 
 import numpy as np
-import pytest
 
-pytest.importorskip("rclpy")
-
-from artforms_ros import bags  # noqa: E402
-from artforms_ros.cmac import CMAC  # noqa: E402
-from artforms_ros.config import load_config  # noqa: E402
-from artforms_ros.launcher import NodeProcess, node_env, run_hierarchy, start_node  # noqa: E402
+from artforms_ros import bags
+from artforms_ros.cmac import CMAC
+from artforms_ros.config import load_config
+from artforms_ros.launcher import NodeProcess, node_env, run_hierarchy, start_node
 
 ROOT = Path(__file__).resolve().parents[1]
-BASE = 70 + os.getpid() % 10          # this file uses domains 70..99: BASE, BASE + 10, BASE + 20
 
 
 def e2e_config(tmp: Path) -> Path:
@@ -40,13 +35,13 @@ def e2e_config(tmp: Path) -> Path:
     return p
 
 
-def test_artforms_run_over_dds_records_every_topic(tmp_path):
+def test_artforms_run_over_dds_records_every_topic(tmp_path, ros_domain):
     from mcap_ros2.reader import read_ros2_messages
     from rosbags.highlevel import AnyReader
 
     cfg = e2e_config(tmp_path)
     bag = tmp_path / "bag"
-    res = run_hierarchy(cfg, segments=24, record=bag, out_dir=tmp_path / "out", domain_id=BASE, progress=False,
+    res = run_hierarchy(cfg, segments=24, record=bag, out_dir=tmp_path / "out", domain_id=ros_domain, progress=False,
                         timeout_s=120)
     # every target reached (TASK's own account and PRIM's)
     assert res.task["reached"] == 24 and res.task["failed"] == 0, res.task
@@ -109,9 +104,9 @@ def _rows(path: Path) -> int:
         return 0
 
 
-def test_prim_sigkill_restart_resumes_from_autosave(tmp_path):
+def test_prim_sigkill_restart_resumes_from_autosave(tmp_path, ros_domain):
     out = tmp_path / "out"
-    env = node_env(BASE + 10)
+    env = node_env(ros_domain)
     cfg = str(ROOT / "config" / "seed_3joint_chained.yaml")
     procs: dict[str, NodeProcess] = {}
     prim_params = {"config_file": cfg, "output_dir": str(out), "autosave_period": 0.3}
@@ -151,12 +146,12 @@ def test_prim_sigkill_restart_resumes_from_autosave(tmp_path):
             p.stop(grace_s=3)
 
 
-def test_truncated_bag_still_feeds_playback(tmp_path):
+def test_truncated_bag_still_feeds_playback(tmp_path, ros_domain):
     from artforms_ros.playback import train_from_bag
 
     out = tmp_path / "out"
     bag = tmp_path / "bag"
-    env = node_env(BASE + 20)
+    env = node_env(ros_domain)
     cfg = str(ROOT / "config" / "seed_3joint_chained.yaml")
     procs: dict[str, NodeProcess] = {}
     try:

@@ -3,7 +3,6 @@ failure handling (a node that dies at start-up is reported, nothing is left runn
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import pytest
@@ -38,14 +37,13 @@ def test_cli_registers_run_and_playback():
     assert a.bag == "b" and a.memory is None
 
 
-def test_node_dying_at_startup_is_reported_and_cleaned_up(tmp_path):
-    pytest.importorskip("rclpy")
+def test_node_dying_at_startup_is_reported_and_cleaned_up(tmp_path, ros_domain):
     from artforms_ros.launcher import HierarchyError, run_hierarchy
 
     bad = tmp_path / "bad.yaml"
     bad.write_text("artforms:\n  acura: 1.0\n")
     with pytest.raises(HierarchyError, match="exited with code 2"):
-        run_hierarchy(bad, segments=2, record=False, out_dir=tmp_path / "out", domain_id=100 + os.getpid() % 10,
+        run_hierarchy(bad, segments=2, record=False, out_dir=tmp_path / "out", domain_id=ros_domain,
                       progress=False, timeout_s=60, node_params={"servo_sim": {"bogus": 1}})
     import subprocess
 

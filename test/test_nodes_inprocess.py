@@ -9,14 +9,11 @@ memory services, markers.
 from __future__ import annotations
 
 import math
-import os
 from pathlib import Path
 
 import numpy as np
 import pytest
-from ros_testing import NodeHarness, private_context
-
-rclpy = pytest.importorskip("rclpy")
+from ros_testing import NodeHarness
 
 from geometry_msgs.msg import Point  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
@@ -27,17 +24,13 @@ from artforms_ros.ros_util import JointStateFilter, qos  # noqa: E402
 from servo_sim.servo_node import ServoNode  # noqa: E402
 from task_sim.task_node import TaskNode  # noqa: E402
 
-DOMAIN_ID = 40 + os.getpid() % 20   # 40..59, this file only
-
-
 @pytest.fixture()
-def ros(monkeypatch, tmp_path):
-    with private_context(monkeypatch, DOMAIN_ID) as ctx:
-        h = Harness(ctx, tmp_path)
-        try:
-            yield h
-        finally:
-            h.close()
+def ros(ros_context, tmp_path):
+    h = Harness(ros_context, tmp_path)
+    try:
+        yield h
+    finally:
+        h.close()
 
 
 class Harness(NodeHarness):

@@ -9,28 +9,21 @@ import sys
 from pathlib import Path
 
 import pytest
-from ros_testing import private_context
+from rclpy.parameter import Parameter
 
-rclpy = pytest.importorskip("rclpy")
-
-from rclpy.parameter import Parameter  # noqa: E402
-
-from artforms_ros.errors import ConfigError  # noqa: E402
+from artforms_ros.errors import ConfigError
 
 ROOT = Path(__file__).resolve().parents[1]
-DOMAIN_ID = 60 + os.getpid() % 10   # 60..69
 
 
 @pytest.fixture()
-def ctx(monkeypatch):
-    with private_context(monkeypatch, DOMAIN_ID) as c:
-        yield c
+def ctx(ros_context):
+    return ros_context
 
 
 def _env():
-    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN_ID), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-               PYTHONPATH=str(ROOT))
-    return env
+    # ROS_DOMAIN_ID: the test's leased domain (the ros_domain fixture sets it)
+    return dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONPATH=str(ROOT))
 
 
 MODULES = {"artforms_prim": "artforms_ros.prim_node", "servo_sim": "servo_sim.servo_node",
@@ -52,7 +45,7 @@ def _finish(p, timeout=60):
     return p.returncode, out
 
 
-def test_unknown_parameter_fails_startup_clearly(tmp_path):
+def test_unknown_parameter_fails_startup_clearly(tmp_path, ros_domain):
     procs = {name: _start(mod, "-p", "bogus_param:=1", "-p", "output_dir:=" + str(tmp_path), cwd=tmp_path)
              if name != "servo_sim" else _start(mod, "-p", "bogus_param:=1", cwd=tmp_path)
              for name, mod in MODULES.items()}
@@ -62,7 +55,7 @@ def test_unknown_parameter_fails_startup_clearly(tmp_path):
         assert "FATAL" in out and "unknown parameter(s) ['bogus_param']" in out, out
 
 
-def test_bad_values_fail_startup_naming_the_parameter(tmp_path):
+def test_bad_values_fail_startup_naming_the_parameter(tmp_path, ros_domain):
     cases = [("servo_sim", ["-p", "acura:=-1.0"], "acura"),
              ("servo_sim", ["-p", "linkages:=[10.0, 12.0]"], "linkages"),
              ("task_sim", ["-p", "config_file:=no_such_config.yaml"], "no_such_config"),

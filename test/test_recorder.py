@@ -13,41 +13,23 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-rclpy = pytest.importorskip("rclpy")
-
-from rclpy.context import Context  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 
 from artforms_ros import bags  # noqa: E402
 from artforms_ros.playback import extract_motion  # noqa: E402
 
-DOMAIN_ID = 140 + os.getpid() % 90  # test-specific, away from the default 0
+from ros_testing import spin_until as _spin_until  # noqa: E402
 
 
 @pytest.fixture(autouse=True)
-def _isolated_ros(monkeypatch):
-    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    monkeypatch.setenv("ROS_DOMAIN_ID", str(DOMAIN_ID))
+def _isolated_ros(ros_domain):
+    """Every test of this file on a leased domain (set in the environment the recorders inherit)."""
 
 
 @pytest.fixture()
-def ctx():
-    context = Context()
-    rclpy.init(context=context, domain_id=DOMAIN_ID)
-    try:
-        yield context
-    finally:
-        rclpy.try_shutdown(context=context)
-
-
-def _spin_until(executor, cond, timeout: float) -> bool:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if cond():
-            return True
-        executor.spin_once(timeout_sec=0.02)
-    return cond()
+def ctx(ros_context):
+    return ros_context
 
 
 def test_recorder_in_process(ctx, tmp_path: Path):
@@ -102,8 +84,7 @@ def test_recorder_in_process(ctx, tmp_path: Path):
 
 
 def _start_recorder(out: Path, topics: str, flush_period: float) -> subprocess.Popen:
-    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=str(DOMAIN_ID),
-               PYTHONUNBUFFERED="1")
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONUNBUFFERED="1")
     return subprocess.Popen(
         [sys.executable, "-m", "artforms_ros.recorder_node", "--ros-args", "-p", f"output:={out}",
          "-p", f"topics:={topics}", "-p", f"flush_period:={flush_period}"],

@@ -1,19 +1,16 @@
 """servo_sim node: watchdog, command validation and clamping, event-driven stepping and /clock,
 real-time factors, feedforward persistence, parameters. In-process with a private rclpy Context
-(domains 20..24, this file only), bounded spinning."""
+(a leased domain), bounded spinning."""
 
 from __future__ import annotations
 
 import math
-import os
 import time
 from pathlib import Path
 
 import numpy as np
 import pytest
-from ros_testing import NodeHarness, private_context
-
-rclpy = pytest.importorskip("rclpy")
+from ros_testing import NodeHarness
 
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from geometry_msgs.msg import Point  # noqa: E402
@@ -25,7 +22,6 @@ from artforms_ros.ros_util import qos  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from servo_sim.servo_node import ServoNode  # noqa: E402
 
-DOMAIN_ID = 20 + os.getpid() % 5   # 20..24
 NAMES = ["joint_1", "joint_2", "joint_3"]
 HOME = np.radians([90.0, 120.0, 120.0])
 LO, HI = math.radians(10.0), math.radians(210.0)
@@ -69,13 +65,12 @@ class Harness(NodeHarness):
 
 
 @pytest.fixture()
-def ros(monkeypatch, tmp_path):
-    with private_context(monkeypatch, DOMAIN_ID) as ctx:
-        h = Harness(ctx, tmp_path)
-        try:
-            yield h
-        finally:
-            h.close()
+def ros(ros_context, tmp_path):
+    h = Harness(ros_context, tmp_path)
+    try:
+        yield h
+    finally:
+        h.close()
 
 
 def last_health(h, after=-math.inf):

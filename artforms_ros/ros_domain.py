@@ -1,0 +1,166 @@
+"""ROS_DOMAIN_ID allocation on one machine, and a look at who else is on a domain.
+
+* :func:`lease_domain` -- an exclusive lease on a domain id: an ``flock`` on
+  ``<tmp>/artforms_ros_domains/domain_<id>.lock`` held as long as the lease (the process) lives.
+  Every ``artforms run`` and every test process on this machine takes its domains through it,
+  so two of them never pick the same id at the same time, whatever their pids (the lock goes
+  away with the process, also after SIGKILL). Ids are 0..232: Fast DDS derives its UDP ports
+  from the id (7400 + 250 * id + ...), and above 232 they leave the 16-bit port range.
+* :func:`domain_nodes` -- the nodes a fresh participant discovers on a domain within a short
+  wait (the graph of a private rclpy Context); :func:`package_nodes` picks this package's
+  nodes out of them (``artforms run`` refuses a domain that already runs the hierarchy).
+
+A lease protects only against processes that take their domain through this module; a foreign
+ROS 2 program on the same id is found only by looking (:func:`domain_nodes`).
+"""
+
+from __future__ import annotations
+
+import fcntl
+import os
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable, Iterable
+
+from .errors import ArtformsError
+
+__all__ = ["MAX_DOMAIN_ID", "DomainLease", "DomainBusyError", "lease_domain", "domain_nodes", "package_nodes",
+           "PACKAGE_NODE_NAMES", "lock_dir"]
+
+MAX_DOMAIN_ID = 232
+#: node names of this package's hierarchy (launcher and launch file defaults)
+PACKAGE_NODE_NAMES = frozenset({"servo_sim", "artforms_prim", "task_sim", "bag_recorder", "artforms_record"})
+
+
+class DomainBusyError(ArtformsError):
+    """No free ROS_DOMAIN_ID in the range asked for (or the one asked for is taken)."""
+
+
+def lock_dir() -> Path:
+    d = Path(os.environ.get("ARTFORMS_DOMAIN_LOCK_DIR") or Path(tempfile.gettempdir()) / "artforms_ros_domains")
+    d.mkdir(parents=True, exist_ok=True)
+    return d
+
+
+@dataclass
+class DomainLease:
+    """An exclusive hold on ``domain_id`` until :meth:`release` (or the process's end)."""
+
+    domain_id: int
+    path: Path
+    _fd: int | None = field(default=None, repr=False)
+
+    @property
+    def held(self) -> bool:
+        return self._fd is not None
+
+    def release(self) -> None:
+        if self._fd is not None:
+            try:
+                fcntl.flock(self._fd, fcntl.LOCK_UN)
+            finally:
+                os.close(self._fd)
+                self._fd = None
+
+    def __enter__(self) -> "DomainLease":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.release()
+
+    def __del__(self) -> None:  # a lease dropped without release() must not keep the id forever
+        try:
+            self.release()
+        except Exception:
+            pass
+
+
+def _try_lock(domain_id: int) -> DomainLease | None:
+    path = lock_dir() / f"domain_{domain_id}.lock"
+    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        os.close(fd)
+        return None
+    os.ftruncate(fd, 0)
+    os.write(fd, f"{os.getpid()}\n".encode())
+    return DomainLease(domain_id, path, fd)
+
+
+def lease_domain(lo: int = 1, hi: int = MAX_DOMAIN_ID, *, exact: int | None = None,
+                 accept: Callable[[int], bool] | None = None) -> DomainLease:
+    """Lease a free domain id in ``lo..hi`` (inclusive), or exactly ``exact``.
+
+    The search starts at a pid-dependent offset (concurrent processes rarely try the same id
+    first) and skips ids another process holds; ``accept(id)`` may veto a leased id (e.g. it has
+    foreign nodes), which is then released and the search goes on. Raises DomainBusyError."""
+    if exact is not None:
+        if not 0 <= exact <= MAX_DOMAIN_ID:
+            raise DomainBusyError(f"ROS_DOMAIN_ID {exact} is outside 0..{MAX_DOMAIN_ID}")
+        lease = _try_lock(exact)
+        if lease is None:
+            raise DomainBusyError(f"ROS_DOMAIN_ID {exact} is in use by another artforms process on this machine "
+                                  f"(lock {lock_dir() / f'domain_{exact}.lock'}); choose another --domain-id")
+        return lease
+    if not 0 <= lo <= hi <= MAX_DOMAIN_ID:
+        raise ValueError(f"domain range {lo}..{hi} is not within 0..{MAX_DOMAIN_ID}")
+    n = hi - lo + 1
+    start = os.getpid() % n
+    vetoed = []
+    for k in range(n):
+        d = lo + (start + k) % n
+        lease = _try_lock(d)
+        if lease is None:
+            continue
+        if accept is not None and not accept(d):
+            lease.release()
+            vetoed.append(d)
+            continue
+        return lease
+    raise DomainBusyError(f"no free ROS_DOMAIN_ID in {lo}..{hi} ({len(vetoed)} had foreign nodes, the rest are "
+                          f"leased by other artforms processes); pass --domain-id")
+
+
+def domain_nodes(domain_id: int, wait_s: float = 1.5, settle_s: float = 0.5) -> list[tuple[str, str]]:
+    """(namespace, name) of the nodes seen on ``domain_id`` (localhost discovery) within ``wait_s``;
+    returns early once the list has not grown for ``settle_s`` after the first node appeared."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.node import Node
+
+    ctx = Context()
+    old = os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE")
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"   # look only where the hierarchy runs
+    try:
+        rclpy.init(context=ctx, domain_id=int(domain_id))
+    finally:
+        if old is None:
+            del os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"]
+        else:
+            os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = old
+    node = None
+    try:
+        node = Node("artforms_domain_probe", context=ctx, enable_rosout=False, start_parameter_services=False)
+        seen: list[tuple[str, str]] = []
+        t0 = time.monotonic()
+        t_change = None
+        while time.monotonic() - t0 < wait_s:
+            now_seen = [(ns, nm) for nm, ns in node.get_node_names_and_namespaces() if nm != node.get_name()]
+            if len(now_seen) != len(seen):
+                seen, t_change = now_seen, time.monotonic()
+            elif t_change is not None and time.monotonic() - t_change >= settle_s:
+                break
+            time.sleep(0.05)
+        return sorted(set(seen))
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+
+
+def package_nodes(nodes: Iterable[tuple[str, str]]) -> list[str]:
+    """The full names of this package's nodes among ``nodes`` ((namespace, name) pairs)."""
+    return sorted(f"{ns.rstrip('/')}/{nm}" for ns, nm in nodes if nm in PACKAGE_NODE_NAMES)
