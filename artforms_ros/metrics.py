@@ -23,7 +23,7 @@ import json
 import math
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
-from typing import Iterable, Sequence
+from typing import Callable, Iterable, Sequence
 
 import numpy as np
 from numba import njit
@@ -158,16 +158,27 @@ CSV_FIELDS = [f.name for f in fields(SegmentMetrics)]
 
 
 class MetricsWriter:
-    """Appends SegmentMetrics rows to a CSV file, flushing each row (nothing lost on a crash)."""
+    """metrics.csv: one flushed row per SegmentMetrics (nothing lost on a crash but the row being
+    written). ``append=True`` continues an existing file (a restarted PRIM resumes its run): its
+    rows are read back into :attr:`rows`, and a last line cut short by a kill is dropped first."""
 
-    def __init__(self, path: str | Path):
+    def __init__(self, path: str | Path, append: bool = False):
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._f = open(self.path, "w", newline="")
-        self._w = csv.DictWriter(self._f, fieldnames=CSV_FIELDS)
-        self._w.writeheader()
+        self.rows: list[SegmentMetrics] = []
+        if append and self.path.is_file() and self.path.stat().st_size > 0:
+            _drop_partial_last_line(self.path)
+            self.rows = read_metric_rows(self.path)
+            self._f = open(self.path, "a", newline="")
+            self._w = csv.DictWriter(self._f, fieldnames=CSV_FIELDS)
+        else:
+            self._f = open(self.path, "w", newline="")
+            self._w = csv.DictWriter(self._f, fieldnames=CSV_FIELDS)
+            self._w.writeheader()
+            self._f.flush()
 
     def write(self, m: SegmentMetrics) -> None:
+        self.rows.append(m)
         self._w.writerow(asdict(m))
         self._f.flush()
 
@@ -182,18 +193,34 @@ class MetricsWriter:
         self.close()
 
 
-def read_metrics(path: str | Path) -> list[dict[str, float]]:
-    with open(path, newline="") as f:
-        rows = list(csv.DictReader(f))
-    out = []
-    for r in rows:
-        row: dict[str, float] = {}
-        for k, v in r.items():
-            if k == "failure_codes":
-                continue
-            row[k] = float(v == "True") if v in ("True", "False") else float(v)
-        out.append(row)
+def _drop_partial_last_line(path: Path) -> None:
+    data = path.read_bytes()
+    if data and not data.endswith(b"\n"):
+        with open(path, "r+b") as f:
+            f.truncate(data.rfind(b"\n") + 1)
+
+
+def _field_parsers() -> dict[str, Callable[[str], object]]:
+    out: dict[str, Callable[[str], object]] = {}
+    for f in fields(SegmentMetrics):
+        t = str(f.type)
+        out[f.name] = (int if t == "int" else float if t == "float" else (lambda v: v == "True") if t == "bool"
+                       else str)
     return out
+
+
+def read_metric_rows(path: str | Path) -> list[SegmentMetrics]:
+    """The SegmentMetrics rows of a metrics.csv; rows that do not parse (an incomplete last line
+    after SIGKILL) are dropped."""
+    conv = _field_parsers()
+    rows = []
+    with open(path, newline="") as fh:
+        for r in csv.DictReader(fh):
+            try:
+                rows.append(SegmentMetrics(**{k: conv[k](r[k]) for k in CSV_FIELDS}))  # type: ignore[arg-type]
+            except (KeyError, TypeError, ValueError):
+                continue
+    return rows
 
 
 def summarize(rows: Iterable[SegmentMetrics], *, memory_vectors: int, memory_fraction: float, wall_time_s: float,
@@ -224,4 +251,8 @@ def summarize(rows: Iterable[SegmentMetrics], *, memory_vectors: int, memory_fra
 
 
 def write_summary(path: str | Path, summary: dict) -> None:
-    Path(path).write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n")
+    """summary.json, atomically (temp file + rename)."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n")
+    tmp.replace(path)

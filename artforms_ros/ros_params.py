@@ -77,10 +77,19 @@ NODE_PARAMS: dict[str, tuple[NodeParam, ...]] = {
           0.0, 1e3),
         N("hand_timeout", 0.5, "float", "hand_position older than this is stale: use forward kinematics "
           "(logged)", "s", 1e-3, 3600.0),
-        N("autosave_period", 30.0, "float", "save the memory atomically this often (0 = only on shutdown)", "s",
-          0.0, 1e6),
+        N("follow_margin_deg", 0.5, "float", "a step is trained on only if every joint ends between where it was "
+          "and where it was commanded, by at most this (plus half the commanded step) outside: motion PRIM did not "
+          "command is not learned", "deg", 0.0, 180.0),
+        N("joint_margin_deg", 5.0, "float", "joint_states beyond the configured stops by more than this are "
+          "refused", "deg", 0.0, 360.0, read_only=True),
+        N("autosave_period", 30.0, "float", "save the memory atomically this often (0 = only by segments and on "
+          "shutdown)", "s", 0.0, 1e6),
+        N("autosave_segments", 5, "int", "save the memory after this many segments and every this many after "
+          "(0 = only by time and on shutdown)", "segments", 0, 10**8),
         N("home_timeout", 10.0, "float", "go_home / go_segment_start give up after this long", "s", 0.01, 3600.0),
         N("frame_id", "base_link", "str", "frame of the markers"),
+        N("marker_scale", 1.0, "float", "display units per lu in the markers (e.g. 0.01 shows 1 lu as 1 cm)", "m/lu",
+          1e-9, 1e9),
         N("marker_rate", 10.0, "float", "markers are published at most this often (and at each segment end; "
           "0 = segment ends only)", "Hz", 0.0, 1000.0),
         N("diagnostics_period", 1.0, "float", "period of the health status on diagnostics", "s", 0.01, 3600.0),

@@ -6,7 +6,9 @@
 * :class:`JointStateFilter` -- validates an incoming ``sensor_msgs/JointState`` against the
   arm's joint names: wrong length, unknown or missing names and NaN/inf positions are rejected
   (counted per reason); names may come in any order (reordered by name, cached); a message
-  without names is taken in arm order when its length fits.
+  without names is taken in arm order when its length fits. Given the joint stops, a posture
+  beyond them by more than ``margin`` is rejected too (``out_of_range``): a measurement of the
+  configured arm cannot be there.
 * :class:`Throttle` -- at most one log line per key and period (a flood of bad messages must
   not flood the log).
 * :func:`safe_publish` -- ``publish()`` can raise ``RCLError`` under flood (PLATFORM.md): it
@@ -66,12 +68,18 @@ class JointStateFilter:
 
     REASONS = ("wrong_length", "unknown_names", "non_finite")
 
-    def __init__(self, names: Sequence[str]):
+    def __init__(self, names: Sequence[str], min_joints: Sequence[float] | None = None,
+                 max_joints: Sequence[float] | None = None, margin: float = 0.0):
         self.names = tuple(names)
         self.n = len(self.names)
         self._index = {n: i for i, n in enumerate(self.names)}
         self._order: dict[tuple[str, ...], np.ndarray | None] = {self.names: None}
         self.rejected = {r: 0 for r in self.REASONS}
+        self._lo = self._hi = None
+        if min_joints is not None and max_joints is not None:
+            self._lo = np.asarray(min_joints, dtype=np.float64) - margin
+            self._hi = np.asarray(max_joints, dtype=np.float64) + margin
+            self.rejected["out_of_range"] = 0
         self.accepted = 0
         self.last_order: np.ndarray | None = None
 
@@ -109,6 +117,10 @@ class JointStateFilter:
         self.last_order = order
         if not np.all(np.isfinite(pos)):
             raise self._reject("non_finite", f"JointState positions are not finite: {pos.tolist()}")
+        if self._lo is not None and (np.any(pos < self._lo) or np.any(pos > self._hi)):
+            raise self._reject("out_of_range", f"JointState positions {np.round(pos, 4).tolist()} rad are beyond the "
+                                               f"joint stops [{np.round(self._lo, 4).tolist()}, "
+                                               f"{np.round(self._hi, 4).tolist()}] (margin included)")
         self.accepted += 1
         return pos
 

@@ -74,6 +74,13 @@ def test_joint_state_filter_reorders_and_rejects():
         with pytest.raises(ValueError):
             f.position(bad)
     assert f.rejected == {"wrong_length": 1, "unknown_names": 2, "non_finite": 2}
+    # with the stops: a posture beyond them (by more than the margin) is refused
+    g = JointStateFilter(["joint_1", "joint_2"], [0.0, 0.0], [1.0, 1.0], margin=0.1)
+    assert g.position(js([], [1.05, -0.05])).tolist() == [1.05, -0.05]
+    for bad in ([1.2, 0.5], [0.5, -0.2], [1e308, 0.5]):
+        with pytest.raises(ValueError, match="beyond the joint stops"):
+            g.position(js([], bad))
+    assert g.rejected["out_of_range"] == 3
 
 
 def test_bad_joint_states_rejected_nodes_keep_running(ros, capfd):
@@ -86,6 +93,7 @@ def test_bad_joint_states_rejected_nodes_keep_running(ros, capfd):
     for m in bad:
         ros.pub_js.publish(m)
         ros.pub_cmd.publish(m)
+    ros.pub_js.publish(js(["joint_1", "joint_2", "joint_3"], [1e308, 2.0, 2.0]))   # beyond the stops
     assert ros.spin_until(lambda: all(v >= 1 for v in prim.filter.rejected.values())
                           and all(v >= 1 for v in servo.filter.rejected.values()), 5.0), \
         (prim.filter.rejected, servo.filter.rejected)
@@ -150,13 +158,13 @@ def test_restarts_through_prim_services(ros, restart_mode, practices, restarts, 
     servo = ros.servo()
     task = ros.task(segments=4, restart_mode=restart_mode, practices=practices, restart_timeout=5.0)
     starts = []
-    orig = prim._begin_segment
+    orig = prim.stepper._begin_segment
 
-    def spy(tgt, now):
+    def spy(*args):
         starts.append(servo.plant.q.copy())
-        orig(tgt, now)
+        orig(*args)
 
-    prim._begin_segment = spy
+    prim.stepper._begin_segment = spy
     assert ros.spin_until(lambda: task.done, 60.0), (task.state, task.results)
     assert all(r["reached"] for r in task.results), task.results
     assert [r["restart"] for r in task.results] == restarts
@@ -203,23 +211,28 @@ def test_markers_show_arm_coloured_by_experience_target_and_obstacle(ros):
     ros.probe.create_subscription(MarkerArray, "markers", got.append, qos("markers"))
     from artforms_ros.recorder_node import qos_profile
     pub_obs = ros.probe.create_publisher(Point, "obstacle", qos_profile("latched", 4))
-    prim = ros.prim(marker_rate=20.0)
+    prim = ros.prim(marker_rate=20.0, marker_scale=0.01)      # 1 lu shown as 1 cm
     ros.servo()
     pub_obs.publish(Point(x=-4.7, y=1.7, z=1.0))
     ros.pub_target.publish(Point(x=9.0, y=22.0))
     assert ros.spin_until(lambda: prim.mode == "reached" and len(prim.obstacles) == 1, 15.0)
     n0 = len(got)
     assert ros.spin_until(lambda: len(got) > n0, 5.0)
-    ms = {(m.ns, m.id): m for m in got[-1].markers}
+    first = got[-1].markers[0]
+    assert first.action == Marker.DELETEALL       # markers of an earlier run (or more obstacles) go
+    ms = {(m.ns, m.id): m for m in got[-1].markers[1:]}
     arm = ms[("arm", 0)]
     assert arm.type == Marker.LINE_STRIP and len(arm.points) == prim.cfg.n + 1
     assert arm.header.frame_id == "base_link"
     assert (round(arm.color.r, 3), round(arm.color.g, 3), round(arm.color.b, 3)) in \
         {tuple(round(c, 3) for c in col) for col in LEVEL_COLOURS}
     assert arm.text != "grey"          # trained along the path just driven
-    assert ms[("target", 0)].type == Marker.SPHERE and ms[("target", 0)].pose.position.x == pytest.approx(9.0)
+    label = ms[("arm", 2)]
+    assert label.type == Marker.TEXT_VIEW_FACING and label.text.startswith(arm.text)
+    assert ms[("target", 0)].type == Marker.SPHERE and ms[("target", 0)].pose.position.x == pytest.approx(0.09)
     assert ms[("obstacles", 0)].type == Marker.CYLINDER
-    assert ms[("obstacles", 0)].scale.x == pytest.approx(2.0)
+    assert ms[("obstacles", 0)].scale.x == pytest.approx(0.02)
+    assert max(abs(p.y) for p in arm.points) <= 0.37 + 1e-9    # reach 37 lu = 0.37 m
 
 
 def test_rate_limited_servo_prim_still_reaches(ros):
