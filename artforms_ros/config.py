@@ -77,6 +77,10 @@ SCHEMA: tuple[Param, ...] = (
       "change it adds is lambda / joint_scale times the constraint residual", "", "lambda", 0.0, 100.0),
     P("joint_scale", 10.0, "float", "the seed's ratio of joint-increment to joint-angle resolution "
       "(0.01 deg vs 0.1 deg); divides lambda", "", "joint scale", 1e-6, 1e6),
+    P("postural_target", "end", "str", "posture at which eq. 4.7's gradient is taken in the postural training "
+      "step: 'end' = the posture the recalled move leads to (theta + recalled dtheta; damps the stored "
+      "null-space motion, docs/learning.md), 'start' = the context posture, as in the seed's try2lern.c",
+      "", "", choices=("end", "start")),
     P("postural_step_max_deg", 1e6, "float", "per-joint bound on one postural constraint step (the seed sets "
       "none)", "deg", "", 1e-6, 1e6),
     # --- AGC, critics, heuristics (sections 2.4.3, 3.2, 4.8.12) -------------------------

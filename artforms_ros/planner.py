@@ -44,7 +44,7 @@ from .rng import make_state
 # float parameters
 F_AGC_THR, F_AGC_LO, F_AGC_HI, F_MAX_STEP, F_COS0, F_COS90, F_NOISE, F_ETA, F_GAIN, F_ACURA, F_STEP, F_AGC_MAX, F_PMAX = range(13)
 # int parameters
-I_HMODE, I_FALLBACK, I_HTRIES, I_AGC_IT, I_TEACHER, I_CONSTRAINTS, I_TRAIN_CRITIC = range(7)
+I_HMODE, I_FALLBACK, I_HTRIES, I_AGC_IT, I_TEACHER, I_CONSTRAINTS, I_TRAIN_CRITIC, I_PTARGET = range(8)
 
 SOURCE_LTM = 0
 SOURCE_HEURISTIC = 1
@@ -80,7 +80,7 @@ def parameter_arrays(cfg: Config) -> tuple[np.ndarray, np.ndarray]:
     fp[F_GAIN] = cfg["lambda"] / cfg["joint_scale"]
     fp[F_ACURA] = cfg["acura"]
     fp[F_STEP] = cfg["step_length"]
-    ip = np.zeros(7, dtype=np.int64)
+    ip = np.zeros(8, dtype=np.int64)
     ip[I_HMODE] = cfg["heuristic_mode"]
     ip[I_FALLBACK] = cfg["fallback_heuristic_mode"]
     ip[I_HTRIES] = cfg["heuristic_tries"]
@@ -88,6 +88,7 @@ def parameter_arrays(cfg: Config) -> tuple[np.ndarray, np.ndarray]:
     ip[I_TEACHER] = cfg["teacher"]
     ip[I_CONSTRAINTS] = cfg["constraints"]
     ip[I_TRAIN_CRITIC] = 0 if cfg["no_adaptive_critic"] else 1
+    ip[I_PTARGET] = 1 if cfg["postural_target"] == "end" else 0
     return fp, ip
 
 
@@ -177,11 +178,20 @@ def _train_at(x, theta0, dth, W, bitmap, counts, tables, fp, ip, kv, ws, obs, co
     cmac_learn_addr(W, counts, addr, act, ss, dth, fp[F_ETA], work)
     if constrain:
         cmac_lookup_addr(W, addr, act, y)
+        # eq. 4.7's gradient at the context posture (the seed) or at the posture the recalled
+        # move leads to ('end': F is linear, so this adds -gain * H * y, a damping of the stored
+        # constraint-violating motion that the seed's integrating update lacks; docs/learning.md)
+        if ip[I_PTARGET] == 1:
+            for i in range(y.shape[0]):
+                trial[i] = theta0[i] + y[i]
+        else:
+            for i in range(y.shape[0]):
+                trial[i] = theta0[i]
         if obs[0][0] != 0:
             local_k(obs, x, kv, kloc)
-            postural_step(theta0, kloc, fp[F_GAIN], ddj)
+            postural_step(trial, kloc, fp[F_GAIN], ddj)
         else:
-            postural_step(theta0, kv, fp[F_GAIN], ddj)
+            postural_step(trial, kv, fp[F_GAIN], ddj)
         pmax = fp[F_PMAX]
         for i in range(y.shape[0]):
             y[i] += min(max(ddj[i], -pmax), pmax)
