@@ -7,7 +7,8 @@
     artforms compare [--config FILE] [--segments N]
     artforms servo-bench [--out DIR] [--joints 3 6] ...
     artforms run ...          (the ROS hierarchy; see `artforms run --help`)
-    artforms playback BAG --out OUT.npz [--memory IN.npz] [--config FILE]
+    artforms playback BAG --out OUT.npz [--memory IN.npz] [--config FILE] ...
+    artforms bag info|check|recover BAG
 """
 
 from __future__ import annotations
@@ -131,6 +132,9 @@ def build_parser() -> argparse.ArgumentParser:
     sub.add_parser("servo-bench", help="SERVO tracking benchmark (PD vs PD + CMAC) and 9-joint sim speed; "
                    "options: `artforms servo-bench --help`")
 
+    from .bags.cli import register as register_bag
+
+    register_bag(sub)
     for extra in ("ros_cli",):  # optional subcommands that need rclpy or other extras
         try:
             mod = __import__(f"artforms_ros.{extra}", fromlist=["register"])

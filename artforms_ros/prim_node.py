@@ -182,7 +182,7 @@ class PrimNode(Node):
         from std_srvs.srv import Trigger
         from visualization_msgs.msg import MarkerArray
 
-        from .recorder_node import qos_profile
+        from .ros_contract import qos_profile
         from .ros_params import load_node_config
         from .ros_util import JointStateFilter, Throttle, qos
 

@@ -2,21 +2,26 @@
 
 Subscriptions are raw (no deserialisation): the CDR bytes go straight to
 :class:`artforms_ros.bags.BagWriter` with the receive time of the node's clock (ROS time, so
-simulated time when ``use_sim_time`` is set, as ``ros2 bag record --use-sim-time`` does). The
-pending chunk is flushed to disk every ``flush_period`` seconds, so a SIGKILL loses at most that
-much (the truncated bag still reads and :func:`artforms_ros.bags.recover_bag` repairs it);
-SIGINT / SIGTERM / shutdown close the bag properly in ``finally``.
+simulated time when ``use_sim_time`` is set, as ``ros2 bag record --use-sim-time`` does).
 
-Subscription QoS per topic (the contract's profile names, see ``bags.QOS_PROFILES``):
-``target`` latched (reliable, transient local, so the current target is caught even if it was
-published before the recorder started); ``joint_states``/``hand_position`` sensor_data (best
-effort, which matches both reliable and best-effort publishers, e.g. a real arm's driver);
-everything else reliable/volatile. Subscriptions keep up to ``queue_depth`` (default 100)
-samples to ride out bursts; the bag's metadata records the contract's offered profile.
+Every ``flush_period`` seconds the pending chunk goes to disk followed by a closing tail, and
+``metadata.yaml`` is rewritten atomically (it exists from the start): a recorder killed with
+SIGKILL leaves a directory that rosbags, mcap and ``ros2 bag`` open as it is, holding every
+message up to the last flush. SIGINT / SIGTERM / shutdown close the bag properly in
+``finally`` (full summary and indexes).
+
+Topics and QoS come from :mod:`artforms_ros.contract`: each topic is subscribed with the
+contract's *subscriber* profile (``joint_states``/``hand_position`` best effort, which matches
+reliable and best-effort publishers, e.g. a real arm's driver; ``target`` latched, so the
+current target is caught even if it was published before the recorder started; the rest
+reliable) with up to ``queue_depth`` samples to ride out bursts; the bag's metadata records the
+contract's *offered* profile. ``/clock`` is subscribed too and gets a topic in the bag only
+once a message arrives (simulated time is then recorded with the run).
 
 Parameters: ``output`` (bag directory, must not exist; default ``runs/bag_<time>``),
 ``topics`` (string list, relative names resolve in the node's namespace; default: the whole
-contract except /clock), ``flush_period`` (s), ``queue_depth``.
+contract, ``/diagnostics`` and ``/clock`` included), ``flush_period`` (s), ``queue_depth``.
+Parameters cannot be changed at run time (a set is refused with the reason).
 
 Run::
 
@@ -34,27 +39,13 @@ from typing import Any, Sequence
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from .bags import QOS_PROFILES, BagWriter, contract_topics
-from .errors import BagError
+from .bags import BagWriter
+from .contract import ContractError, recorded_topics, topic
+from .errors import ArtformsError, BagError
+from .ros_contract import qos_profile
 
 __all__ = ["BagRecorder", "qos_profile", "main"]
-
-
-def qos_profile(name: str, depth: int | None = None) -> QoSProfile:
-    """The rclpy QoSProfile of a named contract profile (``bags.QOS_PROFILES``)."""
-    try:
-        spec = QOS_PROFILES[name]
-    except KeyError:
-        raise BagError(f"unknown QoS profile {name!r}; known: {sorted(QOS_PROFILES)}") from None
-    return QoSProfile(
-        history=HistoryPolicy.KEEP_LAST,
-        depth=int(depth if depth is not None else spec["depth"]),
-        reliability=ReliabilityPolicy.RELIABLE if spec["reliability"] == "reliable" else ReliabilityPolicy.BEST_EFFORT,
-        durability=DurabilityPolicy.TRANSIENT_LOCAL if spec["durability"] == "transient_local"
-        else DurabilityPolicy.VOLATILE,
-    )
 
 
 def _msg_class(msgtype: str):
@@ -69,35 +60,51 @@ class BagRecorder(Node):
                  node_name: str = "bag_recorder", **node_kwargs: Any):
         super().__init__(node_name, **node_kwargs)
         self.declare_parameter("output", output or f"runs/bag_{time.strftime('%Y%m%d_%H%M%S')}")
-        self.declare_parameter("topics", list(topics) if topics else list(contract_topics()))
+        self.declare_parameter("topics", list(topics) if topics else recorded_topics())
         self.declare_parameter("flush_period", 1.0)
         self.declare_parameter("queue_depth", 100)
         out = str(self.get_parameter("output").value)
         names = [str(x) for x in self.get_parameter("topics").value]
         depth = int(self.get_parameter("queue_depth").value)
         flush_period = float(self.get_parameter("flush_period").value)
-        spec = contract_topics(names)
+        try:
+            specs = {name: topic(name) for name in names}
+        except ContractError as exc:
+            raise BagError(f"recorder parameter 'topics': {exc}") from None
         self.counts: dict[str, int] = {}
         bag_topics: dict[str, tuple[str, str]] = {}
-        resolved: dict[str, tuple[str, str, str]] = {}
-        for name, (msgtype, qos_name) in spec.items():
-            full = self.resolve_topic_name(name)
-            resolved[name] = (full, msgtype, qos_name)
-            bag_topics[full] = (msgtype, qos_name)
+        resolved: dict[str, str] = {}
+        optional = []
+        for name, spec in specs.items():
+            full = self.resolve_topic_name(name if name.startswith("/") or not spec.name.startswith("/")
+                                           else spec.name)
+            resolved[name] = full
+            bag_topics[full] = (spec.msgtype, spec.publisher_qos)
             self.counts[full] = 0
-        self.writer = BagWriter(out, bag_topics)
+            if spec.optional:
+                optional.append(full)
+        self.writer = BagWriter(out, bag_topics, optional=optional)
         self.output = self.writer.path
         self._subs = []
         try:
-            for name, (full, msgtype, qos_name) in resolved.items():
-                qos = qos_profile(qos_name, depth=max(depth, 1))
+            for name, full in resolved.items():
+                spec = specs[name]
+                qos = qos_profile(spec.subscriber_qos, depth=max(depth, 1))
                 self._subs.append(self.create_subscription(
-                    _msg_class(msgtype), name, self._make_callback(full), qos, raw=True))
+                    _msg_class(spec.msgtype), full, self._make_callback(full), qos, raw=True))
             self._flush_timer = self.create_timer(flush_period, self._flush) if flush_period > 0 else None
         except BaseException:
             self.writer.close()
             raise
+        self.add_on_set_parameters_callback(self._refuse_parameter_change)
         self.get_logger().info(f"recording {sorted(bag_topics)} to {self.output}")
+
+    def _refuse_parameter_change(self, params):
+        from rcl_interfaces.msg import SetParametersResult
+
+        names = [p.name for p in params]
+        return SetParametersResult(successful=False, reason=f"the recorder's parameters {names} are fixed at "
+                                   "start-up; start a new recorder for another bag or topic set")
 
     def _make_callback(self, topic: str):
         writer = self.writer
@@ -146,6 +153,7 @@ def main(args: list[str] | None = None, setup=None) -> int:
     rclpy.init(args=args)
     node = None
     executor = None
+    rc = 0
     try:
         node = BagRecorder()
         if setup is not None:
@@ -155,6 +163,9 @@ def main(args: list[str] | None = None, setup=None) -> int:
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except ArtformsError as exc:  # e.g. the bag exists already: one line, no traceback
+        print(f"[bag_recorder] FATAL: {exc}", file=sys.stderr, flush=True)
+        rc = 1
     finally:
         if node is not None:
             node.close()
@@ -162,7 +173,7 @@ def main(args: list[str] | None = None, setup=None) -> int:
                 executor.shutdown(timeout_sec=1.0)
             node.destroy_node()
         rclpy.try_shutdown()
-    return 0
+    return rc
 
 
 if __name__ == "__main__":

@@ -1,8 +1,7 @@
 """Shared helpers of the hierarchy's rclpy nodes (TASK, PRIM, SERVO).
 
-* :func:`qos` -- the contract QoS of a topic (``bags.CONTRACT_TOPICS`` names the profile,
-  ``recorder_node.qos_profile`` builds it): one definition for publishers, subscribers and the
-  recorder.
+* :func:`qos` -- the contract QoS of a topic (from :mod:`artforms_ros.ros_contract`, which
+  builds it from :mod:`artforms_ros.contract`).
 * :class:`JointStateFilter` -- validates an incoming ``sensor_msgs/JointState`` against the
   arm's joint names: wrong length, unknown or missing names and NaN/inf positions are rejected
   (counted per reason); names may come in any order (reordered by name, cached); a message
@@ -28,7 +27,6 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
-from .bags import CONTRACT_TOPICS
 from .errors import ArtformsError, ConfigError, JointStateError
 
 __all__ = ["qos", "JointStateFilter", "Throttle", "finite_hand", "safe_publish", "joint_state_msg", "diag_status",
@@ -38,10 +36,10 @@ EXIT_CONFIG = 2
 
 
 def qos(topic: str, depth: int | None = None):
-    """The rclpy QoSProfile of a contract topic (named profile from bags.CONTRACT_TOPICS)."""
-    from .recorder_node import qos_profile
+    """The rclpy QoSProfile of a contract topic (ros_contract.subscription_qos)."""
+    from .ros_contract import qos as contract_qos
 
-    return qos_profile(CONTRACT_TOPICS[topic][1], depth)
+    return contract_qos(topic, depth)
 
 
 class Throttle:

@@ -12,6 +12,7 @@ import pytest
 import yaml
 
 from artforms_ros import bags
+from artforms_ros.contract import ContractError
 from artforms_ros.errors import BagError
 
 N = 120
@@ -62,7 +63,7 @@ def test_layout_one_mcap_and_metadata(sample: Path):
     tq = by["target"]["topic_metadata"]["offered_qos_profiles"][0]
     assert (tq["reliability"], tq["durability"], tq["depth"]) == ("reliable", "transient_local", 1)
     jq = by["joint_states"]["topic_metadata"]["offered_qos_profiles"][0]
-    assert jq["reliability"] == "best_effort"
+    assert jq["reliability"] == "reliable"  # offered as joint_state_broadcaster does
     assert by["target"]["topic_metadata"]["type_description_hash"].startswith("RIHS01_")
     assert meta["starting_time"]["nanoseconds_since_epoch"] == 1_000
     assert meta["duration"]["nanoseconds"] == 500_000 - 1_000
@@ -243,6 +244,12 @@ def test_bit_flips_raise_bag_error(sample: Path, tmp_path: Path):
             b = bytearray(data)
             b[pos] ^= 1 << bit
             f.write_bytes(bytes(b))
+            if pos >= len(data) - 8:
+                # the closing magic itself: every record before it checks out, so this is a
+                # damaged tail, not damaged data: all messages, with a warning
+                with pytest.warns(bags.BagDamagedWarning, match="closing magic"):
+                    assert len(list(bags.read_raw(f))) == 2 * N + 3
+                continue
             with warnings.catch_warnings():
                 warnings.simplefilter("error")  # a flip must not pass as mere truncation
                 with pytest.raises(BagError):
@@ -296,7 +303,7 @@ def test_clear_errors(tmp_path: Path, sample: Path):
         bags.BagWriter(sample, {"target": ("geometry_msgs/Point", "latched")})
     with pytest.raises(BagError, match="QoS"):
         bags.BagWriter(tmp_path / "q", {"target": ("geometry_msgs/Point", "nonsense")})
-    with pytest.raises(BagError, match="not in the topic contract"):
+    with pytest.raises(ContractError, match="not in the topic contract"):
         bags.contract_topics(["elbow"])
 
 
@@ -323,3 +330,152 @@ def test_core_modules_do_not_import_rclpy():
             "bad = [m for m in sys.modules if m.split('.')[0] in ('rclpy', 'rosbag2_py')]; "
             "assert not bad, bad")
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+# ---------------------------------------------------------------------------------------------
+# Damaged files: garbage tails, empty files, a writer killed between checkpoints
+
+
+def _rosbags_count(path: Path) -> int:
+    from rosbags.rosbag2 import Reader
+    with Reader(path) as r:
+        return sum(1 for _ in r.messages())
+
+
+def _mcap_count(f: Path) -> int:
+    from mcap.reader import make_reader
+    with open(f, "rb") as fh:
+        return sum(1 for _ in make_reader(fh, validate_crcs=True).iter_messages())
+
+
+@pytest.mark.parametrize("where", ["after_footer", "after_cut"])
+def test_garbage_tail_is_salvaged_and_recovered(sample: Path, tmp_path: Path, where: str):
+    full = list(bags.read_raw(sample))
+    data = (sample / "run1_0.mcap").read_bytes()
+    rng = np.random.default_rng(5)
+    if where == "after_footer":
+        keep, expect = data, len(full)
+    else:  # killed mid-write, then junk appended (e.g. a reused disk block)
+        ends = _message_ends(data, [m.data for m in full])
+        keep, expect = data[:ends[N] + 3], sum(1 for e in ends if e <= ends[N] + 3)
+    bad = tmp_path / "bad"
+    shutil.copytree(sample, bad)
+    (bad / "run1_0.mcap").write_bytes(keep + rng.integers(0, 256, size=3000, dtype=np.uint8).tobytes())
+    with pytest.warns(bags.BagTruncatedWarning, match="does not end properly"):
+        got = list(bags.read_raw(bad))
+    if where == "after_cut":
+        # the record just before the junk cannot be verified (no CRC over a cut chunk): dropped
+        expect -= 1
+    assert got == full[:expect]
+    with pytest.raises(bags.BagTruncatedError):
+        list(bags.read_raw(bad, strict=True))
+    rep = bags.check_bag(bad)
+    assert not rep.ok and rep.info.damage and rep.info.message_count == expect
+    fixed = bags.recover_bag(bad, tmp_path / "fixed")
+    assert fixed.healthy and fixed.message_count == expect
+    assert bags.check_bag(tmp_path / "fixed").ok
+    assert _rosbags_count(tmp_path / "fixed") == expect
+    assert _mcap_count(tmp_path / "fixed" / "fixed_0.mcap") == expect
+
+
+def test_zero_byte_bag_says_so(tmp_path: Path):
+    from artforms_ros.playback import extract_motion
+
+    d = tmp_path / "zero"
+    d.mkdir()
+    (d / "zero_0.mcap").write_bytes(b"")
+    for call in (lambda: list(bags.read_messages(d)), lambda: bags.bag_info(d), lambda: extract_motion(d),
+                 lambda: bags.recover_bag(d, tmp_path / "out")):
+        with pytest.raises(bags.BagEmptyError, match=r"empty \(0 bytes\)"):
+            call()
+    (d / "zero_0.mcap").write_bytes(b"\x89MCA")
+    with pytest.raises(bags.BagEmptyError, match="4 bytes"):
+        bags.bag_info(d)
+
+
+def test_error_types(sample: Path, tmp_path: Path):
+    with pytest.raises(bags.BagMissingError):
+        bags.bag_info(tmp_path / "nope")
+    junk = tmp_path / "junk.mcap"
+    junk.write_bytes(b"this is not an mcap file at all")
+    with pytest.raises(bags.NotABagError):
+        bags.bag_info(junk)
+    bad = bytearray((sample / "run1_0.mcap").read_bytes())
+    i = bad.find(bags.serialize(bags.point(10 * 0.25, 1.0 / 11, 0.0)))
+    bad[i + 6] ^= 0x04
+    junk.write_bytes(bytes(bad))
+    with pytest.raises(bags.BagCRCError):
+        bags.bag_info(junk)
+    with pytest.raises(bags.BagExistsError):
+        bags.BagWriter(sample, {"target": ("geometry_msgs/Point", "latched")})
+    assert all(issubclass(getattr(bags, n), BagError) for n in bags.errors.__all__ if n.endswith("Error"))
+
+
+def test_writer_killed_between_checkpoints_leaves_an_openable_bag(tmp_path: Path):
+    """A snapshot of the directory while the writer is still open is what a SIGKILL leaves:
+    metadata.yaml is there and rosbags, mcap and the own reader open it without repair."""
+    topics = bags.contract_topics(["joint_states", "hand_position", "/clock"])
+    w = bags.BagWriter(tmp_path / "live", topics, chunk_size=2048, optional=["/clock"])
+    try:
+        snap = tmp_path / "snap0"
+        shutil.copytree(tmp_path / "live", snap)  # right after opening: an empty, valid bag
+        assert _rosbags_count(snap) == 0 and list(bags.read_raw(snap)) == []
+        for i in range(300):
+            w.write_msg("joint_states", 1000 * i, bags.joint_state(["a", "b"], [i, 0.5]))
+            w.write_msg("hand_position", 1000 * i + 1, bags.point(i, 1))
+            if i == 199:
+                w.flush()
+        snap = tmp_path / "snap1"
+        shutil.copytree(tmp_path / "live", snap)
+    finally:
+        w.close()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a checkpointed file is not truncated
+        on_disk = list(bags.read_raw(snap))
+    assert len(on_disk) >= 400  # everything up to the explicit flush, plus full chunks since
+    assert on_disk == list(bags.read_raw(tmp_path / "live"))[:len(on_disk)]
+    assert _rosbags_count(snap) == len(on_disk)
+    assert _mcap_count(snap / "live_0.mcap") == len(on_disk)
+    meta = yaml.safe_load((snap / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert meta["message_count"] == len(on_disk)
+    # /clock was declared optional and never written: no empty topic in the bag
+    assert set(bags.bag_info(tmp_path / "live").topics) == {"joint_states", "hand_position"}
+
+
+def test_sqlite3_bag_via_rosbags(tmp_path: Path):
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    store = bags.typestore()
+    with Writer(tmp_path / "db", version=8, storage_plugin=StoragePlugin.SQLITE3) as w:
+        c = w.add_connection("/arm/joint_states", "sensor_msgs/msg/JointState", typestore=store)
+        for i in range(6):
+            w.write(c, 100 + i, bags.serialize(bags.joint_state(["a", "b"], [i, -i])))
+    info = bags.bag_info(tmp_path / "db")
+    assert info.storage == "sqlite3" and info.topics["/arm/joint_states"].count == 6
+    got = list(bags.read_messages(tmp_path / "db", topics="joint_states"))
+    assert [(m.timestamp_ns, list(m.message.position)) for m in got] == [(100 + i, [i, -i]) for i in range(6)]
+    # the own MCAP bags read through rosbags too, with the same result
+    assert [m.timestamp_ns for m in bags.read_raw(tmp_path / "db", reader="rosbags")] == [100 + i for i in range(6)]
+
+
+def test_bag_cli_check_and_recover(sample: Path, tmp_path: Path, capsys):
+    from artforms_ros.cli import main
+
+    assert main(["bag", "check", str(sample)]) == 0
+    assert main(["bag", "info", str(sample)]) == 0
+    assert "joint_states" in capsys.readouterr().out
+    bad = tmp_path / "bad"
+    shutil.copytree(sample, bad)
+    with open(bad / "run1_0.mcap", "ab") as fh:
+        fh.write(b"\x00garbage" * 50)
+    (bad / "metadata.yaml").unlink()
+    assert main(["bag", "check", str(bad)]) == 1
+    out = capsys.readouterr().out
+    assert "no metadata.yaml" in out and "NOT OK" in out
+    assert main(["bag", "recover", str(bad)]) == 0
+    assert bags.check_bag(tmp_path / "bad_recovered").ok
+    assert main(["bag", "recover", str(bad)]) == 2  # refuses to overwrite
+    assert "exists already" in capsys.readouterr().err
+    empty = tmp_path / "e.mcap"
+    empty.write_bytes(b"")
+    assert main(["bag", "info", str(empty)]) == 2
+    assert "empty (0 bytes)" in capsys.readouterr().err

@@ -208,7 +208,7 @@ def test_markers_show_arm_coloured_by_experience_target_and_obstacle(ros):
 
     got = []
     ros.probe.create_subscription(MarkerArray, "markers", got.append, qos("markers"))
-    from artforms_ros.recorder_node import qos_profile
+    from artforms_ros.ros_contract import qos_profile
     pub_obs = ros.probe.create_publisher(Point, "obstacle", qos_profile("latched", 4))
     prim = ros.prim(marker_rate=20.0)
     ros.servo()

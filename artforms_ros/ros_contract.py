@@ -1,0 +1,47 @@
+"""The rclpy side of the topic contract (:mod:`artforms_ros.contract`): QoSProfile objects and
+the diagnostics hardware_id. The only place that turns the contract's plain QoS data into rclpy
+objects; nodes, the recorder, check_driver and the tests build their profiles here.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from .contract import DIAGNOSTICS_TOPIC, QosSpec, qos_spec, topic
+
+__all__ = ["qos_profile", "publisher_qos", "subscription_qos", "qos", "hardware_id", "DIAGNOSTICS_TOPIC"]
+
+
+def qos_profile(name: str | QosSpec, depth: int | None = None) -> QoSProfile:
+    """The QoSProfile of a named contract profile ('latched', 'reliable', 'sensor_data', 'clock')
+    or of a QosSpec; ``depth`` overrides the profile's history depth (at least 1)."""
+    spec = name if isinstance(name, QosSpec) else qos_spec(name)
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=max(1, int(spec.depth if depth is None else depth)),
+        reliability=ReliabilityPolicy.RELIABLE if spec.reliable else ReliabilityPolicy.BEST_EFFORT,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if spec.transient_local else DurabilityPolicy.VOLATILE,
+    )
+
+
+def publisher_qos(name: str, depth: int | None = None) -> QoSProfile:
+    """What a publisher of contract topic ``name`` offers (``joint_states``: reliable)."""
+    return qos_profile(topic(name).offered, depth)
+
+
+def subscription_qos(name: str, depth: int | None = None) -> QoSProfile:
+    """What a subscriber of contract topic ``name`` requests (``joint_states``: best effort, which
+    matches reliable and best-effort publishers)."""
+    return qos_profile(topic(name).requested, depth)
+
+
+#: The profile for either side where both sides use the same one (every topic but joint_states).
+qos = subscription_qos
+
+
+def hardware_id(node: Any) -> str:
+    """The ``hardware_id`` of a node's DiagnosticStatus: its fully qualified name
+    (namespace + name, e.g. ``/arm_left/artforms_prim``), unique per arm on one domain."""
+    return str(node.get_fully_qualified_name())
