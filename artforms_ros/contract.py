@@ -28,7 +28,7 @@ from typing import Any, Iterable
 from .errors import ArtformsError
 
 __all__ = ["QosSpec", "QOS_PROFILES", "TopicSpec", "TOPICS", "CONTRACT_TOPICS", "ContractError", "topic",
-           "contract_topics", "qos_spec", "recorded_topics", "StatusKind", "SegmentState", "status_name", "split_status_name",
+           "contract_topics", "qos_spec", "recorded_topics", "StatusKind", "SegmentState", "KEY_STATE", "KEY_SEQ", "status_name", "split_status_name",
            "DIAGNOSTICS_TOPIC", "CLOCK_TOPIC"]
 
 
@@ -156,8 +156,9 @@ class StatusKind(str, enum.Enum):
 
     HEALTH = "health"        # periodic counters of every node
     SEGMENT = "segment"      # PRIM: one path segment ended (key ``state``: a SegmentState)
-    TARGET = "target"        # PRIM: a target was refused (``state = rejected``)
-    PROGRESS = "progress"    # TASK: segments reached / failed so far
+    TARGET = "target"        # PRIM: a target was accepted (``state = accepted``, ``seq``) or refused (``rejected``)
+    PROGRESS = "progress"    # TASK: segments reached / failed so far (keys segments, of, reached, failed, elapsed_s)
+    READY = "ready"          # the recorder of ``artforms run``: ``state = recording`` | ``matched``
 
 
 class SegmentState(str, enum.Enum):
@@ -167,6 +168,13 @@ class SegmentState(str, enum.Enum):
     FAILED = "failed"
     ABANDONED = "abandoned"
     REJECTED = "rejected"
+    ACCEPTED = "accepted"    # target statuses: PRIM took the target with sequence number ``seq``
+
+
+#: status keys with a meaning of their own: the state (a SegmentState) and the target's sequence
+#: number (TASK numbers its targets 1, 2, ... in the target Point's z; PRIM echoes it)
+KEY_STATE = "state"
+KEY_SEQ = "seq"
 
 
 def status_name(node_name: str, kind: StatusKind | str) -> str:

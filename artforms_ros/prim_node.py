@@ -56,6 +56,7 @@ from rclpy.task import Future
 
 from .config import Config
 from .constraints import MAX_OBSTACLES
+from .contract import DIAGNOSTICS_TOPIC, KEY_SEQ, KEY_STATE, SegmentState, StatusKind, status_name
 from .errors import ConfigError, JointStateError, TargetError
 from .metrics import MetricsWriter, SegmentMetrics, summarize, write_summary
 from .planner import ArtformsPlanner, parameter_arrays
@@ -151,7 +152,7 @@ class PrimNode(Node):
         # depth 1000: the contract's reliable profile, with a history deep enough that a slow
         # subscriber (a recorder on a busy machine) catches up instead of losing commands
         self.pub_cmd = self.create_publisher(JointState, "joint_command", qos("joint_command", 1000))
-        self.pub_diag = self.create_publisher(DiagnosticArray, "diagnostics", qos("diagnostics", 100))
+        self.pub_diag = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, qos(DIAGNOSTICS_TOPIC, 100))
         self.pub_markers = self.create_publisher(MarkerArray, "markers", qos("markers"))
         # subscriptions: hand first (see the module docstring)
         self.create_subscription(Point, "hand_position", self._on_hand, qos("hand_position", 10))
@@ -228,8 +229,9 @@ class PrimNode(Node):
     def segment_ended(self, m: SegmentMetrics, completed: bool) -> None:
         self.metrics.write(m)
         if self.context.ok():
-            self._publish_diag_status("segment", {"state": "completed" if completed else "failed",
-                                                  "seq": self._seq_text(), **m.as_diagnostics()},
+            state = SegmentState.COMPLETED if completed else SegmentState.FAILED
+            self._publish_diag_status(StatusKind.SEGMENT, {KEY_STATE: state.value, KEY_SEQ: self._seq_text(),
+                                                           **m.as_diagnostics()},
                                       level=0 if completed else 1,
                                       message=f"segment {m.segment} {'completed' if completed else 'failed'}")
             self._publish_markers(time.monotonic())
@@ -242,8 +244,9 @@ class PrimNode(Node):
 
     def segment_abandoned(self, segment: int, steps: int) -> None:
         self.get_logger().warning(f"segment {segment}: no success after {steps} steps; holding")
-        self._publish_diag_status("segment", {"state": "abandoned", "segment": segment, "steps": steps,
-                                              "seq": self._seq_text()}, level=1, message="segment abandoned")
+        self._publish_diag_status(StatusKind.SEGMENT, {KEY_STATE: SegmentState.ABANDONED.value, "segment": segment,
+                                                       "steps": steps, KEY_SEQ: self._seq_text()},
+                                  level=1, message="segment abandoned")
 
     def hand_stale(self, count: int) -> None:
         if self.throttle.ok("hand_stale"):
@@ -302,7 +305,8 @@ class PrimNode(Node):
         except TargetError as e:
             self._refuse("rejected_targets", f"target rejected and ignored: {e}")
             if self.throttle.ok("target_diag"):
-                self._publish_diag_status("target", {"state": "rejected", "x": msg.x, "y": msg.y, "reason": str(e),
+                self._publish_diag_status(StatusKind.TARGET, {KEY_STATE: SegmentState.REJECTED.value, "x": msg.x,
+                                                              "y": msg.y, "reason": str(e),
                                                      "rejected_targets": self.counts["rejected_targets"]},
                                           level=1, message="target rejected")
             return
@@ -315,8 +319,9 @@ class PrimNode(Node):
             if st.theta is None:
                 self.get_logger().info(f"target ({tgt[0]:.3f}, {tgt[1]:.3f}) received; waiting for joint_states")
             st.on_target(tgt, self._target_index(tgt), time.monotonic(), tag=seq)
-        self._publish_diag_status("target", {"state": "accepted", "seq": f"{seq:g}", "x": float(tgt[0]),
-                                             "y": float(tgt[1]), "segment": st.seg_index})
+        self._publish_diag_status(StatusKind.TARGET, {KEY_STATE: SegmentState.ACCEPTED.value, KEY_SEQ: f"{seq:g}",
+                                                      "x": float(tgt[0]), "y": float(tgt[1]),
+                                                      "segment": st.seg_index})
 
     def _on_obstacle(self, msg) -> None:
         reach = float(self.planner.arm.reach)
@@ -459,11 +464,12 @@ class PrimNode(Node):
                   file=sys.stderr, flush=True)
 
     # -- diagnostics and markers ---------------------------------------------------------------
-    def _publish_diag_status(self, what: str, values: dict, level: int = 0, message: str = "") -> None:
+    def _publish_diag_status(self, kind: StatusKind, values: dict, level: int = 0, message: str = "") -> None:
+        from .ros_contract import hardware_id
         from .ros_util import diag_array, diag_status, safe_publish
 
-        safe_publish(self.pub_diag, diag_array(self, [diag_status(f"{self.get_name()}: {what}", values, level,
-                                                                  message)]), self.counts)
+        safe_publish(self.pub_diag, diag_array(self, [diag_status(status_name(self.get_name(), kind), values, level,
+                                                                  message, hardware_id(self))]), self.counts)
 
     def _publish_health(self) -> None:
         st = self.stepper
@@ -471,7 +477,7 @@ class PrimNode(Node):
                 "memory_vectors": self.planner.ltm.memory_vectors(),
                 "steps_per_second": self.planner.total_steps / st.active_time if st.active_time > 0 else 0.0,
                 **self.counts, **self.filter.stats()}
-        self._publish_diag_status("health", vals)
+        self._publish_diag_status(StatusKind.HEALTH, vals)
 
     def _publish_markers(self, now: float) -> None:
         if self.theta is None or not self.context.ok():

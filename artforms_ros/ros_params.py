@@ -203,6 +203,11 @@ NODE_PARAMS: dict[str, tuple[NodeParam, ...]] = {
           "'bag_recorder') subscribe to target and are matched"),
         N("start_delay", 0.0, "float", "extra wait after everything is up, before the first target (lets a "
           "recorder finish matching the other nodes' publishers)", "s", 0.0, 3600.0),
+        N("prim_node", "artforms_prim", "str", "PRIM's node name (relative to this node's namespace): its services "
+          "and its statuses on diagnostics", read_only=True),
+        N("ack_timeout", 1.0, "float", "publish the target again when PRIM has not acknowledged it after this long",
+          "s", 0.01, 3600.0),
+        N("resume", True, "bool", "continue an existing task.json in output_dir (as PRIM continues its metrics.csv)"),
     ),
 }
 

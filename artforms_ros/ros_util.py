@@ -12,7 +12,9 @@
   not flood the log).
 * :func:`safe_publish` -- ``publish()`` can raise ``RCLError`` under flood (PLATFORM.md): it
   is caught and counted, never fatal.
-* :func:`diag_status`, :func:`diag_array` -- message builders.
+* :func:`diag_status`, :func:`diag_array` -- message builders; :func:`read_statuses` -- the
+  typed side: a DiagnosticArray as :class:`Status` records (node, kind, state, values), so
+  TASK and the launcher act on named fields, never on log text.
 * :func:`run_node` -- the main() idiom of every node: ``rclpy.init`` with rclpy's own
   SIGINT/SIGTERM handlers, a SingleThreadedExecutor spun until the node's ``finished`` future
   completes (TASK) or forever (PRIM, SERVO), ``KeyboardInterrupt``/``ExternalShutdownException`` as a normal stop, a clear
@@ -25,13 +27,16 @@ from __future__ import annotations
 import math
 import sys
 import time
+from dataclasses import dataclass
 from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
+from .contract import KEY_SEQ, KEY_STATE, split_status_name
 from .errors import ArtformsError, ConfigError, JointStateError
 
-__all__ = ["qos", "JointStateFilter", "Throttle", "finite_hand", "safe_publish", "diag_status",
+__all__ = ["qos", "JointStateFilter", "Throttle", "finite_hand", "safe_publish", "diag_status", "Status",
+           "read_statuses",
            "diag_array", "run_node", "EXIT_CONFIG"]
 
 EXIT_CONFIG = 2
@@ -178,6 +183,44 @@ def diag_array(node, statuses: Sequence[Any]):
     a.header.stamp = node.get_clock().now().to_msg()
     a.status = list(statuses)
     return a
+
+
+@dataclass(frozen=True)
+class Status:
+    """One DiagnosticStatus of the contract (named ``"<node>: <kind>"``), typed."""
+
+    node: str
+    kind: str
+    level: int
+    message: str
+    values: Mapping[str, str]
+    hardware_id: str = ""     # the publishing node's fully qualified name (contract convention)
+
+    @property
+    def state(self) -> str:
+        return self.values.get(KEY_STATE, "")
+
+    def number(self, key: str, default: float = math.nan) -> float:
+        """A numeric value (``default`` when missing or not a number)."""
+        try:
+            return float(self.values[key])
+        except (KeyError, ValueError):
+            return default
+
+    @property
+    def seq(self) -> float:
+        return self.number(KEY_SEQ, 0.0)
+
+
+def read_statuses(msg: Any) -> list[Status]:
+    """The statuses of a DiagnosticArray as :class:`Status` records."""
+    out = []
+    for s in msg.status:
+        node, kind = split_status_name(s.name)
+        level = s.level[0] if isinstance(s.level, (bytes, bytearray)) else int(s.level)
+        out.append(Status(node=node, kind=kind, level=int(level), message=s.message,
+                          values={kv.key: kv.value for kv in s.values}, hardware_id=s.hardware_id))
+    return out
 
 
 def run_node(make: Callable[[], Any], args: list[str] | None = None, name: str = "node") -> int:

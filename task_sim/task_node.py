@@ -6,12 +6,19 @@ Sequences the configured targets with :class:`task_sim.sequencer.Sequencer` (cha
 reported (log + ``diagnostics``) and skipped, never chased.
 
 Per segment: the target is published on ``target`` (latched: transient local, depth 1, so a
-late or restarted PRIM gets the current one) and, from segment ``obstacle_onset`` on, the
+late or restarted PRIM gets the current one; ``z`` = the target's sequence number 1, 2, ...,
+which PRIM echoes when it acknowledges the target on ``diagnostics``) and, from segment
+``obstacle_onset`` on, the
 configuration's ``obstacles`` on ``obstacle`` (Point: centre, z = ``obstacle_radius``; latched at depth = their number, and re-published
 with every target so a recorder that joined late still records them). The segment is
 *reached* when ``hand_position`` comes within ``acura`` of the target; it *fails* after
 ``segment_timeout`` s or when PRIM reports it abandoned (``diagnostics`` status
-``artforms_prim: segment`` with ``state = abandoned``). Restarts: before a radial segment TASK
+``<prim_node>: segment`` with ``state = abandoned`` and this target's ``seq``). A target PRIM
+has not acknowledged (``<prim_node>: target``, ``state = accepted``, its ``seq``) within
+``ack_timeout`` s is published again (a flood of other messages may have pushed it out of
+PRIM's queue; PRIM takes a repeat of its current target as such, not as a new segment), so no
+real target is lost and PRIM's metrics.csv and task.json count the same segments. Restarts:
+before a radial segment TASK
 calls PRIM's ``go_home`` service, before a repeated practice ``go_segment_start``
 (std_srvs/Trigger; PRIM answers when the arm has settled), then issues the target.
 
@@ -19,12 +26,15 @@ Start-up: TASK waits until ``hand_position`` has been seen (SERVO up), PRIM's ``
 service is available (PRIM up) and the nodes in ``wait_for_nodes`` (``artforms run`` passes the
 recorder) subscribe to ``target``, every subscriber of ``target``/``obstacle`` in the graph is
 matched, then ``start_delay`` s more; at
-most ``startup_timeout`` s (then exit code 1). Progress: a
-log line ``progress: k/N segments, r reached, f failed`` every ``progress_every`` segments and
-a ``task_sim: progress`` status on ``diagnostics``; at the end a summary line
+most ``startup_timeout`` s (then exit code 1). Progress: a ``task_sim: progress`` status on
+``diagnostics`` after every segment (keys ``segments``, ``of``, ``reached``, ``failed``,
+``elapsed_s``: what ``artforms run`` shows) and a log line ``progress: k/N segments, r
+reached, f failed`` every ``progress_every`` segments; at the end a summary line
 ``task finished: ...``, ``<output_dir>/task.json`` (per-segment results, skipped targets) if
 ``output_dir`` is set, and exit code 0 (``exit_when_done``) -- that is how ``artforms run``
-knows the run is over. A non-finite ``hand_position`` is rejected and counted.
+knows the run is over. With ``resume`` an existing task.json is continued (its results kept,
+segment numbers and sequence numbers going on), as PRIM continues its metrics.csv. A
+non-finite ``hand_position`` is rejected and counted.
 
 Run: ``task_sim --ros-args -p config_file:=seed_3joint_chained.yaml -p segments:=20``
 (``ros2 run artforms_ros task_sim ...`` on a distribution).
@@ -32,6 +42,7 @@ Run: ``task_sim --ros-args -p config_file:=seed_3joint_chained.yaml -p segments:
 
 from __future__ import annotations
 
+import enum
 import json
 import sys
 import time
@@ -42,26 +53,35 @@ import numpy as np
 from rclpy.node import Node
 
 from artforms_ros.arm import PlanarArm
+from artforms_ros.contract import DIAGNOSTICS_TOPIC, SegmentState, StatusKind, status_name
 from artforms_ros.ros_util import finite_hand
 
 from .sequencer import RESTART_HOME, RESTART_SEGMENT, Sequencer
 
 NODE_NAME = "task_sim"
-PRIM_NAME = "artforms_prim"
+
+
+class TaskState(str, enum.Enum):
+    WAITING = "waiting"          # for SERVO, PRIM (and the recorder)
+    RESTARTING = "restarting"    # go_home / go_segment_start in progress
+    REACHING = "reaching"        # a target is out
+    PAUSE = "pause"              # settle_delay between segments
+    DONE = "done"
 
 
 class TaskNode(Node):
-    """The TASK node. ``prim`` is PRIM's node name (its services ``<prim>/go_home`` are looked up
-    relative to this node's namespace); ``**kwargs`` go to rclpy's Node."""
+    """The TASK node. PRIM's node name is the parameter ``prim_node`` (its services
+    ``<prim_node>/go_home`` are looked up relative to this node's namespace); ``**kwargs`` go
+    to rclpy's Node."""
 
-    def __init__(self, *, node_name: str = NODE_NAME, prim: str = PRIM_NAME, **kwargs: Any):
+    def __init__(self, *, node_name: str = NODE_NAME, **kwargs: Any):
         super().__init__(node_name, **kwargs)
         from diagnostic_msgs.msg import DiagnosticArray
         from geometry_msgs.msg import Point
         from std_srvs.srv import Trigger
 
         from artforms_ros.errors import ConfigError
-        from artforms_ros.recorder_node import qos_profile
+        from artforms_ros.ros_contract import qos_profile
         from artforms_ros.ros_params import load_node_config
         from artforms_ros.ros_util import Throttle, qos
 
@@ -70,52 +90,78 @@ class TaskNode(Node):
         self.done = False
         self.finished = Future()   # run_node spins until it completes
         self.exit_code = 0
-        setup = load_node_config(self, NODE_NAME, runtime=("segment_timeout", "progress_every", "settle_delay"))
+        setup = load_node_config(self, NODE_NAME, runtime=("segment_timeout", "progress_every", "settle_delay",
+                                                           "ack_timeout"))
         self.cfg = cfg = setup.cfg
         self.p = setup.params
+        prim = str(self.p["prim_node"])
         self.arm = PlanarArm(np.asarray(cfg["linkages"]), np.radians(cfg["min_joints_deg"]),
                              np.radians(cfg["max_joints_deg"]))
         self.obstacles = [(float(x), float(y), float(cfg["obstacle_radius"])) for x, y in cfg["obstacles"]]
         segments = int(self.p["segments"]) or int(cfg["max_passes"])
         self.segments = segments
         try:
-            self.seq = Sequencer(cfg["targets"], segments=segments, chained=cfg["restart_mode"] == 1,
+            self.sequencer = Sequencer(cfg["targets"], segments=segments, chained=cfg["restart_mode"] == 1,
                                  practices=cfg["practices"], target_mode=cfg["target_mode"], wander=cfg["wander"],
                                  seed=cfg["seed"], reachable=lambda pt: self.arm.reachable(pt))
         except ValueError as e:
             raise ConfigError(f"parameter 'targets': {e}") from None
-        for s in self.seq.skipped:
+        for s in self.sequencer.skipped:
             self.get_logger().warning(f"target {s.target_index} at ({s.target[0]:.3f}, {s.target[1]:.3f}) skipped: "
                                       f"{s.reason} (reach annulus up to {self.arm.reach:.3f} lu)")
-        self._plans = iter(self.seq)
+        self._plans = iter(self.sequencer)
         self.throttle = Throttle(2.0)
-        self.counts = {"rejected_hand": 0, "publish_errors": 0}
+        self.counts = {"rejected_hand": 0, "publish_errors": 0, "reissued_targets": 0}
+        self.results: list[dict[str, Any]] = []
+        self._seq0 = 0                # segments of earlier runs (resume)
+        if self.p["resume"] and self.p["output_dir"] and (Path(self.p["output_dir"]) / "task.json").is_file():
+            self._resume(Path(self.p["output_dir"]) / "task.json")
         self.pub_target = self.create_publisher(Point, "target", qos("target"))
         self.pub_obstacle = self.create_publisher(Point, "obstacle",
                                                   qos_profile("latched", max(1, len(self.obstacles))))
-        self.pub_diag = self.create_publisher(DiagnosticArray, "diagnostics", qos("diagnostics"))
+        self.pub_diag = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, qos(DIAGNOSTICS_TOPIC))
         self.create_subscription(Point, "hand_position", self._on_hand, qos("hand_position", 1))
-        self.create_subscription(DiagnosticArray, "diagnostics", self._on_diag, qos("diagnostics", 50))
+        self.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, self._on_diag, qos(DIAGNOSTICS_TOPIC, 200))
         self.cli_home = self.create_client(Trigger, f"{prim}/go_home")
         self.cli_start = self.create_client(Trigger, f"{prim}/go_segment_start")
-        self._prim_segment_status = f"{prim}: segment"
+        self._prim_name = prim.rsplit("/", 1)[-1]
+        # PRIM's statuses carry its fully qualified name (contract): only that PRIM's count
+        self._prim_fqn = self.cli_home.srv_name.rsplit("/", 1)[0]
         self._Trigger = Trigger
         self._Point = Point
         self.hand: np.ndarray | None = None
-        self.state = "waiting"        # waiting | restarting | reaching | pause | done
+        self.state = TaskState.WAITING
         self.t0 = time.monotonic()
         self.t_state = self.t0
         self.plan = None
-        self.results: list[dict[str, Any]] = []
         self._restart_future = None
         self._t_up = None
         self._abandoned = False
+        self._acked = False
+        self._t_issue = 0.0
         self.create_timer(0.01, self._on_tick)
         self.get_logger().info(
-            f"{segments} segments over {len(cfg['targets']) - len(self.seq.skipped)} targets "
+            f"{segments} segments over {len(cfg['targets']) - len(self.sequencer.skipped)} targets "
             f"({'chained' if cfg['restart_mode'] == 1 else 'radial'}, practices {cfg['practices']}, "
             f"target_mode {cfg['target_mode']}, wander {cfg['wander']} lu), {len(self.obstacles)} obstacles; "
             f"waiting for SERVO (hand_position) and PRIM ({self.cli_home.srv_name})")
+
+    def _resume(self, path: Path) -> None:
+        try:
+            doc = json.loads(path.read_text())
+            self.results = list(doc["results"])
+        except (OSError, ValueError, KeyError, TypeError) as e:
+            from artforms_ros.errors import ConfigError
+
+            raise ConfigError(f"resume: {path} cannot be continued ({e}); move it away or start a new output_dir") \
+                from None
+        self._seq0 = len(self.results)
+        self.get_logger().info(f"resuming {path}: {self._seq0} segments of earlier runs kept")
+
+    @property
+    def seq(self) -> int:
+        """The sequence number of the current target (1, 2, ... over resumed runs too)."""
+        return self._seq0 + (self.plan.segment if self.plan is not None else -1) + 1
 
     # -- callbacks ----------------------------------------------------------------------------
     def _on_hand(self, msg) -> None:
@@ -123,20 +169,27 @@ class TaskNode(Node):
         if hand is None:
             return
         self.hand = hand
-        if self.state == "reaching":
+        if self.state is TaskState.REACHING:
             self._check_reached(time.monotonic())
 
     def _on_diag(self, msg) -> None:
-        if self.state != "reaching":
+        if self.state is not TaskState.REACHING:
             return
-        for s in msg.status:
-            if s.name == self._prim_segment_status and any(kv.key == "state" and kv.value == "abandoned"
-                                                           for kv in s.values):
+        from artforms_ros.ros_util import read_statuses
+
+        for s in read_statuses(msg):
+            if s.node != self._prim_name or (s.hardware_id and s.hardware_id != self._prim_fqn):
+                continue
+            if s.seq != self.seq:
+                continue   # about another target (an earlier one, or another TASK's)
+            if s.kind == StatusKind.TARGET.value and s.state == SegmentState.ACCEPTED.value:
+                self._acked = True
+            elif s.kind == StatusKind.SEGMENT.value and s.state == SegmentState.ABANDONED.value:
                 self._abandoned = True
 
     def _on_tick(self) -> None:
         now = time.monotonic()
-        if self.state == "waiting":
+        if self.state is TaskState.WAITING:
             if self.hand is not None and self.cli_home.service_is_ready() and self._others_up():
                 if self._t_up is None:
                     self._t_up = now
@@ -151,12 +204,14 @@ class TaskNode(Node):
                            if not ok]
                 self.get_logger().error(f"giving up after {self.p['startup_timeout']} s: {missing} not up")
                 self._finish(now, exit_code=1)
-        elif self.state == "reaching":
+        elif self.state is TaskState.REACHING:
             if self._abandoned:
                 self._segment_done(now, False, "abandoned by PRIM")
             elif now - self.t_state > self.p["segment_timeout"]:
                 self._segment_done(now, False, f"timeout after {self.p['segment_timeout']} s")
-        elif self.state == "restarting":
+            elif not self._acked and now - self._t_issue > self.p["ack_timeout"]:
+                self._reissue(now)
+        elif self.state is TaskState.RESTARTING:
             fut = self._restart_future
             if fut is not None and fut.done():
                 res = fut.result()
@@ -168,7 +223,7 @@ class TaskNode(Node):
                 self.get_logger().warning(f"restart before segment {self.plan.segment}: no answer within "
                                           f"{self.p['restart_timeout']} s; issuing the target anyway")
                 self._issue(now)
-        elif self.state == "pause":
+        elif self.state is TaskState.PAUSE:
             if now - self.t_state >= self.p["settle_delay"]:
                 self._next(now)
 
@@ -194,19 +249,32 @@ class TaskNode(Node):
         if self.plan.restart in (RESTART_HOME, RESTART_SEGMENT) and self.plan.segment > 0:
             cli = self.cli_home if self.plan.restart == RESTART_HOME else self.cli_start
             self._restart_future = cli.call_async(self._Trigger.Request())
-            self._set_state("restarting", now)
+            self._set_state(TaskState.RESTARTING, now)
             return
         self._issue(now)
 
-    def _issue(self, now: float) -> None:
+    def _publish_target(self, now: float) -> None:
         from artforms_ros.ros_util import safe_publish
 
         tx, ty = self.plan.target
         for ob in (self.obstacles if self.plan.segment >= self.cfg["obstacle_onset"] else ()):
             safe_publish(self.pub_obstacle, self._Point(x=float(ob[0]), y=float(ob[1]), z=float(ob[2])), self.counts)
-        safe_publish(self.pub_target, self._Point(x=float(tx), y=float(ty), z=0.0), self.counts)
+        safe_publish(self.pub_target, self._Point(x=float(tx), y=float(ty), z=float(self.seq)), self.counts)
+        self._t_issue = now
+
+    def _reissue(self, now: float) -> None:
+        self.counts["reissued_targets"] += 1
+        if self.throttle.ok("reissue"):
+            self.get_logger().warning(f"PRIM has not acknowledged target {self.seq} of segment {self.plan.segment} "
+                                      f"after {self.p['ack_timeout']} s: publishing it again "
+                                      f"[{self.counts['reissued_targets']} re-issues so far]")
+        self._publish_target(now)
+
+    def _issue(self, now: float) -> None:
         self._abandoned = False
-        self._set_state("reaching", now)
+        self._acked = False
+        self._publish_target(now)
+        self._set_state(TaskState.REACHING, now)
         self.hand_at_issue = None if self.hand is None else self.hand.copy()
         self._check_reached(now)
 
@@ -219,41 +287,44 @@ class TaskNode(Node):
     def _segment_done(self, now: float, reached: bool, why: str) -> None:
         plan = self.plan
         dt = now - self.t_state
-        self.results.append({"segment": plan.segment, "target_index": plan.target_index,
+        self.results.append({"segment": self._seq0 + plan.segment, "target_index": plan.target_index,
                              "target": list(plan.target), "reached": bool(reached), "time_s": dt,
                              "restart": plan.restart, "practice": plan.practice, "reason": why})
         if not reached:
             self.get_logger().warning(f"segment {plan.segment} (target {plan.target_index}) failed: {why}")
-        k = len(self.results)
-        if k % int(self.p["progress_every"]) == 0 or k == self.segments:
-            self._progress(now)
+        k = len(self.results) - self._seq0
+        self._progress(now, log=k % int(self.p["progress_every"]) == 0 or k == self.segments)
         if self.p["settle_delay"] > 0:
-            self._set_state("pause", now)
+            self._set_state(TaskState.PAUSE, now)
         else:
             self._next(now)
 
-    def _set_state(self, state: str, now: float) -> None:
+    def _set_state(self, state: TaskState, now: float) -> None:
         self.state = state
         self.t_state = now
 
     def _tally(self) -> dict[str, Any]:
         reached = sum(1 for r in self.results if r["reached"])
-        return {"segments": len(self.results), "of": self.segments, "reached": reached,
-                "failed": len(self.results) - reached, "skipped_targets": len(self.seq.skipped),
-                "elapsed_s": time.monotonic() - getattr(self, "t_run", self.t0)}
+        return {"segments": len(self.results), "of": self._seq0 + self.segments, "reached": reached,
+                "failed": len(self.results) - reached, "skipped_targets": len(self.sequencer.skipped),
+                "elapsed_s": time.monotonic() - getattr(self, "t_run", self.t0),
+                "reissued_targets": self.counts["reissued_targets"], "resumed_segments": self._seq0}
 
-    def _progress(self, now: float) -> None:
+    def _progress(self, now: float, log: bool = True) -> None:
+        from artforms_ros.ros_contract import hardware_id
         from artforms_ros.ros_util import diag_array, diag_status, safe_publish
 
         t = self._tally()
-        self.get_logger().info(f"progress: {t['segments']}/{t['of']} segments, {t['reached']} reached, "
-                               f"{t['failed']} failed, {t['elapsed_s']:.1f} s")
-        safe_publish(self.pub_diag, diag_array(self, [diag_status(f"{self.get_name()}: progress", t)]), self.counts)
+        if log:
+            self.get_logger().info(f"progress: {t['segments']}/{t['of']} segments, {t['reached']} reached, "
+                                   f"{t['failed']} failed, {t['elapsed_s']:.1f} s")
+        safe_publish(self.pub_diag, diag_array(self, [diag_status(status_name(self.get_name(), StatusKind.PROGRESS),
+                                                                  t, hardware_id=hardware_id(self))]), self.counts)
 
     def _finish(self, now: float, exit_code: int = 0) -> None:
-        if self.state == "done":
+        if self.state is TaskState.DONE:
             return
-        self.state = "done"
+        self.state = TaskState.DONE
         t = self._tally()
         self.get_logger().info(f"task finished: {t['segments']}/{t['of']} segments, {t['reached']} reached, "
                                f"{t['failed']} failed, {t['skipped_targets']} targets skipped, "
@@ -263,7 +334,7 @@ class TaskNode(Node):
             out.mkdir(parents=True, exist_ok=True)
             doc = {**t, "exit_code": exit_code, "results": self.results,
                    "skipped": [{"target_index": s.target_index, "target": list(s.target), "reason": s.reason}
-                               for s in self.seq.skipped]}
+                               for s in self.sequencer.skipped]}
             tmp = out / ".task.json.tmp"
             tmp.write_text(json.dumps(doc, indent=2) + "\n")
             tmp.replace(out / "task.json")

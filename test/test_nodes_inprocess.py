@@ -134,7 +134,7 @@ def test_unreachable_target_reported_and_skipped(ros, capfd):
     prim = ros.prim()
     ros.servo()
     task = ros.task(segments=4, targets=[9.0, 22.0, 100.0, 0.0, -9.0, 22.0])
-    assert [s.target_index for s in task.seq.skipped] == [1]
+    assert [s.target_index for s in task.sequencer.skipped] == [1]
     assert ros.spin_until(lambda: task.done, 30.0), task.results
     assert [r["target_index"] for r in task.results] == [0, 2, 0, 2]
     assert all(r["reached"] for r in task.results)
@@ -257,3 +257,46 @@ def test_prim_without_hand_position_falls_back_to_kinematics(ros, capfd):
     assert ros.spin_until(lambda: prim.mode == "reached", 15.0), prim.mode
     assert prim.counts["hand_fallbacks"] > 0 and prim.planner.total_steps > 5
     assert "using forward kinematics" in capfd.readouterr().err
+
+
+def test_target_flood_loses_no_real_target_and_records_agree(ros, capfd):
+    """Bursts of invalid targets (more than PRIM's target queue holds) while TASK runs: every real
+    target still reaches PRIM (TASK re-issues what PRIM has not acknowledged), PRIM's metrics and
+    TASK's results count the same segments, and the rejections are logged throttled."""
+    prim = ros.prim()
+    ros.servo()
+    task = ros.task(segments=8, ack_timeout=0.2, segment_timeout=20.0)
+    import time
+
+    sent = 0
+    next_burst = 0.0
+    deadline = time.monotonic() + 60.0
+    while not task.done and time.monotonic() < deadline:
+        if time.monotonic() >= next_burst and task.state == "reaching":
+            for _ in range(25):                      # PRIM's queue holds 10
+                ros.pub_target.publish(Point(x=math.nan, y=1.0))
+                sent += 1
+            next_burst = time.monotonic() + 0.03
+        ros.executor.spin_once(timeout_sec=0.002)
+    assert task.done, (task.state, task.results)
+    assert [r["reached"] for r in task.results] == [True] * 8, task.results
+    ros.remove(prim)                                 # ends PRIM's last segment, closes metrics.csv
+    from artforms_ros.metrics import read_metric_rows
+
+    rows = read_metric_rows(ros.tmp / "prim" / "metrics.csv")
+    assert len(rows) == len(task.results) == 8
+    assert [r.target_index for r in rows] == [r["target_index"] for r in task.results]
+    assert prim.counts["rejected_targets"] > 0 and sent > 100
+    err = capfd.readouterr().err
+    # throttled: at most one line per 2 s period (plus one) however many were refused
+    assert err.count("target rejected and ignored") <= 2 + 60 // 2 and err.count("target rejected") < sent / 10
+
+
+def test_second_publisher_on_joint_states_is_reported(ros, capfd):
+    prim = ros.prim()
+    ros.servo()                                      # the one legitimate publisher ...
+    assert ros.spin_until(lambda: prim.theta is not None)
+    # ... and the probe's pub_js: another program on the domain
+    assert ros.spin_until(lambda: prim.counts["extra_publishers"] > 0, 5.0), prim.counts
+    err = capfd.readouterr().err
+    assert "publishers on joint_states, expected one" in err and "/probe" in err and "/servo_sim" in err
