@@ -18,14 +18,21 @@ explicitly set ROS parameters (``--ros-args -p name:=value``, a ``--params-file`
 ``parameter_overrides=`` in tests) override it, and the whole set is validated by
 ``config.make_config``. Anything wrong raises :class:`~artforms_ros.errors.ConfigError` with a
 message naming the parameter; so does a parameter that no node declares (rclpy itself ignores
-those silently), e.g. ``-p bogus:=1``. Integer values given for double parameters
+those silently), e.g. ``-p bogus:=1``, or one in this node's own section of a ``--params-file``.
+Names that come only from a wildcard section (``/**:``) of a parameters file are ignored when
+this node does not declare them (one shared file configures every node; those are the other
+nodes' parameters), with one line naming them. Integer values given for double parameters
 (``-p acura:=1``) are accepted as doubles. ``targets`` and ``obstacles`` (lists of points in YAML) are flat
 double arrays ``[x0, y0, x1, y1, ...]`` as ROS parameters; setting it explicitly disables a
 ``target_file_name`` that came from the config file.
 
 At run time the schema parameters that are not structural may be set (``ros2 param set``): the
-new set is validated with ``make_config`` and handed to the node's ``apply_config(cfg)``; nodes
-that cannot apply a change at run time refuse it with a reason.
+set is validated as a whole -- every node-specific value checked, the new configuration built
+with ``make_config`` and handed to the node's ``apply_config(cfg)`` (which raises before it
+changes anything) -- and only then is anything changed: a refused ``SetParametersAtomically``
+changes nothing. Nodes that cannot apply a change refuse it with a reason, ``use_sim_time``
+included (the clock source is chosen at start-up). :func:`guard_parameters` gives a node
+without the schema (the recorder) the same behaviour for its own parameters.
 """
 
 from __future__ import annotations
@@ -39,7 +46,7 @@ from .errors import ConfigError
 from .paths import DEFAULT_CONFIG, config_file
 
 __all__ = ["NodeParam", "COMMON_PARAMS", "NODE_PARAMS", "declare_node_parameters", "load_node_config",
-           "default_joint_names", "NodeSetup"]
+           "default_joint_names", "NodeSetup", "guard_parameters", "wildcard_only_names"]
 
 INT64_MAX = 2**63 - 1
 
@@ -290,7 +297,6 @@ def _schema_descriptor(p: Param):
 def _declare(node, name: str, kind: str, default: Any, descriptor) -> Any:
     """Declare one parameter; return its value (the override if one was given) in schema form."""
     from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
-    from rclpy.parameter import Parameter
 
     ros_default = _to_ros(kind, default)
     overrides = getattr(node, "_parameter_overrides", {}) or {}
@@ -363,15 +369,58 @@ class NodeSetup:
     config_path: str
 
 
-def declare_node_parameters(node, node_kind: str) -> NodeSetup:
-    """Declare and validate every parameter of ``node`` (see the module docstring).
+def wildcard_only_names(argv: Iterable[str], node_name: str, fq_name: str) -> set[str]:
+    """Parameter names that ``argv``'s ``--params-file`` files give only in wildcard sections
+    (a key with ``*``, e.g. ``/**``), not in a section for this node nor by ``-p``."""
+    import yaml
+
+    args = list(argv)
+    wild: set[str] = set()
+    mine: set[str] = set()
+    for i, a in enumerate(args):
+        if a in ("-p", "--param") and i + 1 < len(args):
+            name = args[i + 1].split(":=", 1)[0]
+            mine.add(name.rsplit(":", 1)[-1])
+        elif a == "--params-file" and i + 1 < len(args):
+            try:
+                with open(args[i + 1], "rb") as f:
+                    doc = yaml.safe_load(f) or {}
+            except (OSError, yaml.YAMLError, UnicodeDecodeError):
+                continue   # rcl has read it already; its own error would have stopped the node
+            if not isinstance(doc, dict):
+                continue
+            for key, sec in doc.items():
+                params = sec.get("ros__parameters", {}) if isinstance(sec, dict) else {}
+                if not isinstance(params, dict):
+                    continue
+                k = str(key)
+                if "*" in k:
+                    wild.update(params)
+                elif k.strip("/") in (node_name, fq_name.strip("/")):
+                    mine.update(params)
+    return wild - mine
+
+
+def declare_node_parameters(node, node_kind: str, argv: Iterable[str] | None = None) -> NodeSetup:
+    """Declare and validate every parameter of ``node`` (see the module docstring). ``argv``:
+    the command line the node was started with (default ``sys.argv``), for its parameter files.
 
     Raises ConfigError naming the parameter on anything wrong, including unknown parameters."""
+    import sys
+
     if node_kind not in NODE_PARAMS:
         raise ValueError(f"unknown node kind {node_kind!r}")
     own = COMMON_PARAMS + NODE_PARAMS[node_kind]
     overrides = dict(getattr(node, "_parameter_overrides", {}) or {})
     known = {p.name for p in own} | set(SCHEMA_BY_NAME) | {"use_sim_time", "start_type_description_service"}
+    foreign = sorted((set(overrides) - known) & wildcard_only_names(sys.argv if argv is None else argv,
+                                                                    node.get_name(),
+                                                                    node.get_fully_qualified_name()))
+    if foreign:
+        node.get_logger().info(f"ignoring {foreign}: set in a wildcard (/**) section of a parameters file, "
+                               "not parameters of this node")
+        for name in foreign:
+            overrides.pop(name)
     unknown = sorted(set(overrides) - known)
     if unknown:
         others = sorted({p.name for kind, ps in NODE_PARAMS.items() if kind != node_kind for p in ps} & set(unknown))
@@ -403,21 +452,72 @@ def declare_node_parameters(node, node_kind: str) -> NodeSetup:
     return NodeSetup(cfg=cfg, params=values, joint_names=names, config_path=str(path))
 
 
-def load_node_config(node, node_kind: str, apply: Callable[[Config], None] | None = None,
-                     runtime: Iterable[str] = ()) -> NodeSetup:
-    """Declare + validate (:func:`declare_node_parameters`) and install a set-parameters
-    callback: schema parameters are validated with make_config and given to ``apply`` (refused
-    when ``apply`` is None); node-specific parameters in ``runtime`` may change (the node reads
-    them again), the others are refused."""
+def _refuse_sim_time(node, prm) -> str | None:
+    if prm.name != "use_sim_time":
+        return None
+    try:
+        current = bool(node.get_parameter("use_sim_time").value)
+    except Exception:
+        current = False
+    if bool(prm.value) != current:
+        return "'use_sim_time' takes effect only at start-up; restart the node with it"
+    return ""
+
+
+def guard_parameters(node, checks: Mapping[str, Callable[[Any], Any]], on_change: Callable[[dict], None] | None = None
+                     ) -> None:
+    """Install a set-parameters callback that validates a whole set before anything changes:
+    a parameter not in ``checks`` (name -> validator returning the value or raising
+    ConfigError) is refused as start-up only, ``use_sim_time`` changes are refused, and only
+    when every value passed is ``on_change(values)`` called (it may raise ConfigError to
+    refuse). For nodes without the configuration schema (the recorder)."""
     from rcl_interfaces.msg import SetParametersResult
 
-    setup = declare_node_parameters(node, node_kind)
+    def on_set(params) -> SetParametersResult:
+        staged: dict[str, Any] = {}
+        for prm in params:
+            why = _refuse_sim_time(node, prm)
+            if why == "":
+                continue
+            if why:
+                return SetParametersResult(successful=False, reason=why)
+            if prm.name not in checks:
+                return SetParametersResult(successful=False,
+                                           reason=f"'{prm.name}' takes effect only at start-up; restart the node")
+            try:
+                staged[prm.name] = checks[prm.name](prm.value)
+            except ConfigError as e:
+                return SetParametersResult(successful=False, reason=str(e))
+        if staged and on_change is not None:
+            try:
+                on_change(staged)
+            except ConfigError as e:
+                return SetParametersResult(successful=False, reason=str(e))
+        return SetParametersResult(successful=True)
+
+    node.add_on_set_parameters_callback(on_set)
+
+
+def load_node_config(node, node_kind: str, apply: Callable[[Config], None] | None = None,
+                     runtime: Iterable[str] = (), argv: Iterable[str] | None = None) -> NodeSetup:
+    """Declare + validate (:func:`declare_node_parameters`) and install a set-parameters
+    callback that checks the whole set before changing anything: schema parameters are
+    validated with make_config and given to ``apply`` (refused when ``apply`` is None);
+    node-specific parameters in ``runtime`` may change (the node reads them again), the others
+    are refused, and so is a change of ``use_sim_time``."""
+    from rcl_interfaces.msg import SetParametersResult
+
+    setup = declare_node_parameters(node, node_kind, argv)
     own = {p.name: p for p in COMMON_PARAMS + NODE_PARAMS[node_kind]}
     runtime = set(runtime)
 
     def on_set(params) -> SetParametersResult:
         changed_cfg: dict[str, Any] = {}
+        staged: dict[str, Any] = {}
         for prm in params:
+            why = _refuse_sim_time(node, prm)
+            if why:
+                return SetParametersResult(successful=False, reason=why)
             if prm.name in SCHEMA_BY_NAME:
                 sp = SCHEMA_BY_NAME[prm.name]
                 changed_cfg[prm.name] = _from_ros(sp.name, sp.kind, prm.value)
@@ -426,19 +526,23 @@ def load_node_config(node, node_kind: str, apply: Callable[[Config], None] | Non
                     return SetParametersResult(successful=False,
                                                reason=f"'{prm.name}' takes effect only at start-up; restart the node")
                 try:
-                    setup.params[prm.name] = _check_node_param(own[prm.name], prm.value)
+                    staged[prm.name] = _check_node_param(own[prm.name], prm.value)
                 except ConfigError as e:
                     return SetParametersResult(successful=False, reason=str(e))
+        new = None
         if changed_cfg:
             if apply is None:
                 return SetParametersResult(successful=False,
                                            reason="this node applies configuration changes only at start-up")
             try:
                 new = make_config({**setup.cfg, **changed_cfg}, source="parameter change")
-                apply(new)
+                apply(new)        # raises before it changes anything
             except ConfigError as e:
                 return SetParametersResult(successful=False, reason=str(e))
+        # everything passed: only now does anything change
+        if new is not None:
             setup.cfg = new
+        setup.params.update(staged)
         return SetParametersResult(successful=True)
 
     node.add_on_set_parameters_callback(on_set)

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import os
 import subprocess
+import time
 import sys
 from pathlib import Path
 
@@ -106,3 +107,88 @@ def test_in_process_bad_config_raises_config_error(ctx, tmp_path):
         ServoNode(context=ctx, parameter_overrides=[Parameter("joint_names", value=["a", "a", "b"])])
     with pytest.raises(ConfigError, match="acura"):
         ServoNode(context=ctx, parameter_overrides=[Parameter("acura", value="far")])
+
+
+def test_refused_atomic_set_changes_nothing_and_use_sim_time_is_start_up_only(ctx, tmp_path):
+    from task_sim.task_node import TaskNode
+
+    task = TaskNode(context=ctx, parameter_overrides=[Parameter("output_dir", value=str(tmp_path)),
+                                                      Parameter("exit_when_done", value=False)])
+    try:
+        before = task.p["segment_timeout"]
+        r = task.set_parameters_atomically([Parameter("segment_timeout", value=0.01),
+                                            Parameter("segments", value=5)])         # segments: start-up only
+        assert not r.successful and "segments" in r.reason
+        assert task.p["segment_timeout"] == before == task.get_parameter("segment_timeout").value
+        # a set that refuses in the configuration part changes the node part neither
+        r = task.set_parameters_atomically([Parameter("segment_timeout", value=0.01),
+                                            Parameter("acura", value=0.5)])          # no apply for TASK
+        assert not r.successful and task.p["segment_timeout"] == before
+        assert task.set_parameters_atomically([Parameter("segment_timeout", value=12.0)]).successful
+        assert task.p["segment_timeout"] == 12.0
+        r = task.set_parameters([Parameter("use_sim_time", value=True)])[0]
+        assert not r.successful and "start-up" in r.reason
+        assert task.get_parameter("use_sim_time").value is False
+    finally:
+        task.destroy_node()
+
+
+def test_guard_parameters_for_a_node_without_the_schema(ctx):
+    from rclpy.node import Node
+
+    from artforms_ros.ros_params import guard_parameters
+
+    node = Node("guarded", context=ctx)
+    try:
+        node.declare_parameter("flush_period", 1.0)
+        node.declare_parameter("output", "x")
+        seen = []
+
+        def positive(v):
+            if not v > 0:
+                raise ConfigError(f"flush_period must be > 0, got {v}")
+            return float(v)
+
+        guard_parameters(node, {"flush_period": positive}, seen.append)
+        assert not node.set_parameters([Parameter("output", value="y")])[0].successful      # start-up only
+        r = node.set_parameters_atomically([Parameter("flush_period", value=2.0), Parameter("output", value="y")])
+        assert not r.successful and seen == [] and node.get_parameter("flush_period").value == 1.0
+        assert not node.set_parameters([Parameter("flush_period", value=-1.0)])[0].successful
+        assert node.set_parameters([Parameter("flush_period", value=2.0)])[0].successful
+        assert seen == [{"flush_period": 2.0}]
+        assert not node.set_parameters([Parameter("use_sim_time", value=True)])[0].successful
+    finally:
+        node.destroy_node()
+
+
+def test_wildcard_parameters_file_configures_every_node_but_own_typos_still_fail(tmp_path, ros_domain):
+    shared = tmp_path / "params.yaml"
+    shared.write_text(f"""/**:
+  ros__parameters:
+    segments: 2
+    step_timeout: 1.0
+    acura: 1.0
+    not_anyones: 3
+artforms_prim:
+  ros__parameters:
+    output_dir: {tmp_path / 'prim'}
+""")
+    # PRIM ignores TASK's segments (and the foreign not_anyones) from /**, takes acura and step_timeout
+    p = _start(MODULES["artforms_prim"], "--params-file", str(shared), cwd=tmp_path)
+    try:
+        deadline = time.monotonic() + 60
+        out = ""
+        while "ARTFORMS planner ready" not in out and time.monotonic() < deadline:
+            line = p.stdout.readline()
+            if not line:
+                break
+            out += line
+        assert "ARTFORMS planner ready" in out, out
+        assert "ignoring ['not_anyones', 'segments']" in out
+    finally:
+        p.send_signal(2)
+        _finish(p, timeout=30)
+    typo = tmp_path / "typo.yaml"
+    typo.write_text(shared.read_text() + "    step_timeuot: 2.0\n")
+    rc, out = _finish(_start(MODULES["artforms_prim"], "--params-file", str(typo), cwd=tmp_path))
+    assert rc == 2 and "unknown parameter(s) ['step_timeuot']" in out, out
