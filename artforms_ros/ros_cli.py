@@ -1,10 +1,12 @@
 """``artforms run`` and ``artforms playback`` (registered into the ``artforms`` command by cli.py).
 
     artforms run [--config FILE] [--segments N] [--record DIR | --no-record] [--domain-id D]
-                 [--out DIR] [--timeout S]
+                 [--out DIR [--resume | --force]] [--autosave-period S] [--timeout S]
         The three nodes as separate processes over DDS on this machine (launcher.run_hierarchy),
-        plus a recorder; prints the learning summary (the keys of summary.json) and where the
-        bag and memory went. Exit 0 on success, non-zero with a message if a node failed.
+        plus a recorder; a progress bar with ETA on a terminal; prints the learning summary (the
+        keys of summary.json) and where the bag and memory went. An --out that holds a run is
+        continued with --resume, replaced with --force, otherwise refused. Exit 0 on success,
+        non-zero with a one-line message if a node failed or the run cannot start.
 
     artforms check-driver [--namespace NS] [--config FILE] [--joint-names a,b,c] [--timeout S]
                           [--tolerance-deg D] [--hand-tolerance L] [--stale S] [--domain-id D] [--json]
@@ -32,11 +34,13 @@ def _cmd_run(a: argparse.Namespace) -> int:
     record = False if a.no_record else (a.record or None)
     try:
         res = run_hierarchy(a.config, segments=a.segments, record=record, out_dir=a.out, domain_id=a.domain_id,
-                            timeout_s=a.timeout)
+                            timeout_s=a.timeout, resume=a.resume, force=a.force, autosave_period=a.autosave_period)
     except KeyboardInterrupt:
         print("artforms run: interrupted; every node was stopped", file=sys.stderr)
         return 130
     print(json.dumps(res.summary, indent=2, sort_keys=True))
+    if res.resumed:
+        print(f"resumed: {res.resumed}")
     t = res.task
     print(f"TASK: {t.get('reached', '?')}/{t.get('segments', '?')} segments reached, {t.get('failed', '?')} failed, "
           f"{t.get('skipped_targets', 0)} targets skipped (unreachable)")
@@ -82,8 +86,14 @@ def register(sub) -> None:
     g = r.add_mutually_exclusive_group()
     g.add_argument("--record", metavar="DIR", default=None, help="bag directory (default bags/run_<timestamp>)")
     g.add_argument("--no-record", action="store_true", help="do not record a bag")
-    r.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: one of its own, 110-209)")
+    r.add_argument("--domain-id", type=int, default=None,
+                   help="ROS_DOMAIN_ID (default: a free one of its own in 110-232, with no nodes on it)")
     r.add_argument("--out", default=None, help="output directory (default runs/run_<timestamp>)")
+    ow = r.add_mutually_exclusive_group()
+    ow.add_argument("--resume", action="store_true", help="continue the run in --out (memory, metrics, task.json)")
+    ow.add_argument("--force", action="store_true", help="replace the run in --out")
+    r.add_argument("--autosave-period", type=float, default=None,
+                   help="PRIM saves its memory this often, s (default 30; it also saves every few segments)")
     r.add_argument("--timeout", type=float, default=None, help="give up after this many seconds")
     r.set_defaults(fn=_cmd_run)
 

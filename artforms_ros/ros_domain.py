@@ -27,7 +27,7 @@ from typing import Callable, Iterable
 from .errors import ArtformsError
 
 __all__ = ["MAX_DOMAIN_ID", "DomainLease", "DomainBusyError", "lease_domain", "domain_nodes", "package_nodes",
-           "PACKAGE_NODE_NAMES", "lock_dir"]
+           "PACKAGE_NODE_NAMES", "lock_dir", "localhost_context"]
 
 MAX_DOMAIN_ID = 232
 #: node names of this package's hierarchy (launcher and launch file defaults)
@@ -124,16 +124,15 @@ def lease_domain(lo: int = 1, hi: int = MAX_DOMAIN_ID, *, exact: int | None = No
                           f"leased by other artforms processes); pass --domain-id")
 
 
-def domain_nodes(domain_id: int, wait_s: float = 1.5, settle_s: float = 0.5) -> list[tuple[str, str]]:
-    """(namespace, name) of the nodes seen on ``domain_id`` (localhost discovery) within ``wait_s``;
-    returns early once the list has not grown for ``settle_s`` after the first node appeared."""
+def localhost_context(domain_id: int):
+    """A private, initialised rclpy Context on ``domain_id`` with discovery kept on this machine
+    (whatever this process's environment says); the caller shuts it down."""
     import rclpy
     from rclpy.context import Context
-    from rclpy.node import Node
 
     ctx = Context()
     old = os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE")
-    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"   # look only where the hierarchy runs
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     try:
         rclpy.init(context=ctx, domain_id=int(domain_id))
     finally:
@@ -141,6 +140,16 @@ def domain_nodes(domain_id: int, wait_s: float = 1.5, settle_s: float = 0.5) -> 
             del os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"]
         else:
             os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = old
+    return ctx
+
+
+def domain_nodes(domain_id: int, wait_s: float = 1.5, settle_s: float = 0.5) -> list[tuple[str, str]]:
+    """(namespace, name) of the nodes seen on ``domain_id`` (localhost discovery) within ``wait_s``;
+    returns early once the list has not grown for ``settle_s`` after the first node appeared."""
+    import rclpy
+    from rclpy.node import Node
+
+    ctx = localhost_context(domain_id)
     node = None
     try:
         node = Node("artforms_domain_probe", context=ctx, enable_rosout=False, start_parameter_services=False)

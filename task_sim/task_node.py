@@ -318,8 +318,9 @@ class TaskNode(Node):
         if log:
             self.get_logger().info(f"progress: {t['segments']}/{t['of']} segments, {t['reached']} reached, "
                                    f"{t['failed']} failed, {t['elapsed_s']:.1f} s")
+        vals = {**t, "last_reason": self.results[-1]["reason"] if self.results else ""}
         safe_publish(self.pub_diag, diag_array(self, [diag_status(status_name(self.get_name(), StatusKind.PROGRESS),
-                                                                  t, hardware_id=hardware_id(self))]), self.counts)
+                                                                  vals, hardware_id=hardware_id(self))]), self.counts)
 
     def _finish(self, now: float, exit_code: int = 0) -> None:
         if self.state is TaskState.DONE:

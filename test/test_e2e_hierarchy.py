@@ -58,7 +58,7 @@ def test_artforms_run_over_dds_records_every_topic(tmp_path, ros_domain):
     info = bags.bag_info(bag)
     counts = {k: v.count for k, v in info.topics.items()}
     for topic in bags.contract_topics():
-        assert counts.get("/" + topic, 0) > 0, counts
+        assert counts.get(topic if topic.startswith("/") else "/" + topic, 0) > 0, counts
     assert counts["/joint_command"] == res.summary["total_steps"]    # nothing lost
     assert counts["/target"] == 24
     assert (bag / "metadata.yaml").is_file()
@@ -129,7 +129,7 @@ def test_prim_sigkill_restart_resumes_from_autosave(tmp_path, ros_domain):
         procs["artforms_prim"] = NodeProcess("artforms_prim", "artforms_ros.prim_node", prim_params,
                                              out / "logs" / "artforms_prim_restart.log", env)
         p2 = procs["artforms_prim"]
-        _wait(lambda: "memory loaded from" in p2.log_path.read_text(), 30, "PRIM restart", [p2])
+        _wait(lambda: "resuming:" in p2.log_path.read_text(), 30, "PRIM restart", [p2])
         assert f"{v_saved} vectors" in p2.log_path.read_text()
         _wait(lambda: _rows(metrics) >= rows_before + 20, 60, "PRIM to continue", procs.values())
         procs["task_sim"].stop()

@@ -3,6 +3,7 @@ failure handling (a node that dies at start-up is reported, nothing is left runn
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
@@ -49,3 +50,96 @@ def test_node_dying_at_startup_is_reported_and_cleaned_up(tmp_path, ros_domain):
 
     left = subprocess.run(["pgrep", "-f", str(tmp_path)], capture_output=True, text=True).stdout.split()
     assert left == [], f"processes left behind: {left}"
+
+
+def test_output_dir_with_a_run_is_refused_unless_resume_or_force(tmp_path):
+    from artforms_ros.launcher import HierarchyError, prepare_out_dir
+    from artforms_ros.metrics import MetricsWriter, SegmentMetrics
+
+    out = tmp_path / "out"
+    out.mkdir()
+    assert prepare_out_dir(out, resume=False, force=False) == ""          # empty: a fresh run
+    row = SegmentMetrics(*([0] * 4), True, *([0] * 17))
+    with MetricsWriter(out / "metrics.csv") as w:
+        w.write(row)
+        w.write(row)
+    (out / "task.json").write_text("{}")
+    (out / "logs").mkdir()
+    with pytest.raises(HierarchyError, match=r"holds a run \(2 segments in metrics.csv, task.json\); pass --resume"):
+        prepare_out_dir(out, resume=False, force=False)
+    assert prepare_out_dir(out, resume=True, force=False) == "2 segments in metrics.csv, task.json"
+    assert (out / "metrics.csv").is_file()
+    assert prepare_out_dir(out, resume=False, force=True) == ""
+    assert not (out / "metrics.csv").exists() and not (out / "task.json").exists() and not (out / "logs").exists()
+
+
+def test_metrics_writer_resume_drops_a_row_cut_short(tmp_path):
+    from artforms_ros.metrics import MetricsWriter, SegmentMetrics, read_metric_rows
+
+    p = tmp_path / "metrics.csv"
+    row = SegmentMetrics(*([1] * 4), True, *([2] * 17))
+    with MetricsWriter(p) as w:
+        w.write(row)
+    with open(p, "a") as f:
+        f.write("1,1,1.0,1.0,Tr")                 # SIGKILL mid-row
+    with MetricsWriter(p, append=True) as w:
+        assert len(w.rows) == 1
+        w.write(row)
+    assert len(read_metric_rows(p)) == 2 and p.read_text().count("\n") == 3
+
+
+def test_a_domain_running_this_packages_nodes_is_refused(ros_context, ros_domain):
+    from rclpy.node import Node
+
+    from artforms_ros.launcher import HierarchyError, choose_domain
+
+    node = Node("artforms_prim", context=ros_context)      # as if another run's PRIM were there
+    try:
+        with pytest.raises(HierarchyError, match=f"ROS_DOMAIN_ID {ros_domain} already runs"):
+            choose_domain(ros_domain)
+    finally:
+        node.destroy_node()
+    d, lease = choose_domain(None)                         # the default: a leased domain of its own
+    try:
+        assert 110 <= d <= 232 and lease is not None and lease.held and d != ros_domain
+    finally:
+        lease.release()
+
+
+@pytest.mark.parametrize("sig", ["SIGHUP", "SIGKILL"])
+def test_no_node_outlives_the_launcher(tmp_path, ros_domain, sig):
+    """`artforms run` hung up or SIGKILLed: every node goes too (parent-death signal); after a
+    SIGHUP they are stopped in order (PRIM writes its summary)."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "out"
+    launcher = subprocess.Popen([sys.executable, "-m", "artforms_ros.cli", "run", "--segments", "5000", "--no-record",
+                                 "--out", str(out), "--domain-id", str(ros_domain)], cwd=tmp_path,
+                                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, start_new_session=True)
+
+    def nodes() -> list[str]:   # the node processes (their arguments name the output directory)
+        pids = subprocess.run(["pgrep", "-f", f"output_dir:=.*{out}|feedforward_file:=.*{out}"], capture_output=True,
+                              text=True).stdout.split()
+        return [p for p in pids if int(p) != launcher.pid]
+
+    try:
+        deadline = time.monotonic() + 90
+        while not ((out / "metrics.csv").is_file() and len((out / "metrics.csv").read_text().splitlines()) > 3):
+            assert launcher.poll() is None and time.monotonic() < deadline, launcher.stderr.read()
+            time.sleep(0.1)
+        assert len(nodes()) == 3
+        launcher.send_signal(getattr(signal, sig))
+        deadline = time.monotonic() + 30
+        while nodes() and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert nodes() == [], f"left running after {sig} of the launcher"
+        if sig == "SIGHUP":
+            assert launcher.wait(timeout=10) != 0 and (out / "summary.json").is_file()
+    finally:
+        if launcher.poll() is None:
+            os.killpg(launcher.pid, 9)
+        for pid in nodes():
+            os.kill(int(pid), 9)
