@@ -17,7 +17,9 @@
   TASK and the launcher act on named fields, never on log text.
 * :func:`run_node` -- the main() idiom of every node: ``rclpy.init`` with rclpy's own
   SIGINT/SIGTERM handlers, a SingleThreadedExecutor spun until the node's ``finished`` future
-  completes (TASK) or forever (PRIM, SERVO), ``KeyboardInterrupt``/``ExternalShutdownException`` as a normal stop, a clear
+  completes (TASK) or forever (PRIM, SERVO), ``KeyboardInterrupt``/``ExternalShutdownException`` as a normal stop
+  (and so any error raised inside rclpy once a signal has shut the context down: the Ctrl-C
+  race never exits non-zero), ``-h``/``--help`` prints the node's parameters and starts nothing, a clear
   FATAL line and exit code 2 for a configuration error, and in ``finally``: the node's
   ``on_shutdown()`` (save state), ``destroy_node()``, ``rclpy.try_shutdown()``.
 """
@@ -223,6 +225,34 @@ def read_statuses(msg: Any) -> list[Status]:
     return out
 
 
+def _in_main_thread() -> bool:
+    import threading
+
+    return threading.current_thread() is threading.main_thread()
+
+
+def _wants_help(argv: Sequence[str]) -> bool:
+    """-h / --help before any --ros-args section."""
+    for a in argv[1:]:
+        if a == "--ros-args":
+            return False
+        if a in ("-h", "--help"):
+            return True
+    return False
+
+
+def node_help(name: str) -> str:
+    """Usage of a node executable: how to pass parameters and its own parameter table."""
+    from .ros_params import COMMON_PARAMS, NODE_PARAMS
+
+    lines = [f"usage: {name} [--ros-args -p NAME:=VALUE ... | --params-file FILE]", "",
+             f"{name}'s own parameters (and every configuration parameter: `artforms params`):"]
+    for p in COMMON_PARAMS + NODE_PARAMS.get(name, ()):
+        unit = f" [{p.unit}]" if p.unit else ""
+        lines.append(f"  {p.name} = {p.default!r}{unit}: {p.description}")
+    return "\n".join(lines)
+
+
 def run_node(make: Callable[[], Any], args: list[str] | None = None, name: str = "node") -> int:
     """main() of a node: see the module docstring. ``make()`` builds the node (after init); a
     node with a ``finished`` Future ends the process when it completes (``exit_code`` is the
@@ -231,7 +261,20 @@ def run_node(make: Callable[[], Any], args: list[str] | None = None, name: str =
     import rclpy
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
-    rclpy.init(args=args if args is not None else sys.argv)
+    import signal
+
+    argv = list(args if args is not None else sys.argv)
+    if _wants_help(argv):
+        print(node_help(name))
+        return 0
+    # SIGINT: only recorded here; rclpy's own handler (chained in front of this one) shuts the
+    # context down and the executor ends with ExternalShutdownException. Python's default
+    # handler would also raise KeyboardInterrupt at a random point inside rclpy, where pybind
+    # turns it into a RuntimeError: the exit code then depended on timing.
+    stopped: list[int] = []
+    if _in_main_thread():
+        signal.signal(signal.SIGINT, lambda signum, frame: stopped.append(signum))
+    rclpy.init(args=argv)
     node = None
     executor = None
     rc = 0
@@ -254,6 +297,12 @@ def run_node(make: Callable[[], Any], args: list[str] | None = None, name: str =
     except ArtformsError as e:
         print(f"[{name}] FATAL: {e}", file=sys.stderr, flush=True)
         rc = 1
+    except Exception:
+        if rclpy.ok() and not stopped:
+            raise
+        # Ctrl-C / SIGTERM landed inside rclpy (a take or publish on a context being shut down
+        # raises RCLError / RuntimeError): that is the requested stop, not a failure
+        rc = 0
     finally:
         if node is not None:
             try:
@@ -263,8 +312,14 @@ def run_node(make: Callable[[], Any], args: list[str] | None = None, name: str =
             except Exception as e:  # never lose the destroy/shutdown below
                 print(f"[{name}] error during shutdown: {e!r}", file=sys.stderr, flush=True)
                 rc = rc or 1
-            if executor is not None:
-                executor.shutdown(timeout_sec=1.0)
-            node.destroy_node()
+            try:
+                if executor is not None:
+                    executor.shutdown(timeout_sec=1.0)
+                node.destroy_node()
+            except Exception as e:  # the same shutdown race, on the way out
+                if rclpy.ok() and not stopped:
+                    raise
+                print(f"[{name}] note: {type(e).__name__} while destroying the node after shutdown", file=sys.stderr,
+                      flush=True)
         rclpy.try_shutdown()
     return rc
