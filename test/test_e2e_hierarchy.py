@@ -109,7 +109,8 @@ def test_prim_sigkill_restart_resumes_from_autosave(tmp_path, ros_domain):
     env = node_env(ros_domain)
     cfg = str(ROOT / "config" / "seed_3joint_chained.yaml")
     procs: dict[str, NodeProcess] = {}
-    prim_params = {"config_file": cfg, "output_dir": str(out), "autosave_period": 0.3}
+    # the default autosave (every autosave_segments = 5 segments; autosave_period 30 s is far off)
+    prim_params = {"config_file": cfg, "output_dir": str(out)}
     try:
         procs["servo_sim"] = start_node("servo_sim", {"config_file": cfg}, out, env)
         procs["artforms_prim"] = start_node("artforms_prim", prim_params, out, env)
@@ -146,7 +147,10 @@ def test_prim_sigkill_restart_resumes_from_autosave(tmp_path, ros_domain):
             p.stop(grace_s=3)
 
 
-def test_truncated_bag_still_feeds_playback(tmp_path, ros_domain):
+def test_killed_recorder_bag_still_feeds_playback(tmp_path, ros_domain):
+    """SIGKILL of the recorder mid-run: the writer's checkpoints leave a bag that ends cleanly at
+    the last flushed chunk (bags' own tests cover files cut inside a chunk); playback gets every
+    message in it."""
     from artforms_ros.playback import train_from_bag
 
     out = tmp_path / "out"
@@ -164,15 +168,15 @@ def test_truncated_bag_still_feeds_playback(tmp_path, ros_domain):
                                        out, env)
         mcap_file = bag / "bag_0.mcap"
         _wait(lambda: _rows(out / "metrics.csv") >= 30, 60, "some motion", procs.values())
-        procs["recorder"].kill()                               # the bag is cut short: no footer, no metadata
+        procs["recorder"].kill()                               # no close(): the last checkpoint is the end
     finally:
         for p in procs.values():
             p.stop(grace_s=3)
     assert mcap_file.stat().st_size > 10_000
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
+    assert (bag / "metadata.yaml").is_file()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", bags.BagTruncatedWarning)   # a kill inside a chunk write: salvaged
         raw = list(bags.read_raw(bag))
-    assert any(issubclass(w.category, bags.BagTruncatedWarning) for w in caught)
     n_js = sum(1 for m in raw if m.topic == "/joint_states")
     n_hand = sum(1 for m in raw if m.topic == "/hand_position")
     assert n_js > 100 and n_hand > 100
@@ -183,4 +187,3 @@ def test_truncated_bag_still_feeds_playback(tmp_path, ros_domain):
     assert res.stats.joint_states == n_js and res.stats.hand_positions == n_hand
     assert res.stats.rejected == 0
     assert res.steps_trained > 50 and res.memory_vectors_after > res.memory_vectors_before == 0
-    assert any("truncat" in w.lower() for w in res.warnings)
