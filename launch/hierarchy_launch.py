@@ -3,18 +3,19 @@
     ros2 launch artforms_ros hierarchy_launch.py [config:=seed_3joint_chained.yaml] [segments:=100]
         [record:=true] [bag:=bags/run_1] [output_dir:=runs/launch]
 
-Needs a ROS 2 distribution (launch, launch_ros); set ROS_DOMAIN_ID and
-ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST in the environment as ``artforms run`` does. The whole
-launch shuts down when ``task_sim`` exits (an OnProcessExit handler), which stops PRIM (it saves
-its memory and summary.json), SERVO and the recorder with SIGINT.
+Needs a ROS 2 distribution (launch, launch_ros). Discovery stays on this machine
+(ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST) unless the environment says otherwise; choose a
+ROS_DOMAIN_ID of the run's own (``artforms run`` leases one). The whole launch shuts down when
+``task_sim`` exits (an OnProcessExit handler), which stops PRIM (it saves its memory and
+summary.json), SERVO and the recorder with SIGINT.
 """
 
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument, EmitEvent, LogInfo, RegisterEventHandler
+from launch.actions import DeclareLaunchArgument, EmitEvent, LogInfo, RegisterEventHandler, SetEnvironmentVariable
 from launch.conditions import IfCondition
 from launch.event_handlers import OnProcessExit
 from launch.events import Shutdown
-from launch.substitutions import LaunchConfiguration
+from launch.substitutions import EnvironmentVariable, LaunchConfiguration
 from launch_ros.actions import Node
 
 
@@ -28,14 +29,18 @@ def generate_launch_description():
     feedforward = LaunchConfiguration("feedforward_file")
     servo = Node(package="artforms_ros", executable="servo_sim", name="servo_sim", output="screen",
                  parameters=[{"config_file": config, "feedforward_file": feedforward}])
+    autosave = LaunchConfiguration("autosave_period")
     prim = Node(package="artforms_ros", executable="artforms_prim", name="artforms_prim", output="screen",
-                parameters=[{"config_file": config, "output_dir": output_dir}])
+                parameters=[{"config_file": config, "output_dir": output_dir, "autosave_period": autosave}])
     task = Node(package="artforms_ros", executable="task_sim", name="task_sim", output="screen",
-                parameters=[{"config_file": config, "segments": segments, "output_dir": output_dir}])
+                parameters=[{"config_file": config, "segments": segments, "output_dir": output_dir,
+                             "prim_node": "artforms_prim"}])
     recorder = Node(package="artforms_ros", executable="artforms_record", name="bag_recorder", output="screen",
                     parameters=[{"output": bag, "queue_depth": 1000}], condition=IfCondition(record))
 
     return LaunchDescription([
+        SetEnvironmentVariable("ROS_AUTOMATIC_DISCOVERY_RANGE",
+                               EnvironmentVariable("ROS_AUTOMATIC_DISCOVERY_RANGE", default_value="LOCALHOST")),
         DeclareLaunchArgument("config", default_value="seed_3joint_chained.yaml",
                               description="configuration YAML (path or shipped name)"),
         DeclareLaunchArgument("segments", default_value="0", description="path segments (0 = max_passes)"),
@@ -43,6 +48,8 @@ def generate_launch_description():
         DeclareLaunchArgument("bag", default_value="bags/run_launch", description="bag directory (must not exist)"),
         DeclareLaunchArgument("output_dir", default_value="runs/launch",
                               description="metrics.csv, summary.json, memory.npz"),
+        DeclareLaunchArgument("autosave_period", default_value="30.0",
+                              description="PRIM saves its memory this often, s (and every few segments)"),
         DeclareLaunchArgument("feedforward_file", default_value="runs/launch/servo_feedforward.npz",
                               description="the SERVO's learned CMAC feedforward (loaded if present, saved)"),
         recorder,
