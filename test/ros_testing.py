@@ -63,3 +63,9 @@ class NodeHarness:
         for n in list(self.nodes):
             self.remove(n)
         self.executor.shutdown(timeout_sec=1.0)
+
+    def __enter__(self) -> "NodeHarness":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()

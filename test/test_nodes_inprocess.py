@@ -26,11 +26,8 @@ from task_sim.task_node import TaskNode  # noqa: E402
 
 @pytest.fixture()
 def ros(ros_context, tmp_path):
-    h = Harness(ros_context, tmp_path)
-    try:
+    with Harness(ros_context, tmp_path) as h:
         yield h
-    finally:
-        h.close()
 
 
 class Harness(NodeHarness):

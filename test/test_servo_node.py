@@ -66,11 +66,8 @@ class Harness(NodeHarness):
 
 @pytest.fixture()
 def ros(ros_context, tmp_path):
-    h = Harness(ros_context, tmp_path)
-    try:
+    with Harness(ros_context, tmp_path) as h:
         yield h
-    finally:
-        h.close()
 
 
 def last_health(h, after=-math.inf):
