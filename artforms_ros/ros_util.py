@@ -123,9 +123,11 @@ class JointStateFilter:
         if not np.all(np.isfinite(pos)):
             raise self._reject("non_finite", f"JointState positions are not finite: {pos.tolist()}")
         if self._lo is not None and (np.any(pos < self._lo) or np.any(pos > self._hi)):
-            raise self._reject("out_of_range", f"JointState positions {np.round(pos, 4).tolist()} rad are beyond the "
-                                               f"joint stops [{np.round(self._lo, 4).tolist()}, "
-                                               f"{np.round(self._hi, 4).tolist()}] (margin included)")
+            def fmt(a: np.ndarray) -> str:
+                return "[" + ", ".join(f"{v:.4g}" for v in a) + "]"
+
+            raise self._reject("out_of_range", f"JointState positions {fmt(pos)} rad are beyond the joint stops "
+                                               f"{fmt(self._lo)} .. {fmt(self._hi)} (margin included)")
         self.accepted += 1
         return pos
 
