@@ -143,6 +143,7 @@ class PrimNode(Node):
         self.counts: dict[str, int] = {"rejected_targets": 0, "rejected_hand": 0, "rejected_obstacles": 0,
                                        "rejected_contacts": 0, "contacts": 0, "publish_errors": 0, "autosaves": 0,
                                        "extra_publishers": 0, "repeated_targets": 0}
+        self._hand_limit = 1.1 * float(self.planner.arm.reach)   # a measured hand cannot be farther out
         self.stepper = Stepper(self.planner, self, self._settings(), first_segment=len(self.metrics.rows),
                                counts=self.counts)
         self.obstacles: list[tuple[float, float, float]] = []
@@ -278,7 +279,7 @@ class PrimNode(Node):
             self.get_logger().warning(f"{text} [{self.counts[key]} refused so far]")
 
     def _on_hand(self, msg) -> None:
-        hand = finite_hand(self, msg)
+        hand = finite_hand(self, msg, self._hand_limit)
         if hand is not None:
             self.stepper.on_hand(hand, time.monotonic())
 

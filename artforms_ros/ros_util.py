@@ -145,14 +145,17 @@ class JointStateFilter:
         return {"accepted": self.accepted, **{f"rejected_{k}": v for k, v in self.rejected.items()}}
 
 
-def finite_hand(node, msg) -> np.ndarray | None:
+def finite_hand(node, msg, reach: float = math.inf) -> np.ndarray | None:
     """The (x, y) of a hand_position Point, or None after counting (``node.counts['rejected_hand']``)
-    and logging (throttled by ``node.throttle``) a non-finite one."""
-    if math.isfinite(msg.x) and math.isfinite(msg.y):
+    and logging (throttled by ``node.throttle``) one that is not finite or farther from the base
+    than ``reach`` (the arm's reach plus a margin: no measurement of this arm is there)."""
+    if math.isfinite(msg.x) and math.isfinite(msg.y) and math.hypot(msg.x, msg.y) <= reach:
         return np.array((msg.x, msg.y))
     node.counts["rejected_hand"] += 1
     if node.throttle.ok("bad_hand"):
-        node.get_logger().warning(f"hand_position rejected: not finite ({msg.x}, {msg.y})")
+        why = "not finite" if not (math.isfinite(msg.x) and math.isfinite(msg.y)) else f"beyond the reach {reach:.4g}"
+        node.get_logger().warning(f"hand_position rejected: {why} ({msg.x}, {msg.y}) "
+                                  f"[{node.counts['rejected_hand']} so far]")
     return None
 
 

@@ -126,7 +126,7 @@ class TaskNode(Node):
         self.cli_start = self.create_client(Trigger, f"{prim}/go_segment_start")
         self._prim_name = prim.rsplit("/", 1)[-1]
         # PRIM's statuses carry its fully qualified name (contract): only that PRIM's count
-        self._prim_fqn = self.cli_home.srv_name.rsplit("/", 1)[0]
+        self._prim_fqn = self.resolve_service_name(f"{prim}/go_home").rsplit("/", 1)[0]
         self._Trigger = Trigger
         self._Point = Point
         self.hand: np.ndarray | None = None
@@ -165,7 +165,7 @@ class TaskNode(Node):
 
     # -- callbacks ----------------------------------------------------------------------------
     def _on_hand(self, msg) -> None:
-        hand = finite_hand(self, msg)
+        hand = finite_hand(self, msg, 1.1 * float(self.arm.reach))
         if hand is None:
             return
         self.hand = hand

@@ -117,6 +117,13 @@ def test_nan_inf_target_rejected_with_log_and_everything_keeps_running(ros, capf
         # the target topic keeps only the last sample (latched, depth 1): let each one arrive
         assert ros.spin_until(lambda: prim.counts["rejected_targets"] > k, 5.0), prim.counts
     ros.pub_js.publish(js(["joint_1", "joint_2", "joint_3"], [math.nan] * 3))
+    n_task, n_prim = task.counts["rejected_hand"], prim.counts["rejected_hand"]
+    for _ in range(20):                             # finite, but no hand of this arm is there (best effort: repeat)
+        ros.pub_hand.publish(Point(x=1e308, y=0.0))
+        if ros.spin_until(lambda: task.counts["rejected_hand"] > n_task and prim.counts["rejected_hand"] > n_prim,
+                          0.2):
+            break
+    assert task.counts["rejected_hand"] > n_task and prim.counts["rejected_hand"] > n_prim
     assert ros.spin_until(lambda: task.done, 30.0), task.results
     assert prim.counts["rejected_targets"] == 3
     assert task.counts["rejected_hand"] >= 1 and prim.counts["rejected_hand"] >= 1
@@ -297,3 +304,17 @@ def test_second_publisher_on_joint_states_is_reported(ros, capfd):
     assert ros.spin_until(lambda: prim.counts["extra_publishers"] > 0, 5.0), prim.counts
     err = capfd.readouterr().err
     assert "publishers on joint_states, expected one" in err and "/probe" in err and "/servo_sim" in err
+
+
+def test_task_hears_prim_acknowledge_and_abandon(ros):
+    """TASK matches PRIM's statuses by name, fully qualified hardware_id and sequence number: every
+    target acknowledged (no re-issue in a calm run), an abandoned segment failed at once."""
+    prim = ros.prim(max_steps_per_segment=3)          # gives up after 3 steps: most segments abandoned
+    ros.servo()
+    task = ros.task(segments=3, ack_timeout=5.0, segment_timeout=20.0)
+    assert ros.spin_until(lambda: task.done, 30.0), (task.state, task.results)
+    assert task.counts["reissued_targets"] == 0
+    abandoned = [r for r in task.results if not r["reached"]]
+    assert abandoned and all(r["reason"] == "abandoned by PRIM" and r["time_s"] < 5.0 for r in abandoned), \
+        task.results
+    assert prim.counts["abandoned_segments"] >= len(abandoned)
