@@ -325,24 +325,18 @@ class PrimNode(Node):
                                                       "segment": st.seg_index})
 
     def _on_obstacle(self, msg) -> None:
-        reach = float(self.planner.arm.reach)
-        radius = float(msg.z) if msg.z > 0 else float(self.cfg["obstacle_radius"])
-        if not all(math.isfinite(v) for v in (msg.x, msg.y, msg.z)):
-            return self._refuse("rejected_obstacles", "obstacle rejected: not finite")
-        if not 0.0 < radius <= reach:
-            return self._refuse("rejected_obstacles", f"obstacle rejected: radius {radius:.6g} lu is not in "
-                                                      f"(0, {reach:.3f}] (the arm's reach)")
-        if math.hypot(msg.x, msg.y) > reach + radius:
-            return self._refuse("rejected_obstacles", f"obstacle rejected: ({msg.x:.6g}, {msg.y:.6g}) is farther "
-                                                      f"than reach + radius from the base; the arm cannot touch it")
-        if any(abs(o[0] - msg.x) < 1e-9 and abs(o[1] - msg.y) < 1e-9 for o in self.obstacles):
+        from .ros_util import check_obstacle
+
+        try:
+            ob = check_obstacle(msg, self.cfg["obstacle_radius"], float(self.planner.arm.reach), self.obstacles,
+                                MAX_OBSTACLES)
+        except TargetError as e:
+            return self._refuse("rejected_obstacles", f"obstacle rejected: {e}")
+        if ob is None:
             return
-        if len(self.obstacles) >= MAX_OBSTACLES:
-            return self._refuse("rejected_obstacles", f"obstacle rejected: {MAX_OBSTACLES} obstacles are presented "
-                                                      "already (the retina's capacity)")
-        self.obstacles.append((msg.x, msg.y, radius))
-        self.planner.add_obstacle((msg.x, msg.y), radius)
-        self.get_logger().info(f"obstacle at ({msg.x:.3f}, {msg.y:.3f}) radius {radius:.3f} lu presented to the "
+        self.obstacles.append(ob)
+        self.planner.add_obstacle(ob[:2], ob[2])
+        self.get_logger().info(f"obstacle at ({ob[0]:.3f}, {ob[1]:.3f}) radius {ob[2]:.3f} lu presented to the "
                                "retina (R-CMAC)")
 
     def _on_contact(self, msg) -> None:

@@ -35,9 +35,9 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 
 from .contract import KEY_SEQ, KEY_STATE, split_status_name
-from .errors import ArtformsError, ConfigError, JointStateError
+from .errors import ArtformsError, ConfigError, JointStateError, TargetError
 
-__all__ = ["qos", "JointStateFilter", "Throttle", "finite_hand", "safe_publish", "diag_status", "Status",
+__all__ = ["qos", "JointStateFilter", "Throttle", "finite_hand", "check_obstacle", "safe_publish", "diag_status", "Status",
            "read_statuses",
            "diag_array", "run_node", "EXIT_CONFIG"]
 
@@ -157,6 +157,28 @@ def finite_hand(node, msg, reach: float = math.inf) -> np.ndarray | None:
         node.get_logger().warning(f"hand_position rejected: {why} ({msg.x}, {msg.y}) "
                                   f"[{node.counts['rejected_hand']} so far]")
     return None
+
+
+def check_obstacle(msg: Any, default_radius: float, reach: float, known: Sequence[tuple[float, float, float]],
+                   capacity: int) -> tuple[float, float, float] | None:
+    """An ``obstacle`` Point (z > 0: its radius, else ``default_radius``) checked against the arm:
+    (x, y, radius), None for one already ``known`` at that place, TargetError with the reason
+    for one that is not finite, has a radius outside (0, reach], lies farther than reach +
+    radius from the base (it can never touch the arm), or would exceed ``capacity``. PRIM and
+    SERVO use this one check, so they hold the same obstacles."""
+    if not all(math.isfinite(v) for v in (msg.x, msg.y, msg.z)):
+        raise TargetError(f"obstacle ({msg.x}, {msg.y}, {msg.z}) is not finite")
+    radius = float(msg.z) if msg.z > 0 else float(default_radius)
+    if not 0.0 < radius <= reach:
+        raise TargetError(f"obstacle radius {radius:.6g} lu is not in (0, {reach:.3f}] (the arm's reach)")
+    if math.hypot(msg.x, msg.y) > reach + radius:
+        raise TargetError(f"obstacle at ({msg.x:.6g}, {msg.y:.6g}) is farther than reach + radius from the base; "
+                          "the arm cannot touch it")
+    if any(abs(o[0] - msg.x) < 1e-9 and abs(o[1] - msg.y) < 1e-9 for o in known):
+        return None
+    if len(known) >= capacity:
+        raise TargetError(f"{capacity} obstacles are held already (the capacity)")
+    return float(msg.x), float(msg.y), radius
 
 
 def safe_publish(pub, msg, counter: dict | None = None, key: str = "publish_errors") -> bool:

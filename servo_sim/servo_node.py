@@ -555,13 +555,18 @@ class ServoNode(Node):
             self.counts[{"settled": "settled", "at_rest": "at_rest", "unsettled": "settle_timeouts"}[how]] += 1
 
     def _on_obstacle(self, msg) -> None:
-        if not (math.isfinite(msg.x) and math.isfinite(msg.y) and math.isfinite(msg.z)):
+        from artforms_ros.constraints import MAX_OBSTACLES
+        from artforms_ros.errors import TargetError
+        from artforms_ros.ros_util import check_obstacle
+
+        try:   # the same check as PRIM's: both hold the same obstacles
+            ob = check_obstacle(msg, self.cfg["obstacle_radius"], float(self.arm.reach), self._obstacles, MAX_OBSTACLES)
+        except TargetError as e:
+            self.counts["rejected_obstacles"] = self.counts.get("rejected_obstacles", 0) + 1
             if self.throttle.ok("bad_obstacle"):
-                self.get_logger().warning(f"obstacle rejected: not finite ({msg.x}, {msg.y}, {msg.z})")
+                self.get_logger().warning(f"obstacle rejected: {e} [{self.counts['rejected_obstacles']} so far]")
             return
-        r = msg.z if msg.z > 0 else float(self.cfg["obstacle_radius"])
-        ob = (float(msg.x), float(msg.y), float(r))
-        if any(abs(o[0] - ob[0]) < 1e-9 and abs(o[1] - ob[1]) < 1e-9 for o in self._obstacles):
+        if ob is None:
             return
         self._obstacles.append(ob)
         self.counts["obstacles"] = len(self._obstacles)

@@ -318,3 +318,21 @@ def test_task_hears_prim_acknowledge_and_abandon(ros):
     assert abandoned and all(r["reason"] == "abandoned by PRIM" and r["time_s"] < 5.0 for r in abandoned), \
         task.results
     assert prim.counts["abandoned_segments"] >= len(abandoned)
+
+
+def test_obstacles_bounded_by_the_arm_in_prim_and_servo(ros):
+    """A radius beyond the reach (one would put the whole workspace in contact), obstacles too far
+    to touch the arm and non-finite ones are refused and counted by PRIM and SERVO alike."""
+    from artforms_ros.ros_contract import qos_profile
+
+    pub_obs = ros.probe.create_publisher(Point, "obstacle", qos_profile("latched", 10))
+    prim = ros.prim()
+    servo = ros.servo()
+    assert ros.spin_until(lambda: pub_obs.get_subscription_count() >= 2)
+    bad = [Point(x=0.0, y=20.0, z=1e308), Point(x=1000.0, y=0.0, z=1.0), Point(x=math.nan, y=0.0, z=1.0)]
+    for m in bad + [Point(x=-4.7, y=1.7, z=1.0)]:
+        pub_obs.publish(m)
+        ros.spin_for(0.05)
+    assert ros.spin_until(lambda: prim.counts["rejected_obstacles"] == 3
+                          and servo.counts.get("rejected_obstacles") == 3, 5.0), (prim.counts, servo.counts)
+    assert prim.obstacles == [(-4.7, 1.7, 1.0)] and servo._obstacles == [(-4.7, 1.7, 1.0)]
