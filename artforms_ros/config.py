@@ -93,8 +93,15 @@ SCHEMA: tuple[Param, ...] = (
       "", 0.01, 10.0),
     P("agc_iterations", 5, "int", "AGC rescaling tries before a suggestion is abandoned (code 8)", "", "",
       1, 100),
-    P("agc_max_gain", 1e9, "float", "largest factor the AGC may scale a move by (the seed sets no limit)", "",
-      "", 1.0, 1e9),
+    P("agc_max_gain", 1e9, "float", "largest factor the AGC may scale a heuristic suggestion by (the seed "
+      "sets no limit)", "", "", 1.0, 1e9),
+    P("agc_max_gain_ltm", 4.0, "float", "largest factor the AGC may scale a move recalled from the LTM by; a "
+      "recall that needs more is not trusted (code 10) and a heuristic is tried. Every executed move is "
+      "trained back, so an amplified recall amplifies its own null-space content (docs/learning.md); "
+      "1e9 = the seed's unlimited gain", "", "", 1.0, 1e9),
+    P("agc_trust_count", 8.0, "float", "mean training count of a context's cells from which its LTM recall is "
+      "bounded by agc_max_gain_ltm (fainter, less trained recalls may be scaled up to agc_max_gain, as in "
+      "the seed)", "", "", 0.0, 1e9),
     P("max_step_deg", 2.0, "float", "largest per-joint change a heuristic suggests", "deg", "max_step",
       1e-6, 90.0),
     P("heuristic_mode", 6, "int", "a-priori heuristic: 6 = Berkinblitt synergy, 0 = random flailing, "
@@ -107,6 +114,11 @@ SCHEMA: tuple[Param, ...] = (
       "deg", "phi_0", 0.0, 180.0),
     P("phi_90_deg", 90.0, "float", "outer angle of the critics' allowed cone; 90 never lets the hand-target "
       "distance grow (ARM.INI stores cos(phi_90))", "deg", "phi_90", 0.0, 180.0),
+    P("heuristic_posture", True, "bool", "add eq. 4.7's postural step to every heuristic suggestion (the seed's "
+      "heuristics ignore the posture)", "", ""),
+    P("escape_phi_90_deg", 180.0, "float", "when no suggestion fits the allowed cone (code 7), the fallback "
+      "heuristic is tried once more with the outer angle widened to this (code 12 when such an escape "
+      "move is taken); <= phi_90 turns the escape off (the seed has none)", "deg", "", 0.0, 180.0),
     P("noise", 0.0, "float", "variance of the uniform white noise added to the critics' dot product, as a "
       "fraction of cos(phi_0) - cos(phi_90) (section 4.8.12)", "", "noise", 0.0, 10.0),
     P("no_adaptive_critic", False, "bool", "disable the training critic on LTM moves", "",

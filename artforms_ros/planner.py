@@ -42,9 +42,9 @@ from .metrics import (A_NOMOVE, SegmentMetrics, accumulate_obstacles, accumulate
 from .rng import make_state
 
 # float parameters
-F_AGC_THR, F_AGC_LO, F_AGC_HI, F_MAX_STEP, F_COS0, F_COS90, F_NOISE, F_ETA, F_GAIN, F_ACURA, F_STEP, F_AGC_MAX, F_PMAX = range(13)
+F_AGC_THR, F_AGC_LO, F_AGC_HI, F_MAX_STEP, F_COS0, F_COS90, F_NOISE, F_ETA, F_GAIN, F_ACURA, F_STEP, F_AGC_MAX, F_PMAX, F_AGC_MAX_LTM, F_COS_ESC, F_TRUST = range(16)
 # int parameters
-I_HMODE, I_FALLBACK, I_HTRIES, I_AGC_IT, I_TEACHER, I_CONSTRAINTS, I_TRAIN_CRITIC, I_PTARGET = range(8)
+I_HMODE, I_FALLBACK, I_HTRIES, I_AGC_IT, I_TEACHER, I_CONSTRAINTS, I_TRAIN_CRITIC, I_PTARGET, I_HPOSTURE = range(9)
 
 SOURCE_LTM = 0
 SOURCE_HEURISTIC = 1
@@ -66,9 +66,13 @@ def parameter_arrays(cfg: Config) -> tuple[np.ndarray, np.ndarray]:
     cos0 = math.cos(math.radians(cfg["phi_0_deg"]))
     cos90 = math.cos(math.radians(cfg["phi_90_deg"]))
     noise_amp = math.sqrt(3.0 * cfg["noise"] * max(cos0 - cos90, 0.0))  # uniform: var = a^2 / 3
-    fp = np.zeros(13)
+    fp = np.zeros(16)
     fp[F_PMAX] = math.radians(cfg["postural_step_max_deg"])
     fp[F_AGC_MAX] = cfg["agc_max_gain"]
+    fp[F_AGC_MAX_LTM] = cfg["agc_max_gain_ltm"]
+    fp[F_TRUST] = cfg["agc_trust_count"]
+    esc = cfg["escape_phi_90_deg"]
+    fp[F_COS_ESC] = math.cos(math.radians(esc)) if esc > cfg["phi_90_deg"] else 2.0
     fp[F_AGC_THR] = math.radians(cfg["agc_threshold_deg"])
     fp[F_AGC_LO] = cfg["agc_low"]
     fp[F_AGC_HI] = cfg["agc_high"]
@@ -80,7 +84,7 @@ def parameter_arrays(cfg: Config) -> tuple[np.ndarray, np.ndarray]:
     fp[F_GAIN] = cfg["lambda"] / cfg["joint_scale"]
     fp[F_ACURA] = cfg["acura"]
     fp[F_STEP] = cfg["step_length"]
-    ip = np.zeros(8, dtype=np.int64)
+    ip = np.zeros(9, dtype=np.int64)
     ip[I_HMODE] = cfg["heuristic_mode"]
     ip[I_FALLBACK] = cfg["fallback_heuristic_mode"]
     ip[I_HTRIES] = cfg["heuristic_tries"]
@@ -89,6 +93,7 @@ def parameter_arrays(cfg: Config) -> tuple[np.ndarray, np.ndarray]:
     ip[I_CONSTRAINTS] = cfg["constraints"]
     ip[I_TRAIN_CRITIC] = 0 if cfg["no_adaptive_critic"] else 1
     ip[I_PTARGET] = 1 if cfg["postural_target"] == "end" else 0
+    ip[I_HPOSTURE] = 1 if cfg["heuristic_posture"] else 0
     return fp, ip
 
 
@@ -116,7 +121,7 @@ class Workspace:
 
 
 @njit(cache=True)
-def plan_step(theta, hx, hy, tx, ty, links, lo, hi, W, bitmap, tables, fp, ip, rng, ws, cmd, acc):
+def plan_step(theta, hx, hy, tx, ty, links, lo, hi, W, bitmap, counts, tables, fp, ip, kv, rng, ws, cmd, acc):
     """Choose the next move. Writes the commanded posture to ``cmd``; returns (status, source).
     ``ws.xd`` holds the desired context afterwards."""
     xd, xt, addr, act, y, trial, pts, jac, work, dth, ddj, prev_x, kloc = ws
@@ -139,7 +144,14 @@ def plan_step(theta, hx, hy, tx, ty, links, lo, hi, W, bitmap, tables, fp, ip, r
     for i in range(n):
         s += abs(y[i])
     if s >= n * fp[F_AGC_THR] and s > 0.0:
-        st, sx, sy = agc(theta, hx, hy, y, links, lo, hi, step, fp[F_AGC_LO], fp[F_AGC_HI], ip[I_AGC_IT], fp[F_AGC_MAX], trial)
+        # an experienced context (its cells trained agc_trust_count times on average) whose recall
+        # needs a large gain is inconsistent, not merely faint: its gain is bounded by
+        # agc_max_gain_ltm, since every executed move is trained back (docs/learning.md)
+        exp = 0.0
+        for k in range(addr.shape[0]):
+            exp += counts[addr[k]]
+        gmax = fp[F_AGC_MAX_LTM] if exp >= fp[F_TRUST] * addr.shape[0] else fp[F_AGC_MAX]
+        st, sx, sy = agc(theta, hx, hy, y, links, lo, hi, step, fp[F_AGC_LO], fp[F_AGC_HI], ip[I_AGC_IT], gmax, trial)
         if st == AGC_OK:
             if ip[I_TRAIN_CRITIC] == 0 or cone_critic(dx, dy, sx, sy, fp[F_COS0], fp[F_COS90], fp[F_NOISE], rng):
                 for i in range(n):
@@ -156,6 +168,13 @@ def plan_step(theta, hx, hy, tx, ty, links, lo, hi, W, bitmap, tables, fp, ip, r
         if c != 0:
             count_code(acc, c)
             continue
+        if ip[I_HPOSTURE] != 0 and ip[I_CONSTRAINTS] != 0:
+            # the suggestion carries eq. 4.7's postural step too, so that heuristic moves do not
+            # kink the arm into postures that pin joints on their stops (docs/learning.md)
+            postural_step(theta, kv, fp[F_GAIN], ddj)
+            pmax = min(fp[F_PMAX], fp[F_MAX_STEP])   # no larger than the suggestion itself
+            for i in range(n):
+                y[i] += min(max(ddj[i], -pmax), pmax)
         st, sx, sy = agc(theta, hx, hy, y, links, lo, hi, step, fp[F_AGC_LO], fp[F_AGC_HI], ip[I_AGC_IT], fp[F_AGC_MAX], trial)
         if st != AGC_OK:
             count_code(acc, 5 if st == AGC_ZERO else 8)
@@ -166,6 +185,22 @@ def plan_step(theta, hx, hy, tx, ty, links, lo, hi, W, bitmap, tables, fp, ip, r
             return STATUS_OK, SOURCE_HEURISTIC
         count_code(acc, 6)
     count_code(acc, 7)
+    if fp[F_COS_ESC] < fp[F_COS90]:
+        # stuck: no suggestion keeps the hand inside the allowed cone (typically joints pinned on
+        # their stops in a kinked posture). Try the fallback generator once more with the cone
+        # widened to escape_phi_90 (the seed's Lyapunov counter-example, section 4.9: a move
+        # that first increases the distance to the target can be the only way on).
+        for t in range(ip[I_HTRIES]):
+            c = suggest(ip[I_FALLBACK], theta, links, dx, dy, fp[F_MAX_STEP], rng, pts, jac, y)
+            if c != 0:
+                continue
+            st, sx, sy = agc(theta, hx, hy, y, links, lo, hi, step, fp[F_AGC_LO], fp[F_AGC_HI], ip[I_AGC_IT],
+                             fp[F_AGC_MAX], trial)
+            if st == AGC_OK and cone_critic(dx, dy, sx, sy, fp[F_COS0], fp[F_COS_ESC], fp[F_NOISE], rng):
+                for i in range(n):
+                    cmd[i] = trial[i]
+                count_code(acc, 12)
+                return STATUS_OK, SOURCE_HEURISTIC
     return STATUS_NO_MOVE, SOURCE_HEURISTIC
 
 
@@ -256,7 +291,7 @@ def kinematic_segment(theta, tx, ty, max_steps, links, lo, hi, ratchet, engaged,
         if dist <= acura:
             return True, steps
         steps += 1
-        status, src = plan_step(theta, hx, hy, tx, ty, links, lo, hi, W, bitmap, tables, fp, ip, rng, ws, cmd, acc)
+        status, src = plan_step(theta, hx, hy, tx, ty, links, lo, hi, W, bitmap, counts, tables, fp, ip, kv, rng, ws, cmd, acc)
         if status != STATUS_OK:
             acc[A_NOMOVE] += 1.0
             continue
@@ -434,7 +469,8 @@ class ArtformsPlanner:
             raise JointStateError(f"hand position is not finite: {h}")
         status, src = plan_step(th, float(h[0]), float(h[1]), float(tgt[0]), float(tgt[1]), self.arm.links,
                                 self.arm.min_joints, self.arm.max_joints, self.ltm.weights, self.ltm.bitmap,
-                                self.ltm.tables, self.fp, self.ip, self.rng, self._ws, self._cmd, self.acc)
+                                self.ltm.counts, self.ltm.tables, self.fp, self.ip, self.kv, self.rng, self._ws, self._cmd,
+                                self.acc)
         if status != STATUS_OK:
             self.acc[A_NOMOVE] += 1.0
         return Proposal(command=self._cmd.copy() if status == STATUS_OK else th.copy(), ok=status == STATUS_OK,

@@ -98,7 +98,9 @@ def test_sequential_reaching_and_practices_run(config_dir):
 
 @pytest.mark.parametrize("overrides", [{"teacher": 1}, {"teacher": 2}, {"heuristic_mode": 0},
                                        {"tapered": "tapered"}, {"hashing": "unh"}, {"constraints": 0},
-                                       {"noise": 0.05}, {"no_adaptive_critic": True}, {"ratchet": True}])
+                                       {"noise": 0.05}, {"ratchet": True},
+                                       # the end-posture rule relies on the training critic (docs/learning.md)
+                                       {"no_adaptive_critic": True, "postural_target": "start"}])
 def test_options_run(chained, overrides):
     cfg = make_config({**chained, **overrides})
     res = run_experiment(cfg, segments=16, progress=False)
@@ -188,3 +190,30 @@ def test_a_joint_past_a_tightened_stop_does_not_stall_the_planner(config_dir):
     step = np.hypot(*(p.arm.hand(prop.command) - hand))
     assert 0.8 <= step <= 1.2
     assert np.max(np.abs(np.degrees(prop.command - theta))) < 4.0   # a step, not a snap onto the stops
+
+
+@pytest.mark.parametrize("rule", ["end", "start"])
+def test_postural_training_converges_when_the_arm_executes_its_recall(config_dir, rule):
+    """A context visited again and again, executing what the LTM recalls there (a converged
+    chained run): the seed's rule ('start') integrates eq. 4.7's gradient at the context posture
+    on every visit and overshoots the constraint far; the end-posture rule settles on it."""
+    from artforms_ros.constraints import residual_sq_sum
+    from artforms_ros.planner import Proposal
+
+    p = ArtformsPlanner(load_config(config_dir / "seed_4joint_chained.yaml", {"postural_target": rule}))
+    th0 = np.radians([80.0, 120.0, 140.0, 130.0])
+    h0 = p.arm.hand(th0)
+    th1 = th0 + np.linalg.pinv(p.arm.jacobian(th0)) @ np.array([0.0, 1.0])
+    start = math.sqrt(residual_sq_sum(th0, p.kv))
+    res = []
+    for _ in range(300):
+        h1 = p.arm.hand(th1)
+        d = (h1 - h0) / np.linalg.norm(h1 - h0)
+        p.begin_segment(h0, h0 + 10 * d)
+        p.observe(th0, h0, th1, h1, Proposal(command=th1, ok=True, heuristic=False, direction=d))
+        th1 = th0 + p.ltm.lookup(np.r_[d, th0])
+        res.append(math.sqrt(residual_sq_sum(th1, p.kv)))
+    if rule == "end":
+        assert res[-1] < 0.01 * start and max(res[100:]) < 0.05 * start
+    else:
+        assert max(res) > 3 * start   # the undamped integrator of the seed's rule
