@@ -3,7 +3,9 @@
 The analytic forward model of the arm stands in for the plant ("world as model"), as in the
 seed's experiments. A move passes the allowed-cone critic when the cosine between the desired
 hand direction and the predicted hand step lies in [cos(phi_90), cos(phi_0)], after optional
-zero-mean uniform noise is added to that dot product. The AGC scales a joint move until the
+zero-mean uniform noise is added to that dot product (section 4.8.12: variance sigma^2 = noise *
+(cos(phi_0) - cos(phi_90)), ARM.INI's "heating value"), the noisy reading clipped to [-1, 1].
+The AGC scales a joint move until the
 predicted hand step is within [agc_low, agc_high] step lengths, assuming local linearity
 (Appendix C).
 """
@@ -29,7 +31,10 @@ def cone_critic(dx, dy, sx, sy, cos_phi0, cos_phi90, noise_amp, rng):
         return False
     c = (dx * sx + dy * sy) / L
     if noise_amp > 0.0:
+        # the noisy reading is still a cosine: clipped to [-1, 1]. Unclipped, phi_0 = 0 (cos = 1)
+        # would reject every other perfect move, at any noise level.
         c += noise_amp * (2.0 * uniform(rng) - 1.0)
+        c = min(max(c, -1.0), 1.0)
     return cos_phi90 - 1e-12 <= c <= cos_phi0 + 1e-12
 
 
