@@ -54,14 +54,15 @@ def test_recorder_in_process(ctx, tmp_path: Path):
     from geometry_msgs.msg import Point
     from sensor_msgs.msg import JointState
 
-    from artforms_ros.recorder_node import BagRecorder, qos_profile
+    from artforms_ros.recorder_node import BagRecorder
+    from artforms_ros.ros_contract import publisher_qos, qos_profile
 
     pub = Node("test_publisher", context=ctx)
     executor = SingleThreadedExecutor(context=ctx)
     rec = None
     try:
         target = pub.create_publisher(Point, "target", qos_profile("latched"))
-        js = pub.create_publisher(JointState, "joint_states", qos_profile("reliable"))
+        js = pub.create_publisher(JointState, "joint_states", publisher_qos("joint_states"))
         hand = pub.create_publisher(Point, "hand_position", qos_profile("sensor_data"))
         target.publish(Point(x=3.0, y=4.0, z=0.0))  # before the recorder exists: latched
         out = tmp_path / "rec"
@@ -143,7 +144,7 @@ def test_recorder_process_closes_bag_on_signal(tmp_path: Path, sig):
 def test_recorder_process_sigkill_leaves_recoverable_bag(ctx, tmp_path: Path):
     from sensor_msgs.msg import JointState
 
-    from artforms_ros.recorder_node import qos_profile
+    from artforms_ros.ros_contract import qos_profile
 
     out = tmp_path / "killed"
     proc = _start_recorder(out, "['joint_states']", 0.1)
@@ -178,14 +179,68 @@ def test_recorder_process_sigkill_leaves_recoverable_bag(ctx, tmp_path: Path):
         pub.destroy_node()
         executor.shutdown(timeout_sec=1.0)
 
-    assert not (out / "metadata.yaml").exists()
-    with pytest.warns(bags.BagTruncatedWarning):
+    # metadata.yaml was written at start and at every flush: the directory opens as it is
+    assert (out / "metadata.yaml").is_file()
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
         got = list(bags.read_messages(out))
+    # a kill during the (microseconds of a) chunk write could leave the file without its tail
+    assert all(issubclass(w.category, bags.BagTruncatedWarning) for w in caught)
     assert len(got) >= 20
     xs = [m.message.position[0] for m in got]
     assert xs == sorted(xs) and len(set(xs)) == len(xs) and max(xs) < sent
+    if not caught:
+        from rosbags.rosbag2 import Reader
+        with Reader(out) as reader:  # rosbag2 tools open it without any repair
+            assert sum(1 for _ in reader.messages()) == len(got)
     info = bags.recover_bag(out, tmp_path / "fixed")
     assert not info.truncated and info.message_count == len(got)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         assert [m.message.position[0] for m in bags.read_messages(tmp_path / "fixed")] == xs
+
+
+def test_recorder_records_clock_only_when_published_and_refuses_parameter_changes(ctx, tmp_path: Path):
+    from rclpy.parameter import Parameter
+    from rosgraph_msgs.msg import Clock
+
+    from artforms_ros.contract import DIAGNOSTICS_TOPIC
+    from artforms_ros.recorder_node import BagRecorder
+    from artforms_ros.ros_contract import publisher_qos
+
+    executor = SingleThreadedExecutor(context=ctx)
+    pub = Node("test_clock_publisher", namespace="/arm", context=ctx)
+    recs = []
+    try:
+        quiet = BagRecorder(str(tmp_path / "quiet"), context=ctx, node_name="rec_quiet", namespace="/arm")
+        recs.append(quiet)
+        assert quiet.set_parameters([Parameter("flush_period", value=0.5)])[0].successful is False
+        clock_pub = pub.create_publisher(Clock, "/clock", publisher_qos("/clock"))
+        rec = BagRecorder(str(tmp_path / "clocked"), context=ctx, node_name="rec_clock", namespace="/arm")
+        recs.append(rec)
+        executor.add_node(pub)
+        for r in recs:
+            executor.add_node(r)
+        assert _spin_until(executor, lambda: clock_pub.get_subscription_count() >= 2, timeout=10.0)
+        for i in range(5):
+            clock_pub.publish(Clock())
+            executor.spin_once(timeout_sec=0.05)
+        assert _spin_until(executor, lambda: rec.counts["/clock"] >= 1, timeout=5.0)
+    finally:
+        for r in recs:
+            r.destroy_node()
+        pub.destroy_node()
+        executor.shutdown(timeout_sec=1.0)
+    info = bags.bag_info(tmp_path / "clocked")
+    assert info.topics["/clock"].count >= 1
+    # relative contract names resolve in the namespace, the absolute ones do not
+    assert {"/arm/joint_states", "/arm/hand_position", DIAGNOSTICS_TOPIC, "/clock"} <= set(info.topics)
+
+
+def test_recorder_without_clock_publisher_has_no_clock_topic(ctx, tmp_path: Path):
+    from artforms_ros.recorder_node import BagRecorder
+
+    rec = BagRecorder(str(tmp_path / "b"), context=ctx)
+    rec.destroy_node()
+    info = bags.bag_info(tmp_path / "b")
+    assert "/clock" not in info.topics and "/joint_states" in info.topics and "/diagnostics" in info.topics
