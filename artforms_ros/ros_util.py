@@ -10,7 +10,7 @@
   configured arm cannot be there.
 * :class:`Throttle` -- at most one log line per key and period (a flood of bad messages must
   not flood the log).
-* :func:`safe_publish` -- ``publish()`` can raise ``RCLError`` under flood (PLATFORM.md): it
+* :func:`safe_publish` -- ``publish()`` can raise ``RCLError`` under flood (docs/architecture.md): it
   is caught and counted, never fatal.
 * :func:`diag_status`, :func:`diag_array` -- message builders; :func:`read_statuses` -- the
   typed side: a DiagnosticArray as :class:`Status` records (node, kind, state, values), so

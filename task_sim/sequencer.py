@@ -1,4 +1,4 @@
-"""Target sequencing, the TASK level's one home (DESIGN §6; seed §2.4, §4.4, §4.8.3, §4.8.11).
+"""Target sequencing, the TASK level's one home (seed §2.4, §4.4, §4.8.3, §4.8.11).
 
 A :class:`Sequencer` turns a target set into the ordered path segments of an experiment:
 chained (each segment starts where the last ended) or radial/sequential reaching (every

@@ -1,4 +1,4 @@
-"""``task_sim``: the TASK level as a ROS 2 node (DESIGN §3, §6).
+"""``task_sim``: the TASK level as a ROS 2 node.
 
 Sequences the configured targets with :class:`task_sim.sequencer.Sequencer` (chained or radial
 ``restart_mode``, ``practices``, ``segments`` (0: ``max_passes``), gradual introduction

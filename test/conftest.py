@@ -4,9 +4,9 @@ environment, never shared with a concurrent pytest or ``artforms run`` on this m
 shut down afterwards). Bounded spinning: ``ros_testing.spin_until`` / ``NodeHarness``.
 
 rclpy is required: with ``CI=true`` a missing rclpy fails the run at once instead of
-skipping the node tests; elsewhere the node test files are left out with one line saying so."""
+skipping the node tests; elsewhere the node test files are left out with one line saying so
+(at the end of the run)."""
 
-import importlib.util
 import os
 import sys
 from pathlib import Path
@@ -15,7 +15,11 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / "config"
-HAVE_RCLPY = importlib.util.find_spec("rclpy") is not None
+try:
+    import rclpy  # noqa: F401
+    HAVE_RCLPY = True
+except ImportError:
+    HAVE_RCLPY = False
 #: a test file that needs rclpy mentions one of these
 _ROS_MARKERS = ("rclpy", "ros_testing", "ros_context", "ros_domain")
 
@@ -37,10 +41,10 @@ def pytest_ignore_collect(collection_path, config):
     return None
 
 
-def pytest_report_header(config):
+def pytest_terminal_summary(terminalreporter):
     if not HAVE_RCLPY:
-        return "WARNING: rclpy not importable: node test files are not collected (scripts/setup.sh installs it)"
-    return None
+        terminalreporter.write_line("WARNING: rclpy not importable: node test files are not collected "
+                                    "(scripts/setup.sh installs it)", yellow=True)
 
 
 @pytest.fixture
