@@ -336,3 +336,27 @@ def test_obstacles_bounded_by_the_arm_in_prim_and_servo(ros):
     assert ros.spin_until(lambda: prim.counts["rejected_obstacles"] == 3
                           and servo.counts.get("rejected_obstacles") == 3, 5.0), (prim.counts, servo.counts)
     assert prim.obstacles == [(-4.7, 1.7, 1.0)] and servo._obstacles == [(-4.7, 1.7, 1.0)]
+
+
+def test_forged_joint_commands_are_not_trained_on(ros):
+    """Another program commands the arm while PRIM steps: the moves it caused do not follow PRIM's
+    commands, so PRIM does not learn them (untrained_moves), and it still reaches its targets."""
+    prim = ros.prim()
+    servo = ros.servo()
+    task = ros.task(segments=20)
+    forged = 0
+    import time
+
+    deadline = time.monotonic() + 60
+    next_forge = time.monotonic() + 0.1
+    while not task.done and time.monotonic() < deadline:
+        if time.monotonic() >= next_forge and forged < 5 and task.state == "reaching":
+            ros.pub_cmd.publish(js(["joint_1", "joint_2", "joint_3"], np.radians([60.0, 150.0, 100.0 + 10 * forged])))
+            forged += 1
+            next_forge = time.monotonic() + 0.1
+        ros.executor.spin_once(timeout_sec=0.002)
+    assert task.done and forged == 5, (task.state, task.results)
+    assert prim.counts["untrained_moves"] >= 1, prim.counts
+    assert prim.counts["steps"] == prim.planner.total_steps         # every trained step was PRIM's own
+    assert sum(r["reached"] for r in task.results) >= 19          # a forged jump may cost a segment
+    assert servo.counts["commands"] >= prim.planner.total_steps + 1
