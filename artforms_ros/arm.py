@@ -79,6 +79,33 @@ def jacobian(theta, links, pts, jac):
 
 
 @njit(cache=True)
+def project_null(jac, v):
+    """v -= J^T (J J^T)^-1 J v in place: the part of joint change v that leaves the hand still (to
+    first order). Near a singularity (det(J J^T) ~ 0) v is zeroed."""
+    n = v.shape[0]
+    a = 0.0
+    b = 0.0
+    c = 0.0
+    r0 = 0.0
+    r1 = 0.0
+    for j in range(n):
+        a += jac[0, j] * jac[0, j]
+        b += jac[0, j] * jac[1, j]
+        c += jac[1, j] * jac[1, j]
+        r0 += jac[0, j] * v[j]
+        r1 += jac[1, j] * v[j]
+    det = a * c - b * b
+    if det <= 1e-12 * (a * c + 1e-300):
+        for j in range(n):
+            v[j] = 0.0
+        return
+    u0 = (c * r0 - b * r1) / det
+    u1 = (a * r1 - b * r0) / det
+    for j in range(n):
+        v[j] -= jac[0, j] * u0 + jac[1, j] * u1
+
+
+@njit(cache=True)
 def clamp_joints(theta, lo, hi, out):
     """out = clip(theta, lo, hi); returns True when any joint hit a stop."""
     hit = False

@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 from numba import njit
 
-from .arm import PlanarArm, clamp_joints, fk, ratchet_update
+from .arm import PlanarArm, clamp_joints, fk, jacobian, project_null, ratchet_update
 from .cmac import CMAC, CMACConfig, cmac_addresses, cmac_learn_addr, cmac_lookup, cmac_lookup_addr
 from .config import Config
 from .constraints import MAX_OBSTACLES, clearance, local_k, obstacle_step, postural_step
@@ -169,12 +169,19 @@ def plan_step(theta, hx, hy, tx, ty, links, lo, hi, W, bitmap, counts, tables, f
             count_code(acc, c)
             continue
         if ip[I_HPOSTURE] != 0 and ip[I_CONSTRAINTS] != 0:
-            # the suggestion carries eq. 4.7's postural step too, so that heuristic moves do not
-            # kink the arm into postures that pin joints on their stops (docs/learning.md)
+            # the suggestion carries eq. 4.7's postural step too, projected into the hand's null
+            # space (the heuristics, like the critics, may use the arm's model) and no larger than
+            # the suggestion itself: heuristic moves then do not kink the arm onto its stops
+            # (docs/learning.md)
             postural_step(theta, kv, fp[F_GAIN], ddj)
-            pmax = min(fp[F_PMAX], fp[F_MAX_STEP])   # no larger than the suggestion itself
+            jacobian(theta, links, pts, jac)
+            project_null(jac, ddj)
+            m = 0.0
             for i in range(n):
-                y[i] += min(max(ddj[i], -pmax), pmax)
+                m = max(m, abs(ddj[i]))
+            f = 1.0 if m <= fp[F_MAX_STEP] else fp[F_MAX_STEP] / m
+            for i in range(n):
+                y[i] += f * ddj[i]
         st, sx, sy = agc(theta, hx, hy, y, links, lo, hi, step, fp[F_AGC_LO], fp[F_AGC_HI], ip[I_AGC_IT], fp[F_AGC_MAX], trial)
         if st != AGC_OK:
             count_code(acc, 5 if st == AGC_ZERO else 8)
