@@ -1,43 +1,65 @@
-"""Playback training (DESIGN §7, seed §4.8.10.1): bag -> stretches of motion -> unit hand steps.
+"""Playback training (seed §4.8.10.1): bag -> stretches of motion -> unit hand steps -> memory.
 
-This module reads a bag directly (no player, no rclpy) through :mod:`artforms_ros.bags`.
+This module reads a bag directly (no player, no rclpy) through :mod:`artforms_ros.bags`: the
+own MCAP reader, or rosbags for sqlite3 bags (and MCAP on request, ``reader="rosbags"``).
 
 Motion extraction
 -----------------
-:func:`extract_motion` takes the measured postures (``joint_states``) and, if the bag has them,
-the observed hand positions (``hand_position``) and returns the *stretches* of recorded motion:
-runs of joint_states samples with no time gap longer than ``max_gap_s`` and no joint jump
-larger than ``max_joint_jump`` between neighbours (a jump is a reset / teleport, not motion).
-Times are the bag's log (receive) times, since geometry_msgs/Point carries no stamp. Each
-joint_states sample is paired with the nearest hand_position sample within ``match_tolerance_s``;
-a sample without one is dropped (and counted) when the bag has hand positions at all, else the
+:func:`extract_motion` takes the measured postures (a ``sensor_msgs/JointState`` topic) and,
+if the bag has them, the observed hand positions (``geometry_msgs/Point``, ``PointStamped`` or
+``PoseStamped``; x and y are used) and returns the *stretches* of recorded motion: runs of
+samples with no time gap longer than ``max_gap_s`` and no joint jump larger than
+``max_joint_jump`` between neighbours (a jump is a reset / teleport, not motion).
+
+Topics: relative names match ``/name`` or ``/<ns>/name``; ``namespace`` picks one arm of a bag
+that holds several (without it such a bag is refused with the candidates listed). The hand
+and command topics are looked up in the namespace of the joint_states topic found.
+
+Joints are matched by NAME, never by position: ``joint_names`` is the arm's order (base to
+hand); a message may list them in any order and may carry further joints (a
+joint_state_broadcaster publishes every joint of the robot; the extra ones are ignored and
+noted). Messages without names, of the wrong length, missing one of the arm's joints or with
+non-finite positions are skipped and counted in ``stretches.stats``; if no message has the
+arm's joints, :class:`~artforms_ros.bags.JointMismatchError` names the missing and extra joints.
+``joint_map`` (an object with ``to_planner(q[samples, n])``, e.g. the robot-to-planner joint
+mapping of the configuration) converts the robot's angles; the default is the identity.
+
+Idle time is skipped: samples before the first ``joint_command`` (when the bag has one)
+except the last, and the inside of every run of samples in which no joint moves by more than
+``idle_tolerance`` (the first and last sample of a still run are kept, so a step may span a
+pause); a stretch without any motion is dropped. Times are the bag's log (receive) times.
+Each joint sample is paired with the nearest hand sample within ``match_tolerance_s``; a
+sample without one is dropped (and counted) when the bag has hand positions at all, else the
 stretch's ``hand`` is None and :func:`cut_unit_steps` computes it from ``links`` by forward
-kinematics. Joints are put into ``joint_names`` order by name; messages of the wrong length,
-with unknown or missing names, or with non-finite positions are skipped and counted in
-``stretches.stats``. Only the joints' positions are used.
+kinematics (:func:`train_from_bag` says so in its notes).
 
 :func:`cut_unit_steps` then walks along each stretch and cuts a step every time the hand has
 moved ``step_length`` (straight-line distance) from the last cut, interpolating linearly
 between the two samples that bracket the crossing so that every step has the unit length.
-
-The training part (exemplars -> memory) lives below the marked section and is maintained
-separately.
 """
 
 from __future__ import annotations
 
 import math
 import os
+from collections import Counter
 from dataclasses import dataclass, field
-from typing import Sequence
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from .bags import bag_info, find_topic, read_messages
-from .errors import BagError
+from .bags import (AmbiguousTopicError, BagError, BagFormatError, JointMismatchError, NoSuchTopicError, bag_info,
+                   find_topic, read_messages, read_raw, topic_candidates)
 
-__all__ = ["MotionStretch", "MotionStats", "MotionStretches", "PlaybackTraining", "extract_motion", "cut_unit_steps", "train_from_bag",
-           "cut_all_unit_steps"]
+__all__ = ["MotionStretch", "MotionStats", "MotionStretches", "PlaybackTraining", "extract_motion", "cut_unit_steps",
+           "train_from_bag", "cut_all_unit_steps", "HAND_TYPES"]
+
+#: hand topic types and how to get (x, y) out of each
+HAND_TYPES: dict[str, Callable[[Any], tuple[float, float]]] = {
+    "geometry_msgs/msg/Point": lambda m: (m.x, m.y),
+    "geometry_msgs/msg/PointStamped": lambda m: (m.point.x, m.point.y),
+    "geometry_msgs/msg/PoseStamped": lambda m: (m.pose.position.x, m.pose.position.y),
+}
 
 
 # =============================================================================================
@@ -47,7 +69,8 @@ __all__ = ["MotionStretch", "MotionStats", "MotionStretches", "PlaybackTraining"
 @dataclass
 class MotionStretch:
     """A run of recorded motion: times [N] (ns, bag log time), postures [N, n] (rad, in
-    ``joint_names`` order) and hand positions [N, 2] (or None when the bag has none)."""
+    ``joint_names`` order, planner convention) and hand positions [N, 2] (or None when the bag
+    has none)."""
 
     t_ns: np.ndarray
     theta: np.ndarray
@@ -64,24 +87,29 @@ class MotionStretch:
 
 @dataclass
 class MotionStats:
-    """What extract_motion kept and what it skipped (counts of joint_states messages)."""
+    """What extract_motion kept and what it skipped (counts of joint_states messages / samples)."""
 
     joint_states: int = 0           # joint_states messages read
-    hand_positions: int = 0         # hand_position messages read
+    hand_positions: int = 0         # hand messages read
     accepted: int = 0               # samples that ended up in a stretch
-    wrong_length: int = 0           # name/position length differs from the joint set
-    unknown_names: int = 0          # names differ from joint_names (unknown or missing)
+    wrong_length: int = 0           # name/position lengths differ, or fewer joints than the arm's
+    unknown_names: int = 0          # one of the arm's joints is missing (others in its place)
+    unnamed: int = 0                # no names at all (never matched by position)
     non_finite: int = 0             # NaN/inf positions
-    unmatched: int = 0              # no hand_position within the tolerance
+    unmatched: int = 0              # no hand sample within the tolerance
     duplicate_time: int = 0         # same log time as the previous sample (kept the first)
+    before_command: int = 0         # samples before the first joint_command (idle), dropped
+    idle: int = 0                   # samples inside still runs, dropped
+    idle_stretches: int = 0         # stretches without any motion, dropped
     gaps: int = 0                   # splits for a time gap
     jumps: int = 0                  # splits for a joint jump
     short_stretches: int = 0        # stretches dropped for having < min_samples samples
+    topics: dict[str, str] = field(default_factory=dict)   # role -> topic used
     notes: list[str] = field(default_factory=list)
 
     @property
     def rejected(self) -> int:
-        return self.wrong_length + self.unknown_names + self.non_finite
+        return self.wrong_length + self.unknown_names + self.unnamed + self.non_finite
 
 
 class MotionStretches(list):
@@ -92,92 +120,174 @@ class MotionStretches(list):
         self.stats = stats if stats is not None else MotionStats()
 
 
+def _namespace_of(topic: str) -> str:
+    return topic.rsplit("/", 1)[0] if topic.count("/") > 1 else ""
+
+
+def _joint_states_topic(info, name: str, namespace: str | None, path) -> str:
+    try:
+        found = find_topic(info.topics, name, namespace)
+    except AmbiguousTopicError as exc:
+        spaces = sorted({_namespace_of(t) or "/" for t in exc.candidates})
+        raise AmbiguousTopicError(f"bag {path} holds several {name!r} topics {exc.candidates}: choose the arm with "
+                                  f"--namespace (one of {spaces}) or give the full topic name", exc.candidates) from None
+    if found is None:
+        others = topic_candidates(info.topics, name.rsplit("/", 1)[-1])
+        hint = (f"; {name.rsplit('/', 1)[-1]!r} exists as {others} (check --namespace)" if others else
+                "; name the JointState topic with --joint-states-topic")
+        where = f" in namespace {namespace!r}" if namespace else ""
+        raise NoSuchTopicError(f"bag {path} has no {name!r} topic{where}; it has {sorted(info.topics)}{hint}")
+    msgtype = info.topics[found].msgtype
+    if not msgtype.endswith("/JointState"):
+        raise BagFormatError(f"topic {found} is {msgtype}, not sensor_msgs/msg/JointState")
+    return found
+
+
+def _companion(info, name: str | None, ns: str) -> str | None:
+    """A topic next to the joint_states one: in its namespace (or global), else None."""
+    if not name:
+        return None
+    if ns and not name.startswith("/"):
+        full = f"{ns}/{name}"
+        if full in info.topics:
+            return full
+    try:
+        return find_topic(info.topics, name)
+    except AmbiguousTopicError:
+        return None
+
+
 def extract_motion(path: str | os.PathLike, joint_states_topic: str = "joint_states",
                    hand_topic: str | None = "hand_position", joint_names: Sequence[str] | None = None, *,
-                   match_tolerance_s: float = 0.05, max_gap_s: float = 0.5,
-                   max_joint_jump: float | None = 0.5, min_samples: int = 2) -> MotionStretches:
-    """Stretches of recorded motion from a bag (directory or .mcap), in time order.
+                   namespace: str | None = None, command_topic: str | None = "joint_command",
+                   joint_map: Any = None, match_tolerance_s: float = 0.05, max_gap_s: float = 0.5,
+                   max_joint_jump: float | None = 0.5, idle_tolerance: float = 1e-6, min_samples: int = 2,
+                   reader: str = "auto") -> MotionStretches:
+    """Stretches of recorded motion from a bag (directory or .mcap; MCAP or sqlite3), in time order.
 
-    ``joint_names``: the joint order wanted (None: the names of the first valid message).
-    Messages with no names at all are taken in position order when their length fits.
-    ``hand_topic`` None or absent from the bag -> ``hand`` is None in every stretch.
+    ``joint_names``: the arm's joints in order (None: the names of the first named message, in
+    its order -- only right when that order is the arm's; :func:`train_from_bag` always passes
+    names). ``hand_topic`` None or absent -> ``hand`` is None in every stretch.
     ``match_tolerance_s``: largest |t_joint - t_hand| for pairing. ``max_gap_s``: a longer
     pause between accepted samples starts a new stretch; ``max_joint_jump`` (rad, None = off):
-    a larger change of any joint between neighbours starts a new stretch. Raises BagError when
-    the bag cannot be read or has no joint_states topic.
+    a larger change of any joint between neighbours starts a new stretch. ``idle_tolerance``
+    (rad): a joint change at most this large is no motion. See the module docstring for
+    topics, names, ``joint_map`` and idle time. Raises a BagError subclass when the bag cannot
+    be read, has no such topic, is ambiguous, or no message has the arm's joints.
     """
-    info = bag_info(path)
-    js_topic = find_topic(info.topics, joint_states_topic)
-    if js_topic is None:
-        raise BagError(f"bag {path} has no {joint_states_topic!r} topic; it has {sorted(info.topics)}")
-    if not info.topics[js_topic].msgtype.endswith("/JointState"):
-        raise BagError(f"topic {js_topic} is {info.topics[js_topic].msgtype}, not sensor_msgs/msg/JointState")
-    h_topic = find_topic(info.topics, hand_topic) if hand_topic else None
+    info = bag_info(path, reader=reader)
+    if not info.topics:
+        raise NoSuchTopicError(f"bag {path} declares no topics at all ({info.message_count} messages): nothing "
+                               "was recorded")
+    js_topic = _joint_states_topic(info, joint_states_topic, namespace, path)
+    ns = _namespace_of(js_topic)
     stats = MotionStats()
+    stats.topics["joint_states"] = js_topic
+    h_topic = _companion(info, hand_topic, ns)
+    hand_xy = None
     if hand_topic and h_topic is None:
-        stats.notes.append(f"no {hand_topic!r} topic: hand left None (compute it from kinematics)")
+        stats.notes.append(f"no {hand_topic!r} topic next to {js_topic}: hand left None (from kinematics)")
     elif h_topic is not None and info.topics[h_topic].count == 0:
-        stats.notes.append(f"{h_topic} holds no messages: hand left None")
+        stats.notes.append(f"{h_topic} holds no messages: hand left None (from kinematics)")
         h_topic = None
+    if h_topic is not None:
+        hand_xy = HAND_TYPES.get(info.topics[h_topic].msgtype)
+        if hand_xy is None:
+            raise BagFormatError(f"hand topic {h_topic} is {info.topics[h_topic].msgtype}; accepted: "
+                                 f"{sorted(HAND_TYPES)}")
+        stats.topics["hand"] = h_topic
+    cmd_topic = _companion(info, command_topic, ns)
+    if cmd_topic is not None and info.topics[cmd_topic].count == 0:
+        cmd_topic = None
 
-    names: tuple[str, ...] | None = tuple(joint_names) if joint_names is not None else None
-    if names is not None and len(set(names)) != len(names):
-        raise BagError(f"joint_names has duplicates: {names}")
+    names: tuple[str, ...] | None = tuple(str(n) for n in joint_names) if joint_names is not None else None
+    if names is not None and (len(set(names)) != len(names) or not names):
+        raise BagError(f"joint_names must be distinct and not empty: {list(names)}")
     js_t: list[int] = []
     js_q: list[np.ndarray] = []
     h_t: list[int] = []
     h_xy: list[tuple[float, float]] = []
-    order_cache: dict[tuple[str, ...], np.ndarray] = {}
+    order_cache: dict[tuple[str, ...], np.ndarray | None] = {}
+    foreign: Counter = Counter()
+    extras: set[str] = set()
     wanted = [js_topic] + ([h_topic] if h_topic else [])
-    for topic, t, msg in read_messages(path, wanted):
+    for topic, t, msg in read_messages(path, wanted, reader=reader):
         if topic == h_topic:
             stats.hand_positions += 1
-            if math.isfinite(msg.x) and math.isfinite(msg.y):
+            x, y = hand_xy(msg)
+            if math.isfinite(x) and math.isfinite(y):
                 h_t.append(t)
-                h_xy.append((msg.x, msg.y))
+                h_xy.append((x, y))
             continue
         stats.joint_states += 1
         pos = np.asarray(msg.position, dtype=np.float64)
         msg_names = tuple(msg.name)
-        if msg_names and len(msg_names) != pos.shape[0]:
+        if not msg_names:
+            stats.unnamed += 1
+            continue
+        if len(msg_names) != pos.shape[0] or len(set(msg_names)) != len(msg_names):
             stats.wrong_length += 1
             continue
         if names is None:
-            if not msg_names:
-                msg_names = tuple(f"joint{i + 1}" for i in range(pos.shape[0]))
-            if pos.shape[0] == 0 or len(set(msg_names)) != len(msg_names):
-                stats.wrong_length += 1
-                continue
             names = msg_names
-        if pos.shape[0] != len(names):
-            stats.wrong_length += 1
-            continue
-        if msg_names and msg_names != names:
-            idx = order_cache.get(msg_names)
-            if idx is None:
-                if set(msg_names) != set(names) or len(set(msg_names)) != len(msg_names):
-                    stats.unknown_names += 1
-                    continue
-                where = {n: i for i, n in enumerate(msg_names)}
+            stats.notes.append(f"joint order taken from the first message: {list(names)}")
+        idx = order_cache.get(msg_names, False)
+        if idx is False:
+            where = {n: i for i, n in enumerate(msg_names)}
+            if all(n in where for n in names):
                 idx = np.array([where[n] for n in names])
+                extras.update(set(msg_names) - set(names))
+            else:
+                idx = None
+            if len(order_cache) < 256:
                 order_cache[msg_names] = idx
-            pos = pos[idx]
+        if idx is None:
+            if len(msg_names) < len(names):
+                stats.wrong_length += 1   # too few joints for the arm
+            else:
+                stats.unknown_names += 1
+            foreign[msg_names] += 1
+            continue
+        pos = pos[idx]
         if not np.all(np.isfinite(pos)):
             stats.non_finite += 1
             continue
         js_t.append(t)
         js_q.append(pos)
+    if extras:
+        stats.notes.append(f"{js_topic} also carries joints {sorted(extras)}, not the arm's: ignored")
 
     if not js_t:
+        if foreign:
+            seen = foreign.most_common(1)[0][0]
+            missing = [n for n in names if n not in seen]
+            extra = [n for n in seen if n not in names]
+            raise JointMismatchError(
+                f"the bag's {js_topic} names {len(seen)} joints {list(seen)}; the arm has {len(names)} "
+                f"{list(names)}: missing {missing}, extra {extra}. Joints are matched by name: pass the bag's names "
+                "in arm order (base to hand) with --joint-names")
+        if stats.unnamed:
+            raise JointMismatchError(f"the bag's {js_topic} messages carry no joint names ({stats.unnamed} of them); "
+                                     "joints are matched by name, never by position")
         return MotionStretches([], stats)
     t = np.asarray(js_t, dtype=np.int64)
     q = np.vstack(js_q)
+    if joint_map is not None:
+        q = np.asarray(joint_map.to_planner(q), dtype=np.float64).reshape(q.shape)
     order = np.argsort(t, kind="stable")
     t, q = t[order], q[order]
     keep = np.ones(t.shape[0], dtype=bool)
     keep[1:] = t[1:] != t[:-1]
     stats.duplicate_time = int((~keep).sum())
     t, q = t[keep], q[keep]
+
+    if cmd_topic is not None:
+        first_cmd = min(m.timestamp_ns for m in read_raw(path, [cmd_topic], reader=reader))
+        stats.topics["command"] = cmd_topic
+        before = int(np.searchsorted(t, first_cmd, side="left"))
+        drop = max(0, before - 1)   # keep the last posture before the first command: motion starts there
+        stats.before_command = drop
+        t, q = t[drop:], q[drop:]
 
     hand = None
     if h_topic is not None:
@@ -211,14 +321,32 @@ def extract_motion(path: str | os.PathLike, joint_states_topic: str = "joint_sta
     out = MotionStretches([], stats)
     start = 0
     for end in bounds:
-        if end - start >= max(1, min_samples):
-            out.append(MotionStretch(t[start:end].copy(), q[start:end].copy(),
-                                     None if hand is None else hand[start:end].copy(), tuple(names)))
-            stats.accepted += end - start
-        elif end > start:
+        piece = _drop_idle(t[start:end], q[start:end], None if hand is None else hand[start:end], idle_tolerance,
+                           stats)
+        if piece is None:
+            pass
+        elif len(piece[0]) >= max(1, min_samples):
+            out.append(MotionStretch(piece[0], piece[1], piece[2], tuple(names)))
+            stats.accepted += len(piece[0])
+        else:
             stats.short_stretches += 1
         start = end
     return out
+
+
+def _drop_idle(t: np.ndarray, q: np.ndarray, hand: np.ndarray | None, tol: float, stats: MotionStats):
+    """The samples of one stretch without the inside of its still runs; None if nothing moves."""
+    if t.shape[0] == 0:
+        return None
+    moved = np.any(np.abs(np.diff(q, axis=0)) > tol, axis=1)   # between i and i+1
+    if t.shape[0] > 1 and not moved.any():
+        stats.idle_stretches += 1
+        stats.idle += int(t.shape[0])
+        return None
+    keep = np.ones(t.shape[0], dtype=bool)
+    keep[1:-1] = moved[:-1] | moved[1:]   # an inner sample stays if it moved from or to a neighbour
+    stats.idle += int((~keep).sum())
+    return t[keep].copy(), q[keep].copy(), None if hand is None else hand[keep].copy()
 
 
 def cut_unit_steps(stretch: MotionStretch, step_length: float = 1.0, links: Sequence[float] | None = None,
@@ -303,15 +431,16 @@ def cut_all_unit_steps(stretches: Sequence[MotionStretch], step_length: float = 
 
 
 # =============================================================================================
-# Playback training (added by the lead)
+# Playback training
 # =============================================================================================
 
 # Training: exemplars -> memory (seed §4.8.10.1, Table 4.1). Each unit hand step cut from the
 # recorded motion is one exemplar: ArtformsPlanner.train_exemplar learns the observed joint change
 # at the observed context (direct inverse, teacher mode 0) and then the postural step (eq. 4.7)
 # at the same context, exactly what the online planner learns after an executed step. The arm
-# (links, joint count) comes from the configuration; the bag needs only joint_states (and, if it
-# has them, hand_position; without them the hand comes from the configuration's kinematics).
+# (links, joint count, joint names) comes from the configuration; the bag needs only joint_states
+# (and, if it has them, hand positions; without them the hand comes from the configuration's
+# kinematics, and the notes say so).
 
 
 @dataclass
@@ -328,6 +457,8 @@ class PlaybackTraining:
     out: str | None = None
     warnings: list[str] = field(default_factory=list)
     planner: object | None = None    # the ArtformsPlanner holding the trained memory
+    notes: list[str] = field(default_factory=list)   # what the user should know (hand from fk, ...)
+    hand_from_fk: bool = False
 
     def as_dict(self) -> dict:
         return {"memory_vectors_before": self.memory_vectors_before, "memory_vectors_after": self.memory_vectors_after,
@@ -335,24 +466,46 @@ class PlaybackTraining:
                 "codes": {str(k): v for k, v in self.codes.items()}, "stretches": self.stretches,
                 "joint_states_read": self.stats.joint_states, "hand_positions_read": self.stats.hand_positions,
                 "samples_used": self.stats.accepted, "messages_rejected": self.stats.rejected,
-                "unmatched_samples": self.stats.unmatched, "out": self.out, "warnings": list(self.warnings)}
+                "unmatched_samples": self.stats.unmatched, "idle_samples_skipped": self.stats.idle
+                + self.stats.before_command, "topics": dict(self.stats.topics), "hand_from_fk": self.hand_from_fk,
+                "out": self.out, "warnings": list(self.warnings), "notes": list(self.notes)}
+
+
+def _default_joint_names(n: int) -> list[str]:
+    from .ros_params import default_joint_names   # the one home of the default names (ROS-free)
+
+    return default_joint_names(n)
 
 
 def train_from_bag(bag: str | os.PathLike, cfg, *, memory=None, out: str | os.PathLike | None = None,
                    joint_names: Sequence[str] | None = None, joint_states_topic: str = "joint_states",
-                   hand_topic: str | None = "hand_position", **extract_kwargs) -> PlaybackTraining:
+                   hand_topic: str | None = "hand_position", namespace: str | None = None, joint_map: Any = None,
+                   overwrite: bool = False, **extract_kwargs) -> PlaybackTraining:
     """Train an LTM from the motion recorded in ``bag`` (a rosbag2 directory or .mcap file).
 
     ``cfg``: the Config whose arm and CMAC the memory is for. ``memory``: a CMAC, a memory file
     path (refused with MemoryFileError if it does not match ``cfg``) or None for an empty memory.
-    ``out``: save the trained memory there atomically (CMAC.save). A truncated bag (writer
-    killed) gives every complete message; its BagTruncatedWarning is re-issued and listed in
-    ``warnings``. Raises BagError when the bag's joint count does not match the configuration."""
+    ``joint_names``: the bag's names of the arm's joints, base to hand (default: those of
+    ``joint_map``, else ``joint_1 .. joint_n``); matched by name, never by position.
+    ``joint_map``: robot -> planner joint convention (``to_planner``); default the identity.
+    ``out``: save the trained memory there atomically (CMAC.save); an existing file is refused
+    (MemoryFileError) unless ``overwrite``. A truncated bag gives every complete message; its
+    warning is re-issued and listed in ``warnings``. Raises a BagError subclass when the bag
+    cannot be read or its joints do not match the configuration."""
     import warnings as _warnings
 
     from .cmac import CMAC
+    from .errors import MemoryFileError
     from .planner import ArtformsPlanner, ltm_config
 
+    if out is not None and os.path.exists(out) and not overwrite:
+        raise MemoryFileError(f"{out} exists already; pass --force to replace it (or --memory {out} to continue "
+                              "training it into a new file)")
+    if joint_names is None:
+        joint_names = list(getattr(joint_map, "names", None) or _default_joint_names(cfg.n))
+    if len(joint_names) != cfg.n:
+        raise JointMismatchError(f"{len(joint_names)} joint names {list(joint_names)} given, the configuration's "
+                                 f"arm has {cfg.n} joints")
     ltm = None
     if memory is not None:
         ltm = memory if isinstance(memory, CMAC) else CMAC.load(memory, expect=ltm_config(cfg))
@@ -360,17 +513,20 @@ def train_from_bag(bag: str | os.PathLike, cfg, *, memory=None, out: str | os.Pa
     before = planner.ltm.memory_vectors()
     with _warnings.catch_warnings(record=True) as caught:
         _warnings.simplefilter("always")
-        stretches = extract_motion(bag, joint_states_topic, hand_topic, joint_names, **extract_kwargs)
+        stretches = extract_motion(bag, joint_states_topic, hand_topic, joint_names, namespace=namespace,
+                                   joint_map=joint_map, **extract_kwargs)
     texts = [str(w.message) for w in caught]
     for w in caught:
         _warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    notes = list(stretches.stats.notes)
+    hand_from_fk = bool(stretches) and stretches[0].hand is None
+    if hand_from_fk:
+        notes.append(f"the hand positions come from forward kinematics of the configuration's links "
+                     f"{list(cfg['linkages'])} (the bag has no hand topic): the memory learns this model's hand, "
+                     "not a measured one")
     codes: dict[int, int] = {}
     cut = 0
     if stretches:
-        n = stretches[0].theta.shape[1]
-        if n != cfg.n:
-            raise BagError(f"the bag's {joint_states_topic} have {n} joints {list(stretches[0].joint_names)}, the "
-                           f"configuration's arm has {cfg.n}; use a matching --config")
         th0, h0, th1, h1 = cut_all_unit_steps(stretches, float(cfg["step_length"]), links=cfg["linkages"])
         cut = int(th0.shape[0])
         for k in range(cut):
@@ -382,4 +538,4 @@ def train_from_bag(bag: str | os.PathLike, cfg, *, memory=None, out: str | os.Pa
     return PlaybackTraining(memory_vectors_before=before, memory_vectors_after=planner.ltm.memory_vectors(),
                             steps_cut=cut, steps_trained=codes.get(0, 0), codes=codes, stretches=len(stretches),
                             stats=stretches.stats, out=None if out is None else str(out), warnings=texts,
-                            planner=planner)
+                            planner=planner, notes=notes, hand_from_fk=hand_from_fk)

@@ -11,10 +11,12 @@
         Drive whatever node answers in NS in place of servo_sim through a short scripted sequence
         and report PASS/FAIL per rule (check_driver.py). Exit 0 if every rule passes, else 1.
 
-    artforms playback BAG --out OUT.npz [--memory IN.npz] [--config FILE]
-        Train a memory from the joint_states (+ hand_position) recorded in BAG
-        (playback.train_from_bag); prints memory vectors before and after, the unit steps used
-        and the messages rejected. Works on a bag holding only those two topics.
+    artforms playback BAG --out OUT.npz [--force] [--memory IN.npz] [--config FILE]
+                      [--joint-states-topic T] [--hand-topic T] [--namespace NS] [--joint-names a,b,c]
+        Train a memory from the joint_states (+ hand positions) recorded in BAG
+        (playback.train_from_bag); prints the topics used, memory vectors before and after, the
+        unit steps used, the messages rejected and notes (hand from forward kinematics, extra
+        joints). Works on a bag holding only a JointState topic, from any writer.
 """
 
 from __future__ import annotations
@@ -54,14 +56,21 @@ def _cmd_playback(a: argparse.Namespace) -> int:
     from .playback import train_from_bag
 
     cfg = load_config(config_file(a.config))
-    res = train_from_bag(a.bag, cfg, memory=a.memory, out=a.out)
+    names = [n.strip() for n in a.joint_names.split(",")] if a.joint_names else None
+    res = train_from_bag(a.bag, cfg, memory=a.memory, out=a.out, joint_names=names,
+                         joint_states_topic=a.joint_states_topic, hand_topic=a.hand_topic or None,
+                         namespace=a.namespace, overwrite=a.force)
     st = res.stats
-    print(f"bag {a.bag}: {st.joint_states} joint_states, {st.hand_positions} hand_position messages; "
-          f"{res.stretches} stretches of motion, {st.accepted} samples used, {st.rejected} messages rejected "
-          f"(wrong length {st.wrong_length}, unknown names {st.unknown_names}, non-finite {st.non_finite}), "
-          f"{st.unmatched} without a hand position")
+    print(f"bag {a.bag}: topics {st.topics}")
+    print(f"{st.joint_states} joint_states, {st.hand_positions} hand messages; "
+          f"{res.stretches} stretches of motion, {st.accepted} samples used, {st.idle + st.before_command} idle "
+          f"samples skipped, {st.rejected} messages rejected (wrong length {st.wrong_length}, missing joints "
+          f"{st.unknown_names}, unnamed {st.unnamed}, non-finite {st.non_finite}), {st.unmatched} without a hand "
+          "position")
     for w in res.warnings:
         print(f"warning: {w}")
+    for n in res.notes:
+        print(f"note: {n}")
     print(f"unit hand steps: {res.steps_cut} cut, {res.steps_trained} trained "
           f"(codes {dict(sorted(res.codes.items()))})")
     print(f"memory vectors: {res.memory_vectors_before} before, {res.memory_vectors_after} after")
@@ -88,10 +97,17 @@ def register(sub) -> None:
     r.set_defaults(fn=_cmd_run)
 
     p = sub.add_parser("playback", help="train a memory from a bag's joint_states + hand_position")
-    p.add_argument("bag", help="rosbag2 directory or .mcap file")
+    p.add_argument("bag", help="rosbag2 directory (MCAP or sqlite3) or .mcap file")
     p.add_argument("--out", required=True, help="trained memory (.npz), written atomically")
+    p.add_argument("--force", action="store_true", help="replace --out if it exists")
     p.add_argument("--memory", default=None, help="start from this memory (must match the configuration)")
     p.add_argument("--config", default=DEFAULT_CONFIG, help="configuration of the arm and CMAC")
+    p.add_argument("--joint-states-topic", default="joint_states", help="sensor_msgs/JointState topic")
+    p.add_argument("--hand-topic", default="hand_position",
+                   help="hand topic (Point, PointStamped or PoseStamped); '' = forward kinematics")
+    p.add_argument("--namespace", default=None, help="the arm's namespace in a bag holding several")
+    p.add_argument("--joint-names", default=None,
+                   help="comma-separated joint names in the bag, base to hand (default joint_1 .. joint_n)")
     p.set_defaults(fn=_cmd_playback)
 
     c = sub.add_parser("check-driver", help="check that the node in place of servo_sim honours the topic contract")

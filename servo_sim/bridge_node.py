@@ -51,7 +51,7 @@ class JointCommandBridge(Node):
         from diagnostic_msgs.msg import DiagnosticArray
         from sensor_msgs.msg import JointState
 
-        from artforms_ros.recorder_node import qos_profile
+        from artforms_ros.ros_contract import qos_profile
         from artforms_ros.ros_params import load_node_config
         from artforms_ros.ros_util import JointStateFilter, Throttle, qos
 

@@ -366,7 +366,7 @@ class ServoNode(Node):
         from geometry_msgs.msg import Point
         from sensor_msgs.msg import JointState
 
-        from artforms_ros.recorder_node import qos_profile
+        from artforms_ros.ros_contract import qos_profile
         from artforms_ros.ros_params import load_node_config
         from artforms_ros.ros_util import JointStateFilter, Throttle, qos
 

@@ -61,7 +61,7 @@ class TaskNode(Node):
         from std_srvs.srv import Trigger
 
         from artforms_ros.errors import ConfigError
-        from artforms_ros.recorder_node import qos_profile
+        from artforms_ros.ros_contract import qos_profile
         from artforms_ros.ros_params import load_node_config
         from artforms_ros.ros_util import Throttle, qos
 
