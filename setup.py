@@ -43,11 +43,11 @@ setup(
         "matplotlib>=3.6",
         "rosbags>=0.10",
         "mcap>=1.1",
-        "mcap-ros2-support>=0.5",
     ],
     extras_require={
         "ros": ROS_WHEELS,
-        "test": ["pytest>=7"],
+        # mcap_ros2 is only the tests' second opinion on the bags this package writes
+        "test": ["pytest>=7", "mcap-ros2-support>=0.5"],
     },
     zip_safe=True,
     maintainer="ARTFORMS-ROS developers",

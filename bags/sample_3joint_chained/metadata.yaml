@@ -5,74 +5,8 @@ rosbag2_bagfile_information:
     nanoseconds: 10997354245
   starting_time:
     nanoseconds_since_epoch: 1797151199322657179
-  message_count: 5568
+  message_count: 5118
   topics_with_message_count:
-  - topic_metadata:
-      name: /target
-      type: geometry_msgs/msg/Point
-      serialization_format: cdr
-      offered_qos_profiles:
-      - history: keep_last
-        depth: 1
-        reliability: reliable
-        durability: transient_local
-        deadline:
-          sec: 0
-          nsec: 0
-        lifespan:
-          sec: 0
-          nsec: 0
-        liveliness: automatic
-        liveliness_lease_duration:
-          sec: 0
-          nsec: 0
-        avoid_ros_namespace_conventions: false
-      type_description_hash: RIHS01_6963084842a9b04494d6b2941d11444708d892da2f4b09843b9c43f42a7f6881
-    message_count: 100
-  - topic_metadata:
-      name: /obstacle
-      type: geometry_msgs/msg/Point
-      serialization_format: cdr
-      offered_qos_profiles:
-      - history: keep_last
-        depth: 10
-        reliability: reliable
-        durability: volatile
-        deadline:
-          sec: 0
-          nsec: 0
-        lifespan:
-          sec: 0
-          nsec: 0
-        liveliness: automatic
-        liveliness_lease_duration:
-          sec: 0
-          nsec: 0
-        avoid_ros_namespace_conventions: false
-      type_description_hash: RIHS01_6963084842a9b04494d6b2941d11444708d892da2f4b09843b9c43f42a7f6881
-    message_count: 0
-  - topic_metadata:
-      name: /joint_command
-      type: sensor_msgs/msg/JointState
-      serialization_format: cdr
-      offered_qos_profiles:
-      - history: keep_last
-        depth: 10
-        reliability: reliable
-        durability: volatile
-        deadline:
-          sec: 0
-          nsec: 0
-        lifespan:
-          sec: 0
-          nsec: 0
-        liveliness: automatic
-        liveliness_lease_duration:
-          sec: 0
-          nsec: 0
-        avoid_ros_namespace_conventions: false
-      type_description_hash: RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e
-    message_count: 1624
   - topic_metadata:
       name: /joint_states
       type: sensor_msgs/msg/JointState
@@ -118,8 +52,8 @@ rosbag2_bagfile_information:
       type_description_hash: RIHS01_6963084842a9b04494d6b2941d11444708d892da2f4b09843b9c43f42a7f6881
     message_count: 1747
   - topic_metadata:
-      name: /contact
-      type: geometry_msgs/msg/Point
+      name: /joint_command
+      type: sensor_msgs/msg/JointState
       serialization_format: cdr
       offered_qos_profiles:
       - history: keep_last
@@ -137,52 +71,8 @@ rosbag2_bagfile_information:
           sec: 0
           nsec: 0
         avoid_ros_namespace_conventions: false
-      type_description_hash: RIHS01_6963084842a9b04494d6b2941d11444708d892da2f4b09843b9c43f42a7f6881
-    message_count: 0
-  - topic_metadata:
-      name: /diagnostics
-      type: diagnostic_msgs/msg/DiagnosticArray
-      serialization_format: cdr
-      offered_qos_profiles:
-      - history: keep_last
-        depth: 10
-        reliability: reliable
-        durability: volatile
-        deadline:
-          sec: 0
-          nsec: 0
-        lifespan:
-          sec: 0
-          nsec: 0
-        liveliness: automatic
-        liveliness_lease_duration:
-          sec: 0
-          nsec: 0
-        avoid_ros_namespace_conventions: false
-      type_description_hash: RIHS01_5a8a36efb05fb25070fa0fb3810290c0e6cd4862b54a8fb975a1ee8dc55a333e
-    message_count: 127
-  - topic_metadata:
-      name: /markers
-      type: visualization_msgs/msg/MarkerArray
-      serialization_format: cdr
-      offered_qos_profiles:
-      - history: keep_last
-        depth: 10
-        reliability: reliable
-        durability: volatile
-        deadline:
-          sec: 0
-          nsec: 0
-        lifespan:
-          sec: 0
-          nsec: 0
-        liveliness: automatic
-        liveliness_lease_duration:
-          sec: 0
-          nsec: 0
-        avoid_ros_namespace_conventions: false
-      type_description_hash: RIHS01_86cb8800b6fb05b5eff1abd7a56f62a5641d3ae9a1c29e78e67e704f1d067dcf
-    message_count: 223
+      type_description_hash: RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e
+    message_count: 1624
   compression_format: ''
   compression_mode: ''
   relative_file_paths:
@@ -193,6 +83,6 @@ rosbag2_bagfile_information:
       nanoseconds_since_epoch: 1797151199322657179
     duration:
       nanoseconds: 10997354245
-    message_count: 5568
+    message_count: 5118
   custom_data: null
   ros_distro: artforms_ros
