@@ -176,8 +176,15 @@ def diag_status(name: str, values: Mapping[str, Any], level: int = 0, message: s
 
 
 def diag_array(node, statuses: Sequence[Any]):
+    """The DiagnosticArray of ``statuses``, stamped now; a status without a ``hardware_id`` gets
+    the node's (ros_contract.hardware_id: namespace + name)."""
     from diagnostic_msgs.msg import DiagnosticArray
 
+    from .ros_contract import hardware_id
+
+    for s in statuses:
+        if not s.hardware_id:
+            s.hardware_id = hardware_id(node)
     a = DiagnosticArray()
     a.header.stamp = node.get_clock().now().to_msg()
     a.status = list(statuses)

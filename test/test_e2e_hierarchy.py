@@ -63,7 +63,7 @@ def test_artforms_run_over_dds_records_every_topic(tmp_path):
     info = bags.bag_info(bag)
     counts = {k: v.count for k, v in info.topics.items()}
     for topic in bags.contract_topics():
-        assert counts.get("/" + topic, 0) > 0, counts
+        assert counts.get(topic if topic.startswith("/") else "/" + topic, 0) > 0, counts
     assert counts["/joint_command"] == res.summary["total_steps"]    # nothing lost
     assert counts["/target"] == 24
     assert (bag / "metadata.yaml").is_file()

@@ -244,3 +244,23 @@ def test_recorder_without_clock_publisher_has_no_clock_topic(ctx, tmp_path: Path
     rec.destroy_node()
     info = bags.bag_info(tmp_path / "b")
     assert "/clock" not in info.topics and "/joint_states" in info.topics and "/diagnostics" in info.topics
+
+
+def test_diagnostics_carry_the_node_as_hardware_id(ctx):
+    from artforms_ros.contract import DIAGNOSTICS_TOPIC, topic
+    from artforms_ros.ros_contract import hardware_id, publisher_qos, subscription_qos
+    from artforms_ros.ros_util import diag_array, diag_status
+
+    node = Node("artforms_prim", namespace="/arm_left", context=ctx)
+    try:
+        a = diag_array(node, [diag_status("artforms_prim: health", {"x": 1}),
+                              diag_status("other", {}, hardware_id="given")])
+        assert [s.hardware_id for s in a.status] == ["/arm_left/artforms_prim", "given"]
+        assert hardware_id(node) == "/arm_left/artforms_prim"
+    finally:
+        node.destroy_node()
+    assert DIAGNOSTICS_TOPIC == "/diagnostics" and topic("diagnostics").name == "/diagnostics"
+    # joint_states: offered reliable (as joint_state_broadcaster), requested best effort
+    from rclpy.qos import ReliabilityPolicy
+    assert publisher_qos("joint_states").reliability == ReliabilityPolicy.RELIABLE
+    assert subscription_qos("joint_states").reliability == ReliabilityPolicy.BEST_EFFORT
