@@ -146,15 +146,21 @@ def test_read_messages_values_and_filter(sample: Path):
     assert list(bags.read_messages(sample, topics=["nonexistent"])) == []
 
 
+def _rosbags_joint_states(path: Path, storage: str, topic: str, n: int) -> Path:
+    """A bag from rosbags' own writer (no CRCs): n JointStates with positions [i, -i] at t = 100 + i."""
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
+    with Writer(path, version=9 if storage == "mcap" else 8, storage_plugin=plugin) as w:
+        c = w.add_connection(topic, "sensor_msgs/msg/JointState", typestore=bags.typestore())
+        for i in range(n):
+            w.write(c, 100 + i, bags.serialize(bags.joint_state(["a", "b"], [i, -i])))
+    return path
+
+
 def test_reads_foreign_writers(tmp_path: Path):
     """Bags from rosbags' own writer (no CRCs) and bare files from mcap_ros2 (zstd) read too."""
     from mcap_ros2.writer import Writer as McapRos2Writer
-    from rosbags.rosbag2 import StoragePlugin, Writer
-    store = bags.typestore()
-    with Writer(tmp_path / "rb", version=9, storage_plugin=StoragePlugin.MCAP) as w:
-        c = w.add_connection("/joint_states", "sensor_msgs/msg/JointState", typestore=store)
-        for i in range(5):
-            w.write(c, 100 + i, bags.serialize(bags.joint_state(["a", "b"], [i, -i])))
+    _rosbags_joint_states(tmp_path / "rb", "mcap", "/joint_states", 5)
     got = list(bags.read_messages(tmp_path / "rb"))
     assert [list(m.message.position) for m in got] == [[i, -i] for i in range(5)]
     with open(tmp_path / "m2.mcap", "wb") as fh:
@@ -443,12 +449,7 @@ def test_writer_killed_between_checkpoints_leaves_an_openable_bag(tmp_path: Path
 
 
 def test_sqlite3_bag_via_rosbags(tmp_path: Path):
-    from rosbags.rosbag2 import StoragePlugin, Writer
-    store = bags.typestore()
-    with Writer(tmp_path / "db", version=8, storage_plugin=StoragePlugin.SQLITE3) as w:
-        c = w.add_connection("/arm/joint_states", "sensor_msgs/msg/JointState", typestore=store)
-        for i in range(6):
-            w.write(c, 100 + i, bags.serialize(bags.joint_state(["a", "b"], [i, -i])))
+    _rosbags_joint_states(tmp_path / "db", "sqlite3", "/arm/joint_states", 6)
     info = bags.bag_info(tmp_path / "db")
     assert info.storage == "sqlite3" and info.topics["/arm/joint_states"].count == 6
     got = list(bags.read_messages(tmp_path / "db", topics="joint_states"))
