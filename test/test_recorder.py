@@ -264,3 +264,14 @@ def test_diagnostics_carry_the_node_as_hardware_id(ctx):
     from rclpy.qos import ReliabilityPolicy
     assert publisher_qos("joint_states").reliability == ReliabilityPolicy.RELIABLE
     assert subscription_qos("joint_states").reliability == ReliabilityPolicy.BEST_EFFORT
+
+
+def test_recorder_process_refuses_an_existing_bag_in_one_line(tmp_path: Path):
+    out = tmp_path / "taken"
+    out.mkdir()
+    (out / "something").write_text("x")
+    proc = _start_recorder(out, "['joint_states']", 1.0)
+    output, _ = proc.communicate(timeout=30)
+    assert proc.returncode == 1, output
+    assert "FATAL" in output and "exists already" in output and "Traceback" not in output
+    assert sorted(p.name for p in out.iterdir()) == ["something"]
