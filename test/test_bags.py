@@ -332,7 +332,7 @@ def test_close_in_finally_after_error(tmp_path: Path):
 def test_core_modules_do_not_import_rclpy():
     import subprocess
     import sys
-    code = ("import sys, artforms_ros.bags, artforms_ros.playback; "
+    code = ("import sys, artforms_ros.bags, artforms_ros.bags.cli, artforms_ros.contract, artforms_ros.playback; "
             "bad = [m for m in sys.modules if m.split('.')[0] in ('rclpy', 'rosbag2_py')]; "
             "assert not bad, bad")
     subprocess.run([sys.executable, "-c", code], check=True)

@@ -169,15 +169,22 @@ def test_truncated_bag_still_feeds_playback(tmp_path):
                                        out, env)
         mcap_file = bag / "bag_0.mcap"
         _wait(lambda: _rows(out / "metrics.csv") >= 30, 60, "some motion", procs.values())
-        procs["recorder"].kill()                               # the bag is cut short: no footer, no metadata
+        procs["recorder"].kill()       # no summary, no final metadata: only the last checkpoint
     finally:
         for p in procs.values():
             p.stop(grace_s=3)
     assert mcap_file.stat().st_size > 10_000
+    # the recorder's checkpoints (metadata.yaml + a valid end after every flush) leave a bag that
+    # opens as it is; only a kill during a chunk write leaves a file without its tail
+    assert (bag / "metadata.yaml").is_file()
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         raw = list(bags.read_raw(bag))
-    assert any(issubclass(w.category, bags.BagTruncatedWarning) for w in caught)
+    assert all(issubclass(w.category, bags.BagTruncatedWarning) for w in caught)
+    if not caught:
+        from rosbags.rosbag2 import Reader
+        with Reader(bag) as reader:                      # rosbag2 tools open it without repair
+            assert sum(1 for _ in reader.messages()) == len(raw)
     n_js = sum(1 for m in raw if m.topic == "/joint_states")
     n_hand = sum(1 for m in raw if m.topic == "/hand_position")
     assert n_js > 100 and n_hand > 100
@@ -188,4 +195,4 @@ def test_truncated_bag_still_feeds_playback(tmp_path):
     assert res.stats.joint_states == n_js and res.stats.hand_positions == n_hand
     assert res.stats.rejected == 0
     assert res.steps_trained > 50 and res.memory_vectors_after > res.memory_vectors_before == 0
-    assert any("truncat" in w.lower() for w in res.warnings)
+    assert len(res.warnings) == len(caught)
