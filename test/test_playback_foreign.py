@@ -187,3 +187,22 @@ def test_playback_cli_flags_and_refusal(cfg, motion, tmp_path, capsys):
     assert main(["playback", str(bag), "--out", str(tmp_path / "y.npz"), "--joint-names", "a,b,c"]) == 2
     err = capsys.readouterr().err
     assert "missing ['a', 'b', 'c']" in err and "--joint-names" in err
+
+
+def test_memory_from_the_shuffled_bag_plans_like_the_recorded_one(cfg, motion, reference, tmp_path):
+    """What the joint order means for the planner: the memory trained by name plans exactly as
+    the reference (the same runs), the one trained in the first message's order (what playback
+    by position did) needs heuristic steps where the reference needs fewer."""
+    from artforms_ros.experiment import run_experiment
+
+    bag = _write_foreign(tmp_path / "fixed_order", motion, extra_joints=False, fixed_order=[2, 0, 1])
+    by_name = train_from_bag(bag, cfg, hand_topic="hand").planner.ltm
+    by_position = train_from_bag(bag, cfg, hand_topic="hand", joint_names=["joint_3", "joint_1", "joint_2"]).planner.ltm
+
+    def heuristic_steps(ltm) -> int:
+        return sum(r.heuristic_steps for r in run_experiment(cfg, segments=8, ltm=ltm, plots=False,
+                                                             progress=False).rows)
+
+    h_ref = heuristic_steps(reference.planner.ltm)
+    assert heuristic_steps(by_name) == h_ref
+    assert heuristic_steps(by_position) > h_ref
