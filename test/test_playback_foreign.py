@@ -4,6 +4,7 @@ in one bag, joint names that do not fit, idle time, a joints-only bag; and the C
 
 from __future__ import annotations
 
+import copy
 from pathlib import Path
 
 import numpy as np
@@ -199,8 +200,8 @@ def test_memory_from_the_shuffled_bag_plans_like_the_recorded_one(cfg, motion, r
     by_name = train_from_bag(bag, cfg, hand_topic="hand").planner.ltm
     by_position = train_from_bag(bag, cfg, hand_topic="hand", joint_names=["joint_3", "joint_1", "joint_2"]).planner.ltm
 
-    def heuristic_steps(ltm) -> int:
-        return sum(r.heuristic_steps for r in run_experiment(cfg, segments=8, ltm=ltm, plots=False,
+    def heuristic_steps(ltm) -> int:  # on a copy: the run trains the memory it is given
+        return sum(r.heuristic_steps for r in run_experiment(cfg, segments=8, ltm=copy.deepcopy(ltm), plots=False,
                                                              progress=False).rows)
 
     h_ref = heuristic_steps(reference.planner.ltm)
