@@ -44,7 +44,7 @@ import math
 import os
 from collections import Counter
 from dataclasses import dataclass, field
-from typing import Any, Callable, Sequence
+from typing import Any, Callable, Protocol, Sequence
 
 import numpy as np
 
@@ -52,7 +52,16 @@ from .bags import (AmbiguousTopicError, BagError, BagFormatError, JointMismatchE
                    find_topic, read_messages, read_raw, topic_candidates)
 
 __all__ = ["MotionStretch", "MotionStats", "MotionStretches", "PlaybackTraining", "extract_motion", "cut_unit_steps",
-           "train_from_bag", "cut_all_unit_steps", "HAND_TYPES"]
+           "train_from_bag", "cut_all_unit_steps", "HAND_TYPES", "JointMapping"]
+
+class JointMapping(Protocol):
+    """The robot -> planner joint convention playback applies (e.g. the configuration's joint
+    mapping): joint ``names`` in arm order and a vectorised ``to_planner(q[samples, n])``."""
+
+    names: tuple[str, ...]
+
+    def to_planner(self, robot: np.ndarray) -> np.ndarray: ...
+
 
 #: hand topic types and how to get (x, y) out of each
 HAND_TYPES: dict[str, Callable[[Any], tuple[float, float]]] = {
@@ -160,7 +169,7 @@ def _companion(info, name: str | None, ns: str) -> str | None:
 def extract_motion(path: str | os.PathLike, joint_states_topic: str = "joint_states",
                    hand_topic: str | None = "hand_position", joint_names: Sequence[str] | None = None, *,
                    namespace: str | None = None, command_topic: str | None = "joint_command",
-                   joint_map: Any = None, match_tolerance_s: float = 0.05, max_gap_s: float = 0.5,
+                   joint_map: JointMapping | None = None, match_tolerance_s: float = 0.05, max_gap_s: float = 0.5,
                    max_joint_jump: float | None = 0.5, idle_tolerance: float = 1e-6, min_samples: int = 2,
                    reader: str = "auto") -> MotionStretches:
     """Stretches of recorded motion from a bag (directory or .mcap; MCAP or sqlite3), in time order.
@@ -479,7 +488,8 @@ def _default_joint_names(n: int) -> list[str]:
 
 def train_from_bag(bag: str | os.PathLike, cfg, *, memory=None, out: str | os.PathLike | None = None,
                    joint_names: Sequence[str] | None = None, joint_states_topic: str = "joint_states",
-                   hand_topic: str | None = "hand_position", namespace: str | None = None, joint_map: Any = None,
+                   hand_topic: str | None = "hand_position", namespace: str | None = None,
+                   joint_map: JointMapping | None = None,
                    overwrite: bool = False, **extract_kwargs) -> PlaybackTraining:
     """Train an LTM from the motion recorded in ``bag`` (a rosbag2 directory or .mcap file).
 

@@ -207,3 +207,32 @@ def test_memory_from_the_shuffled_bag_plans_like_the_recorded_one(cfg, motion, r
     h_ref = heuristic_steps(reference.planner.ltm)
     assert heuristic_steps(by_name) == h_ref
     assert heuristic_steps(by_position) > h_ref
+
+
+class _OffsetMap:
+    """A stand-in for the configuration's joint mapping: planner = offset + direction * robot."""
+
+    def __init__(self, names, direction, offset):
+        self.names = tuple(names)
+        self.direction, self.offset = np.asarray(direction, float), np.asarray(offset, float)
+
+    def to_planner(self, robot):
+        return self.offset + self.direction * np.asarray(robot)
+
+
+def test_joint_map_hook_converts_the_robot_convention(cfg, motion, reference, tmp_path):
+    """A bag in a robot's convention (zero = straight, one joint turning the other way) with its
+    own joint names trains the reference memory once the mapping is given."""
+    js, hand = motion
+    m = _OffsetMap(["shoulder", "elbow", "wrist"], [1, -1, 1], [0.0, np.pi, np.pi])
+    robot = tmp_path / "robot"
+    with bags.BagWriter(robot, bags.contract_topics(["joint_states", "hand_position"])) as w:
+        for t, q in js:
+            w.write_msg("joint_states", t, bags.joint_state(m.names, m.direction * (q - m.offset)))
+        for t, h in hand:
+            w.write_msg("hand_position", t, bags.point(*h))
+    res = train_from_bag(robot, cfg, joint_map=m)
+    assert res.steps_trained == reference.steps_trained
+    np.testing.assert_allclose(res.planner.ltm.weights, reference.planner.ltm.weights, atol=1e-9)
+    with pytest.raises(bags.JointMismatchError):       # without it the names alone do not fit
+        train_from_bag(robot, cfg)
