@@ -354,25 +354,42 @@ def _mcap_count(f: Path) -> int:
         return sum(1 for _ in make_reader(fh, validate_crcs=True).iter_messages())
 
 
+def _chunk_ends(data: bytes) -> list[int]:
+    """Byte offsets just past each chunk record of an MCAP file's data section."""
+    out, pos = [], 8
+    while pos + 9 <= len(data):
+        op, length = struct.unpack_from("<BQ", data, pos)
+        if op == 0x0F:
+            break
+        if op == 0x06:
+            out.append(pos + 9 + length)
+        pos += 9 + length
+    return out
+
+
+def _guaranteed(ends: list[int], chunk_ends: list[int], cut: int) -> int:
+    """Messages whose whole chunk lies before ``cut``: these come back whatever follows the cut."""
+    done = max([c for c in chunk_ends if c <= cut], default=0)
+    return sum(1 for e in ends if e <= done)
+
+
 @pytest.mark.parametrize("where", ["after_footer", "after_cut"])
 def test_garbage_tail_is_salvaged_and_recovered(sample: Path, tmp_path: Path, where: str):
     full = list(bags.read_raw(sample))
     data = (sample / "run1_0.mcap").read_bytes()
+    ends = _message_ends(data, [m.data for m in full])
     rng = np.random.default_rng(5)
-    if where == "after_footer":
-        keep, expect = data, len(full)
-    else:  # killed mid-write, then junk appended (e.g. a reused disk block)
-        ends = _message_ends(data, [m.data for m in full])
-        keep, expect = data[:ends[N] + 3], sum(1 for e in ends if e <= ends[N] + 3)
+    cut = len(data) if where == "after_footer" else ends[N] + 3  # killed mid-write, then junk
     bad = tmp_path / "bad"
     shutil.copytree(sample, bad)
-    (bad / "run1_0.mcap").write_bytes(keep + rng.integers(0, 256, size=3000, dtype=np.uint8).tobytes())
+    (bad / "run1_0.mcap").write_bytes(data[:cut] + rng.integers(0, 256, size=3000, dtype=np.uint8).tobytes())
     with pytest.warns(bags.BagTruncatedWarning, match="does not end properly"):
         got = list(bags.read_raw(bad))
-    if where == "after_cut":
-        # the record just before the junk cannot be verified (no CRC over a cut chunk): dropped
-        expect -= 1
-    assert got == full[:expect]
+    if where == "after_footer":
+        assert got == full            # every byte before the junk checks out
+    else:
+        assert got == full[:len(got)] and len(got) >= _guaranteed(ends, _chunk_ends(data), cut) > N // 2
+    expect = len(got)
     with pytest.raises(bags.BagTruncatedError):
         list(bags.read_raw(bad, strict=True))
     rep = bags.check_bag(bad)
@@ -480,3 +497,47 @@ def test_bag_cli_check_and_recover(sample: Path, tmp_path: Path, capsys):
     empty.write_bytes(b"")
     assert main(["bag", "info", str(empty)]) == 2
     assert "empty (0 bytes)" in capsys.readouterr().err
+
+
+def test_fuzz_cut_and_garbage_tails_give_a_prefix_of_the_messages(sample: Path, tmp_path: Path):
+    """Cut anywhere, then append zeros (a crashed file system), random bytes, or a copy of other
+    bytes of the file (they look like MCAP records): every message from a CRC-checked chunk is
+    the original in order, the messages of every chunk that ends before the cut come back, and
+    after zeros nothing else does (a cut chunk's records are salvaged up to the cut)."""
+    data = (sample / "run1_0.mcap").read_bytes()
+    full = list(bags.read_raw(sample))
+    ends = _message_ends(data, [m.data for m in full])
+    chunk_ends = _chunk_ends(data)
+    rng = np.random.default_rng(17)
+    f = tmp_path / "fuzz.mcap"
+    exact = complete = 0
+    for trial in range(150):
+        cut = int(rng.integers(9, len(data)))
+        kind = trial % 3
+        size = int(rng.integers(1, 5000))
+        if kind == 0:
+            junk = bytes(size)
+        elif kind == 1:
+            junk = rng.integers(0, 256, size=size, dtype=np.uint8).tobytes()
+        else:
+            start = int(rng.integers(8, len(data) - 10))
+            junk = data[start:start + size]
+        f.write_bytes(data[:cut] + junk)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            try:
+                got = list(bags.read_raw(f))
+                unverified = bags.bag_info(f).salvaged_unverified
+            except BagError as exc:  # only a file that happens to end in the magic counts as complete
+                assert f.read_bytes().endswith(data[-8:]), (trial, cut, exc)
+                complete += 1
+                continue
+        verified = len(got) - unverified
+        assert got[:verified] == full[:verified], (trial, cut)
+        assert len(got) >= _guaranteed(ends, chunk_ends, cut), (trial, cut)
+        assert caught and all(issubclass(w.category, bags.BagTruncatedWarning) for w in caught)
+        if kind == 0:
+            assert got == full[:len(got)], (trial, cut)
+        exact += got == full[:len(got)]
+    print(f"\n{150 - complete} damaged files read, {exact} of them with only genuine messages "
+          f"({complete} ended in the magic by chance: refused as corrupt)")

@@ -220,50 +220,59 @@ class McapScanner:
         bad = (f"chunk at byte {pos}: size mismatch ({len(data)} != {usize})" if len(data) != usize else
                f"chunk CRC mismatch (chunk at byte {pos})" if ucrc and zlib.crc32(data) != ucrc else None)
         if bad is not None:
-            if not complete and not comp:
-                # a file cut inside this chunk and then continued with other bytes: the records
-                # before the cut are intact; the last one parsed may straddle the cut (its
-                # payload completed by foreign bytes) and cannot be verified, so it is dropped
-                salvaged = list(self._inner(data, partial=True, pos=pos))
-                if salvaged:
-                    self.salvaged_unverified -= 1
-                yield from salvaged[:-1]
-            raise _Stop(pos, bad, crc=True)
+            # In a file that does not end properly this is where foreign bytes begin (a cut
+            # followed by junk): nothing in the chunk can be told apart from them, so the chunk
+            # is dropped whole rather than risk returning a message that was never written.
+            raise _Stop(pos, bad + ("; the chunk is dropped whole (it cannot be verified)" if not complete else ""),
+                        crc=True)
         # parse the whole (verified) chunk before yielding, so a bad chunk yields nothing
-        yield from list(self._inner(data, partial=False, pos=pos))
+        yield from list(self._inner(data, pos))
 
-    def _inner(self, data: bytes, partial: bool, pos: int):
+    def _inner(self, data: bytes, pos: int):
+        """The records of a verified chunk; anything that does not parse is corruption."""
         off = 0
         while off < len(data):
             if off + 9 > len(data):
-                if partial:
-                    return
                 raise _Stop(pos, f"chunk at byte {pos}: record header cut short")
             opcode, length = struct.unpack_from("<BQ", data, off)
-            if partial and opcode not in (_OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE):
-                return  # a chunk holds only these; anything else is where the data ends
             if off + 9 + length > len(data):
-                if partial:
-                    return
                 raise _Stop(pos, f"chunk at byte {pos}: a record overruns the chunk")
             try:
                 msg = self._record(opcode, data[off + 9: off + 9 + length])
             except (struct.error, ValueError, UnicodeDecodeError) as exc:
-                if partial:
-                    return
                 raise _Stop(pos, f"chunk at byte {pos}: cannot parse a record: {exc}") from None
             off += 9 + length
             if msg is not None:
                 if msg[0] not in self.channels:
-                    if partial:
-                        return
                     raise _Stop(pos, f"chunk at byte {pos}: message on channel {msg[0]}, which was never declared")
-                if partial:
-                    self.salvaged_unverified += 1
                 yield msg
 
+    def _partial(self, data: bytes) -> tuple[list, bool]:
+        """The messages of a chunk cut off by the end of the file (no CRC to check), and whether
+        the data simply ran out (True) or ended in something that is not a chunk record (False:
+        foreign bytes follow the cut, so the last record parsed may hold some of them)."""
+        out: list = []
+        off = 0
+        while True:
+            if off + 9 > len(data):
+                return out, True
+            opcode, length = struct.unpack_from("<BQ", data, off)
+            if opcode not in (_OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE):  # a chunk holds only these
+                return out, False
+            if off + 9 + length > len(data):
+                return out, True
+            try:
+                msg = self._record(opcode, data[off + 9: off + 9 + length])
+            except (struct.error, ValueError, UnicodeDecodeError):
+                return out, False
+            off += 9 + length
+            if msg is not None:
+                if msg[0] not in self.channels:
+                    return out, False
+                out.append(msg)
+
     def _salvage_chunk(self, rest: bytes, pos: int):
-        """Messages of a chunk cut off by truncation (uncompressed chunks only; no CRC to check)."""
+        """Messages of a chunk cut off by the end of the file (uncompressed chunks only)."""
         try:
             _s, _e, _usize, _ucrc = struct.unpack_from("<QQQI", rest, 0)
             comp, off = _str(rest, 28)
@@ -272,7 +281,11 @@ class McapScanner:
         if comp:
             _log.warning("%s: the cut-off last chunk is %s-compressed; its messages are lost", self.path, comp)
             return
-        yield from self._inner(rest[off + 8:], partial=True, pos=pos)
+        msgs, ran_out = self._partial(rest[off + 8:])
+        if not ran_out and msgs:
+            msgs.pop()   # it may straddle the cut, its payload completed by the foreign bytes
+        self.salvaged_unverified += len(msgs)
+        yield from msgs
 
 
 def _str(buf: bytes, off: int) -> tuple[str, int]:
