@@ -99,8 +99,10 @@ def test_sequential_reaching_and_practices_run(config_dir):
 @pytest.mark.parametrize("overrides", [{"teacher": 1}, {"teacher": 2}, {"heuristic_mode": 0},
                                        {"tapered": "tapered"}, {"hashing": "unh"}, {"constraints": 0},
                                        {"noise": 0.05}, {"ratchet": True},
-                                       # the end-posture rule relies on the training critic (docs/learning.md)
-                                       {"no_adaptive_critic": True, "postural_target": "start"}])
+                                       # without the training critic the seed's own rules are needed: the
+                                       # end-posture rule and the LTM gain bound rely on it (docs/learning.md)
+                                       {"no_adaptive_critic": True, "postural_target": "start",
+                                        "agc_max_gain_ltm": 1e9}])
 def test_options_run(chained, overrides):
     cfg = make_config({**chained, **overrides})
     res = run_experiment(cfg, segments=16, progress=False)
