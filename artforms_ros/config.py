@@ -50,6 +50,12 @@ SCHEMA: tuple[Param, ...] = (
       -720.0, 720.0, "n"),
     P("max_joints_deg", [210.0, 210.0, 210.0], "float_list", "upper joint stops", "deg", "max_joints",
       -720.0, 720.0, "n"),
+    P("joint_directions", [1.0, 1.0, 1.0], "float_list", "+1 or -1 per joint: the robot's joint turns the "
+      "planner's way (counter-clockwise) or the other way; planner angle = offset + direction x robot angle "
+      "(artforms_ros/joint_map.py)", "", "", -1.0, 1.0, "n", structural=True),
+    P("joint_offsets_deg", [0.0, 0.0, 0.0], "float_list", "planner angle of each robot joint at its zero: "
+      "[0, 180, 180, ...] for a URDF arm whose zero is straight (the planner's straight is 180)", "deg", "",
+      -720.0, 720.0, "n", structural=True),
     P("ratchet", True, "bool", "once every non-base joint is inside [90, 180] deg those become hard stops "
       "(section 4.4.1.1)", "", "ratchet"),
     # --- CMAC (LTM) ----------------------------------------------------------------------
@@ -241,7 +247,30 @@ def _defaults_for(n: int) -> dict[str, Any]:
         d["min_joints_deg"] = [10.0] * n
         d["max_joints_deg"] = [210.0] * n
         d["kv"] = [1.0] * (n - 1)
+        d["joint_directions"] = [1.0] * n
+        d["joint_offsets_deg"] = [0.0] * n
     return d
+
+
+#: the planner's CMAC arrays may take at most this many bytes (and at most half the RAM)
+MEMORY_BUDGET_BYTES = 2 << 30
+
+
+def _physical_memory() -> int | None:
+    import os
+
+    try:
+        return int(os.sysconf("SC_PAGE_SIZE")) * int(os.sysconf("SC_PHYS_PAGES"))
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
+def planner_memory_bytes(cfg: Mapping[str, Any]) -> int:
+    """Bytes of the planner's CMAC arrays (LTM, K-CMAC, retina: float64 weights per output,
+    uint32 counts, uint8 bitmap per vector) for a configuration."""
+    n = int(cfg["num_joints"])
+    per = lambda outputs: 8 * outputs + 4 + 1   # noqa: E731
+    return int(cfg["memsize"]) * (per(n) + per(n - 1)) + int(cfg["retina_memsize"]) * per(1)
 
 
 def make_config(values: Mapping[str, Any] | None = None, *, source: str = "configuration") -> Config:
@@ -266,6 +295,21 @@ def make_config(values: Mapping[str, Any] | None = None, *, source: str = "confi
     for i, (a, b) in enumerate(zip(lo, hi)):
         if a >= b:
             raise ConfigError(f"min_joints_deg[{i}] = {a} must be below max_joints_deg[{i}] = {b}")
+    for i, (a, h, b) in enumerate(zip(lo, cfg["home_posture_deg"], hi)):
+        if not a <= h <= b:
+            raise ConfigError(f"home_posture_deg[{i}] = {h} lies outside the joint stops [{a}, {b}] deg "
+                              f"(min_joints_deg / max_joints_deg); put the home posture inside the stops")
+    bad = [d for d in cfg["joint_directions"] if d not in (1.0, -1.0)]
+    if bad:
+        raise ConfigError(f"joint_directions must hold +1 or -1 per joint, got {cfg['joint_directions']}")
+    need = planner_memory_bytes(cfg)
+    ram = _physical_memory()
+    budget = min(MEMORY_BUDGET_BYTES, ram // 2) if ram else MEMORY_BUDGET_BYTES
+    if need > budget:
+        raise ConfigError(f"memsize = {cfg['memsize']} (retina_memsize {cfg['retina_memsize']}) would need "
+                          f"{need / 2**30:.2f} GiB for the planner's CMAC arrays, more than the "
+                          f"{budget / 2**30:.2f} GiB allowed ({'half the RAM, ' if ram else ''}at most "
+                          f"{MEMORY_BUDGET_BYTES >> 30} GiB); the seed used 20000-44000 vectors")
     if cfg["agc_low"] >= cfg["agc_high"]:
         raise ConfigError(f"agc_low ({cfg['agc_low']}) must be below agc_high ({cfg['agc_high']})")
     if cfg["phi_0_deg"] > cfg["phi_90_deg"]:
@@ -281,7 +325,7 @@ def read_target_file(path: str | Path) -> list[list[float]]:
     if not path.is_file():
         raise ConfigError(f"target_file_name {str(path)!r} does not exist")
     pts: list[list[float]] = []
-    for lineno, line in enumerate(path.read_text().splitlines(), 1):
+    for lineno, line in enumerate(read_text_file(path, "target file").splitlines(), 1):
         line = line.split("#", 1)[0].replace(",", " ").strip()
         if not line:
             continue
@@ -298,11 +342,27 @@ def read_target_file(path: str | Path) -> list[list[float]]:
     return pts
 
 
+def read_text_file(path: str | Path, what: str = "file") -> str:
+    """The text of a user file (UTF-8), or a one-line ConfigError naming the file and the problem."""
+    p = Path(path)
+    try:
+        return p.read_bytes().decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise ConfigError(f"{what} {p}: not UTF-8 text (byte 0x{e.object[e.start]:02x} at offset {e.start}); "
+                          f"save it as UTF-8") from None
+    except OSError as e:
+        raise ConfigError(f"{what} {p}: cannot be read ({e.strerror or e})") from None
+
+
 def _extract_params(doc: Any, path: str) -> dict[str, Any]:
-    if doc is None:
-        return {}
+    empty = ConfigError(f"configuration file {path} is empty (no parameters); give at least one parameter, "
+                        f"e.g. 'artforms: {{num_joints: 3}}', or leave the file out to use the defaults")
+    if doc is None or doc == {}:
+        raise empty
     if not isinstance(doc, dict):
         raise ConfigError(f"{path}: expected a mapping of parameters, got {type(doc).__name__}")
+    if "artforms" in doc and (doc["artforms"] is None or doc["artforms"] == {}):
+        raise empty
     if "artforms" in doc and isinstance(doc["artforms"], dict):
         return dict(doc["artforms"])
     # ROS parameter-file form: {node_or_/**: {ros__parameters: {...}}}; merge every node's set
@@ -321,10 +381,11 @@ def load_config(path: str | Path | None = None, overrides: Mapping[str, Any] | N
         p = Path(path)
         if not p.is_file():
             raise ConfigError(f"configuration file {str(p)!r} does not exist")
+        text = read_text_file(p, "configuration file")
         try:
-            doc = yaml.safe_load(p.read_text())
+            doc = yaml.safe_load(text)
         except yaml.YAMLError as e:
-            raise ConfigError(f"{p}: not valid YAML ({e})") from e
+            raise ConfigError(f"configuration file {p}: not valid YAML ({' '.join(str(e).split())})") from None
         values = _extract_params(doc, str(p))
         tf = values.get("target_file_name")
         if isinstance(tf, str) and tf and not Path(tf).is_absolute():
