@@ -253,7 +253,14 @@ def quintic_sample(coef: np.ndarray, T: float, s) -> tuple[np.ndarray, np.ndarra
 @njit(cache=True)
 def control_torque(qdes, vdes, ades, q, qd, kp, kd, tau_max, ff_on, weights, bitmap, tables,
                    xin, addr, act, ff, fb, tau):
-    """tau = sat(ff + fb); ff = CMAC(qdes, vdes, ades) when ff_on else 0; fb = PD."""
+    """tau = sat(ff + fb); ff = CMAC(qdes, vdes, ades) when ff_on else 0; fb = PD.
+
+    Saturation scales the whole torque vector (by the largest |tau_i| / tau_max_i) instead of
+    clipping each joint: the coupled PD (Kp = w^2 M) then still accelerates the chain toward the
+    desired state, only more slowly. Clipping joint by joint turns the torque vector, and through
+    the strongly coupled M^-1 of a long light chain the resulting acceleration can point away from
+    it: measured on the 9-joint configuration, a 46-deg command saturated the torques and the arm
+    flailed between its stops (150-190 deg errors, 2 of 12 segments reached; scaled: 12/12)."""
     n = q.shape[0]
     if ff_on:
         for i in range(n):
@@ -264,17 +271,20 @@ def control_torque(qdes, vdes, ades, q, qd, kp, kd, tau_max, ff_on, weights, bit
     else:
         for i in range(n):
             ff[i] = 0.0
+    ratio = 1.0
     for i in range(n):
         f = 0.0
         for j in range(n):
             f += kp[i, j] * (qdes[j] - q[j]) + kd[i, j] * (vdes[j] - qd[j])
         fb[i] = f
         t = ff[i] + fb[i]
-        if t > tau_max[i]:
-            t = tau_max[i]
-        elif t < -tau_max[i]:
-            t = -tau_max[i]
         tau[i] = t
+        r = abs(t) / tau_max[i]
+        if r > ratio:
+            ratio = r
+    if ratio > 1.0:
+        for i in range(n):
+            tau[i] = tau[i] / ratio
 
 
 __all__ = ["ControllerConfig", "quintic_coefficients", "quintic_eval",
