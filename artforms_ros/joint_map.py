@@ -38,7 +38,7 @@ import numpy as np
 
 from .errors import ConfigError, JointStateError
 
-__all__ = ["JointMap", "joint_map_from_config"]
+__all__ = ["JointMap", "joint_map_from_config", "limit_command", "degrees_text"]
 
 
 @dataclass(frozen=True)
@@ -182,3 +182,25 @@ def joint_map_from_config(cfg: Mapping[str, Any], names: Sequence[str] | None = 
         raise ConfigError(f"joint names {names} do not fit the configuration's {n} joints")
     return JointMap(names, cfg.get("joint_directions") or None,
                     np.radians(cfg["joint_offsets_deg"]) if cfg.get("joint_offsets_deg") else None)
+
+
+def limit_command(q: Any, lo: Any, hi: Any, margin: float) -> tuple[np.ndarray, str]:
+    """A joint command (planner convention, arm order) against the joint stops: returns
+    ``(command to execute, verdict)`` with verdict ``"ok"``, ``"clamped"`` (outside the stops by
+    at most ``margin`` rad: clamped onto them) or ``"refused"`` (non-finite, or beyond a stop by
+    more than ``margin``, e.g. a forged 1e308: not clamped into a real move; the returned
+    command is then the clamped one, for the log only)."""
+    q = np.asarray(q, dtype=np.float64)
+    if not np.all(np.isfinite(q)):
+        return np.clip(np.nan_to_num(q), lo, hi), "refused"
+    qc = np.clip(q, lo, hi)
+    over = float(np.max(np.abs(q - qc))) if q.size else 0.0
+    if over > margin:
+        return qc, "refused"
+    return qc, ("clamped" if over > 0.0 else "ok")
+
+
+def degrees_text(q: Any) -> str:
+    """Radians as a short degree list for a log line (a forged 1e308 shows as inf, no warning)."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        return str(np.degrees(np.asarray(q, dtype=np.float64)).round(3).tolist())

@@ -94,8 +94,9 @@ NODE_PARAMS: dict[str, tuple[NodeParam, ...]] = {
         N("real_time_factor", 0.0, "float", "simulated seconds per wall second: 1 = wall clock, > 1 faster, "
           "0 = event-driven (each command is simulated until the arm settles, as fast as the hierarchy steps); "
           "dynamic plant only", "", 0.0, 1000.0, read_only=True),
-        N("publish_clock", True, "bool", "publish /clock (the simulated time) whenever real_time_factor != 1",
-          read_only=True),
+        N("publish_clock", False, "bool", "publish /clock (the simulated time, also in the joint_states stamps) "
+          "when real_time_factor != 1; off: stamps are the node's clock and there is no /clock (one clock per "
+          "domain: turn it on for one arm at most)", read_only=True),
         N("step_time", 0.15, "float", "interpolation time from the current desired state to a new command "
           "(quintic, ending at rest); also scales the feedforward CMAC's velocity/acceleration fields",
           "s", 0.002, 10.0, read_only=True),
@@ -117,6 +118,8 @@ NODE_PARAMS: dict[str, tuple[NodeParam, ...]] = {
           "real_time_factor = 0, simulated time otherwise", "s", 0.001, 3600.0),
         N("rate_limit_deg", 0.0, "float", "largest joint change executed per command (0 = none)", "deg", 0.0,
           360.0),
+        N("command_margin_deg", 10.0, "float", "a joint_command beyond a joint stop by at most this is clamped "
+          "onto it, by more (e.g. a forged 1e308) refused: counted, logged, posture held", "deg", 0.0, 360.0),
         N("publish_rate", 50.0, "float", "periodic joint_states/hand_position (besides the one after each "
           "executed command): late joiners, stale commands, motion while running against the clock", "Hz",
           0.0, 1000.0, read_only=True),
@@ -176,6 +179,20 @@ NODE_PARAMS: dict[str, tuple[NodeParam, ...]] = {
           "or forward_position_controller/commands)", read_only=True),
         N("step_time", 0.15, "float", "time_from_start of the single trajectory point", "s", 0.001, 60.0),
         N("clamp_to_limits", True, "bool", "clamp commands to the configuration's joint stops (reported)"),
+        N("command_margin_deg", 10.0, "float", "a joint_command beyond a joint stop by more than this is refused "
+          "(counted, logged), not clamped", "deg", 0.0, 360.0),
+        N("controller_joints", [], "str_list", "joint order of the controller's Float64MultiArray data / "
+          "JointTrajectory joint_names (its 'joints' parameter; empty: joint_names)", read_only=True),
+        N("diagnostics_period", 1.0, "float", "period of the health status on diagnostics", "s", 0.01, 3600.0),
+    ),
+    "hand_fk": (
+        N("joint_states_topic", "joint_states", "str", "the robot's joint_states (e.g. /joint_states of a "
+          "joint_state_broadcaster), in the robot's convention: joint_directions / joint_offsets_deg apply",
+          read_only=True),
+        N("hand_topic", "hand_position", "str", "where the hand goes", read_only=True),
+        N("hand_type", "point", "str", "message type of the hand: geometry_msgs Point, PointStamped or "
+          "PoseStamped", read_only=True, choices=("point", "point_stamped", "pose_stamped")),
+        N("frame_id", "base_link", "str", "frame of a stamped hand", read_only=True),
         N("diagnostics_period", 1.0, "float", "period of the health status on diagnostics", "s", 0.01, 3600.0),
     ),
     "task_sim": (

@@ -2,10 +2,14 @@
 
 Subscribes ``joint_command`` (sensor_msgs/JointState, the contract's reliable QoS; names in any
 order), validates it like ``servo_sim`` does (wrong length, unknown/missing names, NaN/inf ->
-rejected with a throttled log line and counted; the node keeps running), orders it by the
-configured ``joint_names`` (default ``joint_1 .. joint_n``; set them to the robot's names),
-optionally clamps it to the configuration's joint stops (``clamp_to_limits``, counted), and
-publishes, by ``output``:
+rejected with a throttled log line and counted; the node keeps running), matches it by name to
+the configured ``joint_names`` (default ``joint_1 .. joint_n``; set them to the robot's names),
+checks it against the configuration's joint stops in the planner's convention (through the joint
+mapping ``joint_directions`` / ``joint_offsets_deg``, artforms_ros/joint_map.py: ``joint_command``
+is in the robot's convention): beyond a stop by more than ``command_margin_deg`` -> refused
+(counted, logged), otherwise clamped onto it (``clamp_to_limits``, counted); and publishes, in
+the order of ``controller_joints`` (the controller's own ``joints`` list; default
+``joint_names``), by ``output``:
 
 * ``trajectory`` -- trajectory_msgs/JointTrajectory on ``output_topic`` (default
   ``joint_trajectory_controller/joint_trajectory``): ``joint_names`` set, header stamp 0
@@ -18,10 +22,9 @@ publishes, by ``output``:
   (what forward_command_controller's position variant expects; no layout).
 
 Outputs are published reliable / volatile / keep-last 10, which matches the default QoS of both
-controllers' subscriptions. Angles stay in radians; the hierarchy's angle convention (180 deg =
-straight, see README "Using a real arm") must match the robot's joint zero, or the robot's
-driver must offset it. ``diagnostics`` every ``diagnostics_period`` (``<node>: health``:
-accepted, rejected per reason, clamped, published, publish_errors).
+controllers' subscriptions. Angles are radians in the robot's convention. ``diagnostics`` every
+``diagnostics_period`` (``<node>: health``, hardware_id = the node's full name: accepted,
+rejected per reason, refused, clamped, published, publish_errors).
 
 Run: ``joint_command_bridge --ros-args -p config_file:=my_arm.yaml -p output:=trajectory
 -p joint_names:="['shoulder', 'elbow', 'wrist']"``.
@@ -51,6 +54,7 @@ class JointCommandBridge(Node):
         from diagnostic_msgs.msg import DiagnosticArray
         from sensor_msgs.msg import JointState
 
+        from artforms_ros.joint_map import joint_map_from_config
         from artforms_ros.recorder_node import qos_profile
         from artforms_ros.ros_params import load_node_config
         from artforms_ros.ros_util import JointStateFilter, Throttle, qos
@@ -59,13 +63,21 @@ class JointCommandBridge(Node):
         self.cfg = cfg = setup.cfg
         self.p = setup.params
         self.names = setup.joint_names
+        self.jmap = joint_map_from_config(cfg, self.names)
+        self.out_names = [str(x) for x in self.p["controller_joints"]] or list(self.names)
+        try:
+            self.out_order = self.jmap.robot_order(self.out_names)
+        except JointStateError as e:
+            from artforms_ros.errors import ConfigError
+
+            raise ConfigError(f"parameter 'controller_joints': {e}") from None
         self.lo = np.radians(np.asarray(cfg["min_joints_deg"], dtype=np.float64))
         self.hi = np.radians(np.asarray(cfg["max_joints_deg"], dtype=np.float64))
         self.output = str(self.p["output"])
         self.topic = str(self.p["output_topic"]) or DEFAULT_TOPICS[self.output]
         self.filter = JointStateFilter(self.names)
         self.throttle = Throttle(2.0)
-        self.counts = {"published": 0, "clamped": 0, "publish_errors": 0}
+        self.counts = {"published": 0, "clamped": 0, "refused_out_of_range": 0, "publish_errors": 0}
         if self.output == "trajectory":
             from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
@@ -82,42 +94,50 @@ class JointCommandBridge(Node):
         self.create_timer(self._period, self._publish_health)
         self.get_logger().info(f"joint_command -> {self.pub.topic_name} "
                                f"({'JointTrajectory' if self.output == 'trajectory' else 'Float64MultiArray'}), "
-                               f"joints {self.names}, step_time {self.p['step_time']} s, "
-                               f"clamp_to_limits {self.p['clamp_to_limits']}")
+                               f"joints {self.out_names}, step_time {self.p['step_time']} s, "
+                               f"clamp_to_limits {self.p['clamp_to_limits']}, joint mapping {self.jmap.describe()}")
 
     def _on_command(self, msg) -> None:
         from artforms_ros.ros_util import safe_publish
 
+        from artforms_ros.joint_map import degrees_text, limit_command
+
         try:
-            q = self.filter.position(msg)
+            q = self.jmap.to_planner(self.filter.position(msg))
         except JointStateError as e:
             if self.throttle.ok("bad_command"):
                 self.get_logger().warning(f"joint_command rejected: {e} [{self.filter.rejected_total} rejected so far]")
             return
-        if self.p["clamp_to_limits"]:
-            qc = np.clip(q, self.lo, self.hi)
-            if np.any(qc != q):
-                self.counts["clamped"] += 1
-                if self.throttle.ok("clamped"):
-                    self.get_logger().info(f"joint_command clamped to the joint stops "
-                                           f"[{self.counts['clamped']} so far]")
+        qc, verdict = limit_command(q, self.lo, self.hi, math.radians(self.p["command_margin_deg"]))
+        if verdict == "refused":
+            self.counts["refused_out_of_range"] += 1
+            if self.throttle.ok("refused"):
+                self.get_logger().warning(f"joint_command refused: {degrees_text(q)} deg (planner "
+                                          f"convention) is beyond the joint stops by more than command_margin_deg "
+                                          f"= {self.p['command_margin_deg']} [{self.counts['refused_out_of_range']} "
+                                          f"so far]")
+            return
+        if self.p["clamp_to_limits"] and verdict == "clamped":
+            self.counts["clamped"] += 1
+            if self.throttle.ok("clamped"):
+                self.get_logger().info(f"joint_command clamped to the joint stops [{self.counts['clamped']} so far]")
             q = qc
-        out = self.convert(q)
+        out = self.convert(self.jmap.to_robot(q)[self.out_order])
         if safe_publish(self.pub, out, self.counts):
             self.counts["published"] += 1
 
     def convert(self, q: np.ndarray):
-        """The output message for positions ``q`` (rad, in joint_names order)."""
+        """The output message for robot positions ``q`` (rad, in controller_joints order)."""
         if self.output == "trajectory":
             from builtin_interfaces.msg import Duration
 
             t = float(self.p["step_time"])
             sec = int(math.floor(t))
             m = self._JT()
-            m.joint_names = list(self.names)
+            m.joint_names = list(self.out_names)
             pt = self._JTP()
             pt.positions = [float(v) for v in q]
-            pt.velocities = [0.0] * len(self.names)
+            pt.velocities = [0.0] * len(self.out_names)
             pt.time_from_start = Duration(sec=sec, nanosec=int(round((t - sec) * 1e9)))
             m.points = [pt]
             return m
@@ -132,8 +152,8 @@ class JointCommandBridge(Node):
     def _publish_health(self) -> None:
         from artforms_ros.ros_util import diag_array, diag_status, safe_publish
 
-        safe_publish(self.pub_diag, diag_array(self, [diag_status(f"{self.get_name()}: health", self.health())]),
-                     self.counts)
+        safe_publish(self.pub_diag, diag_array(self, [diag_status(f"{self.get_name()}: health", self.health(), 0, "",
+                                                                  self.get_fully_qualified_name())]), self.counts)
 
 
 def main(args: list[str] | None = None) -> int:

@@ -1,6 +1,6 @@
-"""``servo_sim``: the SERVO level as a ROS 2 node (DESIGN §3, §5).
+"""``servo_sim``: the SERVO level as a ROS 2 node.
 
-The arm inside (parameter ``plant``):
+The arm inside (parameter ``plant``; the node talks to it through ``servo_sim.plant.Plant``):
 
 * ``dynamic`` (default): :class:`servo_sim.sim.ServoSimulator` -- planar rigid-body dynamics
   at 1 kHz (RK4, hard joint stops, viscous friction, torque limits) driven by a fixed-gain PD
@@ -37,9 +37,11 @@ feedforward learning from them destabilised the 9-joint arm. Gains follow the po
   reported in ``diagnostics``). The state is published at ``publish_rate`` Hz and at once when
   a command has settled.
 
-Whenever ``real_time_factor != 1`` the node publishes ``/clock`` (rosgraph_msgs/Clock, the
-contract's ``clock`` QoS; ``publish_clock``) with the simulated time, and stamps
-``joint_states`` with it. Other nodes *may* run with ``use_sim_time`` when
+One clock: with ``publish_clock`` (default off) and ``real_time_factor != 1`` the node publishes
+``/clock`` (rosgraph_msgs/Clock, the contract's ``clock`` QoS) with the simulated time and
+stamps ``joint_states`` with it; otherwise there is no ``/clock`` and every stamp is the node's
+clock (wall time), the clock of a bag's log times. ``/clock`` is global: in a domain with several
+arms turn it on for one at most. Other nodes *may* run with ``use_sim_time`` when
 ``real_time_factor > 0``; with ``0`` they must not (simulated time stands still between commands,
 so sim-time timers would stall): PRIM and TASK measure every timeout on the wall clock
 (``time.monotonic``) by design, and ``artforms run`` does not set ``use_sim_time``. The servo
@@ -55,11 +57,17 @@ The clock starts only once the previous command has been executed because a plan
 commands one step at a time and waits for the arm to settle (PRIM) is not stale while the arm
 is still moving.
 
+The joint mapping (``joint_directions``, ``joint_offsets_deg``; artforms_ros/joint_map.py): the
+node plays the robot, so ``joint_command`` and ``joint_states`` are in the robot's convention and
+mapped at the boundary; the simulated arm, its stops and the hand are the planner's.
+
 Validation: a ``joint_command`` with wrong length, unknown/missing names or NaN/inf positions is
-rejected (throttled log line, counted per reason) and the arm keeps its posture; a command
-outside the joint stops is clamped (counted, throttled log line). Names may come in any order.
-``diagnostics`` (diagnostic_msgs/DiagnosticArray, status ``servo_sim: health``, key/values) at
-1 Hz and within 0.1 s of any rejection, clamp, hold or resume.
+rejected (throttled log line, counted per reason) and the arm keeps its posture; one beyond a
+joint stop by more than ``command_margin_deg`` (10 deg; e.g. a forged 1e308) is refused
+(``refused_out_of_range``, throttled log line, posture held); one beyond by less is clamped
+(counted, throttled log line). Names may come in any order. ``diagnostics``
+(diagnostic_msgs/DiagnosticArray, status ``servo_sim: health``, ``hardware_id`` = the node's
+full name, key/values) at 1 Hz and within 0.1 s of any rejection, clamp, hold or resume.
 
 Feedforward persistence (``feedforward_file``, '' = none): loaded at start if the file exists --
 a corrupt file or one made for another arm/CMAC stops start-up with a clear message (as PRIM does
@@ -70,9 +78,10 @@ Topics (relative names, contract QoS from ``bags.CONTRACT_TOPICS``):
   sub ``joint_command`` (JointState), ``obstacle`` (Point: centre, ``z`` > 0 is the radius, else
   the configuration's ``obstacle_radius``; the simulator needs the world's obstacles to sense
   contact -- a real arm's driver ignores this topic);
-  pub ``joint_states`` (position rad, velocity rad/s, effort = applied torque), ``hand_position``,
+  pub ``joint_states`` (RELIABLE, as joint_state_broadcaster; position rad, velocity rad/s,
+  effort = applied torque), ``hand_position``,
   ``contact`` (Point: closest point on a link that touches an obstacle, at most every
-  ``contact_period`` s; z = link index), ``diagnostics``, ``/clock``.
+  ``contact_period`` s; z = link index), ``diagnostics``, ``/clock`` (only with publish_clock).
 
 Run: ``servo_sim --ros-args -p config_file:=seed_3joint_chained.yaml`` (or
 ``ros2 run artforms_ros servo_sim ...`` on a distribution).
@@ -89,9 +98,9 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 from rclpy.node import Node
 
-from artforms_ros.arm import PlanarArm, fk
+from artforms_ros.arm import PlanarArm
 from artforms_ros.errors import ConfigError, JointStateError, MemoryFileError
-from servo_sim.dynamics import link_contacts
+from servo_sim.plant import DynamicPlant, KinematicPlant, Plant
 
 NODE_NAME = "servo_sim"
 #: node parameters that may change while the node runs (``ros2 param set``)
@@ -101,165 +110,6 @@ RUNTIME = ("rate_limit_deg", "max_joint_velocity", "contact_period", "command_ti
 SIM_TIMER_PERIOD = 0.005      # s of wall time between simulation updates when running against the clock
 FRICTION_RATE = 0.5           # /s: default viscous friction = this x M_jj(home)
 TORQUE_ACCEL = 300.0          # rad/s^2: default torque limit = this x M_jj(home) + gravity torque
-
-
-class KinematicPlant:
-    """A kinematic arm: moves to each command at once (joint stops, optional rate limit)."""
-
-    kind = "kinematic"
-
-    def __init__(self, arm: PlanarArm, q0: Sequence[float], rate_limit: float = 0.0):
-        self.arm = arm
-        self.rate_limit = float(rate_limit)   # rad per command, 0 = none
-        self.q = arm.clamp(np.asarray(q0, dtype=np.float64))
-        self.obstacles = np.zeros((0, 3))
-        self.clamped = False
-        self.limited = False
-
-    @property
-    def time(self) -> float:
-        return 0.0
-
-    def command(self, q: Sequence[float]) -> np.ndarray:
-        q = np.asarray(q, dtype=np.float64)
-        if self.rate_limit > 0:
-            dq = np.clip(q - self.q, -self.rate_limit, self.rate_limit)
-            self.limited = bool(np.any(dq != q - self.q))
-            q = self.q + dq
-        else:
-            self.limited = False
-        qc = self.arm.clamp(q)
-        self.clamped = bool(np.any(qc != q))
-        self.q = qc
-        return qc.copy()
-
-    def advance(self, sim_seconds: float) -> None:  # kinematic: nothing happens between commands
-        return None
-
-    def run_until_settled(self, tol: float, vel_tol: float, max_seconds: float, rest_tol: float | None = None,
-                          rest_time: float = 0.0) -> float:
-        return 0.0
-
-    def hold(self) -> None:
-        return None
-
-    def settled(self, tol: float = 0.0, vel_tol: float = 0.0) -> bool:
-        return True
-
-    def state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """(position, velocity, effort, hand)."""
-        n = self.q.shape[0]
-        return self.q, np.zeros(n), np.zeros(n), np.array(fk(self.q, self.arm.links))
-
-    def set_obstacles(self, obstacles: Sequence[Sequence[float]]) -> None:
-        self.obstacles = np.asarray(obstacles, dtype=np.float64).reshape(-1, 3)
-
-    def contacts(self, link_radius: float = 0.0):
-        """Links touching an obstacle: [servo_sim.dynamics.Contact(link, obstacle, point, depth)]."""
-        return link_contacts(self.q, self.arm.links, self.obstacles, link_radius)
-
-
-class DynamicPlant:
-    """:class:`~servo_sim.sim.ServoSimulator` behind the plant interface of the node."""
-
-    kind = "dynamic"
-
-    def __init__(self, sim, rate_limit: float = 0.0, gain_schedule: bool = False, max_velocity: float = 0.0):
-        from servo_sim.dynamics import dyn_params
-
-        self.sim = sim
-        self.rate_limit = float(rate_limit)
-        self.max_velocity = float(max_velocity)   # rad/s peak of the interpolation, 0 = none
-        self.last_duration = sim.step_time
-        ccfg = sim.config.controller
-        # explicit kp/kd are constant by definition; derived gains may follow the posture
-        self.gain_schedule = bool(gain_schedule) and ccfg.kp is None
-        n = sim.n
-        self._dp = dyn_params(sim.config.dynamics)
-        self._M, self._h, self._cs = np.zeros((n, n)), np.zeros(n), np.zeros((4, n))
-        dcfg = sim.config.dynamics
-        self.links = dcfg.links
-        self.lo, self.hi = dcfg.min_joints, dcfg.max_joints
-        self.obstacles = np.zeros((0, 3))
-        self.clamped = False
-        self.limited = False
-
-    @property
-    def q(self) -> np.ndarray:
-        """Measured posture (rad)."""
-        return self.sim.measured()[0]
-
-    @property
-    def time(self) -> float:
-        return self.sim.time
-
-    def command(self, q: Sequence[float]) -> np.ndarray:
-        q = np.asarray(q, dtype=np.float64)
-        if self.rate_limit > 0:
-            cur = self.sim.measured()[0]
-            dq = np.clip(q - cur, -self.rate_limit, self.rate_limit)
-            self.limited = bool(np.any(dq != q - cur))
-            q = cur + dq
-        else:
-            self.limited = False
-        qc = np.clip(q, self.lo, self.hi)
-        self.clamped = bool(np.any(qc != q))
-        if self.gain_schedule:
-            self.schedule_gains()
-        T = self.sim.step_time
-        if self.max_velocity > 0:   # a quintic to rest peaks at 1.875 x (change / duration)
-            T = max(T, 1.875 * float(np.max(np.abs(qc - self.sim.desired()[0]))) / self.max_velocity)
-        self.last_duration = T
-        self.sim.command(qc, step_time=T)
-        return qc
-
-    def schedule_gains(self) -> None:
-        """PD gains from the inertia at the measured posture (fixed while this command runs)."""
-        from servo_sim.dynamics import mass_bias
-
-        dp = self._dp
-        q = self.sim.measured()[0]
-        mass_bias(q, np.zeros_like(q), dp.K, dp.inertia, dp.grav, dp.friction, self._M, self._h, self._cs)
-        self.sim.kp, self.sim.kd = self.sim.config.controller.gains(self._M.copy())
-
-    def advance(self, sim_seconds: float) -> None:
-        self.sim.advance(sim_seconds)
-
-    def run_until_settled(self, tol: float, vel_tol: float, max_seconds: float, rest_tol: float | None = None,
-                          rest_time: float = 0.0) -> float:
-        """Simulate until settled (tol, vel_tol) or, with ``rest_tol``: until within rest_tol
-        (position only) and then at most ``rest_time`` more for tol; at most ``max_seconds``."""
-        if rest_tol is None or rest_tol <= tol:
-            return self.sim.advance_until_settled(max_seconds, tol, vel_tol)
-        ran = self.sim.advance_until_settled(max_seconds, rest_tol, math.inf)
-        if ran < max_seconds - 0.5e-3 and not self.sim.settled(tol, vel_tol):
-            ran += self.sim.advance_until_settled(min(rest_time, max_seconds - ran), tol, vel_tol)
-        return ran
-
-    def hold(self) -> None:
-        self.sim.hold()
-
-    def settled(self, tol: float, vel_tol: float) -> bool:
-        return self.sim.settled(tol, vel_tol)
-
-    def state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """(position, velocity, effort, hand). The velocity is the position change over the last
-        1 ms tick, as an encoder-based driver reports it: on a joint stop the simulator's state
-        velocity stays non-zero although the chain does not move (the stop impulses), and PRIM's
-        "moved and at rest" test must see the arm at rest there."""
-        from servo_sim.sim import Q, QP
-
-        S = self.sim.S
-        q, _, tau = self.sim.measured()
-        v = (S[Q] - S[QP]) / self.sim.config.dt
-        return q, v, tau, np.array(fk(q, self.links))
-
-    def set_obstacles(self, obstacles: Sequence[Sequence[float]]) -> None:
-        self.obstacles = np.asarray(obstacles, dtype=np.float64).reshape(-1, 3)
-        self.sim.set_obstacles(self.obstacles)
-
-    def contacts(self, link_radius: float = 0.0):
-        return link_contacts(self.sim.S[0], self.links, self.obstacles, link_radius)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -360,12 +210,13 @@ def _time_msg(t: float):
 class ServoNode(Node):
     """The SERVO node; ``**kwargs`` go to rclpy's Node (context=, parameter_overrides=, ...)."""
 
-    def __init__(self, *, node_name: str = NODE_NAME, plant: Any | None = None, **kwargs: Any):
+    def __init__(self, *, node_name: str = NODE_NAME, plant: Plant | None = None, **kwargs: Any):
         super().__init__(node_name, **kwargs)
         from diagnostic_msgs.msg import DiagnosticArray
         from geometry_msgs.msg import Point
         from sensor_msgs.msg import JointState
 
+        from artforms_ros.joint_map import joint_map_from_config
         from artforms_ros.recorder_node import qos_profile
         from artforms_ros.ros_params import load_node_config
         from artforms_ros.ros_util import JointStateFilter, Throttle, qos
@@ -375,6 +226,8 @@ class ServoNode(Node):
         self.cfg = cfg = setup.cfg
         self.p = p = setup.params
         self.names = setup.joint_names
+        self.jmap = joint_map_from_config(cfg, self.names)   # it plays the robot: the wire is in its convention
+        self.hardware_id = self.get_fully_qualified_name()
         if self.get_parameter("use_sim_time").value:
             raise ConfigError("use_sim_time must not be set on servo_sim: it is the source of simulated time "
                               "(/clock)")
@@ -401,15 +254,18 @@ class ServoNode(Node):
                             f"feedforward_file:='') to start with an empty feedforward") from None
                     self.get_logger().info(f"feedforward loaded from {self.ff_path}: "
                                            f"{self.plant.sim.cmac.memory_vectors()} vectors")
-        self.kind = getattr(self.plant, "kind", "custom")
-        self.dynamic = self.kind == "dynamic"
+        if not isinstance(self.plant, Plant):
+            raise ConfigError(f"plant {type(self.plant).__name__} does not implement servo_sim.plant.Plant")
+        self.kind = str(self.plant.kind)
+        self.dynamic = isinstance(self.plant, DynamicPlant)
         rtf = float(p["real_time_factor"])
         self.rtf = rtf if self.dynamic else 0.0
         self.event_driven = self.rtf == 0.0
         self.clocked = self.dynamic and self.rtf != 1.0 and bool(p["publish_clock"])
         self.filter = JointStateFilter(self.names)
         self.throttle = Throttle(2.0)
-        self.counts: dict[str, int] = {"commands": 0, "clamped": 0, "rate_limited": 0, "stale_holds": 0,
+        self.counts: dict[str, int] = {"commands": 0, "clamped": 0, "refused_out_of_range": 0, "rate_limited": 0,
+                                       "stale_holds": 0,
                                        "settled": 0, "at_rest": 0, "settle_timeouts": 0, "contacts": 0,
                                        "publish_errors": 0, "obstacles": 0, "autosaves": 0}
         self.state = "idle"              # idle (no command yet) | moving | settled | unsettled | holding
@@ -422,7 +278,8 @@ class ServoNode(Node):
         self.sim_time_executed = 0.0     # simulated s spent on commands (event-driven)
         self.lag_s = 0.0                 # realtime mode: simulated time dropped (could not keep up)
         self._Point = Point
-        self.pub_js = self.create_publisher(JointState, "joint_states", qos("joint_states"))
+        # reliable, as ros2_control's joint_state_broadcaster (a best-effort subscriber matches it too)
+        self.pub_js = self.create_publisher(JointState, "joint_states", qos_profile("reliable"))
         self.pub_hand = self.create_publisher(Point, "hand_position", qos("hand_position"))
         self.pub_contact = self.create_publisher(Point, "contact", qos("contact"))
         self.pub_diag = self.create_publisher(DiagnosticArray, "diagnostics", qos("diagnostics"))
@@ -481,25 +338,38 @@ class ServoNode(Node):
 
     # -- callbacks --------------------------------------------------------------------------
     def _on_command(self, msg) -> None:
+        from artforms_ros.joint_map import degrees_text, limit_command
+
         try:
-            q = self.filter.position(msg)
+            q = self.jmap.to_planner(self.filter.position(msg))
         except JointStateError as e:
             self._diag_dirty = True
             if self.throttle.ok("bad_command"):
                 self.get_logger().warning(f"joint_command rejected (holding posture): {e} "
                                           f"[{self.filter.rejected_total} rejected so far]")
             return
+        _, verdict = limit_command(q, self.arm.min_joints, self.arm.max_joints,
+                                   math.radians(self.p["command_margin_deg"]))
+        if verdict == "refused":
+            self.counts["refused_out_of_range"] += 1
+            self._diag_dirty = True
+            if self.throttle.ok("refused"):
+                self.get_logger().warning(
+                    f"joint_command refused (holding posture): {degrees_text(q)} deg lies more than "
+                    f"command_margin_deg = {self.p['command_margin_deg']} beyond the joint stops "
+                    f"[{self.counts['refused_out_of_range']} refused so far]")
+            return
         self.counts["commands"] += 1
         self._apply_runtime()
         used = self.plant.command(q)
-        if getattr(self.plant, "clamped", False):
+        if self.plant.clamped:
             self.counts["clamped"] += 1
             self._diag_dirty = True
             if self.throttle.ok("clamped"):
                 self.get_logger().info(f"joint_command clamped to the joint stops: "
                                        f"{np.degrees(q).round(3).tolist()} -> {np.degrees(used).round(3).tolist()} "
                                        f"deg [{self.counts['clamped']} commands so far]")
-        if getattr(self.plant, "limited", False):
+        if self.plant.limited:
             self.counts["rate_limited"] += 1
         if self.holding:
             self.holding = False
@@ -519,10 +389,8 @@ class ServoNode(Node):
             sim.feedforward_enabled = bool(self.p["feedforward"])
             sim.learning_enabled = bool(self.p["feedforward_learning"])
             sim.eta = float(self.p["feedforward_eta"])
-        if hasattr(self.plant, "rate_limit"):
-            self.plant.rate_limit = math.radians(self.p["rate_limit_deg"])
-        if hasattr(self.plant, "max_velocity"):
-            self.plant.max_velocity = float(self.p["max_joint_velocity"])
+        self.plant.rate_limit = math.radians(self.p["rate_limit_deg"])
+        self.plant.max_velocity = float(self.p["max_joint_velocity"])
 
     def _settle_args(self) -> tuple[float, float]:
         return math.radians(self.p["settle_tolerance_deg"]), float(self.p["settle_velocity"])
@@ -531,7 +399,7 @@ class ServoNode(Node):
         """Event-driven execution of the current segment; returns how it ended (see _executed)."""
         tol, vtol = self._settle_args()
         rest = math.radians(self.p["rest_tolerance_deg"])
-        bound = float(getattr(self.plant, "last_duration", 0.0)) + float(self.p["settle_timeout"])
+        bound = float(self.plant.last_duration) + float(self.p["settle_timeout"])
         self.sim_time_executed += self.plant.run_until_settled(tol, vtol, bound, rest, float(self.p["rest_time"]))
         if self.plant.settled(tol, vtol):
             return "settled"
@@ -664,9 +532,10 @@ class ServoNode(Node):
         safe_publish(self.pub_hand, h, self.counts)
         js = self._js_msg
         js.header.stamp = self._stamp()
-        js.position = q.tolist()
-        js.velocity = v.tolist()
-        js.effort = e.tolist()
+        jm = self.jmap
+        js.position = jm.to_robot(q).tolist()
+        js.velocity = jm.rate_to_robot(v).tolist()
+        js.effort = jm.rate_to_robot(e).tolist()
         safe_publish(self.pub_js, js, self.counts)
         self._last_pub = self._now()
         if self._obstacles:
@@ -703,7 +572,7 @@ class ServoNode(Node):
         level = 1 if self.holding else 0
         msg = (f"holding: no joint_command for {self.p['command_timeout']} s" if self.holding else self.state)
         safe_publish(self.pub_diag, diag_array(self, [diag_status(f"{self.get_name()}: health", self.health(True),
-                                                                  level, msg)]), self.counts)
+                                                                  level, msg, self.hardware_id)]), self.counts)
 
     # -- persistence -----------------------------------------------------------------------
     def save_feedforward(self, why: str) -> Path | None:

@@ -86,14 +86,18 @@ def test_bridge_outputs_ordered_commands_and_rejects_bad_ones(ctx, output, msg_t
             pub.publish(bad)
         assert spin_until(ex, lambda: bridge.filter.rejected_total == 4)
         assert bridge.filter.rejected == {"wrong_length": 1, "unknown_names": 1, "non_finite": 2}
-        # beyond the configuration's stops [10, 210] deg: clamped and counted
-        pub.publish(js(ROBOT, [math.radians(250.0), q[1], math.radians(-5.0)]))
+        # far beyond the configuration's stops [10, 210] deg (a forged 1e308, 40 deg): refused, not clamped
+        pub.publish(js(ROBOT, [1e308, q[1], q[2]]))
+        pub.publish(js(ROBOT, [math.radians(250.0), q[1], q[2]]))
+        assert spin_until(ex, lambda: bridge.counts["refused_out_of_range"] == 2)
+        # within command_margin_deg (10) of them: clamped and counted
+        pub.publish(js(ROBOT, [math.radians(215.0), q[1], math.radians(5.0)]))
         assert spin_until(ex, lambda: len(got) == 2)
         vals = list(got[1].points[0].positions) if output == "trajectory" else list(got[1].data)
         assert vals == pytest.approx([math.radians(210.0), q[1], math.radians(10.0)])
         assert bridge.counts["clamped"] == 1 and bridge.counts["published"] == 2
         h = bridge.health()
-        assert h["rejected"] == 4 and h["accepted"] == 2 and h["output"] == output
+        assert h["rejected"] == 4 and h["accepted"] == 4 and h["output"] == output
     finally:
         for n in (bridge, probe):
             ex.remove_node(n)
@@ -114,3 +118,41 @@ def test_bridge_custom_topic_and_bad_parameters(ctx):
         JointCommandBridge(context=ctx, parameter_overrides=[Parameter("output", value="velocity")])
     with pytest.raises(ConfigError, match="joint_names"):
         JointCommandBridge(context=ctx, parameter_overrides=[Parameter("joint_names", value=["a", "b"])])
+
+
+def test_bridge_maps_a_zero_is_straight_robot_in_its_controller_order(ctx, tmp_path):
+    """URDF arm (zero = straight): joint_command and the output are in the robot's convention, the
+    stops are checked in the planner's; Float64MultiArray data in the controller's joint order."""
+    cfg = tmp_path / "urdf_arm.yaml"
+    cfg.write_text("artforms:\n  joint_offsets_deg: [0.0, 180.0, 180.0]\n")
+    ctrl = ["wrist", "shoulder", "elbow"]
+    bridge = JointCommandBridge(context=ctx, parameter_overrides=[
+        Parameter("config_file", value=str(cfg)), Parameter("output", value="forward"),
+        Parameter("joint_names", value=ROBOT), Parameter("controller_joints", value=ctrl)])
+    probe = Node("probe", context=ctx)
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(bridge)
+    ex.add_node(probe)
+    got = []
+    try:
+        probe.create_subscription(Float64MultiArray, bridge.pub.topic_name, got.append, qos_profile("reliable"))
+        pub = probe.create_publisher(JointState, "joint_command", qos("joint_command"))
+        assert spin_until(ex, lambda: pub.get_subscription_count() > 0 and bridge.pub.get_subscription_count() > 0)
+        robot = {"shoulder": math.radians(90.0), "elbow": math.radians(-60.0), "wrist": math.radians(-60.0)}
+        pub.publish(js(["elbow", "wrist", "shoulder"], [robot["elbow"], robot["wrist"], robot["shoulder"]]))
+        assert spin_until(ex, lambda: len(got) == 1)
+        assert list(got[0].data) == pytest.approx([robot[n] for n in ctrl])       # unchanged, controller order
+        assert bridge.counts["clamped"] == 0
+        # robot elbow +40 deg = planner 220 deg: beyond the 210 stop by 10 -> clamped to robot +30 deg
+        pub.publish(js(ROBOT, [robot["shoulder"], math.radians(39.0), robot["wrist"]]))
+        assert spin_until(ex, lambda: len(got) == 2)
+        assert list(got[1].data) == pytest.approx([robot["wrist"], robot["shoulder"], math.radians(30.0)])
+        assert bridge.counts["clamped"] == 1
+    finally:
+        for n in (bridge, probe):
+            ex.remove_node(n)
+            n.destroy_node()
+        ex.shutdown(timeout_sec=1.0)
+    with pytest.raises(ConfigError, match="controller_joints"):
+        JointCommandBridge(context=ctx, parameter_overrides=[Parameter("joint_names", value=ROBOT),
+                                                             Parameter("controller_joints", value=["a", "b", "c"])])

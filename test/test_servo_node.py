@@ -163,7 +163,7 @@ def test_command_outside_limits_clamped_and_reported(ros, capfd):
     servo = ros.servo()
     assert ros.connected(servo)
     t0 = time.monotonic()
-    ros.send([HOME[0], HI + math.radians(20.0), LO - math.radians(3.0)])
+    ros.send([HOME[0], HI + math.radians(5.0), LO - math.radians(3.0)])   # within command_margin_deg (10)
     assert ros.spin_until(lambda: servo.counts["clamped"] == 1 and servo.state in ("settled", "at_rest"), 5.0)
     q = servo.plant.q
     assert LO <= q.min() and q.max() <= HI
@@ -177,10 +177,60 @@ def test_command_outside_limits_clamped_and_reported(ros, capfd):
     assert "clamped to the joint stops" in capfd.readouterr().err
 
 
+def test_forged_commands_refused_not_clamped_counted_and_throttled(ros, capfd):
+    """1e308 or 20 deg past a stop: refused (posture held, counted in diagnostics, one log line per
+    throttle period), never clamped into a real move; the next valid command is executed."""
+    servo = ros.servo(plant="kinematic")
+    assert ros.connected(servo)
+    t0 = time.monotonic()
+    for bad in ([HOME[0], 1e308, HOME[2]], [-1e308, HOME[1], HOME[2]], [HOME[0], HI + math.radians(20.0), HOME[2]]):
+        for _ in range(5):
+            ros.send(bad)
+    assert ros.spin_until(lambda: servo.counts["refused_out_of_range"] == 15)
+    assert servo.counts["commands"] == 0 and np.allclose(servo.plant.q, HOME)
+    assert ros.spin_until(lambda: (last_health(ros, t0)[0] or {}).get("refused_out_of_range") == "15", 1.5)
+    assert capfd.readouterr().err.count("joint_command refused") == 1          # throttled
+    q = HOME + np.radians([1.0, 1.0, -1.0])
+    ros.send(q)
+    assert ros.spin_until(lambda: servo.counts["commands"] == 1)
+    assert np.allclose(servo.plant.q, q)
+
+
+def test_zero_is_straight_mapping_reliable_joint_states_no_clock_and_hardware_id(ros, tmp_path):
+    """With joint_offsets_deg [0, 180, 180] the servo plays a URDF-convention robot: joint_states
+    and joint_command in the robot's angles, the arm (and its hand) the planner's. joint_states is
+    reliable (a reliable subscriber matches), no /clock by default, diagnostics carry hardware_id."""
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+    from artforms_ros.arm import fk
+
+    cfg = tmp_path / "urdf.yaml"
+    cfg.write_text("artforms:\n  joint_offsets_deg: [0.0, 180.0, 180.0]\n  home_posture_deg: [90.0, 120.0, 120.0]\n")
+    rel = []
+    ros.probe.create_subscription(JointState, "joint_states", rel.append,
+                                  QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
+    servo = ros.servo(config_file=str(cfg), plant="kinematic")
+    assert ros.connected(servo)
+    assert ros.spin_until(lambda: len(rel) > 0)
+    assert np.allclose(rel[-1].position, np.radians([90.0, -60.0, -60.0]))    # the robot's convention
+    robot_cmd = np.radians([92.0, -58.0, -61.0])
+    t0 = ros.send(robot_cmd)
+    assert ros.spin_until(lambda: any(np.allclose(m.position, robot_cmd) for m in ros.of("js", t0)))
+    assert np.allclose(servo.plant.q, np.radians([92.0, 122.0, 119.0]))      # the planner's
+    hand = ros.of("hand", t0)[-1]
+    assert np.allclose((hand.x, hand.y), fk(servo.plant.q, np.array([10.0, 12.0, 15.0])))
+    assert ros.spin_until(lambda: last_health(ros, t0)[1] is not None, 2.0)
+    assert last_health(ros, t0)[1].hardware_id == "/servo_sim"
+    assert not servo.clocked and ros.of("clock") == []
+    # a command that is fine in robot angles but 40 deg past a stop in the planner's (elbow +70 = 250)
+    ros.send(np.radians([92.0, 70.0, -61.0]))
+    assert ros.spin_until(lambda: servo.counts["refused_out_of_range"] == 1)
+
+
 # -- event-driven stepping and /clock -----------------------------------------------------------
 
 def test_event_driven_step_publishes_settled_hand_then_joint_states_and_clock(ros):
-    servo = ros.servo()          # dynamic, real_time_factor 0
+    servo = ros.servo(publish_clock=True)          # dynamic, real_time_factor 0
     assert servo.event_driven and servo.clocked
     assert ros.connected(servo)
     assert ros.spin_until(lambda: len(ros.of("clock")) > 0)
@@ -237,7 +287,7 @@ def test_prim_steps_on_the_dynamic_arm_with_wall_clock_timeouts(ros):
 
 @pytest.mark.parametrize("rtf, clocked", [(1.0, False), (4.0, True)])
 def test_real_time_factor_paces_the_simulation(ros, rtf, clocked):
-    servo = ros.servo(real_time_factor=rtf)
+    servo = ros.servo(real_time_factor=rtf, publish_clock=True)
     assert not servo.event_driven and servo.clocked == clocked
     assert ros.connected(servo)
     ros.spin_for(0.2)
