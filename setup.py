@@ -62,6 +62,7 @@ setup(
             "servo_sim = servo_sim.servo_node:main",
             "joint_command_bridge = servo_sim.bridge_node:main",
             "artforms_record = artforms_ros.recorder_node:main",
+            "hand_fk = artforms_ros.hand_fk_node:main",
         ],
     },
 )

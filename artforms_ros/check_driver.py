@@ -7,11 +7,19 @@ ros2_control) through a short scripted sequence and reports PASS/FAIL per rule, 
 ``responds``
     ``joint_states`` arrive within ``timeout`` carrying exactly the configured joint names (any
     order) and positions that pass validation, and something subscribes to ``joint_command``.
+``inside_stops``
+    the reported posture, mapped to the planner's convention (``joint_directions`` /
+    ``joint_offsets_deg`` of the configuration, artforms_ros/joint_map.py), lies inside the
+    configured joint stops (within ``tolerance_deg``). A posture outside them almost always means
+    the robot's joint zero differs from the planner's (a URDF arm is zero when straight, the
+    planner 180 deg): the reason says which joints and suggests the offsets. Nothing is
+    commanded when this fails (the arm would jump toward the stops); the later rules are skipped.
 ``reaches_commands``
     three small commands from the current posture (+-2 deg per joint, alternating signs, then
     back) are each reached: a ``joint_states`` sample received after the command has every joint
     within ``tolerance_deg`` of it (default 0.05 deg, PRIM's ``settle_tolerance_deg``) within
-    ``timeout``.
+    ``timeout``. Every command is re-sent every ``resend_s`` (0.5 s) until it is reached, so one
+    lost before the driver's subscription has matched does not fail the check.
 ``honours_limits``
     a command ``beyond_deg`` (5 deg) past the joint stop nearest to the current posture: no
     ``joint_states`` sample may report any joint beyond its stop by more than ``tolerance_deg``
@@ -20,12 +28,20 @@ ros2_control) through a short scripted sequence and reports PASS/FAIL per rule, 
 ``hand_position``
     ``hand_position`` is published, updates after moves, and at rest agrees with the forward
     kinematics of the reported joints (the configuration's links and the seed's angle
-    convention) within ``hand_tolerance`` (default 1 % of the arm's reach) at every posture the
-    sequence visited.
+    convention, after the joint mapping) within ``hand_tolerance`` (default 1 % of the arm's
+    reach) at every posture the sequence visited. Each hand sample is paired with the joint
+    sample received just BEFORE it (a driver publishes the hand with or just after its posture;
+    servo_sim publishes it just before the next one, identical at rest), and only samples after
+    the arm came to rest count. The hand may be a Point, PointStamped or PoseStamped
+    (``hand_type``).
 ``survives_stale_command``
     no command for ``stale_s`` (default 1.5 s, 15 x servo_sim's ``command_timeout``):
     ``joint_states`` keep coming (no gap longer than ``max_gap_s`` = 0.5 s), the posture does not
     drift by more than ``tolerance_deg``, and afterwards a new command is accepted and reached.
+
+Topics: ``joint_states_topic``, ``command_topic`` and ``hand_topic`` (default the relative
+contract names in the namespace; e.g. ``/joint_states`` for a global joint_state_broadcaster).
+Commands go out and joint states come in in the robot's convention (the joint mapping).
 
 Exit code 0 when every rule passes, 1 otherwise. Discovery stays on this machine unless
 ``ROS_AUTOMATIC_DISCOVERY_RANGE`` says otherwise; the domain is ``ROS_DOMAIN_ID`` (or
@@ -45,8 +61,9 @@ import numpy as np
 
 from .arm import fk
 from .errors import JointStateError
+from .joint_map import JointMap
 
-RULES = ("responds", "reaches_commands", "honours_limits", "hand_position", "survives_stale_command")
+RULES = ("responds", "inside_stops", "reaches_commands", "honours_limits", "hand_position", "survives_stale_command")
 
 
 @dataclass
@@ -94,19 +111,27 @@ class CheckOptions:
     stale_s: float = 1.5
     max_gap_s: float = 0.5
     rest_s: float = 0.5              # "at rest": the posture changed < tolerance over this long
+    resend_s: float = 0.5            # re-send a command not yet reached this often
+    joint_states_topic: str = "joint_states"
+    command_topic: str = "joint_command"
+    hand_topic: str = "hand_position"
+    hand_type: str = "point"         # point | point_stamped | pose_stamped
 
 
-def _make_checker_node(names: Sequence[str], namespace: str, context):
-    from geometry_msgs.msg import Point
+def _make_checker_node(jmap: JointMap, namespace: str, context, opts: CheckOptions):
     from rclpy.node import Node
     from sensor_msgs.msg import JointState
 
+    from .hand import hand_message_type, hand_xy
     from .ros_util import JointStateFilter, qos
+
+    names = jmap.names
 
     class DriverChecker(Node):
         def __init__(self):
             super().__init__("artforms_check_driver", namespace=namespace or "", context=context)
             self.filter = JointStateFilter(names)
+            self.jmap = jmap
             self.names = list(names)
             self.js_count = 0
             self.js_bad = 0
@@ -120,16 +145,19 @@ def _make_checker_node(names: Sequence[str], namespace: str, context):
             self.hand: np.ndarray | None = None
             self.hand_t = -math.inf
             self.hand_count = 0
-            self.create_subscription(JointState, "joint_states", self._on_js, qos("joint_states", 100))
-            self.create_subscription(Point, "hand_position", self._on_hand, qos("hand_position", 100))
-            self.pub = self.create_publisher(JointState, "joint_command", qos("joint_command"))
+            self.hand_pair: tuple[np.ndarray, np.ndarray, float, float] | None = None   # (q before, hand, t_js, t_hand)
+            self.js_sub = self.create_subscription(JointState, opts.joint_states_topic, self._on_js,
+                                                   qos("joint_states", 100))
+            self.hand_sub = self.create_subscription(hand_message_type(opts.hand_type), opts.hand_topic,
+                                                     self._on_hand, qos("hand_position", 100))
+            self.pub = self.create_publisher(JointState, opts.command_topic, qos("joint_command"))
             self._msg = JointState()
             self._msg.name = list(names)
 
         def _on_js(self, msg) -> None:
             now = time.monotonic()
             try:
-                q = self.filter.position(msg)
+                q = self.jmap.to_planner(self.filter.position(msg))
             except JointStateError as e:
                 self.js_bad += 1
                 self.js_error = str(e)
@@ -137,7 +165,8 @@ def _make_checker_node(names: Sequence[str], namespace: str, context):
             self.js_count += 1
             self.js_names = tuple(msg.name)
             self.q = q
-            self.v = self.filter.velocity(msg)
+            v = self.filter.velocity(msg)
+            self.v = None if v is None else self.jmap.rate_to_planner(v)
             self.js_t = now
             self.js_times.append(now)
             self.samples.append((now, q))
@@ -146,16 +175,20 @@ def _make_checker_node(names: Sequence[str], namespace: str, context):
                 del self.js_times[:10000]
 
         def _on_hand(self, msg) -> None:
-            if math.isfinite(msg.x) and math.isfinite(msg.y):
-                self.hand = np.array((msg.x, msg.y))
+            x, y = hand_xy(msg)
+            if math.isfinite(x) and math.isfinite(y):
+                self.hand = np.array((x, y))
                 self.hand_t = time.monotonic()
                 self.hand_count += 1
+                if self.q is not None:    # the joint sample BEFORE this hand
+                    self.hand_pair = (self.q.copy(), self.hand, self.js_t, self.hand_t)
 
         def send(self, q: np.ndarray) -> float:
+            """Publish the planner-convention posture ``q`` as a command in the robot's convention."""
             from .ros_util import safe_publish
 
             self._msg.header.stamp = self.get_clock().now().to_msg()
-            self._msg.position = [float(v) for v in q]
+            self._msg.position = self.jmap.to_robot(q).tolist()
             safe_publish(self.pub, self._msg)
             return time.monotonic()
 
@@ -199,19 +232,35 @@ class _Sequence:
         lo, hi = self.lo + m, self.hi - m
         return np.where(lo <= hi, np.clip(q, lo, hi), 0.5 * (self.lo + self.hi))
 
+    def send_until(self, cmd: np.ndarray, cond: Callable[[float], bool], timeout: float) -> tuple[bool, float, int]:
+        """Send ``cmd`` and re-send it every ``resend_s`` until ``cond(t_first_send)`` or the
+        timeout (a command lost before the driver's subscription matched, or dropped, is sent
+        again). Returns (cond met, time of the first send, sends)."""
+        n = self.node
+        t0 = t_last = n.send(cmd)
+        sends = 1
+        deadline = t0 + timeout
+        while time.monotonic() < deadline:
+            if cond(t0):
+                return True, t0, sends
+            if self.o.resend_s > 0 and time.monotonic() - t_last >= self.o.resend_s:
+                t_last = n.send(cmd)
+                sends += 1
+            self.ex.spin_once(timeout_sec=0.005)
+        return bool(cond(t0)), t0, sends
+
     def reach(self, cmd: np.ndarray, what: str) -> tuple[bool, str, dict[str, Any]]:
         n = self.node
-        t0 = n.send(cmd)
 
-        def ok() -> bool:
+        def ok(t0: float) -> bool:
             return n.js_t > t0 and n.q is not None and float(np.max(np.abs(n.q - cmd))) <= self.tol
 
-        reached = self.spin_until(ok, self.o.timeout)
+        reached, t0, sends = self.send_until(cmd, ok, self.o.timeout)
         dt = time.monotonic() - t0
         err = np.abs(n.q - cmd) if n.q is not None else np.full(len(cmd), math.inf)
         j = int(np.argmax(err))
         det = {"command_deg": np.degrees(cmd).round(4).tolist(), "time_s": round(dt, 3),
-               "max_error_deg": round(math.degrees(float(err[j])), 5)}
+               "max_error_deg": round(math.degrees(float(err[j])), 5), "sends": sends}
         if reached:
             self.record_rest()
             return True, f"{what} reached in {dt:.2f} s", det
@@ -220,11 +269,16 @@ class _Sequence:
         return False, f"{what} not reached within {self.o.timeout} s: {got}", det
 
     def record_rest(self) -> None:
-        """After a move: let the hand catch up, remember (posture, hand) for the hand rule."""
+        """After a move: remember (posture, hand) for the hand rule -- a hand sample and the joint
+        sample received just before it, both after now (the arm is at rest: it reached the command)."""
         n = self.node
         t = time.monotonic()
-        self.spin_until(lambda: (n.hand_t > t or n.hand_count == 0) and n.js_t > t, 0.3)
-        self.rest_postures.append((n.q.copy(), None if n.hand is None else n.hand.copy(), n.hand_t))
+        self.spin_until(lambda: n.hand_count == 0 or (n.hand_pair is not None and n.hand_pair[2] > t), 0.5)
+        pair = n.hand_pair
+        if pair is not None and pair[2] > t:
+            self.rest_postures.append((pair[0], pair[1].copy(), pair[3]))
+        else:   # no new hand after the move: the hand rule reports it ("did not update" / "never arrived")
+            self.rest_postures.append((n.q.copy(), None if n.hand is None else n.hand.copy(), n.hand_t))
 
     def at_rest(self, since: float) -> bool:
         """The posture changed less than the tolerance over the last rest_s (and rest_s has passed)."""
@@ -241,7 +295,7 @@ class _Sequence:
     # -- the rules ---------------------------------------------------------------------------------
     def responds(self) -> RuleResult:
         n = self.node
-        js_topic, cmd_topic = self.topic("joint_states"), self.topic("joint_command")
+        js_topic, cmd_topic = n.js_sub.topic_name, n.pub.topic_name
         got = self.spin_until(lambda: n.js_count > 0, self.o.timeout)
         if got:   # the driver's other endpoints are discovered with its joint_states publisher
             self.spin_until(lambda: n.pub.get_subscription_count() > 0, self.o.timeout)
@@ -260,10 +314,28 @@ class _Sequence:
                               f"has {n.names} (set joint_names to the robot's names)", det)
         if n.pub.get_subscription_count() == 0:
             return RuleResult("responds", False, f"nothing subscribes to {cmd_topic}", det)
-        self.rest_postures.append((n.q.copy(), None if n.hand is None else n.hand.copy(), n.hand_t))
+        self.record_rest()
         det["posture_deg"] = np.degrees(n.q).round(3).tolist()
         return RuleResult("responds", True, f"joint_states with names {n.names} on {js_topic}; {cmd_topic} has "
                           f"{det['joint_command_subscribers']} subscriber(s)", det)
+
+    def inside_stops(self) -> RuleResult:
+        n = self.node
+        q = n.q.copy()
+        over = np.maximum(q - self.hi, self.lo - q)
+        det = {"posture_deg": np.degrees(q).round(3).tolist(), "min_joints_deg": np.degrees(self.lo).round(3).tolist(),
+               "max_joints_deg": np.degrees(self.hi).round(3).tolist(), "joint_mapping": n.jmap.describe()}
+        bad = [i for i in range(len(q)) if over[i] > self.tol]
+        if not bad:
+            return RuleResult("inside_stops", True, f"posture {np.degrees(q).round(2).tolist()} deg (planner "
+                              f"convention) is inside the configured stops", det)
+        joints = ", ".join(f"{n.names[i]} {math.degrees(q[i]):.1f} deg not in [{math.degrees(self.lo[i]):.0f}, "
+                           f"{math.degrees(self.hi[i]):.0f}]" for i in bad)
+        hint = ("a URDF arm whose zero is straight needs joint_offsets_deg [0, 180, 180, ...] (the planner's straight "
+                "is 180 deg), a joint turning the other way joint_directions -1" if n.jmap.identity else
+                f"check joint_offsets_deg / joint_directions ({n.jmap.describe()})")
+        return RuleResult("inside_stops", False, f"the reported posture lies outside the configured stops ({joints}): "
+                          f"{hint}; nothing was commanded", det)
 
     def reaches(self) -> RuleResult:
         n = self.node
@@ -295,8 +367,7 @@ class _Sequence:
         cmd = q_back.copy()
         cmd[j] = limit + beyond if upper else limit - beyond
         side = "upper" if upper else "lower"
-        t0 = n.send(cmd)
-        self.spin_until(lambda: n.js_t > t0 and self.at_rest(t0), self.o.timeout)
+        _, t0, _ = self.send_until(cmd, lambda t: n.js_t > t and self.at_rest(t), self.o.timeout)
         samples = [q for t, q in n.samples if t > t0]
         det = {"joint": n.names[j], "limit": side, "limit_deg": round(math.degrees(limit), 4),
                "command_deg": round(math.degrees(cmd[j]), 4), "samples": len(samples)}
@@ -399,10 +470,15 @@ class _Sequence:
         self.log(("PASS" if out[0].passed else "FAIL") + f"  responds: {out[0].reason}")
         if not out[0].passed:
             return out + [RuleResult(r, False, "not checked: the driver does not respond") for r in RULES[1:]]
-        for name, fn in (("reaches_commands", self.reaches), ("honours_limits", self.limits),
-                         ("hand_position", self.hand), ("survives_stale_command", self.stale)):
+        for name, fn in (("inside_stops", self.inside_stops), ("reaches_commands", self.reaches),
+                         ("honours_limits", self.limits), ("hand_position", self.hand),
+                         ("survives_stale_command", self.stale)):
             if self.node.q is None:
                 out.append(RuleResult(name, False, "not checked: no joint_states"))
+                continue
+            if len(out) > 1 and not out[1].passed:
+                out.append(RuleResult(name, False, "not checked: the posture is outside the stops (fix the joint "
+                                      "mapping first)"))
                 continue
             r = fn()
             out.append(r)
@@ -425,12 +501,11 @@ def check_driver(namespace: str = "", config: str | os.PathLike | None = None, *
     from .paths import DEFAULT_CONFIG, config_file
     from .ros_params import default_joint_names
 
+    from .joint_map import joint_map_from_config
+
     cfg = load_config(config_file(config or DEFAULT_CONFIG))
     names = list(joint_names) if joint_names else default_joint_names(cfg.n)
-    if len(names) != cfg.n:
-        from .errors import ConfigError
-
-        raise ConfigError(f"joint names {names} do not fit the configuration's {cfg.n} joints")
+    jmap = joint_map_from_config(cfg, names)
     opts = options or CheckOptions()
     log = log or (lambda s: None)
     own = context is None
@@ -441,7 +516,7 @@ def check_driver(namespace: str = "", config: str | os.PathLike | None = None, *
     node = None
     ex = SingleThreadedExecutor(context=ctx)
     try:
-        node = _make_checker_node(names, namespace, ctx)
+        node = _make_checker_node(jmap, namespace, ctx, opts)
         ex.add_node(node)
         for x in extra_nodes:
             ex.add_node(x)
@@ -464,7 +539,8 @@ def cli(a) -> int:
     if a.domain_id is not None:
         os.environ["ROS_DOMAIN_ID"] = str(a.domain_id)
     opts = CheckOptions(timeout=a.timeout, tolerance_deg=a.tolerance_deg, hand_tolerance=a.hand_tolerance,
-                        stale_s=a.stale)
+                        stale_s=a.stale, joint_states_topic=a.joint_states_topic, command_topic=a.command_topic,
+                        hand_topic=a.hand_topic, hand_type=a.hand_type)
     names = [s for s in a.joint_names.split(",") if s] if a.joint_names else None
     printer = None if a.json else (lambda s: print(s, flush=True))
     if printer:

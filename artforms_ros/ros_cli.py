@@ -8,6 +8,7 @@
 
     artforms check-driver [--namespace NS] [--config FILE] [--joint-names a,b,c] [--timeout S]
                           [--tolerance-deg D] [--hand-tolerance L] [--stale S] [--domain-id D] [--json]
+                          [--joint-states-topic T] [--command-topic T] [--hand-topic T] [--hand-type K]
         Drive whatever node answers in NS in place of servo_sim through a short scripted sequence
         and report PASS/FAIL per rule (check_driver.py). Exit 0 if every rule passes, else 1.
 
@@ -103,6 +104,12 @@ def register(sub) -> None:
     c.add_argument("--hand-tolerance", type=float, default=None,
                    help="hand_position vs forward kinematics (lu; default 1%% of the reach)")
     c.add_argument("--stale", type=float, default=1.5, help="seconds without commands in the stale-command rule")
+    c.add_argument("--joint-states-topic", default="joint_states",
+                   help="the driver's joint states, e.g. /joint_states (robot convention; default: in the namespace)")
+    c.add_argument("--command-topic", default="joint_command", help="where JointState commands go")
+    c.add_argument("--hand-topic", default="hand_position", help="the hand (e.g. from hand_fk or a tracker)")
+    c.add_argument("--hand-type", default="point", choices=("point", "point_stamped", "pose_stamped"),
+                   help="message type of the hand")
     c.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: the environment's)")
     c.add_argument("--json", action="store_true", help="print the report as JSON")
     c.set_defaults(fn=_cmd_check_driver)

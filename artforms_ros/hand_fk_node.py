@@ -1,0 +1,109 @@
+"""``hand_fk``: the hand position of an arm that has encoders only, from its joint_states.
+
+A ros2_control robot publishes ``joint_states`` (joint_state_broadcaster) but no hand; PRIM and
+TASK need one. This node subscribes the robot's joint states (``joint_states_topic``, default
+the relative ``joint_states``; ``/joint_states`` for a global broadcaster; best effort, so a
+reliable or a best-effort publisher matches), maps them to the planner's convention
+(``joint_directions`` / ``joint_offsets_deg``, artforms_ros/joint_map.py; joints matched by name,
+``joint_names``), and publishes the forward kinematics of the configured ``linkages`` on
+``hand_topic`` (default ``hand_position``) as ``hand_type`` (``point``, ``point_stamped`` or
+``pose_stamped``, stamped with the joint sample's stamp and ``frame_id``), one hand per joint
+sample, just after it.
+
+What it means for "model-free": the planner still learns its inverse kinematics without a model
+(the CMAC is trained on what the arm did); only the *observation* of the hand is computed from
+the link lengths. Errors in the links then show up as a hand that is not where the arm is, i.e.
+as a biased teacher: use a tracked end point (TF of a motion-capture marker) where that matters.
+
+Bad joint_states (wrong names or length, non-finite) are rejected with a throttled log line and
+counted; ``diagnostics`` every ``diagnostics_period`` (``hand_fk: health``, hardware_id = the
+node's full name). Ctrl-C stops it with exit code 0.
+
+Run: ``hand_fk --ros-args -r __ns:=/arm -p config_file:=my_arm.yaml -p joint_names:="['shoulder',
+'elbow', 'wrist']" -p joint_states_topic:=/joint_states``.
+"""
+
+from __future__ import annotations
+
+import sys
+from typing import Any
+
+import numpy as np
+from rclpy.node import Node
+
+from .arm import fk
+from .errors import JointStateError
+
+NODE_NAME = "hand_fk"
+
+
+class HandFkNode(Node):
+    """joint_states (robot convention) -> hand (planner FK); ``**kwargs`` go to rclpy's Node."""
+
+    def __init__(self, *, node_name: str = NODE_NAME, **kwargs: Any):
+        super().__init__(node_name, **kwargs)
+        from diagnostic_msgs.msg import DiagnosticArray
+        from sensor_msgs.msg import JointState
+
+        from .hand import hand_message_type
+        from .joint_map import joint_map_from_config
+        from .ros_params import load_node_config
+        from .ros_util import JointStateFilter, Throttle, qos
+
+        setup = load_node_config(self, NODE_NAME, runtime=("diagnostics_period",))
+        self.cfg = cfg = setup.cfg
+        self.p = setup.params
+        self.names = setup.joint_names
+        self.jmap = joint_map_from_config(cfg, self.names)
+        self.links = np.asarray(cfg["linkages"], dtype=np.float64)
+        self.kind = str(self.p["hand_type"])
+        self.filter = JointStateFilter(self.names)
+        self.throttle = Throttle(2.0)
+        self.counts = {"published": 0, "publish_errors": 0}
+        self.pub = self.create_publisher(hand_message_type(self.kind), str(self.p["hand_topic"]),
+                                         qos("hand_position"))
+        self.pub_diag = self.create_publisher(DiagnosticArray, "diagnostics", qos("diagnostics"))
+        self.sub = self.create_subscription(JointState, str(self.p["joint_states_topic"]), self._on_js,
+                                            qos("joint_states", 100))
+        self.create_timer(float(self.p["diagnostics_period"]), self._publish_health)
+        self.get_logger().info(f"{self.sub.topic_name} -> {self.pub.topic_name} ({self.kind}); joints {self.names}, "
+                               f"links {cfg['linkages']}, joint mapping {self.jmap.describe()}")
+
+    def hand(self, msg) -> np.ndarray:
+        """The planner-FK hand of a JointState (robot convention); JointStateError if it is bad."""
+        q = self.jmap.to_planner(self.filter.position(msg))
+        return np.array(fk(q, self.links))
+
+    def _on_js(self, msg) -> None:
+        from .hand import hand_message
+        from .ros_util import safe_publish
+
+        try:
+            x, y = self.hand(msg)
+        except JointStateError as e:
+            if self.throttle.ok("bad_js"):
+                self.get_logger().warning(f"joint_states rejected: {e} [{self.filter.rejected_total} so far]")
+            return
+        stamp = msg.header.stamp if (msg.header.stamp.sec or msg.header.stamp.nanosec) else \
+            self.get_clock().now().to_msg()
+        if safe_publish(self.pub, hand_message(self.kind, x, y, str(self.p["frame_id"]), stamp), self.counts):
+            self.counts["published"] += 1
+
+    def health(self) -> dict[str, Any]:
+        return {**self.counts, "rejected": self.filter.rejected_total, **self.filter.stats()}
+
+    def _publish_health(self) -> None:
+        from .ros_util import diag_array, diag_status, safe_publish
+
+        safe_publish(self.pub_diag, diag_array(self, [diag_status(f"{self.get_name()}: health", self.health(), 0, "",
+                                                                  self.get_fully_qualified_name())]), self.counts)
+
+
+def main(args: list[str] | None = None) -> int:
+    from .ros_util import run_node
+
+    return run_node(lambda: HandFkNode(), args, NODE_NAME)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
