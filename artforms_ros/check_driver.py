@@ -535,7 +535,10 @@ def check_driver(namespace: str = "", config: str | os.PathLike | None = None, *
 
 def cli(a) -> int:
     """``artforms check-driver`` (argparse namespace from ros_cli)."""
+    from .dds import apply_fastdds_env
+
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    apply_fastdds_env()
     if a.domain_id is not None:
         os.environ["ROS_DOMAIN_ID"] = str(a.domain_id)
     opts = CheckOptions(timeout=a.timeout, tolerance_deg=a.tolerance_deg, hand_tolerance=a.hand_tolerance,

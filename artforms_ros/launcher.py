@@ -43,6 +43,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Mapping, TextIO
 
+from .dds import fastdds_env
 from .errors import ArtformsError
 from .paths import DEFAULT_CONFIG, config_file
 from .ros_params import ros_args_for
@@ -74,6 +75,7 @@ def node_env(domain_id: int, base: Mapping[str, str] | None = None) -> dict[str,
     env["ROS_DOMAIN_ID"] = str(int(domain_id))
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     env.pop("ROS_STATIC_PEERS", None)
+    env.update(fastdds_env(env))   # one machine: Fast DDS on loopback + shared memory only (dds.py)
     env["PYTHONUNBUFFERED"] = "1"
     env["RCUTILS_COLORIZED_OUTPUT"] = "0"
     root = str(Path(__file__).resolve().parents[1])

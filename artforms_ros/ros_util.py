@@ -204,6 +204,9 @@ def run_node(make: Callable[[], Any], args: list[str] | None = None, name: str =
     import rclpy
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
+    from .dds import apply_fastdds_env
+
+    apply_fastdds_env()   # one machine unless the environment says otherwise (dds.py)
     rclpy.init(args=args if args is not None else sys.argv)
     node = None
     executor = None

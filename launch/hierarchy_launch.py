@@ -3,14 +3,16 @@
     ros2 launch artforms_ros hierarchy_launch.py [config:=seed_3joint_chained.yaml] [segments:=100]
         [record:=true] [bag:=bags/run_1] [output_dir:=runs/launch]
 
-Needs a ROS 2 distribution (launch, launch_ros); set ROS_DOMAIN_ID and
-ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST in the environment as ``artforms run`` does. The whole
+Needs a ROS 2 distribution (launch, launch_ros); set ROS_DOMAIN_ID. On one machine (discovery
+range unset or LOCALHOST, no Fast DDS profile of your own) the nodes get the shipped profile
+config/fastdds_localhost.xml (loopback + shared memory only, artforms_ros/dds.py) as with
+``artforms run``; for several machines set ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET. The whole
 launch shuts down when ``task_sim`` exits (an OnProcessExit handler), which stops PRIM (it saves
 its memory and summary.json), SERVO and the recorder with SIGINT.
 """
 
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument, EmitEvent, LogInfo, RegisterEventHandler
+from launch.actions import DeclareLaunchArgument, EmitEvent, LogInfo, RegisterEventHandler, SetEnvironmentVariable
 from launch.conditions import IfCondition
 from launch.event_handlers import OnProcessExit
 from launch.events import Shutdown
@@ -35,7 +37,10 @@ def generate_launch_description():
     recorder = Node(package="artforms_ros", executable="artforms_record", name="bag_recorder", output="screen",
                     parameters=[{"output": bag, "queue_depth": 1000}], condition=IfCondition(record))
 
-    return LaunchDescription([
+    from artforms_ros.dds import fastdds_env
+
+    dds = [SetEnvironmentVariable(k, v) for k, v in fastdds_env().items()]
+    return LaunchDescription(dds + [
         DeclareLaunchArgument("config", default_value="seed_3joint_chained.yaml",
                               description="configuration YAML (path or shipped name)"),
         DeclareLaunchArgument("segments", default_value="0", description="path segments (0 = max_passes)"),
