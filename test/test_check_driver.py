@@ -75,9 +75,10 @@ def test_check_driver_passes_against_servo_sim_processes(tmp_path):
 class StandIn(Node):
     """A minimal driver honouring the contract, with switches to break one rule each."""
 
-    def __init__(self, ctx, *, clamp=True, hand=True, idle_stop_s=None, hand_offset=0.0):
+    def __init__(self, ctx, *, clamp=True, hand=True, idle_stop_s=None, hand_offset=0.0, drop_first=0):
         super().__init__("standin", namespace="/arm", context=ctx)
         self.clamp, self.with_hand, self.idle_stop_s, self.hand_offset = clamp, hand, idle_stop_s, hand_offset
+        self.drop_first = drop_first   # commands lost (as before the subscription matched)
         self.q = np.radians([90.0, 120.0, 120.0])
         self.filter = JointStateFilter(NAMES)
         self.t_cmd = None
@@ -87,6 +88,9 @@ class StandIn(Node):
         self.create_timer(0.02, self.on_timer)
 
     def on_cmd(self, msg):
+        if self.drop_first > 0:
+            self.drop_first -= 1
+            return
         try:
             q = self.filter.position(msg)
         except ValueError:
@@ -140,6 +144,24 @@ def assert_only(rep, failing: str, reason_part: str):
 def test_correct_stand_in_passes(ctx):
     rep = run_against(ctx, StandIn(ctx))
     assert rep.passed, rep.text()
+
+
+def test_lost_first_commands_are_re_sent_not_failed(ctx):
+    """The first two commands are lost (a subscription not yet matched, a dropped sample): the
+    check re-sends each command until it is reached, and passes."""
+    rep = run_against(ctx, StandIn(ctx, drop_first=2))
+    assert rep.passed, rep.text()
+    assert rep.result("reaches_commands").details["commands"][0]["sends"] >= 3
+
+
+def test_posture_outside_the_stops_fails_inside_stops_and_commands_nothing(ctx):
+    s = StandIn(ctx)
+    s.q = np.radians([90.0, -60.0, -60.0])       # a URDF arm's home read without the joint mapping
+    rep = run_against(ctx, s)
+    r = rep.result("inside_stops")
+    assert not r.passed and "joint_2 -60.0 deg not in [10, 210]" in r.reason and "joint_offsets_deg" in r.reason
+    assert all(x.reason.startswith("not checked") for x in rep.results[2:])
+    assert np.allclose(s.q, np.radians([90.0, -60.0, -60.0]))
 
 
 @pytest.mark.parametrize("broken, rule, reason", [
