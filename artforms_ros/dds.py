@@ -27,7 +27,7 @@ import os
 from pathlib import Path
 from typing import Mapping
 
-__all__ = ["LOCALHOST_PROFILE", "fastdds_profile", "fastdds_env", "apply_fastdds_env"]
+__all__ = ["LOCALHOST_PROFILE", "fastdds_profile", "fastdds_env", "apply_fastdds_env", "profile_variable"]
 
 LOCALHOST_PROFILE = "fastdds_localhost.xml"
 PROFILE_VARS = ("FASTDDS_DEFAULT_PROFILES_FILE", "FASTRTPS_DEFAULT_PROFILES_FILE")
@@ -54,9 +54,15 @@ def fastdds_env(base: Mapping[str, str] | None = None) -> dict[str, str]:
         return {}
     if env.get("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp") not in ("", "rmw_fastrtps_cpp", "rmw_fastrtps_dynamic_cpp"):
         return {}
-    path = str(fastdds_profile())
-    return {"FASTDDS_DEFAULT_PROFILES_FILE": path, "FASTRTPS_DEFAULT_PROFILES_FILE": path,
-            "ROS_AUTOMATIC_DISCOVERY_RANGE": "SYSTEM_DEFAULT"}
+    return {profile_variable(env): str(fastdds_profile()), "ROS_AUTOMATIC_DISCOVERY_RANGE": "SYSTEM_DEFAULT"}
+
+
+def profile_variable(env: Mapping[str, str]) -> str:
+    """Fast DDS 3 (Kilted and newer, the PyPI wheels) reads FASTDDS_DEFAULT_PROFILES_FILE and warns
+    about the old name; Fast DDS 2 (Jazzy: 2.14, which has the ``interfaces`` allow-list the
+    profile uses) reads only FASTRTPS_DEFAULT_PROFILES_FILE."""
+    return ("FASTRTPS_DEFAULT_PROFILES_FILE" if env.get("ROS_DISTRO", "").lower() in ("humble", "iron", "jazzy")
+            else "FASTDDS_DEFAULT_PROFILES_FILE")
 
 
 def apply_fastdds_env() -> dict[str, str]:

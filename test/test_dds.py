@@ -20,7 +20,8 @@ DOMAIN = 80 + os.getpid() % 5
 def test_fastdds_env_only_for_one_machine_and_never_over_the_users_choice():
     add = fastdds_env({})
     assert add["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "SYSTEM_DEFAULT"
-    assert add["FASTDDS_DEFAULT_PROFILES_FILE"] == add["FASTRTPS_DEFAULT_PROFILES_FILE"] == str(fastdds_profile())
+    assert add["FASTDDS_DEFAULT_PROFILES_FILE"] == str(fastdds_profile()) and len(add) == 2
+    assert fastdds_env({"ROS_DISTRO": "jazzy"})["FASTRTPS_DEFAULT_PROFILES_FILE"] == str(fastdds_profile())
     assert fastdds_env({"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}) == add
     for user in ({"ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET"}, {"ROS_STATIC_PEERS": "10.0.0.2"},
                  {"FASTDDS_DEFAULT_PROFILES_FILE": "/etc/mine.xml"}, {"FASTRTPS_DEFAULT_PROFILES_FILE": "/x.xml"},
