@@ -318,7 +318,7 @@ class ServoNode(Node):
     def _describe(self) -> str:
         cfg, p = self.cfg, self.p
         arm = (f"{cfg.n} joints {self.names}, links {cfg['linkages']} lu, home {cfg['home_posture_deg']} deg, "
-               f"rate limit {p['rate_limit_deg']} deg/command")
+               f"rate limit {p['rate_limit_deg']} deg/command, joint mapping {self.jmap.describe()}")
         if not self.dynamic:
             extra = " (real_time_factor does not apply)" if float(p["real_time_factor"]) != 0 else ""
             return f"{self.kind} arm of {arm}{extra}"
