@@ -223,9 +223,6 @@ class _Sequence:
     def spin_for(self, seconds: float) -> None:
         self.spin_until(lambda: False, seconds)
 
-    def topic(self, name: str) -> str:
-        return self.node.resolve_topic_name(name)
-
     # -- helpers ---------------------------------------------------------------------------------
     def inside(self, q: np.ndarray, margin_deg: float) -> np.ndarray:
         m = math.radians(margin_deg)
@@ -273,7 +270,10 @@ class _Sequence:
         sample received just before it, both after now (the arm is at rest: it reached the command)."""
         n = self.node
         t = time.monotonic()
-        self.spin_until(lambda: n.hand_count == 0 or (n.hand_pair is not None and n.hand_pair[2] > t), 0.5)
+        gaps = np.diff(n.js_times[-20:])
+        wait = max(0.5, 3.0 * float(np.median(gaps))) if gaps.size else 0.5   # a slow driver: a few of its periods
+        self.spin_until(lambda: n.hand_count == 0 or (n.hand_pair is not None and n.hand_pair[2] > t),
+                        min(wait, self.o.timeout))
         pair = n.hand_pair
         if pair is not None and pair[2] > t:
             self.rest_postures.append((pair[0], pair[1].copy(), pair[3]))
@@ -403,7 +403,7 @@ class _Sequence:
 
     def hand(self) -> RuleResult:
         n = self.node
-        topic = self.topic("hand_position")
+        topic = n.hand_sub.topic_name
         if n.hand_count == 0:
             return RuleResult("hand_position", False, f"no hand_position on {topic} (PRIM and TASK need the observed "
                               f"hand; publish forward kinematics or the robot's TF end point)", {})
