@@ -393,3 +393,26 @@ def test_dynamics_defaults_scale_with_the_arm():
                                {**p, "link_masses": [2.0], "friction": [0.0, 1.0, 2.0], "torque_limits": [5.0]})
     assert explicit.masses.tolist() == [2.0] * 3 and explicit.friction.tolist() == [0.0, 1.0, 2.0]
     assert explicit.torque_limits.tolist() == [5.0] * 3
+
+
+def test_two_arms_in_two_namespaces_one_domain_no_clock_distinct_hardware_ids(ros):
+    """Two servos in /arm1 and /arm2 of one domain: neither publishes /clock (one clock per
+    domain at most, none unless asked), each names itself in hardware_id, each moves only on its
+    own joint_command."""
+    arms = {}
+    diag = {"/arm1": [], "/arm2": []}
+    cmd = {}
+    for ns in diag:
+        arms[ns] = ros.add(ServoNode(context=ros.ctx, namespace=ns, parameter_overrides=ros.params(plant="kinematic")))
+        ros.probe.create_subscription(DiagnosticArray, f"{ns}/diagnostics", diag[ns].append, qos("diagnostics", 100))
+        cmd[ns] = ros.probe.create_publisher(JointState, f"{ns}/joint_command", qos("joint_command"))
+    assert ros.spin_until(lambda: all(p.get_subscription_count() > 0 for p in cmd.values()))
+    q = HOME + np.radians([1.0, -1.0, 1.0])
+    cmd["/arm1"].publish(JointState(name=NAMES, position=q.tolist()))
+    assert ros.spin_until(lambda: arms["/arm1"].counts["commands"] == 1)
+    assert ros.spin_until(lambda: all(diag.values()), 2.5)
+    ids = {ns: {s.hardware_id for m in diag[ns] for s in m.status} for ns in diag}
+    assert ids == {"/arm1": {"/arm1/servo_sim"}, "/arm2": {"/arm2/servo_sim"}}
+    assert np.allclose(arms["/arm1"].plant.q, q) and np.allclose(arms["/arm2"].plant.q, HOME)
+    assert arms["/arm2"].counts["commands"] == 0
+    assert ros.of("clock") == [] and not any(a.clocked for a in arms.values())
