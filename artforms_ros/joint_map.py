@@ -166,6 +166,18 @@ class JointMap:
         positions may be (n,) or (samples, n). JointStateError on a name mismatch."""
         return self.to_planner(self.reorder(names, positions))
 
+    def from_messages(self, messages: Sequence[Any], field: str = "position") -> np.ndarray:
+        """Planner angles (samples, n) of JointState-like messages (``.name`` and ``field``; rclpy
+        or rosbags objects), each matched by name (the order may differ between messages); a
+        mismatch raises JointStateError naming the message's index and the missing/extra joints."""
+        out = np.empty((len(messages), self.n))
+        for k, m in enumerate(messages):
+            try:
+                out[k] = self.reorder(tuple(m.name), getattr(m, field))
+            except JointStateError as e:
+                raise JointStateError(f"message {k}: {e}") from None
+        return self.to_planner(out) if field == "position" else self.rate_to_planner(out)
+
     def to_message(self, planner: Any) -> tuple[list[str], list[float]]:
         """Planner angles (arm order) -> (names, robot positions) for a JointState."""
         return list(self.names), self.to_robot(planner).tolist()

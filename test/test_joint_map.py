@@ -71,3 +71,16 @@ def test_invalid_mappings_are_config_errors():
     with pytest.raises(ConfigError, match="3 joints"):
         joint_map_from_config(make_config({}), ["a", "b"])
     assert joint_map_from_config(make_config({})).identity
+
+
+def test_from_messages_matches_each_message_by_name():
+    from types import SimpleNamespace as Msg
+
+    m = JointMap(["a", "b", "c"], [1, 1, -1], [0.0, math.pi, 0.0])
+    msgs = [Msg(name=["a", "b", "c"], position=[0.1, 0.2, 0.3], velocity=[1.0, 2.0, 3.0]),
+            Msg(name=["c", "a", "b"], position=[0.3, 0.1, 0.2], velocity=[3.0, 1.0, 2.0])]
+    q = m.from_messages(msgs)
+    assert q.shape == (2, 3) and np.allclose(q[0], q[1]) and np.allclose(q[0], [0.1, 0.2 + math.pi, -0.3])
+    assert np.allclose(m.from_messages(msgs, "velocity"), [[1.0, 2.0, -3.0]] * 2)
+    with pytest.raises(JointStateError, match=r"message 1: .*missing \['b'\]"):
+        m.from_messages([msgs[0], Msg(name=["a", "c", "x"], position=[0.0] * 3)])
