@@ -8,9 +8,10 @@
   started from a shell that sets it; see README "Security". Discovery stays as the environment
   says (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, ROS_DOMAIN_ID).
 
-  For several machines do NOT use this file: use fastdds_multihost.xml (shipped next to it, with
-  the interfaces to allow filled in) or no profile at all, and set
-  ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET (or ROS_STATIC_PEERS).
+  For several machines do NOT use this file: set ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET (or
+  ROS_STATIC_PEERS) and the nodes use none; to keep the traffic on one network, copy this file,
+  add that interface's address to the allowlist below and point FASTDDS_DEFAULT_PROFILES_FILE
+  (Fast DDS 2.x: FASTRTPS_DEFAULT_PROFILES_FILE) at the copy on every machine.
 -->
 <dds xmlns="http://www.eprosima.com">
   <profiles>
