@@ -29,7 +29,7 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
-        (f"share/{PACKAGE}/config", glob("config/*.yaml") + glob("config/*.tgt")),
+        (f"share/{PACKAGE}/config", glob("config/*.yaml") + glob("config/*.tgt") + glob("config/*.xml")),
         (f"share/{PACKAGE}/launch", glob("launch/*.py")),
     ],
     package_data={"artforms_ros": ["data/*"]},
@@ -43,11 +43,11 @@ setup(
         "matplotlib>=3.6",
         "rosbags>=0.10",
         "mcap>=1.1",
-        "mcap-ros2-support>=0.5",
     ],
     extras_require={
         "ros": ROS_WHEELS,
-        "test": ["pytest>=7"],
+        # mcap_ros2 is only the tests' second opinion on the bags this package writes
+        "test": ["pytest>=7", "mcap-ros2-support>=0.5"],
     },
     zip_safe=True,
     maintainer="ARTFORMS-ROS developers",
@@ -62,6 +62,7 @@ setup(
             "servo_sim = servo_sim.servo_node:main",
             "joint_command_bridge = servo_sim.bridge_node:main",
             "artforms_record = artforms_ros.recorder_node:main",
+            "hand_fk = artforms_ros.hand_fk_node:main",
         ],
     },
 )

@@ -206,8 +206,15 @@ def diag_status(name: str, values: Mapping[str, Any], level: int = 0, message: s
 
 
 def diag_array(node, statuses: Sequence[Any]):
+    """The DiagnosticArray of ``statuses``, stamped now; a status without a ``hardware_id`` gets
+    the node's (ros_contract.hardware_id: namespace + name)."""
     from diagnostic_msgs.msg import DiagnosticArray
 
+    from .ros_contract import hardware_id
+
+    for s in statuses:
+        if not s.hardware_id:
+            s.hardware_id = hardware_id(node)
     a = DiagnosticArray()
     a.header.stamp = node.get_clock().now().to_msg()
     a.status = list(statuses)
@@ -290,6 +297,8 @@ def run_node(make: Callable[[], Any], args: list[str] | None = None, name: str =
 
     import signal
 
+    from .dds import apply_fastdds_env
+
     argv = list(args if args is not None else sys.argv)
     if _wants_help(argv):
         print(node_help(name))
@@ -301,6 +310,7 @@ def run_node(make: Callable[[], Any], args: list[str] | None = None, name: str =
     stopped: list[int] = []
     if _in_main_thread():
         signal.signal(signal.SIGINT, lambda signum, frame: stopped.append(signum))
+    apply_fastdds_env()   # one machine unless the environment says otherwise (dds.py)
     rclpy.init(args=argv)
     node = None
     executor = None

@@ -3,11 +3,13 @@
     ros2 launch artforms_ros hierarchy_launch.py [config:=seed_3joint_chained.yaml] [segments:=100]
         [record:=true] [bag:=bags/run_1] [output_dir:=runs/launch]
 
-Needs a ROS 2 distribution (launch, launch_ros). Discovery stays on this machine
-(ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST) unless the environment says otherwise; choose a
-ROS_DOMAIN_ID of the run's own (``artforms run`` leases one). The whole launch shuts down when
-``task_sim`` exits (an OnProcessExit handler), which stops PRIM (it saves its memory and
-summary.json), SERVO and the recorder with SIGINT.
+Needs a ROS 2 distribution (launch, launch_ros); set ROS_DOMAIN_ID to one of the run's own
+(``artforms run`` leases one). On one machine (discovery range unset or LOCALHOST, no Fast DDS
+profile of your own) the nodes get the shipped profile config/fastdds_localhost.xml (loopback +
+shared memory only, artforms_ros/dds.py) as with ``artforms run``; for several machines set
+ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET. The whole launch shuts down when ``task_sim`` exits (an
+OnProcessExit handler), which stops PRIM (it saves its memory and summary.json), SERVO and the
+recorder with SIGINT.
 """
 
 from launch import LaunchDescription
@@ -15,7 +17,7 @@ from launch.actions import DeclareLaunchArgument, EmitEvent, LogInfo, RegisterEv
 from launch.conditions import IfCondition
 from launch.event_handlers import OnProcessExit
 from launch.events import Shutdown
-from launch.substitutions import EnvironmentVariable, LaunchConfiguration
+from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
 
@@ -38,9 +40,10 @@ def generate_launch_description():
     recorder = Node(package="artforms_ros", executable="artforms_record", name="bag_recorder", output="screen",
                     parameters=[{"output": bag, "queue_depth": 1000}], condition=IfCondition(record))
 
-    return LaunchDescription([
-        SetEnvironmentVariable("ROS_AUTOMATIC_DISCOVERY_RANGE",
-                               EnvironmentVariable("ROS_AUTOMATIC_DISCOVERY_RANGE", default_value="LOCALHOST")),
+    from artforms_ros.dds import fastdds_env
+
+    dds = [SetEnvironmentVariable(k, v) for k, v in fastdds_env().items()]
+    return LaunchDescription(dds + [
         DeclareLaunchArgument("config", default_value="seed_3joint_chained.yaml",
                               description="configuration YAML (path or shipped name)"),
         DeclareLaunchArgument("segments", default_value="0", description="path segments (0 = max_passes)"),
