@@ -123,8 +123,8 @@ SCHEMA: tuple[Param, ...] = (
     P("heuristic_posture", True, "bool", "add eq. 4.7's postural step to every heuristic suggestion (the seed's "
       "heuristics ignore the posture)", "", ""),
     P("escape_phi_90_deg", 180.0, "float", "when no suggestion fits the allowed cone (code 7), the fallback "
-      "heuristic is tried once more with the outer angle widened to this (code 12 when such an escape "
-      "move is taken); <= phi_90 turns the escape off (the seed has none)", "deg", "", 0.0, 180.0),
+      "heuristic is tried once more with the outer angle widened to this (counted as code 13 when "
+      "such an escape move is taken); <= phi_90 turns the escape off (the seed has none)", "deg", "", 0.0, 180.0),
     P("noise", 0.0, "float", "variance of the uniform white noise added to the critics' dot product, as a "
       "fraction of cos(phi_0) - cos(phi_90) (section 4.8.12)", "", "noise", 0.0, 10.0),
     P("no_adaptive_critic", False, "bool", "disable the training critic on LTM moves", "",

@@ -38,8 +38,8 @@ A_SLEW = 5
 A_STEPLEN = 6
 A_NOMOVE = 7
 A_HAS_PREV = 8
-A_CODES = 9           # 13 counters: failure codes 0..12 of Appendix F part VII
-N_CODES = 13
+A_CODES = 9           # 14 counters: codes 0..12 of Appendix F part VII, and 13 = an escape move
+N_CODES = 14          # taken with the widened cone (escape_phi_90_deg; not in the seed)
 A_CLEAR = A_CODES + N_CODES   # smallest link-obstacle clearance seen (lu; inf without obstacles)
 A_CONTACT = A_CLEAR + 1       # steps with a link inside an obstacle
 A_KADJ = A_CLEAR + 2          # K-vector adjustments made by the retina

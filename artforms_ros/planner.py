@@ -6,16 +6,22 @@ One planning step (``plan_step``):
  2. recall dtheta from the LTM. If sum |dtheta| < n * agc_threshold the memory has nothing
     here (code 9): go to 5.
  3. AGC: scale dtheta until the predicted hand step is within [agc_low, agc_high] (code 10 if
-    it cannot).
+    it cannot). At a well-trained context (its cells updated ``agc_trust_count`` times on
+    average) the gain is bounded by ``agc_max_gain_ltm``.
  4. training critic: accept when the predicted step lies in the allowed cone (else code 11).
  5. heuristics: the configured generator (Berkinblitt by default) for the first suggestion, the
-    fallback generator (random flailing) after that; each suggestion AGC-scaled and judged by
-    the heuristic critic (codes 4, 5, 6, 8); ``heuristic_tries`` suggestions at most (code 7).
+    fallback generator (random flailing) after that, each carrying eq. 4.7's postural step
+    projected into the hand's null space (``heuristic_posture``); each suggestion AGC-scaled and
+    judged by the heuristic critic (codes 4, 5, 6, 8); ``heuristic_tries`` suggestions at most
+    (code 7), then one more round with the cone widened to ``escape_phi_90_deg`` (code 13).
 Then the plant executes the move and ``train_step`` learns what it actually did:
  6. direct inverse step: learn dtheta_observed at the observed context (teacher 0), the desired
     context (1) or both (2) -- code 1 for no joint motion, 2 for no hand motion;
- 7. postural step (constraints = 5): recall at the same context, add eq. 4.7's delta_theta,
-    learn again (skipped on the step that reaches the target: the seed's CloseEnough()).
+ 7. postural step (constraints = 5): recall at the same context, add eq. 4.7's delta_theta
+    taken at the posture the recalled move leads to (``postural_target: end``; the seed takes
+    it at the context posture, ``start``), learn again (skipped on the step that reaches the
+    target: the seed's CloseEnough()).
+docs/learning.md says why steps 3, 5 and 7 differ from the seed: long runs and untuned arms.
 
 Both are numba kernels; ``kinematic_segment`` fuses them with a kinematic plant for in-process
 experiments, and the ROS node calls ``propose``/``observe`` around the real plant.
@@ -206,7 +212,7 @@ def plan_step(theta, hx, hy, tx, ty, links, lo, hi, W, bitmap, counts, tables, f
             if st == AGC_OK and cone_critic(dx, dy, sx, sy, fp[F_COS0], fp[F_COS_ESC], fp[F_NOISE], rng):
                 for i in range(n):
                     cmd[i] = trial[i]
-                count_code(acc, 12)
+                count_code(acc, 13)
                 return STATUS_OK, SOURCE_HEURISTIC
     return STATUS_NO_MOVE, SOURCE_HEURISTIC
 
