@@ -219,3 +219,36 @@ def test_postural_training_converges_when_the_arm_executes_its_recall(config_dir
         assert res[-1] < 0.01 * start and max(res[100:]) < 0.05 * start
     else:
         assert max(res) > 3 * start   # the undamped integrator of the seed's rule
+
+
+def test_escape_round_takes_a_move_when_no_suggestion_fits_the_cone(chained):
+    """A cone too narrow for any single suggestion (1 deg, one try): without the escape round the
+    step is given up (code 7, no move); with it the widened cone lets a move through (code 13)."""
+    from artforms_ros.metrics import A_CODES
+
+    counts = {}
+    for esc in (0.0, 180.0):
+        p = ArtformsPlanner(make_config({**chained, "phi_90_deg": 1.0, "heuristic_tries": 1,
+                                         "heuristic_mode": 0, "escape_phi_90_deg": esc}))
+        th = p.home.copy()
+        p.begin_segment(p.arm.hand(th), chained["targets"][0])
+        oks = [p.propose(th, p.arm.hand(th)).ok for _ in range(50)]
+        counts[esc] = (sum(oks), int(p.acc[A_CODES + 7]), int(p.acc[A_CODES + 13]))
+    assert counts[0.0][2] == 0 and counts[0.0][1] >= 45 and counts[0.0][0] <= 5
+    assert counts[180.0][2] >= 40 and counts[180.0][0] >= 45
+
+
+def test_heuristic_postural_step_leaves_the_hand_direction_alone():
+    """The postural part added to heuristic suggestions is projected into the hand's null space."""
+    from artforms_ros.arm import PlanarArm, project_null
+
+    rng = np.random.default_rng(3)
+    for n in (3, 5, 9):
+        arm = PlanarArm(rng.uniform(2, 6, n), np.radians(np.full(n, 10.0)), np.radians(np.full(n, 210.0)))
+        th = np.radians(rng.uniform(60, 170, n))
+        J = arm.jacobian(th)
+        v = rng.normal(size=n)
+        w = v.copy()
+        project_null(J, w)
+        assert np.allclose(J @ w, 0.0, atol=1e-9)
+        assert np.allclose(w, v - np.linalg.pinv(J) @ (J @ v), atol=1e-9)
