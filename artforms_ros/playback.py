@@ -50,9 +50,11 @@ import numpy as np
 
 from .bags import (AmbiguousTopicError, BagError, BagFormatError, JointMismatchError, NoSuchTopicError, bag_info,
                    find_topic, read_messages, read_raw, topic_candidates)
+from .hand import HAND_TYPES
+from .hand import hand_xy as hand_position
 
 __all__ = ["MotionStretch", "MotionStats", "MotionStretches", "PlaybackTraining", "extract_motion", "cut_unit_steps",
-           "train_from_bag", "cut_all_unit_steps", "HAND_TYPES", "JointMapping"]
+           "train_from_bag", "cut_all_unit_steps", "JointMapping"]
 
 class JointMapping(Protocol):
     """The robot -> planner joint convention playback applies (e.g. the configuration's joint
@@ -61,14 +63,6 @@ class JointMapping(Protocol):
     names: tuple[str, ...]
 
     def to_planner(self, robot: np.ndarray) -> np.ndarray: ...
-
-
-#: hand topic types and how to get (x, y) out of each
-HAND_TYPES: dict[str, Callable[[Any], tuple[float, float]]] = {
-    "geometry_msgs/msg/Point": lambda m: (m.x, m.y),
-    "geometry_msgs/msg/PointStamped": lambda m: (m.point.x, m.point.y),
-    "geometry_msgs/msg/PoseStamped": lambda m: (m.pose.position.x, m.pose.position.y),
-}
 
 
 # =============================================================================================
@@ -200,10 +194,10 @@ def extract_motion(path: str | os.PathLike, joint_states_topic: str = "joint_sta
         stats.notes.append(f"{h_topic} holds no messages: hand left None (from kinematics)")
         h_topic = None
     if h_topic is not None:
-        hand_xy = HAND_TYPES.get(info.topics[h_topic].msgtype)
-        if hand_xy is None:
+        if info.topics[h_topic].msgtype not in HAND_TYPES.values():
             raise BagFormatError(f"hand topic {h_topic} is {info.topics[h_topic].msgtype}; accepted: "
-                                 f"{sorted(HAND_TYPES)}")
+                                 f"{sorted(HAND_TYPES.values())}")
+        hand_xy = hand_position
         stats.topics["hand"] = h_topic
     cmd_topic = _companion(info, command_topic, ns)
     if cmd_topic is not None and info.topics[cmd_topic].count == 0:
@@ -497,7 +491,8 @@ def train_from_bag(bag: str | os.PathLike, cfg, *, memory=None, out: str | os.Pa
     path (refused with MemoryFileError if it does not match ``cfg``) or None for an empty memory.
     ``joint_names``: the bag's names of the arm's joints, base to hand (default: those of
     ``joint_map``, else ``joint_1 .. joint_n``); matched by name, never by position.
-    ``joint_map``: robot -> planner joint convention (``to_planner``); default the identity.
+    ``joint_map``: robot -> planner joint convention (``to_planner``); default the
+    configuration's (``joint_directions``, ``joint_offsets_deg``; the identity when unset).
     ``out``: save the trained memory there atomically (CMAC.save); an existing file is refused
     (MemoryFileError) unless ``overwrite``. A truncated bag gives every complete message; its
     warning is re-issued and listed in ``warnings``. Raises a BagError subclass when the bag
@@ -516,6 +511,10 @@ def train_from_bag(bag: str | os.PathLike, cfg, *, memory=None, out: str | os.Pa
     if len(joint_names) != cfg.n:
         raise JointMismatchError(f"{len(joint_names)} joint names {list(joint_names)} given, the configuration's "
                                  f"arm has {cfg.n} joints")
+    if joint_map is None:
+        from .joint_map import joint_map_from_config
+
+        joint_map = joint_map_from_config(cfg, joint_names)
     ltm = None
     if memory is not None:
         ltm = memory if isinstance(memory, CMAC) else CMAC.load(memory, expect=ltm_config(cfg))

@@ -236,3 +236,22 @@ def test_joint_map_hook_converts_the_robot_convention(cfg, motion, reference, tm
     np.testing.assert_allclose(res.planner.ltm.weights, reference.planner.ltm.weights, atol=1e-9)
     with pytest.raises(bags.JointMismatchError):       # without it the names alone do not fit
         train_from_bag(robot, cfg)
+
+
+def test_bag_in_the_robots_joint_convention_trains_through_the_configured_mapping(cfg, motion, reference, tmp_path):
+    """A robot whose zero is the straight arm (URDF habit) and whose joints turn the other way:
+    its bag, played with the configuration's joint_directions / joint_offsets_deg, trains the
+    memory the planner-convention bag trains; without the mapping the memory differs."""
+    from artforms_ros.config import make_config
+    from artforms_ros.joint_map import joint_map_from_config
+
+    mapped_cfg = make_config({**dict(cfg), "joint_directions": [1.0, -1.0, -1.0], "joint_offsets_deg": [0.0, 180.0, 180.0]})
+    jm = joint_map_from_config(mapped_cfg, ARM)
+    js, hand = motion
+    robot = ([(t, jm.to_robot(q)) for t, q in js], hand)
+    bag = _write_foreign(tmp_path / "urdf", robot, extra_joints=False)
+    res = train_from_bag(bag, mapped_cfg, hand_topic="hand")
+    assert res.steps_trained == reference.steps_trained
+    assert np.allclose(res.planner.ltm.weights, reference.planner.ltm.weights, atol=1e-9)
+    raw = train_from_bag(bag, cfg, hand_topic="hand")       # the same bag read as if in the planner's convention
+    assert not np.allclose(raw.planner.ltm.weights, reference.planner.ltm.weights, atol=1e-6)
