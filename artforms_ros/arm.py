@@ -137,6 +137,7 @@ class PlanarArm:
         self._base_hi = self.max_joints.copy()
         self._pts = np.zeros((n + 1, 2))
         self._jac = np.zeros((2, n))
+        self._reach_cache: dict[tuple[float, float], bool] = {}
 
     @property
     def num_joints(self) -> int:
@@ -175,12 +176,183 @@ class PlanarArm:
         self.max_joints[:] = self._base_hi
         self.ratchet_engaged = False
 
-    def reachable(self, point: Sequence[float], margin: float = 0.0) -> bool:
-        """Whether ``point`` lies within the annulus the links can span (joint stops aside)."""
-        r = float(np.hypot(*np.asarray(point, dtype=np.float64)))
-        longest = float(self.links.max())
-        inner = max(0.0, 2.0 * longest - self.reach)
-        return inner + margin <= r <= self.reach - margin
+    def reach_limits(self) -> tuple[np.ndarray, np.ndarray]:
+        """The stops a target must be reachable within: the configured stops, tightened to the
+        ratchet's [90, 180] deg on the non-base joints when the ratchet is on (it may engage at any
+        time and then never loosens, so a target outside that range would become unreachable
+        mid-run). A joint whose stops do not overlap [90, 180] keeps its own (the ratchet can then
+        never engage)."""
+        lo, hi = self._base_lo.copy(), self._base_hi.copy()
+        if self.ratchet:
+            rlo, rhi = np.maximum(lo[1:], RATCHET_LO), np.minimum(hi[1:], RATCHET_HI)
+            if np.all(rlo <= rhi):
+                lo[1:], hi[1:] = rlo, rhi
+        return lo, hi
+
+    def solve(self, point: Sequence[float]) -> tuple[np.ndarray, float]:
+        """The posture within :meth:`reach_limits` that puts the hand closest to ``point`` (found
+        by :func:`reach_search`) and that distance (lu)."""
+        lo, hi = self.reach_limits()
+        p = np.asarray(point, dtype=np.float64).reshape(1, 2)
+        best = np.zeros((1, self.num_joints))
+        dist = reach_search(p, self.links, lo, hi, reach_starts(lo, hi), REACH_ITERATIONS, self.reach_tolerance, best)
+        return best[0], float(dist[0])
+
+    @property
+    def reach_tolerance(self) -> float:
+        """Distance (lu) within which a posture counts as putting the hand on a point:
+        REACH_REL_TOL times the arm's reach."""
+        return REACH_REL_TOL * self.reach
+
+    def reach_distances(self, points: np.ndarray) -> np.ndarray:
+        """For each row (x, y) of ``points``: how far the hand stays from it at best within the stops
+        (lu; <= :attr:`reach_tolerance` means reachable). Vectorised over points."""
+        pts = np.ascontiguousarray(np.asarray(points, dtype=np.float64).reshape(-1, 2))
+        lo, hi = self.reach_limits()
+        scratch = np.zeros((pts.shape[0], self.num_joints))
+        return reach_search(pts, self.links, lo, hi, reach_starts(lo, hi), REACH_ITERATIONS, self.reach_tolerance,
+                            scratch)
+
+    def reachable_many(self, points: np.ndarray) -> np.ndarray:
+        """Boolean mask: which rows (x, y) of ``points`` are :meth:`reachable`."""
+        pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+        ok = np.all(np.isfinite(pts), axis=1) & self.in_annulus(pts)
+        if np.any(ok):
+            ok[ok] = self.reach_distances(pts[ok]) <= self.reach_tolerance
+        return ok
+
+    def in_annulus(self, points: np.ndarray) -> np.ndarray:
+        """Whether each point lies within the annulus the links span (stops aside): a necessary
+        condition for :meth:`reachable`, and a cheap first filter."""
+        r = np.hypot(*np.asarray(points, dtype=np.float64).reshape(-1, 2).T)
+        inner = max(0.0, 2.0 * float(self.links.max()) - self.reach)
+        tol = self.reach_tolerance
+        return (inner - tol <= r) & (r <= self.reach + tol)
+
+    def reachable(self, point: Sequence[float]) -> bool:
+        """Whether some posture within the joint stops (:meth:`reach_limits`) puts the hand on
+        ``point`` to within :attr:`reach_tolerance`. Deterministic; answers are cached per point."""
+        p = np.asarray(point, dtype=np.float64).reshape(-1)[:2]
+        key = (float(p[0]), float(p[1]))
+        hit = self._reach_cache.get(key)
+        if hit is None:
+            if len(self._reach_cache) >= 4096:
+                self._reach_cache.clear()
+            hit = self._reach_cache[key] = bool(self.reachable_many(p.reshape(1, 2))[0])
+        return hit
+
+
+# Stop-aware reachability (PlanarArm.reachable). A point is reachable when a posture inside the
+# stops puts the hand within REACH_REL_TOL * reach of it. The search is a multi-start projected
+# damped-least-squares (Levenberg-Marquardt) descent on |fk(theta) - p|^2 with the stops as
+# box constraints: joints at a stop that the step would push outward are frozen (active set) and
+# the step is re-solved on the others. The starts are the centre of the stop box and a fixed
+# Halton set inside it (REACH_STARTS, so the answer is deterministic). A posture is returned
+# with every "yes", so a yes is never wrong; a "no" means none of the starts descended to the
+# point (tested against postures sampled inside the stops).
+REACH_REL_TOL = 1e-4
+REACH_STARTS = 48
+REACH_ITERATIONS = 150
+
+
+def reach_starts(lo: np.ndarray, hi: np.ndarray, count: int = REACH_STARTS) -> np.ndarray:
+    """Deterministic start postures: the centre of the stop box, then a Halton sequence in it."""
+    n = lo.shape[0]
+    primes = [2, 3, 5, 7, 11, 13, 17, 19, 23, 29, 31, 37, 41, 43, 47, 53, 59, 61, 67, 71, 73, 79, 83, 89, 97]
+    u = np.zeros((count, n))
+    u[0] = 0.5
+    for i in range(1, count):
+        for j in range(n):
+            b = primes[j % len(primes)]
+            f, r, k = 1.0, 0.0, i + j // len(primes) * 7919
+            while k > 0:
+                f /= b
+                r += f * (k % b)
+                k //= b
+            u[i, j] = r
+    return lo + u * (hi - lo)
+
+
+@njit(cache=True)
+def _descend(theta, px, py, links, lo, hi, iters, tol, pts, jac, frozen):
+    """Projected LM descent from theta (in place) toward (px, py); returns the final distance."""
+    n = theta.shape[0]
+    mu2 = 1e-2 * (links.sum() ** 2)
+    hx, hy = fk(theta, links)
+    ex, ey = px - hx, py - hy
+    err = np.sqrt(ex * ex + ey * ey)
+    trial = np.empty(n)
+    step = np.empty(n)
+    for _ in range(iters):
+        if err <= tol:
+            return err
+        jacobian(theta, links, pts, jac)
+        for j in range(n):
+            frozen[j] = False
+        for _round in range(n + 1):
+            a = mu2
+            b = 0.0
+            d = mu2
+            for j in range(n):
+                if not frozen[j]:
+                    a += jac[0, j] * jac[0, j]
+                    b += jac[0, j] * jac[1, j]
+                    d += jac[1, j] * jac[1, j]
+            det = a * d - b * b
+            u = (d * ex - b * ey) / det
+            v = (-b * ex + a * ey) / det
+            more = False
+            for j in range(n):
+                step[j] = 0.0 if frozen[j] else jac[0, j] * u + jac[1, j] * v
+                if not frozen[j] and ((theta[j] <= lo[j] and step[j] < 0.0) or (theta[j] >= hi[j] and step[j] > 0.0)):
+                    frozen[j] = True
+                    more = True
+            if not more:
+                break
+        big = 0.0
+        for j in range(n):
+            big = max(big, abs(step[j]))
+        scale = 1.0 if big <= 0.5 else 0.5 / big
+        for j in range(n):
+            trial[j] = min(max(theta[j] + scale * step[j], lo[j]), hi[j])
+        tx, ty = fk(trial, links)
+        e2 = np.sqrt((px - tx) ** 2 + (py - ty) ** 2)
+        if e2 < err:
+            for j in range(n):
+                theta[j] = trial[j]
+            ex, ey, err = px - tx, py - ty, e2
+            mu2 = max(mu2 * 0.3, 1e-12)
+        else:
+            mu2 *= 10.0
+            if mu2 > 1e12:
+                break
+    return err
+
+
+@njit(cache=True)
+def reach_search(points, links, lo, hi, starts, iters, tol, best):
+    """Smallest hand-to-point distance found within the stops for every row of ``points``; the
+    posture achieving it goes to ``best`` (rows). See the comment above REACH_REL_TOL."""
+    n = links.shape[0]
+    m = points.shape[0]
+    out = np.empty(m)
+    pts = np.zeros((n + 1, 2))
+    jac = np.zeros((2, n))
+    frozen = np.zeros(n, dtype=np.bool_)
+    theta = np.empty(n)
+    for k in range(m):
+        out[k] = np.inf
+        for s in range(starts.shape[0]):
+            for j in range(n):
+                theta[j] = starts[s, j]
+            e = _descend(theta, points[k, 0], points[k, 1], links, lo, hi, iters, tol, pts, jac, frozen)
+            if e < out[k]:
+                out[k] = e
+                for j in range(n):
+                    best[k, j] = theta[j]
+            if out[k] <= tol:
+                break
+    return out
 
 
 def _vec(value: Sequence[float], n: int, name: str) -> np.ndarray:

@@ -93,6 +93,17 @@ def _cmd_compare(a: argparse.Namespace) -> int:
     return 0
 
 
+def positive_int(text: str) -> int:
+    """argparse type: an integer >= 1."""
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {v}")
+    return v
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="artforms", description="ARTFORMS-2 CMAC trajectory planner (Rudolph 1992)")
     p.add_argument("-v", "--verbose", action="store_true")
@@ -100,7 +111,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     e = sub.add_parser("experiment", help="in-process run on a kinematic plant; writes CSV, JSON, PNG")
     e.add_argument("--config", default="seed_3joint_chained.yaml", help="YAML file or shipped config name")
-    e.add_argument("--segments", type=int, default=None, help="path segments (default: max_passes)")
+    e.add_argument("--segments", type=positive_int, default=None, help="path segments (default: max_passes)")
     e.add_argument("--out", default="runs/experiment", help="output directory")
     e.add_argument("--seed", type=int, default=None, help="random seed (overrides the config)")
     e.add_argument("--quiet", action="store_true", help="no progress output")
@@ -123,7 +134,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     c = sub.add_parser("compare", help="the planner against damped-least-squares IK on the same targets and metrics")
     c.add_argument("--config", default="seed_3joint_chained.yaml")
-    c.add_argument("--segments", type=int, default=None)
+    c.add_argument("--segments", type=positive_int, default=None)
     c.add_argument("--window", type=int, default=100, help="segments averaged at the end")
     c.add_argument("--mu", type=float, default=0.5, help="DLS damping")
     c.set_defaults(fn=_cmd_compare)

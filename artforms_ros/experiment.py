@@ -19,6 +19,7 @@ from task_sim.sequencer import RESTART_HOME, RESTART_SEGMENT, Sequencer
 
 from .cmac import CMAC
 from .config import Config
+from .errors import ConfigError
 from .metrics import MetricsWriter, SegmentMetrics, summarize, write_summary
 from .planner import ArtformsPlanner, ltm_config
 
@@ -73,7 +74,9 @@ class Progress:
 def run_experiment(cfg: Config, *, segments: int | None = None, out_dir: str | Path | None = None,
                    ltm: CMAC | None = None, plots: bool = True, progress: bool = True,
                    on_segment: Callable[[SegmentMetrics], None] | None = None) -> ExperimentResult:
-    segments = int(segments or cfg["max_passes"])
+    segments = int(cfg["max_passes"] if segments is None else segments)
+    if segments < 1:
+        raise ConfigError(f"segments must be >= 1, got {segments}")
     planner = ArtformsPlanner(cfg, ltm=ltm)
     seq = make_sequencer(cfg, planner, segments)
     for s in seq.skipped:

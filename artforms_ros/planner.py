@@ -389,9 +389,8 @@ class ArtformsPlanner:
         if t.shape[0] != 2 or not np.all(np.isfinite(t)):
             raise TargetError(f"target must be a finite (x, y), got {target!r}")
         if not self.arm.reachable(t):
-            raise TargetError(f"target ({t[0]:.3f}, {t[1]:.3f}) is out of reach: its distance "
-                              f"{float(np.hypot(*t)):.3f} lu is outside the arm's annulus "
-                              f"[{max(0.0, 2 * self.arm.links.max() - self.arm.reach):.3f}, {self.arm.reach:.3f}]")
+            raise TargetError(f"target ({t[0]:.3f}, {t[1]:.3f}) is out of reach: no posture within the joint stops "
+                              f"puts the hand there (PlanarArm.reachable)")
         return t
 
     # -- segments -------------------------------------------------------------------------

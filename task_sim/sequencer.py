@@ -5,7 +5,9 @@ chained (each segment starts where the last ended) or radial/sequential reaching
 segment starts from home), ``practices`` repetitions of each segment (restarting from the
 segment's start posture), gradual introduction of targets (``target_mode``), random wandering
 of a target each time it becomes active (``wander``, non-repetitive trajectories), and reach
-checks: a target outside the arm's reach is reported and skipped, never chased (Appendix E).
+checks: a target no posture within the joint stops can put the hand on (``PlanarArm.reachable``)
+is reported and skipped, never chased (Appendix E); a wandered target is re-drawn until it is
+reachable.
 ROS-free; used by ``artforms experiment`` and the ``task_sim`` node.
 """
 
@@ -16,6 +18,8 @@ from dataclasses import dataclass
 from typing import Callable, Iterator, Sequence
 
 import numpy as np
+
+from artforms_ros.errors import ConfigError, TargetError
 
 RESTART_NONE = "none"
 RESTART_HOME = "home"
@@ -44,7 +48,9 @@ class Sequencer:
                  practices: int = 1, target_mode: int = 0, wander: float = 0.0, seed: int = 0,
                  reachable: Callable[[tuple[float, float]], bool] | None = None):
         if not targets:
-            raise ValueError("the target set is empty")
+            raise TargetError("the target set is empty: give at least one [x, y] target")
+        if int(segments) < 1:
+            raise ConfigError(f"segments must be >= 1, got {segments}")
         self.targets = [(float(t[0]), float(t[1])) for t in targets]
         self.segments = int(segments)
         self.chained = bool(chained)
@@ -58,10 +64,14 @@ class Sequencer:
             if not all(math.isfinite(c) for c in t):
                 self.skipped.append(SkippedTarget(i, t, "not finite"))
             elif not self.reachable(t):
-                self.skipped.append(SkippedTarget(i, t, "out of reach"))
+                self.skipped.append(SkippedTarget(i, t, "out of reach: no posture within the joint stops puts the "
+                                                     "hand there"))
         self._bad = {s.target_index for s in self.skipped}
         if len(self._bad) == len(self.targets):
-            raise ValueError(f"no target is usable: {[s.reason for s in self.skipped]}")
+            listed = "; ".join(f"({s.target[0]:.3f}, {s.target[1]:.3f}) {s.reason}" for s in self.skipped[:5])
+            raise TargetError(f"none of the {len(self.targets)} targets is usable ({listed}"
+                              f"{'; ...' if len(self.skipped) > 5 else ''}); give targets the arm can reach within "
+                              "its joint stops (linkages, min_joints_deg, max_joints_deg)")
 
     def _wandered(self, t: tuple[float, float]) -> tuple[float, float]:
         if self.wander <= 0:

@@ -74,7 +74,7 @@ class TaskNode(Node):
         self.cfg = cfg = setup.cfg
         self.p = setup.params
         self.arm = PlanarArm(np.asarray(cfg["linkages"]), np.radians(cfg["min_joints_deg"]),
-                             np.radians(cfg["max_joints_deg"]))
+                             np.radians(cfg["max_joints_deg"]), ratchet=bool(cfg["ratchet"]))
         self.obstacles = [(float(x), float(y), float(cfg["obstacle_radius"])) for x, y in cfg["obstacles"]]
         segments = int(self.p["segments"]) or int(cfg["max_passes"])
         self.segments = segments
@@ -86,7 +86,7 @@ class TaskNode(Node):
             raise ConfigError(f"parameter 'targets': {e}") from None
         for s in self.seq.skipped:
             self.get_logger().warning(f"target {s.target_index} at ({s.target[0]:.3f}, {s.target[1]:.3f}) skipped: "
-                                      f"{s.reason} (reach annulus up to {self.arm.reach:.3f} lu)")
+                                      f"{s.reason}")
         self._plans = iter(self.seq)
         self.throttle = Throttle(2.0)
         self.counts = {"rejected_hand": 0, "publish_errors": 0}
