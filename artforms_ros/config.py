@@ -65,7 +65,9 @@ SCHEMA: tuple[Param, ...] = (
     P("hashing", "mixed", "str", "address hash: well-mixed integer hash, or the seed's additive tables + "
       "modulus (reproduces the memory-size anomaly of section 4.8.9)", "", "", choices=("mixed", "unh"),
       structural=True),
-    P("cmac_seed", 0, "int", "seed of the CMAC hash tables", "", "", 0, 2**31 - 1, structural=True),
+    P("cmac_seed", 0, "int", "seed of the CMAC hash tables; when not given it is derived from `seed` "
+      "(cmac_seed = seed mod 2^31), so one seed drives every random source", "", "", 0, 2**31 - 1,
+      structural=True),
     P("eta", 0.5, "float", "CMAC learning rate (ARM.INI stores it as a power of 1/2: eta = 1 there means "
       "0.5)", "", "eta", 1e-6, 1.0),
     # --- postural constraints (section 4.6) ---------------------------------------------
@@ -73,6 +75,9 @@ SCHEMA: tuple[Param, ...] = (
       choices=(0, 5)),
     P("kv", [1.0, 1.0], "float_list", "K vector: constraint coefficients of the non-base joints", "",
       "kv", -100.0, 100.0, "n-1"),
+    P("kv_schedule", [], "float_list", "K vector changes during a run (seed Table 5.1): rows [segment, "
+      "k_2 .. k_n] (flat in ROS parameters), segments increasing; from a row's segment on K is its vector, "
+      "before the first row `kv`; empty = `kv` throughout", "", ""),
     P("lambda", 0.5, "float", "postural constraint rate of eq. 4.7 in the seed's units; the joint "
       "change it adds is lambda / joint_scale times the constraint residual", "", "lambda", 0.0, 100.0),
     P("joint_scale", 10.0, "float", "the seed's ratio of joint-increment to joint-angle resolution "
@@ -142,7 +147,9 @@ SCHEMA: tuple[Param, ...] = (
       1.0),
     P("k_gain", 0.1, "float", "K change per unit retina response, applied as (+1, -1, +1) around the joint "
       "(AdjustKVector: 10 in units of 1/100)", "", "", 0.0, 10.0),
-    P("seed", 0, "int", "seed of the planner's random heuristics and critic noise", "", "", 0, 2**63 - 1),
+    P("seed", 0, "int", "the run's one random seed: the planner's random heuristics and critic noise, the "
+      "wandering of targets, and the CMAC hash tables unless cmac_seed is given; equal seeds give bit-identical "
+      "in-process runs", "", "", 0, 2**63 - 1),
     P("draw_at_target", True, "bool", "write arm-posture plots at the targets (first and last pass)", "",
       "draw_at_target"),
     P("memory_file", "", "str", "CMAC memory to load at start and save to (the seed's cmac_name)", "",
@@ -252,6 +259,9 @@ def make_config(values: Mapping[str, Any] | None = None, *, source: str = "confi
         close = {u: [p for p in SCHEMA_BY_NAME if p.split("_")[0] == u.split("_")[0]][:3] for u in unknown}
         raise ConfigError(f"unknown parameter(s) {unknown} in {source}; known parameters are listed by "
                           f"`artforms params` (similar names: {close})")
+    ks = values.get("kv_schedule")
+    if isinstance(ks, (list, tuple)) and ks and all(isinstance(r, (list, tuple)) for r in ks):
+        values["kv_schedule"] = [x for row in ks for x in row]   # rows [[segment, k...], ...] -> flat
     n = coerce(SCHEMA_BY_NAME["num_joints"], values.get("num_joints", 3))
     cfg = _defaults_for(n)
     for k, v in values.items():
@@ -272,7 +282,32 @@ def make_config(values: Mapping[str, Any] | None = None, *, source: str = "confi
         raise ConfigError(f"phi_0_deg ({cfg['phi_0_deg']}) must not exceed phi_90_deg ({cfg['phi_90_deg']})")
     if cfg["target_file_name"]:
         cfg["targets"] = read_target_file(cfg["target_file_name"])
+    if "cmac_seed" not in values:
+        cfg["cmac_seed"] = cfg["seed"] % 2**31
+    _check_kv_schedule(cfg)
     return Config(cfg)
+
+
+def _check_kv_schedule(cfg: dict[str, Any]) -> None:
+    """kv_schedule (already flat, see make_config): rows of n numbers, segments increasing."""
+    flat, n = cfg["kv_schedule"], cfg["num_joints"]
+    if len(flat) % n:
+        raise ConfigError(f"parameter 'kv_schedule' needs rows of {n} numbers [segment, k_2 .. k_{n}] "
+                          f"(num_joints = {n}), got {len(flat)} numbers")
+    segs = flat[::n]
+    if any(s < 0 or s != int(s) for s in segs) or any(b <= a for a, b in zip(segs, segs[1:])):
+        raise ConfigError(f"parameter 'kv_schedule': row segments must be integers >= 0, increasing; got {segs}")
+    if any(abs(k) > 100 for i, k in enumerate(flat) if i % n):
+        raise ConfigError("parameter 'kv_schedule': K entries must lie in [-100, 100]")
+
+
+def kv_for_segment(cfg: Mapping[str, Any], segment: int) -> list[float]:
+    """The K vector in force at path segment ``segment`` (0-based) under ``kv_schedule``."""
+    n, flat, kv = cfg["num_joints"], cfg["kv_schedule"], list(cfg["kv"])
+    for i in range(0, len(flat), n):
+        if flat[i] <= segment:
+            kv = flat[i + 1:i + n]
+    return kv
 
 
 def read_target_file(path: str | Path) -> list[list[float]]:

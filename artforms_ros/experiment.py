@@ -18,7 +18,7 @@ import numpy as np
 from task_sim.sequencer import RESTART_HOME, RESTART_SEGMENT, Sequencer
 
 from .cmac import CMAC
-from .config import Config
+from .config import Config, kv_for_segment
 from .errors import ConfigError
 from .metrics import MetricsWriter, SegmentMetrics, summarize, write_summary
 from .planner import ArtformsPlanner, ltm_config
@@ -92,6 +92,8 @@ def run_experiment(cfg: Config, *, segments: int | None = None, out_dir: str | P
     t_run = time.perf_counter()
     try:
         for plan in seq:
+            if cfg["kv_schedule"]:
+                planner.kv[:] = kv_for_segment(cfg, plan.segment)
             if plan.segment == cfg["obstacle_onset"]:
                 for ob in cfg["obstacles"]:
                     planner.add_obstacle(ob)

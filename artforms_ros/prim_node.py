@@ -69,7 +69,7 @@ import numpy as np
 from rclpy.node import Node
 from rclpy.task import Future
 
-from .config import Config
+from .config import Config, kv_for_segment
 from .errors import ConfigError, JointStateError, TargetError
 from .metrics import CSV_FIELDS, SegmentMetrics, summarize, write_summary
 from .planner import ArtformsPlanner, Proposal, parameter_arrays
@@ -479,6 +479,8 @@ class PrimNode(Node):
 
     def _begin_segment(self, tgt: np.ndarray, now: float) -> None:
         hand = self._current_hand(now)
+        if self.cfg["kv_schedule"]:
+            self.planner.kv[:] = np.asarray(kv_for_segment(self.cfg, self.seg_index), dtype=np.float64)
         self.planner.begin_segment(hand, tgt)
         self.target = tgt
         self.seg_active = True
