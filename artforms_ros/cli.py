@@ -4,7 +4,9 @@
     artforms bench [--json] [--quick]
     artforms params
     artforms reproduce [--out DIR] [--quick]
-    artforms compare [--config FILE] [--segments N]
+    artforms compare [--config FILE] [--segments N] [--null-gain G] [--start curvate|folded|config]
+    artforms robustness [--out DIR] [--seed S] [--segments N] [--workers W] ...
+    artforms stability RUN_DIR|metrics.csv [--window 500] [--joints N]
     artforms servo-bench [--out DIR] [--joints 3 6] ...
     artforms run ...          (the ROS hierarchy; see `artforms run --help`)
     artforms playback BAG --out OUT.npz [--memory IN.npz] [--config FILE]
@@ -38,6 +40,37 @@ def _cmd_experiment(a: argparse.Namespace) -> int:
     res = run_experiment(cfg, segments=a.segments, out_dir=out, progress=not a.quiet)
     print(json.dumps(res.summary, indent=2, sort_keys=True))
     print(f"wrote {out / 'metrics.csv'}, {out / 'summary.json'}, {out / 'memory.npz'} and PNG plots to {out}")
+    return 0
+
+
+def _cmd_robustness(a: argparse.Namespace) -> int:
+    from .robustness import JOINTS, run_suite
+
+    s = run_suite(Path(a.out), seed=a.seed, segments=a.segments, joints=a.joints or JOINTS, arms_per_n=a.arms_per_n,
+                  seeds_per_arm=a.seeds_per_arm, workers=a.workers)
+    print(f"{s['runs']} runs on {s['arms']} arms: converged {s['fraction_converged']:.1%}, converged and stable "
+          f"{s['fraction_stable']:.1%}, median segments to converge {s['median_segments_to_converge']}")
+    print(f"wrote {Path(a.out) / 'results.csv'}, report.md, fraction_vs_n.png, summary.json")
+    return 0
+
+
+def _cmd_stability(a: argparse.Namespace) -> int:
+    from .criteria import judge, windowed_markdown, windowed_table
+    from .metrics import read_metrics
+
+    path = Path(a.run)
+    csv_path = path / "metrics.csv" if path.is_dir() else path
+    if not csv_path.is_file():
+        raise ArtformsError(f"{csv_path} does not exist; give a run directory holding metrics.csv or the CSV itself")
+    rows = read_metrics(csv_path)
+    if not rows:
+        raise ArtformsError(f"{csv_path} holds no segments")
+    for line in windowed_markdown(windowed_table(rows, a.window)):
+        print(line)
+    if a.joints:
+        v = judge(rows, a.joints)
+        print(f"\nconverged: {v.converged} (after {v.segments_to_converge} segments), stable: {v.stable}"
+              + (f"; {v.reason}" if v.reason else ""))
     return 0
 
 
@@ -116,6 +149,23 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--seed", type=int, default=None, help="random seed (overrides the config)")
     e.add_argument("--quiet", action="store_true", help="no progress output")
     e.set_defaults(fn=_cmd_experiment)
+
+    rb = sub.add_parser("robustness", help="a generated suite of untuned arms and tasks: fraction converged and "
+                        "stable (docs/robustness.md)")
+    rb.add_argument("--out", default="runs/robustness", help="output directory (finished runs are not rerun)")
+    rb.add_argument("--seed", type=int, default=0, help="seed of the generated suite")
+    rb.add_argument("--segments", type=positive_int, default=3000, help="path segments per run")
+    rb.add_argument("--joints", type=positive_int, nargs="+", default=None, help="joint counts (default: 3 4 5 6 7 9 12 20)")
+    rb.add_argument("--arms-per-n", type=positive_int, default=3, help="generated arms per joint count")
+    rb.add_argument("--seeds-per-arm", type=positive_int, default=2, help="run seeds per arm and task")
+    rb.add_argument("--workers", type=positive_int, default=None, help="worker processes (default: CPU cores)")
+    rb.set_defaults(fn=_cmd_robustness)
+
+    st = sub.add_parser("stability", help="windowed stability table of a run (metrics.csv), and the verdict")
+    st.add_argument("run", help="run directory (holding metrics.csv) or a metrics.csv")
+    st.add_argument("--window", type=positive_int, default=500, help="segments per table row")
+    st.add_argument("--joints", type=positive_int, default=None, help="joints of the arm: also judge converged/stable")
+    st.set_defaults(fn=_cmd_stability)
 
     b = sub.add_parser("bench", help="speed figures measured on this machine")
     b.add_argument("--json", action="store_true")
