@@ -1,6 +1,6 @@
 """The `artforms` command.
 
-    artforms experiment --config FILE [--segments N] [--out DIR] [--seed S]
+    artforms experiment --config FILE [--segments N] [--out DIR] [--seed S] [--cmac-seed S] [--window W]
     artforms bench [--json] [--quick]
     artforms params
     artforms reproduce [--out DIR] [--quick]
@@ -34,12 +34,18 @@ def _cmd_experiment(a: argparse.Namespace) -> int:
     overrides = {}
     if a.seed is not None:
         overrides["seed"] = a.seed
+    if a.cmac_seed is not None:
+        overrides["cmac_seed"] = a.cmac_seed
     cfg = load_config(config_file(a.config), overrides)
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     res = run_experiment(cfg, segments=a.segments, out_dir=out, progress=not a.quiet)
     print(json.dumps(res.summary, indent=2, sort_keys=True))
-    print(f"wrote {out / 'metrics.csv'}, {out / 'summary.json'}, {out / 'memory.npz'} and PNG plots to {out}")
+    lines = stability_lines(res.rows, cfg.n, a.window)
+    (out / "stability.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+    print(f"wrote {out / 'metrics.csv'}, {out / 'summary.json'}, {out / 'memory.npz'}, {out / 'stability.md'} "
+          f"and PNG plots to {out}")
     return 0
 
 
@@ -54,8 +60,20 @@ def _cmd_robustness(a: argparse.Namespace) -> int:
     return 0
 
 
-def _cmd_stability(a: argparse.Namespace) -> int:
+def stability_lines(rows, n: int | None, window: int) -> list[str]:
+    """The windowed stability table (per ``window`` segments) and, given n, the verdict."""
     from .criteria import judge, windowed_markdown, windowed_table
+
+    lines = [f"Windowed stability table (per {window} segments; criteria: docs/robustness.md)", ""]
+    lines += windowed_markdown(windowed_table(rows, window))
+    if n:
+        v = judge(rows, n)
+        lines += ["", f"converged: {v.converged} (after {v.segments_to_converge} segments), stable: {v.stable}"
+                  + (f"; {v.reason}" if v.reason else "")]
+    return lines
+
+
+def _cmd_stability(a: argparse.Namespace) -> int:
     from .metrics import read_metrics
 
     path = Path(a.run)
@@ -65,12 +83,7 @@ def _cmd_stability(a: argparse.Namespace) -> int:
     rows = read_metrics(csv_path)
     if not rows:
         raise ArtformsError(f"{csv_path} holds no segments")
-    for line in windowed_markdown(windowed_table(rows, a.window)):
-        print(line)
-    if a.joints:
-        v = judge(rows, a.joints)
-        print(f"\nconverged: {v.converged} (after {v.segments_to_converge} segments), stable: {v.stable}"
-              + (f"; {v.reason}" if v.reason else ""))
+    print("\n".join(stability_lines(rows, a.joints, a.window)))
     return 0
 
 
@@ -146,7 +159,11 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--config", default="seed_3joint_chained.yaml", help="YAML file or shipped config name")
     e.add_argument("--segments", type=positive_int, default=None, help="path segments (default: max_passes)")
     e.add_argument("--out", default="runs/experiment", help="output directory")
-    e.add_argument("--seed", type=int, default=None, help="random seed (overrides the config)")
+    e.add_argument("--seed", type=int, default=None, help="the run's one random seed (overrides the config): "
+                   "heuristics, critic noise, wander and the CMAC hash tables (unless cmac_seed is set)")
+    e.add_argument("--cmac-seed", type=int, default=None, help="seed of the CMAC hash tables alone (overrides "
+                   "the one derived from --seed)")
+    e.add_argument("--window", type=positive_int, default=500, help="segments per row of the stability table")
     e.add_argument("--quiet", action="store_true", help="no progress output")
     e.set_defaults(fn=_cmd_experiment)
 

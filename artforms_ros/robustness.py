@@ -45,7 +45,7 @@ MAX_TURN_DEG = 300.0       # a curvate target posture turns the chain by at most
 
 def derived_config(n: int) -> dict[str, Any]:
     """The general rule: the planner parameters of an n-joint arm, from n only (the shipped
-    configurations follow the same rule): C = 64 up to 4 joints, 128 beyond; memory
+    configurations are close to it): C = 64 up to 4 joints, 128 beyond; memory
     M = max(20000, 5000 n); the critics' outer cone 90 deg up to 4 joints, 135 beyond; the
     ratchet from 6 joints; 300 steps per segment up to 6 joints, 600 beyond; everything else
     the schema defaults (q_h 0.04, q_j 0.8 deg, eta 0.5, lambda 0.5, K = 1, Berkinblitt synergy,

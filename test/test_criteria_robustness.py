@@ -1,0 +1,105 @@
+"""The converged / stable criteria, the windowed table, and the generated robustness suite."""
+
+import csv
+import io
+import json
+
+import numpy as np
+import pytest
+
+from artforms_ros.cli import main
+from artforms_ros.config import make_config
+from artforms_ros.criteria import (CONVERGE_WINDOW, judge, postural_bound, windowed_markdown,
+                                   windowed_table)
+from artforms_ros.planner import ArtformsPlanner
+from artforms_ros.robustness import LINK_RATIO, REACH, cell_config, derived_config, generate_suite, run_suite
+
+
+def rows(m, **cols):
+    base = {"completed": 1.0, "heuristic_steps": 0.0, "heuristic_density": 0.0, "postural_error": 1.0,
+            "slew_rate": 15.0, "hand_effort": 0.02, "memory_vectors": 1000.0}
+    out = [dict(base, segment=float(i)) for i in range(m)]
+    for k, spans in cols.items():
+        for (a, b, v) in spans:
+            for i in range(a, b):
+                out[i][k] = v
+    return out
+
+
+def test_a_clean_run_converges_after_one_window_and_is_stable():
+    v = judge(rows(600), 3)
+    assert (v.converged, v.stable, v.segments_to_converge) == (True, True, CONVERGE_WINDOW)
+
+
+def test_convergence_waits_for_a_window_free_of_heuristic_steps_and_bounds():
+    assert judge(rows(800, heuristic_steps=[(0, 300, 1.0)]), 3).segments_to_converge == 500
+    assert judge(rows(800, postural_error=[(0, 800, postural_bound(3) + 0.1)]), 3).converged is False
+    assert judge(rows(800, postural_error=[(0, 800, postural_bound(3) + 0.1)]), 9).converged is True
+    v = judge(rows(800, slew_rate=[(0, 800, 31.0)]), 3)
+    assert not v.converged and "slew 31.0% > 30%" in v.reason
+    v = judge(rows(800, hand_effort=[(0, 800, 0.06)], completed=[(700, 701, 0.0)]), 3)
+    assert not v.converged and "hand effort" in v.reason and "1 failed" in v.reason
+    assert not judge(rows(150), 3).converged
+
+
+def test_stability_breaks_on_a_late_heuristic_or_slew_window_only():
+    late = rows(1500, heuristic_density=[(1000, 1100, 0.02)], heuristic_steps=[(1000, 1100, 1.0)])
+    v = judge(late, 4)
+    assert v.converged and not v.stable and 901 <= v.first_unstable_segment <= 1000
+    assert judge(rows(1500, slew_rate=[(1000, 1060, 80.0)]), 4).stable is False   # window mean 0.6*80+0.4*15 = 54
+    assert judge(rows(1500, slew_rate=[(1000, 1040, 80.0)]), 4).stable is True    # window mean 0.4*80+0.6*15 = 41
+    assert postural_bound(3) == pytest.approx(3.0) and postural_bound(11) == pytest.approx(9.0)
+
+
+def test_windowed_table_sums_and_means():
+    t = windowed_table(rows(1200, heuristic_steps=[(0, 10, 2.0)], memory_vectors=[(1000, 1200, 1500.0)]), 500)
+    assert [(w["first"], w["last"]) for w in t] == [(0, 499), (500, 999), (1000, 1199)]
+    assert t[0]["heuristic_steps"] == 20 and t[1]["heuristic_steps"] == 0 and t[2]["memory_vectors"] == 1500
+    assert len(windowed_markdown(t)) == 2 + 3
+
+
+def test_generated_suite_is_deterministic_untuned_and_reachable():
+    a, b, c = generate_suite(5, (3, 7), 2), generate_suite(5, (3, 7), 2), generate_suite(6, (3, 7), 2)
+    assert a == b and a != c
+    for g in a:
+        links = np.array(g.links)
+        assert links.sum() == pytest.approx(REACH, abs=1e-2) and links.max() / links.min() <= LINK_RATIO + 1e-3
+        cfg = make_config(cell_config(g, "wander40", 1, 100))
+        arm = ArtformsPlanner(cfg).arm
+        lo, hi = arm.reach_limits()
+        home = np.radians(g.home_deg)
+        assert np.all(home >= lo - 1e-9) and np.all(home <= hi + 1e-9)
+        for task, k in (("chained8", 8), ("wander40", 40)):
+            t = np.array(g.targets[task])
+            assert len(t) == k and arm.reachable_many(t).all()
+            assert np.all(np.hypot(*np.diff(t, axis=0).T) >= 0.2 * REACH - 1e-3)
+        # the configuration depends on n only (the general rule), not on the arm
+        rule = make_config(derived_config(g.n))
+        assert all(cfg[k] == rule[k] for k in derived_config(g.n))
+
+
+def test_run_suite_writes_outputs_and_resumes(tmp_path):
+    log = io.StringIO()
+    s = run_suite(tmp_path, seed=1, segments=40, joints=(3,), arms_per_n=1, seeds_per_arm=1, workers=1, stream=log)
+    assert s["runs"] == 2 and "2 to run" in log.getvalue()
+    with open(tmp_path / "results.csv") as f:
+        table = list(csv.DictReader(f))
+    assert [r["task"] for r in table] == ["chained8", "wander40"] and all(r["segments"] == "40" for r in table)
+    assert table[0]["converged"] == "False" and "only 40 segments" in table[0]["reason"]
+    assert (tmp_path / "fraction_vs_n.png").stat().st_size > 1000 and "| 3 | 2 |" in (tmp_path / "report.md").read_text()
+    cell = tmp_path / "cells" / table[0]["cell"]
+    assert json.loads((cell / "result.json").read_text())["cell"] == table[0]["cell"]
+    assert len((cell / "metrics.csv").read_text().splitlines()) == 41
+    log2 = io.StringIO()
+    run_suite(tmp_path, seed=1, segments=40, joints=(3,), arms_per_n=1, seeds_per_arm=1, workers=1, stream=log2)
+    assert "2 already done" in log2.getvalue() and "0 to run" in log2.getvalue()
+
+
+def test_cli_stability_reads_a_run(tmp_path, capsys):
+    assert main(["experiment", "--segments", "30", "--out", str(tmp_path), "--quiet", "--window", "10"]) == 0
+    assert (tmp_path / "stability.md").read_text().count("\n| 0-9 |") == 1
+    capsys.readouterr()
+    assert main(["stability", str(tmp_path / "metrics.csv"), "--window", "15", "--joints", "3"]) == 0
+    out = capsys.readouterr().out
+    assert "| 15-29 |" in out and "converged: False" in out
+    assert main(["stability", str(tmp_path / "nope")]) == 2
