@@ -245,8 +245,8 @@ class PlanarArm:
 # Stop-aware reachability (PlanarArm.reachable). A point is reachable when a posture inside the
 # stops puts the hand within REACH_REL_TOL * reach of it. The search is a multi-start projected
 # damped-least-squares (Levenberg-Marquardt) descent on |fk(theta) - p|^2 with the stops as
-# box constraints: joints at a stop that the step would push outward are frozen (active set) and
-# the step is re-solved on the others. The starts are the centre of the stop box and a fixed
+# box constraints (stop_aware_dls: joints at a stop that the step would push outward are frozen
+# and the step is re-solved on the others). The starts are the centre of the stop box and a fixed
 # Halton set inside it (REACH_STARTS, so the answer is deterministic). A posture is returned
 # with every "yes", so a yes is never wrong; a "no" means none of the starts descended to the
 # point (tested against postures sampled inside the stops).
@@ -274,6 +274,41 @@ def reach_starts(lo: np.ndarray, hi: np.ndarray, count: int = REACH_STARTS) -> n
 
 
 @njit(cache=True)
+def stop_aware_dls(theta, lo, hi, jac, ex, ey, mu2, frozen, step):
+    """step = J_f^T (J_f J_f^T + mu2 I)^-1 (ex, ey) over the free joints, where a joint is frozen
+    (``frozen``, filled here) when it sits at a stop and the step would push it further out:
+    the active-set damped-least-squares step that respects the stops instead of being clipped
+    by them. The one home of this step (reachability search, DLS comparator)."""
+    n = theta.shape[0]
+    for j in range(n):
+        frozen[j] = False
+    for _round in range(n + 1):
+        a = mu2
+        b = 0.0
+        d = mu2
+        for j in range(n):
+            if not frozen[j]:
+                a += jac[0, j] * jac[0, j]
+                b += jac[0, j] * jac[1, j]
+                d += jac[1, j] * jac[1, j]
+        det = a * d - b * b
+        if det <= 0.0:
+            for j in range(n):
+                step[j] = 0.0
+            return
+        u = (d * ex - b * ey) / det
+        v = (-b * ex + a * ey) / det
+        more = False
+        for j in range(n):
+            step[j] = 0.0 if frozen[j] else jac[0, j] * u + jac[1, j] * v
+            if not frozen[j] and ((theta[j] <= lo[j] and step[j] < 0.0) or (theta[j] >= hi[j] and step[j] > 0.0)):
+                frozen[j] = True
+                more = True
+        if not more:
+            return
+
+
+@njit(cache=True)
 def _descend(theta, px, py, links, lo, hi, iters, tol, pts, jac, frozen):
     """Projected LM descent from theta (in place) toward (px, py); returns the final distance."""
     n = theta.shape[0]
@@ -287,28 +322,7 @@ def _descend(theta, px, py, links, lo, hi, iters, tol, pts, jac, frozen):
         if err <= tol:
             return err
         jacobian(theta, links, pts, jac)
-        for j in range(n):
-            frozen[j] = False
-        for _round in range(n + 1):
-            a = mu2
-            b = 0.0
-            d = mu2
-            for j in range(n):
-                if not frozen[j]:
-                    a += jac[0, j] * jac[0, j]
-                    b += jac[0, j] * jac[1, j]
-                    d += jac[1, j] * jac[1, j]
-            det = a * d - b * b
-            u = (d * ex - b * ey) / det
-            v = (-b * ex + a * ey) / det
-            more = False
-            for j in range(n):
-                step[j] = 0.0 if frozen[j] else jac[0, j] * u + jac[1, j] * v
-                if not frozen[j] and ((theta[j] <= lo[j] and step[j] < 0.0) or (theta[j] >= hi[j] and step[j] > 0.0)):
-                    frozen[j] = True
-                    more = True
-            if not more:
-                break
+        stop_aware_dls(theta, lo, hi, jac, ex, ey, mu2, frozen, step)
         big = 0.0
         for j in range(n):
             big = max(big, abs(step[j]))

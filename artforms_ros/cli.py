@@ -119,23 +119,31 @@ def _cmd_reproduce(a: argparse.Namespace) -> int:
 def _cmd_compare(a: argparse.Namespace) -> int:
     import numpy as np
 
-    from .baseline import run_dls_experiment
+    from .baseline import run_dls_experiment, start_posture_deg
     from .config import load_config
     from .experiment import run_experiment
     from .paths import config_file
 
-    cfg = load_config(config_file(a.config))
-    segs = a.segments or cfg["max_passes"]
-    art = run_experiment(cfg, segments=segs, progress=False, plots=False).rows
-    dls = run_dls_experiment(cfg, segs, mu=a.mu)
+    base = load_config(config_file(a.config))
+    segs = a.segments or base["max_passes"]
     last = min(a.window, segs)
     keys = ("completed", "steps", "hand_effort", "postural_error", "joint_effort", "step_size", "heuristic_density")
-    print(f"{cfg.n}-joint arm, {segs} segments, means over the last {last}:")
-    print(f"{'metric':<20}{'ARTFORMS (learned, no model)':>30}{'DLS (analytic Jacobian)':>26}")
-    for k in keys:
-        va = float(np.mean([getattr(r, k) for r in art[-last:]]))
-        vd = float(np.mean([getattr(r, k) for r in dls[-last:]]))
-        print(f"{k:<20}{va:>30.4f}{vd:>26.4f}")
+    ratchet = base["ratchet"] if a.ratchet == "config" else a.ratchet == "on"
+    for start in a.start:
+        cfg = load_config(config_file(a.config), {"home_posture_deg": start_posture_deg(base, start)})
+        art = run_experiment(cfg, segments=segs, progress=False, plots=False).rows
+        dls = run_dls_experiment(cfg, segs, mu=a.mu, null_gain=a.null_gain, limit_gain=a.limit_gain, ratchet=ratchet)
+        gain = cfg["lambda"] / cfg["joint_scale"] if a.null_gain is None else a.null_gain
+        print(f"{cfg.n}-joint arm, {start} start {[round(v, 1) for v in cfg['home_posture_deg']]}, {segs} segments; "
+              f"DLS: mu {a.mu}, null-space gain {gain:g}, joint-limit gain {a.limit_gain:g}, ratchet {ratchet}")
+        print(f"reached, fraction of all {segs} segments: ARTFORMS {np.mean([r.completed for r in art]):.4f}, "
+              f"DLS {np.mean([r.completed for r in dls]):.4f}; means over the last {last}:")
+        print(f"{'metric':<20}{'ARTFORMS (learned, no model)':>30}{'DLS (analytic Jacobian)':>26}")
+        for k in keys:
+            va = float(np.mean([getattr(r, k) for r in art[-last:]]))
+            vd = float(np.mean([getattr(r, k) for r in dls[-last:]]))
+            print(f"{k:<20}{va:>30.4f}{vd:>26.4f}")
+        print()
     return 0
 
 
@@ -204,6 +212,14 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--segments", type=positive_int, default=None)
     c.add_argument("--window", type=int, default=100, help="segments averaged at the end")
     c.add_argument("--mu", type=float, default=0.5, help="DLS damping")
+    c.add_argument("--null-gain", type=float, default=None, help="DLS null-space gain on the postural step of eq. 4.7 "
+                   "(default: the planner's lambda / joint_scale)")
+    c.add_argument("--limit-gain", type=float, default=0.02, help="DLS joint-limit-avoidance gain (rad per step at a "
+                   "stop, in the null space)")
+    c.add_argument("--ratchet", choices=("config", "on", "off"), default="config", help="DLS ratchet (default: as the "
+                   "configuration)")
+    c.add_argument("--start", nargs="+", choices=("config", "curvate", "folded"), default=["config"],
+                   help="start postures to compare from (both methods start there)")
     c.set_defaults(fn=_cmd_compare)
 
     sub.add_parser("servo-bench", help="SERVO tracking benchmark (PD vs PD + CMAC) and 9-joint sim speed; "

@@ -92,6 +92,52 @@ def table_4_1(out: Path, segments: int, resume: int = 40) -> list[str]:
     return lines
 
 
+# Seed Table 5.1 (section 5.2.1): K vector per phase (the seed lists the base joint too; K here has
+# the n - 1 non-base entries, so the seed's [1.0, 1.0, 1.2] is [1.0, 1.2]) and the memory vectors.
+SEED_TABLE_5_1 = {
+    3: ("seed_3joint_chained.yaml", [([1.0, 1.0], 1389), ([1.0, 1.2], 1494), ([1.0, 1.0], 1500), ([1.2, 1.0], 1608),
+                                     ([1.0, 1.0], 1609)]),
+    4: ("seed_4joint_chained.yaml", [([1.0, 1.0, 1.0], 1072), ([1.0, 1.5, 1.0], 1735), ([1.0, 1.0, 1.0], 1755),
+                                     ([1.5, 1.0, 1.0], 2415), ([1.0, 1.0, 1.0], 2423)]),
+}
+
+
+def table_5_1(out: Path, phase: int) -> list[str]:
+    """Seed §5.2.1: change K, restore it, change it another way, restore it (``kv_schedule``), and
+    read the memory vectors at the end of every phase of ``phase`` segments. The seed's claim:
+    restoring a K vector visits no new state space (memory use is conserved), and the arm resumes
+    the old posture within about one path segment."""
+    lines = ["## Table 5.1: restoring K conserves memory (section 5.2.1)", "",
+             f"Chained runs with `kv_schedule`: five phases of {phase} segments each, K changed at every phase "
+             "boundary; memory vectors U at the end of each phase. 'U added' is the growth during the phase; "
+             "'resumed in' counts the segments after the change until the postural error density (measured "
+             "against the K in force) is back below twice its mean over the last 50 segments of the previous "
+             "phase with the same K.", "",
+             "| arm | phase | K (non-base joints) | U at phase end | U added | postural error (last 50) | "
+             "resumed in (segments) | heuristic steps | seed K | seed U |", "|---|---|---|---|---|---|---|---|---|---|"]
+    for n, (name, phases) in SEED_TABLE_5_1.items():
+        sched = [[k * phase] + kv for k, (kv, _) in enumerate(phases)]
+        print(f"[reproduce] table 5.1: {n} joints, {len(phases)} phases x {phase}", flush=True)
+        r = _run(f"table5_1_{n}joint", name, out, phase * len(phases), {"kv_schedule": sched})
+        u_prev = 0
+        settled: dict[tuple, float] = {}
+        for k, (kv, seed_u) in enumerate(phases):
+            w = r.rows[k * phase:(k + 1) * phase]
+            u = w[-1].memory_vectors
+            pe = float(np.mean([m.postural_error for m in w[-50:]]))
+            ref = settled.get(tuple(kv))
+            resumed = "" if ref is None else next((str(i) for i, m in enumerate(w) if m.postural_error <= 2 * ref),
+                                                  f"> {phase}")
+            settled.setdefault(tuple(kv), pe)
+            seed_k = "[1.0, " + ", ".join(f"{x:.1f}" for x in kv) + "]"
+            lines.append(f"| {n} joints | {k + 1} | {kv} | {u} | {u - u_prev} | {pe:.2f} | {resumed} | "
+                         f"{sum(m.heuristic_steps for m in w)} | {seed_k} | {seed_u} |")
+            u_prev = u
+    lines += ["", "The seed does not state its phase lengths; the comparison is of the pattern (growth when K "
+              "moves to a new posture, little or none when it returns to one already learned).", ""]
+    return lines
+
+
 def reproduce(out: Path, quick: bool = False) -> Path:
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
@@ -162,6 +208,8 @@ def reproduce(out: Path, quick: bool = False) -> Path:
               "Plots: `fig4_21_9joint_uncurl/postures.png`, `pass_consistency.png`, `metrics.png`.", ""]
     # --- Table 4.1: playback training ------------------------------------------------------------
     lines += table_4_1(out, S)
+    # --- Table 5.1: K schedule -------------------------------------------------------------------
+    lines += table_5_1(out, 60 if quick else 200)
     # --- Section 5.5: obstacle avoidance -----------------------------------------------------------
     ro = _run("sec5_5_4joint_obstacle", "seed_4joint_obstacle.yaml", out, 500)
     on = ro.planner.cfg["obstacle_onset"]
@@ -180,6 +228,22 @@ def reproduce(out: Path, quick: bool = False) -> Path:
                      f"{sum(r.k_adjustments for r in w)} | {sum(r.heuristic_steps for r in w)} | "
                      f"{np.mean([r.hand_effort for r in w]):.3f} | {w[-1].memory_vectors} |")
     lines += ["", "Postures: `sec5_5_4joint_obstacle/postures.png` (obstacle drawn grey).", ""]
+    # --- Robustness suite (generated, untuned arms) ------------------------------------------------
+    from .robustness import JOINTS, run_suite
+
+    rb = out / "robustness"
+    if quick:
+        summary = run_suite(rb, segments=300, joints=(3, 6), arms_per_n=1, seeds_per_arm=1)
+    else:
+        summary = run_suite(rb, segments=3000, joints=JOINTS)
+    lines += [f"## Robustness suite: {summary['runs']} runs on generated arms", "",
+              f"fraction converged {summary['fraction_converged']:.1%}, converged and stable "
+              f"{summary['fraction_stable']:.1%}, median segments to converge "
+              f"{summary['median_segments_to_converge']}; per-n fractions:", "",
+              "| n | runs | converged | converged and stable |", "|---|---|---|---|"]
+    lines += [f"| {n} | {v['runs']} | {v['converged']:.2f} | {v['stable']:.2f} |" for n, v in summary["per_n"].items()]
+    lines += ["", "Per-run table `robustness/results.csv` and `robustness/report.md`, plot "
+              "`robustness/fraction_vs_n.png` (criteria: docs/robustness.md).", ""]
     lines += [f"Total wall time: {time.perf_counter() - t0:.1f} s.", ""]
     report = out / "report.md"
     report.write_text("\n".join(lines))
