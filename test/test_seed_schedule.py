@@ -65,3 +65,15 @@ def test_experiment_applies_the_schedule(config_dir):
     assert list(res.planner.kv) == [1.0, 1.5]
     before = max(r.postural_error for r in res.rows[20:30])
     assert res.rows[30].postural_error > 3 * before
+
+
+def test_table_5_1_section_runs_the_k_phases(tmp_path):
+    from artforms_ros.reproduce import SEED_TABLE_5_1, table_5_1
+
+    lines = table_5_1(tmp_path, 16)
+    rows = [ln for ln in lines if ln.startswith("| 3 joints") or ln.startswith("| 4 joints")]
+    assert len(rows) == sum(len(p) for _, p in SEED_TABLE_5_1.values()) == 10
+    u = [int(r.split("|")[4]) for r in rows[:5]]
+    assert u == sorted(u) and u[0] > 0            # memory never shrinks across the phases
+    assert "| [1.0, 1.0, 1.2] | 1494 |" in rows[1]  # the seed's K (base joint included) and U beside ours
+    assert (tmp_path / "table5_1_3joint" / "metrics.csv").is_file()
