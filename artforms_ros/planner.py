@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 from numba import njit
 
-from .arm import PlanarArm, clamp_joints, fk, ratchet_update
+from .arm import PlanarArm, clamp_joints, fk, jacobian, project_null, ratchet_update
 from .cmac import CMAC, CMACConfig, cmac_addresses, cmac_learn_addr, cmac_lookup, cmac_lookup_addr
 from .config import Config
 from .constraints import MAX_OBSTACLES, clearance, local_k, obstacle_step, postural_step
@@ -42,9 +42,9 @@ from .metrics import (A_NOMOVE, SegmentMetrics, accumulate_obstacles, accumulate
 from .rng import make_state
 
 # float parameters
-F_AGC_THR, F_AGC_LO, F_AGC_HI, F_MAX_STEP, F_COS0, F_COS90, F_NOISE, F_ETA, F_GAIN, F_ACURA, F_STEP, F_AGC_MAX, F_PMAX = range(13)
+F_AGC_THR, F_AGC_LO, F_AGC_HI, F_MAX_STEP, F_COS0, F_COS90, F_NOISE, F_ETA, F_GAIN, F_ACURA, F_STEP, F_AGC_MAX, F_PMAX, F_AGC_MAX_LTM, F_COS_ESC, F_TRUST = range(16)
 # int parameters
-I_HMODE, I_FALLBACK, I_HTRIES, I_AGC_IT, I_TEACHER, I_CONSTRAINTS, I_TRAIN_CRITIC = range(7)
+I_HMODE, I_FALLBACK, I_HTRIES, I_AGC_IT, I_TEACHER, I_CONSTRAINTS, I_TRAIN_CRITIC, I_PTARGET, I_HPOSTURE = range(9)
 
 SOURCE_LTM = 0
 SOURCE_HEURISTIC = 1
@@ -66,9 +66,13 @@ def parameter_arrays(cfg: Config) -> tuple[np.ndarray, np.ndarray]:
     cos0 = math.cos(math.radians(cfg["phi_0_deg"]))
     cos90 = math.cos(math.radians(cfg["phi_90_deg"]))
     noise_amp = math.sqrt(3.0 * cfg["noise"] * max(cos0 - cos90, 0.0))  # uniform: var = a^2 / 3
-    fp = np.zeros(13)
+    fp = np.zeros(16)
     fp[F_PMAX] = math.radians(cfg["postural_step_max_deg"])
     fp[F_AGC_MAX] = cfg["agc_max_gain"]
+    fp[F_AGC_MAX_LTM] = cfg["agc_max_gain_ltm"]
+    fp[F_TRUST] = cfg["agc_trust_count"]
+    esc = cfg["escape_phi_90_deg"]
+    fp[F_COS_ESC] = math.cos(math.radians(esc)) if esc > cfg["phi_90_deg"] else 2.0
     fp[F_AGC_THR] = math.radians(cfg["agc_threshold_deg"])
     fp[F_AGC_LO] = cfg["agc_low"]
     fp[F_AGC_HI] = cfg["agc_high"]
@@ -80,7 +84,7 @@ def parameter_arrays(cfg: Config) -> tuple[np.ndarray, np.ndarray]:
     fp[F_GAIN] = cfg["lambda"] / cfg["joint_scale"]
     fp[F_ACURA] = cfg["acura"]
     fp[F_STEP] = cfg["step_length"]
-    ip = np.zeros(7, dtype=np.int64)
+    ip = np.zeros(9, dtype=np.int64)
     ip[I_HMODE] = cfg["heuristic_mode"]
     ip[I_FALLBACK] = cfg["fallback_heuristic_mode"]
     ip[I_HTRIES] = cfg["heuristic_tries"]
@@ -88,6 +92,8 @@ def parameter_arrays(cfg: Config) -> tuple[np.ndarray, np.ndarray]:
     ip[I_TEACHER] = cfg["teacher"]
     ip[I_CONSTRAINTS] = cfg["constraints"]
     ip[I_TRAIN_CRITIC] = 0 if cfg["no_adaptive_critic"] else 1
+    ip[I_PTARGET] = 1 if cfg["postural_target"] == "end" else 0
+    ip[I_HPOSTURE] = 1 if cfg["heuristic_posture"] else 0
     return fp, ip
 
 
@@ -115,7 +121,7 @@ class Workspace:
 
 
 @njit(cache=True)
-def plan_step(theta, hx, hy, tx, ty, links, lo, hi, W, bitmap, tables, fp, ip, rng, ws, cmd, acc):
+def plan_step(theta, hx, hy, tx, ty, links, lo, hi, W, bitmap, counts, tables, fp, ip, kv, rng, ws, cmd, acc):
     """Choose the next move. Writes the commanded posture to ``cmd``; returns (status, source).
     ``ws.xd`` holds the desired context afterwards."""
     xd, xt, addr, act, y, trial, pts, jac, work, dth, ddj, prev_x, kloc = ws
@@ -138,7 +144,14 @@ def plan_step(theta, hx, hy, tx, ty, links, lo, hi, W, bitmap, tables, fp, ip, r
     for i in range(n):
         s += abs(y[i])
     if s >= n * fp[F_AGC_THR] and s > 0.0:
-        st, sx, sy = agc(theta, hx, hy, y, links, lo, hi, step, fp[F_AGC_LO], fp[F_AGC_HI], ip[I_AGC_IT], fp[F_AGC_MAX], trial)
+        # an experienced context (its cells trained agc_trust_count times on average) whose recall
+        # needs a large gain is inconsistent, not merely faint: its gain is bounded by
+        # agc_max_gain_ltm, since every executed move is trained back (docs/learning.md)
+        exp = 0.0
+        for k in range(addr.shape[0]):
+            exp += counts[addr[k]]
+        gmax = fp[F_AGC_MAX_LTM] if exp >= fp[F_TRUST] * addr.shape[0] else fp[F_AGC_MAX]
+        st, sx, sy = agc(theta, hx, hy, y, links, lo, hi, step, fp[F_AGC_LO], fp[F_AGC_HI], ip[I_AGC_IT], gmax, trial)
         if st == AGC_OK:
             if ip[I_TRAIN_CRITIC] == 0 or cone_critic(dx, dy, sx, sy, fp[F_COS0], fp[F_COS90], fp[F_NOISE], rng):
                 for i in range(n):
@@ -155,6 +168,20 @@ def plan_step(theta, hx, hy, tx, ty, links, lo, hi, W, bitmap, tables, fp, ip, r
         if c != 0:
             count_code(acc, c)
             continue
+        if ip[I_HPOSTURE] != 0 and ip[I_CONSTRAINTS] != 0:
+            # the suggestion carries eq. 4.7's postural step too, projected into the hand's null
+            # space (the heuristics, like the critics, may use the arm's model) and no larger than
+            # the suggestion itself: heuristic moves then do not kink the arm onto its stops
+            # (docs/learning.md)
+            postural_step(theta, kv, fp[F_GAIN], ddj)
+            jacobian(theta, links, pts, jac)
+            project_null(jac, ddj)
+            m = 0.0
+            for i in range(n):
+                m = max(m, abs(ddj[i]))
+            f = 1.0 if m <= fp[F_MAX_STEP] else fp[F_MAX_STEP] / m
+            for i in range(n):
+                y[i] += f * ddj[i]
         st, sx, sy = agc(theta, hx, hy, y, links, lo, hi, step, fp[F_AGC_LO], fp[F_AGC_HI], ip[I_AGC_IT], fp[F_AGC_MAX], trial)
         if st != AGC_OK:
             count_code(acc, 5 if st == AGC_ZERO else 8)
@@ -165,6 +192,22 @@ def plan_step(theta, hx, hy, tx, ty, links, lo, hi, W, bitmap, tables, fp, ip, r
             return STATUS_OK, SOURCE_HEURISTIC
         count_code(acc, 6)
     count_code(acc, 7)
+    if fp[F_COS_ESC] < fp[F_COS90]:
+        # stuck: no suggestion keeps the hand inside the allowed cone (typically joints pinned on
+        # their stops in a kinked posture). Try the fallback generator once more with the cone
+        # widened to escape_phi_90 (the seed's Lyapunov counter-example, section 4.9: a move
+        # that first increases the distance to the target can be the only way on).
+        for t in range(ip[I_HTRIES]):
+            c = suggest(ip[I_FALLBACK], theta, links, dx, dy, fp[F_MAX_STEP], rng, pts, jac, y)
+            if c != 0:
+                continue
+            st, sx, sy = agc(theta, hx, hy, y, links, lo, hi, step, fp[F_AGC_LO], fp[F_AGC_HI], ip[I_AGC_IT],
+                             fp[F_AGC_MAX], trial)
+            if st == AGC_OK and cone_critic(dx, dy, sx, sy, fp[F_COS0], fp[F_COS_ESC], fp[F_NOISE], rng):
+                for i in range(n):
+                    cmd[i] = trial[i]
+                count_code(acc, 12)
+                return STATUS_OK, SOURCE_HEURISTIC
     return STATUS_NO_MOVE, SOURCE_HEURISTIC
 
 
@@ -177,11 +220,20 @@ def _train_at(x, theta0, dth, W, bitmap, counts, tables, fp, ip, kv, ws, obs, co
     cmac_learn_addr(W, counts, addr, act, ss, dth, fp[F_ETA], work)
     if constrain:
         cmac_lookup_addr(W, addr, act, y)
+        # eq. 4.7's gradient at the context posture (the seed) or at the posture the recalled
+        # move leads to ('end': F is linear, so this adds -gain * H * y, a damping of the stored
+        # constraint-violating motion that the seed's integrating update lacks; docs/learning.md)
+        if ip[I_PTARGET] == 1:
+            for i in range(y.shape[0]):
+                trial[i] = theta0[i] + y[i]
+        else:
+            for i in range(y.shape[0]):
+                trial[i] = theta0[i]
         if obs[0][0] != 0:
             local_k(obs, x, kv, kloc)
-            postural_step(theta0, kloc, fp[F_GAIN], ddj)
+            postural_step(trial, kloc, fp[F_GAIN], ddj)
         else:
-            postural_step(theta0, kv, fp[F_GAIN], ddj)
+            postural_step(trial, kv, fp[F_GAIN], ddj)
         pmax = fp[F_PMAX]
         for i in range(y.shape[0]):
             y[i] += min(max(ddj[i], -pmax), pmax)
@@ -246,7 +298,7 @@ def kinematic_segment(theta, tx, ty, max_steps, links, lo, hi, ratchet, engaged,
         if dist <= acura:
             return True, steps
         steps += 1
-        status, src = plan_step(theta, hx, hy, tx, ty, links, lo, hi, W, bitmap, tables, fp, ip, rng, ws, cmd, acc)
+        status, src = plan_step(theta, hx, hy, tx, ty, links, lo, hi, W, bitmap, counts, tables, fp, ip, kv, rng, ws, cmd, acc)
         if status != STATUS_OK:
             acc[A_NOMOVE] += 1.0
             continue
@@ -423,7 +475,8 @@ class ArtformsPlanner:
             raise JointStateError(f"hand position is not finite: {h}")
         status, src = plan_step(th, float(h[0]), float(h[1]), float(tgt[0]), float(tgt[1]), self.arm.links,
                                 self.arm.min_joints, self.arm.max_joints, self.ltm.weights, self.ltm.bitmap,
-                                self.ltm.tables, self.fp, self.ip, self.rng, self._ws, self._cmd, self.acc)
+                                self.ltm.counts, self.ltm.tables, self.fp, self.ip, self.kv, self.rng, self._ws, self._cmd,
+                                self.acc)
         if status != STATUS_OK:
             self.acc[A_NOMOVE] += 1.0
         return Proposal(command=self._cmd.copy() if status == STATUS_OK else th.copy(), ok=status == STATUS_OK,
