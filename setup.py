@@ -29,7 +29,7 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
-        (f"share/{PACKAGE}/config", glob("config/*.yaml") + glob("config/*.tgt")),
+        (f"share/{PACKAGE}/config", glob("config/*.yaml") + glob("config/*.tgt") + glob("config/*.xml")),
         (f"share/{PACKAGE}/launch", glob("launch/*.py")),
     ],
     package_data={"artforms_ros": ["data/*"]},
@@ -62,6 +62,7 @@ setup(
             "servo_sim = servo_sim.servo_node:main",
             "joint_command_bridge = servo_sim.bridge_node:main",
             "artforms_record = artforms_ros.recorder_node:main",
+            "hand_fk = artforms_ros.hand_fk_node:main",
         ],
     },
 )
