@@ -1,10 +1,12 @@
 """The `artforms` command.
 
-    artforms experiment --config FILE [--segments N] [--out DIR] [--seed S]
+    artforms experiment --config FILE [--segments N] [--out DIR] [--seed S] [--cmac-seed S] [--window W]
     artforms bench [--json] [--quick]
     artforms params
     artforms reproduce [--out DIR] [--quick]
-    artforms compare [--config FILE] [--segments N]
+    artforms compare [--config FILE] [--segments N] [--null-gain G] [--start curvate|folded|config]
+    artforms robustness [--out DIR] [--seed S] [--segments N] [--workers W] ...
+    artforms stability RUN_DIR|metrics.csv [--window 500] [--joints N]
     artforms servo-bench [--out DIR] [--joints 3 6] ...
     artforms run ...          (the ROS hierarchy; see `artforms run --help`)
     artforms playback BAG --out OUT.npz [--memory IN.npz] [--config FILE] ...
@@ -33,12 +35,56 @@ def _cmd_experiment(a: argparse.Namespace) -> int:
     overrides = {}
     if a.seed is not None:
         overrides["seed"] = a.seed
+    if a.cmac_seed is not None:
+        overrides["cmac_seed"] = a.cmac_seed
     cfg = load_config(config_file(a.config), overrides)
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     res = run_experiment(cfg, segments=a.segments, out_dir=out, progress=not a.quiet)
     print(json.dumps(res.summary, indent=2, sort_keys=True))
-    print(f"wrote {out / 'metrics.csv'}, {out / 'summary.json'}, {out / 'memory.npz'} and PNG plots to {out}")
+    lines = stability_lines(res.rows, cfg.n, a.window)
+    (out / "stability.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+    print(f"wrote {out / 'metrics.csv'}, {out / 'summary.json'}, {out / 'memory.npz'}, {out / 'stability.md'} "
+          f"and PNG plots to {out}")
+    return 0
+
+
+def _cmd_robustness(a: argparse.Namespace) -> int:
+    from .robustness import JOINTS, run_suite
+
+    s = run_suite(Path(a.out), seed=a.seed, segments=a.segments, joints=a.joints or JOINTS, arms_per_n=a.arms_per_n,
+                  seeds_per_arm=a.seeds_per_arm, workers=a.workers)
+    print(f"{s['runs']} runs on {s['arms']} arms: converged {s['fraction_converged']:.1%}, converged and stable "
+          f"{s['fraction_stable']:.1%}, median segments to converge {s['median_segments_to_converge']}")
+    print(f"wrote {Path(a.out) / 'results.csv'}, report.md, fraction_vs_n.png, summary.json")
+    return 0
+
+
+def stability_lines(rows, n: int | None, window: int) -> list[str]:
+    """The windowed stability table (per ``window`` segments) and, given n, the verdict."""
+    from .criteria import judge, windowed_markdown, windowed_table
+
+    lines = [f"Windowed stability table (per {window} segments; criteria: docs/robustness.md)", ""]
+    lines += windowed_markdown(windowed_table(rows, window))
+    if n:
+        v = judge(rows, n)
+        lines += ["", f"converged: {v.converged} (after {v.segments_to_converge} segments), stable: {v.stable}"
+                  + (f"; {v.reason}" if v.reason else "")]
+    return lines
+
+
+def _cmd_stability(a: argparse.Namespace) -> int:
+    from .metrics import read_metrics
+
+    path = Path(a.run)
+    csv_path = path / "metrics.csv" if path.is_dir() else path
+    if not csv_path.is_file():
+        raise ArtformsError(f"{csv_path} does not exist; give a run directory holding metrics.csv or the CSV itself")
+    rows = read_metrics(csv_path)
+    if not rows:
+        raise ArtformsError(f"{csv_path} holds no segments")
+    print("\n".join(stability_lines(rows, a.joints, a.window)))
     return 0
 
 
@@ -74,24 +120,43 @@ def _cmd_reproduce(a: argparse.Namespace) -> int:
 def _cmd_compare(a: argparse.Namespace) -> int:
     import numpy as np
 
-    from .baseline import run_dls_experiment
+    from .baseline import run_dls_experiment, start_posture_deg
     from .config import load_config
     from .experiment import run_experiment
     from .paths import config_file
 
-    cfg = load_config(config_file(a.config))
-    segs = a.segments or cfg["max_passes"]
-    art = run_experiment(cfg, segments=segs, progress=False, plots=False).rows
-    dls = run_dls_experiment(cfg, segs, mu=a.mu)
+    base = load_config(config_file(a.config))
+    segs = a.segments or base["max_passes"]
     last = min(a.window, segs)
     keys = ("completed", "steps", "hand_effort", "postural_error", "joint_effort", "step_size", "heuristic_density")
-    print(f"{cfg.n}-joint arm, {segs} segments, means over the last {last}:")
-    print(f"{'metric':<20}{'ARTFORMS (learned, no model)':>30}{'DLS (analytic Jacobian)':>26}")
-    for k in keys:
-        va = float(np.mean([getattr(r, k) for r in art[-last:]]))
-        vd = float(np.mean([getattr(r, k) for r in dls[-last:]]))
-        print(f"{k:<20}{va:>30.4f}{vd:>26.4f}")
+    ratchet = base["ratchet"] if a.ratchet == "config" else a.ratchet == "on"
+    for start in a.start:
+        cfg = load_config(config_file(a.config), {"home_posture_deg": start_posture_deg(base, start)})
+        art = run_experiment(cfg, segments=segs, progress=False, plots=False).rows
+        dls = run_dls_experiment(cfg, segs, mu=a.mu, null_gain=a.null_gain, limit_gain=a.limit_gain, ratchet=ratchet)
+        gain = cfg["lambda"] / cfg["joint_scale"] if a.null_gain is None else a.null_gain
+        print(f"{cfg.n}-joint arm, {start} start {[round(v, 1) for v in cfg['home_posture_deg']]}, {segs} segments; "
+              f"DLS: mu {a.mu}, null-space gain {gain:g}, joint-limit gain {a.limit_gain:g}, ratchet {ratchet}")
+        print(f"reached, fraction of all {segs} segments: ARTFORMS {np.mean([r.completed for r in art]):.4f}, "
+              f"DLS {np.mean([r.completed for r in dls]):.4f}; means over the last {last}:")
+        print(f"{'metric':<20}{'ARTFORMS (learned, no model)':>30}{'DLS (analytic Jacobian)':>26}")
+        for k in keys:
+            va = float(np.mean([getattr(r, k) for r in art[-last:]]))
+            vd = float(np.mean([getattr(r, k) for r in dls[-last:]]))
+            print(f"{k:<20}{va:>30.4f}{vd:>26.4f}")
+        print()
     return 0
+
+
+def positive_int(text: str) -> int:
+    """argparse type: an integer >= 1."""
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {v}")
+    return v
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -101,11 +166,32 @@ def build_parser() -> argparse.ArgumentParser:
 
     e = sub.add_parser("experiment", help="in-process run on a kinematic plant; writes CSV, JSON, PNG")
     e.add_argument("--config", default="seed_3joint_chained.yaml", help="YAML file or shipped config name")
-    e.add_argument("--segments", type=int, default=None, help="path segments (default: max_passes)")
+    e.add_argument("--segments", type=positive_int, default=None, help="path segments (default: max_passes)")
     e.add_argument("--out", default="runs/experiment", help="output directory")
-    e.add_argument("--seed", type=int, default=None, help="random seed (overrides the config)")
+    e.add_argument("--seed", type=int, default=None, help="the run's one random seed (overrides the config): "
+                   "heuristics, critic noise, wander and the CMAC hash tables (unless cmac_seed is set)")
+    e.add_argument("--cmac-seed", type=int, default=None, help="seed of the CMAC hash tables alone (overrides "
+                   "the one derived from --seed)")
+    e.add_argument("--window", type=positive_int, default=500, help="segments per row of the stability table")
     e.add_argument("--quiet", action="store_true", help="no progress output")
     e.set_defaults(fn=_cmd_experiment)
+
+    rb = sub.add_parser("robustness", help="a generated suite of untuned arms and tasks: fraction converged and "
+                        "stable (docs/robustness.md)")
+    rb.add_argument("--out", default="runs/robustness", help="output directory (finished runs are not rerun)")
+    rb.add_argument("--seed", type=int, default=0, help="seed of the generated suite")
+    rb.add_argument("--segments", type=positive_int, default=3000, help="path segments per run")
+    rb.add_argument("--joints", type=positive_int, nargs="+", default=None, help="joint counts (default: 3 4 5 6 7 9 12 20)")
+    rb.add_argument("--arms-per-n", type=positive_int, default=3, help="generated arms per joint count")
+    rb.add_argument("--seeds-per-arm", type=positive_int, default=2, help="run seeds per arm and task")
+    rb.add_argument("--workers", type=positive_int, default=None, help="worker processes (default: CPU cores)")
+    rb.set_defaults(fn=_cmd_robustness)
+
+    st = sub.add_parser("stability", help="windowed stability table of a run (metrics.csv), and the verdict")
+    st.add_argument("run", help="run directory (holding metrics.csv) or a metrics.csv")
+    st.add_argument("--window", type=positive_int, default=500, help="segments per table row")
+    st.add_argument("--joints", type=positive_int, default=None, help="joints of the arm: also judge converged/stable")
+    st.set_defaults(fn=_cmd_stability)
 
     b = sub.add_parser("bench", help="speed figures measured on this machine")
     b.add_argument("--json", action="store_true")
@@ -124,9 +210,17 @@ def build_parser() -> argparse.ArgumentParser:
 
     c = sub.add_parser("compare", help="the planner against damped-least-squares IK on the same targets and metrics")
     c.add_argument("--config", default="seed_3joint_chained.yaml")
-    c.add_argument("--segments", type=int, default=None)
+    c.add_argument("--segments", type=positive_int, default=None)
     c.add_argument("--window", type=int, default=100, help="segments averaged at the end")
     c.add_argument("--mu", type=float, default=0.5, help="DLS damping")
+    c.add_argument("--null-gain", type=float, default=None, help="DLS null-space gain on the postural step of eq. 4.7 "
+                   "(default: the planner's lambda / joint_scale)")
+    c.add_argument("--limit-gain", type=float, default=0.02, help="DLS joint-limit-avoidance gain (rad per step at a "
+                   "stop, in the null space)")
+    c.add_argument("--ratchet", choices=("config", "on", "off"), default="config", help="DLS ratchet (default: as the "
+                   "configuration)")
+    c.add_argument("--start", nargs="+", choices=("config", "curvate", "folded"), default=["config"],
+                   help="start postures to compare from (both methods start there)")
     c.set_defaults(fn=_cmd_compare)
 
     sub.add_parser("servo-bench", help="SERVO tracking benchmark (PD vs PD + CMAC) and 9-joint sim speed; "

@@ -35,6 +35,7 @@ from typing import Callable, Protocol
 
 import numpy as np
 
+from .config import kv_for_segment
 from .metrics import SegmentMetrics
 from .planner import ArtformsPlanner, Proposal
 
@@ -314,6 +315,9 @@ class Stepper:
     def _begin_segment(self, target: np.ndarray, index: int, tag: float, now: float) -> None:
         assert self.theta is not None
         hand = self.current_hand(now)
+        cfg = self.planner.cfg
+        if cfg["kv_schedule"]:   # the K-field schedule of the configuration, by segment number
+            self.planner.kv[:] = np.asarray(kv_for_segment(cfg, self.seg_index), dtype=np.float64)
         self.planner.begin_segment(hand, target)
         self.target = target
         self.target_index = index

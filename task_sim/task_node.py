@@ -96,7 +96,7 @@ class TaskNode(Node):
         self.p = setup.params
         prim = str(self.p["prim_node"])
         self.arm = PlanarArm(np.asarray(cfg["linkages"]), np.radians(cfg["min_joints_deg"]),
-                             np.radians(cfg["max_joints_deg"]))
+                             np.radians(cfg["max_joints_deg"]), ratchet=bool(cfg["ratchet"]))
         self.obstacles = [(float(x), float(y), float(cfg["obstacle_radius"])) for x, y in cfg["obstacles"]]
         segments = int(self.p["segments"]) or int(cfg["max_passes"])
         self.segments = segments
@@ -108,7 +108,7 @@ class TaskNode(Node):
             raise ConfigError(f"parameter 'targets': {e}") from None
         for s in self.sequencer.skipped:
             self.get_logger().warning(f"target {s.target_index} at ({s.target[0]:.3f}, {s.target[1]:.3f}) skipped: "
-                                      f"{s.reason} (reach annulus up to {self.arm.reach:.3f} lu)")
+                                      f"{s.reason}")
         self._plans = iter(self.sequencer)
         self.throttle = Throttle(2.0)
         self.counts = {"rejected_hand": 0, "publish_errors": 0, "reissued_targets": 0}

@@ -144,3 +144,17 @@ def test_target_before_any_posture_waits_for_joint_states(rig):
     assert st.mode is Mode.IDLE and st.latest_target()[1] == 7.0 and not sink.sent
     measure(pl.home)
     assert st.mode is Mode.STEPPING and len(sink.sent) == 1
+
+
+def test_kv_schedule_sets_k_per_segment(rig):
+    from artforms_ros.config import make_config
+
+    st, pl, sink, measure, execute, clock = rig
+    pl.cfg = make_config({**pl.cfg, "kv_schedule": [[1, 3.0, 4.0]]})   # from segment 1 on K = (3, 4)
+    k0 = pl.kv.copy()
+    measure(pl.home)
+    st.on_target(np.array([9.0, 22.0]), 0, clock["t"])
+    assert np.allclose(pl.kv, k0)
+    execute()
+    st.on_target(np.array([-9.0, 22.0]), 1, clock["t"])
+    assert st.seg_index == 1 and np.allclose(pl.kv, [3.0, 4.0])
