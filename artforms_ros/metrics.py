@@ -223,6 +223,11 @@ def read_metric_rows(path: str | Path) -> list[SegmentMetrics]:
     return rows
 
 
+def read_metrics(path: str | Path) -> list[dict[str, float]]:
+    """The rows of a metrics.csv as {column: float} (booleans 0/1; ``failure_codes`` left out)."""
+    return [{k: float(v) for k, v in asdict(r).items() if k != "failure_codes"} for r in read_metric_rows(path)]
+
+
 def summarize(rows: Iterable[SegmentMetrics], *, memory_vectors: int, memory_fraction: float, wall_time_s: float,
               total_steps: int, window: int = 100) -> dict[str, float | int]:
     """The learning summary (``summary.json``; also printed by ``artforms run``)."""

@@ -41,9 +41,9 @@ def test_gradual_introduction_adds_a_target_every_target_mode_segments():
 def test_unreachable_and_non_finite_targets_are_skipped_not_chased():
     seq = Sequencer([(9.0, 22.0), (100.0, 0.0), (math.nan, 1.0)], segments=3,
                     reachable=lambda t: math.hypot(*t) <= 37.0)
-    assert [(s.target_index, s.reason) for s in seq.skipped] == [(1, "out of reach"), (2, "not finite")]
+    assert [(s.target_index, s.reason.split(":")[0]) for s in seq.skipped] == [(1, "out of reach"), (2, "not finite")]
     assert [p.target_index for p in seq] == [0, 0, 0]
-    with pytest.raises(ValueError, match="no target is usable"):
+    with pytest.raises(ValueError, match="none of the 1 targets is usable"):
         Sequencer([(100.0, 0.0)], segments=1, reachable=lambda t: False)
     with pytest.raises(ValueError, match="empty"):
         Sequencer([], segments=1)
