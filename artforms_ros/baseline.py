@@ -156,7 +156,7 @@ def run_dls_experiment(cfg, segments: int, *, mu: float = 0.5, null_gain: float 
     from task_sim.sequencer import RESTART_HOME, RESTART_SEGMENT
 
     from .experiment import make_sequencer
-    from .metrics import SegmentMetrics, accumulate_step, new_accumulator
+    from .metrics import SegmentMetrics, accumulate_step, new_accumulator, set_segment_line
     from .planner import ArtformsPlanner
 
     planner = ArtformsPlanner(cfg)   # for the arm model, home posture and sequencing only
@@ -179,6 +179,7 @@ def run_dls_experiment(cfg, segments: int, *, mu: float = 0.5, null_gain: float 
         acc = new_accumulator()
         prev = np.zeros(len(theta) + 2)
         h0 = arm.hand(theta)
+        set_segment_line(acc, h0, tgt)
         t0 = time.perf_counter()
         done = False
         for _ in range(cfg["max_steps_per_segment"]):

@@ -7,9 +7,12 @@ in-process run) or the dicts of :func:`metrics.read_metrics` (a ``metrics.csv``)
 
 * **converged at segment s**: over the ``CONVERGE_WINDOW`` (200) segments ending at s every
   segment completed, not one heuristic step was taken, and the means of the postural error
-  density, the generalization slew rate and the hand effort density are at most
-  :func:`postural_bound` (n), ``CONVERGE_SLEW`` (30 %) and ``CONVERGE_HAND`` (0.05: sideways
-  hand motion at most 5 % of the straight-line distance) respectively.
+  density, the generalization slew rate and the path deviation are at most
+  :func:`postural_bound` (n), ``CONVERGE_SLEW`` (30 %) and ``CONVERGE_PATH`` (0.05: the hand
+  path stays within 5 % of the straight line: the largest distance of the hand from the straight
+  start-target line, divided by that line's length, the metric ``path_deviation``) respectively.
+  (The seed's hand effort density, the summed sideways component of every step, also counts a
+  zig-zag that never leaves the line; it is reported, not judged.)
   ``segments_to_converge`` is the first such s + 1 (a count of segments).
 * **stable**: converged, and from the convergence segment to the end no ``STABLE_WINDOW``
   (100) consecutive segments have a mean heuristic step density above ``STABLE_HEURISTIC``
@@ -26,13 +29,13 @@ import numpy as np
 
 CONVERGE_WINDOW = 200
 CONVERGE_SLEW = 30.0
-CONVERGE_HAND = 0.05
+CONVERGE_PATH = 0.05
 POSTURAL_PER_JOINT = 3.0
 STABLE_WINDOW = 100
 STABLE_HEURISTIC = 0.01
 STABLE_SLEW = 50.0
 TABLE_FIELDS = ("completed", "heuristic_steps", "heuristic_density", "postural_error", "slew_rate", "hand_effort",
-                "memory_vectors")
+                "path_deviation", "memory_vectors")
 
 
 def postural_bound(n: int) -> float:
@@ -47,8 +50,9 @@ def columns(rows: Iterable[Any]) -> dict[str, np.ndarray]:
     """The metrics as column arrays (float), from SegmentMetrics rows or metrics.csv dicts."""
     rows = list(rows)
     out: dict[str, np.ndarray] = {}
-    for k in TABLE_FIELDS + ("segment", "hand_effort"):
-        vals = [r[k] if isinstance(r, Mapping) else getattr(r, k) for r in rows]
+    for k in TABLE_FIELDS + ("segment",):
+        # a metrics.csv of an older version has no path_deviation: nan, so no window converges
+        vals = [(r.get(k, math.nan) if isinstance(r, Mapping) else getattr(r, k, math.nan)) for r in rows]
         out[k] = np.asarray(vals, dtype=np.float64)
     return out
 
@@ -80,7 +84,7 @@ def converged_mask(cols: Mapping[str, np.ndarray], n: int, window: int = CONVERG
             & (_window_means(cols["heuristic_steps"], window) <= 0.0)
             & (_window_means(cols["postural_error"], window) <= postural_bound(n))
             & (_window_means(cols["slew_rate"], window) <= CONVERGE_SLEW)
-            & (_window_means(cols["hand_effort"], window) <= CONVERGE_HAND))
+            & (_window_means(cols["path_deviation"], window) <= CONVERGE_PATH))
 
 
 def judge(rows: Iterable[Any], n: int) -> Verdict:
@@ -93,7 +97,7 @@ def judge(rows: Iterable[Any], n: int) -> Verdict:
     if not mask.any():
         w = slice(m - CONVERGE_WINDOW, m)
         last = {k: float(np.mean(cols[k][w])) for k in ("completed", "heuristic_steps", "postural_error",
-                                                        "slew_rate", "hand_effort")}
+                                                        "slew_rate", "path_deviation")}
         why = []
         if last["completed"] < 1:
             why.append(f"{(1 - last['completed']) * CONVERGE_WINDOW:.0f} failed segments")
@@ -103,8 +107,10 @@ def judge(rows: Iterable[Any], n: int) -> Verdict:
             why.append(f"postural error {last['postural_error']:.2f} > {postural_bound(n):.2f}")
         if last["slew_rate"] > CONVERGE_SLEW:
             why.append(f"slew {last['slew_rate']:.1f}% > {CONVERGE_SLEW:.0f}%")
-        if last["hand_effort"] > CONVERGE_HAND:
-            why.append(f"hand effort {last['hand_effort']:.3f} > {CONVERGE_HAND}")
+        if not last["path_deviation"] <= CONVERGE_PATH:
+            why.append(f"path deviation {last['path_deviation']:.3f} > {CONVERGE_PATH}"
+                       + (" (no path_deviation column: a metrics.csv of an older version)"
+                          if math.isnan(last["path_deviation"]) else ""))
         return Verdict(False, False, None, None, "not converged; last 200 segments: " + ", ".join(why))
     i = int(np.argmax(mask))
     conv_end = i + CONVERGE_WINDOW          # segments needed (count)
@@ -140,6 +146,7 @@ def windowed_table(rows: Iterable[Any], window: int = 500) -> list[dict[str, flo
                     "postural_error": float(np.mean(cols["postural_error"][s])),
                     "slew_rate": float(np.mean(cols["slew_rate"][s])),
                     "hand_effort": float(np.mean(cols["hand_effort"][s])),
+                    "path_deviation": float(np.mean(cols["path_deviation"][s])),
                     "memory_vectors": float(cols["memory_vectors"][b - 1])})
     return out
 
@@ -147,9 +154,9 @@ def windowed_table(rows: Iterable[Any], window: int = 500) -> list[dict[str, flo
 def windowed_markdown(table: Sequence[Mapping[str, float]]) -> list[str]:
     """The windowed table as Markdown lines."""
     lines = ["| segments | completed | heuristic steps | heuristic density | postural error | slew rate % | "
-             "hand effort | memory vectors |", "|---|---|---|---|---|---|---|---|"]
+             "hand effort | path deviation | memory vectors |", "|---|---|---|---|---|---|---|---|---|"]
     for w in table:
         lines.append(f"| {w['first']}-{w['last']} | {w['completed']:.3f} | {w['heuristic_steps']:.0f} | "
                      f"{w['heuristic_density']:.4f} | {w['postural_error']:.2f} | {w['slew_rate']:.1f} | "
-                     f"{w['hand_effort']:.4f} | {w['memory_vectors']:.0f} |")
+                     f"{w['hand_effort']:.4f} | {w['path_deviation']:.4f} | {w['memory_vectors']:.0f} |")
     return lines

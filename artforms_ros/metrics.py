@@ -9,6 +9,8 @@ target (lu), so every metric is a density over the trajectory as in the seed:
 * joint effort density    e_j = sqrt(sum_steps sum_i dtheta_i^2 / pathlength)       (eq. 4.9, deg)
 * hand effort density     e_h = sum_steps h / pathlength                             (eq. 4.10;
   h = |s| sin(angle between the hand step s and the desired direction), Fig. 4.12)
+* path deviation          largest distance of the hand from the straight start-target line
+  / pathlength (ours: "the hand path stays within x % of the straight line")
 * step size density       e_stp = steps / pathlength                                 (eq. 4.11)
 * heuristic step density  heuristic steps / pathlength                               (4.8.2.5)
 * generalization slew rate e_s = max over steps of sum_i |v_i^j - v_i^{j-1}| / q_i / C * 100
@@ -43,7 +45,12 @@ N_CODES = 14          # taken with the widened cone (escape_phi_90_deg; not in t
 A_CLEAR = A_CODES + N_CODES   # smallest link-obstacle clearance seen (lu; inf without obstacles)
 A_CONTACT = A_CLEAR + 1       # steps with a link inside an obstacle
 A_KADJ = A_CLEAR + 2          # K-vector adjustments made by the retina
-ACC_SIZE = A_CLEAR + 3
+A_LX = A_CLEAR + 3            # unit direction of the segment's straight line (start -> target)
+A_LY = A_CLEAR + 4
+A_PX = A_CLEAR + 5            # hand displacement since the segment's start
+A_PY = A_CLEAR + 6
+A_DEV = A_CLEAR + 7           # largest distance of the hand from the straight line so far
+ACC_SIZE = A_CLEAR + 8
 RAD2DEG = 180.0 / math.pi
 
 
@@ -58,6 +65,13 @@ def reset_accumulator(acc):
     for i in range(acc.shape[0]):
         acc[i] = 0.0
     acc[A_CLEAR] = np.inf
+
+
+def set_segment_line(acc: np.ndarray, start: Sequence[float], target: Sequence[float]) -> None:
+    """Tell the accumulator the segment's straight line (for ``path_deviation``)."""
+    dx, dy = float(target[0]) - float(start[0]), float(target[1]) - float(start[1])
+    L = math.hypot(dx, dy)
+    acc[A_LX], acc[A_LY] = (dx / L, dy / L) if L > 0.0 else (0.0, 0.0)
 
 
 @njit(cache=True)
@@ -93,6 +107,11 @@ def accumulate_step(acc, theta_new, dtheta, sx, sy, dx, dy, heuristic, kv, x, pr
         je += dd * dd
     acc[A_JOINT] += je
     acc[A_HAND] += abs(sx * dy - sy * dx)
+    acc[A_PX] += sx
+    acc[A_PY] += sy
+    dev = abs(acc[A_PX] * acc[A_LY] - acc[A_PY] * acc[A_LX])
+    if dev > acc[A_DEV]:
+        acc[A_DEV] = dev
     acc[A_STEPLEN] += np.sqrt(sx * sx + sy * sy)
     if acc[A_HAS_PREV] > 0.0:
         s = 0.0
@@ -132,6 +151,7 @@ class SegmentMetrics:
     k_adjustments: int
     failure_codes: str
     wall_time_s: float
+    path_deviation: float = 0.0   # largest distance of the hand from the straight start-target line / its length
 
     @classmethod
     def from_accumulator(cls, acc: np.ndarray, *, segment: int, target_index: int, target: Sequence[float],
@@ -148,7 +168,8 @@ class SegmentMetrics:
             memory_fraction=float(memory_fraction), no_move_steps=int(acc[A_NOMOVE]),
             clearance=float(acc[A_CLEAR]) if np.isfinite(acc[A_CLEAR]) else float("nan"),
             contact_steps=int(acc[A_CONTACT]), k_adjustments=int(acc[A_KADJ]),
-            failure_codes=" ".join(f"{c}:{k}" for c, k in codes.items()), wall_time_s=float(wall_time_s))
+            failure_codes=" ".join(f"{c}:{k}" for c, k in codes.items()), wall_time_s=float(wall_time_s),
+            path_deviation=float(acc[A_DEV]) / L)
 
     def as_diagnostics(self) -> dict[str, str]:
         return {k: (f"{v:.6g}" if isinstance(v, float) else str(v)) for k, v in asdict(self).items()}

@@ -43,7 +43,7 @@ from .constraints import MAX_OBSTACLES, clearance, local_k, obstacle_step, postu
 from .critics import AGC_OK, AGC_ZERO, agc, cone_critic
 from .errors import JointStateError, MemoryFileError, TargetError
 from .heuristics import suggest
-from .metrics import (A_NOMOVE, SegmentMetrics, accumulate_obstacles, accumulate_step, count_code,
+from .metrics import (A_NOMOVE, SegmentMetrics, accumulate_obstacles, accumulate_step, count_code, set_segment_line,
                       new_accumulator, reset_accumulator)
 from .rng import make_state
 
@@ -456,6 +456,7 @@ class ArtformsPlanner:
         self.segment_target = self.check_target(target)
         self.segment_start = np.asarray(hand, dtype=np.float64).reshape(-1)[:2].copy()
         reset_accumulator(self.acc)
+        set_segment_line(self.acc, self.segment_start, self.segment_target)
 
     def end_segment(self, completed: bool, *, segment: int, target_index: int, wall_time_s: float) -> SegmentMetrics:
         if self.segment_start is None or self.segment_target is None:

@@ -84,13 +84,26 @@ def curvate_posture(n: int, base: float, bend: float) -> np.ndarray:
     return np.array([base] + [bend] * (n - 1))
 
 
+def _straight_path_inside(arm: PlanarArm, a: np.ndarray, b: np.ndarray) -> bool:
+    """The planner moves the hand along the straight line from a to b: that line must keep
+    MIN_RADIUS * REACH from the base and its quarter points be reachable within the stops (a
+    segment whose line passes the base or leaves the workspace cannot be done by any straight-line
+    planner; the seed's octagon keeps well inside)."""
+    d = b - a
+    t = float(np.clip(-(a @ d) / max(float(d @ d), 1e-12), 0.0, 1.0))
+    if np.hypot(*(a + t * d)) < MIN_RADIUS * REACH:
+        return False
+    return all(arm.reachable(a + f * d) for f in (0.25, 0.5, 0.75))
+
+
 def generate_arm(rng: np.random.Generator, n: int, arm_id: str, n_targets: dict[str, int]) -> GeneratedArm:
     """One random arm: links U(1, LINK_RATIO) scaled to REACH; base stops [U(0, 60), U(120, 200)]
     deg, non-base stops [U(5, 60), U(190, 250)] deg (the curvate band always exists); home the
     curvate posture with base 90 deg and bends of 150 deg clipped into the band; targets the hand
     positions of random curvate postures in the band that are reachable within the stops,
     between MIN_RADIUS and 0.95 of the reach from the base and at least MIN_HOP * REACH from the
-    previous target."""
+    previous target, the straight line from the previous target (home for the first) staying
+    inside the workspace (``_straight_path_inside``)."""
     while True:
         links = rng.uniform(1.0, LINK_RATIO, n)
         links *= REACH / links.sum()
@@ -111,9 +124,10 @@ def generate_arm(rng: np.random.Generator, n: int, arm_id: str, n_targets: dict[
             p = arm.hand(curvate_posture(n, rng.uniform(b0, b1), rng.uniform(c0, c1)))
             if not MIN_RADIUS * REACH <= np.hypot(*p) <= 0.95 * REACH or np.hypot(*(p - prev)) < MIN_HOP * REACH:
                 continue
-            if len(pts) == k - 1 and np.hypot(*(p - pts[0])) < MIN_HOP * REACH:
+            if len(pts) == k - 1 and (np.hypot(*(p - pts[0])) < MIN_HOP * REACH
+                                      or not _straight_path_inside(arm, p, pts[0])):
                 continue          # the chained loop closes back to the first target
-            if not arm.reachable(p):
+            if not arm.reachable(p) or not _straight_path_inside(arm, prev, p):
                 continue
             pts.append(p)
             prev = p

@@ -17,7 +17,7 @@ from artforms_ros.robustness import LINK_RATIO, REACH, cell_config, derived_conf
 
 def rows(m, **cols):
     base = {"completed": 1.0, "heuristic_steps": 0.0, "heuristic_density": 0.0, "postural_error": 1.0,
-            "slew_rate": 15.0, "hand_effort": 0.02, "memory_vectors": 1000.0}
+            "slew_rate": 15.0, "hand_effort": 0.02, "path_deviation": 0.02, "memory_vectors": 1000.0}
     out = [dict(base, segment=float(i)) for i in range(m)]
     for k, spans in cols.items():
         for (a, b, v) in spans:
@@ -37,8 +37,9 @@ def test_convergence_waits_for_a_window_free_of_heuristic_steps_and_bounds():
     assert judge(rows(800, postural_error=[(0, 800, postural_bound(3) + 0.1)]), 9).converged is True
     v = judge(rows(800, slew_rate=[(0, 800, 31.0)]), 3)
     assert not v.converged and "slew 31.0% > 30%" in v.reason
-    v = judge(rows(800, hand_effort=[(0, 800, 0.06)], completed=[(700, 701, 0.0)]), 3)
-    assert not v.converged and "hand effort" in v.reason and "1 failed" in v.reason
+    v = judge(rows(800, path_deviation=[(0, 800, 0.06)], completed=[(700, 701, 0.0)]), 3)
+    assert not v.converged and "path deviation" in v.reason and "1 failed" in v.reason
+    assert judge(rows(800, hand_effort=[(0, 800, 0.2)]), 3).converged      # a zig-zag along the line is not judged
     assert not judge(rows(150), 3).converged
 
 

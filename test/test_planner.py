@@ -252,3 +252,18 @@ def test_heuristic_postural_step_leaves_the_hand_direction_alone():
         project_null(J, w)
         assert np.allclose(J @ w, 0.0, atol=1e-9)
         assert np.allclose(w, v - np.linalg.pinv(J) @ (J @ v), atol=1e-9)
+
+
+def test_path_deviation_is_the_largest_distance_from_the_straight_line():
+    from artforms_ros.metrics import SegmentMetrics, accumulate_step, new_accumulator, set_segment_line
+
+    acc = new_accumulator()
+    set_segment_line(acc, (0.0, 0.0), (2.0, 0.0))
+    kv, q = np.ones(2), np.ones(5)
+    prev = np.zeros(5)
+    th = np.radians([90.0, 150.0, 150.0])
+    for sx, sy in ((1.0, 1.0), (1.0, -1.0)):      # up one off the line, back onto it at the target
+        accumulate_step(acc, th, np.zeros(3), sx, sy, 1.0, 0.0, False, kv, np.zeros(5), prev, q, 64)
+    m = SegmentMetrics.from_accumulator(acc, segment=0, target_index=0, target=(2.0, 0.0), completed=True,
+                                        pathlength=2.0, memory_vectors=0, memory_fraction=0.0, wall_time_s=0.0)
+    assert m.path_deviation == pytest.approx(0.5) and m.hand_effort == pytest.approx(1.0)
