@@ -1,7 +1,9 @@
 """`artforms reproduce`: the seed's ARTISTS results, regenerated on this machine.
 
 Runs the experiments behind Figs. 4.2-4.5 (postural drift and memory use), Appendix C
-(generalization slew rate vs C and q_h) and Figs. 4.21/4.22 (9-joint uncurling), and writes
+(generalization slew rate vs C and q_h), Figs. 4.21/4.22 (9-joint uncurling), Tables 4.1 and 5.1,
+section 4.8.12 (critic noise), section 5.5 (obstacles), long runs of the shipped configurations and
+the generated robustness suite, and writes
 ``report.md`` with the measured figures next to each run's metrics.csv / summary.json / PNGs.
 """
 
@@ -138,6 +140,52 @@ def table_5_1(out: Path, phase: int) -> list[str]:
     return lines
 
 
+NOISE_LEVELS = (0.0, 0.01, 0.05, 0.07, 0.10, 0.15, 0.20, 0.30)
+
+
+def critic_noise(out: Path, segments: int) -> list[str]:
+    """Seed §4.8.12: zero-mean uniform noise of variance sigma^2 = noise * (cos(phi_0) -
+    cos(phi_90)) on the dot product both critics judge (the seed: 1-20 %; learning "little
+    affected" below 20 %, heuristic help "throughout" at 20 %)."""
+    lines = ["## Section 4.8.12: inaccurate critics (3 joints chained, P4)", "",
+             f"{segments} segments per noise level; noise = the variance sigma^2 of the uniform noise on the "
+             "critics' dot product as a fraction of cos(phi_0) - cos(phi_90) (ARM.INI's `noise`), the noisy "
+             "cosine clipped to [-1, 1]. Heuristic density over the last 100 segments = heuristic steps / steps.",
+             "", "| noise (sigma^2) | completed | heuristic steps (last 100) | heuristic density (last 100) | "
+             "postural error (last 100) | memory vectors |", "|---|---|---|---|---|---|"]
+    for nz in NOISE_LEVELS:
+        r = _run(f"sec4_8_12_noise{nz:g}", "seed_3joint_chained.yaml", out, segments, {"noise": nz})
+        last = r.rows[-100:]
+        h = sum(m.heuristic_steps for m in last)
+        lines.append(f"| {nz:.0%} | {r.summary['completed_segments']}/{segments} | {h} | "
+                     f"{h / max(1, sum(m.steps for m in last)):.4f} | {r.summary['postural_error_last_100']:.2f} | "
+                     f"{r.summary['memory_vectors']} |")
+    lines += ["", "Seed: performance little affected up to 15 %; at 20 % the system asked for heuristic help "
+              "throughout.", ""]
+    return lines
+
+
+LONG_RUNS = ("seed_3joint_chained.yaml", "seed_4joint_chained.yaml", "seed_6joint_chained.yaml",
+             "seed_9joint_uncurl.yaml")
+
+
+def long_runs(out: Path, segments: int, window: int) -> list[str]:
+    """The shipped configurations far past the seed's 1000 segments: windowed table and the
+    converged / stable verdict (docs/robustness.md) of each."""
+    from .criteria import judge, windowed_markdown, windowed_table
+
+    lines = [f"## Long runs: the shipped configurations for {segments} segments", "",
+             f"Means per {window} segments (heuristic steps summed); verdicts by the criteria of "
+             "docs/robustness.md.", ""]
+    for name in LONG_RUNS:
+        r = _run("long_" + name.removesuffix(".yaml"), name, out, segments)
+        v = judge(r.rows, r.planner.cfg.n)
+        lines += [f"### {name}: converged {'yes, after ' + str(v.segments_to_converge) + ' segments' if v.converged else 'no'}"
+                  f", stable {'yes' if v.stable else 'no'}{' (' + v.reason + ')' if v.reason else ''}", ""]
+        lines += windowed_markdown(windowed_table(r.rows, window)) + [""]
+    return lines
+
+
 def reproduce(out: Path, quick: bool = False) -> Path:
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
@@ -210,6 +258,10 @@ def reproduce(out: Path, quick: bool = False) -> Path:
     lines += table_4_1(out, S)
     # --- Table 5.1: K schedule -------------------------------------------------------------------
     lines += table_5_1(out, 60 if quick else 200)
+    # --- Section 4.8.12: critic noise ---------------------------------------------------------------
+    lines += critic_noise(out, S)
+    # --- Long runs ------------------------------------------------------------------------------------
+    lines += long_runs(out, 1000 if quick else 5000, 250 if quick else 500)
     # --- Section 5.5: obstacle avoidance -----------------------------------------------------------
     ro = _run("sec5_5_4joint_obstacle", "seed_4joint_obstacle.yaml", out, 500)
     on = ro.planner.cfg["obstacle_onset"]

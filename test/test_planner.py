@@ -267,3 +267,25 @@ def test_path_deviation_is_the_largest_distance_from_the_straight_line():
     m = SegmentMetrics.from_accumulator(acc, segment=0, target_index=0, target=(2.0, 0.0), completed=True,
                                         pathlength=2.0, memory_vectors=0, memory_fraction=0.0, wall_time_s=0.0)
     assert m.path_deviation == pytest.approx(0.5) and m.hand_effort == pytest.approx(1.0)
+
+
+@pytest.mark.parametrize("noise", [0.05, 0.15])
+def test_critic_noise_up_to_15_percent_leaves_learning_unaffected(config_dir, noise):
+    """Section 4.8.12: noise of variance <= 15 % of the cone on the critics' dot product; without
+    clipping the noisy cosine to [-1, 1], half of all perfect moves were rejected (density ~0.5)."""
+    res = run_experiment(load_config(config_dir / "seed_3joint_chained.yaml", {"noise": noise}), segments=300,
+                         progress=False, plots=False)
+    last = res.rows[-100:]
+    assert all(r.completed for r in res.rows)
+    assert sum(r.heuristic_steps for r in last) / sum(r.steps for r in last) <= 0.05
+
+
+def test_reproduce_noise_and_long_run_sections(tmp_path):
+    from artforms_ros.reproduce import NOISE_LEVELS, critic_noise, long_runs
+
+    lines = critic_noise(tmp_path, 120)
+    rows = [ln for ln in lines if ln.startswith("| ") and "%" in ln.split("|")[1]]
+    assert len(rows) == len(NOISE_LEVELS) and rows[0].startswith("| 0% | 120/120")
+    lines = long_runs(tmp_path, 200, 100)
+    assert sum(ln.startswith("### ") for ln in lines) == 4
+    assert sum(ln.startswith("| 0-99 |") for ln in lines) == 4
