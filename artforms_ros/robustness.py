@@ -86,20 +86,50 @@ def curvate_posture(n: int, base: float, bend: float) -> np.ndarray:
 
 def _straight_path_inside(arm: PlanarArm, a: np.ndarray, b: np.ndarray) -> bool:
     """The planner moves the hand along the straight line from a to b: that line must keep
-    MIN_RADIUS * REACH from the base and its quarter points be reachable within the stops (a
-    segment whose line passes the base or leaves the workspace cannot be done by any straight-line
-    planner; the seed's octagon keeps well inside)."""
+    MIN_RADIUS * REACH from the base and its midpoint be reachable within the stops (a segment
+    whose line passes the base or leaves the workspace cannot be done by any straight-line
+    planner; the seed's octagon keeps well inside). With both ends reachable and the line clear
+    of the base, the midpoint stands for the rest of it."""
     d = b - a
     t = float(np.clip(-(a @ d) / max(float(d @ d), 1e-12), 0.0, 1.0))
     if np.hypot(*(a + t * d)) < MIN_RADIUS * REACH:
         return False
-    return all(arm.reachable(a + f * d) for f in (0.25, 0.5, 0.75))
+    return arm.reachable(a + 0.5 * d)
+
+
+def _draw_targets(rng: np.random.Generator, arm: PlanarArm, home: np.ndarray, k: int,
+                  band: tuple[float, float, float, float], tries: int = 3000,
+                  restarts: int = 200) -> list[np.ndarray] | None:
+    """k chained targets (module rules); a sequence that gets stuck (no admissible next target
+    in ``tries`` draws) is started afresh, ``restarts`` times at most."""
+    b0, b1, c0, c1 = band
+    n = arm.num_joints
+    for _ in range(restarts):
+        pts: list[np.ndarray] = []
+        prev = arm.hand(home)
+        for _ in range(tries * k):
+            if len(pts) == k:
+                return pts
+            p = arm.hand(curvate_posture(n, rng.uniform(b0, b1), rng.uniform(c0, c1)))
+            if not MIN_RADIUS * REACH <= np.hypot(*p) <= 0.95 * REACH or np.hypot(*(p - prev)) < MIN_HOP * REACH:
+                continue
+            if len(pts) == k - 1 and (np.hypot(*(p - pts[0])) < MIN_HOP * REACH
+                                      or not _straight_path_inside(arm, p, pts[0])):
+                continue          # the chained loop closes back to the first target
+            if not _straight_path_inside(arm, prev, p) or not arm.reachable(p):
+                continue
+            pts.append(p)
+            prev = p
+        if len(pts) == k:
+            return pts
+    return None
 
 
 def generate_arm(rng: np.random.Generator, n: int, arm_id: str, n_targets: dict[str, int]) -> GeneratedArm:
     """One random arm: links U(1, LINK_RATIO) scaled to REACH; base stops [U(0, 60), U(120, 200)]
     deg, non-base stops [U(5, 60), U(190, 250)] deg (the curvate band always exists); home the
-    curvate posture with base 90 deg and bends of 150 deg clipped into the band; targets the hand
+    curvate posture with base 90 deg and bends of max(150, 180 - 120 / (n - 1)) deg clipped into
+    the band; targets the hand
     positions of random curvate postures in the band that are reachable within the stops,
     between MIN_RADIUS and 0.95 of the reach from the base and at least MIN_HOP * REACH from the
     previous target, the straight line from the previous target (home for the first) staying
@@ -113,25 +143,14 @@ def generate_arm(rng: np.random.Generator, n: int, arm_id: str, n_targets: dict[
         b0, b1, c0, c1 = _curvate_band(arm)
         if b1 > b0 and c1 > c0:
             break
-    home = curvate_posture(n, min(max(math.radians(90.0), b0), b1), min(max(math.radians(150.0), c0), c1))
+    # home: a curvate posture turning the chain by 120 deg at most in total (150 deg bends up to 5
+    # joints), so that the hand starts well away from the base on long arms too
+    bend = math.radians(max(150.0, 180.0 - 120.0 / (n - 1)))
+    home = curvate_posture(n, min(max(math.radians(90.0), b0), b1), min(max(bend, c0), c1))
     targets: dict[str, list[list[float]]] = {}
     for task, k in n_targets.items():
-        pts: list[np.ndarray] = []
-        prev = arm.hand(home)
-        for _ in range(200000):
-            if len(pts) == k:
-                break
-            p = arm.hand(curvate_posture(n, rng.uniform(b0, b1), rng.uniform(c0, c1)))
-            if not MIN_RADIUS * REACH <= np.hypot(*p) <= 0.95 * REACH or np.hypot(*(p - prev)) < MIN_HOP * REACH:
-                continue
-            if len(pts) == k - 1 and (np.hypot(*(p - pts[0])) < MIN_HOP * REACH
-                                      or not _straight_path_inside(arm, p, pts[0])):
-                continue          # the chained loop closes back to the first target
-            if not arm.reachable(p) or not _straight_path_inside(arm, prev, p):
-                continue
-            pts.append(p)
-            prev = p
-        if len(pts) < k:
+        pts = _draw_targets(rng, arm, home, k, (b0, b1, c0, c1))
+        if pts is None:
             raise RuntimeError(f"arm {arm_id}: could not place {k} targets")   # pragma: no cover
         targets[task] = [[round(float(x), 4), round(float(y), 4)] for x, y in pts]
     return GeneratedArm(arm_id, n, [round(float(v), 4) for v in links], [round(float(v), 3) for v in lo],
