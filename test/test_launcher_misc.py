@@ -52,6 +52,13 @@ def test_node_dying_at_startup_is_reported_and_cleaned_up(tmp_path, ros_domain):
     assert left == [], f"processes left behind: {left}"
 
 
+def _row(cls, v=0):
+    from dataclasses import fields
+
+    return cls(**{f.name: True if f.name == "completed" else "" if f.name == "failure_codes" else v
+                  for f in fields(cls)})
+
+
 def test_output_dir_with_a_run_is_refused_unless_resume_or_force(tmp_path):
     from artforms_ros.launcher import HierarchyError, prepare_out_dir
     from artforms_ros.metrics import MetricsWriter, SegmentMetrics
@@ -59,7 +66,7 @@ def test_output_dir_with_a_run_is_refused_unless_resume_or_force(tmp_path):
     out = tmp_path / "out"
     out.mkdir()
     assert prepare_out_dir(out, resume=False, force=False) == ""          # empty: a fresh run
-    row = SegmentMetrics(*([0] * 4), True, *([0] * 17))
+    row = _row(SegmentMetrics)
     with MetricsWriter(out / "metrics.csv") as w:
         w.write(row)
         w.write(row)
@@ -77,7 +84,7 @@ def test_metrics_writer_resume_drops_a_row_cut_short(tmp_path):
     from artforms_ros.metrics import MetricsWriter, SegmentMetrics, read_metric_rows
 
     p = tmp_path / "metrics.csv"
-    row = SegmentMetrics(*([1] * 4), True, *([2] * 17))
+    row = _row(SegmentMetrics, 2)
     with MetricsWriter(p) as w:
         w.write(row)
     with open(p, "a") as f:
