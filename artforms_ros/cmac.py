@@ -35,7 +35,7 @@ import tempfile
 import zipfile
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, NamedTuple, Sequence
 
 import numpy as np
 from numba import njit
@@ -105,12 +105,29 @@ class CMACConfig:
 
 
 # ---------------------------------------------------------------------------------------------
-# Compiled kernels. `tables` is the tuple built by CMAC (see CMAC.tables):
-#   (inv_quant f8[d], offsets i8[C, d], ipar i8[5] = (C, M, hashing, field, seed), unh i8[d+1, T],
-#    qbuf i8[2, d] scratch)
-# The last row of `unh` is the per-layer table of the additive hash. The kernels are not
-# re-entrant per CMAC (qbuf is shared scratch): use one thread per CMAC.
+# Compiled kernels. They take a CMAC's arrays: weights f8[M, m], bitmap u1[M], counts u4[M] and
+# its CMACTables (CMAC.tables). The kernels are not re-entrant per CMAC (qbuf is shared
+# scratch): use one thread per CMAC.
 # ---------------------------------------------------------------------------------------------
+# integer structure vector CMACTables.ipar (int64[N_TP])
+TP_LAYERS = 0     # C, the generalization
+TP_MEMORY = 1     # M, the memory size (physical vectors)
+TP_HASHING = 2    # HASH_MIXED or HASH_UNH
+TP_FIELD = 3      # FIELD_RECTANGULAR or FIELD_TAPERED
+TP_SEED = 4       # the hash seed (its 64 bits as an int64)
+N_TP = 5
+
+
+class CMACTables(NamedTuple):
+    """The structure of a CMAC as the kernels take it (``d`` inputs, ``C`` layers)."""
+
+    inv_q: np.ndarray    # float64[d]: 1 / quantization (codons per unit)
+    offsets: np.ndarray  # int64[C, d]: displacement of layer k along coordinate i
+    ipar: np.ndarray     # int64[N_TP]: TP_* above
+    unh: np.ndarray      # int64[d+1, T]: the additive hash's random tables; row d is per layer
+    qbuf: np.ndarray     # int64[2, d]: scratch (quantized coordinates split into cell and rest)
+
+
 _PRIME = np.uint64(0x100000001B3)
 
 
@@ -125,18 +142,26 @@ def _mix64(z):
 def cmac_addresses(x, tables, addr, act):
     """Fill ``addr`` (int64[C]) and ``act`` (float64[C]); return sum of act**2.
 
+    x       float64[d]  the input (physical units)
+    tables  CMACTables
+    addr    int64[C]    out: the physical address of each layer's cell
+    act     float64[C]  out: each layer's activation
+
     Per coordinate the quantized value q = a*C + b is split once, so each layer's cell is
     a + [b + o_ki >= C] and its in-cell position b + o_ki (mod C): no division per layer."""
-    inv_q, off, ipar, unh, qbuf = tables
-    C = ipar[0]
-    M = ipar[1]
-    hashing = ipar[2]
-    fld = ipar[3]
-    seed = np.uint64(ipar[4])
+    inv_q = tables.inv_q
+    off = tables.offsets
+    ipar = tables.ipar
+    unh = tables.unh
+    C = ipar[TP_LAYERS]
+    M = ipar[TP_MEMORY]
+    hashing = ipar[TP_HASHING]
+    fld = ipar[TP_FIELD]
+    seed = np.uint64(ipar[TP_SEED])
     d = x.shape[0]
     T = unh.shape[1]
-    qa = qbuf[0]
-    qb = qbuf[1]
+    qa = tables.qbuf[0]
+    qb = tables.qbuf[1]
     for i in range(d):
         q = np.int64(np.floor(x[i] * inv_q[i]))
         a = q // C
@@ -145,7 +170,7 @@ def cmac_addresses(x, tables, addr, act):
     Mu = np.uint64(M)
     ss = 0.0
     for k in range(C):
-        if hashing == 0:
+        if hashing == HASH_MIXED:
             h = seed ^ (np.uint64(k + 1) * _GOLDEN)
         else:
             hv = unh[d, k % T]
@@ -156,17 +181,17 @@ def cmac_addresses(x, tables, addr, act):
             if r >= C:
                 r -= C
                 c += 1
-            if hashing == 0:
+            if hashing == HASH_MIXED:
                 h = (h ^ np.uint64(c & 0xFFFFFFFFFFFF)) * _PRIME
             else:
                 hv += unh[i, c % T]
-            if fld == 1:
+            if fld == FIELD_TAPERED:
                 taper += 1.0 - abs(2.0 * (r + 0.5) / C - 1.0)
-        if hashing == 0:
+        if hashing == HASH_MIXED:
             addr[k] = np.int64(_mix64(h) % Mu)
         else:
             addr[k] = hv % M
-        a = 1.0 if fld == 0 else taper / d
+        a = 1.0 if fld == FIELD_RECTANGULAR else taper / d
         act[k] = a
         ss += a * a
     return ss
@@ -174,6 +199,7 @@ def cmac_addresses(x, tables, addr, act):
 
 @njit(cache=True)
 def cmac_lookup_addr(weights, addr, act, out):
+    """out (float64[m]) = the response sum_k act[k] * weights[addr[k]] at addresses already computed."""
     m = weights.shape[1]
     for j in range(m):
         out[j] = 0.0
@@ -202,6 +228,16 @@ def cmac_learn_addr(weights, counts, addr, act, ss, target, eta, work):
 
 @njit(cache=True)
 def cmac_lookup(weights, bitmap, tables, x, addr, act, out):
+    """Recall at ``x`` into ``out`` and mark the cells used in ``bitmap``.
+
+    weights  float64[M, m]  the memory
+    bitmap   uint8[M]       access marks, set to 1 for the cells used
+    tables   CMACTables
+    x        float64[d]     the input (physical units)
+    addr     int64[C]       scratch: addresses
+    act      float64[C]     scratch: activations
+    out      float64[m]     the response
+    """
     cmac_addresses(x, tables, addr, act)
     for k in range(addr.shape[0]):
         bitmap[addr[k]] = 1
@@ -210,6 +246,19 @@ def cmac_lookup(weights, bitmap, tables, x, addr, act, out):
 
 @njit(cache=True)
 def cmac_learn(weights, bitmap, counts, tables, x, target, eta, addr, act, work):
+    """One delta-rule step toward ``target`` at ``x`` (eta = 1 learns it in one shot).
+
+    weights  float64[M, m]  the memory, updated
+    bitmap   uint8[M]       access marks, set to 1 for the cells used
+    counts   uint32[M]      per-cell update counts, incremented (saturating)
+    tables   CMACTables
+    x        float64[d]     the input (physical units)
+    target   float64[m]     the desired response
+    eta      float          learning rate in (0, 1]
+    addr     int64[C]       scratch: addresses
+    act      float64[C]     scratch: activations
+    work     float64[m]     scratch
+    """
     ss = cmac_addresses(x, tables, addr, act)
     for k in range(addr.shape[0]):
         bitmap[addr[k]] = 1
@@ -242,9 +291,10 @@ def _lookup_batch(weights, bitmap, tables, xs, addr, act, out):
 @njit(cache=True)
 def _virtual_keys(x, tables, keys):
     """Full 64-bit key of each layer's virtual cell (before the modulus), for collision stats."""
-    inv_q, off, ipar, unh, qbuf = tables
-    C = ipar[0]
-    seed = np.uint64(ipar[4])
+    inv_q = tables.inv_q
+    off = tables.offsets
+    C = tables.ipar[TP_LAYERS]
+    seed = np.uint64(tables.ipar[TP_SEED])
     d = x.shape[0]
     for k in range(C):
         h = seed ^ (np.uint64(k + 1) * _GOLDEN)
@@ -289,17 +339,19 @@ class CMAC:
         self._inv_q = 1.0 / np.asarray(config.quantization, dtype=np.float64)
         self._disp = _odd_displacements(d)
         self._off = (np.arange(C, dtype=np.int64)[:, None] * self._disp[None, :]) % C
-        ipar = np.array([C, M, _HASHES[config.hashing], _FIELDS[config.field],
-                         np.uint64(config.seed & 0xFFFFFFFFFFFFFFFF).astype(np.int64)], dtype=np.int64)
-        self._tables = (self._inv_q, self._off, ipar, self._unh, np.zeros((2, d), dtype=np.int64))
+        ipar = np.zeros(N_TP, dtype=np.int64)
+        ipar[TP_LAYERS], ipar[TP_MEMORY] = C, M
+        ipar[TP_HASHING], ipar[TP_FIELD] = _HASHES[config.hashing], _FIELDS[config.field]
+        ipar[TP_SEED] = np.uint64(config.seed & 0xFFFFFFFFFFFFFFFF).astype(np.int64)
+        self._tables = CMACTables(self._inv_q, self._off, ipar, self._unh, np.zeros((2, d), dtype=np.int64))
         self._addr = np.zeros(C, dtype=np.int64)
         self._act = np.zeros(C, dtype=np.float64)
         self._work = np.zeros(m, dtype=np.float64)
 
     # -- compiled single-sample path -------------------------------------------------------
     @property
-    def tables(self) -> tuple:  # (inv_quant, offsets, ipar, unh, qbuf)
-        """The tuple the numba kernels take (see ``cmac_addresses``)."""
+    def tables(self) -> CMACTables:
+        """The structure the numba kernels take (see ``cmac_addresses``)."""
         return self._tables
 
     def _check_x(self, x: Any) -> np.ndarray:
@@ -530,5 +582,5 @@ def _mix64_np(z: np.ndarray) -> np.ndarray:
     return z ^ (z >> np.uint64(31))
 
 
-__all__ = ["CMAC", "CMACConfig", "CollisionStats", "cmac_lookup", "cmac_learn", "cmac_addresses",
+__all__ = ["CMAC", "CMACConfig", "CMACTables", "CollisionStats", "cmac_lookup", "cmac_learn", "cmac_addresses",
            "cmac_lookup_addr", "cmac_learn_addr", "FORMAT_VERSION"]

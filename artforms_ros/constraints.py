@@ -17,8 +17,13 @@ The base joint is free (ddj[0] = 0). A 2-joint arm has no constraint.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 from numba import njit
+
+from .arm import closest_on_segment, joint_positions
+from .cmac import CMACTables, cmac_addresses, cmac_learn_addr, cmac_lookup, cmac_lookup_addr
 
 
 @njit(cache=True)
@@ -40,7 +45,13 @@ def residual_sq_sum(theta, kv):
 
 @njit(cache=True)
 def postural_step(theta, kv, gain, out):
-    """Fill ``out`` with eq. 4.7's delta_theta (same unit as theta)."""
+    """Fill ``out`` with eq. 4.7's delta_theta (same unit as theta).
+
+    theta  float64[n]    posture (rad)
+    kv     float64[n-1]  the K vector (kv[i-1] belongs to joint i)
+    gain   float         lambda / joint_scale
+    out    float64[n]    delta_theta (rad); out[0] = 0 (the base is free)
+    """
     n = theta.shape[0]
     for i in range(n):
         out[i] = 0.0
@@ -68,34 +79,70 @@ def postural_step_np(theta: np.ndarray, kv: np.ndarray, gain: float) -> np.ndarr
 # (so that joint opens relative to its neighbours) and trains the K-CMAC there. The postural
 # step then uses the local K. The K-CMAC stores K - kv (kv = the configured K), so an empty
 # K-CMAC means the configured constant K (the seed's "null CMAC represents (1, 1, ..., 1)").
-#
-# `obs` tuple: (state i8[2] = (active, count), Rw, Rbm, Rtab, Kw, Kbm, Kcnt, Ktab,
-#               ofp f8[2] = (threshold, k_gain), centers f8[MAX, 3] (x, y, r),
-#               raddr, ract, rout, kaddr, kact, kvec, kwork)
 # ---------------------------------------------------------------------------------------------
-from .arm import closest_on_segment, joint_positions  # noqa: E402
-from .cmac import cmac_addresses, cmac_learn_addr, cmac_lookup, cmac_lookup_addr  # noqa: E402
-
 MAX_OBSTACLES = 64
+# ObstacleLayer.state (int64[N_OBS_STATE])
+OBS_ACTIVE = 0       # 1 once the retina holds an obstacle or a contact
+OBS_COUNT = 1        # obstacles registered in ObstacleLayer.centers
+N_OBS_STATE = 2
+# ObstacleLayer.ofp (float64[N_OBS_FP])
+OFP_THRESHOLD = 0    # retina response above which an elbow is near an obstacle (retina_threshold)
+OFP_K_GAIN = 1       # K adjustment per unit of retina response (k_gain)
+N_OBS_FP = 2
+
+
+class ObstacleLayer(NamedTuple):
+    """The obstacle layer as the kernels take it (``n`` joints; ``Cr``, ``C`` the retina's and the
+    K-CMAC's generalization)."""
+
+    state: np.ndarray           # int64[N_OBS_STATE]: OBS_* above
+    retina_w: np.ndarray        # float64[Mr, 1]: R-CMAC weights
+    retina_bitmap: np.ndarray   # uint8[Mr]
+    retina_tables: CMACTables
+    k_w: np.ndarray             # float64[M, n-1]: K-CMAC weights (K - kv)
+    k_bitmap: np.ndarray        # uint8[M]
+    k_counts: np.ndarray        # uint32[M]
+    k_tables: CMACTables
+    ofp: np.ndarray             # float64[N_OBS_FP]: OFP_* above
+    centers: np.ndarray         # float64[MAX_OBSTACLES, 3]: registered obstacles (x, y, radius), lu
+    r_addr: np.ndarray          # int64[Cr]: scratch
+    r_act: np.ndarray           # float64[Cr]: scratch
+    r_out: np.ndarray           # float64[1]: scratch (retina response)
+    k_addr: np.ndarray          # int64[C]: scratch
+    k_act: np.ndarray           # float64[C]: scratch
+    k_vec: np.ndarray           # float64[n-1]: scratch (K-CMAC response)
+    k_work: np.ndarray          # float64[n-1]: scratch
 
 
 @njit(cache=True)
 def local_k(obs, x, kv, out):
-    """out = K at context x (the configured kv plus the K-CMAC's learned deviation)."""
-    state, Rw, Rbm, Rtab, Kw, Kbm, Kcnt, Ktab, ofp, centers, raddr, ract, rout, kaddr, kact, kvec, kwork = obs
-    cmac_addresses(x, Ktab, kaddr, kact)
-    cmac_lookup_addr(Kw, kaddr, kact, kvec)
+    """out (float64[n-1]) = K at context x (float64[n+2]: direction, posture): the configured
+    kv (float64[n-1]) plus the K-CMAC's learned deviation; ``obs`` an ObstacleLayer."""
+    cmac_addresses(x, obs.k_tables, obs.k_addr, obs.k_act)
+    cmac_lookup_addr(obs.k_w, obs.k_addr, obs.k_act, obs.k_vec)
     for i in range(out.shape[0]):
-        out[i] = kv[i] + kvec[i]
+        out[i] = kv[i] + obs.k_vec[i]
 
 
 @njit(cache=True)
 def obstacle_step(theta, links, pts, x, obs, eta):
     """Sense every elbow on the retina and adjust/train the K-CMAC at x. Returns how many
-    elbows were near an obstacle."""
-    state, Rw, Rbm, Rtab, Kw, Kbm, Kcnt, Ktab, ofp, centers, raddr, ract, rout, kaddr, kact, kvec, kwork = obs
-    if state[0] == 0:
+    elbows were near an obstacle.
+
+    theta  float64[n]       posture whose elbows are sensed (rad)
+    links  float64[n]       link lengths (lu)
+    pts    float64[n+1, 2]  scratch: joint positions (lu)
+    x      float64[n+2]     the context (direction, posture) at which the K-CMAC learns
+    obs    ObstacleLayer    its K-CMAC is trained, its retina's bitmap marked
+    eta    float            the K-CMAC's learning rate
+    """
+    if obs.state[OBS_ACTIVE] == 0:
         return 0
+    kaddr = obs.k_addr
+    kact = obs.k_act
+    kvec = obs.k_vec
+    rout = obs.r_out
+    ofp = obs.ofp
     joint_positions(theta, links, pts)
     n = theta.shape[0]
     p = np.empty(2)
@@ -103,34 +150,35 @@ def obstacle_step(theta, links, pts, x, obs, eta):
     for j in range(1, n):
         p[0] = pts[j, 0]
         p[1] = pts[j, 1]
-        cmac_lookup(Rw, Rbm, Rtab, p, raddr, ract, rout)
+        cmac_lookup(obs.retina_w, obs.retina_bitmap, obs.retina_tables, p, obs.r_addr, obs.r_act, rout)
         g = min(rout[0], 1.0)
-        if g > ofp[0]:
-            ss = cmac_addresses(x, Ktab, kaddr, kact)
-            cmac_lookup_addr(Kw, kaddr, kact, kvec)
+        if g > ofp[OFP_THRESHOLD]:
+            ss = cmac_addresses(x, obs.k_tables, kaddr, kact)
+            cmac_lookup_addr(obs.k_w, kaddr, kact, kvec)
             c = j - 1
-            d = ofp[1] * g
+            d = ofp[OFP_K_GAIN] * g
             kvec[c] -= d
             if c - 1 >= 0:
                 kvec[c - 1] += d
             if c + 1 < n - 1:
                 kvec[c + 1] += d
-            cmac_learn_addr(Kw, Kcnt, kaddr, kact, ss, kvec, eta, kwork)
+            cmac_learn_addr(obs.k_w, obs.k_counts, kaddr, kact, ss, kvec, eta, obs.k_work)
             count += 1
     return count
 
 
 @njit(cache=True)
 def clearance(theta, links, pts, obs):
-    """Smallest distance from any link to any presented obstacle's surface (inf if none)."""
-    state = obs[0]
-    centers = obs[9]
+    """Smallest distance (lu) from any link to any registered obstacle's surface (inf if none);
+    theta float64[n] (rad), links float64[n] (lu), pts float64[n+1, 2] scratch, obs an ObstacleLayer."""
+    centers = obs.centers
+    count = obs.state[OBS_COUNT]
     best = np.inf
-    if state[1] == 0:
+    if count == 0:
         return best
     joint_positions(theta, links, pts)
     n = theta.shape[0]
-    for o in range(state[1]):
+    for o in range(count):
         cx = centers[o, 0]
         cy = centers[o, 1]
         r = centers[o, 2]

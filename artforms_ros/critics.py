@@ -25,7 +25,15 @@ AGC_NO_FIT = 2    # could not land in the window within the allowed iterations
 
 @njit(cache=True)
 def cone_critic(dx, dy, sx, sy, cos_phi0, cos_phi90, noise_amp, rng):
-    """True when the hand step (sx, sy) lies inside the allowed cone around direction (dx, dy)."""
+    """True when the hand step (sx, sy) lies inside the allowed cone around direction (dx, dy).
+
+    dx, dy     float  desired unit hand direction
+    sx, sy     float  predicted hand step (lu)
+    cos_phi0   float  cos of the cone's inner angle phi_0 (the upper bound of the cosine)
+    cos_phi90  float  cos of the cone's outer angle phi_90 (the lower bound)
+    noise_amp  float  half-width of the uniform noise added to the cosine (0: none)
+    rng        uint64[1]  generator state (rng.make_state), advanced only when noise_amp > 0
+    """
     L = np.sqrt(sx * sx + sy * sy)
     if L <= 0.0:
         return False
@@ -42,7 +50,20 @@ def cone_critic(dx, dy, sx, sy, cos_phi0, cos_phi90, noise_amp, rng):
 def agc(theta, hx, hy, dth, links, lo, hi, step, agc_low, agc_high, iterations, max_gain, trial):
     """Scale ``dth`` in place toward a unit hand step. ``trial`` receives the clamped posture.
     The total scale factor may not exceed ``max_gain`` (a move that barely moves the hand is
-    mostly null-space motion; amplifying it would amplify that too). Returns (status, sx, sy)."""
+    mostly null-space motion; amplifying it would amplify that too). Returns (status, sx, sy):
+    an AGC_* status and the last predicted hand step (lu).
+
+    theta       float64[n]  posture (rad)
+    hx, hy      float       hand position at theta (lu)
+    dth         float64[n]  the joint move (rad), scaled in place
+    links       float64[n]  link lengths (lu)
+    lo, hi      float64[n]  joint stops (rad)
+    step        float       the unit hand step, step_length (lu)
+    agc_low, agc_high  float  the accepted window, in step lengths
+    iterations  int         scalings at most
+    max_gain    float       largest total scale factor
+    trial       float64[n]  out: the predicted posture theta + dth within the stops (rad)
+    """
     n = theta.shape[0]
     sx = 0.0
     sy = 0.0

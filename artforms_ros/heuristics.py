@@ -12,8 +12,8 @@ mode 6  Berkinblitt synergy: each joint turns by the component of the desired ha
         J^T d, scaled so the largest joint change is max_step. It is the best one-joint-only
         move for every joint and, for several joints at once, always reduces the distance to
         first order (d . J J^T d >= 0), though not optimally (Fig. 3.3).
-Returns a failure code of Appendix F part VII: 0 ok, 4 (mode 4/5 magnitudes not ascending),
-5 (zero-length suggestion).
+Returns a failure code (metrics.CODE_*): CODE_OK, CODE_NOT_ASCENDING (mode 4/5 magnitudes not
+ascending) or CODE_ZERO_SUGGESTION.
 """
 
 from __future__ import annotations
@@ -22,6 +22,7 @@ import numpy as np
 from numba import njit
 
 from .arm import jacobian
+from .metrics import CODE_NOT_ASCENDING, CODE_OK, CODE_ZERO_SUGGESTION
 from .rng import sign, uniform
 
 BERKINBLITT = 6
@@ -36,17 +37,29 @@ def _berkinblitt(theta, links, dx, dy, pts, jac, out):
 
 @njit(cache=True)
 def suggest(mode, theta, links, dx, dy, max_step, rng, pts, jac, out):
+    """Write the heuristic joint move of ``mode`` to ``out``; returns a failure code.
+
+    mode     int          heuristic mode 0..6 (module docstring; BERKINBLITT = 6)
+    theta    float64[n]   posture (rad)
+    links    float64[n]   link lengths (lu)
+    dx, dy   float        desired unit hand direction
+    max_step float        largest joint change (rad)
+    rng      uint64[1]  generator state (rng.make_state), advanced
+    pts      float64[n+1, 2]  scratch: joint positions (lu)
+    jac      float64[2, n]    scratch: hand Jacobian (lu / rad)
+    out      float64[n]   the suggested move (rad)
+    """
     n = theta.shape[0]
-    if mode == 6:
+    if mode == BERKINBLITT:
         _berkinblitt(theta, links, dx, dy, pts, jac, out)
         m = 0.0
         for j in range(n):
             m = max(m, abs(out[j]))
         if m <= 1e-300:
-            return 5
+            return CODE_ZERO_SUGGESTION
         for j in range(n):
             out[j] *= max_step / m
-        return 0
+        return CODE_OK
     if mode == 0:
         for j in range(n):
             out[j] = max_step * (2.0 * uniform(rng) - 1.0)
@@ -81,9 +94,9 @@ def suggest(mode, theta, links, dx, dy, max_step, rng, pts, jac, out):
         out[0] = bs * base
         for j in range(2, n):
             if abs(out[j]) < abs(out[j - 1]):
-                return 4
+                return CODE_NOT_ASCENDING
     nz = False
     for j in range(n):
         if out[j] != 0.0:
             nz = True
-    return 0 if nz else 5
+    return CODE_OK if nz else CODE_ZERO_SUGGESTION

@@ -30,6 +30,25 @@ from typing import Callable, Iterable, Sequence
 import numpy as np
 from numba import njit
 
+# Failure codes: the one home of the numbers the kernels report and count (module-level ints, so
+# numba compiles them as constants). 1-12 are the return codes of the seed's Appendix F part VII
+# ("heuristic errors"); 13 is ours.
+CODE_OK = 0                  # trained / accepted
+CODE_NO_JOINT_MOTION = 1     # sum of delta joint angles = 0
+CODE_NO_HAND_MOTION = 2      # sum of delta hand moves = 0 (also: the hand already on the target)
+CODE_JOINT_DOT = 3           # joint-space dot product heuristic failed (the seed's TryToLearn(); unused)
+CODE_NOT_ASCENDING = 4       # heuristic mode 4 or 5 failed to have ascending magnitudes
+CODE_ZERO_SUGGESTION = 5     # a zero-length heuristic step was proposed
+CODE_OUTSIDE_CONE = 6        # the heuristic critic rejected the move (outside the allowed cone)
+CODE_HEURISTICS_FAILED = 7   # every one of the heuristic_tries suggestions failed
+CODE_NO_UNIT_STEP = 8        # the AGC could not scale a heuristic suggestion to a unit step
+CODE_NO_DATA = 9             # no data in the CMAC at this context ("virgin terrain")
+CODE_LTM_AGC_FAILED = 10     # the AGC could not scale the LTM's recall to a unit step
+CODE_LTM_CRITIC = 11         # the training (adaptive) critic rejected the LTM's move
+CODE_NUMERIC = 12            # numerical problem normalising a vector (unused)
+CODE_ESCAPE = 13             # a move taken with the cone widened to escape_phi_90_deg (not in the seed)
+N_CODES = CODE_ESCAPE + 1
+
 # accumulator slots (float64 array)
 A_STEPS = 0
 A_HEUR = 1
@@ -40,8 +59,7 @@ A_SLEW = 5
 A_STEPLEN = 6
 A_NOMOVE = 7
 A_HAS_PREV = 8
-A_CODES = 9           # 14 counters: codes 0..12 of Appendix F part VII, and 13 = an escape move
-N_CODES = 14          # taken with the widened cone (escape_phi_90_deg; not in the seed)
+A_CODES = 9           # N_CODES counters, one per failure code below
 A_CLEAR = A_CODES + N_CODES   # smallest link-obstacle clearance seen (lu; inf without obstacles)
 A_CONTACT = A_CLEAR + 1       # steps with a link inside an obstacle
 A_KADJ = A_CLEAR + 2          # K-vector adjustments made by the retina
@@ -85,13 +103,27 @@ def accumulate_obstacles(acc, clear, adjustments):
 
 @njit(cache=True)
 def count_code(acc, code):
+    """Count one failure ``code`` (a CODE_* above) in ``acc``; CODE_OK and unknown codes are not counted."""
     if 0 < code < N_CODES:
         acc[A_CODES + code] += 1.0
 
 
 @njit(cache=True)
 def accumulate_step(acc, theta_new, dtheta, sx, sy, dx, dy, heuristic, kv, x, prev_x, inv_q, C):
-    """Add one executed step. x is the step's (desired-context) CMAC input; prev_x is updated."""
+    """Add one executed step to the accumulator.
+
+    acc        float64[ACC_SIZE]  the segment's accumulator (new_accumulator), updated in place
+    theta_new  float64[n]  posture after the step (rad)
+    dtheta     float64[n]  joint change of the step (rad)
+    sx, sy     float       hand step (lu)
+    dx, dy     float       desired unit hand direction of the step
+    heuristic  bool        the move came from a heuristic
+    kv         float64[n-1]  the K vector of eq. 4.7
+    x          float64[n+2]  the step's (desired-context) CMAC input (direction, posture)
+    prev_x     float64[n+2]  the previous step's x (for the slew rate); overwritten with x
+    inv_q      float64[n+2]  1 / the LTM's quantization per input (codons per unit)
+    C          int         the LTM's generalization (layers)
+    """
     n = theta_new.shape[0]
     acc[A_STEPS] += 1.0
     if heuristic:

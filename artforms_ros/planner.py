@@ -32,6 +32,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -39,18 +40,79 @@ from numba import njit
 from .arm import PlanarArm, clamp_joints, fk, jacobian, project_null, ratchet_update
 from .cmac import CMAC, CMACConfig, cmac_addresses, cmac_learn_addr, cmac_lookup, cmac_lookup_addr
 from .config import Config
-from .constraints import MAX_OBSTACLES, clearance, local_k, obstacle_step, postural_step
+from .constraints import (MAX_OBSTACLES, N_OBS_FP, N_OBS_STATE, OBS_ACTIVE, OBS_COUNT, OFP_K_GAIN, OFP_THRESHOLD,
+                          ObstacleLayer, clearance, local_k, obstacle_step, postural_step)
 from .critics import AGC_OK, AGC_ZERO, agc, cone_critic
 from .errors import JointStateError, MemoryFileError, TargetError
 from .heuristics import suggest
-from .metrics import (A_NOMOVE, SegmentMetrics, accumulate_obstacles, accumulate_step, count_code, set_segment_line,
-                      new_accumulator, reset_accumulator)
+from .metrics import (A_NOMOVE, CODE_ESCAPE, CODE_HEURISTICS_FAILED, CODE_LTM_AGC_FAILED, CODE_LTM_CRITIC,
+                      CODE_NO_DATA, CODE_NO_HAND_MOTION, CODE_NO_JOINT_MOTION, CODE_NO_UNIT_STEP, CODE_OK,
+                      CODE_OUTSIDE_CONE, CODE_ZERO_SUGGESTION, SegmentMetrics, accumulate_obstacles, accumulate_step,
+                      count_code, new_accumulator, reset_accumulator, set_segment_line)
 from .rng import make_state
 
-# float parameters
-F_AGC_THR, F_AGC_LO, F_AGC_HI, F_MAX_STEP, F_COS0, F_COS90, F_NOISE, F_ETA, F_GAIN, F_ACURA, F_STEP, F_AGC_MAX, F_PMAX, F_AGC_MAX_LTM, F_COS_ESC, F_TRUST = range(16)
-# int parameters
-I_HMODE, I_FALLBACK, I_HTRIES, I_AGC_IT, I_TEACHER, I_CONSTRAINTS, I_TRAIN_CRITIC, I_PTARGET, I_HPOSTURE = range(9)
+# The kernels' parameter vectors, built from a Config by parameter_arrays(). The one home of
+# their indices (module-level ints: numba compiles them as constants).
+#
+# fp: float64[N_FP]
+# | index          | from the configuration                         | unit        |
+# |----------------|------------------------------------------------|-------------|
+# | F_AGC_THR      | agc_threshold_deg (no data below n * this)     | rad         |
+# | F_AGC_LO       | agc_low                                        | step_length |
+# | F_AGC_HI       | agc_high                                       | step_length |
+# | F_MAX_STEP     | max_step_deg (largest heuristic joint change)  | rad         |
+# | F_COS0         | cos(phi_0_deg)                                 | 1           |
+# | F_COS90        | cos(phi_90_deg)                                | 1           |
+# | F_NOISE        | critic noise half-width sqrt(3 noise (cos0 - cos90)) | 1     |
+# | F_ETA          | eta (LTM and K-CMAC learning rate)             | 1           |
+# | F_GAIN         | lambda / joint_scale (eq. 4.7's gain)          | 1           |
+# | F_ACURA        | acura (target reached within)                  | lu          |
+# | F_STEP         | step_length                                    | lu          |
+# | F_AGC_MAX      | agc_max_gain                                   | 1           |
+# | F_PMAX         | postural_step_max_deg                          | rad         |
+# | F_AGC_MAX_LTM  | agc_max_gain_ltm                               | 1           |
+# | F_COS_ESC      | cos(escape_phi_90_deg), 2.0 when no escape     | 1           |
+# | F_TRUST        | agc_trust_count                                | updates     |
+F_AGC_THR = 0
+F_AGC_LO = 1
+F_AGC_HI = 2
+F_MAX_STEP = 3
+F_COS0 = 4
+F_COS90 = 5
+F_NOISE = 6
+F_ETA = 7
+F_GAIN = 8
+F_ACURA = 9
+F_STEP = 10
+F_AGC_MAX = 11
+F_PMAX = 12
+F_AGC_MAX_LTM = 13
+F_COS_ESC = 14
+F_TRUST = 15
+N_FP = 16
+#
+# ip: int64[N_IP]
+# | index           | from the configuration                              |
+# |-----------------|-----------------------------------------------------|
+# | I_HMODE         | heuristic_mode (first suggestion)                   |
+# | I_FALLBACK      | fallback_heuristic_mode (later suggestions, escape) |
+# | I_HTRIES        | heuristic_tries                                     |
+# | I_AGC_IT        | agc_iterations                                      |
+# | I_TEACHER       | teacher: 0 observed, 1 desired, 2 both contexts     |
+# | I_CONSTRAINTS   | constraints (0: no postural step)                   |
+# | I_TRAIN_CRITIC  | 0 if no_adaptive_critic else 1                      |
+# | I_PTARGET       | postural_target: 1 end, 0 start                     |
+# | I_HPOSTURE      | heuristic_posture (0/1)                             |
+I_HMODE = 0
+I_FALLBACK = 1
+I_HTRIES = 2
+I_AGC_IT = 3
+I_TEACHER = 4
+I_CONSTRAINTS = 5
+I_TRAIN_CRITIC = 6
+I_PTARGET = 7
+I_HPOSTURE = 8
+N_IP = 9
 
 SOURCE_LTM = 0
 SOURCE_HEURISTIC = 1
@@ -69,10 +131,11 @@ def ltm_config(cfg: Config) -> CMACConfig:
 
 
 def parameter_arrays(cfg: Config) -> tuple[np.ndarray, np.ndarray]:
+    """The kernels' (fp, ip) vectors of a configuration (index table above)."""
     cos0 = math.cos(math.radians(cfg["phi_0_deg"]))
     cos90 = math.cos(math.radians(cfg["phi_90_deg"]))
     noise_amp = math.sqrt(3.0 * cfg["noise"] * max(cos0 - cos90, 0.0))  # uniform: var = a^2 / 3
-    fp = np.zeros(16)
+    fp = np.zeros(N_FP)
     fp[F_PMAX] = math.radians(cfg["postural_step_max_deg"])
     fp[F_AGC_MAX] = cfg["agc_max_gain"]
     fp[F_AGC_MAX_LTM] = cfg["agc_max_gain_ltm"]
@@ -90,7 +153,7 @@ def parameter_arrays(cfg: Config) -> tuple[np.ndarray, np.ndarray]:
     fp[F_GAIN] = cfg["lambda"] / cfg["joint_scale"]
     fp[F_ACURA] = cfg["acura"]
     fp[F_STEP] = cfg["step_length"]
-    ip = np.zeros(9, dtype=np.int64)
+    ip = np.zeros(N_IP, dtype=np.int64)
     ip[I_HMODE] = cfg["heuristic_mode"]
     ip[I_FALLBACK] = cfg["fallback_heuristic_mode"]
     ip[I_HTRIES] = cfg["heuristic_tries"]
@@ -103,40 +166,64 @@ def parameter_arrays(cfg: Config) -> tuple[np.ndarray, np.ndarray]:
     return fp, ip
 
 
-class Workspace:
-    """Scratch arrays of the kernels (allocated once per planner)."""
+class Workspace(NamedTuple):
+    """Scratch arrays of the kernels for an ``n``-joint arm and an LTM of ``C`` layers (allocated
+    once per planner by :meth:`allocate`; the kernels take it as it is)."""
 
-    def __init__(self, n: int, C: int):
-        self.xd = np.zeros(n + 2)     # desired context of the current step
-        self.xt = np.zeros(n + 2)     # training context
-        self.addr = np.zeros(C, dtype=np.int64)
-        self.act = np.zeros(C)
-        self.y = np.zeros(n)
-        self.trial = np.zeros(n)
-        self.pts = np.zeros((n + 1, 2))
-        self.jac = np.zeros((2, n))
-        self.work = np.zeros(n)
-        self.dth = np.zeros(n)
-        self.ddj = np.zeros(n)
-        self.prev_x = np.zeros(n + 2)
-        self.kloc = np.zeros(n - 1)
+    xd: np.ndarray       # float64[n+2]: desired context of the current step (direction, posture)
+    xt: np.ndarray       # float64[n+2]: training context
+    addr: np.ndarray     # int64[C]: LTM addresses
+    act: np.ndarray      # float64[C]: LTM activations
+    y: np.ndarray        # float64[n]: recalled / suggested move (rad)
+    trial: np.ndarray    # float64[n]: predicted posture (rad)
+    pts: np.ndarray      # float64[n+1, 2]: joint positions (lu)
+    jac: np.ndarray      # float64[2, n]: hand Jacobian (lu / rad)
+    work: np.ndarray     # float64[n]: CMAC learning scratch
+    dth: np.ndarray      # float64[n]: executed joint change (rad)
+    ddj: np.ndarray      # float64[n]: postural step (rad)
+    prev_x: np.ndarray   # float64[n+2]: the previous step's context (slew rate)
+    kloc: np.ndarray     # float64[n-1]: the local K vector near obstacles
 
-    def as_tuple(self) -> tuple:
-        return (self.xd, self.xt, self.addr, self.act, self.y, self.trial, self.pts, self.jac, self.work,
-                self.dth, self.ddj, self.prev_x, self.kloc)
+    @classmethod
+    def allocate(cls, n: int, C: int) -> "Workspace":
+        return cls(xd=np.zeros(n + 2), xt=np.zeros(n + 2), addr=np.zeros(C, dtype=np.int64), act=np.zeros(C),
+                   y=np.zeros(n), trial=np.zeros(n), pts=np.zeros((n + 1, 2)), jac=np.zeros((2, n)),
+                   work=np.zeros(n), dth=np.zeros(n), ddj=np.zeros(n), prev_x=np.zeros(n + 2),
+                   kloc=np.zeros(n - 1))
 
 
 @njit(cache=True)
 def plan_step(theta, hx, hy, tx, ty, links, lo, hi, W, bitmap, counts, tables, fp, ip, kv, rng, ws, cmd, acc):
-    """Choose the next move. Writes the commanded posture to ``cmd``; returns (status, source).
-    ``ws.xd`` holds the desired context afterwards."""
-    xd, xt, addr, act, y, trial, pts, jac, work, dth, ddj, prev_x, kloc = ws
+    """Choose the next move. Writes the commanded posture to ``cmd``; returns (status, source):
+    STATUS_OK or STATUS_NO_MOVE, SOURCE_LTM or SOURCE_HEURISTIC. ``ws.xd`` holds the desired
+    context afterwards; each failure on the way is counted in ``acc`` (metrics.CODE_*).
+
+    theta           float64[n]     posture (rad)
+    hx, hy          float          hand position at theta (lu)
+    tx, ty          float          target (lu)
+    links           float64[n]     link lengths (lu)
+    lo, hi          float64[n]     joint stops (rad)
+    W, bitmap, counts, tables      the LTM: float64[M, n], uint8[M], uint32[M], CMACTables
+    fp, ip          float64[N_FP], int64[N_IP]  parameters (index table above)
+    kv              float64[n-1]   the K vector of eq. 4.7
+    rng             uint64[1]      generator state, advanced
+    ws              Workspace
+    cmd             float64[n]     out: the commanded posture (rad)
+    acc             float64[ACC_SIZE]  the segment's metrics accumulator
+    """
+    xd = ws.xd
+    addr = ws.addr
+    y = ws.y
+    trial = ws.trial
+    pts = ws.pts
+    jac = ws.jac
+    ddj = ws.ddj
     n = theta.shape[0]
     dx = tx - hx
     dy = ty - hy
     dist = np.sqrt(dx * dx + dy * dy)
     if dist <= 1e-12:
-        count_code(acc, 2)
+        count_code(acc, CODE_NO_HAND_MOTION)
         return STATUS_NO_MOVE, SOURCE_LTM
     dx /= dist
     dy /= dist
@@ -145,7 +232,7 @@ def plan_step(theta, hx, hy, tx, ty, links, lo, hi, W, bitmap, counts, tables, f
     for i in range(n):
         xd[2 + i] = theta[i]
     step = fp[F_STEP]
-    cmac_lookup(W, bitmap, tables, xd, addr, act, y)
+    cmac_lookup(W, bitmap, tables, xd, addr, ws.act, y)
     s = 0.0
     for i in range(n):
         s += abs(y[i])
@@ -163,15 +250,15 @@ def plan_step(theta, hx, hy, tx, ty, links, lo, hi, W, bitmap, counts, tables, f
                 for i in range(n):
                     cmd[i] = trial[i]
                 return STATUS_OK, SOURCE_LTM
-            count_code(acc, 11)
+            count_code(acc, CODE_LTM_CRITIC)
         else:
-            count_code(acc, 10)
+            count_code(acc, CODE_LTM_AGC_FAILED)
     else:
-        count_code(acc, 9)
+        count_code(acc, CODE_NO_DATA)
     for t in range(ip[I_HTRIES]):
         mode = ip[I_HMODE] if t == 0 else ip[I_FALLBACK]
         c = suggest(mode, theta, links, dx, dy, fp[F_MAX_STEP], rng, pts, jac, y)
-        if c != 0:
+        if c != CODE_OK:
             count_code(acc, c)
             continue
         if ip[I_HPOSTURE] != 0 and ip[I_CONSTRAINTS] != 0:
@@ -190,14 +277,14 @@ def plan_step(theta, hx, hy, tx, ty, links, lo, hi, W, bitmap, counts, tables, f
                 y[i] += f * ddj[i]
         st, sx, sy = agc(theta, hx, hy, y, links, lo, hi, step, fp[F_AGC_LO], fp[F_AGC_HI], ip[I_AGC_IT], fp[F_AGC_MAX], trial)
         if st != AGC_OK:
-            count_code(acc, 5 if st == AGC_ZERO else 8)
+            count_code(acc, CODE_ZERO_SUGGESTION if st == AGC_ZERO else CODE_NO_UNIT_STEP)
             continue
         if cone_critic(dx, dy, sx, sy, fp[F_COS0], fp[F_COS90], fp[F_NOISE], rng):
             for i in range(n):
                 cmd[i] = trial[i]
             return STATUS_OK, SOURCE_HEURISTIC
-        count_code(acc, 6)
-    count_code(acc, 7)
+        count_code(acc, CODE_OUTSIDE_CONE)
+    count_code(acc, CODE_HEURISTICS_FAILED)
     if fp[F_COS_ESC] < fp[F_COS90]:
         # stuck: no suggestion keeps the hand inside the allowed cone (typically joints pinned on
         # their stops in a kinked posture). Try the fallback generator once more with the cone
@@ -205,21 +292,28 @@ def plan_step(theta, hx, hy, tx, ty, links, lo, hi, W, bitmap, counts, tables, f
         # that first increases the distance to the target can be the only way on).
         for t in range(ip[I_HTRIES]):
             c = suggest(ip[I_FALLBACK], theta, links, dx, dy, fp[F_MAX_STEP], rng, pts, jac, y)
-            if c != 0:
+            if c != CODE_OK:
                 continue
             st, sx, sy = agc(theta, hx, hy, y, links, lo, hi, step, fp[F_AGC_LO], fp[F_AGC_HI], ip[I_AGC_IT],
                              fp[F_AGC_MAX], trial)
             if st == AGC_OK and cone_critic(dx, dy, sx, sy, fp[F_COS0], fp[F_COS_ESC], fp[F_NOISE], rng):
                 for i in range(n):
                     cmd[i] = trial[i]
-                count_code(acc, 13)
+                count_code(acc, CODE_ESCAPE)
                 return STATUS_OK, SOURCE_HEURISTIC
     return STATUS_NO_MOVE, SOURCE_HEURISTIC
 
 
 @njit(cache=True)
 def _train_at(x, theta0, dth, W, bitmap, counts, tables, fp, ip, kv, ws, obs, constrain):
-    xd, xt, addr, act, y, trial, pts, jac, work, _dth, ddj, prev_x, kloc = ws
+    """Learn the move ``dth`` at context ``x`` and, if ``constrain``, the postural step after it."""
+    addr = ws.addr
+    act = ws.act
+    y = ws.y
+    trial = ws.trial
+    work = ws.work
+    ddj = ws.ddj
+    kloc = ws.kloc
     ss = cmac_addresses(x, tables, addr, act)
     for k in range(addr.shape[0]):
         bitmap[addr[k]] = 1
@@ -235,7 +329,7 @@ def _train_at(x, theta0, dth, W, bitmap, counts, tables, fp, ip, kv, ws, obs, co
         else:
             for i in range(y.shape[0]):
                 trial[i] = theta0[i]
-        if obs[0][0] != 0:
+        if obs.state[OBS_ACTIVE] != 0:
             local_k(obs, x, kv, kloc)
             postural_step(trial, kloc, fp[F_GAIN], ddj)
         else:
@@ -249,9 +343,25 @@ def _train_at(x, theta0, dth, W, bitmap, counts, tables, fp, ip, kv, ws, obs, co
 @njit(cache=True)
 def train_step(theta0, h0x, h0y, theta1, h1x, h1y, dx, dy, tx, ty, W, bitmap, counts, tables, fp, ip, kv, ws, obs,
                links):
-    """Learn what the plant did. Returns (code, k_adjustments): code 0 trained, 1 no joint
-    motion, 2 no hand motion; k_adjustments = elbows the retina found near an obstacle."""
-    xd, xt, addr, act, y, trial, pts, jac, work, dth, ddj, prev_x, kloc = ws
+    """Learn what the plant did. Returns (code, k_adjustments): code CODE_OK (trained),
+    CODE_NO_JOINT_MOTION or CODE_NO_HAND_MOTION; k_adjustments = elbows the retina found near an
+    obstacle.
+
+    theta0          float64[n]  posture before the step (rad)
+    h0x, h0y        float       hand before the step (lu)
+    theta1          float64[n]  posture after the step (rad)
+    h1x, h1y        float       hand after the step (lu)
+    dx, dy          float       desired unit hand direction of the step (the desired context)
+    tx, ty          float       target (lu): no postural step within acura of it
+    W, bitmap, counts, tables   the LTM: float64[M, n], uint8[M], uint32[M], CMACTables (trained)
+    fp, ip          float64[N_FP], int64[N_IP]  parameters (index table above)
+    kv              float64[n-1]  the K vector of eq. 4.7
+    ws              Workspace
+    obs             ObstacleLayer (its K-CMAC is trained near obstacles)
+    links           float64[n]  link lengths (lu)
+    """
+    xt = ws.xt
+    dth = ws.dth
     n = theta0.shape[0]
     moved = False
     for i in range(n):
@@ -259,12 +369,12 @@ def train_step(theta0, h0x, h0y, theta1, h1x, h1y, dx, dy, tx, ty, W, bitmap, co
         if dth[i] != 0.0:
             moved = True
     if not moved:
-        return 1, 0
+        return CODE_NO_JOINT_MOTION, 0
     sx = h1x - h0x
     sy = h1y - h0y
     L = np.sqrt(sx * sx + sy * sy)
     if L <= 0.0:
-        return 2, 0
+        return CODE_NO_HAND_MOTION, 0
     rx = tx - h1x
     ry = ty - h1y
     constrain = ip[I_CONSTRAINTS] != 0 and np.sqrt(rx * rx + ry * ry) > fp[F_ACURA]
@@ -279,18 +389,37 @@ def train_step(theta0, h0x, h0y, theta1, h1x, h1y, dx, dy, tx, ty, W, bitmap, co
         xt[1] = sy / L if pass_ == 0 else dy
         for i in range(n):
             xt[2 + i] = theta0[i]
-        if obs[0][0] != 0 and constrain and nadj == 0:
-            nadj = obstacle_step(theta1, links, pts, xt, obs, fp[F_ETA])
+        if obs.state[OBS_ACTIVE] != 0 and constrain and nadj == 0:
+            nadj = obstacle_step(theta1, links, ws.pts, xt, obs, fp[F_ETA])
         _train_at(xt, theta0, dth, W, bitmap, counts, tables, fp, ip, kv, ws, obs, constrain)
-    return 0, nadj
+    return CODE_OK, nadj
 
 
 @njit(cache=True)
 def kinematic_segment(theta, tx, ty, max_steps, links, lo, hi, ratchet, engaged, W, bitmap, counts, tables,
                       fp, ip, kv, rng, ws, obs, acc, inv_q, C):
     """Run one path segment on a kinematic plant (joint stops, ratchet). ``theta`` is updated in
-    place. Returns (completed, steps_taken)."""
-    xd, xt, addr, act, y, trial, pts, jac, work, dth, ddj, prev_x, kloc = ws
+    place. Returns (completed, steps_taken).
+
+    theta           float64[n]  posture (rad), updated
+    tx, ty          float       target (lu)
+    max_steps       int         steps at most
+    links           float64[n]  link lengths (lu)
+    lo, hi          float64[n]  joint stops (rad); the ratchet tightens them
+    ratchet         bool        the seed's ratchet is on
+    engaged         bool[1]     the ratchet's state, updated
+    W, bitmap, counts, tables   the LTM: float64[M, n], uint8[M], uint32[M], CMACTables
+    fp, ip          float64[N_FP], int64[N_IP]  parameters (index table above)
+    kv              float64[n-1]  the K vector of eq. 4.7
+    rng             uint64[1]   generator state, advanced
+    ws              Workspace
+    obs             ObstacleLayer
+    acc             float64[ACC_SIZE]  the segment's metrics accumulator
+    inv_q           float64[n+2]  1 / the LTM's quantization (slew rate)
+    C               int         the LTM's generalization (slew rate)
+    """
+    pts = ws.pts
+    dth = ws.dth
     n = theta.shape[0]
     cmd = np.empty(n)
     theta1 = np.empty(n)
@@ -313,12 +442,12 @@ def kinematic_segment(theta, tx, ty, max_steps, links, lo, hi, ratchet, engaged,
         code, nadj = train_step(theta, hx, hy, theta1, h1x, h1y, rx / dist, ry / dist, tx, ty, W, bitmap, counts,
                                 tables, fp, ip, kv, ws, obs, links)
         count_code(acc, code)
-        if obs[0][1] > 0:
+        if obs.state[OBS_COUNT] > 0:
             accumulate_obstacles(acc, clearance(theta1, links, pts, obs), nadj)
         for i in range(n):
             dth[i] = theta1[i] - theta[i]
-        accumulate_step(acc, theta1, dth, h1x - hx, h1y - hy, rx / dist, ry / dist, src == SOURCE_HEURISTIC, kv, xd,
-                        prev_x, inv_q, C)
+        accumulate_step(acc, theta1, dth, h1x - hx, h1y - hy, rx / dist, ry / dist, src == SOURCE_HEURISTIC, kv,
+                        ws.xd, ws.prev_x, inv_q, C)
         for i in range(n):
             theta[i] = theta1[i]
         if ratchet:
@@ -350,8 +479,7 @@ class ArtformsPlanner:
         self.kv = np.asarray(cfg["kv"], dtype=np.float64)
         self.fp, self.ip = parameter_arrays(cfg)
         self.rng = make_state(cfg["seed"])
-        self.ws = Workspace(n, cfg["general"])
-        self._ws = self.ws.as_tuple()
+        self.ws = Workspace.allocate(n, cfg["general"])
         self.acc = new_accumulator()
         self._inv_q = 1.0 / np.asarray(self.ltm.config.quantization)
         self._engaged = np.zeros(1, dtype=np.bool_)
@@ -373,28 +501,31 @@ class ArtformsPlanner:
         self.kcmac = CMAC(CMACConfig(input_dims=kc.input_dims, output_dims=n - 1, quantization=kc.quantization,
                                      generalization=kc.generalization, memory_size=kc.memory_size, field=kc.field,
                                      hashing=kc.hashing, seed=cfg["cmac_seed"] + 2))
-        self._obs_state = np.zeros(2, dtype=np.int64)
-        self._obs_fp = np.array([cfg["retina_threshold"], cfg["k_gain"]])
+        self._obs_state = np.zeros(N_OBS_STATE, dtype=np.int64)
+        ofp = np.zeros(N_OBS_FP)
+        ofp[OFP_THRESHOLD], ofp[OFP_K_GAIN] = cfg["retina_threshold"], cfg["k_gain"]
         self._obs_centers = np.zeros((MAX_OBSTACLES, 3))
         Cr = cfg["retina_general"]
-        self._obs = (self._obs_state, self.retina.weights, self.retina.bitmap, self.retina.tables, self.kcmac.weights,
-                     self.kcmac.bitmap, self.kcmac.counts, self.kcmac.tables, self._obs_fp, self._obs_centers,
-                     np.zeros(Cr, dtype=np.int64), np.zeros(Cr), np.zeros(1), np.zeros(C, dtype=np.int64),
-                     np.zeros(C), np.zeros(n - 1), np.zeros(n - 1))
+        self._obs = ObstacleLayer(
+            state=self._obs_state, retina_w=self.retina.weights, retina_bitmap=self.retina.bitmap,
+            retina_tables=self.retina.tables, k_w=self.kcmac.weights, k_bitmap=self.kcmac.bitmap,
+            k_counts=self.kcmac.counts, k_tables=self.kcmac.tables, ofp=ofp, centers=self._obs_centers,
+            r_addr=np.zeros(Cr, dtype=np.int64), r_act=np.zeros(Cr), r_out=np.zeros(self.retina.config.output_dims),
+            k_addr=np.zeros(C, dtype=np.int64), k_act=np.zeros(C), k_vec=np.zeros(n - 1), k_work=np.zeros(n - 1))
         for ob in cfg["obstacles"]:  # known for the clearance metric; the retina sees them when presented
             self._register_obstacle(np.asarray(ob, dtype=np.float64), cfg["obstacle_radius"])
 
     def _register_obstacle(self, p: np.ndarray, radius: float) -> None:
-        k = int(self._obs_state[1])
+        k = int(self._obs_state[OBS_COUNT])
         if any(np.allclose(self._obs_centers[i, :2], p) for i in range(k)) or k >= MAX_OBSTACLES:
             return
         self._obs_centers[k] = (p[0], p[1], radius)
-        self._obs_state[1] = k + 1
+        self._obs_state[OBS_COUNT] = k + 1
 
     @property
     def obstacles(self) -> np.ndarray:
         """Presented obstacles as rows (x, y, radius)."""
-        return self._obs_centers[: self._obs_state[1]].copy()
+        return self._obs_centers[: self._obs_state[OBS_COUNT]].copy()
 
     def add_obstacle(self, point: object, radius: float | None = None) -> None:
         """Present an exterior obstacle: train the retina (R-CMAC) to 1.0 there with eta = 1."""
@@ -403,7 +534,7 @@ class ArtformsPlanner:
             raise TargetError(f"obstacle must be a finite (x, y), got {point!r}")
         self.retina.learn(p, [1.0], eta=1.0)
         self._register_obstacle(p, self.cfg["obstacle_radius"] if radius is None else float(radius))
-        self._obs_state[0] = 1
+        self._obs_state[OBS_ACTIVE] = 1
 
     def touch(self, point: object) -> None:
         """A contact reported by the arm's touch sheath (section 5.3.2.1): mark it on the retina."""
@@ -411,12 +542,12 @@ class ArtformsPlanner:
         if p.shape[0] != 2 or not np.all(np.isfinite(p)):
             raise TargetError(f"contact point must be a finite (x, y), got {point!r}")
         self.retina.learn(p, [1.0], eta=1.0)
-        self._obs_state[0] = 1
+        self._obs_state[OBS_ACTIVE] = 1
 
     def clear_obstacles(self) -> None:
         """Forget the retina (a short-term memory); the learned K field stays in the K-CMAC."""
         self.retina.clear()
-        self._obs_state[0] = 0
+        self._obs_state[OBS_ACTIVE] = 0
 
     def local_k(self, theta: object, direction: object) -> np.ndarray:
         """The K vector the postural step uses at context (direction, theta)."""
@@ -482,7 +613,7 @@ class ArtformsPlanner:
             raise JointStateError(f"hand position is not finite: {h}")
         status, src = plan_step(th, float(h[0]), float(h[1]), float(tgt[0]), float(tgt[1]), self.arm.links,
                                 self.arm.min_joints, self.arm.max_joints, self.ltm.weights, self.ltm.bitmap,
-                                self.ltm.counts, self.ltm.tables, self.fp, self.ip, self.kv, self.rng, self._ws, self._cmd,
+                                self.ltm.counts, self.ltm.tables, self.fp, self.ip, self.kv, self.rng, self.ws, self._cmd,
                                 self.acc)
         if status != STATUS_OK:
             self.acc[A_NOMOVE] += 1.0
@@ -501,10 +632,10 @@ class ArtformsPlanner:
         d = proposal.direction
         xd = np.concatenate([d, t0])
         code, nadj = train_step(t0, h0[0], h0[1], t1, h1[0], h1[1], d[0], d[1], tgt[0], tgt[1], self.ltm.weights,
-                                self.ltm.bitmap, self.ltm.counts, self.ltm.tables, self.fp, self.ip, self.kv, self._ws,
+                                self.ltm.bitmap, self.ltm.counts, self.ltm.tables, self.fp, self.ip, self.kv, self.ws,
                                 self._obs, self.arm.links)
         count_code(self.acc, code)
-        if self._obs_state[1] > 0:
+        if self._obs_state[OBS_COUNT] > 0:
             accumulate_obstacles(self.acc, clearance(t1, self.arm.links, self.ws.pts, self._obs), nadj)
         accumulate_step(self.acc, t1, t1 - t0, h1[0] - h0[0], h1[1] - h0[1], d[0], d[1], proposal.heuristic, self.kv,
                         xd, self.ws.prev_x, self._inv_q, self.cfg["general"])
@@ -518,7 +649,7 @@ class ArtformsPlanner:
         code, _ = train_step(np.asarray(theta0, dtype=np.float64), hand0[0], hand0[1],
                              np.asarray(theta1, dtype=np.float64), hand1[0], hand1[1], 0.0, 0.0, far[0], far[1],
                              self.ltm.weights, self.ltm.bitmap, self.ltm.counts, self.ltm.tables, self.fp,
-                             self._playback_ip(), self.kv, self._ws, self._obs, self.arm.links)
+                             self._playback_ip(), self.kv, self.ws, self._obs, self.arm.links)
         return int(code)
 
     def _playback_ip(self) -> np.ndarray:
@@ -536,7 +667,7 @@ class ArtformsPlanner:
                                         int(max_steps or self.cfg["max_steps_per_segment"]), self.arm.links,
                                         self.arm.min_joints, self.arm.max_joints, bool(self.cfg["ratchet"]),
                                         self._engaged, self.ltm.weights, self.ltm.bitmap, self.ltm.counts,
-                                        self.ltm.tables, self.fp, self.ip, self.kv, self.rng, self._ws, self._obs,
+                                        self.ltm.tables, self.fp, self.ip, self.kv, self.rng, self.ws, self._obs,
                                         self.acc, self._inv_q, self.cfg["general"])
         self.arm.ratchet_engaged = bool(self._engaged[0])
         self.total_steps += int(steps)
