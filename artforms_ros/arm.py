@@ -20,10 +20,21 @@ from typing import Sequence
 import numpy as np
 from numba import njit
 
-from .errors import ConfigError
+from .errors import ConfigError, JointStateError
 
 RATCHET_LO = np.pi / 2.0
 RATCHET_HI = np.pi
+
+
+def check_joints(q: object, n: int, what: str = "posture") -> np.ndarray:
+    """``q`` as a float64 vector of ``n`` finite joint values; JointStateError (a ValueError)
+    naming ``what`` otherwise."""
+    arr = np.asarray(q, dtype=np.float64).reshape(-1)
+    if arr.shape[0] != n:
+        raise JointStateError(f"{what} has {arr.shape[0]} joints, the arm has {n}")
+    if not np.all(np.isfinite(arr)):
+        raise JointStateError(f"{what} is not finite: {arr}")
+    return arr
 
 
 @njit(cache=True)
@@ -38,6 +49,16 @@ def fk(theta, links):
         x += s * links[i] * np.cos(phi)
         y += s * links[i] * np.sin(phi)
     return x, y
+
+
+@njit(cache=True)
+def to_target(theta, links, tx, ty):
+    """The hand (hx, hy) at posture ``theta``, the vector to target (tx, ty) from it and its
+    length: (hx, hy, rx, ry, dist), all in lu."""
+    hx, hy = fk(theta, links)
+    rx = tx - hx
+    ry = ty - hy
+    return hx, hy, rx, ry, np.sqrt(rx * rx + ry * ry)
 
 
 @njit(cache=True)

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .arm import clamp_joints, fk, jacobian, ratchet_update, stop_aware_dls
+from .arm import clamp_joints, fk, jacobian, ratchet_update, stop_aware_dls, to_target
 from .constraints import postural_step
 from .errors import ConfigError
 
@@ -54,10 +54,7 @@ def dls_segment(theta, tx, ty, links, lo, hi, step, acura, mu, kv, null_gain, li
     proj = np.empty(n)
     steps = 0
     while steps < max_steps:
-        hx, hy = fk(theta, links)
-        rx = tx - hx
-        ry = ty - hy
-        dist = np.sqrt(rx * rx + ry * ry)
+        hx, hy, rx, ry, dist = to_target(theta, links, tx, ty)
         if dist <= acura:
             return True, steps
         s = min(step, dist)

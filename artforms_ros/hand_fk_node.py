@@ -94,10 +94,9 @@ class HandFkNode(Node):
         return {**self.counts, "rejected": self.filter.rejected_total, **self.filter.stats()}
 
     def _publish_health(self) -> None:
-        from .ros_util import diag_array, diag_status, safe_publish
+        from .ros_contract import publish_health
 
-        safe_publish(self.pub_diag, diag_array(self, [diag_status(f"{self.get_name()}: health", self.health(), 0, "",
-                                                                  self.get_fully_qualified_name())]), self.counts)
+        publish_health(self, self.pub_diag, self.health(), self.counts)
 
 
 def main(args: list[str] | None = None) -> int:

@@ -37,7 +37,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from .arm import PlanarArm, clamp_joints, fk, jacobian, project_null, ratchet_update
+from .arm import PlanarArm, check_joints, clamp_joints, fk, jacobian, project_null, ratchet_update, to_target
 from .cmac import CMAC, CMACConfig, cmac_addresses, cmac_learn_addr, cmac_lookup, cmac_lookup_addr
 from .config import Config
 from .constraints import (MAX_OBSTACLES, N_OBS_FP, N_OBS_STATE, OBS_ACTIVE, OBS_COUNT, OFP_K_GAIN, OFP_THRESHOLD,
@@ -211,13 +211,7 @@ def plan_step(theta, hx, hy, tx, ty, links, lo, hi, W, bitmap, counts, tables, f
     cmd             float64[n]     out: the commanded posture (rad)
     acc             float64[ACC_SIZE]  the segment's metrics accumulator
     """
-    xd = ws.xd
-    addr = ws.addr
-    y = ws.y
-    trial = ws.trial
-    pts = ws.pts
-    jac = ws.jac
-    ddj = ws.ddj
+    xd, y, trial = ws.xd, ws.y, ws.trial
     n = theta.shape[0]
     dx = tx - hx
     dy = ty - hy
@@ -232,7 +226,7 @@ def plan_step(theta, hx, hy, tx, ty, links, lo, hi, W, bitmap, counts, tables, f
     for i in range(n):
         xd[2 + i] = theta[i]
     step = fp[F_STEP]
-    cmac_lookup(W, bitmap, tables, xd, addr, ws.act, y)
+    cmac_lookup(W, bitmap, tables, xd, ws.addr, ws.act, y)
     s = 0.0
     for i in range(n):
         s += abs(y[i])
@@ -241,9 +235,9 @@ def plan_step(theta, hx, hy, tx, ty, links, lo, hi, W, bitmap, counts, tables, f
         # needs a large gain is inconsistent, not merely faint: its gain is bounded by
         # agc_max_gain_ltm, since every executed move is trained back (docs/learning.md)
         exp = 0.0
-        for k in range(addr.shape[0]):
-            exp += counts[addr[k]]
-        gmax = fp[F_AGC_MAX_LTM] if exp >= fp[F_TRUST] * addr.shape[0] else fp[F_AGC_MAX]
+        for k in range(ws.addr.shape[0]):
+            exp += counts[ws.addr[k]]
+        gmax = fp[F_AGC_MAX_LTM] if exp >= fp[F_TRUST] * ws.addr.shape[0] else fp[F_AGC_MAX]
         st, sx, sy = agc(theta, hx, hy, y, links, lo, hi, step, fp[F_AGC_LO], fp[F_AGC_HI], ip[I_AGC_IT], gmax, trial)
         if st == AGC_OK:
             if ip[I_TRAIN_CRITIC] == 0 or cone_critic(dx, dy, sx, sy, fp[F_COS0], fp[F_COS90], fp[F_NOISE], rng):
@@ -257,7 +251,7 @@ def plan_step(theta, hx, hy, tx, ty, links, lo, hi, W, bitmap, counts, tables, f
         count_code(acc, CODE_NO_DATA)
     for t in range(ip[I_HTRIES]):
         mode = ip[I_HMODE] if t == 0 else ip[I_FALLBACK]
-        c = suggest(mode, theta, links, dx, dy, fp[F_MAX_STEP], rng, pts, jac, y)
+        c = suggest(mode, theta, links, dx, dy, fp[F_MAX_STEP], rng, ws.pts, ws.jac, y)
         if c != CODE_OK:
             count_code(acc, c)
             continue
@@ -266,15 +260,15 @@ def plan_step(theta, hx, hy, tx, ty, links, lo, hi, W, bitmap, counts, tables, f
             # space (the heuristics, like the critics, may use the arm's model) and no larger than
             # the suggestion itself: heuristic moves then do not kink the arm onto its stops
             # (docs/learning.md)
-            postural_step(theta, kv, fp[F_GAIN], ddj)
-            jacobian(theta, links, pts, jac)
-            project_null(jac, ddj)
+            postural_step(theta, kv, fp[F_GAIN], ws.ddj)
+            jacobian(theta, links, ws.pts, ws.jac)
+            project_null(ws.jac, ws.ddj)
             m = 0.0
             for i in range(n):
-                m = max(m, abs(ddj[i]))
+                m = max(m, abs(ws.ddj[i]))
             f = 1.0 if m <= fp[F_MAX_STEP] else fp[F_MAX_STEP] / m
             for i in range(n):
-                y[i] += f * ddj[i]
+                y[i] += f * ws.ddj[i]
         st, sx, sy = agc(theta, hx, hy, y, links, lo, hi, step, fp[F_AGC_LO], fp[F_AGC_HI], ip[I_AGC_IT], fp[F_AGC_MAX], trial)
         if st != AGC_OK:
             count_code(acc, CODE_ZERO_SUGGESTION if st == AGC_ZERO else CODE_NO_UNIT_STEP)
@@ -291,7 +285,7 @@ def plan_step(theta, hx, hy, tx, ty, links, lo, hi, W, bitmap, counts, tables, f
         # widened to escape_phi_90 (the seed's Lyapunov counter-example, section 4.9: a move
         # that first increases the distance to the target can be the only way on).
         for t in range(ip[I_HTRIES]):
-            c = suggest(ip[I_FALLBACK], theta, links, dx, dy, fp[F_MAX_STEP], rng, pts, jac, y)
+            c = suggest(ip[I_FALLBACK], theta, links, dx, dy, fp[F_MAX_STEP], rng, ws.pts, ws.jac, y)
             if c != CODE_OK:
                 continue
             st, sx, sy = agc(theta, hx, hy, y, links, lo, hi, step, fp[F_AGC_LO], fp[F_AGC_HI], ip[I_AGC_IT],
@@ -307,17 +301,11 @@ def plan_step(theta, hx, hy, tx, ty, links, lo, hi, W, bitmap, counts, tables, f
 @njit(cache=True)
 def _train_at(x, theta0, dth, W, bitmap, counts, tables, fp, ip, kv, ws, obs, constrain):
     """Learn the move ``dth`` at context ``x`` and, if ``constrain``, the postural step after it."""
-    addr = ws.addr
-    act = ws.act
-    y = ws.y
-    trial = ws.trial
-    work = ws.work
-    ddj = ws.ddj
-    kloc = ws.kloc
+    addr, act, y = ws.addr, ws.act, ws.y
     ss = cmac_addresses(x, tables, addr, act)
     for k in range(addr.shape[0]):
         bitmap[addr[k]] = 1
-    cmac_learn_addr(W, counts, addr, act, ss, dth, fp[F_ETA], work)
+    cmac_learn_addr(W, counts, addr, act, ss, dth, fp[F_ETA], ws.work)
     if constrain:
         cmac_lookup_addr(W, addr, act, y)
         # eq. 4.7's gradient at the context posture (the seed) or at the posture the recalled
@@ -325,19 +313,19 @@ def _train_at(x, theta0, dth, W, bitmap, counts, tables, fp, ip, kv, ws, obs, co
         # constraint-violating motion that the seed's integrating update lacks; docs/learning.md)
         if ip[I_PTARGET] == 1:
             for i in range(y.shape[0]):
-                trial[i] = theta0[i] + y[i]
+                ws.trial[i] = theta0[i] + y[i]
         else:
             for i in range(y.shape[0]):
-                trial[i] = theta0[i]
+                ws.trial[i] = theta0[i]
         if obs.state[OBS_ACTIVE] != 0:
-            local_k(obs, x, kv, kloc)
-            postural_step(trial, kloc, fp[F_GAIN], ddj)
+            local_k(obs, x, kv, ws.kloc)
+            postural_step(ws.trial, ws.kloc, fp[F_GAIN], ws.ddj)
         else:
-            postural_step(trial, kv, fp[F_GAIN], ddj)
+            postural_step(ws.trial, kv, fp[F_GAIN], ws.ddj)
         pmax = fp[F_PMAX]
         for i in range(y.shape[0]):
-            y[i] += min(max(ddj[i], -pmax), pmax)
-        cmac_learn_addr(W, counts, addr, act, ss, y, fp[F_ETA], work)
+            y[i] += min(max(ws.ddj[i], -pmax), pmax)
+        cmac_learn_addr(W, counts, addr, act, ss, y, fp[F_ETA], ws.work)
 
 
 @njit(cache=True)
@@ -426,10 +414,7 @@ def kinematic_segment(theta, tx, ty, max_steps, links, lo, hi, ratchet, engaged,
     acura = fp[F_ACURA]
     steps = 0
     while steps < max_steps:
-        hx, hy = fk(theta, links)
-        rx = tx - hx
-        ry = ty - hy
-        dist = np.sqrt(rx * rx + ry * ry)
+        hx, hy, rx, ry, dist = to_target(theta, links, tx, ty)
         if dist <= acura:
             return True, steps
         steps += 1
@@ -566,12 +551,7 @@ class ArtformsPlanner:
         return self.cfg.n
 
     def check_posture(self, theta: object, what: str = "posture") -> np.ndarray:
-        arr = np.asarray(theta, dtype=np.float64).reshape(-1)
-        if arr.shape[0] != self.num_joints:
-            raise JointStateError(f"{what} has {arr.shape[0]} joints, the arm has {self.num_joints}")
-        if not np.all(np.isfinite(arr)):
-            raise JointStateError(f"{what} is not finite: {arr}")
-        return arr
+        return check_joints(theta, self.num_joints, what)
 
     def check_target(self, target: object) -> np.ndarray:
         t = np.asarray(target, dtype=np.float64).reshape(-1)[:2]

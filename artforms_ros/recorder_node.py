@@ -36,16 +36,16 @@ import sys
 import time
 from typing import Any, Sequence
 
-import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
 from .bags import BagWriter
 from .contract import ContractError, recorded_topics, topic
-from .errors import ArtformsError, BagError
+from .errors import BagError
 from .ros_contract import qos_profile
 
 __all__ = ["BagRecorder", "qos_profile", "main"]
+
+NODE_NAME = "bag_recorder"
 
 
 def _msg_class(msgtype: str):
@@ -57,7 +57,7 @@ class BagRecorder(Node):
     """Records the given contract topics into one bag; call :meth:`close` (or destroy_node)."""
 
     def __init__(self, output: str | None = None, topics: Sequence[str] | None = None, *,
-                 node_name: str = "bag_recorder", **node_kwargs: Any):
+                 node_name: str = NODE_NAME, **node_kwargs: Any):
         super().__init__(node_name, **node_kwargs)
         self.declare_parameter("output", output or f"runs/bag_{time.strftime('%Y%m%d_%H%M%S')}")
         self.declare_parameter("topics", list(topics) if topics else recorded_topics())
@@ -139,6 +139,10 @@ class BagRecorder(Node):
             else:  # after shutdown the rosout publisher is gone
                 print(f"[bag_recorder] {text}", file=sys.stderr)
 
+    def on_shutdown(self) -> None:
+        """Close the bag (the node runner calls this in ``finally``, before destroy_node)."""
+        self.close()
+
     def destroy_node(self) -> None:
         try:
             self.close()
@@ -150,30 +154,15 @@ def main(args: list[str] | None = None, setup=None) -> int:
     """Console entry (``artforms_record``): record until SIGINT/SIGTERM, then close the bag.
     ``setup(node)``, if given, runs once the recorder exists (``artforms run`` adds a readiness
     announcement this way)."""
-    rclpy.init(args=args)
-    node = None
-    executor = None
-    rc = 0
-    try:
+    from .ros_util import run_node
+
+    def make() -> BagRecorder:
         node = BagRecorder()
         if setup is not None:
             setup(node)
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except ArtformsError as exc:  # e.g. the bag exists already: one line, no traceback
-        print(f"[bag_recorder] FATAL: {exc}", file=sys.stderr, flush=True)
-        rc = 1
-    finally:
-        if node is not None:
-            node.close()
-            if executor is not None:
-                executor.shutdown(timeout_sec=1.0)
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return rc
+        return node
+
+    return run_node(make, args, NODE_NAME)
 
 
 if __name__ == "__main__":

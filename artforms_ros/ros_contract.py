@@ -1,5 +1,5 @@
-"""The rclpy side of the topic contract (:mod:`artforms_ros.contract`): QoSProfile objects and
-the diagnostics hardware_id. The only place that turns the contract's plain QoS data into rclpy
+"""The rclpy side of the topic contract (:mod:`artforms_ros.contract`): QoSProfile objects, the
+diagnostics hardware_id and a node's health status. The only place that turns the contract's plain QoS data into rclpy
 objects; nodes, the recorder, check_driver and the tests build their profiles here.
 """
 
@@ -9,9 +9,10 @@ from typing import Any
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from .contract import DIAGNOSTICS_TOPIC, QosSpec, qos_spec, topic
+from .contract import DIAGNOSTICS_TOPIC, QosSpec, StatusKind, qos_spec, status_name, topic
 
-__all__ = ["qos_profile", "publisher_qos", "subscription_qos", "qos", "hardware_id", "DIAGNOSTICS_TOPIC"]
+__all__ = ["qos_profile", "publisher_qos", "subscription_qos", "qos", "hardware_id", "publish_health",
+           "DIAGNOSTICS_TOPIC"]
 
 
 def qos_profile(name: str | QosSpec, depth: int | None = None) -> QoSProfile:
@@ -45,3 +46,14 @@ def hardware_id(node: Any) -> str:
     """The ``hardware_id`` of a node's DiagnosticStatus: its fully qualified name
     (namespace + name, e.g. ``/arm_left/artforms_prim``), unique per arm on one domain."""
     return str(node.get_fully_qualified_name())
+
+
+def publish_health(node: Any, pub: Any, values: Any, counts: dict[str, int] | None = None, level: int = 0,
+                   message: str = "") -> bool:
+    """Publish ``node``'s periodic health status (``"<node>: health"``, StatusKind.HEALTH, with
+    ``values`` as its key/values) on ``pub``, a /diagnostics publisher; False when the publish
+    failed (counted in ``counts``, see ros_util.safe_publish)."""
+    from .ros_util import diag_array, diag_status, safe_publish
+
+    status = diag_status(status_name(node.get_name(), StatusKind.HEALTH), values, level, message, hardware_id(node))
+    return safe_publish(pub, diag_array(node, [status]), counts)

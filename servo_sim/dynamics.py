@@ -283,20 +283,14 @@ def rk4_step(q, qd, tau, dt, K, inertia, grav, fric, M, h, cs, wk):
         kv[i] = a[i]
         q1[i] = q[i] + 0.5 * dt * qd[i]
         v1[i] = qd[i] + 0.5 * dt * a[i]
-    # stage 2
-    forward_dynamics(q1, v1, tau, K, inertia, grav, fric, a, M, h, cs)
-    for i in range(n):
-        kq[i] += 2.0 * v1[i]
-        kv[i] += 2.0 * a[i]
-        q1[i] = q[i] + 0.5 * dt * v1[i]
-        v1[i] = qd[i] + 0.5 * dt * a[i]
-    # stage 3
-    forward_dynamics(q1, v1, tau, K, inertia, grav, fric, a, M, h, cs)
-    for i in range(n):
-        kq[i] += 2.0 * v1[i]
-        kv[i] += 2.0 * a[i]
-        q1[i] = q[i] + dt * v1[i]
-        v1[i] = qd[i] + dt * a[i]
+    # stages 2 and 3: slopes weighted 2, each giving the next stage's point (at dt/2, then dt)
+    for step in (0.5 * dt, dt):
+        forward_dynamics(q1, v1, tau, K, inertia, grav, fric, a, M, h, cs)
+        for i in range(n):
+            kq[i] += 2.0 * v1[i]
+            kv[i] += 2.0 * a[i]
+            q1[i] = q[i] + step * v1[i]
+            v1[i] = qd[i] + step * a[i]
     # stage 4
     forward_dynamics(q1, v1, tau, K, inertia, grav, fric, a, M, h, cs)
     for i in range(n):

@@ -228,7 +228,6 @@ class ServoNode(Node):
         self.p = p = setup.params
         self.names = setup.joint_names
         self.jmap = joint_map_from_config(cfg, self.names)   # it plays the robot: the wire is in its convention
-        self.hardware_id = self.get_fully_qualified_name()
         if self.get_parameter("use_sim_time").value:
             raise ConfigError("use_sim_time must not be set on servo_sim: it is the source of simulated time "
                               "(/clock)")
@@ -338,6 +337,13 @@ class ServoNode(Node):
                 f"{p['command_timeout']} s{', publishing /clock' if self.clocked else ''}")
 
     # -- callbacks --------------------------------------------------------------------------
+    def _count_event(self, key: str) -> bool:
+        """Count an event in ``counts[key]`` and mark the health for publishing; True when it
+        may be logged now (throttled per key)."""
+        self.counts[key] += 1
+        self._diag_dirty = True
+        return self.throttle.ok(key)
+
     def _on_command(self, msg) -> None:
         from artforms_ros.joint_map import degrees_text, limit_command
 
@@ -352,9 +358,7 @@ class ServoNode(Node):
         _, verdict = limit_command(q, self.arm.min_joints, self.arm.max_joints,
                                    math.radians(self.p["command_margin_deg"]))
         if verdict == "refused":
-            self.counts["refused_out_of_range"] += 1
-            self._diag_dirty = True
-            if self.throttle.ok("refused"):
+            if self._count_event("refused_out_of_range"):
                 self.get_logger().warning(
                     f"joint_command refused (holding posture): {degrees_text(q)} deg lies more than "
                     f"command_margin_deg = {self.p['command_margin_deg']} beyond the joint stops "
@@ -364,9 +368,7 @@ class ServoNode(Node):
         self._apply_runtime()
         used = self.plant.command(q)
         if self.plant.clamped:
-            self.counts["clamped"] += 1
-            self._diag_dirty = True
-            if self.throttle.ok("clamped"):
+            if self._count_event("clamped"):
                 self.get_logger().info(f"joint_command clamped to the joint stops: "
                                        f"{np.degrees(q).round(3).tolist()} -> {np.degrees(used).round(3).tolist()} "
                                        f"deg [{self.counts['clamped']} commands so far]")
@@ -500,9 +502,7 @@ class ServoNode(Node):
             return
         self.holding = True
         self.state = "holding"
-        self.counts["stale_holds"] += 1
-        self._diag_dirty = True
-        if self.throttle.ok("stale"):
+        if self._count_event("stale_holds"):
             self.get_logger().info(f"no joint_command for {idle:.3f} s (command_timeout "
                                    f"{self.p['command_timeout']} s) after the last one was executed: holding "
                                    f"the current posture [{self.counts['stale_holds']} times so far]")
@@ -571,14 +571,13 @@ class ServoNode(Node):
         return out
 
     def _publish_health(self, now: float | None = None) -> None:
-        from artforms_ros.ros_util import diag_array, diag_status, safe_publish
+        from artforms_ros.ros_contract import publish_health
 
         self._last_health = self._now() if now is None else now
         self._diag_dirty = False
         level = 1 if self.holding else 0
         msg = (f"holding: no joint_command for {self.p['command_timeout']} s" if self.holding else self.state)
-        safe_publish(self.pub_diag, diag_array(self, [diag_status(f"{self.get_name()}: health", self.health(True),
-                                                                  level, msg, self.hardware_id)]), self.counts)
+        publish_health(self, self.pub_diag, self.health(True), self.counts, level, msg)
 
     # -- persistence -----------------------------------------------------------------------
     def save_feedforward(self, why: str) -> Path | None:

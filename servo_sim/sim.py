@@ -27,7 +27,7 @@ from typing import Any, Sequence
 import numpy as np
 from numba import njit
 
-from artforms_ros.arm import fk, joint_positions
+from artforms_ros.arm import check_joints, fk, joint_positions
 from artforms_ros.cmac import CMAC, cmac_addresses, cmac_learn, cmac_learn_addr
 from artforms_ros.errors import ConfigError
 
@@ -258,12 +258,7 @@ class ServoSimulator:
         self.sc[T_SEG] = self.step_time
 
     def _joints(self, q, name: str) -> np.ndarray:
-        q = np.asarray(q, dtype=np.float64).reshape(-1)
-        if q.shape[0] != self.n:
-            raise ValueError(f"{name} must have {self.n} joint values, got {q.shape[0]}")
-        if not np.all(np.isfinite(q)):
-            raise ValueError(f"{name} must be finite, got {q}")
-        return q
+        return check_joints(q, self.n, name)
 
     def desired(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Desired (position, velocity, acceleration) at the current time."""

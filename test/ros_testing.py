@@ -1,8 +1,12 @@
-"""Helpers of the node tests (fixtures are in conftest.py): the one bounded :func:`spin_until`
-and :class:`NodeHarness` (nodes of one private Context on one executor, a probe node, teardown)."""
+"""Helpers of the node tests (fixtures are in conftest.py): the one bounded :func:`spin_until`,
+:class:`NodeHarness` (nodes of one private Context on one executor, a probe node, teardown) and
+:func:`stop_process` (end a node process started in its own session)."""
 
 from __future__ import annotations
 
+import os
+import signal
+import subprocess
 import time
 from typing import Callable
 
@@ -17,6 +21,17 @@ def spin_until(executor, cond: Callable[[], bool], timeout: float = 10.0, step: 
             return True
         executor.spin_once(timeout_sec=step)
     return bool(cond())
+
+
+def stop_process(p: subprocess.Popen, timeout: float = 10.0) -> None:
+    """SIGINT the process group of ``p`` (started with ``start_new_session=True``), as Ctrl-C
+    would; SIGKILL it if it has not ended within ``timeout`` s."""
+    os.killpg(p.pid, signal.SIGINT)
+    try:
+        p.wait(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        os.killpg(p.pid, signal.SIGKILL)
+        p.wait()
 
 
 class NodeHarness:

@@ -7,10 +7,8 @@ from __future__ import annotations
 import math
 
 import pytest
-from ros_testing import spin_until
+from ros_testing import NodeHarness
 
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
-from rclpy.node import Node  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Float64MultiArray  # noqa: E402
@@ -36,26 +34,30 @@ def js(names, pos):
     return m
 
 
+def wire(h: NodeHarness, bridge, msg_type):
+    """The probe subscribed to the bridge's output and publishing joint_command, both matched:
+    (joint_command publisher, list of the bridge's output messages)."""
+    got: list = []
+    h.probe.create_subscription(msg_type, bridge.pub.topic_name, got.append, qos_profile("reliable"))
+    pub = h.probe.create_publisher(JointState, "joint_command", qos("joint_command"))
+    assert h.spin_until(lambda: pub.get_subscription_count() > 0 and bridge.pub.get_subscription_count() > 0)
+    return pub, got
+
+
 @pytest.mark.parametrize("output, msg_type, topic", [
     ("trajectory", JointTrajectory, "/joint_trajectory_controller/joint_trajectory"),
     ("forward", Float64MultiArray, "/forward_position_controller/commands"),
 ])
-def test_bridge_outputs_ordered_commands_and_rejects_bad_ones(ctx, output, msg_type, topic):
-    bridge = JointCommandBridge(context=ctx, parameter_overrides=[
-        Parameter("output", value=output), Parameter("joint_names", value=ROBOT), Parameter("step_time", value=0.2)])
-    probe = Node("probe", context=ctx)
-    ex = SingleThreadedExecutor(context=ctx)
-    ex.add_node(bridge)
-    ex.add_node(probe)
-    got = []
-    try:
+def test_bridge_outputs_ordered_commands_and_rejects_bad_ones(ctx, tmp_path, output, msg_type, topic):
+    with NodeHarness(ctx, tmp_path) as h:
+        bridge = h.add(JointCommandBridge(context=ctx, parameter_overrides=[
+            Parameter("output", value=output), Parameter("joint_names", value=ROBOT),
+            Parameter("step_time", value=0.2)]))
         assert bridge.pub.topic_name == topic
-        probe.create_subscription(msg_type, topic, got.append, qos_profile("reliable"))
-        pub = probe.create_publisher(JointState, "joint_command", qos("joint_command"))
-        assert spin_until(ex, lambda: pub.get_subscription_count() > 0 and bridge.pub.get_subscription_count() > 0)
+        pub, got = wire(h, bridge, msg_type)
         q = [math.radians(91.0), math.radians(121.0), math.radians(119.0)]
         pub.publish(js(["wrist", "shoulder", "elbow"], [q[2], q[0], q[1]]))      # any order in
-        assert spin_until(ex, lambda: len(got) == 1)
+        assert h.spin_until(lambda: len(got) == 1)
         m = got[0]
         if output == "trajectory":
             assert list(m.joint_names) == ROBOT and len(m.points) == 1
@@ -69,25 +71,20 @@ def test_bridge_outputs_ordered_commands_and_rejects_bad_ones(ctx, output, msg_t
         for bad in (js(ROBOT, [math.nan, 1.0, 1.0]), js(ROBOT[:2], [1.0, 1.0]), js(["a", "b", "c"], [1.0, 1.0, 1.0]),
                     js(ROBOT, [1.0, math.inf, 1.0])):
             pub.publish(bad)
-        assert spin_until(ex, lambda: bridge.filter.rejected_total == 4)
+        assert h.spin_until(lambda: bridge.filter.rejected_total == 4)
         assert bridge.filter.rejected == {"wrong_length": 1, "unknown_names": 1, "non_finite": 2}
         # far beyond the configuration's stops [10, 210] deg (a forged 1e308, 40 deg): refused, not clamped
         pub.publish(js(ROBOT, [1e308, q[1], q[2]]))
         pub.publish(js(ROBOT, [math.radians(250.0), q[1], q[2]]))
-        assert spin_until(ex, lambda: bridge.counts["refused_out_of_range"] == 2)
+        assert h.spin_until(lambda: bridge.counts["refused_out_of_range"] == 2)
         # within command_margin_deg (10) of them: clamped and counted
         pub.publish(js(ROBOT, [math.radians(215.0), q[1], math.radians(5.0)]))
-        assert spin_until(ex, lambda: len(got) == 2)
+        assert h.spin_until(lambda: len(got) == 2)
         vals = list(got[1].points[0].positions) if output == "trajectory" else list(got[1].data)
         assert vals == pytest.approx([math.radians(210.0), q[1], math.radians(10.0)])
         assert bridge.counts["clamped"] == 1 and bridge.counts["published"] == 2
-        h = bridge.health()
-        assert h["rejected"] == 4 and h["accepted"] == 4 and h["output"] == output
-    finally:
-        for n in (bridge, probe):
-            ex.remove_node(n)
-            n.destroy_node()
-        ex.shutdown(timeout_sec=1.0)
+        health = bridge.health()
+        assert health["rejected"] == 4 and health["accepted"] == 4 and health["output"] == output
 
 
 def test_bridge_custom_topic_and_bad_parameters(ctx):
@@ -111,33 +108,21 @@ def test_bridge_maps_a_zero_is_straight_robot_in_its_controller_order(ctx, tmp_p
     cfg = tmp_path / "urdf_arm.yaml"
     cfg.write_text("artforms:\n  joint_offsets_deg: [0.0, 180.0, 180.0]\n")
     ctrl = ["wrist", "shoulder", "elbow"]
-    bridge = JointCommandBridge(context=ctx, parameter_overrides=[
-        Parameter("config_file", value=str(cfg)), Parameter("output", value="forward"),
-        Parameter("joint_names", value=ROBOT), Parameter("controller_joints", value=ctrl)])
-    probe = Node("probe", context=ctx)
-    ex = SingleThreadedExecutor(context=ctx)
-    ex.add_node(bridge)
-    ex.add_node(probe)
-    got = []
-    try:
-        probe.create_subscription(Float64MultiArray, bridge.pub.topic_name, got.append, qos_profile("reliable"))
-        pub = probe.create_publisher(JointState, "joint_command", qos("joint_command"))
-        assert spin_until(ex, lambda: pub.get_subscription_count() > 0 and bridge.pub.get_subscription_count() > 0)
+    with NodeHarness(ctx, tmp_path) as h:
+        bridge = h.add(JointCommandBridge(context=ctx, parameter_overrides=[
+            Parameter("config_file", value=str(cfg)), Parameter("output", value="forward"),
+            Parameter("joint_names", value=ROBOT), Parameter("controller_joints", value=ctrl)]))
+        pub, got = wire(h, bridge, Float64MultiArray)
         robot = {"shoulder": math.radians(90.0), "elbow": math.radians(-60.0), "wrist": math.radians(-60.0)}
         pub.publish(js(["elbow", "wrist", "shoulder"], [robot["elbow"], robot["wrist"], robot["shoulder"]]))
-        assert spin_until(ex, lambda: len(got) == 1)
+        assert h.spin_until(lambda: len(got) == 1)
         assert list(got[0].data) == pytest.approx([robot[n] for n in ctrl])       # unchanged, controller order
         assert bridge.counts["clamped"] == 0
         # robot elbow +40 deg = planner 220 deg: beyond the 210 stop by 10 -> clamped to robot +30 deg
         pub.publish(js(ROBOT, [robot["shoulder"], math.radians(39.0), robot["wrist"]]))
-        assert spin_until(ex, lambda: len(got) == 2)
+        assert h.spin_until(lambda: len(got) == 2)
         assert list(got[1].data) == pytest.approx([robot["wrist"], robot["shoulder"], math.radians(30.0)])
         assert bridge.counts["clamped"] == 1
-    finally:
-        for n in (bridge, probe):
-            ex.remove_node(n)
-            n.destroy_node()
-        ex.shutdown(timeout_sec=1.0)
     with pytest.raises(ConfigError, match="controller_joints"):
         JointCommandBridge(context=ctx, parameter_overrides=[Parameter("joint_names", value=ROBOT),
                                                              Parameter("controller_joints", value=["a", "b", "c"])])

@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import subprocess
 import sys
 import time
@@ -23,6 +22,7 @@ from artforms_ros.arm import fk  # noqa: E402
 from artforms_ros.check_driver import RULES, CheckOptions, check_driver  # noqa: E402
 from artforms_ros.launcher import node_env  # noqa: E402
 from artforms_ros.ros_util import JointStateFilter, qos  # noqa: E402
+from ros_testing import stop_process  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 NAMES = ["joint_1", "joint_2", "joint_3"]
@@ -57,12 +57,7 @@ def test_check_driver_passes_against_servo_sim_processes(tmp_path, ros_domains):
     finally:
         for _, p, log in procs:
             if p.poll() is None:
-                os.killpg(p.pid, 2)
-                try:
-                    p.wait(timeout=10)
-                except subprocess.TimeoutExpired:
-                    os.killpg(p.pid, 9)
-                    p.wait()
+                stop_process(p)
             log.close()
 
 

@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 
 from artforms_ros.dds import fastdds_env, fastdds_profile
-
+from ros_testing import stop_process
 
 
 def test_fastdds_env_only_for_one_machine_and_never_over_the_users_choice():
@@ -81,11 +81,6 @@ def test_a_node_started_like_artforms_run_binds_only_loopback(monkeypatch, tmp_p
         bad = [a for a in addrs if not (ipaddress.IPv4Address(a).is_loopback or ipaddress.IPv4Address(a).is_multicast)]
         assert not bad, f"sockets bound to {bad} (all: {addrs})"
     finally:
-        os.killpg(p.pid, 2)
-        try:
-            p.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            os.killpg(p.pid, 9)
-            p.wait()
+        stop_process(p)
         log.close()
     assert p.returncode == 0, (tmp_path / "servo.log").read_text()
