@@ -32,7 +32,6 @@ setup(
         (f"share/{PACKAGE}/config", glob("config/*.yaml") + glob("config/*.tgt") + glob("config/*.xml")),
         (f"share/{PACKAGE}/launch", glob("launch/*.py")),
     ],
-    package_data={"artforms_ros": ["data/*"]},
     include_package_data=True,
     python_requires=">=3.10",
     install_requires=[

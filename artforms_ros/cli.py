@@ -24,8 +24,6 @@ from typing import Sequence
 
 from .errors import ArtformsError
 
-log = logging.getLogger("artforms")
-
 
 def _cmd_experiment(a: argparse.Namespace) -> int:
     from .config import load_config
@@ -227,14 +225,10 @@ def build_parser() -> argparse.ArgumentParser:
                    "options: `artforms servo-bench --help`")
 
     from .bags.cli import register as register_bag
+    from .ros_cli import register as register_ros  # imports rclpy only when such a command runs
 
     register_bag(sub)
-    for extra in ("ros_cli",):  # optional subcommands that need rclpy or other extras
-        try:
-            mod = __import__(f"artforms_ros.{extra}", fromlist=["register"])
-            mod.register(sub)
-        except ImportError as err:  # pragma: no cover - depends on the install
-            log.debug("subcommands of %s unavailable: %s", extra, err)
+    register_ros(sub)
     return p
 
 

@@ -97,12 +97,6 @@ class CMACConfig:
     def to_json(self) -> str:
         return json.dumps(asdict(self), sort_keys=True)
 
-    @classmethod
-    def from_json(cls, text: str) -> "CMACConfig":
-        data = json.loads(text)
-        data["quantization"] = tuple(data["quantization"])
-        return cls(**data)
-
 
 # ---------------------------------------------------------------------------------------------
 # Compiled kernels. They take a CMAC's arrays: weights f8[M, m], bitmap u1[M], counts u4[M] and

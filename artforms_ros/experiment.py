@@ -21,7 +21,7 @@ from .cmac import CMAC
 from .config import Config, kv_for_segment
 from .errors import ConfigError
 from .metrics import MetricsWriter, SegmentMetrics, summarize, write_summary
-from .planner import ArtformsPlanner, ltm_config
+from .planner import ArtformsPlanner
 
 log = logging.getLogger("artforms.experiment")
 
@@ -163,10 +163,6 @@ def _traced_segment(planner: ArtformsPlanner, theta: np.ndarray, target, path: l
         if planner.total_steps == steps_before and s == 0:
             break
     return done, steps
-
-
-def fresh_memory(cfg: Config) -> CMAC:
-    return CMAC(ltm_config(cfg))
 
 
 def record_passes(planner: ArtformsPlanner, theta: np.ndarray, targets, bag_path: str | Path, *, passes: int = 1,

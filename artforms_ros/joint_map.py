@@ -161,11 +161,6 @@ class JointMap:
         return np.minimum(a, b), np.maximum(a, b)
 
     # -- messages ------------------------------------------------------------------------------
-    def from_message(self, names: Sequence[str], positions: Any) -> np.ndarray:
-        """A message's (names, robot positions) -> planner angles in the arm's order; the
-        positions may be (n,) or (samples, n). JointStateError on a name mismatch."""
-        return self.to_planner(self.reorder(names, positions))
-
     def from_messages(self, messages: Sequence[Any], field: str = "position") -> np.ndarray:
         """Planner angles (samples, n) of JointState-like messages (``.name`` and ``field``; rclpy
         or rosbags objects), each matched by name (the order may differ between messages); a

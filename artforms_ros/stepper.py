@@ -1,6 +1,6 @@
 """The PRIM stepper: event-driven planning steps around an external plant, with no ROS in it.
 
-:class:`Stepper` owns what the PRIM node used to keep in its callbacks: the command in flight,
+:class:`Stepper` owns the per-step state of PRIM that needs no ROS: the command in flight,
 when it counts as executed (settle / timeout), which motion is trained on, and the bookkeeping
 of path segments. The node (``prim_node``) turns messages into calls and a :class:`StepperSink`
 turns the stepper's decisions back into messages; tests drive it with plain numbers.

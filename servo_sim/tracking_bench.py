@@ -94,22 +94,6 @@ def prim_trajectory(num_joints: int, segments: int = 300, seed: int = 0) -> np.n
     return np.array(traj[:-1]) if np.allclose(traj[0], traj[-1], atol=1e-9) else np.array(traj)
 
 
-def desired_states(trajectory: np.ndarray, step_time: float, dt: float = 1e-3, every: int = 10) -> np.ndarray:
-    """The CMAC inputs (q_des, qd_des, qdd_des) of one pass of ``trajectory`` (every ``every``-th
-    tick), as the interpolator produces them: for collision statistics."""
-    from .controller import quintic_coefficients, quintic_sample
-    n = trajectory.shape[1]
-    p, v, a = trajectory[0].copy(), np.zeros(n), np.zeros(n)
-    rows = []
-    steps = int(round(step_time / dt))
-    for k in range(1, len(trajectory) + 1):
-        c = quintic_coefficients(p, v, a, trajectory[k % len(trajectory)], step_time)
-        for t in range(0, steps, every):
-            rows.append(np.concatenate(quintic_sample(c, step_time, t * dt)))
-        p, v, a = quintic_sample(c, step_time, step_time)
-    return np.array(rows)
-
-
 def generalisation_trajectories(num_joints: int, trajectory: np.ndarray, prim: bool = True) -> dict[str, np.ndarray]:
     """Other motions to try a feedforward trained on ``trajectory`` on: earlier (not yet converged)
     passes of the same PRIM run (other postures, other steps), the path backwards (the same
@@ -306,8 +290,8 @@ def main(argv: list[str] | None = None) -> int:
               f"(wall {r['pd_wall_s']:.2f} s PD, {r['pd_cmac_wall_s']:.2f} s PD+CMAC; CMAC u = U/M = "
               f"{r['cmac_memory_fraction']:.4f}; stop-contact ticks {r['pd_stop_hits']} PD, {r['pd_cmac_stop_hits']} PD+CMAC)")
         if "generalisation" in r:
-            print(f"  generalisation (one pass, deg RMS): motion  PD  PD+trained-CMAC-frozen  ratio  "
-                  f"learning-from-trained  learning-from-fresh")
+            print("  generalisation (one pass, deg RMS): motion  PD  PD+trained-CMAC-frozen  ratio  "
+                  "learning-from-trained  learning-from-fresh")
             for name, g in r["generalisation"].items():
                 print(f"    {name:26s} {np.degrees(g['pd']):8.4f} {np.degrees(g['frozen']):8.4f} {g['frozen_ratio']:6.3f} "
                       f"{np.degrees(g['learning_from_trained']):8.4f} {np.degrees(g['learning_from_fresh']):8.4f}")
