@@ -52,6 +52,7 @@ from .bags import (AmbiguousTopicError, BagError, BagFormatError, JointMismatchE
                    find_topic, read_messages, read_raw, topic_candidates)
 from .hand import HAND_TYPES
 from .hand import hand_xy as hand_position
+from .metrics import CODE_OK
 
 __all__ = ["MotionStretch", "MotionStats", "MotionStretches", "PlaybackTraining", "extract_motion", "cut_unit_steps",
            "train_from_bag", "cut_all_unit_steps", "JointMapping"]
@@ -453,8 +454,8 @@ class PlaybackTraining:
     memory_vectors_before: int
     memory_vectors_after: int
     steps_cut: int                   # unit hand steps cut from the motion
-    steps_trained: int               # of those, trained (code 0)
-    codes: dict[int, int]            # train_step codes: 0 trained, 1 no joint motion, 2 no hand motion
+    steps_trained: int               # of those, trained (CODE_OK)
+    codes: dict[int, int]            # train_step codes (metrics.CODE_*): OK, NO_JOINT_MOTION, NO_HAND_MOTION
     stretches: int
     stats: MotionStats
     out: str | None = None
@@ -543,8 +544,8 @@ def train_from_bag(bag: str | os.PathLike, cfg, *, memory=None, out: str | os.Pa
             codes[c] = codes.get(c, 0) + 1
     if out is not None:
         planner.ltm.save(out, metadata={"source": "artforms playback", "bag": str(bag), "steps": cut,
-                                        "trained": codes.get(0, 0)})
+                                        "trained": codes.get(CODE_OK, 0)})
     return PlaybackTraining(memory_vectors_before=before, memory_vectors_after=planner.ltm.memory_vectors(),
-                            steps_cut=cut, steps_trained=codes.get(0, 0), codes=codes, stretches=len(stretches),
+                            steps_cut=cut, steps_trained=codes.get(CODE_OK, 0), codes=codes, stretches=len(stretches),
                             stats=stretches.stats, out=None if out is None else str(out), warnings=texts,
                             planner=planner, notes=notes, hand_from_fk=hand_from_fk)
