@@ -106,10 +106,11 @@ SCHEMA: tuple[Param, ...] = (
       1, 100),
     P("agc_max_gain", 1e9, "float", "largest factor the AGC may scale a heuristic suggestion by (the seed "
       "sets no limit)", "", "", 1.0, 1e9),
-    P("agc_max_gain_ltm", 4.0, "float", "largest factor the AGC may scale a move recalled from the LTM by; a "
+    P("agc_max_gain_ltm", 0.0, "float", "largest factor the AGC may scale a well-trained LTM recall by; a "
       "recall that needs more is not trusted (code 10) and a heuristic is tried. Every executed move is "
-      "trained back, so an amplified recall amplifies its own null-space content (docs/learning.md); "
-      "1e9 = the seed's unlimited gain", "", "", 1.0, 1e9),
+      "trained back, so an amplified recall amplifies its own null-space content, the more of it the "
+      "more joints (docs/learning.md). 0 = 1 + 6 / (n - 1) (3 joints: 4, 9: 1.75, 20: 1.32); 1e9 = the "
+      "seed's unlimited gain", "", "", 0.0, 1e9),
     P("agc_trust_count", 8.0, "float", "mean training count of a context's cells from which its LTM recall is "
       "bounded by agc_max_gain_ltm (fainter, less trained recalls may be scaled up to agc_max_gain, as in "
       "the seed)", "", "", 0.0, 1e9),
@@ -144,6 +145,9 @@ SCHEMA: tuple[Param, ...] = (
       10**6),
     P("restart_mode", 1, "int", "1 = chained trajectories, 0 = sequential (radial) reaching from home",
       "", "restart_mode", choices=(0, 1)),
+    P("home_after_failure", True, "bool", "a segment that ends without reaching its target (timeout) leaves the "
+      "arm where it got stuck; the next segment then starts from the home posture (a recovery; the seed has "
+      "none, and a chained run that got stuck in a kinked posture stayed stuck)", "", ""),
     P("target_mode", 0, "int", "0 = all targets at once; k > 0 = start with one target and add one every "
       "k segments", "segments", "target_mode", 0, 10**6),
     P("targets", [[0.0, 25.0]], "point_list", "hand-space targets in visiting order", "lu", "xtgt/ytgt"),

@@ -90,6 +90,7 @@ def run_experiment(cfg: Config, *, segments: int | None = None, out_dir: str | P
     result = ExperimentResult(summary={}, rows=rows, planner=planner, out_dir=out)
     n_active = len(cfg["targets"]) - len(seq.skipped)
     t_run = time.perf_counter()
+    failed = False
     try:
         for plan in seq:
             if cfg["kv_schedule"]:
@@ -97,7 +98,7 @@ def run_experiment(cfg: Config, *, segments: int | None = None, out_dir: str | P
             if plan.segment == cfg["obstacle_onset"]:
                 for ob in cfg["obstacles"]:
                     planner.add_obstacle(ob)
-            if plan.restart == RESTART_HOME:
+            if plan.restart == RESTART_HOME or (failed and cfg["home_after_failure"]):
                 theta = planner.arm.clamp(planner.home)
             elif plan.restart == RESTART_SEGMENT:
                 theta = seg_start_theta.copy()
@@ -115,6 +116,7 @@ def run_experiment(cfg: Config, *, segments: int | None = None, out_dir: str | P
             m = planner.end_segment(done, segment=plan.segment, target_index=plan.target_index,
                                     wall_time_s=time.perf_counter() - t0)
             rows.append(m)
+            failed = not done
             result.end_postures.append(theta.copy())
             if writer:
                 writer.write(m)

@@ -130,6 +130,13 @@ def ltm_config(cfg: Config) -> CMACConfig:
                       hashing=cfg["hashing"], seed=cfg["cmac_seed"])
 
 
+def ltm_gain_bound(n: int) -> float:
+    """The default bound on the AGC gain of a well-trained LTM recall, 1 + 6 / (n - 1): an arm of n
+    joints has n - 2 null-space directions that an amplified recall amplifies too (measured on the
+    generated suite, docs/learning.md: 4 suits 3-7 joints, 1.5 suits 9-20)."""
+    return 1.0 + 6.0 / (n - 1)
+
+
 def parameter_arrays(cfg: Config) -> tuple[np.ndarray, np.ndarray]:
     """The kernels' (fp, ip) vectors of a configuration (index table above)."""
     cos0 = math.cos(math.radians(cfg["phi_0_deg"]))
@@ -138,7 +145,7 @@ def parameter_arrays(cfg: Config) -> tuple[np.ndarray, np.ndarray]:
     fp = np.zeros(N_FP)
     fp[F_PMAX] = math.radians(cfg["postural_step_max_deg"])
     fp[F_AGC_MAX] = cfg["agc_max_gain"]
-    fp[F_AGC_MAX_LTM] = cfg["agc_max_gain_ltm"]
+    fp[F_AGC_MAX_LTM] = cfg["agc_max_gain_ltm"] if cfg["agc_max_gain_ltm"] > 0 else ltm_gain_bound(cfg.n)
     fp[F_TRUST] = cfg["agc_trust_count"]
     esc = cfg["escape_phi_90_deg"]
     fp[F_COS_ESC] = math.cos(math.radians(esc)) if esc > cfg["phi_90_deg"] else 2.0

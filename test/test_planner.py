@@ -289,3 +289,17 @@ def test_reproduce_noise_and_long_run_sections(tmp_path):
     lines = long_runs(tmp_path, 200, 100)
     assert sum(ln.startswith("### ") for ln in lines) == 4
     assert sum(ln.startswith("| 0-99 |") for ln in lines) == 4
+
+
+def test_a_failed_segment_is_followed_by_a_start_from_home(chained):
+    """Segments that cannot be finished (2 steps allowed): with home_after_failure each next
+    segment starts at home, so the arm never gets further than two steps from it; without it
+    the chained run carries on from wherever the arm stopped."""
+    away = {}
+    for flag in (True, False):
+        cfg = make_config({**chained, "max_steps_per_segment": 2, "home_after_failure": flag})
+        res = run_experiment(cfg, segments=16, progress=False, plots=False)
+        assert not any(r.completed for r in res.rows)
+        home = res.planner.home
+        away[flag] = max(float(np.abs(p - home).max()) for p in res.end_postures)
+    assert away[True] < 0.5 * away[False]
