@@ -18,7 +18,7 @@ has not acknowledged (``<prim_node>: target``, ``state = accepted``, its ``seq``
 ``ack_timeout`` s is published again (a flood of other messages may have pushed it out of
 PRIM's queue; PRIM takes a repeat of its current target as such, not as a new segment), so no
 real target is lost and PRIM's metrics.csv and task.json count the same segments. Restarts:
-before a radial segment TASK
+before a radial segment, and after a failed one (``home_after_failure``), TASK
 calls PRIM's ``go_home`` service, before a repeated practice ``go_segment_start``
 (std_srvs/Trigger; PRIM answers when the arm has settled), then issues the target.
 
@@ -246,8 +246,12 @@ class TaskNode(Node):
         if self.plan is None:
             self._finish(now)
             return
-        if self.plan.restart in (RESTART_HOME, RESTART_SEGMENT) and self.plan.segment > 0:
-            cli = self.cli_home if self.plan.restart == RESTART_HOME else self.cli_start
+        # a segment that failed left the arm where it got stuck: start the next one from home
+        # (home_after_failure, the recovery the in-process experiment uses too)
+        home = self.plan.restart == RESTART_HOME or (bool(self.cfg["home_after_failure"]) and bool(self.results)
+                                                     and not self.results[-1]["reached"])
+        if (home or self.plan.restart == RESTART_SEGMENT) and self.plan.segment > 0:
+            cli = self.cli_home if home else self.cli_start
             self._restart_future = cli.call_async(self._Trigger.Request())
             self._set_state(TaskState.RESTARTING, now)
             return

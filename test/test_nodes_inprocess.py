@@ -312,12 +312,17 @@ def test_task_hears_prim_acknowledge_and_abandon(ros):
     prim = ros.prim(max_steps_per_segment=3)          # gives up after 3 steps: most segments abandoned
     ros.servo()
     task = ros.task(segments=3, ack_timeout=5.0, segment_timeout=20.0)
+    homes = []
+    call = task.cli_home.call_async
+    task.cli_home.call_async = lambda req: (homes.append(len(task.results)), call(req))[1]
     assert ros.spin_until(lambda: task.done, 30.0), (task.state, task.results)
     assert task.counts["reissued_targets"] == 0
     abandoned = [r for r in task.results if not r["reached"]]
     assert abandoned and all(r["reason"] == "abandoned by PRIM" and r["time_s"] < 5.0 for r in abandoned), \
         task.results
     assert prim.counts["abandoned_segments"] >= len(abandoned)
+    # a chained run goes home only after a failed segment (home_after_failure), before the next one
+    assert homes == [k + 1 for k, r in enumerate(task.results[:-1]) if not r["reached"]], (homes, task.results)
 
 
 def test_obstacles_bounded_by_the_arm_in_prim_and_servo(ros):
