@@ -2,9 +2,15 @@
 
 A thin node: messages are validated and turned into numbers, :class:`artforms_ros.stepper.Stepper`
 decides (command in flight, settle, timeout, what is trained, segment bookkeeping; see its
-docstring) and the node publishes what it decides. ``hand_position`` is subscribed before
-``joint_states`` (SERVO publishes the hand first), so the hand belonging to a posture is
-normally in hand when the posture arrives.
+docstring) and the node publishes what it decides. ``hand_position`` (a Point, PointStamped or
+PoseStamped: ``hand_type``) is subscribed before ``joint_states`` (SERVO publishes the hand
+first), so the hand belonging to a posture is normally in hand when the posture arrives.
+
+The wire is in the robot's joint convention: PRIM maps ``joint_states`` to the planner's (180
+deg = straight) and its ``joint_command`` back with the configuration's ``joint_directions`` /
+``joint_offsets_deg`` (artforms_ros/joint_map.py), joints matched by name (a JointState without
+names is refused when ``joint_names`` are configured). Nothing else in PRIM sees the robot's
+angles: the memory, the stops, the markers and the services are in the planner's convention.
 
 Inputs are validated against the configured arm and refused with a throttled log line and a
 counter (health status on ``diagnostics`` every ``diagnostics_period``): joint_states of the
@@ -116,6 +122,8 @@ class PrimNode(Node):
         from std_srvs.srv import Trigger
         from visualization_msgs.msg import MarkerArray
 
+        from .hand import hand_message_type
+        from .joint_map import joint_map_from_config
         from .ros_contract import qos_profile
         from .ros_params import load_node_config
         from .ros_util import JointStateFilter, Throttle, qos
@@ -128,6 +136,9 @@ class PrimNode(Node):
         self.cfg: Config = setup.cfg
         self.p = setup.params
         self.names = setup.joint_names
+        # the robot's joint convention <-> the planner's, applied here and nowhere else in PRIM:
+        # joint_states in (to_planner), joint_command out (to_robot)
+        self.jmap = joint_map_from_config(self.cfg, self.names)
         self.out_dir = Path(self.p["output_dir"])
         self.out_dir.mkdir(parents=True, exist_ok=True)
         self.memory_path = Path(self.cfg["memory_file"]) if self.cfg["memory_file"] else self.out_dir / "memory.npz"
@@ -137,8 +148,9 @@ class PrimNode(Node):
             self.planner = ArtformsPlanner(self.cfg)
         warm_up(self.cfg)
         self.metrics = MetricsWriter(self.out_dir / "metrics.csv", append=bool(self.p["resume"]))
-        self.filter = JointStateFilter(self.names, self.planner.arm.min_joints, self.planner.arm.max_joints,
-                                       math.radians(float(self.p["joint_margin_deg"])))
+        # the filter sees the wire (robot convention): the stops are mapped to it
+        lo, hi = self.jmap.limits_to_robot(self.planner.arm.min_joints, self.planner.arm.max_joints)
+        self.filter = JointStateFilter(self.names, lo, hi, math.radians(float(self.p["joint_margin_deg"])))
         self.throttle = Throttle(2.0)
         self.counts: dict[str, int] = {"rejected_targets": 0, "rejected_hand": 0, "rejected_obstacles": 0,
                                        "rejected_contacts": 0, "contacts": 0, "publish_errors": 0, "autosaves": 0,
@@ -156,7 +168,8 @@ class PrimNode(Node):
         self.pub_diag = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, qos(DIAGNOSTICS_TOPIC, 100))
         self.pub_markers = self.create_publisher(MarkerArray, "markers", qos("markers"))
         # subscriptions: hand first (see the module docstring)
-        self.create_subscription(Point, "hand_position", self._on_hand, qos("hand_position", 10))
+        self.create_subscription(hand_message_type(str(self.p["hand_type"])), "hand_position", self._on_hand,
+                                 qos("hand_position", 10))
         self.create_subscription(JointState, "joint_states", self._on_joint_states, qos("joint_states", 10))
         # latched (transient local) as the contract says; depth 10 on this side so that targets
         # arriving close together are all seen, in order (TASK re-issues one that is lost)
@@ -184,8 +197,8 @@ class PrimNode(Node):
                    f"with {self.planner.ltm.memory_vectors()} vectors (K field {self.planner.kcmac.memory_vectors()})"
                    if self.metrics.rows or self.memory_path.is_file() else "starting fresh (no memory, no metrics)")
         self.get_logger().info(
-            f"ARTFORMS planner ready: {self.cfg.n} joints {self.names}, output {self.out_dir}, config "
-            f"{setup.config_path}; {resumed}")
+            f"ARTFORMS planner ready: {self.cfg.n} joints {self.names}, joint mapping {self.jmap.describe()}, hand "
+            f"as {self.p['hand_type']}, output {self.out_dir}, config {setup.config_path}; {resumed}")
 
     # -- stepper <-> node ---------------------------------------------------------------------------
     def _settings(self) -> StepperSettings:
@@ -224,7 +237,7 @@ class PrimNode(Node):
 
         m = self._cmd_msg
         m.header.stamp = self.get_clock().now().to_msg()
-        m.position = cmd.tolist()
+        m.position = self.jmap.to_robot(cmd).tolist()
         safe_publish(self.pub_cmd, m, self.counts)
 
     def segment_ended(self, m: SegmentMetrics, completed: bool) -> None:
@@ -285,12 +298,13 @@ class PrimNode(Node):
 
     def _on_joint_states(self, msg) -> None:
         try:
-            theta = self.filter.position(msg)
+            theta = self.jmap.to_planner(self.filter.position(msg))
         except JointStateError as e:
             if self.throttle.ok("bad_js"):
                 self.get_logger().warning(f"joint_states rejected: {e} [{self.filter.rejected_total} so far]")
             return
-        self.stepper.on_joint_states(theta, self.filter.velocity(msg), time.monotonic())
+        v = self.filter.velocity(msg)
+        self.stepper.on_joint_states(theta, None if v is None else self.jmap.rate_to_planner(v), time.monotonic())
 
     def _target_index(self, t: np.ndarray) -> int:
         for i, c in enumerate(self.cfg["targets"]):

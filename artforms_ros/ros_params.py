@@ -43,6 +43,7 @@ from typing import Any, Callable, Iterable, Mapping
 
 from .config import SCHEMA, SCHEMA_BY_NAME, Config, Param, load_config, make_config
 from .errors import ConfigError
+from .hand import HAND_TYPES
 from .paths import DEFAULT_CONFIG, config_file
 
 __all__ = ["NodeParam", "COMMON_PARAMS", "NODE_PARAMS", "declare_node_parameters", "load_node_config",
@@ -73,6 +74,11 @@ COMMON_PARAMS: tuple[NodeParam, ...] = (
     N("joint_names", [], "str_list", "joint names in arm order (empty: joint_1 .. joint_n)", read_only=True),
 )
 
+#: the hand's message type: one definition for every node that reads or writes the hand
+HAND_TYPE = N("hand_type", "point", "str", "message type of the hand topic: geometry_msgs Point (servo_sim), "
+              "PointStamped or PoseStamped (a motion-capture system, hand_fk); z and orientation are ignored",
+              read_only=True, choices=tuple(HAND_TYPES))
+
 NODE_PARAMS: dict[str, tuple[NodeParam, ...]] = {
     "artforms_prim": (
         N("output_dir", "runs/prim", "str", "where metrics.csv, summary.json and (by default) memory.npz go"),
@@ -101,6 +107,7 @@ NODE_PARAMS: dict[str, tuple[NodeParam, ...]] = {
           "0 = segment ends only)", "Hz", 0.0, 1000.0),
         N("diagnostics_period", 1.0, "float", "period of the health status on diagnostics", "s", 0.01, 3600.0),
         N("resume", True, "bool", "append to an existing metrics.csv (a restarted PRIM resumes its run)"),
+        HAND_TYPE,
     ),
     "servo_sim": (
         # -- the plant and its clock
@@ -206,8 +213,7 @@ NODE_PARAMS: dict[str, tuple[NodeParam, ...]] = {
           "joint_state_broadcaster), in the robot's convention: joint_directions / joint_offsets_deg apply",
           read_only=True),
         N("hand_topic", "hand_position", "str", "where the hand goes", read_only=True),
-        N("hand_type", "point", "str", "message type of the hand: geometry_msgs Point, PointStamped or "
-          "PoseStamped", read_only=True, choices=("point", "point_stamped", "pose_stamped")),
+        HAND_TYPE,
         N("frame_id", "base_link", "str", "frame of a stamped hand", read_only=True),
         N("diagnostics_period", 1.0, "float", "period of the health status on diagnostics", "s", 0.01, 3600.0),
     ),
@@ -232,6 +238,7 @@ NODE_PARAMS: dict[str, tuple[NodeParam, ...]] = {
         N("ack_timeout", 1.0, "float", "publish the target again when PRIM has not acknowledged it after this long",
           "s", 0.01, 3600.0),
         N("resume", True, "bool", "continue an existing task.json in output_dir (as PRIM continues its metrics.csv)"),
+        HAND_TYPE,
     ),
 }
 

@@ -69,17 +69,30 @@ class Throttle:
 
 
 class JointStateFilter:
-    """Turn JointState messages into posture arrays in arm joint order, rejecting bad ones."""
+    """Turn JointState messages into posture arrays in arm joint order, rejecting bad ones.
+
+    Joints are matched by name (:meth:`artforms_ros.joint_map.JointMap.index`, the one
+    matching rule). A message without names is taken in arm order only when ``by_position``;
+    the default (None) allows that only for an arm whose joints have the default names
+    ``joint_1 .. joint_n`` (servo_sim's own arm): an arm with configured names gets its
+    joints by name or not at all (reason ``unnamed``). ``min_joints`` / ``max_joints`` (in the
+    message's convention) with ``margin``: a posture beyond them is refused (``out_of_range``)."""
 
     REASONS = ("wrong_length", "unknown_names", "non_finite")
 
     def __init__(self, names: Sequence[str], min_joints: Sequence[float] | None = None,
-                 max_joints: Sequence[float] | None = None, margin: float = 0.0):
-        self.names = tuple(names)
+                 max_joints: Sequence[float] | None = None, margin: float = 0.0, *, by_position: bool | None = None):
+        from .joint_map import JointMap
+        from .ros_params import default_joint_names
+
+        self._map = JointMap(names)
+        self.names = self._map.names
         self.n = len(self.names)
-        self._index = {n: i for i, n in enumerate(self.names)}
-        self._order: dict[tuple[str, ...], np.ndarray | None] = {self.names: None}
+        self.by_position = (list(self.names) == default_joint_names(self.n)) if by_position is None \
+            else bool(by_position)
         self.rejected = {r: 0 for r in self.REASONS}
+        if not self.by_position:
+            self.rejected["unnamed"] = 0
         self._lo = self._hi = None
         if min_joints is not None and max_joints is not None:
             self._lo = np.asarray(min_joints, dtype=np.float64) - margin
@@ -100,25 +113,20 @@ class JointStateFilter:
         """The message's ``field`` in arm order (float64 array) or JointStateError (counted)."""
         pos = np.asarray(getattr(msg, field), dtype=np.float64)
         names = tuple(msg.name)
-        if pos.shape[0] != self.n or (names and len(names) != self.n):
-            raise self._reject("wrong_length", f"JointState has {len(names)} names and {pos.shape[0]} positions, "
+        if pos.ndim != 1 or pos.shape[0] != self.n or (names and len(names) != self.n):
+            raise self._reject("wrong_length", f"JointState has {len(names)} names and {pos.size} positions, "
                                                f"the arm has {self.n} joints {list(self.names)}")
+        order: np.ndarray | None = None
         if names:
-            try:
-                order = self._order[names]
-            except KeyError:
-                if set(names) != set(self.names) or len(set(names)) != len(names):
-                    unknown = sorted(set(names) - set(self.names))
-                    missing = sorted(set(self.names) - set(names))
-                    raise self._reject("unknown_names", f"JointState names {list(names)}: unknown {unknown}, "
-                                                        f"missing {missing}") from None
-                order = np.array([names.index(n) for n in self.names])
-                if len(self._order) < 64:
-                    self._order[names] = order
-            if order is not None:
+            if names != self.names:
+                try:
+                    order = self._map.index(names)
+                except JointStateError as e:
+                    raise self._reject("unknown_names", str(e)) from None
                 pos = pos[order]
-        else:
-            order = None
+        elif not self.by_position:
+            raise self._reject("unnamed", f"JointState has no joint names; this arm's joints {list(self.names)} are "
+                                          "matched by name (fill JointState.name)")
         self.last_order = order
         if not np.all(np.isfinite(pos)):
             raise self._reject("non_finite", f"JointState positions are not finite: {pos.tolist()}")
@@ -146,16 +154,19 @@ class JointStateFilter:
 
 
 def finite_hand(node, msg, reach: float = math.inf) -> np.ndarray | None:
-    """The (x, y) of a hand_position Point, or None after counting (``node.counts['rejected_hand']``)
-    and logging (throttled by ``node.throttle``) one that is not finite or farther from the base
-    than ``reach`` (the arm's reach plus a margin: no measurement of this arm is there)."""
-    if math.isfinite(msg.x) and math.isfinite(msg.y) and math.hypot(msg.x, msg.y) <= reach:
-        return np.array((msg.x, msg.y))
+    """The (x, y) of a hand message (Point, PointStamped or PoseStamped: :func:`artforms_ros.hand.hand_xy`),
+    or None after counting (``node.counts['rejected_hand']``) and logging (throttled by
+    ``node.throttle``) one that is not finite or farther from the base than ``reach`` (the arm's
+    reach plus a margin: no measurement of this arm is there)."""
+    from .hand import hand_xy
+
+    x, y = hand_xy(msg)
+    if math.isfinite(x) and math.isfinite(y) and math.hypot(x, y) <= reach:
+        return np.array((x, y))
     node.counts["rejected_hand"] += 1
     if node.throttle.ok("bad_hand"):
-        why = "not finite" if not (math.isfinite(msg.x) and math.isfinite(msg.y)) else f"beyond the reach {reach:.4g}"
-        node.get_logger().warning(f"hand_position rejected: {why} ({msg.x}, {msg.y}) "
-                                  f"[{node.counts['rejected_hand']} so far]")
+        why = "not finite" if not (math.isfinite(x) and math.isfinite(y)) else f"beyond the reach {reach:.4g}"
+        node.get_logger().warning(f"hand_position rejected: {why} ({x}, {y}) [{node.counts['rejected_hand']} so far]")
     return None
 
 

@@ -9,9 +9,10 @@ Per segment: the target is published on ``target`` (latched: transient local, de
 late or restarted PRIM gets the current one; ``z`` = the target's sequence number 1, 2, ...,
 which PRIM echoes when it acknowledges the target on ``diagnostics``) and, from segment
 ``obstacle_onset`` on, the
-configuration's ``obstacles`` on ``obstacle`` (Point: centre, z = ``obstacle_radius``; latched at depth = their number, and re-published
-with every target so a recorder that joined late still records them). The segment is
-*reached* when ``hand_position`` comes within ``acura`` of the target; it *fails* after
+configuration's ``obstacles`` on ``obstacle`` (Point: centre, z = ``obstacle_radius``; latched
+at depth = their number, and re-published with every target so a recorder that joined late
+still records them). The segment is *reached* when ``hand_position`` (a Point, PointStamped or
+PoseStamped: ``hand_type``) comes within ``acura`` of the target; it *fails* after
 ``segment_timeout`` s or when PRIM reports it abandoned (``diagnostics`` status
 ``<prim_node>: segment`` with ``state = abandoned`` and this target's ``seq``). A target PRIM
 has not acknowledged (``<prim_node>: target``, ``state = accepted``, its ``seq``) within
@@ -81,6 +82,7 @@ class TaskNode(Node):
         from std_srvs.srv import Trigger
 
         from artforms_ros.errors import ConfigError
+        from artforms_ros.hand import hand_message_type
         from artforms_ros.ros_contract import qos_profile
         from artforms_ros.ros_params import load_node_config
         from artforms_ros.ros_util import Throttle, qos
@@ -120,7 +122,8 @@ class TaskNode(Node):
         self.pub_obstacle = self.create_publisher(Point, "obstacle",
                                                   qos_profile("latched", max(1, len(self.obstacles))))
         self.pub_diag = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, qos(DIAGNOSTICS_TOPIC))
-        self.create_subscription(Point, "hand_position", self._on_hand, qos("hand_position", 1))
+        self.create_subscription(hand_message_type(str(self.p["hand_type"])), "hand_position", self._on_hand,
+                                 qos("hand_position", 1))
         self.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, self._on_diag, qos(DIAGNOSTICS_TOPIC, 200))
         self.cli_home = self.create_client(Trigger, f"{prim}/go_home")
         self.cli_start = self.create_client(Trigger, f"{prim}/go_segment_start")

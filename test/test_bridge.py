@@ -70,7 +70,7 @@ def test_bridge_outputs_ordered_commands_and_rejects_bad_ones(ctx, output, msg_t
                     js(ROBOT, [1.0, math.inf, 1.0])):
             pub.publish(bad)
         assert spin_until(ex, lambda: bridge.filter.rejected_total == 4)
-        assert bridge.filter.rejected == {"wrong_length": 1, "unknown_names": 1, "non_finite": 2}
+        assert bridge.filter.rejected == {"wrong_length": 1, "unknown_names": 1, "non_finite": 2, "unnamed": 0}
         # far beyond the configuration's stops [10, 210] deg (a forged 1e308, 40 deg): refused, not clamped
         pub.publish(js(ROBOT, [1e308, q[1], q[2]]))
         pub.publish(js(ROBOT, [math.radians(250.0), q[1], q[2]]))
