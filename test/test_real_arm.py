@@ -3,7 +3,8 @@ test/urdf_arm_driver.py) whose joint zero is straight (URDF habit), with its own
 its own order on a global, RELIABLE /joint_states, Float64MultiArray commands in a third order
 and no hand; joint_command_bridge and hand_fk (separate processes) adapt it; `artforms
 check-driver` passes 10 of 10 runs, each a fresh DDS participant (so discovery, and the first
-command racing it, happen every time). Domains 70..79, this file only."""
+command racing it, happen every time); then PRIM and TASK (separate processes, the hand as
+PointStamped from hand_fk) complete every segment of a run on it. Leased domains."""
 
 from __future__ import annotations
 
@@ -24,10 +25,22 @@ ROOT = Path(__file__).resolve().parents[1]
 NAMES = ["shoulder", "elbow", "wrist"]         # the planner's order, base to hand
 JS_ORDER = ["wrist", "shoulder", "elbow"]      # the driver's joint_states order
 CTRL_ORDER = ["elbow", "wrist", "shoulder"]    # the controller's command order
-URDF_CFG = """artforms:
-  joint_offsets_deg: [0.0, 180.0, 180.0]   # zero = straight: the planner's 180
-  home_posture_deg: [90.0, 120.0, 120.0]
-"""
+#: the shipped 3-joint configuration (eight targets, home 90/120/120 deg) for a robot whose zero is
+#: straight: offsets 0/180/180 (the planner's 180 deg = straight)
+URDF_OFFSETS_DEG = [0.0, 180.0, 180.0]
+
+
+def urdf_config_text() -> str:
+    import yaml
+
+    doc = yaml.safe_load((ROOT / "config" / "seed_3joint_chained.yaml").read_text())
+    a = doc["artforms"]
+    a["target_file_name"] = str(ROOT / "config" / a["target_file_name"])
+    a["joint_offsets_deg"] = URDF_OFFSETS_DEG
+    return yaml.safe_dump(doc, sort_keys=False)
+
+
+URDF_CFG = urdf_config_text()
 
 
 def _spawn(argv, env, log):
@@ -48,7 +61,7 @@ def _stop(procs):
 
 @pytest.fixture()
 def urdf_arm(tmp_path, monkeypatch, ros_domain):
-    """driver + bridge + hand_fk processes in /arm; yields (config path, env)."""
+    """driver + bridge + hand_fk processes in /arm; yields (config path, node log, node environment)."""
     cfg = tmp_path / "urdf_arm.yaml"
     cfg.write_text(URDF_CFG)
     env = node_env(ros_domain)
@@ -69,7 +82,7 @@ def urdf_arm(tmp_path, monkeypatch, ros_domain):
                 "-p", "hand_type:=point_stamped"], env, log),
     ]
     try:
-        yield cfg, tmp_path / "nodes.log"
+        yield cfg, tmp_path / "nodes.log", env
     finally:
         _stop(procs)
         log.close()
@@ -78,7 +91,7 @@ def urdf_arm(tmp_path, monkeypatch, ros_domain):
 
 
 def test_check_driver_passes_10_of_10_on_a_zero_is_straight_robot(urdf_arm):
-    cfg, log = urdf_arm
+    cfg, log, _ = urdf_arm
     opts = CheckOptions(timeout=15.0, stale_s=1.0, joint_states_topic="/joint_states", hand_type="point_stamped")
     passed, reports = 0, []
     for _ in range(10):
@@ -102,7 +115,7 @@ def test_check_driver_passes_10_of_10_on_a_zero_is_straight_robot(urdf_arm):
 def test_check_driver_without_the_mapping_refuses_to_move_the_robot(urdf_arm):
     """The same robot checked with the identity mapping: its posture (90/-60/-60) is outside the
     stops; the check says so, suggests the offsets and commands nothing."""
-    cfg, _ = urdf_arm
+    cfg, _, _ = urdf_arm
     plain = cfg.with_name("identity.yaml")
     plain.write_text("artforms:\n  home_posture_deg: [90.0, 120.0, 120.0]\n")
     rep = check_driver("/arm", plain, joint_names=NAMES,
@@ -169,3 +182,54 @@ def test_hand_fk_maps_matches_by_name_and_rejects_bad_joint_states(ros_context, 
             n.destroy_node()
     finally:
         ex.shutdown(timeout_sec=1.0)
+
+
+E2E_SEGMENTS = 24
+
+
+def _ros_list(names) -> str:
+    return "[" + ", ".join(f"'{n}'" for n in names) + "]"
+
+
+def test_prim_and_task_complete_every_segment_on_the_zero_is_straight_robot(urdf_arm, tmp_path):
+    """The must-show of a real arm: check-driver passes, then PRIM + TASK (separate processes in
+    /arm; PRIM hears the driver's global /joint_states, both take hand_fk's PointStamped hand)
+    complete every segment; the robot only ever saw its own convention (nothing refused)."""
+    import json
+
+    from artforms_ros.metrics import read_metric_rows
+
+    cfg, log, env = urdf_arm
+    rep = check_driver("/arm", cfg, joint_names=NAMES, options=CheckOptions(
+        timeout=15.0, stale_s=1.0, joint_states_topic="/joint_states", hand_type="point_stamped"))
+    assert rep.passed, rep.text()
+    out = tmp_path / "run"
+    common = ["--ros-args", "-r", "__ns:=/arm", "-p", f"config_file:={cfg}", "-p", f"joint_names:={_ros_list(NAMES)}",
+              "-p", "hand_type:=point_stamped", "-p", f"output_dir:={out}"]
+    node_log = open(tmp_path / "hierarchy.log", "wb")
+    prim = _spawn([sys.executable, "-m", "artforms_ros.prim_node", *common, "-r", "joint_states:=/joint_states",
+                   "-p", "autosave_period:=0.0"], env, node_log)
+    task = _spawn([sys.executable, "-m", "task_sim.task_node", *common, "-p", f"segments:={E2E_SEGMENTS}",
+                   "-p", "startup_timeout:=120.0"], env, node_log)
+    try:
+        try:
+            rc_task = task.wait(timeout=420)
+        except subprocess.TimeoutExpired:
+            rc_task = None
+        _stop([prim])
+        _stop([task])
+    finally:
+        node_log.close()
+    text = (tmp_path / "hierarchy.log").read_text(errors="replace")
+    assert rc_task == 0 and prim.returncode == 0, f"task {rc_task}, prim {prim.returncode}:\n{text[-4000:]}"
+    assert "Traceback" not in text, text[-4000:]
+    doc = json.loads((out / "task.json").read_text())
+    assert [r["reached"] for r in doc["results"]] == [True] * E2E_SEGMENTS, doc["results"]
+    rows = read_metric_rows(out / "metrics.csv")
+    assert len(rows) == E2E_SEGMENTS and all(r.completed for r in rows), [r.completed for r in rows]
+    summary = json.loads((out / "summary.json").read_text())
+    rejected = {k: v for k, v in summary.items() if k.startswith("joint_states_rejected")}
+    assert summary["joint_states_accepted"] > 100 and not any(rejected.values()), rejected
+    assert summary["rejected_hand"] == 0 and summary["total_steps"] > E2E_SEGMENTS
+    print(f"{E2E_SEGMENTS}/{E2E_SEGMENTS} segments on the zero-is-straight robot, {summary['total_steps']} steps, "
+          f"{summary.get('hand_fallbacks', 0)} hand fallbacks, {doc['elapsed_s']:.1f} s")
