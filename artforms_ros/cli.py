@@ -102,9 +102,14 @@ def _cmd_bench(a: argparse.Namespace) -> int:
 
 
 def _cmd_params(a: argparse.Namespace) -> int:
-    from .config import describe_parameters, parameters_markdown
+    from itertools import chain
 
-    for line in (parameters_markdown() if a.markdown else describe_parameters()):
+    from .config import describe_parameters, parameters_markdown
+    from .ros_params import describe_node_parameters, node_parameters_markdown
+
+    lines = (chain(parameters_markdown(), [""], node_parameters_markdown()) if a.markdown
+             else chain(describe_parameters(), describe_node_parameters()))
+    for line in lines:
         print(line)
     return 0
 

@@ -46,7 +46,8 @@ from .errors import ConfigError
 from .hand import HAND_TYPES
 from .paths import DEFAULT_CONFIG, config_file
 
-__all__ = ["NodeParam", "COMMON_PARAMS", "NODE_PARAMS", "declare_node_parameters", "load_node_config",
+__all__ = ["NodeParam", "COMMON_PARAMS", "NODE_PARAMS", "RECORDER_PARAMS", "DOCUMENTED_NODE_PARAMS",
+           "node_parameters_markdown", "describe_node_parameters", "declare_node_parameters", "load_node_config",
            "default_joint_names", "NodeSetup", "guard_parameters", "wildcard_only_names"]
 
 INT64_MAX = 2**63 - 1
@@ -241,6 +242,62 @@ NODE_PARAMS: dict[str, tuple[NodeParam, ...]] = {
         HAND_TYPE,
     ),
 }
+
+
+#: the recorder (artforms_ros/recorder_node.py, ``artforms_record``) declares its own parameters
+#: without the configuration schema; they are listed here so the documentation covers every node
+RECORDER_PARAMS: tuple[NodeParam, ...] = (
+    N("output", "runs/bag_<time>", "str", "bag directory (must not exist)", read_only=True),
+    N("topics", ["<the contract's topics>"], "str_list", "topics to record; relative names resolve in the node's "
+      "namespace (default: the whole contract, /diagnostics and /clock included)", read_only=True),
+    N("flush_period", 1.0, "float", "write the pending chunk and a closing tail this often (a killed recorder "
+      "leaves a bag that opens up to the last flush)", "s", 0.0, read_only=True),
+    N("queue_depth", 100, "int", "samples each subscription holds to ride out bursts", "samples", 1,
+      read_only=True),
+)
+#: every node's own parameters, by node (console script) name, for the documentation
+DOCUMENTED_NODE_PARAMS: dict[str, tuple[NodeParam, ...]] = {**NODE_PARAMS, "artforms_record": RECORDER_PARAMS}
+
+
+def _range_of(p: NodeParam) -> str:
+    if p.choices is not None:
+        return ", ".join(map(str, p.choices))
+    if p.low is not None or p.high is not None:
+        return f"[{p.low if p.low is not None else '-inf'}, {p.high if p.high is not None else 'inf'}]"
+    return ""
+
+
+def node_parameters_markdown() -> Iterable[str]:
+    """Every node's own parameters as Markdown tables (the second part of docs/parameters.md)."""
+    yield "## Node parameters"
+    yield ""
+    yield ("Besides the configuration parameters above (declared by `task_sim`, `artforms_prim`, `servo_sim`, "
+           "`joint_command_bridge` and `hand_fk`), each node declares its own. Read-only ones are fixed at "
+           "start-up; a node refuses any other change it cannot apply at run time, with the reason.")
+    yield ""
+    sections = [("every node above", COMMON_PARAMS)] + list(DOCUMENTED_NODE_PARAMS.items())
+    for node, params in sections:
+        yield f"### `{node}`" if node in DOCUMENTED_NODE_PARAMS else f"### {node}"
+        yield ""
+        yield "| parameter | default | unit | range / choices | read-only | description |"
+        yield "|---|---|---|---|---|---|"
+        for p in params:
+            yield (f"| `{p.name}` | `{p.default!r}` | {p.unit} | {_range_of(p)} | {'yes' if p.read_only else ''} "
+                   f"| {p.description.replace('|', '/')} |")
+        yield ""
+
+
+def describe_node_parameters() -> Iterable[str]:
+    """Lines documenting every node's own parameters (for ``artforms params``)."""
+    sections = [("every node (task_sim, artforms_prim, servo_sim, joint_command_bridge, hand_fk)", COMMON_PARAMS)]
+    for node, params in [*sections, *DOCUMENTED_NODE_PARAMS.items()]:
+        yield ""
+        yield f"node parameters of {node}:"
+        for p in params:
+            unit = f" [{p.unit}]" if p.unit else ""
+            rng = _range_of(p)
+            rng = f" one of [{rng}]" if p.choices is not None else (f" range {rng}" if rng else "")
+            yield f"  {p.name}{unit} = {p.default!r}{rng}{' (read-only)' if p.read_only else ''}: {p.description}"
 
 
 def default_joint_names(n: int) -> list[str]:

@@ -228,3 +228,28 @@ def test_sigint_while_stepping_always_exits_zero(tmp_path, ros_domain):
             for p in procs.values():
                 p.stop(grace_s=1)
     assert all(c == {"servo_sim": 0, "artforms_prim": 0, "task_sim": 0} for c in codes), codes
+
+
+def test_every_node_parameter_is_documented(ctx, tmp_path):
+    """docs/parameters.md holds the node tables as generated, and they are what the nodes declare:
+    the schema nodes declare from NODE_PARAMS; the recorder's own declarations match its table."""
+    from artforms_ros.recorder_node import BagRecorder
+    from artforms_ros.ros_params import NODE_PARAMS, RECORDER_PARAMS, describe_node_parameters, node_parameters_markdown
+
+    doc = (ROOT / "docs" / "parameters.md").read_text()
+    assert "\n".join(node_parameters_markdown()) in doc, "regenerate docs/parameters.md with `artforms params --markdown`"
+    text = "\n".join(describe_node_parameters())
+    for node, params in NODE_PARAMS.items():
+        assert f"### `{node}`" in doc and f"node parameters of {node}:" in text
+        for p in params:
+            assert f"| `{p.name}` |" in doc and f"  {p.name}" in text
+    rec = BagRecorder(str(tmp_path / "bag"), context=ctx)
+    try:
+        declared = set(rec._parameters) - {"use_sim_time", "start_type_description_service"}
+        assert declared == {p.name for p in RECORDER_PARAMS}
+    finally:
+        rec.destroy_node()      # closes the bag
+    # `artforms params` prints both the configuration and the node parameters
+    out = subprocess.run([sys.executable, "-m", "artforms_ros.cli", "params"], capture_output=True, text=True,
+                         env=_env(), timeout=60).stdout
+    assert "step_timeout [s] = 0.25" in out and "hand_type = 'point'" in out and "acura" in out
