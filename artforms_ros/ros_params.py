@@ -24,7 +24,9 @@ this node does not declare them (one shared file configures every node; those ar
 nodes' parameters), with one line naming them. Integer values given for double parameters
 (``-p acura:=1``) are accepted as doubles. ``targets`` and ``obstacles`` (lists of points in YAML) are flat
 double arrays ``[x0, y0, x1, y1, ...]`` as ROS parameters; setting it explicitly disables a
-``target_file_name`` that came from the config file.
+``target_file_name`` that came from the config file. ``cmac_seed`` follows ``seed`` as in a
+configuration file: ``-p seed:=N`` re-derives it (``N mod 2^31``) unless ``cmac_seed`` is given
+(by ``-p`` or in the file).
 
 At run time the schema parameters that are not structural may be set (``ros2 param set``): the
 set is validated as a whole -- every node-specific value checked, the new configuration built
@@ -518,7 +520,14 @@ def declare_node_parameters(node, node_kind: str, argv: Iterable[str] | None = N
     base = load_config(path)
     cfg_values: dict[str, Any] = {}
     for sp in SCHEMA:
-        cfg_values[sp.name] = _declare(node, sp.name, sp.kind, base[sp.name], _schema_descriptor(sp))
+        if sp.name != "cmac_seed":
+            cfg_values[sp.name] = _declare(node, sp.name, sp.kind, base[sp.name], _schema_descriptor(sp))
+    # cmac_seed follows `seed` as in a configuration file: `-p seed:=N` re-derives it (seed mod 2^31)
+    # unless cmac_seed is given, by -p or by the file (then the file's value stays)
+    derived = base["cmac_seed"] if cfg_values["seed"] == base["seed"] else \
+        load_config(path, {"seed": cfg_values["seed"]})["cmac_seed"]
+    sp = SCHEMA_BY_NAME["cmac_seed"]
+    cfg_values[sp.name] = _declare(node, sp.name, sp.kind, derived, _schema_descriptor(sp))
     if "targets" in overrides and "target_file_name" not in overrides:
         cfg_values["target_file_name"] = ""   # explicit targets win over the file's target file
     cfg = make_config(cfg_values, source=f"{path} + ROS parameters of {node.get_name()}")

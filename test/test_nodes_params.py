@@ -253,3 +253,20 @@ def test_every_node_parameter_is_documented(ctx, tmp_path):
     out = subprocess.run([sys.executable, "-m", "artforms_ros.cli", "params"], capture_output=True, text=True,
                          env=_env(), timeout=60).stdout
     assert "step_timeout [s] = 0.25" in out and "hand_type = 'point'" in out and "acura" in out
+
+
+def test_seed_parameter_re_derives_cmac_seed_unless_it_is_given(ctx, tmp_path):
+    from artforms_ros.hand_fk_node import HandFkNode
+
+    pinned = tmp_path / "pinned.yaml"
+    pinned.write_text("artforms:\n  cmac_seed: 11\n")
+    cases = [({"seed": 7}, 7), ({"seed": 2**31 + 5}, 5), ({"seed": 7, "cmac_seed": 3}, 3), ({}, 0),
+             ({"seed": 7, "config_file": str(pinned)}, 11)]
+    for i, (over, want) in enumerate(cases):
+        node = HandFkNode(node_name=f"fk{i}", context=ctx,
+                          parameter_overrides=[Parameter(k, value=v) for k, v in over.items()])
+        try:
+            assert node.cfg["cmac_seed"] == want, (over, node.cfg["cmac_seed"])
+            assert node.get_parameter("cmac_seed").value == want      # what `ros2 param get` shows
+        finally:
+            node.destroy_node()
