@@ -9,6 +9,8 @@ from artforms_ros.errors import ConfigError
 
 def test_shipped_configs_load(config_dir):
     for p in sorted(config_dir.glob("*.yaml")):
+        if p.name == "ros_params_example.yaml":   # a ROS parameter file for the nodes (test_nodes_params.py)
+            continue
         cfg = load_config(p)
         assert len(cfg["linkages"]) == cfg.n
         assert len(cfg["targets"]) >= 1

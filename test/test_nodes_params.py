@@ -270,3 +270,33 @@ def test_seed_parameter_re_derives_cmac_seed_unless_it_is_given(ctx, tmp_path):
             assert node.get_parameter("cmac_seed").value == want      # what `ros2 param get` shows
         finally:
             node.destroy_node()
+
+
+def test_shipped_ros_parameter_file_runs_the_hierarchy(tmp_path, ros_domain):
+    """config/ros_params_example.yaml (a /** section and per-node sections) as every node's
+    --params-file: they start, take their own values, and TASK completes its segments."""
+    import json
+
+    example = ROOT / "config" / "ros_params_example.yaml"
+    # a second file after it overrides TASK's segments (a node's own section beats -p, which is /**)
+    short = tmp_path / "short.yaml"
+    short.write_text("task_sim:\n  ros__parameters:\n    segments: 4\n")
+    args = ["--params-file", str(example), "--params-file", str(short)]
+    procs = {name: _start(mod, *args, cwd=tmp_path) for name, mod in MODULES.items()}
+    try:
+        rc, out = _finish(procs["task_sim"], timeout=120)
+    finally:
+        for name in ("artforms_prim", "servo_sim"):
+            if procs[name].poll() is None:
+                procs[name].send_signal(2)
+        outs = {name: _finish(procs[name], timeout=30) for name in ("artforms_prim", "servo_sim")}
+    assert rc == 0, out
+    for name, (code, text) in outs.items():
+        assert code == 0 and "Traceback" not in text, (name, text)
+    run = tmp_path / "runs" / "params_example"
+    doc = json.loads((run / "task.json").read_text())
+    assert doc["reached"] == 4 and doc["failed"] == 0, doc
+    assert (run / "memory.npz").is_file() and (run / "servo_feedforward.npz").is_file()
+    prim_log = outs["artforms_prim"][1]
+    assert "ignoring ['segments']" not in prim_log        # segments is in task_sim's own section
+    assert "ARTFORMS planner ready" in prim_log
