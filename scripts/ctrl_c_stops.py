@@ -13,7 +13,7 @@ holds a traceback, ``memory.npz`` loads (checksummed) with the vector count PRIM
 ``summary.json`` (written at that stop), and metrics.csv reads back with at least the rows of
 the round before. Prints one table row per round and a last line ``N/N rounds passed``; exit
 code 0 only if every round passed. Localhost only, on a ROS_DOMAIN_ID leased for the script;
-the output directory is a temporary one (kept with ``--keep``).
+the output directory is a temporary one (kept with ``--keep``, or when a round failed).
 """
 
 from __future__ import annotations
@@ -162,8 +162,9 @@ def main(argv: list[str] | None = None) -> int:
             tmp_json = args.json.with_name(args.json.name + ".tmp")
             tmp_json.write_text(json.dumps(rows, indent=1) + "\n")
             os.replace(tmp_json, args.json)
-        if args.keep:
-            print(f"kept {tmp}")
+        failed = any(not r["ok"] for r in rows)
+        if args.keep or failed:
+            print(f"kept {tmp}" + (" (a round failed: its node logs are in run/logs/)" if failed else ""))
         else:
             shutil.rmtree(tmp, ignore_errors=True)
     passed = sum(r["ok"] for r in rows)
