@@ -80,9 +80,9 @@ def test_prim_maps_joint_states_in_and_commands_out(ros):
     assert np.all(q >= lo - margin) and np.all(q <= hi + margin)
     assert np.all(q[:, 1:] < 0.0), np.degrees(q[:3])
     # PRIM's posture is the planner's: the mapped robot posture SERVO last published
+    ros.spin_until(lambda: False, 0.3)          # SERVO republishes the final posture (publish_rate)
     last = states[-1]
     robot = np.array([last.position[last.name.index(n)] for n in NAMES])
-    ros.spin_until(lambda: False, 0.2)
     assert prim.theta == pytest.approx(jm.to_planner(robot), abs=1e-9)
     assert prim.theta == pytest.approx(servo.plant.q, abs=1e-9)
     assert np.all(prim.theta[1:] > math.pi / 2)            # curled the planner's way, 180 = straight
@@ -108,9 +108,12 @@ def test_prim_and_task_take_a_stamped_hand(ros, kind, cls):
     bad = cls()
     pos = bad.point if kind == "point_stamped" else bad.pose.position
     pos.x, pos.y = math.nan, 1.0
-    assert ros.spin_until(lambda: pub.get_subscription_count() >= 2)
-    pub.publish(bad)
-    assert ros.spin_until(lambda: prim.counts["rejected_hand"] >= 1 and task.counts["rejected_hand"] >= 1, 5.0)
+
+    def refused() -> bool:       # best effort: published until both have seen one
+        pub.publish(bad)
+        return prim.counts["rejected_hand"] >= 1 and task.counts["rejected_hand"] >= 1
+
+    assert ros.spin_until(refused, 10.0), (prim.counts["rejected_hand"], task.counts["rejected_hand"])
 
 
 def test_point_hand_type_is_the_default_and_a_bad_kind_is_refused(ros):
