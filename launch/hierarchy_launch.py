@@ -92,7 +92,8 @@ def generate_launch_description():
                               description="joint names, comma-separated, base to hand ('' = joint_1 .. joint_n)"),
         DeclareLaunchArgument("record", default_value="true", description="record every contract topic"),
         DeclareLaunchArgument("bag", default_value="",
-                              description="bag directory, must not exist ('' = bags/run_<time>_<pid>, new each launch)"),
+                              description="bag directory, must not exist "
+                                          "('' = bags/run_<time>_<pid>, new each launch)"),
         DeclareLaunchArgument("output_dir", default_value="",
                               description="metrics.csv, summary.json, memory.npz ('' = runs/launch_<time>_<pid>; "
                                           "an existing one is continued)"),

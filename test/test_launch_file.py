@@ -72,7 +72,7 @@ def test_launch_takes_namespace_joint_names_and_names_its_own_bag(launch_file):
 def test_launch_defaults_and_explicit_values(launch_file):
     nodes, _ = _actions(launch_file)
     assert {n.kwargs["namespace"] for n in nodes.values()} == {""}
-    assert all("joint_names" not in n.kwargs["parameters"][0] for n in nodes.values() if n.kwargs["name"] != "bag_recorder")
+    assert all("joint_names" not in n.kwargs["parameters"][0] for name, n in nodes.items() if name != "bag_recorder")
     nodes, _ = _actions(launch_file, bag="bags/mine", output_dir="runs/mine", record="false",
                         joint_names="['a', 'b', 'c']")
     assert "bag_recorder" not in nodes

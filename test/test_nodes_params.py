@@ -237,7 +237,8 @@ def test_every_node_parameter_is_documented(ctx, tmp_path):
     from artforms_ros.ros_params import NODE_PARAMS, RECORDER_PARAMS, describe_node_parameters, node_parameters_markdown
 
     doc = (ROOT / "docs" / "parameters.md").read_text()
-    assert "\n".join(node_parameters_markdown()) in doc, "regenerate docs/parameters.md with `artforms params --markdown`"
+    assert "\n".join(node_parameters_markdown()) in doc, \
+        "regenerate docs/parameters.md with `artforms params --markdown`"
     text = "\n".join(describe_node_parameters())
     for node, params in NODE_PARAMS.items():
         assert f"### `{node}`" in doc and f"node parameters of {node}:" in text
