@@ -42,7 +42,7 @@ def test_two_arms_in_two_namespaces_share_a_domain(ros_context, ros_domain, tmp_
             ids.setdefault(s.hardware_id, set()).add(s.node)
 
     mon.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, on_diag, qos(DIAGNOSTICS_TOPIC, 500))
-    clocks: set[str] = set()
+    clocks: dict[bytes, str] = {}     # /clock publisher endpoints (gid) -> their node, once discovery names it
     try:
         for arm in ARMS:
             out = tmp_path / arm.strip("/")
@@ -57,7 +57,9 @@ def test_two_arms_in_two_namespaces_share_a_domain(ros_context, ros_domain, tmp_
 
         def tasks_done() -> bool:
             for info in mon.get_publishers_info_by_topic("/clock"):
-                clocks.add(f"{info.node_namespace}/{info.node_name}")
+                name = f"{info.node_namespace.rstrip('/')}/{info.node_name}"
+                if "_UNKNOWN_" not in name or bytes(info.endpoint_gid) not in clocks:   # named later in discovery
+                    clocks[bytes(info.endpoint_gid)] = name
             for (arm, name), p in procs.items():
                 assert name == "task_sim" or p.alive(), f"{arm}/{name} died:\n{p.log_tail()}"
             return all(not procs[arm, "task_sim"].alive() for arm in ARMS)
@@ -72,7 +74,7 @@ def test_two_arms_in_two_namespaces_share_a_domain(ros_context, ros_domain, tmp_
         ex.shutdown(timeout_sec=1.0)
     assert all(c == 0 for c in codes.values()), (codes, {k: p.log_tail() for k, p in procs.items()})
     # no /clock unless asked (publish_clock), and then the one arm's
-    assert clocks == ({f"{clock_arm}/servo_sim"} if clock_arm else set()), clocks
+    assert sorted(clocks.values()) == ([f"{clock_arm}/servo_sim"] if clock_arm else []), clocks
     # one hardware_id per node and namespace, each naming its node
     for arm in ARMS:
         for name in NODES:
