@@ -24,7 +24,9 @@ this node does not declare them (one shared file configures every node; those ar
 nodes' parameters), with one line naming them. Integer values given for double parameters
 (``-p acura:=1``) are accepted as doubles. ``targets`` and ``obstacles`` (lists of points in YAML) are flat
 double arrays ``[x0, y0, x1, y1, ...]`` as ROS parameters; setting it explicitly disables a
-``target_file_name`` that came from the config file.
+``target_file_name`` that came from the config file. ``cmac_seed`` follows ``seed`` as in a
+configuration file: ``-p seed:=N`` re-derives it (``N mod 2^31``) unless ``cmac_seed`` is given
+(by ``-p`` or in the file).
 
 At run time the schema parameters that are not structural may be set (``ros2 param set``): the
 set is validated as a whole -- every node-specific value checked, the new configuration built
@@ -43,9 +45,11 @@ from typing import Any, Callable, Iterable, Mapping
 
 from .config import SCHEMA, SCHEMA_BY_NAME, Config, Param, load_config, make_config
 from .errors import ConfigError
+from .hand import HAND_TYPES
 from .paths import DEFAULT_CONFIG, config_file
 
-__all__ = ["NodeParam", "COMMON_PARAMS", "NODE_PARAMS", "declare_node_parameters", "load_node_config",
+__all__ = ["NodeParam", "COMMON_PARAMS", "NODE_PARAMS", "RECORDER_PARAMS", "DOCUMENTED_NODE_PARAMS",
+           "node_parameters_markdown", "describe_node_parameters", "declare_node_parameters", "load_node_config",
            "default_joint_names", "NodeSetup", "guard_parameters", "wildcard_only_names"]
 
 INT64_MAX = 2**63 - 1
@@ -72,6 +76,11 @@ COMMON_PARAMS: tuple[NodeParam, ...] = (
       read_only=True),
     N("joint_names", [], "str_list", "joint names in arm order (empty: joint_1 .. joint_n)", read_only=True),
 )
+
+#: the hand's message type: one definition for every node that reads or writes the hand
+HAND_TYPE = N("hand_type", "point", "str", "message type of the hand topic: geometry_msgs Point (servo_sim), "
+              "PointStamped or PoseStamped (a motion-capture system, hand_fk); z and orientation are ignored",
+              read_only=True, choices=tuple(HAND_TYPES))
 
 NODE_PARAMS: dict[str, tuple[NodeParam, ...]] = {
     "artforms_prim": (
@@ -101,6 +110,7 @@ NODE_PARAMS: dict[str, tuple[NodeParam, ...]] = {
           "0 = segment ends only)", "Hz", 0.0, 1000.0),
         N("diagnostics_period", 1.0, "float", "period of the health status on diagnostics", "s", 0.01, 3600.0),
         N("resume", True, "bool", "append to an existing metrics.csv (a restarted PRIM resumes its run)"),
+        HAND_TYPE,
     ),
     "servo_sim": (
         # -- the plant and its clock
@@ -206,8 +216,7 @@ NODE_PARAMS: dict[str, tuple[NodeParam, ...]] = {
           "joint_state_broadcaster), in the robot's convention: joint_directions / joint_offsets_deg apply",
           read_only=True),
         N("hand_topic", "hand_position", "str", "where the hand goes", read_only=True),
-        N("hand_type", "point", "str", "message type of the hand: geometry_msgs Point, PointStamped or "
-          "PoseStamped", read_only=True, choices=("point", "point_stamped", "pose_stamped")),
+        HAND_TYPE,
         N("frame_id", "base_link", "str", "frame of a stamped hand", read_only=True),
         N("diagnostics_period", 1.0, "float", "period of the health status on diagnostics", "s", 0.01, 3600.0),
     ),
@@ -232,8 +241,65 @@ NODE_PARAMS: dict[str, tuple[NodeParam, ...]] = {
         N("ack_timeout", 1.0, "float", "publish the target again when PRIM has not acknowledged it after this long",
           "s", 0.01, 3600.0),
         N("resume", True, "bool", "continue an existing task.json in output_dir (as PRIM continues its metrics.csv)"),
+        HAND_TYPE,
     ),
 }
+
+
+#: the recorder (artforms_ros/recorder_node.py, ``artforms_record``) declares its own parameters
+#: without the configuration schema; they are listed here so the documentation covers every node
+RECORDER_PARAMS: tuple[NodeParam, ...] = (
+    N("output", "runs/bag_<time>", "str", "bag directory (must not exist)", read_only=True),
+    N("topics", ["<the contract's topics>"], "str_list", "topics to record; relative names resolve in the node's "
+      "namespace (default: the whole contract, /diagnostics and /clock included)", read_only=True),
+    N("flush_period", 1.0, "float", "write the pending chunk and a closing tail this often (a killed recorder "
+      "leaves a bag that opens up to the last flush)", "s", 0.0, read_only=True),
+    N("queue_depth", 100, "int", "samples each subscription holds to ride out bursts", "samples", 1,
+      read_only=True),
+)
+#: every node's own parameters, by node (console script) name, for the documentation
+DOCUMENTED_NODE_PARAMS: dict[str, tuple[NodeParam, ...]] = {**NODE_PARAMS, "artforms_record": RECORDER_PARAMS}
+
+
+def _range_of(p: NodeParam) -> str:
+    if p.choices is not None:
+        return ", ".join(map(str, p.choices))
+    if p.low is not None or p.high is not None:
+        return f"[{p.low if p.low is not None else '-inf'}, {p.high if p.high is not None else 'inf'}]"
+    return ""
+
+
+def node_parameters_markdown() -> Iterable[str]:
+    """Every node's own parameters as Markdown tables (the second part of docs/parameters.md)."""
+    yield "## Node parameters"
+    yield ""
+    yield ("Besides the configuration parameters above (declared by `task_sim`, `artforms_prim`, `servo_sim`, "
+           "`joint_command_bridge` and `hand_fk`), each node declares its own. Read-only ones are fixed at "
+           "start-up; a node refuses any other change it cannot apply at run time, with the reason.")
+    yield ""
+    sections = [("every node above", COMMON_PARAMS)] + list(DOCUMENTED_NODE_PARAMS.items())
+    for node, params in sections:
+        yield f"### `{node}`" if node in DOCUMENTED_NODE_PARAMS else f"### {node}"
+        yield ""
+        yield "| parameter | default | unit | range / choices | read-only | description |"
+        yield "|---|---|---|---|---|---|"
+        for p in params:
+            yield (f"| `{p.name}` | `{p.default!r}` | {p.unit} | {_range_of(p)} | {'yes' if p.read_only else ''} "
+                   f"| {p.description.replace('|', '/')} |")
+        yield ""
+
+
+def describe_node_parameters() -> Iterable[str]:
+    """Lines documenting every node's own parameters (for ``artforms params``)."""
+    sections = [("every node (task_sim, artforms_prim, servo_sim, joint_command_bridge, hand_fk)", COMMON_PARAMS)]
+    for node, params in [*sections, *DOCUMENTED_NODE_PARAMS.items()]:
+        yield ""
+        yield f"node parameters of {node}:"
+        for p in params:
+            unit = f" [{p.unit}]" if p.unit else ""
+            rng = _range_of(p)
+            rng = f" one of [{rng}]" if p.choices is not None else (f" range {rng}" if rng else "")
+            yield f"  {p.name}{unit} = {p.default!r}{rng}{' (read-only)' if p.read_only else ''}: {p.description}"
 
 
 def default_joint_names(n: int) -> list[str]:
@@ -454,7 +520,14 @@ def declare_node_parameters(node, node_kind: str, argv: Iterable[str] | None = N
     base = load_config(path)
     cfg_values: dict[str, Any] = {}
     for sp in SCHEMA:
-        cfg_values[sp.name] = _declare(node, sp.name, sp.kind, base[sp.name], _schema_descriptor(sp))
+        if sp.name != "cmac_seed":
+            cfg_values[sp.name] = _declare(node, sp.name, sp.kind, base[sp.name], _schema_descriptor(sp))
+    # cmac_seed follows `seed` as in a configuration file: `-p seed:=N` re-derives it (seed mod 2^31)
+    # unless cmac_seed is given, by -p or by the file (then the file's value stays)
+    derived = base["cmac_seed"] if cfg_values["seed"] == base["seed"] else \
+        load_config(path, {"seed": cfg_values["seed"]})["cmac_seed"]
+    sp = SCHEMA_BY_NAME["cmac_seed"]
+    cfg_values[sp.name] = _declare(node, sp.name, sp.kind, derived, _schema_descriptor(sp))
     if "targets" in overrides and "target_file_name" not in overrides:
         cfg_values["target_file_name"] = ""   # explicit targets win over the file's target file
     cfg = make_config(cfg_values, source=f"{path} + ROS parameters of {node.get_name()}")

@@ -228,3 +228,76 @@ def test_sigint_while_stepping_always_exits_zero(tmp_path, ros_domain):
             for p in procs.values():
                 p.stop(grace_s=1)
     assert all(c == {"servo_sim": 0, "artforms_prim": 0, "task_sim": 0} for c in codes), codes
+
+
+def test_every_node_parameter_is_documented(ctx, tmp_path):
+    """docs/parameters.md holds the node tables as generated, and they are what the nodes declare:
+    the schema nodes declare from NODE_PARAMS; the recorder's own declarations match its table."""
+    from artforms_ros.recorder_node import BagRecorder
+    from artforms_ros.ros_params import NODE_PARAMS, RECORDER_PARAMS, describe_node_parameters, node_parameters_markdown
+
+    doc = (ROOT / "docs" / "parameters.md").read_text()
+    assert "\n".join(node_parameters_markdown()) in doc, \
+        "regenerate docs/parameters.md with `artforms params --markdown`"
+    text = "\n".join(describe_node_parameters())
+    for node, params in NODE_PARAMS.items():
+        assert f"### `{node}`" in doc and f"node parameters of {node}:" in text
+        for p in params:
+            assert f"| `{p.name}` |" in doc and f"  {p.name}" in text
+    rec = BagRecorder(str(tmp_path / "bag"), context=ctx)
+    try:
+        declared = set(rec._parameters) - {"use_sim_time", "start_type_description_service"}
+        assert declared == {p.name for p in RECORDER_PARAMS}
+    finally:
+        rec.destroy_node()      # closes the bag
+    # `artforms params` prints both the configuration and the node parameters
+    out = subprocess.run([sys.executable, "-m", "artforms_ros.cli", "params"], capture_output=True, text=True,
+                         env=_env(), timeout=60).stdout
+    assert "step_timeout [s] = 0.25" in out and "hand_type = 'point'" in out and "acura" in out
+
+
+def test_seed_parameter_re_derives_cmac_seed_unless_it_is_given(ctx, tmp_path):
+    from artforms_ros.hand_fk_node import HandFkNode
+
+    pinned = tmp_path / "pinned.yaml"
+    pinned.write_text("artforms:\n  cmac_seed: 11\n")
+    cases = [({"seed": 7}, 7), ({"seed": 2**31 + 5}, 5), ({"seed": 7, "cmac_seed": 3}, 3), ({}, 0),
+             ({"seed": 7, "config_file": str(pinned)}, 11)]
+    for i, (over, want) in enumerate(cases):
+        node = HandFkNode(node_name=f"fk{i}", context=ctx,
+                          parameter_overrides=[Parameter(k, value=v) for k, v in over.items()])
+        try:
+            assert node.cfg["cmac_seed"] == want, (over, node.cfg["cmac_seed"])
+            assert node.get_parameter("cmac_seed").value == want      # what `ros2 param get` shows
+        finally:
+            node.destroy_node()
+
+
+def test_shipped_ros_parameter_file_runs_the_hierarchy(tmp_path, ros_domain):
+    """config/ros_params_example.yaml (a /** section and per-node sections) as every node's
+    --params-file: they start, take their own values, and TASK completes its segments."""
+    import json
+
+    example = ROOT / "config" / "ros_params_example.yaml"
+    # a second file after it overrides TASK's segments (a node's own section beats -p, which is /**)
+    short = tmp_path / "short.yaml"
+    short.write_text("task_sim:\n  ros__parameters:\n    segments: 4\n")
+    args = ["--params-file", str(example), "--params-file", str(short)]
+    procs = {name: _start(mod, *args, cwd=tmp_path) for name, mod in MODULES.items()}
+    try:
+        rc, out = _finish(procs["task_sim"], timeout=120)
+    finally:
+        for name in ("artforms_prim", "servo_sim"):
+            if procs[name].poll() is None:
+                procs[name].send_signal(2)
+        outs = {name: _finish(procs[name], timeout=30) for name in ("artforms_prim", "servo_sim")}
+    assert rc == 0, out
+    for name, (code, text) in outs.items():
+        assert code == 0 and "Traceback" not in text, (name, text)
+    run = tmp_path / "runs" / "params_example"
+    doc = json.loads((run / "task.json").read_text())
+    assert doc["reached"] == 4 and doc["failed"] == 0, doc
+    assert (run / "memory.npz").is_file() and (run / "servo_feedforward.npz").is_file()
+    prim_log = outs["artforms_prim"][1]
+    assert "ignoring ['segments']" not in prim_log        # segments is in task_sim's own section
+    assert "ARTFORMS planner ready" in prim_log
