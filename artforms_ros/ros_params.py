@@ -241,6 +241,8 @@ NODE_PARAMS: dict[str, tuple[NodeParam, ...]] = {
         N("ack_timeout", 1.0, "float", "publish the target again when PRIM has not acknowledged it after this long",
           "s", 0.01, 3600.0),
         N("resume", True, "bool", "continue an existing task.json in output_dir (as PRIM continues its metrics.csv)"),
+        N("diagnostics_period", 1.0, "float", "period of the progress status on diagnostics (also sent after every "
+          "segment)", "s", 0.01, 3600.0),
         HAND_TYPE,
     ),
 }

@@ -142,6 +142,7 @@ class TaskNode(Node):
         self._abandoned = False
         self._acked = False
         self._t_issue = 0.0
+        self._t_diag = 0.0
         self.create_timer(0.01, self._on_tick)
         self.get_logger().info(
             f"{segments} segments over {len(cfg['targets']) - len(self.sequencer.skipped)} targets "
@@ -192,6 +193,9 @@ class TaskNode(Node):
 
     def _on_tick(self) -> None:
         now = time.monotonic()
+        if self.state is not TaskState.WAITING and self.state is not TaskState.DONE \
+                and now - self._t_diag >= self.p["diagnostics_period"]:
+            self._progress(now, log=False)     # periodic too, as diagnostic aggregators expect
         if self.state is TaskState.WAITING:
             if self.hand is not None and self.cli_home.service_is_ready() and self._others_up():
                 if self._t_up is None:
@@ -321,6 +325,7 @@ class TaskNode(Node):
         from artforms_ros.ros_contract import hardware_id
         from artforms_ros.ros_util import diag_array, diag_status, safe_publish
 
+        self._t_diag = now
         t = self._tally()
         if log:
             self.get_logger().info(f"progress: {t['segments']}/{t['of']} segments, {t['reached']} reached, "

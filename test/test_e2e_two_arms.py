@@ -50,7 +50,9 @@ def test_two_arms_in_two_namespaces_share_a_domain(ros_context, ros_domain, tmp_
                 params = {"__ns": arm, "output_dir": str(out)} if name != "servo_sim" else \
                     {"__ns": arm, "publish_clock": arm == clock_arm}
                 if name == "task_sim":
-                    params["segments"] = SEGMENTS
+                    # start_delay: let this test's monitor discover TASK before a fast run ends (TASK
+                    # exits when done; statuses sent before the monitor matched it would be lost)
+                    params.update(segments=SEGMENTS, start_delay=3.0)
                 if name == "artforms_prim":
                     params["autosave_period"] = 0.0
                 procs[arm, name] = NodeProcess(name, module, params, out / "logs" / f"{name}.log", env)
