@@ -51,7 +51,7 @@ def test_artforms_run_over_dds_records_every_topic(tmp_path, ros_domain):
                 "postural_error_last_100", "hand_effort_last_100", "slew_rate_last_100", "steps_per_second",
                 "wall_time_s"):
         assert key in res.summary
-    assert res.summary["memory_vectors"] > 0 and res.summary["steps_per_second"] > 50
+    assert res.summary["memory_vectors"] > 0 and res.summary["steps_per_second"] > 0   # a rate belongs in artforms bench
     assert CMAC.load(res.memory_file).memory_vectors() == res.summary["memory_vectors"]
     assert all(code in (0, -2) for code in res.returncodes.values()), res.returncodes
     # the bag: every contract topic has messages
