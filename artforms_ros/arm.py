@@ -294,12 +294,14 @@ class PlanarArm:
 # stops puts the hand within REACH_REL_TOL * reach of it. The search is a multi-start projected
 # damped-least-squares (Levenberg-Marquardt) descent on |fk(theta) - p|^2 with the stops as
 # box constraints (stop_aware_dls: joints at a stop that the step would push outward are frozen
-# and the step is re-solved on the others). The starts are the centre of the stop box and a fixed
-# Halton set inside it (REACH_STARTS, so the answer is deterministic). A posture is returned
+# and the step is re-solved on the others). The starts are N_ARC_STARTS arcs aimed at the point
+# (_arc_start), the centre of the stop box and a fixed Halton set inside it (REACH_STARTS), so the
+# answer is deterministic. A posture is returned
 # with every "yes", so a yes is never wrong; a "no" means none of the starts descended to the
 # point (tested against postures sampled inside the stops).
 REACH_REL_TOL = 1e-4
 REACH_STARTS = 48
+N_ARC_STARTS = 6
 REACH_ITERATIONS = 150
 
 
@@ -392,6 +394,43 @@ def _descend(theta, px, py, links, lo, hi, iters, tol, pts, jac, frozen):
 
 
 @njit(cache=True)
+def _arc_start(theta, px, py, links, lo, hi, sign, part):
+    """A start posture for the reach search: the non-base joints of ``part`` (0 all, 1 the distal
+    half, 2 the proximal half; the others straight) bent by the same angle (``sign`` says which
+    way; pi is straight in the seed's convention), the bend found by bisection so that the hand's
+    distance from the base matches the point's, then turned toward the point; every joint within
+    the stops."""
+    n = theta.shape[0]
+    r = np.sqrt(px * px + py * py)
+    j0 = 1 if part != 1 else max(1, n // 2)
+    j1 = n if part != 2 else max(2, n // 2 + 1)
+    a = 0.0
+    b = np.pi
+    for _ in range(40):
+        mid = 0.5 * (a + b)
+        theta[0] = 0.0
+        for j in range(1, n):
+            bend = mid if j0 <= j < j1 else 0.0
+            theta[j] = min(max(np.pi + sign * bend, lo[j]), hi[j])
+        hx, hy = fk(theta, links)
+        if np.sqrt(hx * hx + hy * hy) > r:
+            a = mid
+        else:
+            b = mid
+    theta[0] = 0.0
+    for j in range(1, n):
+        bend = 0.5 * (a + b) if j0 <= j < j1 else 0.0
+        theta[j] = min(max(np.pi + sign * bend, lo[j]), hi[j])
+    hx, hy = fk(theta, links)
+    rot = np.arctan2(py, px) - np.arctan2(hy, hx)
+    while rot < lo[0]:
+        rot += 2.0 * np.pi
+    while rot > hi[0] and rot - 2.0 * np.pi >= lo[0]:
+        rot -= 2.0 * np.pi
+    theta[0] = min(max(rot, lo[0]), hi[0])
+
+
+@njit(cache=True)
 def reach_search(points, links, lo, hi, starts, iters, tol, best):
     """Smallest hand-to-point distance found within the stops for every row of ``points``; the
     posture achieving it goes to ``best`` (rows). See the comment above REACH_REL_TOL."""
@@ -404,9 +443,15 @@ def reach_search(points, links, lo, hi, starts, iters, tol, best):
     theta = np.empty(n)
     for k in range(m):
         out[k] = np.inf
-        for s in range(starts.shape[0]):
-            for j in range(n):
-                theta[j] = starts[s, j]
+        for s in range(starts.shape[0] + N_ARC_STARTS):
+            if s < N_ARC_STARTS:
+                # first arcs aimed at the point (bent one way and the other, along the whole chain,
+                # its distal or its proximal half): good starts for long chains, where the
+                # box-sampled starts are tight curls
+                _arc_start(theta, points[k, 0], points[k, 1], links, lo, hi, 1.0 if s % 2 == 0 else -1.0, s // 2)
+            else:
+                for j in range(n):
+                    theta[j] = starts[s - N_ARC_STARTS, j]
             e = _descend(theta, points[k, 0], points[k, 1], links, lo, hi, iters, tol, pts, jac, frozen)
             if e < out[k]:
                 out[k] = e

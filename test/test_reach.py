@@ -30,6 +30,19 @@ def test_every_hand_position_of_a_posture_inside_the_stops_is_reachable(n):
         assert a.reachable_many(hands).all()
 
 
+@pytest.mark.parametrize("n", [20, 50])
+def test_near_full_reach_of_a_long_chain_is_reachable(n):
+    # hands at 70-100 % of the reach of long chains with the ratchet's [90, 180] deg box: the
+    # box-sampled starts are tight curls there, the aimed arc start is not (a 50-joint arm had 3
+    # of its 8 octagon targets wrongly refused)
+    rng = np.random.default_rng(n)
+    a = PlanarArm(np.full(n, 0.74), D(np.full(n, 10.0)), D(np.full(n, 210.0)), ratchet=True)
+    th = np.column_stack([D(rng.uniform(10, 210, 60)), D(rng.uniform(180 - 240 / n, 180, (60, n - 1)))])
+    hands = np.array([a.hand(t) for t in th])
+    assert np.hypot(*hands.T).min() > 0.7 * a.reach
+    assert a.reachable_many(hands).all()
+
+
 def test_a_yes_comes_with_a_posture_inside_the_stops_that_puts_the_hand_there():
     rng = np.random.default_rng(7)
     a = random_arm(rng, 4)
