@@ -109,11 +109,12 @@ SCHEMA: tuple[Param, ...] = (
     P("agc_max_gain_ltm", 0.0, "float", "largest factor the AGC may scale a well-trained LTM recall by; a "
       "recall that needs more is not trusted (code 10) and a heuristic is tried. Every executed move is "
       "trained back, so an amplified recall amplifies its own null-space content, the more of it the "
-      "more joints (docs/learning.md). 0 = 1 + 6 / (n - 1) (3 joints: 4, 9: 1.75, 20: 1.32); 1e9 = the "
-      "seed's unlimited gain", "", "", 0.0, 1e9),
+      "more joints (docs/learning.md). 0 = max(1.5, 1 + 6 / (n - 1)) (3 joints: 4, 9: 1.75, 13 and "
+      "more: 1.5); 1e9 = the seed's unlimited gain", "", "", 0.0, 1e9),
     P("agc_trust_count", 8.0, "float", "mean training count of a context's cells from which its LTM recall is "
-      "bounded by agc_max_gain_ltm (fainter, less trained recalls may be scaled up to agc_max_gain, as in "
-      "the seed)", "", "", 0.0, 1e9),
+      "bounded by agc_max_gain_ltm and counts as data whatever its size (fainter, less trained recalls may "
+      "be scaled up to agc_max_gain, and below n * agc_threshold_deg count as no data, as in the seed)",
+      "", "", 0.0, 1e9),
     P("max_step_deg", 2.0, "float", "largest per-joint change a heuristic suggests", "deg", "max_step",
       1e-6, 90.0),
     P("heuristic_mode", 6, "int", "a-priori heuristic: 6 = Berkinblitt synergy, 0 = random flailing, "

@@ -3,8 +3,8 @@ Appendix F parts III, VII, VIII). Pure python + numpy + numba; no ROS.
 
 One planning step (``plan_step``):
  1. context: posture theta and unit direction d from hand to target: CMAC input (d, theta).
- 2. recall dtheta from the LTM. If sum |dtheta| < n * agc_threshold the memory has nothing
-    here (code 9): go to 5.
+ 2. recall dtheta from the LTM. If sum |dtheta| < n * agc_threshold at a context that is not
+    experienced (below) the memory has nothing here (code 9): go to 5.
  3. AGC: scale dtheta until the predicted hand step is within [agc_low, agc_high] (code 10 if
     it cannot). At a well-trained context (its cells updated ``agc_trust_count`` times on
     average) the gain is bounded by ``agc_max_gain_ltm``.
@@ -131,10 +131,12 @@ def ltm_config(cfg: Config) -> CMACConfig:
 
 
 def ltm_gain_bound(n: int) -> float:
-    """The default bound on the AGC gain of a well-trained LTM recall, 1 + 6 / (n - 1): an arm of n
-    joints has n - 2 null-space directions that an amplified recall amplifies too (measured on the
-    generated suite, docs/learning.md: 4 suits 3-7 joints, 1.5 suits 9-20)."""
-    return 1.0 + 6.0 / (n - 1)
+    """The default bound on the AGC gain of a well-trained LTM recall, max(1.5, 1 + 6 / (n - 1)):
+    an arm of n joints has n - 2 null-space directions that an amplified recall amplifies too
+    (measured on the generated suite, docs/learning.md: 4 suits 3-7 joints, 1.5 suits 9-20; below
+    1.5 the routine shortfall of a well-aimed recall on 20 joints, 0.70-0.75 of a unit step, was
+    refused and left to the heuristics)."""
+    return max(1.5, 1.0 + 6.0 / (n - 1))
 
 
 def parameter_arrays(cfg: Config) -> tuple[np.ndarray, np.ndarray]:
@@ -237,14 +239,18 @@ def plan_step(theta, hx, hy, tx, ty, links, lo, hi, W, bitmap, counts, tables, f
     s = 0.0
     for i in range(n):
         s += abs(y[i])
-    if s >= n * fp[F_AGC_THR] and s > 0.0:
-        # an experienced context (its cells trained agc_trust_count times on average) whose recall
-        # needs a large gain is inconsistent, not merely faint: its gain is bounded by
-        # agc_max_gain_ltm, since every executed move is trained back (docs/learning.md)
-        exp = 0.0
-        for k in range(ws.addr.shape[0]):
-            exp += counts[ws.addr[k]]
-        gmax = fp[F_AGC_MAX_LTM] if exp >= fp[F_TRUST] * ws.addr.shape[0] else fp[F_AGC_MAX]
+    exp = 0.0
+    for k in range(ws.addr.shape[0]):
+        exp += counts[ws.addr[k]]
+    trusted = exp >= fp[F_TRUST] * ws.addr.shape[0]
+    # the seed's "no data" test is the recall's size; an experienced context (its cells trained
+    # agc_trust_count times on average) has data whatever the size: a long chain of short links
+    # moves its hand a unit step with less than n * agc_threshold of joint motion
+    if s > 0.0 and (s >= n * fp[F_AGC_THR] or trusted):
+        # an experienced context whose recall needs a large gain is inconsistent, not merely
+        # faint: its gain is bounded by agc_max_gain_ltm, since every executed move is trained
+        # back (docs/learning.md)
+        gmax = fp[F_AGC_MAX_LTM] if trusted else fp[F_AGC_MAX]
         st, sx, sy = agc(theta, hx, hy, y, links, lo, hi, step, fp[F_AGC_LO], fp[F_AGC_HI], ip[I_AGC_IT], gmax, trial)
         if st == AGC_OK:
             if ip[I_TRAIN_CRITIC] == 0 or cone_critic(dx, dy, sx, sy, fp[F_COS0], fp[F_COS90], fp[F_NOISE], rng):

@@ -186,6 +186,22 @@ def long_runs(out: Path, segments: int, window: int) -> list[str]:
     return lines
 
 
+def scale_50(out: Path, segments: int, window: int) -> list[str]:
+    """The 50-joint arm (config/arm_50joint_chained.yaml): windowed table and the converged /
+    stable verdict (the seed stops at 20 joints)."""
+    from .criteria import judge, windowed_markdown, windowed_table
+
+    name = "arm_50joint_chained.yaml"
+    r = _run("scale_50joint", name, out, segments)
+    v = judge(r.rows, r.planner.cfg.n)
+    lines = [f"## Scale: 50 joints ({name}, {segments} segments)", "",
+             f"Converged {'yes, after ' + str(v.segments_to_converge) + ' segments' if v.converged else 'no'}, "
+             f"stable {'yes' if v.stable else 'no'}{' (' + v.reason + ')' if v.reason else ''}; "
+             f"{r.summary['completed_segments']}/{r.summary['segments']} completed, memory vectors "
+             f"{r.summary['memory_vectors']}. Means per {window} segments (heuristic steps summed):", ""]
+    return lines + windowed_markdown(windowed_table(r.rows, window)) + [""]
+
+
 def reproduce(out: Path, quick: bool = False) -> Path:
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
@@ -262,6 +278,7 @@ def reproduce(out: Path, quick: bool = False) -> Path:
     lines += critic_noise(out, S)
     # --- Long runs ------------------------------------------------------------------------------------
     lines += long_runs(out, 1000 if quick else 5000, 250 if quick else 500)
+    lines += scale_50(out, 200 if quick else 1000, 50 if quick else 100)
     # --- Section 5.5: obstacle avoidance -----------------------------------------------------------
     ro = _run("sec5_5_4joint_obstacle", "seed_4joint_obstacle.yaml", out, 500)
     on = ro.planner.cfg["obstacle_onset"]

@@ -303,3 +303,31 @@ def test_a_failed_segment_is_followed_by_a_start_from_home(chained):
         home = res.planner.home
         away[flag] = max(float(np.abs(p - home).max()) for p in res.end_postures)
     assert away[True] < 0.5 * away[False]
+
+
+def test_an_experienced_context_has_data_however_small_its_recall(config_dir):
+    """A long chain of short links moves its hand a unit step with less joint motion than the
+    seed's "no data" size (n * agc_threshold): once the context is experienced its recall is used
+    (no code 9, no heuristic); at an unexperienced context a recall that small is still no data."""
+    from artforms_ros.metrics import A_CODES, CODE_NO_DATA
+
+    cfg = load_config(config_dir / "arm_50joint_chained.yaml")
+    results = {}
+    for visits in (1, 40):
+        p = ArtformsPlanner(cfg)
+        th = p.home.copy()
+        th[1:] = np.radians(178.0)
+        h = p.arm.hand(th)
+        d = np.array([-h[1], h[0]]) / np.linalg.norm(h)   # square to the base-hand line
+        target = h + 3.0 * d
+        move = np.zeros(cfg.n)
+        move[0] = 1.0 / np.linalg.norm(h)     # turning the base: a unit hand step along d
+        assert np.abs(move).sum() < cfg.n * math.radians(cfg["agc_threshold_deg"])
+        x = np.concatenate([d, th])
+        for _ in range(visits):
+            p.ltm.learn(x, move, eta=1.0)
+        p.begin_segment(h, target)
+        prop = p.propose(th, h)
+        results[visits] = (prop.ok, prop.heuristic, int(p.acc[A_CODES + CODE_NO_DATA]))
+    assert results[40] == (True, False, 0)
+    assert results[1][2] == 1 and results[1][1]
