@@ -14,9 +14,15 @@ Topics and QoS come from :mod:`artforms_ros.contract`: each topic is subscribed 
 contract's *subscriber* profile (``joint_states``/``hand_position`` best effort, which matches
 reliable and best-effort publishers, e.g. a real arm's driver; ``target`` latched, so the
 current target is caught even if it was published before the recorder started; the rest
-reliable) with up to ``queue_depth`` samples to ride out bursts; the bag's metadata records the
-contract's *offered* profile. ``/clock`` is subscribed too and gets a topic in the bag only
-once a message arrives (simulated time is then recorded with the run).
+reliable) with up to ``queue_depth`` samples to ride out bursts. The bag records, per topic, the
+QoS its publishers really offer (``offered_qos_profiles``, one entry per publisher, as
+``ros2 bag record`` does): a topic's channel is written with its first message, when its
+publisher has been discovered, from ``get_publishers_info_by_topic``; a topic whose publisher
+is unknown then (none yet, or discovery lagging) falls back to the contract's *offered*
+profile (``qos_source`` says which, per topic). DDS discovery does not carry a writer's history
+depth: it is recorded as rosbag2 records it (``history: unknown``, ``depth: 0``). ``/clock`` is
+subscribed too and gets a topic in the bag only once a message arrives (simulated time is then
+recorded with the run).
 
 Parameters: ``output`` (bag directory, must not exist; default ``runs/bag_<time>``),
 ``topics`` (string list, relative names resolve in the node's namespace; default: the whole
@@ -41,7 +47,7 @@ from rclpy.node import Node
 from .bags import BagWriter
 from .contract import ContractError, recorded_topics, topic
 from .errors import BagError
-from .ros_contract import qos_profile
+from .ros_contract import offered_qos_profiles, qos_profile
 
 __all__ = ["BagRecorder", "qos_profile", "main"]
 
@@ -83,7 +89,9 @@ class BagRecorder(Node):
             self.counts[full] = 0
             if spec.optional:
                 optional.append(full)
-        self.writer = BagWriter(out, bag_topics, optional=optional)
+        self.writer = BagWriter(out, bag_topics, optional=optional, late_channels=True)
+        #: per topic: "publishers" (their discovered QoS is in the bag) or "contract" (the fallback)
+        self.qos_source: dict[str, str] = {}
         self.output = self.writer.path
         self._subs = []
         try:
@@ -114,10 +122,21 @@ class BagRecorder(Node):
         def callback(data: bytes) -> None:
             if writer.closed:
                 return
+            if not writer.has_channel(topic):   # its first message: the channel gets the publishers' QoS
+                self._take_offered_qos(topic)
             writer.write(topic, clock.now().nanoseconds, data)
             counts[topic] += 1
 
         return callback
+
+    def _take_offered_qos(self, topic: str) -> None:
+        """Give ``topic``'s channel (not yet written) the QoS its discovered publishers offer;
+        the contract's profile stays when none is known."""
+        profiles = offered_qos_profiles(self, topic)
+        if profiles and self.writer.set_offered_qos(topic, profiles):
+            self.qos_source[topic] = "publishers"
+        else:
+            self.qos_source.setdefault(topic, "contract")
 
     def _flush(self) -> None:
         try:
@@ -132,6 +151,9 @@ class BagRecorder(Node):
     def close(self) -> None:
         """Finish the bag (idempotent)."""
         if not self.writer.closed:
+            for topic in self.writer.topics:   # topics without a message: publishers known by now?
+                if not self.writer.has_channel(topic) and topic in self.counts and self.context.ok():
+                    self._take_offered_qos(topic)
             self.writer.close()
             text = f"bag closed: {self.output} ({self.message_count} messages)"
             if self.context.ok():

@@ -11,8 +11,8 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from .contract import DIAGNOSTICS_TOPIC, QosSpec, StatusKind, qos_spec, status_name, topic
 
-__all__ = ["qos_profile", "publisher_qos", "subscription_qos", "qos", "hardware_id", "publish_health",
-           "DIAGNOSTICS_TOPIC"]
+__all__ = ["qos_profile", "publisher_qos", "subscription_qos", "qos", "rosbag2_qos", "offered_qos_profiles",
+           "hardware_id", "publish_health", "DIAGNOSTICS_TOPIC"]
 
 
 def qos_profile(name: str | QosSpec, depth: int | None = None) -> QoSProfile:
@@ -40,6 +40,34 @@ def subscription_qos(name: str, depth: int | None = None) -> QoSProfile:
 
 #: The profile for either side where both sides use the same one (every topic but joint_states).
 qos = subscription_qos
+
+
+def rosbag2_qos(profile: QoSProfile) -> dict[str, Any]:
+    """An rclpy QoSProfile in rosbag2's metadata form (version 9, as QosSpec.rosbag2): policies
+    by their lower-case names, durations as sec/nsec (an endpoint's unset duration is reported
+    as infinite, 9223372036 s 854775807 ns, and recorded so, as rosbag2 does)."""
+    def dur(d: Any) -> dict[str, int]:
+        ns = int(d.nanoseconds)
+        return {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000}
+
+    return {"history": profile.history.name.lower(), "depth": int(profile.depth),
+            "reliability": profile.reliability.name.lower(), "durability": profile.durability.name.lower(),
+            "deadline": dur(profile.deadline), "lifespan": dur(profile.lifespan),
+            "liveliness": profile.liveliness.name.lower(),
+            "liveliness_lease_duration": dur(profile.liveliness_lease_duration),
+            "avoid_ros_namespace_conventions": bool(profile.avoid_ros_namespace_conventions)}
+
+
+def offered_qos_profiles(node: Any, topic_name: str) -> list[dict[str, Any]]:
+    """What the publishers of ``topic_name`` that ``node`` has discovered offer, one rosbag2
+    dict each (what ``ros2 bag record`` writes as ``offered_qos_profiles``); [] when none is
+    known yet. DDS discovery carries reliability, durability, deadline, lifespan and liveliness
+    but not the writer's history: that is reported as ``unknown`` with depth 0."""
+    try:
+        infos = node.get_publishers_info_by_topic(topic_name)
+    except Exception:   # the context is shutting down: nothing is known any more
+        return []
+    return [rosbag2_qos(i.qos_profile) for i in infos]
 
 
 def hardware_id(node: Any) -> str:

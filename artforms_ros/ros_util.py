@@ -306,6 +306,7 @@ def run_node(make: Callable[[], Any], args: list[str] | None = None, name: str =
     import rclpy
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
+    import faulthandler
     import signal
 
     from .dds import apply_fastdds_env
@@ -321,6 +322,8 @@ def run_node(make: Callable[[], Any], args: list[str] | None = None, name: str =
     stopped: list[int] = []
     if _in_main_thread():
         signal.signal(signal.SIGINT, lambda signum, frame: stopped.append(signum))
+        # a stop that hangs can be looked at: SIGUSR1 writes every thread's Python stack to stderr
+        faulthandler.register(signal.SIGUSR1, all_threads=True, chain=False)
     apply_fastdds_env()   # one machine unless the environment says otherwise (dds.py)
     rclpy.init(args=argv)
     node = None

@@ -36,6 +36,26 @@ NODES = (("servo_sim", "servo_sim.servo_node"), ("artforms_prim", "artforms_ros.
          ("task_sim", "task_sim.task_node"))
 
 
+def dump_stacks(p, path: Path) -> str:
+    """The stacks of a node that did not stop: its Python threads (SIGUSR1: the node's faulthandler
+    writes them into its log) and, when gdb is installed, every native thread's backtrace into
+    ``path``. Returns where they are."""
+    try:
+        os.kill(p.pid, signal.SIGUSR1)
+    except ProcessLookupError:
+        return "exited meanwhile"
+    time.sleep(1.0)
+    gdb = shutil.which("gdb")
+    if gdb is None:
+        return f"Python stacks in {p.log_path} (no gdb for the native ones)"
+    import subprocess
+
+    with open(path, "wb") as f:
+        subprocess.run([gdb, "-p", str(p.pid), "-batch", "-nx", "-ex", "set pagination off",
+                        "-ex", "thread apply all bt"], stdout=f, stderr=subprocess.STDOUT, timeout=120, check=False)
+    return f"Python stacks in {p.log_path}, native ones in {path}"
+
+
 def one_round(k: int, out: Path, cfg: str, plant: str, env: dict, monitor, args, rng: random.Random,
               rows_before: int) -> dict:
     from artforms_ros.cmac import CMAC
@@ -75,7 +95,8 @@ def one_round(k: int, out: Path, cfg: str, plant: str, env: dict, monitor, args,
             try:
                 res["codes"][name] = p.proc.wait(timeout=max(0.1, stop_deadline - time.monotonic()))
             except Exception:
-                res["codes"][name] = None       # hung: killed below, the round fails
+                res["codes"][name] = None       # hung: its stacks are kept, it is killed below, the round fails
+                res.setdefault("stacks", {})[name] = dump_stacks(p, out / "logs" / f"round{k:03d}_{name}.stacks.txt")
     finally:
         for name, p in procs.items():
             code = p.stop(grace_s=0.1, term_s=1.0)
@@ -86,6 +107,8 @@ def one_round(k: int, out: Path, cfg: str, plant: str, env: dict, monitor, args,
     bad = {n: c for n, c in res["codes"].items() if c != 0}
     if bad:
         res["problem"] = f"exit codes {bad}: " + " | ".join(procs[n].log_tail(4) for n in bad)
+        if res.get("stacks"):
+            res["problem"] += f" (stacks: {res['stacks']})"
         return res
     for name, p in procs.items():
         text = p.log_path.read_text(errors="replace")

@@ -256,3 +256,72 @@ def test_recorder_process_refuses_an_existing_bag_in_one_line(tmp_path: Path):
     assert proc.returncode == 1, output
     assert "FATAL" in output and "exists already" in output and "Traceback" not in output
     assert sorted(p.name for p in out.iterdir()) == ["something"]
+
+
+def test_bag_records_the_qos_the_publishers_offer_not_the_contracts(ctx, tmp_path: Path):
+    """Publishers whose QoS differs from the contract: joint_states best effort (the contract
+    offers reliable), contact reliable + transient_local with depth 3 (contract: volatile), two
+    publishers of hand_position with different reliability; markers has no publisher (the
+    contract's profile is the fallback). The MCAP channels, metadata.yaml and rosbags all say
+    what was offered."""
+    import yaml
+    from geometry_msgs.msg import Point
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from rosbags.interfaces import QosDurability, QosReliability
+    from rosbags.rosbag2 import Reader
+    from sensor_msgs.msg import JointState
+
+    from artforms_ros.recorder_node import BagRecorder
+
+    pub = Node("qos_publisher", context=ctx)
+    pub2 = Node("qos_publisher2", context=ctx)
+    executor = SingleThreadedExecutor(context=ctx)
+    rec = None
+    out = tmp_path / "qos"
+    try:
+        js = pub.create_publisher(JointState, "joint_states",
+                                  QoSProfile(depth=7, reliability=ReliabilityPolicy.BEST_EFFORT))
+        contact = pub.create_publisher(Point, "contact", QoSProfile(depth=3, reliability=ReliabilityPolicy.RELIABLE,
+                                                                    durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        hand_be = pub.create_publisher(Point, "hand_position", QoSProfile(depth=5, reliability=ReliabilityPolicy.BEST_EFFORT))
+        hand_rel = pub2.create_publisher(Point, "hand_position", QoSProfile(depth=5, reliability=ReliabilityPolicy.RELIABLE))
+        rec = BagRecorder(str(out), ["joint_states", "contact", "hand_position", "markers"], context=ctx)
+        for n in (pub, pub2, rec):
+            executor.add_node(n)
+        assert _spin_until(executor, lambda: js.get_subscription_count() and contact.get_subscription_count()
+                           and hand_be.get_subscription_count() and hand_rel.get_subscription_count(), timeout=10.0)
+        for i in range(3):
+            js.publish(JointState(name=["a", "b", "c"], position=[0.1 * i, 2.5, 2.8]))
+            contact.publish(Point(x=float(i)))
+            hand_be.publish(Point(x=float(i)))
+            executor.spin_once(timeout_sec=0.0)
+        assert _spin_until(executor, lambda: rec.counts["/joint_states"] >= 1 and rec.counts["/contact"] >= 1
+                           and rec.counts["/hand_position"] >= 1, timeout=5.0), rec.counts
+        assert rec.qos_source == {"/joint_states": "publishers", "/contact": "publishers",
+                                  "/hand_position": "publishers"}
+    finally:
+        if rec is not None:
+            rec.destroy_node()
+        pub.destroy_node()
+        pub2.destroy_node()
+        executor.shutdown(timeout_sec=1.0)
+
+    assert rec.qos_source["/markers"] == "contract"
+    chans = bags.bag_info(out).topics                       # from the MCAP channel metadata
+    meta = yaml.safe_load((out / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    listed = {t["topic_metadata"]["name"]: t["topic_metadata"]["offered_qos_profiles"]
+              for t in meta["topics_with_message_count"]}
+    for qos in (chans, listed):
+        get = (lambda name: qos[name].qos) if qos is chans else (lambda name: qos[name])
+        assert [q["reliability"] for q in get("/joint_states")] == ["best_effort"]   # the contract: reliable
+        assert [(q["reliability"], q["durability"]) for q in get("/contact")] == [("reliable", "transient_local")]
+        assert sorted(q["reliability"] for q in get("/hand_position")) == ["best_effort", "reliable"]
+        # no publisher: the contract's offered profile, with its depth
+        assert [(q["reliability"], q["depth"]) for q in get("/markers")] == [("reliable", 10)]
+        # discovery does not carry the writer's history: recorded as rosbag2 records it
+        assert get("/contact")[0]["history"] == "unknown" and get("/contact")[0]["depth"] == 0
+    with Reader(out) as r:                                   # and another reader parses it
+        by = {c.topic: c.ext.offered_qos_profiles for c in r.connections}
+    assert [q.reliability for q in by["/joint_states"]] == [QosReliability.BEST_EFFORT]
+    assert [q.durability for q in by["/contact"]] == [QosDurability.TRANSIENT_LOCAL]
+    assert len(by["/hand_position"]) == 2

@@ -99,8 +99,12 @@ class BagWriter:
     name (``artforms_ros.contract.QOS_PROFILES``), a rosbag2 QoS dict, a list of them or None; a
     :class:`TopicInfo` is accepted too (keeps a given definition and type hash, as recovery
     needs). ``optional`` names topics whose channel is only created with their first message
-    (a bag without simulated time gets no empty ``/clock``). The directory must not exist (or
-    be empty). Use as a context manager or call :meth:`close` in ``finally``.
+    (a bag without simulated time gets no empty ``/clock``). ``late_channels``: every other
+    topic's channel, too, is created with its first message (or at :meth:`close`, so the bag
+    still lists it), and until then :meth:`set_offered_qos` may replace its offered QoS -- a
+    recorder learns what a publisher really offers only once it has discovered it, as rosbag2
+    does; the channel record of an MCAP file cannot change once written. The directory must
+    not exist (or be empty). Use as a context manager or call :meth:`close` in ``finally``.
 
     ``chunk_size`` bounds the bytes held in memory before a chunk goes to disk; :meth:`flush`
     forces the pending chunk out (the recorder calls it periodically, so a SIGKILL loses at
@@ -109,7 +113,8 @@ class BagWriter:
     """
 
     def __init__(self, path: str | os.PathLike, topics: Mapping[str, Any], *, chunk_size: int = 256 * 1024,
-                 custom_data: Mapping[str, str] | None = None, optional: Iterable[str] = ()):
+                 custom_data: Mapping[str, str] | None = None, optional: Iterable[str] = (),
+                 late_channels: bool = False):
         from mcap.writer import CompressionType, Writer
 
         self.path = Path(path)
@@ -119,6 +124,7 @@ class BagWriter:
             raise BagWriteError("a bag needs at least one topic")
         self.topics: dict[str, TopicInfo] = {name: self._topic_info(name, spec) for name, spec in topics.items()}
         self._optional = set(optional) & set(self.topics)
+        self._late = set(self.topics) - self._optional if late_channels else set()
         self.custom_data = {str(k): str(v) for k, v in (custom_data or {}).items()}
         self.path.mkdir(parents=True, exist_ok=True)
         self.mcap_path = self.path / f"{self.path.name}_0.mcap"
@@ -134,7 +140,7 @@ class BagWriter:
         self._schema_ids: dict[str, int] = {}
         self._channel: dict[str, int] = {}
         for info in self.topics.values():
-            if info.name not in self._optional:
+            if info.name not in self._optional and info.name not in self._late:
                 self._register(info)
         self._checkpoint()  # recognisably a bag from the start, for every reader
 
@@ -169,6 +175,21 @@ class BagWriter:
         self._seq[info.name] = 0
         return cid
 
+    def set_offered_qos(self, topic: str, profiles: Any) -> bool:
+        """Replace the offered QoS of ``topic`` (rosbag2 dicts, see :func:`resolve_qos`) while its
+        channel is not written yet; False when it is (the QoS stays what the channel says)."""
+        if topic not in self.topics:
+            raise BagWriteError(f"topic {topic!r} was not declared for bag {self.path}; declared: "
+                                f"{sorted(self.topics)}")
+        if topic in self._channel:
+            return False
+        self.topics[topic].qos = resolve_qos(profiles)
+        return True
+
+    def has_channel(self, topic: str) -> bool:
+        """True once ``topic``'s channel (with its offered QoS) is in the file."""
+        return topic in self._channel
+
     # -- writing
     def write(self, topic: str, timestamp_ns: int, data: bytes | memoryview,
               publish_time_ns: int | None = None) -> None:
@@ -177,10 +198,10 @@ class BagWriter:
             raise BagWriteError(f"bag {self.path} is closed; cannot write to {topic!r}")
         cid = self._channel.get(topic)
         if cid is None:
-            if topic not in self._optional:
+            if topic not in self._optional and topic not in self._late:
                 raise BagWriteError(f"topic {topic!r} was not declared for bag {self.path}; declared: "
                                     f"{sorted(self.topics)}")
-            cid = self._register(self.topics[topic])
+            cid = self._register(self.topics[topic])   # an optional or late channel: its first message
         ts = int(timestamp_ns)
         if ts < 0:
             raise BagWriteError(f"timestamp must be >= 0 ns, got {ts}")
@@ -228,6 +249,8 @@ class BagWriter:
             return
         self._closed = True
         try:
+            for name in sorted(self._late - set(self._channel)):   # listed although no message came
+                self._register(self.topics[name])
             meta = self._metadata()
             self._writer.add_metadata("rosbag2", {"serialized_metadata": yaml.safe_dump(
                 meta["rosbag2_bagfile_information"], sort_keys=False)})
