@@ -29,11 +29,13 @@ ros2_control) through a short scripted sequence and reports PASS/FAIL per rule, 
     ``hand_position`` is published, updates after moves, and at rest agrees with the forward
     kinematics of the reported joints (the configuration's links and the seed's angle
     convention, after the joint mapping) within ``hand_tolerance`` (default 1 % of the arm's
-    reach) at every posture the sequence visited. Each hand sample is paired with the joint
+    reach) at every posture the sequence visited: once the hand has arrived, a new sample must
+    arrive within ``timeout`` after each move. Each hand sample is paired with the joint
     sample received just BEFORE it (a driver publishes the hand with or just after its posture;
     servo_sim publishes it just before the next one, identical at rest), and only samples after
     the arm came to rest count. The hand may be a Point, PointStamped or PoseStamped
-    (``hand_type``).
+    (``hand_type``); its publisher may be another node (e.g. ``hand_fk``), discovered later than
+    the driver: ``responds`` waits for its first sample.
 ``survives_stale_command``
     no command for ``stale_s`` (default 1.5 s, 15 x servo_sim's ``command_timeout``):
     ``joint_states`` keep coming (no gap longer than ``max_gap_s`` = 0.5 s), the posture does not
@@ -209,7 +211,8 @@ class _Sequence:
         self.hi = np.radians(np.asarray(cfg["max_joints_deg"], dtype=np.float64))
         self.tol = math.radians(opts.tolerance_deg)
         self.hand_tol = opts.hand_tolerance if opts.hand_tolerance is not None else 0.01 * float(self.links.sum())
-        self.rest_postures: list[tuple[np.ndarray, np.ndarray | None, float]] = []   # (q, hand, hand time)
+        # (q, hand or None, whether a hand had arrived before this posture was taken)
+        self.rest_postures: list[tuple[np.ndarray, np.ndarray | None, bool]] = []
 
     # -- spinning ------------------------------------------------------------------------------
     def spin_until(self, cond: Callable[[], bool], timeout: float) -> bool:
@@ -267,18 +270,20 @@ class _Sequence:
 
     def record_rest(self) -> None:
         """After a move: remember (posture, hand) for the hand rule -- a hand sample and the joint
-        sample received just before it, both after now (the arm is at rest: it reached the command)."""
+        sample received just before it, both after now (the arm is at rest: it reached the command).
+        Waits for that sample (up to ``timeout``: on a loaded machine it may take long) unless the
+        driver has published no hand at all; without one the posture is kept with hand None, which
+        the hand rule reports."""
         n = self.node
         t = time.monotonic()
-        gaps = np.diff(n.js_times[-20:])
-        wait = max(0.5, 3.0 * float(np.median(gaps))) if gaps.size else 0.5   # a slow driver: a few of its periods
+        seen = n.hand_count > 0    # none yet: its publisher (maybe another node) is not discovered yet
         self.spin_until(lambda: n.hand_count == 0 or (n.hand_pair is not None and n.hand_pair[2] > t),
-                        min(wait, self.o.timeout))
+                        self.o.timeout)
         pair = n.hand_pair
         if pair is not None and pair[2] > t:
-            self.rest_postures.append((pair[0], pair[1].copy(), pair[3]))
-        else:   # no new hand after the move: the hand rule reports it ("did not update" / "never arrived")
-            self.rest_postures.append((n.q.copy(), None if n.hand is None else n.hand.copy(), n.hand_t))
+            self.rest_postures.append((pair[0], pair[1].copy(), seen))
+        else:
+            self.rest_postures.append((n.q.copy(), None, seen))
 
     def at_rest(self, since: float) -> bool:
         """The posture changed less than the tolerance over the last rest_s (and rest_s has passed)."""
@@ -297,9 +302,11 @@ class _Sequence:
         n = self.node
         js_topic, cmd_topic = n.js_sub.topic_name, n.pub.topic_name
         got = self.spin_until(lambda: n.js_count > 0, self.o.timeout)
-        if got:   # the driver's other endpoints are discovered with its joint_states publisher
+        if got:   # the command subscriber and the hand publisher may be other nodes, discovered later
             self.spin_until(lambda: n.pub.get_subscription_count() > 0, self.o.timeout)
-            self.spin_until(lambda: n.hand_count > 0, min(self.o.timeout, 1.0))
+            # (its publisher may not be discovered yet: wait for the sample, not for a publisher count;
+            # a driver without a hand costs one timeout here and fails the hand rule)
+            self.spin_until(lambda: n.hand_count > 0, self.o.timeout)
         det = {"joint_states_publishers": n.count_publishers(js_topic),
                "joint_command_subscribers": n.pub.get_subscription_count(), "joint_states_received": n.js_count,
                "joint_states_rejected": n.js_bad}
@@ -409,10 +416,11 @@ class _Sequence:
                               f"hand; publish forward kinematics or the robot's TF end point)", {})
         rows, worst = [], 0.0
         prev_hand = prev_fk = None
-        stale_updates = 0
-        for q, h, _ in self.rest_postures:
+        stale_updates = missing = 0
+        for q, h, seen in self.rest_postures:
             f = np.array(fk(q, self.links))
             if h is None:
+                missing += seen    # the hand had been arriving, and none came after this move
                 continue
             d = float(np.hypot(*(h - f)))
             worst = max(worst, d)
@@ -422,9 +430,14 @@ class _Sequence:
                     and float(np.hypot(*(h - prev_hand))) < 1e-9:
                 stale_updates += 1
             prev_hand, prev_fk = h, f
-        det = {"postures": rows, "tolerance": self.hand_tol, "worst_distance": round(worst, 5)}
+        det = {"postures": rows, "tolerance": self.hand_tol, "worst_distance": round(worst, 5),
+               "postures_without_hand": missing}
         if not rows:
             return RuleResult("hand_position", False, f"hand_position on {topic} never arrived after a move", det)
+        if missing:
+            return RuleResult("hand_position", False, f"hand_position on {topic} stopped: none within "
+                              f"{self.o.timeout} s after {missing} of {len(self.rest_postures)} moves (the arm at rest)",
+                              det)
         if stale_updates:
             return RuleResult("hand_position", False, f"hand_position did not update after {stale_updates} move(s)",
                               det)

@@ -67,10 +67,14 @@ def test_check_driver_passes_against_servo_sim_processes(tmp_path, ros_domains):
 class StandIn(Node):
     """A minimal driver honouring the contract, with switches to break one rule each."""
 
-    def __init__(self, ctx, *, clamp=True, hand=True, idle_stop_s=None, hand_offset=0.0, drop_first=0):
+    def __init__(self, ctx, *, clamp=True, hand=True, idle_stop_s=None, hand_offset=0.0, drop_first=0,
+                 hand_from=0, hand_until=None):
         super().__init__("standin", namespace="/arm", context=ctx)
         self.clamp, self.with_hand, self.idle_stop_s, self.hand_offset = clamp, hand, idle_stop_s, hand_offset
         self.drop_first = drop_first   # commands lost (as before the subscription matched)
+        # the hand is published once hand_from commands came (a hand publisher discovered late)
+        # and no more after hand_until commands (broken: the hand stops)
+        self.hand_from, self.hand_until, self.commands = hand_from, hand_until, 0
         self.q = np.radians([90.0, 120.0, 120.0])
         self.filter = JointStateFilter(NAMES)
         self.t_cmd = None
@@ -88,6 +92,7 @@ class StandIn(Node):
         except ValueError:
             return
         self.q = np.clip(q, LO, HI) if self.clamp else q
+        self.commands += 1
         self.t_cmd = time.monotonic()
         self.publish()
 
@@ -97,7 +102,8 @@ class StandIn(Node):
         self.publish()
 
     def publish(self):
-        if self.with_hand:
+        if self.with_hand and self.commands >= self.hand_from and (self.hand_until is None
+                                                                  or self.commands < self.hand_until):
             x, y = fk(self.q, LINKS)
             self.pub_hand.publish(Point(x=float(x) + self.hand_offset, y=float(y)))
         m = JointState()
@@ -111,10 +117,10 @@ def ctx(ros_context):
     return ros_context
 
 
-def run_against(ctx, standin, **opts):
+def run_against(ctx, standin, timeout_s=3.0, **opts):
     try:
         return check_driver("/arm", "seed_3joint_chained.yaml", context=ctx, extra_nodes=[standin],
-                            options=CheckOptions(timeout=3.0, **opts))
+                            options=CheckOptions(timeout=timeout_s, **opts))
     finally:
         standin.destroy_node()
 
@@ -137,6 +143,21 @@ def test_lost_first_commands_are_re_sent_not_failed(ctx):
     rep = run_against(ctx, StandIn(ctx, drop_first=2))
     assert rep.passed, rep.text()
     assert rep.result("reaches_commands").details["commands"][0]["sends"] >= 3
+
+
+def test_a_hand_published_late_is_waited_for_and_checked_after_every_move_from_then_on(ctx):
+    """The hand appears only with the first command (as a hand publisher of another node
+    discovered late): the check passes and the hand was compared at every later posture."""
+    rep = run_against(ctx, StandIn(ctx, hand_from=1))
+    assert rep.passed, rep.text()
+    moves = len(rep.result("reaches_commands").details["commands"])
+    assert len(rep.result("hand_position").details["postures"]) >= moves
+
+
+def test_a_hand_that_stops_after_moves_fails_the_hand_rule(ctx):
+    rep = run_against(ctx, StandIn(ctx, hand_until=2), timeout_s=1.5)
+    assert_only(rep, "hand_position", "hand_position on /arm/hand_position stopped")
+    assert rep.result("hand_position").details["postures_without_hand"] >= 1
 
 
 def test_posture_outside_the_stops_fails_inside_stops_and_commands_nothing(ctx):
