@@ -83,6 +83,11 @@ def main(argv=None) -> int:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception:
+        # Ctrl-C: rclpy shuts the context down from its signal thread, possibly while a callback
+        # publishes (RCLError "publisher's context is invalid"): the requested stop, not a failure
+        if rclpy.ok():
+            raise
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
