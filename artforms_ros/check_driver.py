@@ -30,10 +30,13 @@ ros2_control) through a short scripted sequence and reports PASS/FAIL per rule, 
     kinematics of the reported joints (the configuration's links and the seed's angle
     convention, after the joint mapping) within ``hand_tolerance`` (default 1 % of the arm's
     reach) at every posture the sequence visited: once the hand has arrived, a new sample must
-    arrive within ``timeout`` after each move. Each hand sample is paired with the joint
-    sample received just BEFORE it (a driver publishes the hand with or just after its posture;
-    servo_sim publishes it just before the next one, identical at rest), and only samples after
-    the arm came to rest count. The hand may be a Point, PointStamped or PoseStamped
+    arrive within ``timeout`` after each move. A stamped hand (PointStamped, PoseStamped) is
+    paired with the joint sample of the same header stamp (or the latest one stamped before it):
+    a hand computed from joint_states by another node (``hand_fk``) may lag the posture by many
+    samples on a loaded machine. A Point is paired with the joint sample received just BEFORE it
+    (a driver publishes the hand with or just after its posture; servo_sim publishes it just
+    before the next one, identical at rest). Only pairs whose joint sample came after the arm
+    came to rest count. The hand may be a Point, PointStamped or PoseStamped
     (``hand_type``); its publisher may be another node (e.g. ``hand_fk``), discovered later than
     the driver: ``responds`` waits for its first sample.
 ``survives_stale_command``
@@ -144,6 +147,7 @@ def _make_checker_node(jmap: JointMap, namespace: str, context, opts: CheckOptio
             self.js_t = -math.inf
             self.js_times: list[float] = []
             self.samples: list[tuple[float, np.ndarray]] = []
+            self.stamped: list[tuple[int, float, np.ndarray]] = []   # (header stamp ns, receive time, q)
             self.hand: np.ndarray | None = None
             self.hand_t = -math.inf
             self.hand_count = 0
@@ -172,9 +176,22 @@ def _make_checker_node(jmap: JointMap, namespace: str, context, opts: CheckOptio
             self.js_t = now
             self.js_times.append(now)
             self.samples.append((now, q))
+            stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+            if stamp:
+                self.stamped.append((stamp, now, q))
             if len(self.samples) > 20000:
                 del self.samples[:10000]
                 del self.js_times[:10000]
+            if len(self.stamped) > 20000:
+                del self.stamped[:10000]
+
+        def _joint_sample_at(self, stamp: int) -> tuple[float, np.ndarray] | None:
+            """(receive time, q) of the joint sample stamped ``stamp`` or the latest one stamped
+            before it (recent samples only); None when there is none."""
+            for st, t, q in reversed(self.stamped[-2000:]):
+                if st <= stamp:
+                    return t, q
+            return None
 
         def _on_hand(self, msg) -> None:
             x, y = hand_xy(msg)
@@ -182,7 +199,12 @@ def _make_checker_node(jmap: JointMap, namespace: str, context, opts: CheckOptio
                 self.hand = np.array((x, y))
                 self.hand_t = time.monotonic()
                 self.hand_count += 1
-                if self.q is not None:    # the joint sample BEFORE this hand
+                header = getattr(msg, "header", None)
+                stamp = header.stamp.sec * 1_000_000_000 + header.stamp.nanosec if header is not None else 0
+                at = self._joint_sample_at(stamp) if stamp and self.stamped else None
+                if at is not None:        # a stamped hand: the joint sample it was computed from
+                    self.hand_pair = (at[1].copy(), self.hand, at[0], self.hand_t)
+                elif self.q is not None:  # else the joint sample received BEFORE this hand
                     self.hand_pair = (self.q.copy(), self.hand, self.js_t, self.hand_t)
 
         def send(self, q: np.ndarray) -> float:

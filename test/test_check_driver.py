@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from geometry_msgs.msg import Point  # noqa: E402
+from geometry_msgs.msg import Point, PointStamped  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
@@ -68,18 +68,22 @@ class StandIn(Node):
     """A minimal driver honouring the contract, with switches to break one rule each."""
 
     def __init__(self, ctx, *, clamp=True, hand=True, idle_stop_s=None, hand_offset=0.0, drop_first=0,
-                 hand_from=0, hand_until=None):
+                 hand_from=0, hand_until=None, hand_lag=0):
         super().__init__("standin", namespace="/arm", context=ctx)
         self.clamp, self.with_hand, self.idle_stop_s, self.hand_offset = clamp, hand, idle_stop_s, hand_offset
         self.drop_first = drop_first   # commands lost (as before the subscription matched)
         # the hand is published once hand_from commands came (a hand publisher discovered late)
         # and no more after hand_until commands (broken: the hand stops)
         self.hand_from, self.hand_until, self.commands = hand_from, hand_until, 0
+        # hand_lag > 0: the hand is a PointStamped computed from the joint sample hand_lag samples
+        # back and stamped with its stamp (as hand_fk with a backlog on a loaded machine)
+        self.hand_lag, self.history = hand_lag, []
         self.q = np.radians([90.0, 120.0, 120.0])
         self.filter = JointStateFilter(NAMES)
         self.t_cmd = None
         self.pub_js = self.create_publisher(JointState, "joint_states", qos("joint_states"))
-        self.pub_hand = self.create_publisher(Point, "hand_position", qos("hand_position"))
+        self.pub_hand = self.create_publisher(PointStamped if hand_lag else Point, "hand_position",
+                                              qos("hand_position"))
         self.create_subscription(JointState, "joint_command", self.on_cmd, qos("joint_command"))
         self.create_timer(0.02, self.on_timer)
 
@@ -102,13 +106,23 @@ class StandIn(Node):
         self.publish()
 
     def publish(self):
-        if self.with_hand and self.commands >= self.hand_from and (self.hand_until is None
-                                                                  or self.commands < self.hand_until):
-            x, y = fk(self.q, LINKS)
-            self.pub_hand.publish(Point(x=float(x) + self.hand_offset, y=float(y)))
         m = JointState()
+        m.header.stamp = self.get_clock().now().to_msg()
         m.name = list(NAMES)
         m.position = self.q.tolist()
+        self.history = (self.history + [(m.header.stamp, self.q.copy())])[-(self.hand_lag + 1):]
+        if self.with_hand and self.commands >= self.hand_from and (self.hand_until is None
+                                                                  or self.commands < self.hand_until):
+            if self.hand_lag:
+                stamp, q = self.history[0]
+                x, y = fk(q, LINKS)
+                h = PointStamped()
+                h.header.stamp = stamp
+                h.point = Point(x=float(x) + self.hand_offset, y=float(y))
+                self.pub_hand.publish(h)
+            else:
+                x, y = fk(self.q, LINKS)
+                self.pub_hand.publish(Point(x=float(x) + self.hand_offset, y=float(y)))
         self.pub_js.publish(m)
 
 
@@ -152,6 +166,16 @@ def test_a_hand_published_late_is_waited_for_and_checked_after_every_move_from_t
     assert rep.passed, rep.text()
     moves = len(rep.result("reaches_commands").details["commands"])
     assert len(rep.result("hand_position").details["postures"]) >= moves
+
+
+def test_a_stamped_hand_lagging_the_joints_is_paired_by_its_stamp(ctx):
+    """The hand (PointStamped) comes 10 joint samples late, stamped with the joint sample it was
+    computed from: paired by stamp, it matches the forward kinematics exactly at every posture
+    (paired with the latest joint sample it would be the previous posture's hand)."""
+    rep = run_against(ctx, StandIn(ctx, hand_lag=10), hand_type="point_stamped")
+    assert rep.passed, rep.text()
+    hand = rep.result("hand_position").details
+    assert hand["worst_distance"] < 1e-9 and len(hand["postures"]) >= 5
 
 
 def test_a_hand_that_stops_after_moves_fails_the_hand_rule(ctx):
