@@ -17,7 +17,9 @@
   TASK and the launcher act on named fields, never on log text.
 * :func:`run_node` -- the main() idiom of every node: ``rclpy.init`` with rclpy's own
   SIGINT/SIGTERM handlers, a SingleThreadedExecutor spun until the node's ``finished`` future
-  completes (TASK) or forever (PRIM, SERVO), ``KeyboardInterrupt``/``ExternalShutdownException`` as a normal stop
+  completes (TASK) or forever (PRIM, SERVO), a Ctrl-C that came before rclpy's handler was
+  installed honoured right after ``rclpy.init`` (nothing is built or spun; it used to be lost, and
+  the node ran on), ``KeyboardInterrupt``/``ExternalShutdownException`` as a normal stop
   (and so any error raised inside rclpy once a signal has shut the context down: the Ctrl-C
   race never exits non-zero), ``-h``/``--help`` prints the node's parameters and starts nothing, a clear
   FATAL line and exit code 2 for a configuration error, and in ``finally``: the node's
@@ -319,27 +321,39 @@ def run_node(make: Callable[[], Any], args: list[str] | None = None, name: str =
     # context down and the executor ends with ExternalShutdownException. Python's default
     # handler would also raise KeyboardInterrupt at a random point inside rclpy, where pybind
     # turns it into a RuntimeError: the exit code then depended on timing.
+    # Until rclpy.init has installed rclpy's handler, a SIGINT reaches only this one: it must be
+    # honoured after init (else the node starts and spins until killed).
     stopped: list[int] = []
     if _in_main_thread():
         signal.signal(signal.SIGINT, lambda signum, frame: stopped.append(signum))
         # a stop that hangs can be looked at: SIGUSR1 writes every thread's Python stack to stderr
         faulthandler.register(signal.SIGUSR1, all_threads=True, chain=False)
+
+    def stop_requested() -> bool:
+        # a Python call: a Python-level handler still pending runs before this returns
+        return bool(stopped)
+
     apply_fastdds_env()   # one machine unless the environment says otherwise (dds.py)
     rclpy.init(args=argv)
     node = None
     executor = None
     rc = 0
     try:
-        node = make()
+        # the executor first: built on a context that a Ctrl-C has just shut down, rclpy's
+        # Executor fails half-way and prints a traceback from its __del__
         executor = SingleThreadedExecutor()
+        if stop_requested():        # Ctrl-C before rclpy's handler existed: build nothing
+            return 0
+        node = make()
         executor.add_node(node)
         finished = getattr(node, "finished", None)
-        if finished is None:
-            executor.spin()
-        else:
-            # no timeout: a timeout makes rclpy create a timer on every spin_once (slow)
-            executor.spin_until_future_complete(finished)
-        rc = int(getattr(node, "exit_code", 0) or 0)
+        if not stop_requested():    # (a Ctrl-C while the node was built: rclpy shut the context down)
+            if finished is None:
+                executor.spin()
+            else:
+                # no timeout: a timeout makes rclpy create a timer on every spin_once (slow)
+                executor.spin_until_future_complete(finished)
+            rc = int(getattr(node, "exit_code", 0) or 0)
     except (KeyboardInterrupt, ExternalShutdownException):
         rc = 0
     except ConfigError as e:
@@ -372,5 +386,7 @@ def run_node(make: Callable[[], Any], args: list[str] | None = None, name: str =
                     raise
                 print(f"[{name}] note: {type(e).__name__} while destroying the node after shutdown", file=sys.stderr,
                       flush=True)
+        elif executor is not None:   # stopped before the node existed
+            executor.shutdown(timeout_sec=1.0)
         rclpy.try_shutdown()
     return rc

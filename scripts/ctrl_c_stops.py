@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import random
 import shutil
@@ -34,6 +35,13 @@ sys.path.insert(0, str(ROOT))
 
 NODES = (("servo_sim", "servo_sim.servo_node"), ("artforms_prim", "artforms_ros.prim_node"),
          ("task_sim", "task_sim.task_node"))
+
+
+def this_rounds(progress: dict, t0: float) -> dict:
+    """TASK's progress if it is this round's: a status of the previous round's TASK still queued
+    in the monitor when the round began says more elapsed time than this round has had (it used
+    to stop a round while its nodes were still starting)."""
+    return progress if progress.get("elapsed_s", math.inf) <= time.monotonic() - t0 else {}
 
 
 def dump_stacks(p, path: Path) -> str:
@@ -80,13 +88,13 @@ def one_round(k: int, out: Path, cfg: str, plant: str, env: dict, monitor, args,
             if dead:
                 res["problem"] = f"{dead} exited before the stop: {procs[dead[0]].log_tail(5)}"
                 break
-            if monitor.snapshot()[0].get("segments", 0) >= args.min_segments:
+            if this_rounds(monitor.snapshot()[0], t0).get("segments", 0) >= args.min_segments:
                 break
             time.sleep(0.05)
         else:
             res["problem"] = f"fewer than {args.min_segments} segments within {args.start_timeout} s"
         time.sleep(rng.uniform(0.0, args.jitter))
-        res["segments"] = int(monitor.snapshot()[0].get("segments", 0))
+        res["segments"] = int(this_rounds(monitor.snapshot()[0], t0).get("segments", 0))
         # Ctrl-C: SIGINT to every process group at the same moment
         for p in procs.values():
             p.signal(signal.SIGINT)
