@@ -305,13 +305,7 @@ def run_node(make: Callable[[], Any], args: list[str] | None = None, name: str =
     node with a ``finished`` Future ends the process when it completes (``exit_code`` is the
     process's exit code), and may define
     ``on_shutdown()`` (called in finally, before destroy_node, also after SIGINT/SIGTERM)."""
-    import rclpy
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-
-    import faulthandler
     import signal
-
-    from .dds import apply_fastdds_env
 
     argv = list(args if args is not None else sys.argv)
     if _wants_help(argv):
@@ -326,6 +320,15 @@ def run_node(make: Callable[[], Any], args: list[str] | None = None, name: str =
     stopped: list[int] = []
     if _in_main_thread():
         signal.signal(signal.SIGINT, lambda signum, frame: stopped.append(signum))
+
+    import faulthandler
+
+    import rclpy
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+
+    from .dds import apply_fastdds_env
+
+    if _in_main_thread():
         # a stop that hangs can be looked at: SIGUSR1 writes every thread's Python stack to stderr
         faulthandler.register(signal.SIGUSR1, all_threads=True, chain=False)
 
