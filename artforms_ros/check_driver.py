@@ -243,6 +243,16 @@ class _Sequence:
             if cond():
                 return True
             self.ex.spin_once(timeout_sec=0.005)
+        return self.drain(cond)
+
+    def drain(self, cond: Callable[[], bool], limit: int = 100) -> bool:
+        """At a deadline: take what has already arrived before deciding. One callback may have
+        outlasted the deadline (an in-process driver's first call compiling, a loaded machine)
+        with the awaited sample queued behind it."""
+        for _ in range(limit):
+            if cond():
+                return True
+            self.ex.spin_once(timeout_sec=0.0)
         return bool(cond())
 
     def spin_for(self, seconds: float) -> None:
@@ -269,7 +279,7 @@ class _Sequence:
                 t_last = n.send(cmd)
                 sends += 1
             self.ex.spin_once(timeout_sec=0.005)
-        return bool(cond(t0)), t0, sends
+        return self.drain(lambda: cond(t0)), t0, sends
 
     def reach(self, cmd: np.ndarray, what: str) -> tuple[bool, str, dict[str, Any]]:
         n = self.node

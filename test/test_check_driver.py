@@ -68,7 +68,7 @@ class StandIn(Node):
     """A minimal driver honouring the contract, with switches to break one rule each."""
 
     def __init__(self, ctx, *, clamp=True, hand=True, idle_stop_s=None, hand_offset=0.0, drop_first=0,
-                 hand_from=0, hand_until=None, hand_lag=0):
+                 hand_from=0, hand_until=None, hand_lag=0, first_call_s=0.0):
         super().__init__("standin", namespace="/arm", context=ctx)
         self.clamp, self.with_hand, self.idle_stop_s, self.hand_offset = clamp, hand, idle_stop_s, hand_offset
         self.drop_first = drop_first   # commands lost (as before the subscription matched)
@@ -78,6 +78,7 @@ class StandIn(Node):
         # hand_lag > 0: the hand is a PointStamped computed from the joint sample hand_lag samples
         # back and stamped with its stamp (as hand_fk with a backlog on a loaded machine)
         self.hand_lag, self.history = hand_lag, []
+        self.first_call_s = first_call_s   # the first timer callback takes this long (a first-call compile)
         self.q = np.radians([90.0, 120.0, 120.0])
         self.filter = JointStateFilter(NAMES)
         self.t_cmd = None
@@ -101,6 +102,9 @@ class StandIn(Node):
         self.publish()
 
     def on_timer(self):
+        if self.first_call_s:
+            time.sleep(self.first_call_s)     # blocks the shared executor, as a slow callback does
+            self.first_call_s = 0.0
         if self.idle_stop_s is not None and self.t_cmd is not None and time.monotonic() - self.t_cmd > self.idle_stop_s:
             return            # broken: goes silent when the commands stop
         self.publish()
@@ -176,6 +180,14 @@ def test_a_stamped_hand_lagging_the_joints_is_paired_by_its_stamp(ctx):
     assert rep.passed, rep.text()
     hand = rep.result("hand_position").details
     assert hand["worst_distance"] < 1e-9 and len(hand["postures"]) >= 5
+
+
+def test_a_sample_queued_behind_a_callback_that_outlasts_the_wait_counts(ctx):
+    """The driver's first callback (in this process, on the same executor) takes longer than the
+    whole wait and publishes its first joint_states at its end: what arrived by the deadline is
+    taken before deciding (under load an in-process driver's first numba call did this)."""
+    rep = run_against(ctx, StandIn(ctx, first_call_s=2.0), timeout_s=1.5)
+    assert rep.result("responds").passed, rep.text()
 
 
 def test_a_hand_that_stops_after_moves_fails_the_hand_rule(ctx):
