@@ -82,7 +82,8 @@ def table_4_1(out: Path, segments: int, resume: int = 40) -> list[str]:
             bag.parent.mkdir(parents=True, exist_ok=True)
             record_passes(base.planner, theta, cfg["targets"], bag, passes=passes,
                           start_index=segments % len(cfg["targets"]), train=False)
-            pb = train_from_bag(bag, cfg, out=bag.parent / f"{n}joint_{passes}pass_playback.npz")
+            # the report regenerates its own files: a rerun into the same --out replaces them
+            pb = train_from_bag(bag, cfg, out=bag.parent / f"{n}joint_{passes}pass_playback.npz", overwrite=True)
             mem = CMAC(pb.planner.ltm.config)
             mem.weights[:], mem.counts[:] = pb.planner.ltm.weights, pb.planner.ltm.counts
             r2 = run_experiment(cfg, segments=resume, ltm=mem, progress=False, plots=False)

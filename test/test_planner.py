@@ -331,3 +331,15 @@ def test_an_experienced_context_has_data_however_small_its_recall(config_dir):
         results[visits] = (prop.ok, prop.heuristic, int(p.acc[A_CODES + CODE_NO_DATA]))
     assert results[40] == (True, False, 0)
     assert results[1][2] == 1 and results[1][1]
+
+
+def test_table_4_1_can_be_regenerated_into_the_same_directory(tmp_path):
+    """`artforms reproduce --out DIR` run twice: the second run replaces the playback memories
+    the first one wrote instead of stopping at the replacement guard."""
+    from artforms_ros.reproduce import table_4_1
+
+    first = table_4_1(tmp_path, 24, resume=4)
+    assert (tmp_path / "table4_1" / "3joint_1pass_playback.npz").exists()
+    second = table_4_1(tmp_path, 24, resume=4)
+    assert [ln.split("|")[1] for ln in first if ln.startswith("| 3 joints")] == \
+           [ln.split("|")[1] for ln in second if ln.startswith("| 3 joints")]
