@@ -60,6 +60,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from .arm import fk
+from .contract import CHECK_DRIVER_NODE_NAME
 from .errors import JointStateError
 from .joint_map import JointMap
 
@@ -129,7 +130,7 @@ def _make_checker_node(jmap: JointMap, namespace: str, context, opts: CheckOptio
 
     class DriverChecker(Node):
         def __init__(self):
-            super().__init__("artforms_check_driver", namespace=namespace or "", context=context)
+            super().__init__(CHECK_DRIVER_NODE_NAME, namespace=namespace or "", context=context)
             self.filter = JointStateFilter(names)
             self.jmap = jmap
             self.names = list(names)

@@ -29,7 +29,7 @@ from .errors import ArtformsError
 
 __all__ = ["QosSpec", "QOS_PROFILES", "TopicSpec", "TOPICS", "CONTRACT_TOPICS", "ContractError", "topic",
            "contract_topics", "qos_spec", "recorded_topics", "StatusKind", "SegmentState", "KEY_STATE", "KEY_SEQ", "status_name", "split_status_name",
-           "DIAGNOSTICS_TOPIC", "CLOCK_TOPIC"]
+           "DIAGNOSTICS_TOPIC", "CLOCK_TOPIC", "PRIM_NODE_NAME", "CHECK_DRIVER_NODE_NAME", "DEFAULT_COMMAND_SOURCES"]
 
 
 class ContractError(ArtformsError, KeyError):
@@ -97,6 +97,14 @@ class TopicSpec:
 
 DIAGNOSTICS_TOPIC = "/diagnostics"
 CLOCK_TOPIC = "/clock"
+
+#: PRIM's node name (TASK's ``prim_node`` default; the command source of SERVO and the bridge)
+PRIM_NODE_NAME = "artforms_prim"
+#: the node ``artforms check-driver`` drives a driver with
+CHECK_DRIVER_NODE_NAME = "artforms_check_driver"
+#: whose ``joint_command`` the command consumers (servo_sim, joint_command_bridge) execute by
+#: default: node names relative to the consumer's namespace (artforms_ros/command_sources.py)
+DEFAULT_COMMAND_SOURCES = (PRIM_NODE_NAME, CHECK_DRIVER_NODE_NAME)
 
 #: The topic contract, by key (the relative name without a leading slash).
 TOPICS: dict[str, TopicSpec] = {t.name.lstrip("/"): t for t in (

@@ -58,6 +58,8 @@ from typing import Any
 
 import numpy as np
 from rclpy.node import Node
+
+from .contract import PRIM_NODE_NAME
 from rclpy.task import Future
 
 from .config import Config
@@ -69,7 +71,7 @@ from .planner import ArtformsPlanner, parameter_arrays
 from .ros_util import finite_hand
 from .stepper import Mode, Stepper, StepperSettings
 
-NODE_NAME = "artforms_prim"
+NODE_NAME = PRIM_NODE_NAME
 RUNTIME_CHANGEABLE = {"eta", "lambda", "joint_scale", "step_length", "agc_threshold_deg", "agc_low", "agc_high",
                       "agc_iterations", "agc_max_gain", "max_step_deg", "heuristic_mode", "fallback_heuristic_mode",
                       "heuristic_tries", "phi_0_deg", "phi_90_deg", "noise", "no_adaptive_critic", "teacher",

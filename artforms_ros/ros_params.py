@@ -44,6 +44,7 @@ from dataclasses import dataclass
 from typing import Any, Callable, Iterable, Mapping
 
 from .config import SCHEMA, SCHEMA_BY_NAME, Config, Param, load_config, make_config
+from .contract import DEFAULT_COMMAND_SOURCES, PRIM_NODE_NAME
 from .errors import ConfigError
 from .hand import HAND_TYPES
 from .paths import DEFAULT_CONFIG, config_file
@@ -81,6 +82,13 @@ COMMON_PARAMS: tuple[NodeParam, ...] = (
 HAND_TYPE = N("hand_type", "point", "str", "message type of the hand topic: geometry_msgs Point (servo_sim), "
               "PointStamped or PoseStamped (a motion-capture system, hand_fk); z and orientation are ignored",
               read_only=True, choices=tuple(HAND_TYPES))
+
+#: whose joint_command a command consumer executes: one definition for servo_sim and the bridge
+COMMAND_SOURCES = N("command_sources", list(DEFAULT_COMMAND_SOURCES), "str_list", "node names whose joint_command "
+                    "is executed (relative to this node's namespace, or absolute); a command from any other "
+                    "publisher is refused (counted in refused_source, WARN naming it), matched by its publisher "
+                    "gid; '*' or an empty list: every publisher (a start-up WARN). Not settable at run time",
+                    read_only=True)
 
 NODE_PARAMS: dict[str, tuple[NodeParam, ...]] = {
     "artforms_prim": (
@@ -146,6 +154,7 @@ NODE_PARAMS: dict[str, tuple[NodeParam, ...]] = {
           360.0),
         N("command_margin_deg", 10.0, "float", "a joint_command beyond a joint stop by at most this is clamped "
           "onto it, by more (e.g. a forged 1e308) refused: counted, logged, posture held", "deg", 0.0, 360.0),
+        COMMAND_SOURCES,
         N("publish_rate", 50.0, "float", "periodic joint_states/hand_position (besides the one after each "
           "executed command): late joiners, stale commands, motion while running against the clock", "Hz",
           0.0, 1000.0, read_only=True),
@@ -207,6 +216,7 @@ NODE_PARAMS: dict[str, tuple[NodeParam, ...]] = {
         N("clamp_to_limits", True, "bool", "clamp commands to the configuration's joint stops (reported)"),
         N("command_margin_deg", 10.0, "float", "a joint_command beyond a joint stop by more than this is refused "
           "(counted, logged), not clamped", "deg", 0.0, 360.0),
+        COMMAND_SOURCES,
         N("controller_joints", [], "str_list", "joint order of the controller's Float64MultiArray data / "
           "JointTrajectory joint_names (its 'joints' parameter; empty: joint_names)", read_only=True),
         N("diagnostics_period", 1.0, "float", "period of the health status on diagnostics", "s", 0.01, 3600.0),
@@ -236,7 +246,7 @@ NODE_PARAMS: dict[str, tuple[NodeParam, ...]] = {
           "'bag_recorder') subscribe to target and are matched"),
         N("start_delay", 0.0, "float", "extra wait after everything is up, before the first target (lets a "
           "recorder finish matching the other nodes' publishers)", "s", 0.0, 3600.0),
-        N("prim_node", "artforms_prim", "str", "PRIM's node name (relative to this node's namespace): its services "
+        N("prim_node", PRIM_NODE_NAME, "str", "PRIM's node name (relative to this node's namespace): its services "
           "and its statuses on diagnostics", read_only=True),
         N("ack_timeout", 1.0, "float", "publish the target again when PRIM has not acknowledged it after this long",
           "s", 0.01, 3600.0),

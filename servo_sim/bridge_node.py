@@ -1,7 +1,10 @@
 """``joint_command_bridge``: drive a ros2_control robot from the hierarchy's ``joint_command``.
 
 Subscribes ``joint_command`` (sensor_msgs/JointState, the contract's reliable QoS; names in any
-order), validates it like ``servo_sim`` does (wrong length, unknown/missing names, NaN/inf ->
+order), executes only what comes from a node named in ``command_sources`` (as ``servo_sim`` does:
+default PRIM and ``artforms check-driver`` of this namespace, matched by publisher gid; any other
+publisher's command is refused, counted in ``refused_source`` and logged naming it), validates it
+like ``servo_sim`` does (wrong length, unknown/missing names, NaN/inf ->
 rejected with a throttled log line and counted; the node keeps running), matches it by name to
 the configured ``joint_names`` (default ``joint_1 .. joint_n``; set them to the robot's names),
 checks it against the configuration's joint stops in the planner's convention (through the joint
@@ -24,7 +27,7 @@ the order of ``controller_joints`` (the controller's own ``joints`` list; defaul
 Outputs are published reliable / volatile / keep-last 10, which matches the default QoS of both
 controllers' subscriptions. Angles are radians in the robot's convention. ``diagnostics`` every
 ``diagnostics_period`` (``<node>: health``, hardware_id = the node's full name: accepted,
-rejected per reason, refused, clamped, published, publish_errors).
+rejected per reason, refused_out_of_range, refused_source, clamped, published, publish_errors).
 
 Run: ``joint_command_bridge --ros-args -p config_file:=my_arm.yaml -p output:=trajectory
 -p joint_names:="['shoulder', 'elbow', 'wrist']"``.
@@ -56,7 +59,7 @@ class JointCommandBridge(Node):
 
         from artforms_ros.joint_map import joint_map_from_config
         from artforms_ros.contract import DIAGNOSTICS_TOPIC
-        from artforms_ros.ros_contract import qos_profile
+        from artforms_ros.ros_contract import command_gate, qos_profile
         from artforms_ros.ros_params import load_node_config
         from artforms_ros.ros_util import JointStateFilter, Throttle, qos
 
@@ -78,7 +81,8 @@ class JointCommandBridge(Node):
         self.topic = str(self.p["output_topic"]) or DEFAULT_TOPICS[self.output]
         self.filter = JointStateFilter(self.names)
         self.throttle = Throttle(2.0)
-        self.counts = {"published": 0, "clamped": 0, "refused_out_of_range": 0, "publish_errors": 0}
+        self.counts = {"published": 0, "clamped": 0, "refused_out_of_range": 0, "refused_source": 0,
+                       "publish_errors": 0}
         if self.output == "trajectory":
             from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
@@ -90,6 +94,7 @@ class JointCommandBridge(Node):
             self._F64 = Float64MultiArray
             self.pub = self.create_publisher(Float64MultiArray, self.topic, qos_profile("reliable"))
         self.pub_diag = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, qos("diagnostics"))
+        self.sources = command_gate(self, self.p["command_sources"])
         self.create_subscription(JointState, "joint_command", self._on_command, qos("joint_command", 100))
         self._period = float(self.p["diagnostics_period"])
         self.create_timer(self._period, self._publish_health)
@@ -98,11 +103,19 @@ class JointCommandBridge(Node):
                                f"joints {self.out_names}, step_time {self.p['step_time']} s, "
                                f"clamp_to_limits {self.p['clamp_to_limits']}, joint mapping {self.jmap.describe()}")
 
-    def _on_command(self, msg) -> None:
+    def _on_command(self, msg, info) -> None:
+        """A joint_command with its MessageInfo (two arguments: rclpy then passes the info)."""
+        from artforms_ros.joint_map import degrees_text, limit_command
+        from artforms_ros.ros_contract import message_gid
         from artforms_ros.ros_util import safe_publish
 
-        from artforms_ros.joint_map import degrees_text, limit_command
-
+        source = self.sources.check(message_gid(info))
+        if not source.allowed:
+            self.counts["refused_source"] += 1
+            if self.throttle.ok("refused_source"):
+                self.get_logger().warning(self.sources.refusal(source, "joint_command refused",
+                                                               self.counts["refused_source"]))
+            return
         try:
             q = self.jmap.to_planner(self.filter.position(msg))
         except JointStateError as e:

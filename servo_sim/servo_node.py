@@ -61,6 +61,14 @@ The joint mapping (``joint_directions``, ``joint_offsets_deg``; artforms_ros/joi
 node plays the robot, so ``joint_command`` and ``joint_states`` are in the robot's convention and
 mapped at the boundary; the simulated arm, its stops and the hand are the planner's.
 
+Command sources: a ``joint_command`` is executed only when its publisher (its endpoint gid, from
+the message's MessageInfo, matched against the ROS graph) belongs to a node named in
+``command_sources`` (default PRIM, ``artforms_prim``, and ``artforms check-driver``'s node, both in
+this node's namespace; ``'*'`` accepts any publisher, with a WARN at start-up). Any other
+publisher's command -- another run on the domain, a stray tool, a forger -- is refused before it
+is looked at (``refused_source``, throttled WARN naming the publishing node and gid), the arm
+keeps its posture. artforms_ros/command_sources.py says how and what it does not protect against.
+
 Validation: a ``joint_command`` with wrong length, unknown/missing names or NaN/inf positions is
 rejected (throttled log line, counted per reason) and the arm keeps its posture; one beyond a
 joint stop by more than ``command_margin_deg`` (10 deg; e.g. a forged 1e308) is refused
@@ -218,7 +226,7 @@ class ServoNode(Node):
 
         from artforms_ros.joint_map import joint_map_from_config
         from artforms_ros.contract import DIAGNOSTICS_TOPIC
-        from artforms_ros.ros_contract import publisher_qos, qos_profile
+        from artforms_ros.ros_contract import command_gate, publisher_qos, qos_profile
         from artforms_ros.ros_params import load_node_config
         from artforms_ros.ros_util import JointStateFilter, Throttle, qos
 
@@ -264,7 +272,8 @@ class ServoNode(Node):
         self.clocked = self.dynamic and self.rtf != 1.0 and bool(p["publish_clock"])
         self.filter = JointStateFilter(self.names)
         self.throttle = Throttle(2.0)
-        self.counts: dict[str, int] = {"commands": 0, "clamped": 0, "refused_out_of_range": 0, "rate_limited": 0,
+        self.counts: dict[str, int] = {"commands": 0, "clamped": 0, "refused_out_of_range": 0, "refused_source": 0,
+                                       "rate_limited": 0,
                                        "stale_holds": 0,
                                        "settled": 0, "at_rest": 0, "settle_timeouts": 0, "contacts": 0,
                                        "publish_errors": 0, "obstacles": 0, "autosaves": 0}
@@ -289,6 +298,7 @@ class ServoNode(Node):
 
             self._Clock = Clock
             self.pub_clock = self.create_publisher(Clock, "/clock", qos("/clock"))
+        self.sources = command_gate(self, p["command_sources"])
         self.create_subscription(JointState, "joint_command", self._on_command, qos("joint_command", 100))
         # obstacles are latched by TASK: ask for their history (a volatile publisher still matches)
         self.create_subscription(Point, "obstacle", self._on_obstacle, qos_profile("latched", 32))
@@ -344,9 +354,17 @@ class ServoNode(Node):
         self._diag_dirty = True
         return self.throttle.ok(key)
 
-    def _on_command(self, msg) -> None:
+    def _on_command(self, msg, info) -> None:
+        """A joint_command with its MessageInfo (two arguments: rclpy then passes the info)."""
         from artforms_ros.joint_map import degrees_text, limit_command
+        from artforms_ros.ros_contract import message_gid
 
+        source = self.sources.check(message_gid(info))
+        if not source.allowed:
+            if self._count_event("refused_source"):
+                self.get_logger().warning(self.sources.refusal(source, "joint_command refused (holding posture)",
+                                                               self.counts["refused_source"]))
+            return
         try:
             q = self.jmap.to_planner(self.filter.position(msg))
         except JointStateError as e:

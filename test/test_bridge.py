@@ -20,6 +20,7 @@ from artforms_ros.ros_util import qos  # noqa: E402
 from servo_sim.bridge_node import JointCommandBridge  # noqa: E402
 
 ROBOT = ["shoulder", "elbow", "wrist"]
+PROBE = "/probe"   # the harness's probe node sends the commands
 
 
 @pytest.fixture()
@@ -52,7 +53,7 @@ def test_bridge_outputs_ordered_commands_and_rejects_bad_ones(ctx, tmp_path, out
     with NodeHarness(ctx, tmp_path) as h:
         bridge = h.add(JointCommandBridge(context=ctx, parameter_overrides=[
             Parameter("output", value=output), Parameter("joint_names", value=ROBOT),
-            Parameter("step_time", value=0.2)]))
+            Parameter("step_time", value=0.2), Parameter("command_sources", value=[PROBE])]))
         assert bridge.pub.topic_name == topic
         pub, got = wire(h, bridge, msg_type)
         q = [math.radians(91.0), math.radians(121.0), math.radians(119.0)]
@@ -111,7 +112,8 @@ def test_bridge_maps_a_zero_is_straight_robot_in_its_controller_order(ctx, tmp_p
     with NodeHarness(ctx, tmp_path) as h:
         bridge = h.add(JointCommandBridge(context=ctx, parameter_overrides=[
             Parameter("config_file", value=str(cfg)), Parameter("output", value="forward"),
-            Parameter("joint_names", value=ROBOT), Parameter("controller_joints", value=ctrl)]))
+            Parameter("joint_names", value=ROBOT), Parameter("controller_joints", value=ctrl),
+            Parameter("command_sources", value=[PROBE])]))
         pub, got = wire(h, bridge, Float64MultiArray)
         robot = {"shoulder": math.radians(90.0), "elbow": math.radians(-60.0), "wrist": math.radians(-60.0)}
         pub.publish(js(["elbow", "wrist", "shoulder"], [robot["elbow"], robot["wrist"], robot["shoulder"]]))
@@ -126,3 +128,42 @@ def test_bridge_maps_a_zero_is_straight_robot_in_its_controller_order(ctx, tmp_p
     with pytest.raises(ConfigError, match="controller_joints"):
         JointCommandBridge(context=ctx, parameter_overrides=[Parameter("joint_names", value=ROBOT),
                                                              Parameter("controller_joints", value=["a", "b", "c"])])
+
+
+def test_bridge_forwards_only_commands_of_its_command_sources(ctx, tmp_path, capfd):
+    """Default command_sources (PRIM and check-driver of the bridge's namespace): an in-range
+    joint_command of any other node -- the probe, a node named like PRIM in another namespace --
+    is refused (counted, a WARN naming it and its gid) and reaches no controller; PRIM's is
+    forwarded."""
+    from rclpy.node import Node
+
+    from artforms_ros.command_sources import gid_text
+    from artforms_ros.contract import PRIM_NODE_NAME
+
+    with NodeHarness(ctx, tmp_path) as h:
+        bridge = h.add(JointCommandBridge(context=ctx, namespace="/arm", parameter_overrides=[
+            Parameter("output", value="forward"), Parameter("joint_names", value=ROBOT)]))
+        prim = h.add(Node(PRIM_NODE_NAME, namespace="/arm", context=ctx))
+        other = h.add(Node(PRIM_NODE_NAME, namespace="/elsewhere", context=ctx))
+        got: list = []
+        h.probe.create_subscription(Float64MultiArray, bridge.pub.topic_name, got.append, qos_profile("reliable"))
+        pubs = {n: n.create_publisher(JointState, "/arm/joint_command", qos("joint_command"))
+                for n in (h.probe, prim, other)}
+        assert h.spin_until(lambda: all(p.get_subscription_count() > 0 for p in pubs.values())
+                            and bridge.pub.get_subscription_count() > 0)
+        q = [math.radians(91.0), math.radians(121.0), math.radians(119.0)]
+        pubs[h.probe].publish(js(ROBOT, q))
+        pubs[other].publish(js(ROBOT, q))
+        h.spin_until(lambda: got or bridge.counts.get("refused_source") == 2)
+        h.spin_for(0.2)
+        assert got == [], "a foreign node's command reached the controller"
+        assert bridge.counts["refused_source"] == 2 and bridge.counts["published"] == 0, bridge.counts
+        pubs[prim].publish(js(ROBOT, q))
+        assert h.spin_until(lambda: len(got) == 1)
+        assert list(got[0].data) == pytest.approx(q) and bridge.counts["refused_source"] == 2
+        assert bridge.health()["refused_source"] == 2
+        err = capfd.readouterr().err
+        assert "joint_command refused" in err and "/probe" in err
+        probe_gid = [bytes(i.endpoint_gid) for i in bridge.get_publishers_info_by_topic("/arm/joint_command")
+                     if i.node_name == "probe"]
+        assert len(probe_gid) == 1 and gid_text(probe_gid[0]) in err

@@ -23,6 +23,7 @@ from artforms_ros.prim_node import LEVEL_COLOURS, PrimNode  # noqa: E402
 from artforms_ros.ros_util import JointStateFilter, qos  # noqa: E402
 from servo_sim.servo_node import ServoNode  # noqa: E402
 from task_sim.task_node import TaskNode  # noqa: E402
+from artforms_ros.contract import DEFAULT_COMMAND_SOURCES  # noqa: E402
 
 @pytest.fixture()
 def ros(ros_context, tmp_path):
@@ -82,7 +83,7 @@ def test_joint_state_filter_reorders_and_rejects():
 
 def test_bad_joint_states_rejected_nodes_keep_running(ros, capfd):
     prim = ros.prim()
-    servo = ros.servo()
+    servo = ros.servo(command_sources=[*DEFAULT_COMMAND_SOURCES, "/probe"])   # the probe sends bad commands
     assert ros.spin_until(lambda: prim.theta is not None), "PRIM never got joint_states"
     bad = [js(["joint_1", "joint_2"], [1.0, 2.0]), js(["a", "b", "c"], [1.0, 2.0, 3.0]),
            js(["joint_1", "joint_2", "joint_3"], [math.nan, 2.0, 2.0])]
@@ -344,10 +345,12 @@ def test_obstacles_bounded_by_the_arm_in_prim_and_servo(ros):
 
 
 def test_forged_joint_commands_are_not_trained_on(ros):
-    """Another program commands the arm while PRIM steps: the moves it caused do not follow PRIM's
-    commands, so PRIM does not learn them (untrained_moves), and it still reaches its targets."""
+    """Another program commands the arm while PRIM steps. With SERVO accepting any publisher
+    (command_sources '*') the moves it caused do not follow PRIM's commands, so PRIM does not
+    learn them (untrained_moves), and it still reaches its targets; with the default
+    command_sources they are refused (refused_source) and cost nothing (test below)."""
     prim = ros.prim()
-    servo = ros.servo()
+    servo = ros.servo(command_sources=["*"])
     task = ros.task(segments=20)
     forged = 0
     import time
@@ -365,3 +368,28 @@ def test_forged_joint_commands_are_not_trained_on(ros):
     assert prim.counts["steps"] == prim.planner.total_steps         # every trained step was PRIM's own
     assert sum(r["reached"] for r in task.results) >= 19          # a forged jump may cost a segment
     assert servo.counts["commands"] >= prim.planner.total_steps + 1
+
+
+def test_forged_joint_commands_are_refused_by_default(ros):
+    """The same forger with SERVO's default command_sources: each forged command is refused
+    (refused_source), nothing moves that PRIM did not command (no untrained moves), every segment
+    is reached, every step is trained on."""
+    import time
+
+    prim = ros.prim()
+    servo = ros.servo()
+    task = ros.task(segments=20)
+    forged = 0
+    deadline = time.monotonic() + 60
+    next_forge = time.monotonic() + 0.1
+    while not task.done and time.monotonic() < deadline:
+        if time.monotonic() >= next_forge and forged < 5 and task.state == "reaching":
+            ros.pub_cmd.publish(js(["joint_1", "joint_2", "joint_3"], np.radians([60.0, 150.0, 100.0 + 10 * forged])))
+            forged += 1
+            next_forge = time.monotonic() + 0.1
+        ros.executor.spin_once(timeout_sec=0.002)
+    assert task.done and forged == 5, (task.state, task.results)
+    assert ros.spin_until(lambda: servo.counts["refused_source"] == 5, 2.0), servo.counts
+    assert prim.counts["untrained_moves"] == 0, prim.counts
+    assert sum(r["reached"] for r in task.results) == 20, task.results
+    assert prim.counts["steps"] == prim.planner.total_steps         # every step was trained on

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from artforms_ros.contract import DIAGNOSTICS_TOPIC
+from artforms_ros.contract import DEFAULT_COMMAND_SOURCES, DIAGNOSTICS_TOPIC
 from ros_testing import NodeHarness
 
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
@@ -27,6 +27,8 @@ from servo_sim.servo_node import ServoNode  # noqa: E402
 NAMES = ["joint_1", "joint_2", "joint_3"]
 HOME = np.radians([90.0, 120.0, 120.0])
 LO, HI = math.radians(10.0), math.radians(210.0)
+PROBE = "/probe"   # the harness's probe node, which sends the commands
+SOURCES = [*DEFAULT_COMMAND_SOURCES, PROBE]   # PRIM (where a test runs one) and the probe
 
 
 class Harness(NodeHarness):
@@ -52,6 +54,7 @@ class Harness(NodeHarness):
         return [m for t, ts, m in self.events if t == topic and ts > after]
 
     def servo(self, **kw):
+        kw.setdefault("command_sources", SOURCES)
         return self.add(ServoNode(context=self.ctx, parameter_overrides=self.params(**kw)))
 
     def connected(self, servo) -> bool:
@@ -188,6 +191,108 @@ def test_forged_commands_refused_not_clamped_counted_and_throttled(ros, capfd):
     ros.send(q)
     assert ros.spin_until(lambda: servo.counts["commands"] == 1)
     assert np.allclose(servo.plant.q, q)
+
+
+def _sources_setup(ros):
+    """SERVO with the default command_sources, a stand-in PRIM (a node named artforms_prim in
+    SERVO's namespace), a forger and a node named like check-driver in another namespace, each
+    with a joint_command publisher on SERVO's topic, all matched and named in SERVO's graph."""
+    from rclpy.node import Node
+
+    from artforms_ros.contract import CHECK_DRIVER_NODE_NAME, PRIM_NODE_NAME
+
+    servo = ros.add(ServoNode(context=ros.ctx, parameter_overrides=ros.params(plant="kinematic")))
+    nodes = {"prim": ros.add(Node(PRIM_NODE_NAME, context=ros.ctx)),
+             "forger": ros.add(Node("forger", context=ros.ctx)),
+             "other": ros.add(Node(CHECK_DRIVER_NODE_NAME, namespace="/other", context=ros.ctx))}
+    pubs = {k: n.create_publisher(JointState, "/joint_command", qos("joint_command")) for k, n in nodes.items()}
+    assert ros.spin_until(lambda: all(p.get_subscription_count() > 0 for p in pubs.values()) and ros.of("js"))
+    names = {"/artforms_prim", "/forger", "/other/artforms_check_driver"}
+    assert ros.spin_until(lambda: names <= set(publishers(servo)))
+    return servo, nodes, pubs
+
+
+def publishers(node) -> dict[str, bytes]:
+    """/ns/node -> endpoint gid of the joint_command publishers in ``node``'s graph."""
+    return {f"{i.node_namespace.rstrip('/')}/{i.node_name}": bytes(i.endpoint_gid)
+            for i in node.get_publishers_info_by_topic("/joint_command")}
+
+
+def _cmd(q):
+    m = JointState()
+    m.name = list(NAMES)
+    m.position = [float(v) for v in q]
+    return m
+
+
+def test_only_command_sources_move_the_arm(ros, capfd):
+    """An in-range joint_command from a node that is not a command source (a forger; a node named
+    like check-driver in another namespace) is refused: the arm does not move, refused_source is
+    counted in diagnostics, a throttled WARN names the node and its gid. PRIM's command is
+    executed, the forger's next one refused again."""
+    from artforms_ros.command_sources import gid_text
+
+    servo, nodes, pubs = _sources_setup(ros)
+    t0 = time.monotonic()
+    forged = HOME + np.radians([20.0, -30.0, 25.0])        # well inside the stops
+    pubs["forger"].publish(_cmd(forged))
+    pubs["other"].publish(_cmd(forged))
+    ros.spin_until(lambda: servo.counts["commands"] > 0 or servo.counts.get("refused_source") == 2, 2.0)
+    ros.spin_for(0.2)
+    assert np.allclose(servo.plant.q, HOME), "a forged command moved the arm"
+    assert servo.counts["commands"] == 0 and servo.counts["refused_source"] == 2, servo.counts
+    assert ros.spin_until(lambda: (last_health(ros, t0)[0] or {}).get("refused_source") == "2", 1.5)
+    q = HOME + np.radians([1.0, 1.0, -1.0])
+    pubs["prim"].publish(_cmd(q))
+    assert ros.spin_until(lambda: servo.counts["commands"] == 1)
+    assert np.allclose(servo.plant.q, q)
+    pubs["forger"].publish(_cmd(forged))
+    assert ros.spin_until(lambda: servo.counts["refused_source"] == 3)
+    ros.spin_for(0.1)
+    assert np.allclose(servo.plant.q, q) and servo.counts["commands"] == 1
+    err = capfd.readouterr().err
+    assert err.count("joint_command refused") == 1                       # throttled
+    assert "/forger" in err and gid_text(publishers(servo)["/forger"]) in err
+    # the known publishers are cached: three refusals and a command took at most one graph query each
+    assert servo.sources.graph_queries <= 3
+
+
+def test_without_publisher_gids_commands_run_only_while_every_publisher_is_a_source(ros, monkeypatch):
+    """An rclpy without MessageInfo.publisher_gid (Jazzy): a command cannot be attributed, so it
+    is executed only while no foreign publisher is on joint_command; with a forger present even
+    PRIM's command is refused (the arm holds), once it is gone PRIM's is executed."""
+    import artforms_ros.ros_contract as rc
+
+    monkeypatch.setattr(rc, "message_gid", lambda info: None)
+    servo, nodes, pubs = _sources_setup(ros)
+    q = HOME + np.radians([2.0, -2.0, 2.0])
+    pubs["prim"].publish(_cmd(q))
+    assert ros.spin_until(lambda: servo.counts["refused_source"] == 1)
+    assert np.allclose(servo.plant.q, HOME) and servo.counts["commands"] == 0
+    for k in ("forger", "other"):
+        ros.remove(nodes[k])
+    ros.probe.destroy_publisher(ros.pub_cmd)                              # the harness's own publisher
+    assert ros.spin_until(lambda: set(publishers(servo)) == {"/artforms_prim"})
+    pubs["prim"].publish(_cmd(q))
+    assert ros.spin_until(lambda: servo.counts["commands"] == 1)
+    assert np.allclose(servo.plant.q, q) and servo.counts["refused_source"] == 1
+
+
+def test_command_sources_any_warns_and_bad_names_refused(ros, capfd):
+    from rclpy.exceptions import ParameterImmutableException  # noqa: F401  (read-only: see below)
+
+    servo = ros.servo(plant="kinematic", command_sources=["*"])
+    assert servo.sources.accepts_any
+    assert "from ANY publisher" in capfd.readouterr().err
+    assert ros.connected(servo)
+    q = HOME + np.radians([1.0, 1.0, 1.0])
+    ros.send(q)                                                           # the probe: accepted
+    assert ros.spin_until(lambda: servo.counts["commands"] == 1)
+    # not settable at run time: a parameter client cannot open the arm to everyone
+    res = servo.set_parameters([Parameter("command_sources", value=["*", "forger"])])
+    assert not res[0].successful
+    with pytest.raises(ConfigError, match="command_sources"):
+        ServoNode(context=ros.ctx, parameter_overrides=ros.params(command_sources=["prim/"]))
 
 
 def test_zero_is_straight_mapping_reliable_joint_states_no_clock_and_hardware_id(ros, tmp_path):
@@ -403,7 +508,8 @@ def test_two_arms_in_two_namespaces_one_domain_no_clock_distinct_hardware_ids(ro
 
     ros.probe.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, on_diag, qos("diagnostics", 100))
     for ns in diag:
-        arms[ns] = ros.add(ServoNode(context=ros.ctx, namespace=ns, parameter_overrides=ros.params(plant="kinematic")))
+        arms[ns] = ros.add(ServoNode(context=ros.ctx, namespace=ns,
+                                     parameter_overrides=ros.params(plant="kinematic", command_sources=[PROBE])))
         cmd[ns] = ros.probe.create_publisher(JointState, f"{ns}/joint_command", qos("joint_command"))
     assert ros.spin_until(lambda: all(p.get_subscription_count() > 0 for p in cmd.values()))
     q = HOME + np.radians([1.0, -1.0, 1.0])
