@@ -1,6 +1,6 @@
 """Fault campaigns against a running `artforms run` (localhost, a leased domain of its own).
 
-    .venv/bin/python scripts/fault_campaign.py [--segments 200] [KIND ...]
+    .venv/bin/python scripts/fault_campaign.py [--segments 200] [--command-sources NODE,...] [KIND ...]
 
 KIND: clean | forged_cmd | forged_state | target_flood | obstacle_flood (default: all). For each,
 a run of the default 3-joint configuration with an independent rclpy process (the "forger")
@@ -14,7 +14,8 @@ publishing on the run's domain from 3 s in:
 Prints one JSON line per run: segments, PRIM's completed count, TASK's reached count and its
 results, metrics.csv rows, postural error over the last 100 segments, and the counters of the
 defences (untrained moves, rejected targets / obstacles / joint states, extra publishers,
-re-issued targets). Output directories go to a temporary directory, removed afterwards.
+re-issued targets; servo_sim's refused_source / refused_out_of_range as the forger last heard them
+on /diagnostics). Output directories go to a temporary directory, removed afterwards.
 """
 
 from __future__ import annotations
@@ -37,27 +38,48 @@ KINDS = ("clean", "forged_cmd", "forged_state", "target_flood", "obstacle_flood"
 
 
 def forger(kind: str) -> None:
-    """The forging process (ROS_DOMAIN_ID from the environment)."""
+    """The forging process (ROS_DOMAIN_ID from the environment). It listens to /diagnostics and
+    prints, as one JSON line at the end, the last counters of servo_sim's health status it saw."""
     import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import Point
     from rclpy.node import Node
     from sensor_msgs.msg import JointState
 
+    from artforms_ros.contract import DIAGNOSTICS_TOPIC
     from artforms_ros.ros_contract import qos_profile
+    from artforms_ros.ros_util import qos
 
     rclpy.init()
     node = Node("forger")
+    servo: dict[str, str] = {}
+
+    def on_diag(msg) -> None:
+        for st in msg.status:
+            if st.name == "servo_sim: health":
+                servo.update({kv.key: kv.value for kv in st.values})
+
+    node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, on_diag, qos("diagnostics", 100))
+
+    def pause(seconds: float) -> None:   # sleep while hearing /diagnostics
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            rclpy.spin_once(node, timeout_sec=min(0.01, max(0.0, end - time.monotonic())))
+
     rng = random.Random(1)
     names = ["joint_1", "joint_2", "joint_3"]
-    time.sleep(3.0)
+    pause(3.0)
     if kind in ("forged_cmd", "forged_state"):
         topic, count, period, every = (("joint_command", 20, 1.0, 4) if kind == "forged_cmd"
                                        else ("joint_states", 40, 0.5, 5))
         pub = node.create_publisher(JointState, topic, qos_profile("reliable"))
+        end = time.monotonic() + 10.0   # matched first: a sample published before that is dropped by DDS
+        while pub.get_subscription_count() == 0 and time.monotonic() < end:
+            pause(0.05)
         for k in range(count):
             first = 1e308 if k % every == 0 else rng.uniform(0.3, 3.5)
             pub.publish(JointState(name=names, position=[first, rng.uniform(0.3, 3.5), rng.uniform(0.3, 3.5)]))
-            time.sleep(period)
+            pause(period)
     elif kind == "target_flood":
         pub = node.create_publisher(Point, "target", qos_profile("latched"))
         for k in range(8000):
@@ -70,12 +92,13 @@ def forger(kind: str) -> None:
             a = rng.uniform(0, 2 * math.pi)
             pub.publish(Point(x=1000 * math.cos(a), y=1000 * math.sin(a), z=1.0))
             time.sleep(0.005)
-    time.sleep(1.0)
+    pause(2.5)   # servo_sim's next health status (1 Hz) carries the last refusals
+    print(json.dumps({k: servo.get(k) for k in ("refused_source", "refused_out_of_range", "commands")}), flush=True)
     node.destroy_node()
     rclpy.try_shutdown()
 
 
-def campaign(kind: str, segments: int, tmp: Path) -> dict:
+def campaign(kind: str, segments: int, tmp: Path, servo_params: dict | None = None) -> dict:
     import artforms_ros.launcher as launcher
 
     out = tmp / kind
@@ -91,20 +114,27 @@ def campaign(kind: str, segments: int, tmp: Path) -> dict:
     def started(_nodes) -> None:
         if kind != "clean":
             procs.append(subprocess.Popen([sys.executable, __file__, "--forger", kind], env=launcher.node_env(domain[0]),
-                                          stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+                                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True))
 
     launcher.choose_domain = remember
     t0 = time.monotonic()
     try:
         res = launcher.run_hierarchy("seed_3joint_chained.yaml", segments=segments, record=False, out_dir=out,
-                                     progress=False, on_started=started, timeout_s=900)
+                                     progress=False, on_started=started, timeout_s=900,
+                                     node_params={"servo_sim": dict(servo_params or {})})
     finally:
         launcher.choose_domain = choose
+        heard: dict = {}
         for p in procs:
             try:
-                p.wait(timeout=60)
+                out_text, err_text = p.communicate(timeout=60)
             except subprocess.TimeoutExpired:
                 p.kill()
+                out_text, err_text = p.communicate()
+            if p.returncode != 0:   # a forger that did not run makes the campaign a clean run: say so
+                raise SystemExit(f"{kind}: the forger exited with {p.returncode}: "
+                                 f"{(err_text.strip().splitlines() or ['no output'])[-1]}")
+            heard = json.loads(out_text.strip().splitlines()[-1])
     s, t = res.summary, res.task
     return {"kind": kind, "segments": s["segments"], "prim_completed": s["completed_segments"],
             "task_reached": t["reached"], "task_results": len(t["results"]),
@@ -114,22 +144,33 @@ def campaign(kind: str, segments: int, tmp: Path) -> dict:
             "rejected_obstacles": s.get("rejected_obstacles"),
             "rejected_joint_states_out_of_range": s.get("joint_states_rejected_out_of_range"),
             "extra_publishers": s.get("extra_publishers"), "reissued_targets": t.get("reissued_targets"),
+            "servo_refused_source": heard.get("refused_source"),
+            "servo_refused_out_of_range": heard.get("refused_out_of_range"),
             "wall_s": round(time.monotonic() - t0, 1)}
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("kinds", nargs="*", choices=KINDS, default=list(KINDS))
+    # checked below, not by choices=: argparse (3.11) checks an empty nargs="*" against the choices
+    # as one value and refused every call without KINDS, the forger's own included
+    ap.add_argument("kinds", nargs="*", metavar="KIND", help=f"one of {', '.join(KINDS)} (default: all)")
     ap.add_argument("--segments", type=int, default=200)
+    ap.add_argument("--command-sources", metavar="NODE[,NODE...]",
+                    help="servo_sim's command_sources, comma-separated (default: its own; '*' executes every "
+                         "publisher's commands, as before the check existed)")
     ap.add_argument("--forger", choices=KINDS[1:], help=argparse.SUPPRESS)
     a = ap.parse_args(argv)
+    bad = [k for k in a.kinds if k not in KINDS]
+    if bad:
+        ap.error(f"unknown KIND {bad}; choose from {', '.join(KINDS)}")
     if a.forger:
         forger(a.forger)
         return 0
     tmp = Path(tempfile.mkdtemp(prefix="artforms_faults_"))
     try:
         for kind in a.kinds or KINDS:
-            print(json.dumps(campaign(kind, a.segments, tmp)), flush=True)
+            servo = {"command_sources": a.command_sources.split(",")} if a.command_sources else {}
+            print(json.dumps({**campaign(kind, a.segments, tmp, servo), **servo}), flush=True)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     return 0
