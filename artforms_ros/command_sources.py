@@ -13,7 +13,7 @@ How a message is attributed: the subscription receives each message with its Mes
 Kilted). The ROS graph (``get_publishers_info_by_topic``) names the node of every publisher
 endpoint. :class:`SourceGate` keeps gid -> publisher in a cache and asks the graph again only
 when a gid it does not know arrives (a new publisher), so the steady stream of PRIM's commands
-costs a dictionary look-up, not a graph query (about 80 us each with two publishers, measured).
+costs a dictionary look-up, not a graph query (about 70 times as costly, docs/architecture.md).
 A gid the graph does not list yet, or lists without a node name (Fast DDS announces the node
 of an endpoint separately from the endpoint), is refused -- never executed -- and looked up
 again at most every ``retry_s``.
@@ -21,7 +21,7 @@ again at most every ``retry_s``.
 Where rclpy does not give the publisher's gid (Jazzy's rclpy 7.1 and older), a message cannot
 be attributed: :meth:`SourceGate.check` is then given ``gid=None`` and accepts the command only
 while *every* publisher on the topic is a command source (the graph is asked on each such
-message); while a foreign publisher is present every command is refused and the arm holds its
+message: exact, at the price of one graph query per command); while a foreign publisher is present every command is refused and the arm holds its
 posture, which is safe but lets the foreign publisher stop the arm.
 
 What this does not do: a process may take a command source's node name (``-r
