@@ -58,11 +58,10 @@ from typing import Any
 
 import numpy as np
 from rclpy.node import Node
-
-from .contract import PRIM_NODE_NAME
 from rclpy.task import Future
 
 from .config import Config
+from .contract import PRIM_NODE_NAME
 from .constraints import MAX_OBSTACLES
 from .contract import DIAGNOSTICS_TOPIC, KEY_SEQ, KEY_STATE, SegmentState, StatusKind, status_name
 from .errors import ConfigError, JointStateError, TargetError
