@@ -61,9 +61,9 @@ from rclpy.node import Node
 from rclpy.task import Future
 
 from .config import Config
-from .contract import PRIM_NODE_NAME
 from .constraints import MAX_OBSTACLES
-from .contract import DIAGNOSTICS_TOPIC, KEY_SEQ, KEY_STATE, SegmentState, StatusKind, status_name
+from .contract import (DIAGNOSTICS_TOPIC, KEY_SEQ, KEY_STATE, PRIM_NODE_NAME, SegmentState, StatusKind,
+                       status_name)
 from .errors import ConfigError, JointStateError, TargetError
 from .metrics import MetricsWriter, SegmentMetrics, summarize, write_summary
 from .planner import ArtformsPlanner, parameter_arrays
