@@ -149,7 +149,7 @@ def campaign(kind: str, segments: int, tmp: Path, servo_params: dict | None = No
             "wall_s": round(time.monotonic() - t0, 1)}
 
 
-def main(argv: list[str] | None = None) -> int:
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     # checked below, not by choices=: argparse (3.11) checks an empty nargs="*" against the choices
     # as one value and refused every call without KINDS, the forger's own included
@@ -163,6 +163,11 @@ def main(argv: list[str] | None = None) -> int:
     bad = [k for k in a.kinds if k not in KINDS]
     if bad:
         ap.error(f"unknown KIND {bad}; choose from {', '.join(KINDS)}")
+    return a
+
+
+def main(argv: list[str] | None = None) -> int:
+    a = parse_args(argv)
     if a.forger:
         forger(a.forger)
         return 0
