@@ -62,14 +62,15 @@ from rclpy.task import Future
 
 from .config import Config
 from .constraints import MAX_OBSTACLES
-from .contract import DIAGNOSTICS_TOPIC, KEY_SEQ, KEY_STATE, SegmentState, StatusKind, status_name
+from .contract import (DIAGNOSTICS_TOPIC, KEY_SEQ, KEY_STATE, PRIM_NODE_NAME, SegmentState, StatusKind,
+                       status_name)
 from .errors import ConfigError, JointStateError, TargetError
 from .metrics import MetricsWriter, SegmentMetrics, summarize, write_summary
 from .planner import ArtformsPlanner, parameter_arrays
 from .ros_util import finite_hand
 from .stepper import Mode, Stepper, StepperSettings
 
-NODE_NAME = "artforms_prim"
+NODE_NAME = PRIM_NODE_NAME
 RUNTIME_CHANGEABLE = {"eta", "lambda", "joint_scale", "step_length", "agc_threshold_deg", "agc_low", "agc_high",
                       "agc_iterations", "agc_max_gain", "max_step_deg", "heuristic_mode", "fallback_heuristic_mode",
                       "heuristic_tries", "phi_0_deg", "phi_90_deg", "noise", "no_adaptive_critic", "teacher",
