@@ -150,6 +150,7 @@ class Stepper:
         self.seg_t0 = 0.0
         self.seg_active_time = 0.0
         self.seg_steps = 0
+        self.seg_reached = False     # the open segment signalled segment_reached
         self.seg_start_theta: np.ndarray | None = None
         self.active_time = 0.0       # time segments were being worked on (steps/s basis)
 
@@ -282,6 +283,7 @@ class Stepper:
         assert hand1 is not None
         if self.planner.reached(hand1):
             self._stop_segment_clock(now, Mode.REACHED)
+            self.seg_reached = True
             self.sink.segment_reached(self.seg_index)
             return
         if self.seg_steps >= self.planner.cfg["max_steps_per_segment"]:
@@ -326,6 +328,7 @@ class Stepper:
         self.seg_t0 = now
         self.seg_active_time = 0.0
         self.seg_steps = 0
+        self.seg_reached = False
         self.seg_start_theta = self.theta.copy()
         self.mode = Mode.STEPPING
 
@@ -342,8 +345,10 @@ class Stepper:
             return None
         self._stop_segment_clock(now, self.mode if self.mode is not Mode.STEPPING else Mode.IDLE)
         assert self.theta is not None
-        hand = self.hand if self.hand is not None else self.planner.arm.hand(self.theta)
-        completed = bool(self.planner.reached(hand))
+        # a segment whose reaching was signalled (TASK was told) is completed, whatever the hand
+        # does afterwards; otherwise the hand now decides, by kinematics when it is stale
+        hand = self.hand if self.hand_live(now) else self.planner.arm.hand(self.theta)
+        completed = self.seg_reached or bool(self.planner.reached(hand))
         m = self.planner.end_segment(completed, segment=self.seg_index, target_index=self.target_index,
                                      wall_time_s=self.seg_active_time)
         self.seg_active = False

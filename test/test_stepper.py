@@ -84,6 +84,21 @@ def test_segment_reached_through_a_plant_then_next_target_ends_it(rig):
     assert st.seg_index == 1 and st.target_tag == 2.0 and st.latest_target()[1] == 2.0
 
 
+def test_a_segment_reported_reached_stays_completed_when_the_hand_drifts(rig):
+    """TASK is told "reached" once; a later (lagging or disturbed) hand sample away from the target
+    must not turn that segment into a failed one in metrics.csv."""
+    st, pl, sink, measure, execute, clock = rig
+    measure(pl.home)
+    st.on_target(np.array([9.0, 22.0]), 0, 0.02)
+    execute()
+    assert sink.reached == [0]
+    clock["t"] += 0.01
+    st.on_hand(np.array([0.0, 5.0]), clock["t"])           # far from the target
+    st.on_target(np.array([-9.0, 22.0]), 1, clock["t"] + 0.01)
+    (m, completed), = sink.ended
+    assert completed and m.completed
+
+
 def test_motion_not_commanded_is_not_trained(rig):
     st, pl, sink, measure, execute, _ = rig
     measure(pl.home)
