@@ -3,8 +3,10 @@
 Every applicable ARM.INI parameter of the seed's Appendix F has an entry here, under its seed
 name where that is a clear name and with its unit in the name where it has one (angles are in
 degrees in configuration files because every seed value is; the code and the ROS topics use
-radians). The ROS nodes declare their parameters from this table, so a YAML file, a node
-parameter and the documentation (``artforms params``) never disagree.
+radians). Each entry is a :class:`~artforms_ros.params.ParamSpec`, the one spec type the node
+tables use too: the ROS nodes declare these parameters from this table, so a YAML file, a node
+parameter and the documentation (``artforms params``) never disagree, and its ``change`` says
+what a running node does with a new value (``RUNTIME``: the planner takes it, PRIM applies it).
 
 A configuration file is YAML with the parameters under the key ``artforms`` (or at top level,
 or in ROS form ``<node>: {ros__parameters: {...}}``). Unknown keys are refused.
@@ -13,175 +15,163 @@ or in ROS form ``<node>: {ros__parameters: {...}}``). Unknown keys are refused.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterable, Mapping
 
 import yaml
 
 from .errors import ConfigError
+from .params import Change, ParamSpec, coerce, describe_line, markdown_rows, spec_table
 
 
-@dataclass(frozen=True)
-class Param:
-    name: str
-    default: Any
-    kind: str                 # "int" | "float" | "bool" | "str" | "float_list" | "point_list"
-    description: str
-    unit: str = ""
-    arm_ini: str = ""         # the seed's ARM.INI name (Appendix F part II), "" if new
-    low: float | None = None
-    high: float | None = None
-    length: str | None = None  # "n" (num_joints), "n-1", or None
-    choices: tuple[Any, ...] | None = None
-    structural: bool = False   # read-only once a node is running (shapes memories)
-
-
-P = Param
-SCHEMA: tuple[Param, ...] = (
+P = ParamSpec
+SCHEMA: tuple[ParamSpec, ...] = spec_table((
     # --- arm ---------------------------------------------------------------------------
-    P("num_joints", 3, "int", "number of joints (2 is not redundant)", "", "num_joints", 2, 64, structural=True),
-    P("linkages", [10.0, 12.0, 15.0], "float_list", "link lengths, base to hand", "lu", "linkages",
-      1e-6, None, "n", structural=True),
+    P("num_joints", 3, "int", "number of joints (2 is not redundant)", "", 2, 64, arm_ini="num_joints",
+      change=Change.READ_ONLY),
+    P("linkages", [10.0, 12.0, 15.0], "float_list", "link lengths, base to hand", "lu", 1e-6, length="n",
+      arm_ini="linkages", change=Change.READ_ONLY),
     P("home_posture_deg", [90.0, 90.0, 90.0], "float_list",
-      "initial (home) joint angles; 180 is straight, equal angles < 180 are the curvate arm", "deg", "joints",
-      -720.0, 720.0, "n"),
-    P("min_joints_deg", [10.0, 10.0, 10.0], "float_list", "lower joint stops", "deg", "min_joints",
-      -720.0, 720.0, "n"),
-    P("max_joints_deg", [210.0, 210.0, 210.0], "float_list", "upper joint stops", "deg", "max_joints",
-      -720.0, 720.0, "n"),
+      "initial (home) joint angles; 180 is straight, equal angles < 180 are the curvate arm", "deg", -720.0, 720.0,
+      length="n", arm_ini="joints"),
+    P("min_joints_deg", [10.0, 10.0, 10.0], "float_list", "lower joint stops", "deg", -720.0, 720.0, length="n",
+      arm_ini="min_joints"),
+    P("max_joints_deg", [210.0, 210.0, 210.0], "float_list", "upper joint stops", "deg", -720.0, 720.0, length="n",
+      arm_ini="max_joints"),
     P("joint_directions", [1.0, 1.0, 1.0], "float_list", "+1 or -1 per joint: the robot's joint turns the "
       "planner's way (counter-clockwise) or the other way; planner angle = offset + direction x robot angle "
-      "(artforms_ros/joint_map.py)", "", "", -1.0, 1.0, "n", structural=True),
+      "(artforms_ros/joint_map.py)", "", -1.0, 1.0, length="n", change=Change.READ_ONLY),
     P("joint_offsets_deg", [0.0, 0.0, 0.0], "float_list", "planner angle of each robot joint at its zero: "
-      "[0, 180, 180, ...] for a URDF arm whose zero is straight (the planner's straight is 180)", "deg", "",
-      -720.0, 720.0, "n", structural=True),
+      "[0, 180, 180, ...] for a URDF arm whose zero is straight (the planner's straight is 180)", "deg", -720.0,
+      720.0, length="n", change=Change.READ_ONLY),
     P("ratchet", True, "bool", "once every non-base joint is inside [90, 180] deg those become hard stops "
-      "(section 4.4.1.1)", "", "ratchet"),
+      "(section 4.4.1.1)", "", arm_ini="ratchet"),
     # --- CMAC (LTM) ----------------------------------------------------------------------
-    P("general", 64, "int", "CMAC generalization C: cells per receptive field (overlapping layers)", "cells",
-      "general", 1, 4096, structural=True),
+    P("general", 64, "int", "CMAC generalization C: cells per receptive field (overlapping layers)", "cells", 1, 4096,
+      arm_ini="general", change=Change.READ_ONLY),
     P("quantization_hand", 0.04, "float", "codon width of the two hand-direction inputs (seed q_h = 4 "
-      "in 1/100 direction-cosine units)", "direction cosine", "quantization", 1e-6, 2.0, structural=True),
-    P("quantization_joint_deg", 0.8, "float", "codon width of each joint input (seed q_j = 8 in 1/10 deg)",
-      "deg", "quantization", 1e-6, 360.0, structural=True),
-    P("memsize", 20000, "int", "physical CMAC memory size M", "vectors", "memsize", 1, 1 << 28, structural=True),
-    P("tapered", "rectangular", "str", "receptive field shape", "", "tapered",
-      choices=("rectangular", "tapered"), structural=True),
+      "in 1/100 direction-cosine units)", "direction cosine", 1e-6, 2.0, arm_ini="quantization",
+      change=Change.READ_ONLY),
+    P("quantization_joint_deg", 0.8, "float", "codon width of each joint input (seed q_j = 8 in 1/10 deg)", "deg",
+      1e-6, 360.0, arm_ini="quantization", change=Change.READ_ONLY),
+    P("memsize", 20000, "int", "physical CMAC memory size M", "vectors", 1, 1 << 28, arm_ini="memsize",
+      change=Change.READ_ONLY),
+    P("tapered", "rectangular", "str", "receptive field shape", "", choices=("rectangular", "tapered"),
+      arm_ini="tapered", change=Change.READ_ONLY),
     P("hashing", "mixed", "str", "address hash: well-mixed integer hash, or the seed's additive tables + "
-      "modulus (reproduces the memory-size anomaly of section 4.8.9)", "", "", choices=("mixed", "unh"),
-      structural=True),
+      "modulus (reproduces the memory-size anomaly of section 4.8.9)", "", choices=("mixed", "unh"),
+      change=Change.READ_ONLY),
     P("cmac_seed", 0, "int", "seed of the CMAC hash tables; when not given it is derived from `seed` "
-      "(cmac_seed = seed mod 2^31), so one seed drives every random source", "", "", 0, 2**31 - 1,
-      structural=True),
+      "(cmac_seed = seed mod 2^31), so one seed drives every random source", "", 0, 2**31 - 1,
+      change=Change.READ_ONLY),
     P("eta", 0.5, "float", "CMAC learning rate (ARM.INI stores it as a power of 1/2: eta = 1 there means "
-      "0.5)", "", "eta", 1e-6, 1.0),
+      "0.5)", "", 1e-6, 1.0, arm_ini="eta", change=Change.RUNTIME),
     # --- postural constraints (section 4.6) ---------------------------------------------
-    P("constraints", 5, "int", "postural constraint: 5 = curvate (eq. 4.7), 0 = none", "", "constraints",
-      choices=(0, 5)),
-    P("kv", [1.0, 1.0], "float_list", "K vector: constraint coefficients of the non-base joints", "",
-      "kv", -100.0, 100.0, "n-1"),
+    P("constraints", 5, "int", "postural constraint: 5 = curvate (eq. 4.7), 0 = none", "", choices=(0, 5),
+      arm_ini="constraints", change=Change.RUNTIME),
+    P("kv", [1.0, 1.0], "float_list", "K vector: constraint coefficients of the non-base joints", "", -100.0, 100.0,
+      length="n-1", arm_ini="kv", change=Change.RUNTIME),
     P("kv_schedule", [], "float_list", "K vector changes during a run (seed Table 5.1): rows [segment, "
       "k_2 .. k_n] (flat in ROS parameters), segments increasing; from a row's segment on K is its vector, "
-      "before the first row `kv`; empty = `kv` throughout", "", ""),
+      "before the first row `kv`; empty = `kv` throughout", ""),
     P("lambda", 0.5, "float", "postural constraint rate of eq. 4.7 in the seed's units; the joint "
-      "change it adds is lambda / joint_scale times the constraint residual", "", "lambda", 0.0, 100.0),
+      "change it adds is lambda / joint_scale times the constraint residual", "", 0.0, 100.0, arm_ini="lambda",
+      change=Change.RUNTIME),
     P("joint_scale", 10.0, "float", "the seed's ratio of joint-increment to joint-angle resolution "
-      "(0.01 deg vs 0.1 deg); divides lambda", "", "joint scale", 1e-6, 1e6),
+      "(0.01 deg vs 0.1 deg); divides lambda", "", 1e-6, 1e6, arm_ini="joint scale", change=Change.RUNTIME),
     P("postural_target", "end", "str", "posture at which eq. 4.7's gradient is taken in the postural training "
       "step: 'end' = the posture the recalled move leads to (theta + recalled dtheta; damps the stored "
-      "null-space motion, docs/learning.md), 'start' = the context posture, as in the seed's try2lern.c",
-      "", "", choices=("end", "start")),
+      "null-space motion, docs/learning.md), 'start' = the context posture, as in the seed's try2lern.c", "",
+      choices=("end", "start")),
     P("postural_step_max_deg", 1e6, "float", "per-joint bound on one postural constraint step (the seed sets "
-      "none)", "deg", "", 1e-6, 1e6),
+      "none)", "deg", 1e-6, 1e6),
     # --- AGC, critics, heuristics (sections 2.4.3, 3.2, 4.8.12) -------------------------
-    P("step_length", 1.0, "float", "nominal hand step (the seed's unit step)", "lu", "", 1e-6, 1e6),
+    P("step_length", 1.0, "float", "nominal hand step (the seed's unit step)", "lu", 1e-6, 1e6, change=Change.RUNTIME),
     P("agc_threshold_deg", 0.1, "float", "per-joint recall size below which the LTM holds no data here "
-      "(sum |dtheta| < n * threshold -> code 9)", "deg", "agc_threshold", 0.0, 90.0),
-    P("agc_low", 0.8, "float", "AGC accepts a predicted hand step of at least this many step lengths", "",
-      "", 0.01, 10.0),
-    P("agc_high", 1.2, "float", "AGC accepts a predicted hand step of at most this many step lengths", "",
-      "", 0.01, 10.0),
-    P("agc_iterations", 5, "int", "AGC rescaling tries before a suggestion is abandoned (code 8)", "", "",
-      1, 100),
+      "(sum |dtheta| < n * threshold -> code 9)", "deg", 0.0, 90.0, arm_ini="agc_threshold", change=Change.RUNTIME),
+    P("agc_low", 0.8, "float", "AGC accepts a predicted hand step of at least this many step lengths", "", 0.01, 10.0,
+      change=Change.RUNTIME),
+    P("agc_high", 1.2, "float", "AGC accepts a predicted hand step of at most this many step lengths", "", 0.01, 10.0,
+      change=Change.RUNTIME),
+    P("agc_iterations", 5, "int", "AGC rescaling tries before a suggestion is abandoned (code 8)", "", 1, 100,
+      change=Change.RUNTIME),
     P("agc_max_gain", 1e9, "float", "largest factor the AGC may scale a heuristic suggestion by (the seed "
-      "sets no limit)", "", "", 1.0, 1e9),
+      "sets no limit)", "", 1.0, 1e9, change=Change.RUNTIME),
     P("agc_max_gain_ltm", 0.0, "float", "largest factor the AGC may scale a well-trained LTM recall by; a "
       "recall that needs more is not trusted (code 10) and a heuristic is tried. Every executed move is "
       "trained back, so an amplified recall amplifies its own null-space content, the more of it the "
       "more joints (docs/learning.md). 0 = 1 + 6 / (n - 1) (3 joints: 4, 9: 1.75, 20: 1.32); 1e9 = the "
-      "seed's unlimited gain", "", "", 0.0, 1e9),
+      "seed's unlimited gain", "", 0.0, 1e9),
     P("agc_trust_count", 8.0, "float", "mean training count of a context's cells from which its LTM recall is "
       "bounded by agc_max_gain_ltm (fainter, less trained recalls may be scaled up to agc_max_gain, as in "
-      "the seed)", "", "", 0.0, 1e9),
-    P("max_step_deg", 2.0, "float", "largest per-joint change a heuristic suggests", "deg", "max_step",
-      1e-6, 90.0),
+      "the seed)", "", 0.0, 1e9),
+    P("max_step_deg", 2.0, "float", "largest per-joint change a heuristic suggests", "deg", 1e-6, 90.0,
+      arm_ini="max_step", change=Change.RUNTIME),
     P("heuristic_mode", 6, "int", "a-priori heuristic: 6 = Berkinblitt synergy, 0 = random flailing, "
-      "1-5 = the seed's structured random modes", "", "heuristic mode", choices=(0, 1, 2, 3, 4, 5, 6)),
+      "1-5 = the seed's structured random modes", "", choices=(0, 1, 2, 3, 4, 5, 6), arm_ini="heuristic mode",
+      change=Change.RUNTIME),
     P("fallback_heuristic_mode", 0, "int", "heuristic used after the first suggestion of a step fails", "",
-      "", choices=(0, 1, 2, 3, 4, 5, 6)),
-    P("heuristic_tries", 50, "int", "suggestions tried per step before the step is given up", "", "", 1,
-      100000),
-    P("phi_0_deg", 0.0, "float", "inner angle of the critics' allowed cone (ARM.INI stores cos(phi_0))",
-      "deg", "phi_0", 0.0, 180.0),
+      choices=(0, 1, 2, 3, 4, 5, 6), change=Change.RUNTIME),
+    P("heuristic_tries", 50, "int", "suggestions tried per step before the step is given up", "", 1, 100000,
+      change=Change.RUNTIME),
+    P("phi_0_deg", 0.0, "float", "inner angle of the critics' allowed cone (ARM.INI stores cos(phi_0))", "deg", 0.0,
+      180.0, arm_ini="phi_0", change=Change.RUNTIME),
     P("phi_90_deg", 90.0, "float", "outer angle of the critics' allowed cone; 90 never lets the hand-target "
-      "distance grow (ARM.INI stores cos(phi_90))", "deg", "phi_90", 0.0, 180.0),
+      "distance grow (ARM.INI stores cos(phi_90))", "deg", 0.0, 180.0, arm_ini="phi_90", change=Change.RUNTIME),
     P("heuristic_posture", True, "bool", "add eq. 4.7's postural step to every heuristic suggestion (the seed's "
-      "heuristics ignore the posture)", "", ""),
+      "heuristics ignore the posture)", ""),
     P("escape_phi_90_deg", 180.0, "float", "when no suggestion fits the allowed cone (code 7), the fallback "
       "heuristic is tried once more with the outer angle widened to this (counted as code 13 when "
-      "such an escape move is taken); <= phi_90 turns the escape off (the seed has none)", "deg", "", 0.0, 180.0),
+      "such an escape move is taken); <= phi_90 turns the escape off (the seed has none)", "deg", 0.0, 180.0),
     P("noise", 0.0, "float", "variance of the uniform white noise added to the critics' dot product, as a "
-      "fraction of cos(phi_0) - cos(phi_90) (section 4.8.12)", "", "noise", 0.0, 10.0),
+      "fraction of cos(phi_0) - cos(phi_90) (section 4.8.12)", "", 0.0, 10.0, arm_ini="noise", change=Change.RUNTIME),
     P("no_adaptive_critic", False, "bool", "disable the training critic on LTM moves", "",
-      "no_adaptive critic"),
+      arm_ini="no_adaptive critic", change=Change.RUNTIME),
     P("teacher", 0, "int", "training context: 0 = observed (direct inverse), 1 = desired, 2 = both", "",
-      "teacher", choices=(0, 1, 2)),
+      choices=(0, 1, 2), arm_ini="teacher", change=Change.RUNTIME),
     # --- task / experiment ---------------------------------------------------------------
-    P("acura", 1.0, "float", "target radius: a segment ends when the hand is this close", "lu", "acura",
-      1e-6, 1e6),
-    P("max_passes", 1000, "int", "path segments to execute", "segments", "max_passes", 1, 10**8),
-    P("practices", 1, "int", "times each path segment is executed before the next", "", "practices", 1,
-      10**6),
-    P("restart_mode", 1, "int", "1 = chained trajectories, 0 = sequential (radial) reaching from home",
-      "", "restart_mode", choices=(0, 1)),
+    P("acura", 1.0, "float", "target radius: a segment ends when the hand is this close", "lu", 1e-6, 1e6,
+      arm_ini="acura", change=Change.RUNTIME),
+    P("max_passes", 1000, "int", "path segments to execute", "segments", 1, 10**8, arm_ini="max_passes"),
+    P("practices", 1, "int", "times each path segment is executed before the next", "", 1, 10**6, arm_ini="practices"),
+    P("restart_mode", 1, "int", "1 = chained trajectories, 0 = sequential (radial) reaching from home", "",
+      choices=(0, 1), arm_ini="restart_mode"),
     P("home_after_failure", True, "bool", "a segment that ends without reaching its target (timeout) leaves the "
       "arm where it got stuck; the next segment then starts from the home posture (a recovery; the seed has "
-      "none, and a chained run that got stuck in a kinked posture stayed stuck)", "", ""),
+      "none, and a chained run that got stuck in a kinked posture stayed stuck)", ""),
     P("target_mode", 0, "int", "0 = all targets at once; k > 0 = start with one target and add one every "
-      "k segments", "segments", "target_mode", 0, 10**6),
-    P("targets", [[0.0, 25.0]], "point_list", "hand-space targets in visiting order", "lu", "xtgt/ytgt"),
+      "k segments", "segments", 0, 10**6, arm_ini="target_mode"),
+    P("targets", [[0.0, 25.0]], "point_list", "hand-space targets in visiting order", "lu", arm_ini="xtgt/ytgt"),
     P("target_file_name", "", "str", "file of targets (one 'x y' per line); overrides targets", "",
-      "target_file_name"),
+      arm_ini="target_file_name"),
     P("wander", 0.0, "float", "random displacement of a target each time it becomes active "
-      "(non-repetitive trajectories, section 4.8.11); 0 = off", "lu", "", 0.0, 1e6),
-    P("max_steps_per_segment", 300, "int", "steps after which a segment is abandoned as failed", "", "", 1,
-      10**7),
+      "(non-repetitive trajectories, section 4.8.11); 0 = off", "lu", 0.0, 1e6),
+    P("max_steps_per_segment", 300, "int", "steps after which a segment is abandoned as failed", "", 1, 10**7,
+      change=Change.RUNTIME),
     # --- obstacles (section 5.3: R-CMAC retina + K-CMAC constraint field) ----------------
     P("obstacles", [], "points", "exterior obstacle centres presented to the R-CMAC retina (the seed's "
-      "mouse-placed obstacles); empty = none", "lu", ""),
-    P("obstacle_radius", 1.0, "float", "radius of an obstacle (contact sensing, clearance metric, markers)",
-      "lu", "", 0.0, 1e6),
+      "mouse-placed obstacles); empty = none", "lu"),
+    P("obstacle_radius", 1.0, "float", "radius of an obstacle (contact sensing, clearance metric, markers)", "lu",
+      0.0, 1e6),
     P("obstacle_onset", 0, "int", "path segment at which the obstacles are presented (0 = from the start)",
-      "segments", "", 0, 10**8),
-    P("retina_general", 64, "int", "R-CMAC generalization", "cells", "", 1, 4096, structural=True),
-    P("retina_quantization", 0.125, "float", "R-CMAC codon width (the seed: 1 screen pixel at 8 px/lu)", "lu",
-      "", 1e-6, 1e6, structural=True),
-    P("retina_memsize", 10000, "int", "R-CMAC memory size (half the LTM in the seed)", "vectors", "", 1, 1 << 28,
-      structural=True),
-    P("retina_threshold", 0.5, "float", "R-CMAC response above which an elbow is near an obstacle", "", "", 0.0,
-      1.0),
+      "segments", 0, 10**8),
+    P("retina_general", 64, "int", "R-CMAC generalization", "cells", 1, 4096, change=Change.READ_ONLY),
+    P("retina_quantization", 0.125, "float", "R-CMAC codon width (the seed: 1 screen pixel at 8 px/lu)", "lu", 1e-6,
+      1e6, change=Change.READ_ONLY),
+    P("retina_memsize", 10000, "int", "R-CMAC memory size (half the LTM in the seed)", "vectors", 1, 1 << 28,
+      change=Change.READ_ONLY),
+    P("retina_threshold", 0.5, "float", "R-CMAC response above which an elbow is near an obstacle", "", 0.0, 1.0),
     P("k_gain", 0.1, "float", "K change per unit retina response, applied as (+1, -1, +1) around the joint "
-      "(AdjustKVector: 10 in units of 1/100)", "", "", 0.0, 10.0),
+      "(AdjustKVector: 10 in units of 1/100)", "", 0.0, 10.0),
     P("seed", 0, "int", "the run's one random seed: the planner's random heuristics and critic noise, the "
       "wandering of targets, and the CMAC hash tables unless cmac_seed is given; equal seeds give bit-identical "
-      "in-process runs", "", "", 0, 2**63 - 1),
+      "in-process runs", "", 0, 2**63 - 1),
     P("draw_at_target", True, "bool", "write arm-posture plots at the targets (first and last pass)", "",
-      "draw_at_target"),
+      arm_ini="draw_at_target"),
     P("memory_file", "", "str", "CMAC memory to load at start and save to (the seed's cmac_name)", "",
-      "cmac_name"),
-)
-SCHEMA_BY_NAME: dict[str, Param] = {p.name: p for p in SCHEMA}
+      arm_ini="cmac_name"),
+))
+SCHEMA_BY_NAME: dict[str, ParamSpec] = {p.name: p for p in SCHEMA}
 
 # ARM.INI parameters deliberately absent, with why (shown by `artforms params`).
 NOT_APPLICABLE: dict[str, str] = {
@@ -193,61 +183,6 @@ NOT_APPLICABLE: dict[str, str] = {
     "dontnormalize": "endpoint control (seed section 6.3.2, future work) is not built; steps are unit",
     "nodot, dontretrain": "the joint-space dot-product retraining heuristic is off, as in the seed runs",
 }
-
-
-def _as_float(name: str, v: Any) -> float:
-    if isinstance(v, bool) or not isinstance(v, (int, float)):
-        raise ConfigError(f"parameter '{name}' must be a number, got {v!r}")
-    f = float(v)
-    if not math.isfinite(f):
-        raise ConfigError(f"parameter '{name}' must be finite, got {v!r}")
-    return f
-
-
-def _check_range(p: Param, v: float, where: str = "") -> None:
-    if p.low is not None and v < p.low or p.high is not None and v > p.high:
-        lo = "-inf" if p.low is None else p.low
-        hi = "inf" if p.high is None else p.high
-        raise ConfigError(f"parameter '{p.name}'{where} = {v} is out of range [{lo}, {hi}]"
-                          + (f" ({p.unit})" if p.unit else ""))
-
-
-def coerce(p: Param, v: Any) -> Any:
-    """Check one value against its schema entry and return it in canonical form."""
-    if p.kind == "int":
-        if isinstance(v, bool) or not isinstance(v, int):
-            if isinstance(v, float) and v.is_integer():
-                v = int(v)
-            else:
-                raise ConfigError(f"parameter '{p.name}' must be an integer, got {v!r}")
-        _check_range(p, v)
-    elif p.kind == "float":
-        v = _as_float(p.name, v)
-        _check_range(p, v)
-    elif p.kind == "bool":
-        if not isinstance(v, bool):
-            raise ConfigError(f"parameter '{p.name}' must be true or false, got {v!r}")
-    elif p.kind == "str":
-        if not isinstance(v, str):
-            raise ConfigError(f"parameter '{p.name}' must be a string, got {v!r}")
-    elif p.kind == "float_list":
-        if not isinstance(v, (list, tuple)):
-            raise ConfigError(f"parameter '{p.name}' must be a list of numbers, got {v!r}")
-        v = [_as_float(p.name, x) for x in v]
-        for i, x in enumerate(v):
-            _check_range(p, x, f"[{i}]")
-    elif p.kind in ("point_list", "points"):
-        if not isinstance(v, (list, tuple)) or (p.kind == "point_list" and not v):
-            raise ConfigError(f"parameter '{p.name}' must be a non-empty list of [x, y] points, got {v!r}")
-        pts = []
-        for i, pt in enumerate(v):
-            if not isinstance(pt, (list, tuple)) or len(pt) != 2:
-                raise ConfigError(f"parameter '{p.name}'[{i}] must be an [x, y] pair, got {pt!r}")
-            pts.append([_as_float(f"{p.name}[{i}]", pt[0]), _as_float(f"{p.name}[{i}]", pt[1])])
-        v = pts
-    if p.choices is not None and v not in p.choices:
-        raise ConfigError(f"parameter '{p.name}' = {v!r} is not one of {list(p.choices)}")
-    return v
 
 
 class Config(dict):
@@ -451,17 +386,12 @@ def load_config(path: str | Path | None = None, overrides: Mapping[str, Any] | N
 
 def parameters_markdown() -> Iterable[str]:
     """The parameter table as Markdown (docs/parameters.md is generated from this)."""
-    yield "| parameter | default | unit | range / choices | ARM.INI | read-only at run time | description |"
-    yield "|---|---|---|---|---|---|---|"
-    for p in SCHEMA:
-        if p.choices is not None:
-            rng = ", ".join(map(str, p.choices))
-        elif p.low is not None or p.high is not None:
-            rng = f"[{p.low if p.low is not None else '-inf'}, {p.high if p.high is not None else 'inf'}]"
-        else:
-            rng = ""
-        yield (f"| `{p.name}` | `{p.default!r}` | {p.unit} | {rng} | {p.arm_ini} | {'yes' if p.structural else ''} "
-               f"| {p.description} |")
+    yield ("At run time (`ros2 param set`): *changeable* parameters are taken by `artforms_prim` while it runs "
+           "(the other nodes read the configuration at start-up and refuse changes, with the reason); "
+           "*read-only* ones are declared read-only (they shape the memories or the joint mapping); the rest are "
+           "refused with the reason: restart the node with the new value.")
+    yield ""
+    yield from markdown_rows(SCHEMA, arm_ini=True)
     yield ""
     yield "ARM.INI parameters that do not apply:"
     yield ""
@@ -471,15 +401,7 @@ def parameters_markdown() -> Iterable[str]:
 
 def describe_parameters() -> Iterable[str]:
     """Lines documenting every parameter (for `artforms params` and the README)."""
-    for p in SCHEMA:
-        unit = f" [{p.unit}]" if p.unit else ""
-        seed = f" (ARM.INI: {p.arm_ini})" if p.arm_ini else ""
-        rng = ""
-        if p.choices is not None:
-            rng = f" one of {list(p.choices)}"
-        elif p.low is not None or p.high is not None:
-            rng = f" range [{p.low if p.low is not None else '-inf'}, {p.high if p.high is not None else 'inf'}]"
-        yield f"{p.name}{unit} = {p.default!r}{seed}{rng}: {p.description}"
+    yield from map(describe_line, SCHEMA)
     yield ""
     yield "ARM.INI parameters not applicable here:"
     for k, why in NOT_APPLICABLE.items():

@@ -18,7 +18,9 @@ from __future__ import annotations
 
 from typing import Any
 
-__all__ = ["HAND_TYPES", "hand_xy", "hand_message_type", "hand_message"]
+from .params import Change, ParamSpec
+
+__all__ = ["HAND_TYPES", "HAND_TYPE_PARAM", "hand_xy", "hand_message_type", "hand_message"]
 
 #: hand message kinds -> ROS message type names
 HAND_TYPES: dict[str, str] = {
@@ -26,6 +28,10 @@ HAND_TYPES: dict[str, str] = {
     "point_stamped": "geometry_msgs/msg/PointStamped",
     "pose_stamped": "geometry_msgs/msg/PoseStamped",
 }
+#: the hand's message type as a node parameter: one spec for every node that reads or writes the hand
+HAND_TYPE_PARAM = ParamSpec("hand_type", "point", "str", "message type of the hand topic: geometry_msgs Point "
+                            "(servo_sim), PointStamped or PoseStamped (a motion-capture system, hand_fk); z and "
+                            "orientation are ignored", choices=tuple(HAND_TYPES), change=Change.READ_ONLY)
 
 # the fields that lead from a message to its position, tried in order
 _PATHS = (("x",), ("point",), ("pose", "position"), ("position",), ("pose", "pose", "position"),

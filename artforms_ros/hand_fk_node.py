@@ -33,8 +33,23 @@ from rclpy.node import Node
 
 from .arm import fk
 from .errors import JointStateError
+from .hand import HAND_TYPE_PARAM
+from .params import Change, ParamSpec, spec_table
 
 NODE_NAME = "hand_fk"
+#: this node's own parameters (besides the configuration's): declared, checked and documented
+#: (`artforms params`, docs/parameters.md) from here; ``change`` says what may change while it runs
+P = ParamSpec
+PARAMS: tuple[ParamSpec, ...] = spec_table((
+    P("joint_states_topic", "joint_states", "str", "the robot's joint_states (e.g. /joint_states of a "
+      "joint_state_broadcaster), in the robot's convention: joint_directions / joint_offsets_deg apply",
+      change=Change.READ_ONLY),
+    P("hand_topic", "hand_position", "str", "where the hand goes", change=Change.READ_ONLY),
+    HAND_TYPE_PARAM,
+    P("frame_id", "base_link", "str", "frame of a stamped hand", change=Change.READ_ONLY),
+    P("diagnostics_period", 1.0, "float", "period of the health status on diagnostics", "s", 0.01, 3600.0,
+      change=Change.RUNTIME),
+))
 
 
 class HandFkNode(Node):
@@ -51,7 +66,7 @@ class HandFkNode(Node):
         from .ros_params import load_node_config
         from .ros_util import JointStateFilter, Throttle, qos
 
-        setup = load_node_config(self, NODE_NAME, runtime=("diagnostics_period",))
+        setup = load_node_config(self, PARAMS)
         self.cfg = cfg = setup.cfg
         self.p = setup.params
         self.names = setup.joint_names

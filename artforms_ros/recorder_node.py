@@ -41,11 +41,25 @@ from rclpy.node import Node
 from .bags import BagWriter
 from .contract import ContractError, recorded_topics, topic
 from .errors import BagError
+from .params import Change, ParamSpec, spec_table
 from .ros_contract import qos_profile
 
 __all__ = ["BagRecorder", "qos_profile", "main"]
 
 NODE_NAME = "bag_recorder"
+#: the recorder's parameters (it reads no configuration): declared, checked and documented
+#: (`artforms params`, docs/parameters.md) from here; all fixed for one bag (the defaults of
+#: output and topics shown here are placeholders: a time stamp, the contract's topics)
+P = ParamSpec
+PARAMS: tuple[ParamSpec, ...] = spec_table((
+    P("output", "runs/bag_<time>", "str", "bag directory (must not exist)", change=Change.READ_ONLY),
+    P("topics", ["<the contract's topics>"], "str_list", "topics to record; relative names resolve in the node's "
+      "namespace (default: the whole contract, /diagnostics and /clock included)", change=Change.READ_ONLY),
+    P("flush_period", 1.0, "float", "write the pending chunk and a closing tail this often (a killed recorder "
+      "leaves a bag that opens up to the last flush)", "s", 0.0, change=Change.READ_ONLY),
+    P("queue_depth", 100, "int", "samples each subscription holds to ride out bursts", "samples", 1,
+      change=Change.READ_ONLY),
+))
 
 
 def _msg_class(msgtype: str):
@@ -59,14 +73,13 @@ class BagRecorder(Node):
     def __init__(self, output: str | None = None, topics: Sequence[str] | None = None, *,
                  node_name: str = NODE_NAME, **node_kwargs: Any):
         super().__init__(node_name, **node_kwargs)
-        self.declare_parameter("output", output or f"runs/bag_{time.strftime('%Y%m%d_%H%M%S')}")
-        self.declare_parameter("topics", list(topics) if topics else recorded_topics())
-        self.declare_parameter("flush_period", 1.0)
-        self.declare_parameter("queue_depth", 100)
-        out = str(self.get_parameter("output").value)
-        names = [str(x) for x in self.get_parameter("topics").value]
-        depth = int(self.get_parameter("queue_depth").value)
-        flush_period = float(self.get_parameter("flush_period").value)
+        from .ros_params import declare, guard_parameters, runtime_checks
+
+        defaults = {"output": output or f"runs/bag_{time.strftime('%Y%m%d_%H%M%S')}",
+                    "topics": list(topics) if topics else recorded_topics()}
+        p = {spec.name: declare(self, spec, defaults.get(spec.name)) for spec in PARAMS}
+        out, names = str(p["output"]), [str(x) for x in p["topics"]]
+        depth, flush_period = int(p["queue_depth"]), float(p["flush_period"])
         try:
             specs = {name: topic(name) for name in names}
         except ContractError as exc:
@@ -96,15 +109,8 @@ class BagRecorder(Node):
         except BaseException:
             self.writer.close()
             raise
-        self.add_on_set_parameters_callback(self._refuse_parameter_change)
+        guard_parameters(self, runtime_checks(PARAMS))
         self.get_logger().info(f"recording {sorted(bag_topics)} to {self.output}")
-
-    def _refuse_parameter_change(self, params):
-        from rcl_interfaces.msg import SetParametersResult
-
-        names = [p.name for p in params]
-        return SetParametersResult(successful=False, reason=f"the recorder's parameters {names} are fixed at "
-                                   "start-up; start a new recorder for another bag or topic set")
 
     def _make_callback(self, topic: str):
         writer = self.writer

@@ -288,13 +288,15 @@ def _wants_help(argv: Sequence[str]) -> bool:
 
 def node_help(name: str) -> str:
     """Usage of a node executable: how to pass parameters and its own parameter table."""
-    from .ros_params import COMMON_PARAMS, NODE_PARAMS
+    from .params import describe_line
+    from .ros_params import own_parameters
 
+    specs = own_parameters(name)
+    configured = any(p.name == "config_file" for p in specs)
     lines = [f"usage: {name} [--ros-args -p NAME:=VALUE ... | --params-file FILE]", "",
-             f"{name}'s own parameters (and every configuration parameter: `artforms params`):"]
-    for p in COMMON_PARAMS + NODE_PARAMS.get(name, ()):
-        unit = f" [{p.unit}]" if p.unit else ""
-        lines.append(f"  {p.name} = {p.default!r}{unit}: {p.description}")
+             f"{name}'s own parameters" + (" (and every configuration parameter: `artforms params`):" if configured
+                                           else ":")]
+    lines += ["  " + describe_line(p) for p in specs]
     return "\n".join(lines)
 
 
