@@ -499,7 +499,7 @@ def check_driver(namespace: str = "", config: str | os.PathLike | None = None, *
 
     from .config import load_config
     from .paths import DEFAULT_CONFIG, config_file
-    from .ros_params import default_joint_names
+    from .joint_map import default_joint_names
 
     from .joint_map import joint_map_from_config
 

@@ -63,6 +63,7 @@ class HandFkNode(Node):
         from .contract import DIAGNOSTICS_TOPIC
         from .hand import hand_message_type
         from .joint_map import joint_map_from_config
+        from .ros_contract import health_timer
         from .ros_params import load_node_config
         from .ros_util import JointStateFilter, Throttle, qos
 
@@ -81,7 +82,7 @@ class HandFkNode(Node):
         self.pub_diag = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, qos("diagnostics"))
         self.sub = self.create_subscription(JointState, str(self.p["joint_states_topic"]), self._on_js,
                                             qos("joint_states", 100))
-        self.create_timer(float(self.p["diagnostics_period"]), self._publish_health)
+        self.health_timer = health_timer(self, self.pub_diag)
         self.get_logger().info(f"{self.sub.topic_name} -> {self.pub.topic_name} ({self.kind}); joints {self.names}, "
                                f"links {cfg['linkages']}, joint mapping {self.jmap.describe()}")
 
@@ -107,11 +108,6 @@ class HandFkNode(Node):
 
     def health(self) -> dict[str, Any]:
         return {**self.counts, "rejected": self.filter.rejected_total, **self.filter.stats()}
-
-    def _publish_health(self) -> None:
-        from .ros_contract import publish_health
-
-        publish_health(self, self.pub_diag, self.health(), self.counts)
 
 
 def main(args: list[str] | None = None) -> int:

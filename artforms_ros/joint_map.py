@@ -38,7 +38,7 @@ import numpy as np
 
 from .errors import ConfigError, JointStateError
 
-__all__ = ["JointMap", "joint_map_from_config", "limit_command", "degrees_text"]
+__all__ = ["JointMap", "default_joint_names", "joint_map_from_config", "limit_command", "degrees_text"]
 
 
 @dataclass(frozen=True)
@@ -178,11 +178,14 @@ class JointMap:
         return list(self.names), self.to_robot(planner).tolist()
 
 
+def default_joint_names(n: int) -> list[str]:
+    """``joint_1 .. joint_n``: the joint names of a node given none (parameter ``joint_names``)."""
+    return [f"joint_{i + 1}" for i in range(n)]
+
+
 def joint_map_from_config(cfg: Mapping[str, Any], names: Sequence[str] | None = None) -> JointMap:
     """The mapping of a validated configuration (``joint_directions``, ``joint_offsets_deg``)
     for the joint ``names`` (default ``joint_1 .. joint_n``)."""
-    from .ros_params import default_joint_names   # the one home of the default names (ROS-free)
-
     n = int(cfg["num_joints"])
     names = list(names) if names else default_joint_names(n)
     if len(names) != n:

@@ -52,6 +52,7 @@ from .bags import (AmbiguousTopicError, BagError, BagFormatError, JointMismatchE
                    find_topic, read_messages, read_raw, topic_candidates)
 from .hand import HAND_TYPES
 from .hand import hand_xy as hand_position
+from .joint_map import default_joint_names
 from .metrics import CODE_OK
 
 __all__ = ["MotionStretch", "MotionStats", "MotionStretches", "PlaybackTraining", "extract_motion", "cut_unit_steps",
@@ -475,12 +476,6 @@ class PlaybackTraining:
                 "out": self.out, "warnings": list(self.warnings), "notes": list(self.notes)}
 
 
-def _default_joint_names(n: int) -> list[str]:
-    from .ros_params import default_joint_names   # the one home of the default names (ROS-free)
-
-    return default_joint_names(n)
-
-
 def train_from_bag(bag: str | os.PathLike, cfg, *, memory=None, out: str | os.PathLike | None = None,
                    joint_names: Sequence[str] | None = None, joint_states_topic: str = "joint_states",
                    hand_topic: str | None = "hand_position", namespace: str | None = None,
@@ -508,7 +503,7 @@ def train_from_bag(bag: str | os.PathLike, cfg, *, memory=None, out: str | os.Pa
         raise MemoryFileError(f"{out} exists already; pass --force to replace it (or --memory {out} to continue "
                               "training it into a new file)")
     if joint_names is None:
-        joint_names = list(getattr(joint_map, "names", None) or _default_joint_names(cfg.n))
+        joint_names = list(getattr(joint_map, "names", None) or default_joint_names(cfg.n))
     if len(joint_names) != cfg.n:
         raise JointMismatchError(f"{len(joint_names)} joint names {list(joint_names)} given, the configuration's "
                                  f"arm has {cfg.n} joints")

@@ -11,7 +11,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from .contract import DIAGNOSTICS_TOPIC, QosSpec, StatusKind, qos_spec, status_name, topic
 
-__all__ = ["qos_profile", "publisher_qos", "subscription_qos", "qos", "hardware_id", "publish_health",
+__all__ = ["qos_profile", "publisher_qos", "subscription_qos", "qos", "hardware_id", "publish_health", "health_timer",
            "DIAGNOSTICS_TOPIC"]
 
 
@@ -57,3 +57,17 @@ def publish_health(node: Any, pub: Any, values: Any, counts: dict[str, int] | No
 
     status = diag_status(status_name(node.get_name(), StatusKind.HEALTH), values, level, message, hardware_id(node))
     return safe_publish(pub, diag_array(node, [status]), counts)
+
+
+def health_timer(node: Any, pub: Any, period_param: str = "diagnostics_period") -> Any:
+    """A timer that publishes ``node.health()`` (failures counted in ``node.counts``) as the
+    node's health status on ``pub`` every ``node.p[period_param]`` seconds. It reads the period
+    again after each status, so a run-time change of the parameter takes effect from the next one."""
+    def tick() -> None:
+        publish_health(node, pub, node.health(), node.counts)
+        period_ns = int(float(node.p[period_param]) * 1e9)
+        if timer.timer_period_ns != period_ns:
+            timer.timer_period_ns = period_ns
+
+    timer = node.create_timer(float(node.p[period_param]), tick)
+    return timer

@@ -52,6 +52,7 @@ from typing import Any, Callable, Iterable, Mapping
 
 from .config import SCHEMA, SCHEMA_BY_NAME, Config, load_config, make_config
 from .errors import ConfigError
+from .joint_map import default_joint_names
 from .params import Change, ParamSpec, coerce, describe_line, markdown_rows, runtime_names, spec_table
 from .paths import DEFAULT_CONFIG, config_file
 
@@ -142,10 +143,6 @@ def describe_node_parameters() -> Iterable[str]:
         yield f"node parameters of {node}:"
         for p in params:
             yield "  " + describe_line(p)
-
-
-def default_joint_names(n: int) -> list[str]:
-    return [f"joint_{i + 1}" for i in range(n)]
 
 
 # ---------------------------------------------------------------------------------------------
@@ -427,16 +424,14 @@ def guard_parameters(node, checks: Mapping[str, Callable[[Any], Any]], on_change
 
 
 def load_node_config(node, params: Iterable[ParamSpec], apply: Callable[[Config], None] | None = None,
-                     argv: Iterable[str] | None = None, on_change: Callable[[dict], None] | None = None
-                     ) -> NodeSetup:
+                     argv: Iterable[str] | None = None) -> NodeSetup:
     """Declare + validate (:func:`declare_node_parameters`) and install a set-parameters
     callback that checks the whole set before changing anything. What may change is read off
     the specs (:attr:`ParamSpec.change`): read-only ones ROS refuses; configuration parameters
     marked RUNTIME are validated with make_config and given to ``apply`` (every configuration
     change is refused when ``apply`` is None, the others always); the node's own RUNTIME
-    parameters are checked and stored in ``setup.params`` (the node reads them again;
-    ``on_change(values)`` is told after the set), the others are refused, and so is a change of
-    ``use_sim_time``."""
+    parameters are checked and stored in ``setup.params`` (the node reads them from there when
+    it uses them), the others are refused, and so is a change of ``use_sim_time``."""
     from rcl_interfaces.msg import SetParametersResult
 
     params = tuple(params)
@@ -466,6 +461,8 @@ def load_node_config(node, params: Iterable[ParamSpec], apply: Callable[[Config]
             if apply is None:
                 return SetParametersResult(successful=False,
                                            reason="this node applies configuration changes only at start-up")
+            if "targets" in changed_cfg and "target_file_name" not in changed_cfg:
+                changed_cfg["target_file_name"] = ""   # as at start-up: explicit targets win over the file
             try:
                 new = make_config({**setup.cfg, **changed_cfg}, source="parameter change")
                 bad = sorted(k for k in new if new[k] != setup.cfg[k] and k not in schema_runtime)
@@ -478,8 +475,6 @@ def load_node_config(node, params: Iterable[ParamSpec], apply: Callable[[Config]
         if new is not None:
             setup.cfg = new
         setup.params.update(staged)
-        if staged and on_change is not None:
-            on_change(staged)
         return SetParametersResult(successful=True)
 
     node.add_on_set_parameters_callback(on_set)

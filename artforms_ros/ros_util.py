@@ -82,8 +82,7 @@ class JointStateFilter:
 
     def __init__(self, names: Sequence[str], min_joints: Sequence[float] | None = None,
                  max_joints: Sequence[float] | None = None, margin: float = 0.0, *, by_position: bool | None = None):
-        from .joint_map import JointMap
-        from .ros_params import default_joint_names
+        from .joint_map import JointMap, default_joint_names
 
         self._map = JointMap(names)
         self.names = self._map.names

@@ -77,7 +77,7 @@ class JointCommandBridge(Node):
 
         from artforms_ros.joint_map import joint_map_from_config
         from artforms_ros.contract import DIAGNOSTICS_TOPIC
-        from artforms_ros.ros_contract import qos_profile
+        from artforms_ros.ros_contract import health_timer, qos_profile
         from artforms_ros.ros_params import load_node_config
         from artforms_ros.ros_util import JointStateFilter, Throttle, qos
 
@@ -112,8 +112,7 @@ class JointCommandBridge(Node):
             self.pub = self.create_publisher(Float64MultiArray, self.topic, qos_profile("reliable"))
         self.pub_diag = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, qos("diagnostics"))
         self.create_subscription(JointState, "joint_command", self._on_command, qos("joint_command", 100))
-        self._period = float(self.p["diagnostics_period"])
-        self.create_timer(self._period, self._publish_health)
+        self.health_timer = health_timer(self, self.pub_diag)
         self.get_logger().info(f"joint_command -> {self.pub.topic_name} "
                                f"({'JointTrajectory' if self.output == 'trajectory' else 'Float64MultiArray'}), "
                                f"joints {self.out_names}, step_time {self.p['step_time']} s, "
@@ -170,11 +169,6 @@ class JointCommandBridge(Node):
     def health(self) -> dict[str, Any]:
         return {"output": self.output, "topic": self.pub.topic_name, **self.counts,
                 "rejected": self.filter.rejected_total, **self.filter.stats()}
-
-    def _publish_health(self) -> None:
-        from artforms_ros.ros_contract import publish_health
-
-        publish_health(self, self.pub_diag, self.health(), self.counts)
 
 
 def main(args: list[str] | None = None) -> int:
