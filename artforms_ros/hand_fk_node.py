@@ -32,15 +32,12 @@ import numpy as np
 from rclpy.node import Node
 
 from .arm import fk
-from .errors import JointStateError
 from .hand import HAND_TYPE_PARAM
-from .params import Change, ParamSpec, spec_table
+from .params import Change, ParamSpec as P, spec_table
 
 NODE_NAME = "hand_fk"
-#: this node's own parameters (besides the configuration's): declared, checked and documented
-#: (`artforms params`, docs/parameters.md) from here; ``change`` says what may change while it runs
-P = ParamSpec
-PARAMS: tuple[ParamSpec, ...] = spec_table((
+#: hand_fk's own parameters, besides the configuration's (``change``: what may change while it runs)
+PARAMS: tuple[P, ...] = spec_table((
     P("joint_states_topic", "joint_states", "str", "the robot's joint_states (e.g. /joint_states of a "
       "joint_state_broadcaster), in the robot's convention: joint_directions / joint_offsets_deg apply",
       change=Change.READ_ONLY),
@@ -62,17 +59,13 @@ class HandFkNode(Node):
 
         from .contract import DIAGNOSTICS_TOPIC
         from .hand import hand_message_type
-        from .joint_map import joint_map_from_config
         from .ros_contract import health_timer
         from .ros_params import load_node_config
         from .ros_util import JointStateFilter, Throttle, qos
 
-        setup = load_node_config(self, PARAMS)
-        self.cfg = cfg = setup.cfg
-        self.p = setup.params
-        self.names = setup.joint_names
-        self.jmap = joint_map_from_config(cfg, self.names)
-        self.links = np.asarray(cfg["linkages"], dtype=np.float64)
+        s = load_node_config(self, PARAMS)
+        self.cfg, self.p, self.names, self.jmap = s.cfg, s.params, s.joint_names, s.jmap
+        self.links = np.asarray(self.cfg["linkages"], dtype=np.float64)
         self.kind = str(self.p["hand_type"])
         self.filter = JointStateFilter(self.names)
         self.throttle = Throttle(2.0)
@@ -84,23 +77,16 @@ class HandFkNode(Node):
                                             qos("joint_states", 100))
         self.health_timer = health_timer(self, self.pub_diag)
         self.get_logger().info(f"{self.sub.topic_name} -> {self.pub.topic_name} ({self.kind}); joints {self.names}, "
-                               f"links {cfg['linkages']}, joint mapping {self.jmap.describe()}")
-
-    def hand(self, msg) -> np.ndarray:
-        """The planner-FK hand of a JointState (robot convention); JointStateError if it is bad."""
-        q = self.jmap.to_planner(self.filter.position(msg))
-        return np.array(fk(q, self.links))
+                               f"links {self.cfg['linkages']}, joint mapping {self.jmap.describe()}")
 
     def _on_js(self, msg) -> None:
         from .hand import hand_message
-        from .ros_util import safe_publish
+        from .ros_util import planner_posture, safe_publish
 
-        try:
-            x, y = self.hand(msg)
-        except JointStateError as e:
-            if self.throttle.ok("bad_js"):
-                self.get_logger().warning(f"joint_states rejected: {e} [{self.filter.rejected_total} so far]")
+        q = planner_posture(self, msg, "joint_states")
+        if q is None:
             return
+        x, y = fk(q, self.links)
         stamp = msg.header.stamp if (msg.header.stamp.sec or msg.header.stamp.nanosec) else \
             self.get_clock().now().to_msg()
         if safe_publish(self.pub, hand_message(self.kind, x, y, str(self.p["frame_id"]), stamp), self.counts):

@@ -63,19 +63,17 @@ from rclpy.task import Future
 from .config import Config
 from .constraints import MAX_OBSTACLES
 from .contract import DIAGNOSTICS_TOPIC, KEY_SEQ, KEY_STATE, SegmentState, StatusKind, status_name
-from .errors import ConfigError, JointStateError, TargetError
+from .errors import ConfigError, TargetError
 from .hand import HAND_TYPE_PARAM
 from .metrics import MetricsWriter, SegmentMetrics, summarize, write_summary
-from .params import Change, ParamSpec, spec_table
+from .params import Change, ParamSpec as P, spec_table
 from .planner import ArtformsPlanner, parameter_arrays
-from .ros_util import finite_hand
+from .ros_util import autosave, finite_hand, planner_posture
 from .stepper import Mode, Stepper, StepperSettings
 
 NODE_NAME = "artforms_prim"
-#: this node's own parameters (besides the configuration's): declared, checked and documented
-#: (`artforms params`, docs/parameters.md) from here; ``change`` says what may change while it runs
-P = ParamSpec
-PARAMS: tuple[ParamSpec, ...] = spec_table((
+#: PRIM's own parameters, besides the configuration's (``change``: what may change while it runs)
+PARAMS: tuple[P, ...] = spec_table((
     P("output_dir", "runs/prim", "str", "where metrics.csv, summary.json and (by default) memory.npz go"),
     P("step_timeout", 0.25, "float", "step anyway when the arm has not settled this long after a command", "s",
       1e-3, 3600.0, change=Change.RUNTIME),
@@ -152,7 +150,6 @@ class PrimNode(Node):
         from visualization_msgs.msg import MarkerArray
 
         from .hand import hand_message_type
-        from .joint_map import joint_map_from_config
         from .ros_contract import qos_profile
         from .ros_params import load_node_config
         from .ros_util import JointStateFilter, Throttle, qos
@@ -160,14 +157,12 @@ class PrimNode(Node):
         self.t_start = time.monotonic()
         self.done = False
         self.exit_code = 0
-        setup = load_node_config(self, PARAMS, apply=self._apply_config)
-        self.setup = setup
+        self.setup = setup = load_node_config(self, PARAMS, apply=self._apply_config)
         self.cfg: Config = setup.cfg
-        self.p = setup.params
-        self.names = setup.joint_names
+        self.p, self.names = setup.params, setup.joint_names
         # the robot's joint convention <-> the planner's, applied here and nowhere else in PRIM:
         # joint_states in (to_planner), joint_command out (to_robot)
-        self.jmap = joint_map_from_config(self.cfg, self.names)
+        self.jmap = setup.jmap
         self.out_dir = Path(self.p["output_dir"])
         self.out_dir.mkdir(parents=True, exist_ok=True)
         self.memory_path = Path(self.cfg["memory_file"]) if self.cfg["memory_file"] else self.out_dir / "memory.npz"
@@ -237,25 +232,14 @@ class PrimNode(Node):
                                settle_velocity=float(p["settle_velocity"]), hand_timeout=float(p["hand_timeout"]),
                                follow_margin=math.radians(float(p["follow_margin_deg"])))
 
+    # the stepper's state as the node shows it (the markers, in-process tests)
     @property
     def theta(self) -> np.ndarray | None:
         return self.stepper.theta
 
     @property
-    def hand(self) -> np.ndarray | None:
-        return self.stepper.hand
-
-    @property
     def mode(self) -> Mode:
         return self.stepper.mode
-
-    @property
-    def target(self) -> np.ndarray | None:
-        return self.stepper.target
-
-    @property
-    def seg_index(self) -> int:
-        return self.stepper.seg_index
 
     @property
     def seg_steps(self) -> int:
@@ -324,11 +308,8 @@ class PrimNode(Node):
             self.stepper.on_hand(hand, time.monotonic())
 
     def _on_joint_states(self, msg) -> None:
-        try:
-            theta = self.jmap.to_planner(self.filter.position(msg))
-        except JointStateError as e:
-            if self.throttle.ok("bad_js"):
-                self.get_logger().warning(f"joint_states rejected: {e} [{self.filter.rejected_total} so far]")
+        theta = planner_posture(self, msg, "joint_states")
+        if theta is None:
             return
         v = self.filter.velocity(msg)
         self.stepper.on_joint_states(theta, None if v is None else self.jmap.rate_to_planner(v), time.monotonic())
@@ -465,11 +446,7 @@ class PrimNode(Node):
                                                              "steps": self.planner.total_steps})
 
     def _autosave(self) -> None:
-        try:
-            self.save_memory("autosave")
-            self.counts["autosaves"] += 1
-        except Exception as e:
-            self.get_logger().error(f"autosave to {self.memory_path} failed: {e}")
+        autosave(self, lambda: self.save_memory("autosave"), f"the memory to {self.memory_path}")
 
     def summary(self) -> dict[str, Any]:
         st = self.stepper
@@ -532,8 +509,8 @@ class PrimNode(Node):
         frame = str(self.p["frame_id"])
         k = float(self.p["marker_scale"])       # lu -> display units (m)
         theta = self.theta
-        hand = self.hand if self.hand is not None else self.planner.arm.hand(theta)
-        target = self.target
+        hand = self.stepper.hand if self.stepper.hand is not None else self.planner.arm.hand(theta)
+        target = self.stepper.target
         if target is not None and float(np.hypot(*(target - hand))) > 1e-9:
             d = (target - hand) / float(np.hypot(*(target - hand)))
         else:
@@ -566,7 +543,7 @@ class PrimNode(Node):
         joints.points = pts
         label = marker("arm", 2, Marker.TEXT_VIEW_FACING, 1.5, ColorRGBA(r=1.0, g=1.0, b=1.0, a=1.0), at=hand)
         label.pose.position.z = 1.5 * k
-        label.text = f"{LEVEL_NAMES[level]} (segment {self.seg_index})"
+        label.text = f"{LEVEL_NAMES[level]} (segment {self.stepper.seg_index})"
         out = [clear, arm, joints, label]
         if target is not None:
             out.append(marker("target", 0, Marker.SPHERE, 2.0 * float(self.cfg["acura"]),

@@ -41,7 +41,7 @@ from rclpy.node import Node
 from .bags import BagWriter
 from .contract import ContractError, recorded_topics, topic
 from .errors import BagError
-from .params import Change, ParamSpec, spec_table
+from .params import Change, ParamSpec as P, spec_table
 from .ros_contract import qos_profile
 
 __all__ = ["BagRecorder", "qos_profile", "main"]
@@ -50,8 +50,7 @@ NODE_NAME = "bag_recorder"
 #: the recorder's parameters (it reads no configuration): declared, checked and documented
 #: (`artforms params`, docs/parameters.md) from here; all fixed for one bag (the defaults of
 #: output and topics shown here are placeholders: a time stamp, the contract's topics)
-P = ParamSpec
-PARAMS: tuple[ParamSpec, ...] = spec_table((
+PARAMS: tuple[P, ...] = spec_table((
     P("output", "runs/bag_<time>", "str", "bag directory (must not exist)", change=Change.READ_ONLY),
     P("topics", ["<the contract's topics>"], "str_list", "topics to record; relative names resolve in the node's "
       "namespace (default: the whole contract, /diagnostics and /clock included)", change=Change.READ_ONLY),

@@ -52,7 +52,7 @@ from typing import Any, Callable, Iterable, Mapping
 
 from .config import SCHEMA, SCHEMA_BY_NAME, Config, load_config, make_config
 from .errors import ConfigError
-from .joint_map import default_joint_names
+from .joint_map import JointMap, default_joint_names, joint_map_from_config
 from .params import Change, ParamSpec, coerce, describe_line, markdown_rows, runtime_names, spec_table
 from .paths import DEFAULT_CONFIG, config_file
 
@@ -269,11 +269,14 @@ def _range_text(d) -> str:
 @dataclass
 class NodeSetup:
     """What :func:`load_node_config` returns: the validated configuration, the node-specific
-    parameter values, the joint names and the resolved configuration file."""
+    parameter values, the joint names, the joint mapping between the robot's convention and the
+    planner's (``joint_directions`` / ``joint_offsets_deg``, read-only) and the resolved
+    configuration file."""
 
     cfg: Config
     params: dict[str, Any]
     joint_names: list[str]
+    jmap: JointMap
     config_path: str
 
 
@@ -364,7 +367,8 @@ def declare_node_parameters(node, params: Iterable[ParamSpec], argv: Iterable[st
     if len(names) != cfg.n or len(set(names)) != len(names) or not all(names):
         raise ConfigError(f"parameter 'joint_names' must hold {cfg.n} distinct non-empty names (num_joints = "
                           f"{cfg.n}), got {names}")
-    return NodeSetup(cfg=cfg, params=values, joint_names=names, config_path=str(path))
+    return NodeSetup(cfg=cfg, params=values, joint_names=names, jmap=joint_map_from_config(cfg, names),
+                     config_path=str(path))
 
 
 def _refuse_sim_time(node, prm) -> str | None:

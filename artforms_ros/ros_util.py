@@ -37,7 +37,7 @@ import numpy as np
 from .contract import KEY_SEQ, KEY_STATE, split_status_name
 from .errors import ArtformsError, ConfigError, JointStateError, TargetError
 
-__all__ = ["qos", "JointStateFilter", "Throttle", "finite_hand", "check_obstacle", "safe_publish", "diag_status", "Status",
+__all__ = ["qos", "JointStateFilter", "Throttle", "planner_posture", "autosave", "finite_hand", "check_obstacle", "safe_publish", "diag_status", "Status",
            "read_statuses",
            "diag_array", "run_node", "EXIT_CONFIG"]
 
@@ -150,6 +150,30 @@ class JointStateFilter:
 
     def stats(self) -> dict[str, int]:
         return {"accepted": self.accepted, **{f"rejected_{k}": v for k, v in self.rejected.items()}}
+
+
+def planner_posture(node, msg, topic: str, note: str = "") -> np.ndarray | None:
+    """The joint positions of ``msg`` (a JointState in the robot's convention, read by
+    ``node.filter``, which counts the rejected ones) in the planner's convention (``node.jmap``),
+    or None after a warning (throttled by ``node.throttle``) naming ``topic`` and the reason."""
+    try:
+        return node.jmap.to_planner(node.filter.position(msg))
+    except JointStateError as e:
+        if node.throttle.ok(f"rejected {topic}"):
+            node.get_logger().warning(f"{topic} rejected{note}: {e} [{node.filter.rejected_total} rejected so far]")
+        return None
+
+
+def autosave(node, save: Callable[[], Any], what: str) -> bool:
+    """A periodic save (``save()``, atomic): counted in ``node.counts['autosaves']``; a failure
+    (disk full, directory gone) is logged naming ``what`` and the node keeps running."""
+    try:
+        save()
+    except Exception as e:
+        node.get_logger().error(f"autosave of {what} failed: {e}")
+        return False
+    node.counts["autosaves"] += 1
+    return True
 
 
 def finite_hand(node, msg, reach: float = math.inf) -> np.ndarray | None:

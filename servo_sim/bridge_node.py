@@ -40,13 +40,11 @@ import numpy as np
 from rclpy.node import Node
 
 from artforms_ros.errors import JointStateError
-from artforms_ros.params import Change, ParamSpec, spec_table
+from artforms_ros.params import Change, ParamSpec as P, spec_table
 
 NODE_NAME = "joint_command_bridge"
-#: this node's own parameters (besides the configuration's): declared, checked and documented
-#: (`artforms params`, docs/parameters.md) from here; ``change`` says what may change while it runs
-P = ParamSpec
-PARAMS: tuple[ParamSpec, ...] = spec_table((
+#: the bridge's own parameters, besides the configuration's (``change``: what may change while it runs)
+PARAMS: tuple[P, ...] = spec_table((
     P("output", "trajectory", "str", "'trajectory': trajectory_msgs/JointTrajectory for a "
       "joint_trajectory_controller; 'forward': std_msgs/Float64MultiArray for a forward position controller",
       choices=("trajectory", "forward"), change=Change.READ_ONLY),
@@ -75,17 +73,13 @@ class JointCommandBridge(Node):
         from diagnostic_msgs.msg import DiagnosticArray
         from sensor_msgs.msg import JointState
 
-        from artforms_ros.joint_map import joint_map_from_config
         from artforms_ros.contract import DIAGNOSTICS_TOPIC
         from artforms_ros.ros_contract import health_timer, qos_profile
         from artforms_ros.ros_params import load_node_config
         from artforms_ros.ros_util import JointStateFilter, Throttle, qos
 
-        setup = load_node_config(self, PARAMS)
-        self.cfg = cfg = setup.cfg
-        self.p = setup.params
-        self.names = setup.joint_names
-        self.jmap = joint_map_from_config(cfg, self.names)
+        s = load_node_config(self, PARAMS)
+        self.cfg, self.p, self.names, self.jmap = s.cfg, s.params, s.joint_names, s.jmap
         self.out_names = [str(x) for x in self.p["controller_joints"]] or list(self.names)
         try:
             self.out_order = self.jmap.robot_order(self.out_names)
@@ -93,8 +87,8 @@ class JointCommandBridge(Node):
             from artforms_ros.errors import ConfigError
 
             raise ConfigError(f"parameter 'controller_joints': {e}") from None
-        self.lo = np.radians(np.asarray(cfg["min_joints_deg"], dtype=np.float64))
-        self.hi = np.radians(np.asarray(cfg["max_joints_deg"], dtype=np.float64))
+        self.lo = np.radians(np.asarray(self.cfg["min_joints_deg"], dtype=np.float64))
+        self.hi = np.radians(np.asarray(self.cfg["max_joints_deg"], dtype=np.float64))
         self.output = str(self.p["output"])
         self.topic = str(self.p["output_topic"]) or DEFAULT_TOPICS[self.output]
         self.filter = JointStateFilter(self.names)
@@ -119,15 +113,12 @@ class JointCommandBridge(Node):
                                f"clamp_to_limits {self.p['clamp_to_limits']}, joint mapping {self.jmap.describe()}")
 
     def _on_command(self, msg) -> None:
-        from artforms_ros.ros_util import safe_publish
+        from artforms_ros.ros_util import planner_posture, safe_publish
 
         from artforms_ros.joint_map import degrees_text, limit_command
 
-        try:
-            q = self.jmap.to_planner(self.filter.position(msg))
-        except JointStateError as e:
-            if self.throttle.ok("bad_command"):
-                self.get_logger().warning(f"joint_command rejected: {e} [{self.filter.rejected_total} rejected so far]")
+        q = planner_posture(self, msg, "joint_command")
+        if q is None:
             return
         qc, verdict = limit_command(q, self.lo, self.hi, math.radians(self.p["command_margin_deg"]))
         if verdict == "refused":

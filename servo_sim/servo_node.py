@@ -99,15 +99,13 @@ import numpy as np
 from rclpy.node import Node
 
 from artforms_ros.arm import PlanarArm
-from artforms_ros.errors import ConfigError, JointStateError, MemoryFileError
-from artforms_ros.params import Change, ParamSpec, spec_table
+from artforms_ros.errors import ConfigError, MemoryFileError
+from artforms_ros.params import Change, ParamSpec as P, spec_table
 from servo_sim.plant import DynamicPlant, KinematicPlant, Plant
 
 NODE_NAME = "servo_sim"
-#: this node's own parameters (besides the configuration's): declared, checked and documented
-#: (`artforms params`, docs/parameters.md) from here; ``change`` says what may change while it runs
-P = ParamSpec
-PARAMS: tuple[ParamSpec, ...] = spec_table((
+#: SERVO's own parameters, besides the configuration's (``change``: what may change while it runs)
+PARAMS: tuple[P, ...] = spec_table((
     # -- the plant and its clock
     P("plant", "dynamic", "str", "arm model: 'dynamic' (rigid-body dynamics driven by PD + CMAC feedforward "
       "at 1 kHz) or 'kinematic' (moves to each command at once; fast tests, comparisons)",
@@ -303,18 +301,16 @@ class ServoNode(Node):
         from geometry_msgs.msg import Point
         from sensor_msgs.msg import JointState
 
-        from artforms_ros.joint_map import joint_map_from_config
         from artforms_ros.contract import DIAGNOSTICS_TOPIC
         from artforms_ros.ros_contract import publisher_qos, qos_profile
         from artforms_ros.ros_params import load_node_config
         from artforms_ros.ros_util import JointStateFilter, Throttle, qos
 
-        setup = load_node_config(self, PARAMS)
-        self.setup = setup
+        self.setup = setup = load_node_config(self, PARAMS)
         self.cfg = cfg = setup.cfg
         self.p = p = setup.params
         self.names = setup.joint_names
-        self.jmap = joint_map_from_config(cfg, self.names)   # it plays the robot: the wire is in its convention
+        self.jmap = setup.jmap   # it plays the robot: the wire is in its convention
         if self.get_parameter("use_sim_time").value:
             raise ConfigError("use_sim_time must not be set on servo_sim: it is the source of simulated time "
                               "(/clock)")
@@ -433,14 +429,11 @@ class ServoNode(Node):
 
     def _on_command(self, msg) -> None:
         from artforms_ros.joint_map import degrees_text, limit_command
+        from artforms_ros.ros_util import planner_posture
 
-        try:
-            q = self.jmap.to_planner(self.filter.position(msg))
-        except JointStateError as e:
+        q = planner_posture(self, msg, "joint_command", " (holding posture)")
+        if q is None:
             self._diag_dirty = True
-            if self.throttle.ok("bad_command"):
-                self.get_logger().warning(f"joint_command rejected (holding posture): {e} "
-                                          f"[{self.filter.rejected_total} rejected so far]")
             return
         _, verdict = limit_command(q, self.arm.min_joints, self.arm.max_joints,
                                    math.radians(self.p["command_margin_deg"]))
@@ -675,11 +668,9 @@ class ServoNode(Node):
                                                             "commands": self.counts["commands"]})
 
     def _autosave(self) -> None:
-        try:
-            self.save_feedforward("autosave")
-            self.counts["autosaves"] += 1
-        except Exception as e:
-            self.get_logger().error(f"autosave of the feedforward to {self.ff_path} failed: {e}")
+        from artforms_ros.ros_util import autosave
+
+        autosave(self, lambda: self.save_feedforward("autosave"), f"the feedforward to {self.ff_path}")
 
     def on_shutdown(self) -> None:
         """Save the feedforward (run_node calls this in finally)."""

@@ -56,16 +56,14 @@ from rclpy.node import Node
 from artforms_ros.arm import PlanarArm
 from artforms_ros.contract import DIAGNOSTICS_TOPIC, SegmentState, StatusKind, status_name
 from artforms_ros.hand import HAND_TYPE_PARAM
-from artforms_ros.params import Change, ParamSpec, spec_table
+from artforms_ros.params import Change, ParamSpec as P, spec_table
 from artforms_ros.ros_util import finite_hand
 
 from .sequencer import RESTART_HOME, RESTART_SEGMENT, Sequencer
 
 NODE_NAME = "task_sim"
-#: this node's own parameters (besides the configuration's): declared, checked and documented
-#: (`artforms params`, docs/parameters.md) from here; ``change`` says what may change while it runs
-P = ParamSpec
-PARAMS: tuple[ParamSpec, ...] = spec_table((
+#: TASK's own parameters, besides the configuration's (``change``: what may change while it runs)
+PARAMS: tuple[P, ...] = spec_table((
     P("segments", 0, "int", "path segments to run (0 = max_passes of the configuration)", "segments", 0, 10**8),
     P("segment_timeout", 30.0, "float", "a segment not reached after this long is reported failed", "s", 0.01,
       1e6, change=Change.RUNTIME),
