@@ -203,5 +203,6 @@ def describe_line(p: ParamSpec) -> str:
     seed = f" (ARM.INI: {p.arm_ini})" if p.arm_ini else ""
     rng = range_text(p)
     rng = f" one of [{rng}]" if p.choices is not None else (f" range {rng}" if rng else "")
-    change = {Change.RESTART: "", Change.RUNTIME: " (changeable at run time)", Change.READ_ONLY: " (read-only)"}[p.change]
+    change = {Change.RESTART: "", Change.RUNTIME: " (changeable at run time)",
+              Change.READ_ONLY: " (read-only)"}[p.change]
     return f"{p.name}{unit} = {p.default!r}{seed}{rng}{change}: {p.description}"

@@ -82,6 +82,7 @@ NODE_MODULES: dict[str, str] = {
 }
 #: the recorder declares no configuration, only its own ``PARAMS``
 RECORDER_MODULE = ("artforms_record", "artforms_ros.recorder_node")
+_ALL_MODULES: dict[str, str] = {**NODE_MODULES, RECORDER_MODULE[0]: RECORDER_MODULE[1]}
 
 
 @functools.cache
@@ -90,8 +91,7 @@ def node_tables() -> dict[str, tuple[ParamSpec, ...]]:
     the node modules: for the documentation and error hints, not on a node's start-up path)."""
     import importlib
 
-    mods = {**NODE_MODULES, RECORDER_MODULE[0]: RECORDER_MODULE[1]}
-    return {name: tuple(importlib.import_module(mod).PARAMS) for name, mod in mods.items()}
+    return {name: tuple(importlib.import_module(mod).PARAMS) for name, mod in _ALL_MODULES.items()}
 
 
 def own_parameters(name: str) -> tuple[ParamSpec, ...]:
@@ -99,7 +99,7 @@ def own_parameters(name: str) -> tuple[ParamSpec, ...]:
     :data:`COMMON_PARAMS` + its table for a configured node, its table for the recorder."""
     import importlib
 
-    for console, mod in {**NODE_MODULES, RECORDER_MODULE[0]: RECORDER_MODULE[1]}.items():
+    for console, mod in _ALL_MODULES.items():
         if name in (console, importlib.import_module(mod).NODE_NAME):
             return (COMMON_PARAMS if console in NODE_MODULES else ()) + node_tables()[console]
     raise KeyError(f"no node named {name!r}")

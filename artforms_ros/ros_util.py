@@ -37,7 +37,8 @@ import numpy as np
 from .contract import KEY_SEQ, KEY_STATE, split_status_name
 from .errors import ArtformsError, ConfigError, JointStateError, TargetError
 
-__all__ = ["qos", "JointStateFilter", "Throttle", "planner_posture", "autosave", "finite_hand", "check_obstacle", "safe_publish", "diag_status", "Status",
+__all__ = ["qos", "JointStateFilter", "Throttle", "planner_posture", "autosave", "finite_hand", "check_obstacle",
+           "safe_publish", "diag_status", "Status",
            "read_statuses",
            "diag_array", "run_node", "EXIT_CONFIG"]
 
