@@ -119,9 +119,10 @@ def test_a_node_declares_its_specs_and_takes_or_refuses_each_as_its_flag_says(ki
             applies = name in own_names or kind == "artforms_prim"
             if p.change is Change.RUNTIME and applies:
                 assert r.successful, (name, r.reason)
-                store = node.p if name in own_names else node.cfg
-                assert store[name] == pytest.approx(new) if p.kind in ("float", "float_list") else \
-                    store[name] == new, name
+                stores = [node.p] if name in own_names else [node.cfg, node.planner.cfg]   # PRIM's planner too
+                for store in stores:
+                    assert store[name] == pytest.approx(new) if p.kind in ("float", "float_list") else \
+                        store[name] == new, name
                 taken += 1
             else:
                 assert not r.successful, name

@@ -93,3 +93,17 @@ def test_the_spec_modules_need_no_ros():
             "assert not bad, bad; print('ok')")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert out.stdout.strip() == "ok", out.stderr
+
+
+def test_every_node_executable_has_its_table_in_the_docs():
+    """A new node (console script) whose module is missing from ros_params.NODE_MODULES would be
+    left out of `artforms params` and docs/parameters.md."""
+    import re
+    from pathlib import Path
+
+    from artforms_ros.ros_params import NODE_MODULES, RECORDER_MODULE
+
+    setup = (Path(__file__).resolve().parents[1] / "setup.py").read_text()
+    scripts = dict(re.findall(r'"(\w+) = ([\w.]+):main"', setup))
+    scripts.pop("artforms")   # the command line tool, not a node
+    assert scripts == {**NODE_MODULES, RECORDER_MODULE[0]: RECORDER_MODULE[1]}
