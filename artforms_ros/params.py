@@ -1,8 +1,8 @@
 """The one parameter-spec type: :class:`ParamSpec`, its value check and its documentation.
 
 Every parameter of ARTFORMS-ROS is a ``ParamSpec``: the configuration schema
-(``config.SCHEMA``) and each node's own table (``PARAMS`` in the node's module, e.g.
-``prim_node.PARAMS``). A spec says everything the code needs to declare, check, document and
+(``config.SCHEMA``) and each node's own table (``PARAMS`` in the module beside the node, e.g.
+``prim_params.PARAMS`` for ``prim_node``). A spec says everything the code needs to declare, check, document and
 refuse the parameter: its type (``kind``), default, unit, range or choices, the list length
 tied to ``num_joints``, the seed's ARM.INI name, and :class:`Change`, what a running node does
 with a new value. Which parameters may change at run time is read off ``change``; there is no

@@ -41,24 +41,10 @@ from rclpy.node import Node
 from .bags import BagWriter
 from .contract import ContractError, recorded_topics, topic
 from .errors import BagError
-from .params import Change, ParamSpec as P, spec_table
 from .ros_contract import qos_profile
+from .recorder_params import NODE_NAME, PARAMS
 
 __all__ = ["BagRecorder", "qos_profile", "main"]
-
-NODE_NAME = "bag_recorder"
-#: the recorder's parameters (it reads no configuration): declared, checked and documented
-#: (`artforms params`, docs/parameters.md) from here; all fixed for one bag (the defaults of
-#: output and topics shown here are placeholders: a time stamp, the contract's topics)
-PARAMS: tuple[P, ...] = spec_table((
-    P("output", "runs/bag_<time>", "str", "bag directory (must not exist)", change=Change.READ_ONLY),
-    P("topics", ["<the contract's topics>"], "str_list", "topics to record; relative names resolve in the node's "
-      "namespace (default: the whole contract, /diagnostics and /clock included)", change=Change.READ_ONLY),
-    P("flush_period", 1.0, "float", "write the pending chunk and a closing tail this often (a killed recorder "
-      "leaves a bag that opens up to the last flush)", "s", 0.0, change=Change.READ_ONLY),
-    P("queue_depth", 100, "int", "samples each subscription holds to ride out bursts", "samples", 1,
-      change=Change.READ_ONLY),
-))
 
 
 def _msg_class(msgtype: str):

@@ -1,6 +1,6 @@
 """ROS parameters of the hierarchy's nodes, declared from their specs
 (:class:`~artforms_ros.params.ParamSpec`): the configuration schema (``config.SCHEMA``) and
-each node's own table (``PARAMS`` in the node's module).
+each node's own table (``PARAMS`` in the ROS-free module beside the node, e.g. ``prim_params``).
 
 Every node that reads the configuration (``task_sim``, ``artforms_prim``, ``servo_sim``,
 ``joint_command_bridge``, ``hand_fk``) declares
@@ -14,7 +14,7 @@ Every node that reads the configuration (``task_sim``, ``artforms_prim``, ``serv
   lengths in ``additional_constraints``, ``read_only`` for ``Change.READ_ONLY`` (they shape the
   memories), dynamic typing off. The declared default is the value from ``config_file``, so
   ``ros2 param get`` shows what the node really uses;
-* its own parameters (its module's ``PARAMS``, passed to :func:`load_node_config`), with
+* its own parameters (``PARAMS`` beside it, passed to :func:`load_node_config`), with
   descriptors made the same way (:func:`descriptor`).
 
 Start-up (:func:`load_node_config`): load ``config_file`` with ``config.load_config``, then the
@@ -56,7 +56,7 @@ from .joint_map import JointMap, default_joint_names, joint_map_from_config
 from .params import Change, ParamSpec, coerce, describe_line, markdown_rows, runtime_names, spec_table
 from .paths import DEFAULT_CONFIG, config_file
 
-__all__ = ["COMMON_PARAMS", "NODE_MODULES", "node_tables", "NODE_PARAMS", "RECORDER_PARAMS",
+__all__ = ["COMMON_PARAMS", "NODE_TABLES", "node_tables", "own_parameters", "NODE_PARAMS", "RECORDER_PARAMS",
            "DOCUMENTED_NODE_PARAMS", "node_parameters_markdown", "describe_node_parameters", "descriptor", "declare",
            "declare_node_parameters", "load_node_config", "default_joint_names", "NodeSetup", "guard_parameters",
            "runtime_checks", "wildcard_only_names"]
@@ -71,27 +71,26 @@ COMMON_PARAMS: tuple[ParamSpec, ...] = (
     P("joint_names", [], "str_list", "joint names in arm order (empty: joint_1 .. joint_n)", change=Change.READ_ONLY),
 )
 
-#: the nodes that read the configuration, by node (console script) name -> the module whose
-#: ``PARAMS`` is the node's own table (defined next to the node)
-NODE_MODULES: dict[str, str] = {
-    "artforms_prim": "artforms_ros.prim_node",
-    "servo_sim": "servo_sim.servo_node",
-    "joint_command_bridge": "servo_sim.bridge_node",
-    "hand_fk": "artforms_ros.hand_fk_node",
-    "task_sim": "task_sim.task_node",
+#: the nodes that read the configuration, by node (console script) name -> the ROS-free module
+#: beside the node (``x_node.py`` -> ``x_params.py``) that holds its ``NODE_NAME`` and ``PARAMS``
+NODE_TABLES: dict[str, str] = {
+    "artforms_prim": "artforms_ros.prim_params",
+    "servo_sim": "servo_sim.servo_params",
+    "joint_command_bridge": "servo_sim.bridge_params",
+    "hand_fk": "artforms_ros.hand_fk_params",
+    "task_sim": "task_sim.task_params",
 }
 #: the recorder declares no configuration, only its own ``PARAMS``
-RECORDER_MODULE = ("artforms_record", "artforms_ros.recorder_node")
-_ALL_MODULES: dict[str, str] = {**NODE_MODULES, RECORDER_MODULE[0]: RECORDER_MODULE[1]}
+RECORDER_TABLE = ("artforms_record", "artforms_ros.recorder_params")
+_ALL_TABLES: dict[str, str] = {**NODE_TABLES, RECORDER_TABLE[0]: RECORDER_TABLE[1]}
 
 
 @functools.cache
 def node_tables() -> dict[str, tuple[ParamSpec, ...]]:
-    """Every node's own table by node (console script) name, the recorder's last (this imports
-    the node modules: for the documentation and error hints, not on a node's start-up path)."""
+    """Every node's own table by node (console script) name, the recorder's last."""
     import importlib
 
-    return {name: tuple(importlib.import_module(mod).PARAMS) for name, mod in _ALL_MODULES.items()}
+    return {name: tuple(importlib.import_module(mod).PARAMS) for name, mod in _ALL_TABLES.items()}
 
 
 def own_parameters(name: str) -> tuple[ParamSpec, ...]:
@@ -99,9 +98,9 @@ def own_parameters(name: str) -> tuple[ParamSpec, ...]:
     :data:`COMMON_PARAMS` + its table for a configured node, its table for the recorder."""
     import importlib
 
-    for console, mod in _ALL_MODULES.items():
+    for console, mod in _ALL_TABLES.items():
         if name in (console, importlib.import_module(mod).NODE_NAME):
-            return (COMMON_PARAMS if console in NODE_MODULES else ()) + node_tables()[console]
+            return (COMMON_PARAMS if console in NODE_TABLES else ()) + node_tables()[console]
     raise KeyError(f"no node named {name!r}")
 
 
@@ -109,9 +108,9 @@ def __getattr__(name: str) -> Any:
     """``NODE_PARAMS`` (the configured nodes' tables), ``RECORDER_PARAMS`` and
     ``DOCUMENTED_NODE_PARAMS`` (all of them), read from the node modules when first asked for."""
     if name == "NODE_PARAMS":
-        return {k: v for k, v in node_tables().items() if k in NODE_MODULES}
+        return {k: v for k, v in node_tables().items() if k in NODE_TABLES}
     if name == "RECORDER_PARAMS":
-        return node_tables()[RECORDER_MODULE[0]]
+        return node_tables()[RECORDER_TABLE[0]]
     if name == "DOCUMENTED_NODE_PARAMS":
         return node_tables()
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
@@ -122,8 +121,8 @@ def node_parameters_markdown() -> Iterable[str]:
     yield "## Node parameters"
     yield ""
     yield ("Besides the configuration parameters above (declared by `task_sim`, `artforms_prim`, `servo_sim`, "
-           "`joint_command_bridge` and `hand_fk`), each node declares its own, from the table `PARAMS` in its "
-           "module. At run time *changeable* ones take a new value (`ros2 param set`; a set is checked as a "
+           "`joint_command_bridge` and `hand_fk`), each node declares its own, from the table `PARAMS` in the "
+           "module beside it (`prim_node.py` -> `prim_params.py`). At run time *changeable* ones take a new value (`ros2 param set`; a set is checked as a "
            "whole before anything changes), *read-only* ones are declared read-only, the others are refused "
            "with the reason: restart the node with the new value.")
     yield ""

@@ -89,6 +89,8 @@ def test_every_schema_default_passes_its_own_check_and_the_docs_show_the_flag():
 
 def test_the_spec_modules_need_no_ros():
     code = ("import sys; import artforms_ros.params, artforms_ros.config, artforms_ros.hand, artforms_ros.joint_map; "
+            "from artforms_ros.ros_params import node_tables, node_parameters_markdown; "
+            "assert len(node_tables()) == 6 and list(node_parameters_markdown()); "
             "bad = [m for m in sys.modules if m.startswith(('rclpy', 'rcl_interfaces'))]; "
             "assert not bad, bad; print('ok')")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
@@ -96,14 +98,20 @@ def test_the_spec_modules_need_no_ros():
 
 
 def test_every_node_executable_has_its_table_in_the_docs():
-    """A new node (console script) whose module is missing from ros_params.NODE_MODULES would be
-    left out of `artforms params` and docs/parameters.md."""
+    """A new node (console script) whose table is missing from ros_params.NODE_TABLES would be
+    left out of `artforms params` and docs/parameters.md; each table sits beside its node."""
+    import importlib
     import re
     from pathlib import Path
 
-    from artforms_ros.ros_params import NODE_MODULES, RECORDER_MODULE
+    from artforms_ros.ros_params import NODE_TABLES, RECORDER_TABLE
 
     setup = (Path(__file__).resolve().parents[1] / "setup.py").read_text()
     scripts = dict(re.findall(r'"(\w+) = ([\w.]+):main"', setup))
     scripts.pop("artforms")   # the command line tool, not a node
-    assert scripts == {**NODE_MODULES, RECORDER_MODULE[0]: RECORDER_MODULE[1]}
+    tables = {**NODE_TABLES, RECORDER_TABLE[0]: RECORDER_TABLE[1]}
+    assert {k: v.removesuffix("_node") + "_params" for k, v in scripts.items()} == tables
+    for console, mod in tables.items():
+        table = importlib.import_module(mod)
+        assert all(isinstance(p, ParamSpec) for p in table.PARAMS)
+        assert table.NODE_NAME == console or console == RECORDER_TABLE[0]
