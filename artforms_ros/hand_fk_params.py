@@ -1,7 +1,4 @@
-"""``hand_fk``'s name and own parameters (besides the configuration's), beside hand_fk_node.py.
-
-ROS-free: ``artforms params`` and docs/parameters.md read it without rclpy. Each spec's
-``change`` says what may change while the node runs."""
+"""hand_fk's name and own parameters (its topics, the hand's message type), beside hand_fk_node.py."""
 
 from __future__ import annotations
 

@@ -2,10 +2,11 @@
 
 Every parameter of ARTFORMS-ROS is a ``ParamSpec``: the configuration schema
 (``config.SCHEMA``) and each node's own table (``PARAMS`` in the module beside the node, e.g.
-``prim_params.PARAMS`` for ``prim_node``). A spec says everything the code needs to declare, check, document and
-refuse the parameter: its type (``kind``), default, unit, range or choices, the list length
-tied to ``num_joints``, the seed's ARM.INI name, and :class:`Change`, what a running node does
-with a new value. Which parameters may change at run time is read off ``change``; there is no
+``prim_params.PARAMS`` for ``prim_node``; the table modules, like this one, import no ROS, so
+``artforms params`` and the documentation read every table without rclpy). A spec says
+everything the code needs to declare, check, document and refuse the parameter: its type
+(``kind``), default, unit, range or choices, the list length tied to ``num_joints``, the seed's
+ARM.INI name, and :class:`Change`, what a running node does with a new value. Which parameters may change at run time is read off ``change``; there is no
 second list of them.
 
 ROS-free: ``ros_params`` turns specs into declared ROS parameters, descriptors and the

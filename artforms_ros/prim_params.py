@@ -1,7 +1,4 @@
-"""PRIM's name and own parameters (besides the configuration's), beside prim_node.py.
-
-ROS-free: ``artforms params`` and docs/parameters.md read it without rclpy. Each spec's
-``change`` says what may change while the node runs."""
+"""PRIM's name and own parameters (stepping, settling, autosave, markers), beside prim_node.py."""
 
 from __future__ import annotations
 

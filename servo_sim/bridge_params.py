@@ -1,7 +1,4 @@
-"""The joint_command bridge's name and own parameters (besides the configuration's), beside bridge_node.py.
-
-ROS-free: ``artforms params`` and docs/parameters.md read it without rclpy. Each spec's
-``change`` says what may change while the node runs."""
+"""The bridge's name and own parameters (controller output, joint order, limits), beside bridge_node.py."""
 
 from __future__ import annotations
 

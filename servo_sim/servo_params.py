@@ -1,7 +1,4 @@
-"""SERVO's name and own parameters (besides the configuration's), beside servo_node.py.
-
-ROS-free: ``artforms params`` and docs/parameters.md read it without rclpy. Each spec's
-``change`` says what may change while the node runs."""
+"""SERVO's name and own parameters (plant, clock, settling, dynamics, gains, CMAC feedforward), beside servo_node.py."""
 
 from __future__ import annotations
 

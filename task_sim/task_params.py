@@ -1,7 +1,4 @@
-"""TASK's name and own parameters (besides the configuration's), beside task_node.py.
-
-ROS-free: ``artforms params`` and docs/parameters.md read it without rclpy. Each spec's
-``change`` says what may change while the node runs."""
+"""TASK's name and own parameters (segments, timeouts, task.json), beside task_node.py."""
 
 from __future__ import annotations
 
