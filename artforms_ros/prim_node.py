@@ -63,7 +63,7 @@ from rclpy.task import Future
 from .config import Config
 from .constraints import MAX_OBSTACLES
 from .contract import DIAGNOSTICS_TOPIC, KEY_SEQ, KEY_STATE, SegmentState, StatusKind, status_name
-from .errors import ConfigError, TargetError
+from .errors import TargetError
 from .metrics import MetricsWriter, SegmentMetrics, summarize, write_summary
 from .planner import ArtformsPlanner, parameter_arrays
 from .ros_util import autosave, finite_hand, planner_posture
