@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import random
 import shutil
@@ -34,6 +35,33 @@ sys.path.insert(0, str(ROOT))
 
 NODES = (("servo_sim", "servo_sim.servo_node"), ("artforms_prim", "artforms_ros.prim_node"),
          ("task_sim", "task_sim.task_node"))
+
+
+def this_rounds(progress: dict, t0: float) -> dict:
+    """TASK's progress if it is this round's: a status of the previous round's TASK still queued
+    in the monitor when the round began says more elapsed time than this round has had (it used
+    to stop a round while its nodes were still starting)."""
+    return progress if progress.get("elapsed_s", math.inf) <= time.monotonic() - t0 else {}
+
+
+def dump_stacks(p, path: Path) -> str:
+    """The stacks of a node that did not stop: its Python threads (SIGUSR1: the node's faulthandler
+    writes them into its log) and, when gdb is installed, every native thread's backtrace into
+    ``path``. Returns where they are."""
+    try:
+        os.kill(p.pid, signal.SIGUSR1)
+    except ProcessLookupError:
+        return "exited meanwhile"
+    time.sleep(1.0)
+    gdb = shutil.which("gdb")
+    if gdb is None:
+        return f"Python stacks in {p.log_path} (no gdb for the native ones)"
+    import subprocess
+
+    with open(path, "wb") as f:
+        subprocess.run([gdb, "-p", str(p.pid), "-batch", "-nx", "-ex", "set pagination off",
+                        "-ex", "thread apply all bt"], stdout=f, stderr=subprocess.STDOUT, timeout=120, check=False)
+    return f"Python stacks in {p.log_path}, native ones in {path}"
 
 
 def one_round(k: int, out: Path, cfg: str, plant: str, env: dict, monitor, args, rng: random.Random,
@@ -60,13 +88,13 @@ def one_round(k: int, out: Path, cfg: str, plant: str, env: dict, monitor, args,
             if dead:
                 res["problem"] = f"{dead} exited before the stop: {procs[dead[0]].log_tail(5)}"
                 break
-            if monitor.snapshot()[0].get("segments", 0) >= args.min_segments:
+            if this_rounds(monitor.snapshot()[0], t0).get("segments", 0) >= args.min_segments:
                 break
             time.sleep(0.05)
         else:
             res["problem"] = f"fewer than {args.min_segments} segments within {args.start_timeout} s"
         time.sleep(rng.uniform(0.0, args.jitter))
-        res["segments"] = int(monitor.snapshot()[0].get("segments", 0))
+        res["segments"] = int(this_rounds(monitor.snapshot()[0], t0).get("segments", 0))
         # Ctrl-C: SIGINT to every process group at the same moment
         for p in procs.values():
             p.signal(signal.SIGINT)
@@ -75,7 +103,8 @@ def one_round(k: int, out: Path, cfg: str, plant: str, env: dict, monitor, args,
             try:
                 res["codes"][name] = p.proc.wait(timeout=max(0.1, stop_deadline - time.monotonic()))
             except Exception:
-                res["codes"][name] = None       # hung: killed below, the round fails
+                res["codes"][name] = None       # hung: its stacks are kept, it is killed below, the round fails
+                res.setdefault("stacks", {})[name] = dump_stacks(p, out / "logs" / f"round{k:03d}_{name}.stacks.txt")
     finally:
         for name, p in procs.items():
             code = p.stop(grace_s=0.1, term_s=1.0)
@@ -86,6 +115,8 @@ def one_round(k: int, out: Path, cfg: str, plant: str, env: dict, monitor, args,
     bad = {n: c for n, c in res["codes"].items() if c != 0}
     if bad:
         res["problem"] = f"exit codes {bad}: " + " | ".join(procs[n].log_tail(4) for n in bad)
+        if res.get("stacks"):
+            res["problem"] += f" (stacks: {res['stacks']})"
         return res
     for name, p in procs.items():
         text = p.log_path.read_text(errors="replace")
