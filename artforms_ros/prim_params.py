@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
+from .contract import PRIM_NODE_NAME
 from .hand import HAND_TYPE_PARAM
 from .params import Change, ParamSpec as P, spec_table
 
-NODE_NAME = "artforms_prim"
+NODE_NAME = PRIM_NODE_NAME
 PARAMS: tuple[P, ...] = spec_table((
     P("output_dir", "runs/prim", "str", "where metrics.csv, summary.json and (by default) memory.npz go"),
     P("step_timeout", 0.25, "float", "step anyway when the arm has not settled this long after a command", "s",

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from artforms_ros.command_sources import COMMAND_SOURCES_PARAM
 from artforms_ros.params import Change, ParamSpec as P, spec_table
 
 NODE_NAME = "joint_command_bridge"
@@ -17,6 +18,7 @@ PARAMS: tuple[P, ...] = spec_table((
       change=Change.RUNTIME),
     P("command_margin_deg", 10.0, "float", "a joint_command beyond a joint stop by more than this is refused "
       "(counted, logged), not clamped", "deg", 0.0, 360.0),
+    COMMAND_SOURCES_PARAM,
     P("controller_joints", [], "str_list", "joint order of the controller's Float64MultiArray data / "
       "JointTrajectory joint_names (its 'joints' parameter; empty: joint_names)", change=Change.READ_ONLY),
     P("diagnostics_period", 1.0, "float", "period of the health status on diagnostics", "s", 0.01, 3600.0,

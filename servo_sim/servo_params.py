@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from artforms_ros.command_sources import COMMAND_SOURCES_PARAM
 from artforms_ros.params import Change, ParamSpec as P, spec_table
 
 NODE_NAME = "servo_sim"
@@ -39,6 +40,7 @@ PARAMS: tuple[P, ...] = spec_table((
       change=Change.RUNTIME),
     P("command_margin_deg", 10.0, "float", "a joint_command beyond a joint stop by at most this is clamped "
       "onto it, by more (e.g. a forged 1e308) refused: counted, logged, posture held", "deg", 0.0, 360.0),
+    COMMAND_SOURCES_PARAM,
     P("publish_rate", 50.0, "float", "periodic joint_states/hand_position (besides the one after each "
       "executed command): late joiners, stale commands, motion while running against the clock", "Hz", 0.0,
       1000.0, change=Change.READ_ONLY),

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from artforms_ros.contract import PRIM_NODE_NAME
 from artforms_ros.hand import HAND_TYPE_PARAM
 from artforms_ros.params import Change, ParamSpec as P, spec_table
 
@@ -22,7 +23,7 @@ PARAMS: tuple[P, ...] = spec_table((
       "'bag_recorder') subscribe to target and are matched"),
     P("start_delay", 0.0, "float", "extra wait after everything is up, before the first target (lets a "
       "recorder finish matching the other nodes' publishers)", "s", 0.0, 3600.0),
-    P("prim_node", "artforms_prim", "str", "PRIM's node name (relative to this node's namespace): its services "
+    P("prim_node", PRIM_NODE_NAME, "str", "PRIM's node name (relative to this node's namespace): its services "
       "and its statuses on diagnostics", change=Change.READ_ONLY),
     P("ack_timeout", 1.0, "float", "publish the target again when PRIM has not acknowledged it after this long",
       "s", 0.01, 3600.0, change=Change.RUNTIME),
