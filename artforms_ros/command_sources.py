@@ -35,10 +35,19 @@ import time
 from dataclasses import dataclass
 from typing import Callable, Iterable, Sequence
 
+from .contract import DEFAULT_COMMAND_SOURCES
 from .errors import ConfigError
+from .params import Change, ParamSpec
 
-__all__ = ["ANY_SOURCE", "UNKNOWN_NODE_NAME", "Publisher", "SourceVerdict", "resolve_sources", "SourceGate",
+__all__ = ["COMMAND_SOURCES_PARAM", "ANY_SOURCE", "UNKNOWN_NODE_NAME", "Publisher", "SourceVerdict", "resolve_sources", "SourceGate",
            "gid_text"]
+
+#: whose joint_command a command consumer executes, as a node parameter: one spec for servo_sim and the bridge
+COMMAND_SOURCES_PARAM = ParamSpec(
+    "command_sources", list(DEFAULT_COMMAND_SOURCES), "str_list", "node names whose joint_command is executed "
+    "(relative to this node's namespace, or absolute); a command from any other publisher is refused (counted in "
+    "refused_source, WARN naming it), matched by its publisher gid; '*' or an empty list: every publisher (a "
+    "start-up WARN). Not settable at run time", change=Change.READ_ONLY)
 
 #: the ``command_sources`` entry that accepts every publisher
 ANY_SOURCE = "*"

@@ -32,9 +32,7 @@ import numpy as np
 from rclpy.node import Node
 
 from .arm import fk
-from .errors import JointStateError
-
-NODE_NAME = "hand_fk"
+from .hand_fk_params import NODE_NAME, PARAMS
 
 
 class HandFkNode(Node):
@@ -47,16 +45,13 @@ class HandFkNode(Node):
 
         from .contract import DIAGNOSTICS_TOPIC
         from .hand import hand_message_type
-        from .joint_map import joint_map_from_config
+        from .ros_contract import health_timer
         from .ros_params import load_node_config
         from .ros_util import JointStateFilter, Throttle, qos
 
-        setup = load_node_config(self, NODE_NAME, runtime=("diagnostics_period",))
-        self.cfg = cfg = setup.cfg
-        self.p = setup.params
-        self.names = setup.joint_names
-        self.jmap = joint_map_from_config(cfg, self.names)
-        self.links = np.asarray(cfg["linkages"], dtype=np.float64)
+        s = load_node_config(self, PARAMS)
+        self.cfg, self.p, self.names, self.jmap = s.cfg, s.params, s.joint_names, s.jmap
+        self.links = np.asarray(self.cfg["linkages"], dtype=np.float64)
         self.kind = str(self.p["hand_type"])
         self.filter = JointStateFilter(self.names)
         self.throttle = Throttle(2.0)
@@ -66,25 +61,18 @@ class HandFkNode(Node):
         self.pub_diag = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, qos("diagnostics"))
         self.sub = self.create_subscription(JointState, str(self.p["joint_states_topic"]), self._on_js,
                                             qos("joint_states", 100))
-        self.create_timer(float(self.p["diagnostics_period"]), self._publish_health)
+        self.health_timer = health_timer(self, self.pub_diag)
         self.get_logger().info(f"{self.sub.topic_name} -> {self.pub.topic_name} ({self.kind}); joints {self.names}, "
-                               f"links {cfg['linkages']}, joint mapping {self.jmap.describe()}")
-
-    def hand(self, msg) -> np.ndarray:
-        """The planner-FK hand of a JointState (robot convention); JointStateError if it is bad."""
-        q = self.jmap.to_planner(self.filter.position(msg))
-        return np.array(fk(q, self.links))
+                               f"links {self.cfg['linkages']}, joint mapping {self.jmap.describe()}")
 
     def _on_js(self, msg) -> None:
         from .hand import hand_message
-        from .ros_util import safe_publish
+        from .ros_util import planner_posture, safe_publish
 
-        try:
-            x, y = self.hand(msg)
-        except JointStateError as e:
-            if self.throttle.ok("bad_js"):
-                self.get_logger().warning(f"joint_states rejected: {e} [{self.filter.rejected_total} so far]")
+        q = planner_posture(self, msg, "joint_states")
+        if q is None:
             return
+        x, y = fk(q, self.links)
         stamp = msg.header.stamp if (msg.header.stamp.sec or msg.header.stamp.nanosec) else \
             self.get_clock().now().to_msg()
         if safe_publish(self.pub, hand_message(self.kind, x, y, str(self.p["frame_id"]), stamp), self.counts):
@@ -92,11 +80,6 @@ class HandFkNode(Node):
 
     def health(self) -> dict[str, Any]:
         return {**self.counts, "rejected": self.filter.rejected_total, **self.filter.stats()}
-
-    def _publish_health(self) -> None:
-        from .ros_contract import publish_health
-
-        publish_health(self, self.pub_diag, self.health(), self.counts)
 
 
 def main(args: list[str] | None = None) -> int:

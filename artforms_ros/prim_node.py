@@ -62,21 +62,14 @@ from rclpy.task import Future
 
 from .config import Config
 from .constraints import MAX_OBSTACLES
-from .contract import (DIAGNOSTICS_TOPIC, KEY_SEQ, KEY_STATE, PRIM_NODE_NAME, SegmentState, StatusKind,
-                       status_name)
-from .errors import ConfigError, JointStateError, TargetError
+from .contract import DIAGNOSTICS_TOPIC, KEY_SEQ, KEY_STATE, SegmentState, StatusKind, status_name
+from .errors import TargetError
 from .metrics import MetricsWriter, SegmentMetrics, summarize, write_summary
 from .planner import ArtformsPlanner, parameter_arrays
-from .ros_util import finite_hand
+from .ros_util import autosave, finite_hand, planner_posture
 from .stepper import Mode, Stepper, StepperSettings
+from .prim_params import NODE_NAME, PARAMS
 
-NODE_NAME = PRIM_NODE_NAME
-RUNTIME_CHANGEABLE = {"eta", "lambda", "joint_scale", "step_length", "agc_threshold_deg", "agc_low", "agc_high",
-                      "agc_iterations", "agc_max_gain", "max_step_deg", "heuristic_mode", "fallback_heuristic_mode",
-                      "heuristic_tries", "phi_0_deg", "phi_90_deg", "noise", "no_adaptive_critic", "teacher",
-                      "constraints", "kv", "acura", "max_steps_per_segment"}
-RUNTIME_NODE_PARAMS = ("step_timeout", "settle_tolerance_deg", "settle_velocity", "hand_timeout", "marker_rate",
-                       "home_timeout", "follow_margin_deg", "marker_scale")
 #: topics on which PRIM expects exactly one publisher (SERVO; PRIM itself; TASK)
 SINGLE_PUBLISHER_TOPICS = ("joint_states", "joint_command", "target")
 # Appendix F part V colours, by increasing experience
@@ -124,7 +117,6 @@ class PrimNode(Node):
         from visualization_msgs.msg import MarkerArray
 
         from .hand import hand_message_type
-        from .joint_map import joint_map_from_config
         from .ros_contract import qos_profile
         from .ros_params import load_node_config
         from .ros_util import JointStateFilter, Throttle, qos
@@ -132,14 +124,12 @@ class PrimNode(Node):
         self.t_start = time.monotonic()
         self.done = False
         self.exit_code = 0
-        setup = load_node_config(self, NODE_NAME, apply=self._apply_config, runtime=RUNTIME_NODE_PARAMS)
-        self.setup = setup
+        self.setup = setup = load_node_config(self, PARAMS, apply=self._apply_config)
         self.cfg: Config = setup.cfg
-        self.p = setup.params
-        self.names = setup.joint_names
+        self.p, self.names = setup.params, setup.joint_names
         # the robot's joint convention <-> the planner's, applied here and nowhere else in PRIM:
         # joint_states in (to_planner), joint_command out (to_robot)
-        self.jmap = joint_map_from_config(self.cfg, self.names)
+        self.jmap = setup.jmap
         self.out_dir = Path(self.p["output_dir"])
         self.out_dir.mkdir(parents=True, exist_ok=True)
         self.memory_path = Path(self.cfg["memory_file"]) if self.cfg["memory_file"] else self.out_dir / "memory.npz"
@@ -209,25 +199,14 @@ class PrimNode(Node):
                                settle_velocity=float(p["settle_velocity"]), hand_timeout=float(p["hand_timeout"]),
                                follow_margin=math.radians(float(p["follow_margin_deg"])))
 
+    # the stepper's state as the node shows it (the markers, in-process tests)
     @property
     def theta(self) -> np.ndarray | None:
         return self.stepper.theta
 
     @property
-    def hand(self) -> np.ndarray | None:
-        return self.stepper.hand
-
-    @property
     def mode(self) -> Mode:
         return self.stepper.mode
-
-    @property
-    def target(self) -> np.ndarray | None:
-        return self.stepper.target
-
-    @property
-    def seg_index(self) -> int:
-        return self.stepper.seg_index
 
     @property
     def seg_steps(self) -> int:
@@ -276,10 +255,8 @@ class PrimNode(Node):
 
     # -- configuration at run time --------------------------------------------------------------
     def _apply_config(self, cfg: Config) -> None:
+        """Take a new configuration that differs only in RUNTIME parameters (ros_params checked)."""
         changed = {k for k in cfg if cfg[k] != self.cfg[k]}
-        bad = sorted(changed - RUNTIME_CHANGEABLE)
-        if bad:
-            raise ConfigError(f"{bad} cannot change while {self.get_name()} runs; restart it")
         self.planner.cfg = cfg
         self.planner.fp, self.planner.ip = parameter_arrays(cfg)
         self.planner.kv[:] = np.asarray(cfg["kv"], dtype=np.float64)
@@ -298,11 +275,8 @@ class PrimNode(Node):
             self.stepper.on_hand(hand, time.monotonic())
 
     def _on_joint_states(self, msg) -> None:
-        try:
-            theta = self.jmap.to_planner(self.filter.position(msg))
-        except JointStateError as e:
-            if self.throttle.ok("bad_js"):
-                self.get_logger().warning(f"joint_states rejected: {e} [{self.filter.rejected_total} so far]")
+        theta = planner_posture(self, msg, "joint_states")
+        if theta is None:
             return
         v = self.filter.velocity(msg)
         self.stepper.on_joint_states(theta, None if v is None else self.jmap.rate_to_planner(v), time.monotonic())
@@ -439,11 +413,7 @@ class PrimNode(Node):
                                                              "steps": self.planner.total_steps})
 
     def _autosave(self) -> None:
-        try:
-            self.save_memory("autosave")
-            self.counts["autosaves"] += 1
-        except Exception as e:
-            self.get_logger().error(f"autosave to {self.memory_path} failed: {e}")
+        autosave(self, lambda: self.save_memory("autosave"), f"the memory to {self.memory_path}")
 
     def summary(self) -> dict[str, Any]:
         st = self.stepper
@@ -506,8 +476,8 @@ class PrimNode(Node):
         frame = str(self.p["frame_id"])
         k = float(self.p["marker_scale"])       # lu -> display units (m)
         theta = self.theta
-        hand = self.hand if self.hand is not None else self.planner.arm.hand(theta)
-        target = self.target
+        hand = self.stepper.hand if self.stepper.hand is not None else self.planner.arm.hand(theta)
+        target = self.stepper.target
         if target is not None and float(np.hypot(*(target - hand))) > 1e-9:
             d = (target - hand) / float(np.hypot(*(target - hand)))
         else:
@@ -540,7 +510,7 @@ class PrimNode(Node):
         joints.points = pts
         label = marker("arm", 2, Marker.TEXT_VIEW_FACING, 1.5, ColorRGBA(r=1.0, g=1.0, b=1.0, a=1.0), at=hand)
         label.pose.position.z = 1.5 * k
-        label.text = f"{LEVEL_NAMES[level]} (segment {self.seg_index})"
+        label.text = f"{LEVEL_NAMES[level]} (segment {self.stepper.seg_index})"
         out = [clear, arm, joints, label]
         if target is not None:
             out.append(marker("target", 0, Marker.SPHERE, 2.0 * float(self.cfg["acura"]),

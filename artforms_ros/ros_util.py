@@ -39,7 +39,8 @@ import numpy as np
 from .contract import KEY_SEQ, KEY_STATE, split_status_name
 from .errors import ArtformsError, ConfigError, JointStateError, TargetError
 
-__all__ = ["qos", "JointStateFilter", "Throttle", "finite_hand", "check_obstacle", "safe_publish", "diag_status", "Status",
+__all__ = ["qos", "JointStateFilter", "Throttle", "planner_posture", "autosave", "finite_hand", "check_obstacle",
+           "safe_publish", "diag_status", "Status",
            "read_statuses",
            "diag_array", "run_node", "EXIT_CONFIG"]
 
@@ -84,8 +85,7 @@ class JointStateFilter:
 
     def __init__(self, names: Sequence[str], min_joints: Sequence[float] | None = None,
                  max_joints: Sequence[float] | None = None, margin: float = 0.0, *, by_position: bool | None = None):
-        from .joint_map import JointMap
-        from .ros_params import default_joint_names
+        from .joint_map import JointMap, default_joint_names
 
         self._map = JointMap(names)
         self.names = self._map.names
@@ -153,6 +153,30 @@ class JointStateFilter:
 
     def stats(self) -> dict[str, int]:
         return {"accepted": self.accepted, **{f"rejected_{k}": v for k, v in self.rejected.items()}}
+
+
+def planner_posture(node, msg, topic: str, note: str = "") -> np.ndarray | None:
+    """The joint positions of ``msg`` (a JointState in the robot's convention, read by
+    ``node.filter``, which counts the rejected ones) in the planner's convention (``node.jmap``),
+    or None after a warning (throttled by ``node.throttle``) naming ``topic`` and the reason."""
+    try:
+        return node.jmap.to_planner(node.filter.position(msg))
+    except JointStateError as e:
+        if node.throttle.ok(f"rejected {topic}"):
+            node.get_logger().warning(f"{topic} rejected{note}: {e} [{node.filter.rejected_total} rejected so far]")
+        return None
+
+
+def autosave(node, save: Callable[[], Any], what: str) -> bool:
+    """A periodic save (``save()``, atomic): counted in ``node.counts['autosaves']``; a failure
+    (disk full, directory gone) is logged naming ``what`` and the node keeps running."""
+    try:
+        save()
+    except Exception as e:
+        node.get_logger().error(f"autosave of {what} failed: {e}")
+        return False
+    node.counts["autosaves"] += 1
+    return True
 
 
 def finite_hand(node, msg, reach: float = math.inf) -> np.ndarray | None:
@@ -290,13 +314,15 @@ def _wants_help(argv: Sequence[str]) -> bool:
 
 def node_help(name: str) -> str:
     """Usage of a node executable: how to pass parameters and its own parameter table."""
-    from .ros_params import COMMON_PARAMS, NODE_PARAMS
+    from .params import describe_line
+    from .ros_params import own_parameters
 
+    specs = own_parameters(name)
+    configured = any(p.name == "config_file" for p in specs)
     lines = [f"usage: {name} [--ros-args -p NAME:=VALUE ... | --params-file FILE]", "",
-             f"{name}'s own parameters (and every configuration parameter: `artforms params`):"]
-    for p in COMMON_PARAMS + NODE_PARAMS.get(name, ()):
-        unit = f" [{p.unit}]" if p.unit else ""
-        lines.append(f"  {p.name} = {p.default!r}{unit}: {p.description}")
+             f"{name}'s own parameters" + (" (and every configuration parameter: `artforms params`):" if configured
+                                           else ":")]
+    lines += ["  " + describe_line(p) for p in specs]
     return "\n".join(lines)
 
 

@@ -43,8 +43,8 @@ import numpy as np
 from rclpy.node import Node
 
 from artforms_ros.errors import JointStateError
+from servo_sim.bridge_params import NODE_NAME, PARAMS
 
-NODE_NAME = "joint_command_bridge"
 DEFAULT_TOPICS = {"trajectory": "joint_trajectory_controller/joint_trajectory",
                   "forward": "forward_position_controller/commands"}
 
@@ -57,17 +57,13 @@ class JointCommandBridge(Node):
         from diagnostic_msgs.msg import DiagnosticArray
         from sensor_msgs.msg import JointState
 
-        from artforms_ros.joint_map import joint_map_from_config
         from artforms_ros.contract import DIAGNOSTICS_TOPIC
-        from artforms_ros.ros_contract import command_gate, qos_profile
+        from artforms_ros.ros_contract import command_gate, health_timer, qos_profile
         from artforms_ros.ros_params import load_node_config
         from artforms_ros.ros_util import JointStateFilter, Throttle, qos
 
-        setup = load_node_config(self, NODE_NAME, runtime=("step_time", "clamp_to_limits", "diagnostics_period"))
-        self.cfg = cfg = setup.cfg
-        self.p = setup.params
-        self.names = setup.joint_names
-        self.jmap = joint_map_from_config(cfg, self.names)
+        s = load_node_config(self, PARAMS)
+        self.cfg, self.p, self.names, self.jmap = s.cfg, s.params, s.joint_names, s.jmap
         self.out_names = [str(x) for x in self.p["controller_joints"]] or list(self.names)
         try:
             self.out_order = self.jmap.robot_order(self.out_names)
@@ -75,8 +71,8 @@ class JointCommandBridge(Node):
             from artforms_ros.errors import ConfigError
 
             raise ConfigError(f"parameter 'controller_joints': {e}") from None
-        self.lo = np.radians(np.asarray(cfg["min_joints_deg"], dtype=np.float64))
-        self.hi = np.radians(np.asarray(cfg["max_joints_deg"], dtype=np.float64))
+        self.lo = np.radians(np.asarray(self.cfg["min_joints_deg"], dtype=np.float64))
+        self.hi = np.radians(np.asarray(self.cfg["max_joints_deg"], dtype=np.float64))
         self.output = str(self.p["output"])
         self.topic = str(self.p["output_topic"]) or DEFAULT_TOPICS[self.output]
         self.filter = JointStateFilter(self.names)
@@ -96,8 +92,7 @@ class JointCommandBridge(Node):
         self.pub_diag = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, qos("diagnostics"))
         self.sources = command_gate(self, self.p["command_sources"])
         self.create_subscription(JointState, "joint_command", self._on_command, qos("joint_command", 100))
-        self._period = float(self.p["diagnostics_period"])
-        self.create_timer(self._period, self._publish_health)
+        self.health_timer = health_timer(self, self.pub_diag)
         self.get_logger().info(f"joint_command -> {self.pub.topic_name} "
                                f"({'JointTrajectory' if self.output == 'trajectory' else 'Float64MultiArray'}), "
                                f"joints {self.out_names}, step_time {self.p['step_time']} s, "
@@ -107,7 +102,7 @@ class JointCommandBridge(Node):
         """A joint_command with its MessageInfo (two arguments: rclpy then passes the info)."""
         from artforms_ros.joint_map import degrees_text, limit_command
         from artforms_ros.ros_contract import message_gid
-        from artforms_ros.ros_util import safe_publish
+        from artforms_ros.ros_util import planner_posture, safe_publish
 
         source = self.sources.check(message_gid(info))
         if not source.allowed:
@@ -116,11 +111,8 @@ class JointCommandBridge(Node):
                 self.get_logger().warning(self.sources.refusal(source, "joint_command refused",
                                                                self.counts["refused_source"]))
             return
-        try:
-            q = self.jmap.to_planner(self.filter.position(msg))
-        except JointStateError as e:
-            if self.throttle.ok("bad_command"):
-                self.get_logger().warning(f"joint_command rejected: {e} [{self.filter.rejected_total} rejected so far]")
+        q = planner_posture(self, msg, "joint_command")
+        if q is None:
             return
         qc, verdict = limit_command(q, self.lo, self.hi, math.radians(self.p["command_margin_deg"]))
         if verdict == "refused":
@@ -162,11 +154,6 @@ class JointCommandBridge(Node):
     def health(self) -> dict[str, Any]:
         return {"output": self.output, "topic": self.pub.topic_name, **self.counts,
                 "rejected": self.filter.rejected_total, **self.filter.stats()}
-
-    def _publish_health(self) -> None:
-        from artforms_ros.ros_contract import publish_health
-
-        publish_health(self, self.pub_diag, self.health(), self.counts)
 
 
 def main(args: list[str] | None = None) -> int:

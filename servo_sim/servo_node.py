@@ -107,14 +107,10 @@ import numpy as np
 from rclpy.node import Node
 
 from artforms_ros.arm import PlanarArm
-from artforms_ros.errors import ConfigError, JointStateError, MemoryFileError
+from artforms_ros.errors import ConfigError, MemoryFileError
 from servo_sim.plant import DynamicPlant, KinematicPlant, Plant
+from servo_sim.servo_params import NODE_NAME, PARAMS
 
-NODE_NAME = "servo_sim"
-#: node parameters that may change while the node runs (``ros2 param set``)
-RUNTIME = ("rate_limit_deg", "max_joint_velocity", "contact_period", "command_timeout", "settle_tolerance_deg",
-           "settle_velocity", "rest_tolerance_deg", "rest_time", "settle_timeout", "feedforward", "feedforward_learning",
-           "feedforward_eta", "autosave_period")
 SIM_TIMER_PERIOD = 0.005      # s of wall time between simulation updates when running against the clock
 FRICTION_RATE = 0.5           # /s: default viscous friction = this x M_jj(home)
 TORQUE_ACCEL = 300.0          # rad/s^2: default torque limit = this x M_jj(home) + gravity torque
@@ -224,18 +220,16 @@ class ServoNode(Node):
         from geometry_msgs.msg import Point
         from sensor_msgs.msg import JointState
 
-        from artforms_ros.joint_map import joint_map_from_config
         from artforms_ros.contract import DIAGNOSTICS_TOPIC
         from artforms_ros.ros_contract import command_gate, publisher_qos, qos_profile
         from artforms_ros.ros_params import load_node_config
         from artforms_ros.ros_util import JointStateFilter, Throttle, qos
 
-        setup = load_node_config(self, NODE_NAME, runtime=RUNTIME)
-        self.setup = setup
+        self.setup = setup = load_node_config(self, PARAMS)
         self.cfg = cfg = setup.cfg
         self.p = p = setup.params
         self.names = setup.joint_names
-        self.jmap = joint_map_from_config(cfg, self.names)   # it plays the robot: the wire is in its convention
+        self.jmap = setup.jmap   # it plays the robot: the wire is in its convention
         if self.get_parameter("use_sim_time").value:
             raise ConfigError("use_sim_time must not be set on servo_sim: it is the source of simulated time "
                               "(/clock)")
@@ -358,6 +352,7 @@ class ServoNode(Node):
         """A joint_command with its MessageInfo (two arguments: rclpy then passes the info)."""
         from artforms_ros.joint_map import degrees_text, limit_command
         from artforms_ros.ros_contract import message_gid
+        from artforms_ros.ros_util import planner_posture
 
         source = self.sources.check(message_gid(info))
         if not source.allowed:
@@ -365,13 +360,9 @@ class ServoNode(Node):
                 self.get_logger().warning(self.sources.refusal(source, "joint_command refused (holding posture)",
                                                                self.counts["refused_source"]))
             return
-        try:
-            q = self.jmap.to_planner(self.filter.position(msg))
-        except JointStateError as e:
+        q = planner_posture(self, msg, "joint_command", " (holding posture)")
+        if q is None:
             self._diag_dirty = True
-            if self.throttle.ok("bad_command"):
-                self.get_logger().warning(f"joint_command rejected (holding posture): {e} "
-                                          f"[{self.filter.rejected_total} rejected so far]")
             return
         _, verdict = limit_command(q, self.arm.min_joints, self.arm.max_joints,
                                    math.radians(self.p["command_margin_deg"]))
@@ -606,11 +597,9 @@ class ServoNode(Node):
                                                             "commands": self.counts["commands"]})
 
     def _autosave(self) -> None:
-        try:
-            self.save_feedforward("autosave")
-            self.counts["autosaves"] += 1
-        except Exception as e:
-            self.get_logger().error(f"autosave of the feedforward to {self.ff_path} failed: {e}")
+        from artforms_ros.ros_util import autosave
+
+        autosave(self, lambda: self.save_feedforward("autosave"), f"the feedforward to {self.ff_path}")
 
     def on_shutdown(self) -> None:
         """Save the feedforward (run_node calls this in finally)."""

@@ -58,8 +58,7 @@ from artforms_ros.contract import DIAGNOSTICS_TOPIC, SegmentState, StatusKind, s
 from artforms_ros.ros_util import finite_hand
 
 from .sequencer import RESTART_HOME, RESTART_SEGMENT, Sequencer
-
-NODE_NAME = "task_sim"
+from .task_params import NODE_NAME, PARAMS
 
 
 class TaskState(str, enum.Enum):
@@ -92,8 +91,7 @@ class TaskNode(Node):
         self.done = False
         self.finished = Future()   # run_node spins until it completes
         self.exit_code = 0
-        setup = load_node_config(self, NODE_NAME, runtime=("segment_timeout", "progress_every", "settle_delay",
-                                                           "ack_timeout"))
+        setup = load_node_config(self, PARAMS)
         self.cfg = cfg = setup.cfg
         self.p = setup.params
         prim = str(self.p["prim_node"])
