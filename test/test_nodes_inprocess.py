@@ -344,6 +344,23 @@ def test_obstacles_bounded_by_the_arm_in_prim_and_servo(ros):
     assert prim.obstacles == [(-4.7, 1.7, 1.0)] and servo._obstacles == [(-4.7, 1.7, 1.0)]
 
 
+def _run_with_forger(ros, task, forgeries=5):
+    """Spin until TASK is done, publishing ``forgeries`` in-range joint_commands from the test's
+    own node (not a command source) 0.1 s apart while a segment is being reached."""
+    import time
+
+    forged = 0
+    deadline = time.monotonic() + 60
+    next_forge = time.monotonic() + 0.1
+    while not task.done and time.monotonic() < deadline:
+        if time.monotonic() >= next_forge and forged < forgeries and task.state == "reaching":
+            ros.pub_cmd.publish(js(["joint_1", "joint_2", "joint_3"], np.radians([60.0, 150.0, 100.0 + 10 * forged])))
+            forged += 1
+            next_forge = time.monotonic() + 0.1
+        ros.executor.spin_once(timeout_sec=0.002)
+    return forged
+
+
 def test_forged_joint_commands_are_not_trained_on(ros):
     """Another program commands the arm while PRIM steps. With SERVO accepting any publisher
     (command_sources '*') the moves it caused do not follow PRIM's commands, so PRIM does not
@@ -352,17 +369,7 @@ def test_forged_joint_commands_are_not_trained_on(ros):
     prim = ros.prim()
     servo = ros.servo(command_sources=["*"])
     task = ros.task(segments=20)
-    forged = 0
-    import time
-
-    deadline = time.monotonic() + 60
-    next_forge = time.monotonic() + 0.1
-    while not task.done and time.monotonic() < deadline:
-        if time.monotonic() >= next_forge and forged < 5 and task.state == "reaching":
-            ros.pub_cmd.publish(js(["joint_1", "joint_2", "joint_3"], np.radians([60.0, 150.0, 100.0 + 10 * forged])))
-            forged += 1
-            next_forge = time.monotonic() + 0.1
-        ros.executor.spin_once(timeout_sec=0.002)
+    forged = _run_with_forger(ros, task)
     assert task.done and forged == 5, (task.state, task.results)
     assert prim.counts["untrained_moves"] >= 1, prim.counts
     assert prim.counts["steps"] == prim.planner.total_steps         # every trained step was PRIM's own
@@ -374,20 +381,10 @@ def test_forged_joint_commands_are_refused_by_default(ros):
     """The same forger with SERVO's default command_sources: each forged command is refused
     (refused_source), nothing moves that PRIM did not command (no untrained moves), every segment
     is reached, every step is trained on."""
-    import time
-
     prim = ros.prim()
     servo = ros.servo()
     task = ros.task(segments=20)
-    forged = 0
-    deadline = time.monotonic() + 60
-    next_forge = time.monotonic() + 0.1
-    while not task.done and time.monotonic() < deadline:
-        if time.monotonic() >= next_forge and forged < 5 and task.state == "reaching":
-            ros.pub_cmd.publish(js(["joint_1", "joint_2", "joint_3"], np.radians([60.0, 150.0, 100.0 + 10 * forged])))
-            forged += 1
-            next_forge = time.monotonic() + 0.1
-        ros.executor.spin_once(timeout_sec=0.002)
+    forged = _run_with_forger(ros, task)
     assert task.done and forged == 5, (task.state, task.results)
     assert ros.spin_until(lambda: servo.counts["refused_source"] == 5, 2.0), servo.counts
     assert prim.counts["untrained_moves"] == 0, prim.counts
