@@ -21,8 +21,9 @@ again at most every ``retry_s``.
 Where rclpy does not give the publisher's gid (Jazzy's rclpy 7.1 and older), a message cannot
 be attributed: :meth:`SourceGate.check` is then given ``gid=None`` and accepts the command only
 while *every* publisher on the topic is a command source (the graph is asked on each such
-message: exact, at the price of one graph query per command); while a foreign publisher is present every command is refused and the arm holds its
-posture, which is safe but lets the foreign publisher stop the arm.
+message: exact, at the price of one graph query per command); while a foreign publisher is
+present every command is refused and the arm holds its posture, which is safe but lets the
+foreign publisher stop the arm.
 
 What this does not do: a process may take a command source's node name (``-r
 __node:=artforms_prim``) and is then a command source. Authentication needs DDS-Security
@@ -39,8 +40,8 @@ from .contract import DEFAULT_COMMAND_SOURCES
 from .errors import ConfigError
 from .params import Change, ParamSpec
 
-__all__ = ["COMMAND_SOURCES_PARAM", "ANY_SOURCE", "UNKNOWN_NODE_NAME", "Publisher", "SourceVerdict", "resolve_sources", "SourceGate",
-           "gid_text"]
+__all__ = ["COMMAND_SOURCES_PARAM", "ANY_SOURCE", "UNKNOWN_NODE_NAME", "Publisher", "SourceVerdict",
+           "resolve_sources", "SourceGate", "gid_text"]
 
 #: whose joint_command a command consumer executes, as a node parameter: one spec for servo_sim and the bridge
 COMMAND_SOURCES_PARAM = ParamSpec(

@@ -6,8 +6,8 @@ Every parameter of ARTFORMS-ROS is a ``ParamSpec``: the configuration schema
 ``artforms params`` and the documentation read every table without rclpy). A spec says
 everything the code needs to declare, check, document and refuse the parameter: its type
 (``kind``), default, unit, range or choices, the list length tied to ``num_joints``, the seed's
-ARM.INI name, and :class:`Change`, what a running node does with a new value. Which parameters may change at run time is read off ``change``; there is no
-second list of them.
+ARM.INI name, and :class:`Change`, what a running node does with a new value. Which parameters
+may change at run time is read off ``change``; there is no second list of them.
 
 ROS-free: ``ros_params`` turns specs into declared ROS parameters, descriptors and the
 set-parameters callback; ``config`` validates configurations with :func:`coerce`.

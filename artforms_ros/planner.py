@@ -239,10 +239,12 @@ def plan_step(theta, hx, hy, tx, ty, links, lo, hi, W, bitmap, counts, tables, f
     s = 0.0
     for i in range(n):
         s += abs(y[i])
-    exp = 0.0
-    for k in range(ws.addr.shape[0]):
-        exp += counts[ws.addr[k]]
-    trusted = exp >= fp[F_TRUST] * ws.addr.shape[0]
+    trusted = False
+    if s > 0.0:
+        exp = 0.0
+        for k in range(ws.addr.shape[0]):
+            exp += counts[ws.addr[k]]
+        trusted = exp >= fp[F_TRUST] * ws.addr.shape[0]
     # the seed's "no data" test is the recall's size; an experienced context (its cells trained
     # agc_trust_count times on average) has data whatever the size: a long chain of short links
     # moves its hand a unit step with less than n * agc_threshold of joint motion
