@@ -91,3 +91,36 @@ def agc(theta, hx, hy, dth, links, lo, hi, step, agc_low, agc_high, iterations, 
         for i in range(n):
             dth[i] *= f
     return AGC_NO_FIT, sx, sy
+
+
+@njit(cache=True)
+def stop_share(theta, hx, hy, dth, links, lo, hi, tmp):
+    """How much a joint stop shortens the hand step of the joint move ``dth``: the hand step
+    without the stops over the hand step with them (1.0 when no joint runs past a stop; inf when
+    the stops leave no hand motion). The LTM bound applies to a recall's own shortfall; the part
+    a stop takes away may be made up by the other joints (docs/learning.md, change 2).
+
+    theta       float64[n]  posture (rad)
+    hx, hy      float       hand position at theta (lu)
+    dth         float64[n]  the joint move (rad)
+    links       float64[n]  link lengths (lu)
+    lo, hi      float64[n]  joint stops (rad); a joint already past one may stay there
+    tmp         float64[n]  scratch
+    """
+    cut = False
+    for i in range(theta.shape[0]):
+        v = theta[i] + dth[i]
+        tmp[i] = v
+        if v < min(lo[i], theta[i]) or v > max(hi[i], theta[i]):
+            cut = True
+    if not cut:
+        return 1.0
+    x, y = fk(tmp, links)
+    free = np.sqrt((x - hx) ** 2 + (y - hy) ** 2)
+    for i in range(theta.shape[0]):
+        tmp[i] = min(max(tmp[i], min(lo[i], theta[i])), max(hi[i], theta[i]))
+    x, y = fk(tmp, links)
+    stopped = np.sqrt((x - hx) ** 2 + (y - hy) ** 2)
+    if stopped <= 1e-12 * max(free, 1e-300):
+        return np.inf
+    return max(free / stopped, 1.0)

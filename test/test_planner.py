@@ -343,3 +343,37 @@ def test_table_4_1_can_be_regenerated_into_the_same_directory(tmp_path):
     second = table_4_1(tmp_path, 24, resume=4)
     assert [ln.split("|")[1] for ln in first if ln.startswith("| 3 joints")] == \
            [ln.split("|")[1] for ln in second if ln.startswith("| 3 joints")]
+
+
+def test_a_trusted_recall_cut_short_by_a_stop_may_be_scaled_past_the_ltm_bound(config_dir):
+    """The LTM bound (agc_max_gain_ltm) refuses a well-trained recall that needs a large gain, as
+    inconsistent. A recall that would be a unit hand step but runs a joint into its stop is short
+    because of the stop: the other joints may make the step up (no heuristic, the stopped joint
+    stays at its stop). A recall as short without a stop is still refused (code 10)."""
+    from artforms_ros.metrics import A_CODES, CODE_LTM_AGC_FAILED
+
+    th = np.radians([90.0, 160.0, 165.0])
+    results = {}
+    for case in ("stop", "no stop"):
+        stop = math.degrees(th[1]) if case == "stop" else 210.0
+        cfg = load_config(config_dir / "seed_3joint_chained.yaml",
+                          {"agc_max_gain_ltm": 1.2, "max_joints_deg": [210.0, stop, 210.0]})
+        p = ArtformsPlanner(cfg)
+        h = p.arm.hand(th)
+        move = np.radians([1.0, 1.0, 0.0])
+        step = p.arm.hand(th + move) - h
+        move *= (1.0 if case == "stop" else 0.4) / np.linalg.norm(step)   # a unit step / 0.4 of one
+        d = step / np.linalg.norm(step)
+        x = np.concatenate([d, th])
+        for _ in range(40):
+            p.ltm.learn(x, move, eta=1.0)
+        p.begin_segment(h, h + 4.0 * d)
+        prop = p.propose(th, h)
+        results[case] = (prop, int(p.acc[A_CODES + CODE_LTM_AGC_FAILED]))
+    left = p.arm.hand(th + np.array([move[0] / 0.4, 0.0, 0.0])) - h     # what the stop leaves of the step
+    assert np.linalg.norm(left) * 1.2 < cfg["agc_low"] * cfg["step_length"]    # more than the bound restores
+    prop, code10 = results["stop"]
+    assert prop.ok and not prop.heuristic and code10 == 0
+    assert prop.command[1] == pytest.approx(th[1]) and prop.command[0] - th[0] > 1.2 * move[0] / 0.4
+    prop, code10 = results["no stop"]
+    assert code10 == 1 and prop.heuristic
