@@ -47,6 +47,31 @@ def cone_critic(dx, dy, sx, sy, cos_phi0, cos_phi90, noise_amp, rng):
 
 
 @njit(cache=True)
+def predict_posture(theta, dth, lo, hi, out):
+    """``out`` = the posture ``theta + dth`` as the stops let the plant take it. A joint already
+    past a stop (a real arm overshoots a tightened ratchet stop) is not snapped back: the stop
+    only blocks moving further out. Returns True when a stop cut the move.
+
+    theta, dth  float64[n]  posture and joint move (rad)
+    lo, hi      float64[n]  joint stops (rad)
+    out         float64[n]  the predicted posture (rad)
+    """
+    cut = False
+    for i in range(theta.shape[0]):
+        v = theta[i] + dth[i]
+        lo_i = min(lo[i], theta[i])
+        hi_i = max(hi[i], theta[i])
+        if v < lo_i:
+            v = lo_i
+            cut = True
+        elif v > hi_i:
+            v = hi_i
+            cut = True
+        out[i] = v
+    return cut
+
+
+@njit(cache=True)
 def agc(theta, hx, hy, dth, links, lo, hi, step, agc_low, agc_high, iterations, max_gain, trial):
     """Scale ``dth`` in place toward a unit hand step. ``trial`` receives the clamped posture.
     The total scale factor may not exceed ``max_gain`` (a move that barely moves the hand is
@@ -69,13 +94,7 @@ def agc(theta, hx, hy, dth, links, lo, hi, step, agc_low, agc_high, iterations, 
     sy = 0.0
     gain = 1.0
     for _ in range(iterations):
-        for i in range(n):
-            # a joint already past a stop (a real arm overshoots a tightened ratchet stop) is not
-            # snapped back by the prediction: the stop only blocks moving further out
-            v = theta[i] + dth[i]
-            lo_i = min(lo[i], theta[i])
-            hi_i = max(hi[i], theta[i])
-            trial[i] = lo_i if v < lo_i else (hi_i if v > hi_i else v)
+        predict_posture(theta, dth, lo, hi, trial)
         x, y = fk(trial, links)
         sx = x - hx
         sy = y - hy
@@ -107,20 +126,14 @@ def stop_share(theta, hx, hy, dth, links, lo, hi, tmp):
     lo, hi      float64[n]  joint stops (rad); a joint already past one may stay there
     tmp         float64[n]  scratch
     """
-    cut = False
-    for i in range(theta.shape[0]):
-        v = theta[i] + dth[i]
-        tmp[i] = v
-        if v < min(lo[i], theta[i]) or v > max(hi[i], theta[i]):
-            cut = True
-    if not cut:
+    if not predict_posture(theta, dth, lo, hi, tmp):
         return 1.0
     x, y = fk(tmp, links)
-    free = np.sqrt((x - hx) ** 2 + (y - hy) ** 2)
-    for i in range(theta.shape[0]):
-        tmp[i] = min(max(tmp[i], min(lo[i], theta[i])), max(hi[i], theta[i]))
-    x, y = fk(tmp, links)
     stopped = np.sqrt((x - hx) ** 2 + (y - hy) ** 2)
+    for i in range(theta.shape[0]):
+        tmp[i] = theta[i] + dth[i]
+    x, y = fk(tmp, links)
+    free = np.sqrt((x - hx) ** 2 + (y - hy) ** 2)
     if stopped <= 1e-12 * max(free, 1e-300):
         return np.inf
     return max(free / stopped, 1.0)

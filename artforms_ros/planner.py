@@ -253,18 +253,21 @@ def plan_step(theta, hx, hy, tx, ty, links, lo, hi, W, bitmap, counts, tables, f
         # faint: its gain is bounded by agc_max_gain_ltm, since every executed move is trained
         # back (docs/learning.md)
         gmax = fp[F_AGC_MAX_LTM] if trusted else fp[F_AGC_MAX]
-        # ... unless a joint stop is what makes it short: the bound is on the recall's own
-        # shortfall; the share of the hand step a stop cuts off may be made up by the other
-        # joints (docs/learning.md, change 2)
-        share = stop_share(theta, hx, hy, y, links, lo, hi, trial) if gmax < fp[F_AGC_MAX] else 1.0
-        for i in range(n):
-            ws.work[i] = y[i]
-        st, sx, sy = agc(theta, hx, hy, y, links, lo, hi, step, fp[F_AGC_LO], fp[F_AGC_HI], ip[I_AGC_IT], gmax, trial)
-        if st == AGC_NO_FIT and share > 1.0:
+        bounded = gmax < fp[F_AGC_MAX]
+        if bounded:
             for i in range(n):
-                y[i] = ws.work[i]
-            st, sx, sy = agc(theta, hx, hy, y, links, lo, hi, step, fp[F_AGC_LO], fp[F_AGC_HI], ip[I_AGC_IT],
-                             min(gmax * share, fp[F_AGC_MAX]), trial)
+                ws.work[i] = y[i]     # the recall as recalled, for a second try below
+        st, sx, sy = agc(theta, hx, hy, y, links, lo, hi, step, fp[F_AGC_LO], fp[F_AGC_HI], ip[I_AGC_IT], gmax, trial)
+        if st == AGC_NO_FIT and bounded:
+            # ... unless a joint stop is what makes it short: the bound is on the recall's own
+            # shortfall; the share of the hand step a stop cuts off may be made up by the other
+            # joints (docs/learning.md, change 2)
+            share = stop_share(theta, hx, hy, ws.work, links, lo, hi, trial)
+            if share > 1.0:
+                for i in range(n):
+                    y[i] = ws.work[i]
+                st, sx, sy = agc(theta, hx, hy, y, links, lo, hi, step, fp[F_AGC_LO], fp[F_AGC_HI], ip[I_AGC_IT],
+                                 min(gmax * share, fp[F_AGC_MAX]), trial)
         if st == AGC_OK:
             if ip[I_TRAIN_CRITIC] == 0 or cone_critic(dx, dy, sx, sy, fp[F_COS0], fp[F_COS90], fp[F_NOISE], rng):
                 for i in range(n):
