@@ -541,3 +541,35 @@ def test_fuzz_cut_and_garbage_tails_give_a_prefix_of_the_messages(sample: Path, 
         exact += got == full[:len(got)]
     print(f"\n{150 - complete} damaged files read, {exact} of them with only genuine messages "
           f"({complete} ended in the magic by chance: refused as corrupt)")
+
+
+def test_a_readable_checkpoint_is_listed_in_metadata(tmp_path: Path, monkeypatch):
+    """Whenever the MCAP file's closing tail is on disk (the file reads as complete), metadata.yaml
+    already lists every topic with messages in it: a recorder killed right after a checkpoint
+    (late channels: a topic's channel starts with its first message) leaves a directory that
+    rosbag2 tools read in full, not one whose metadata hides a new topic."""
+    from artforms_ros.bags import writer as bag_writer
+
+    out = tmp_path / "late"
+    seen: list[tuple[set, set]] = []
+    put_tail = bag_writer._CheckpointFile.put_tail
+
+    def checked_put_tail(self):
+        put_tail(self)
+        if (out / "metadata.yaml").is_file():
+            meta = yaml.safe_load((out / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+            listed = {t["topic_metadata"]["name"] for t in meta["topics_with_message_count"]}
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", bags.BagTruncatedWarning)
+                in_file = {m.topic for m in bags.read_raw(out / "late_0.mcap")}
+            seen.append((in_file, listed))
+
+    monkeypatch.setattr(bag_writer._CheckpointFile, "put_tail", checked_put_tail)
+    topics = bags.contract_topics(["joint_states", "hand_position"])
+    with bags.BagWriter(out, topics, chunk_size=512, late_channels=True) as w:
+        for i in range(40):
+            w.write_msg("joint_states", 1_000 * (i + 1), bags.joint_state(["a", "b"], [0.1 * i, 1.0]))
+            if i >= 20:
+                w.write("hand_position", 1_000 * (i + 1) + 1, bags.serialize(bags.point(i, 1.0, 0.0)))
+    assert len(seen) > 3 and any(in_file for in_file, _ in seen)
+    assert all(in_file <= listed for in_file, listed in seen), seen

@@ -6,9 +6,10 @@ topics, types, counts, offered QoS) next to ONE ``<name>_0.mcap`` in the ``ros2`
 ``offered_qos_profiles`` and ``topic_type_hash``, a ``rosbag2`` metadata record, chunk CRCs, a
 data-section CRC and a summary CRC). ``ros2 bag`` (Jazzy+), Foxglove, rosbags and mcap open it.
 
-Checkpoints: whenever a chunk has gone to disk (chunk full, :meth:`BagWriter.flush`), a
-closing tail (DataEnd + Footer without summary + magic, 50 bytes) is appended and
-``metadata.yaml`` is rewritten atomically; the next chunk overwrites the tail. So a writer
+Checkpoints: whenever a chunk has gone to disk (chunk full, :meth:`BagWriter.flush`),
+``metadata.yaml`` is rewritten atomically and then a closing tail (DataEnd + Footer without
+summary + magic, 50 bytes) is appended, so the metadata lists every topic the readable file
+holds; the next chunk overwrites the tail. So a writer
 killed with SIGKILL leaves a directory that rosbags and mcap open as it is, with every message
 up to the last checkpoint; only a kill during the few microseconds of a chunk write leaves a
 file without a tail, which the reader still salvages and ``artforms bag recover`` repairs.
@@ -232,8 +233,12 @@ class BagWriter:
             os.fsync(self._fh.fileno())
 
     def _checkpoint(self) -> None:
-        self._file.put_tail()
+        # metadata.yaml first: once the tail is on disk the new messages are readable, and their
+        # topics must be listed by then (a kill between the two left rosbag2 tools a directory
+        # whose metadata hid a topic that has messages; the other order costs only a tail-less
+        # file for the moment of the metadata write, which the reader salvages)
         self._write_metadata(fsync=False)
+        self._file.put_tail()
 
     @property
     def closed(self) -> bool:
