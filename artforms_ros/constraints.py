@@ -17,12 +17,13 @@ The base joint is free (ddj[0] = 0). A 2-joint arm has no constraint.
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
-from .arm import closest_on_segment, joint_positions
+from .arm import PlanarArm, closest_on_segment, joint_positions
 from .cmac import CMACTables, cmac_addresses, cmac_learn_addr, cmac_lookup, cmac_lookup_addr
 
 
@@ -70,6 +71,74 @@ def postural_step_np(theta: np.ndarray, kv: np.ndarray, gain: float) -> np.ndarr
     out = np.zeros(len(theta))
     postural_step(np.asarray(theta, dtype=np.float64), np.asarray(kv, dtype=np.float64), float(gain), out)
     return out
+
+
+def constraint_matrix(kv: np.ndarray) -> np.ndarray:
+    """The rows of eq. 4.7 as a matrix F (n-2 x n): F @ theta = (f_1, ..., f_{n-2})."""
+    kv = np.asarray(kv, dtype=np.float64)
+    n = kv.shape[0] + 1
+    F = np.zeros((max(n - 2, 0), n))
+    for i in range(1, n - 1):
+        F[i - 1, i] = kv[i - 1]
+        F[i - 1, i + 1] = -kv[i]
+    return F
+
+
+def line_floor(arm: PlanarArm, theta: np.ndarray, a: np.ndarray, b: np.ndarray, kv: np.ndarray,
+               spacing: float = 1.0, newton: int = 30, damping: float = 1e-3) -> tuple[float, np.ndarray]:
+    """How well the constraint of eq. 4.7 can be met with the hand on the straight line from
+    ``a`` to ``b``: at points ``spacing`` lu apart the posture within the arm's reach limits
+    (``PlanarArm.reach_limits``) that puts the hand on the point with the smallest residual
+    sum f_i^2, continued from ``theta`` (the posture at ``a``) along the line. Each point is a
+    sequence of Newton steps of min |F (theta + d)|^2 + damping |d|^2 subject to J d = hand
+    error, with an active set for the stops (a joint the step would push past a stop goes to
+    it and is held there). Returns (RMS of sqrt(sum f_i^2) over the points in degrees, the
+    posture at ``b``), the first being the postural error density (eq. 4.8) of a planner that
+    followed the line at that posture with unit steps, and ``inf`` when the hand cannot be held
+    on the line within the stops. A local answer: another route could do better."""
+    lo, hi = arm.reach_limits()
+    F = constraint_matrix(kv)
+    n = arm.num_joints
+    th = np.clip(np.asarray(theta, dtype=np.float64), lo, hi)
+    a = np.asarray(a, dtype=np.float64)
+    b = np.asarray(b, dtype=np.float64)
+    H = F.T @ F + damping * np.eye(n)
+    steps = max(1, int(math.ceil(float(np.hypot(*(b - a))) / spacing)))
+    acc = 0.0
+    for k in range(1, steps + 1):
+        p = a + (b - a) * (k / steps)
+        for _ in range(newton):
+            d = np.zeros(n)
+            fixed = np.zeros(n, dtype=bool)
+            for _round in range(n + 1):
+                e = p - arm.hand(th)
+                J = arm.jacobian(th)
+                free = ~fixed
+                m = int(free.sum())
+                K = np.zeros((m + 2, m + 2))
+                K[:m, :m] = H[np.ix_(free, free)]
+                K[:m, m:] = J[:, free].T
+                K[m:, :m] = J[:, free]
+                try:
+                    sol = np.linalg.solve(K, np.concatenate([-(F.T @ (F @ th))[free], e]))
+                except np.linalg.LinAlgError:
+                    return math.inf, th
+                d = np.zeros(n)
+                d[free] = sol[:m]
+                out = free & ((th + d > hi) | (th + d < lo))
+                if not out.any():
+                    break
+                th[out] = np.clip(th[out] + d[out], lo[out], hi[out])   # onto the stop, held there
+                fixed |= out
+            big = float(np.abs(d).max())
+            th = np.clip(th + (d if big <= 0.1 else d * (0.1 / big)), lo, hi)
+            if big < 1e-7:
+                break
+        if float(np.hypot(*(p - arm.hand(th)))) > 1e-3 * arm.reach:
+            return math.inf, th
+        r = F @ th
+        acc += float(r @ r)
+    return math.degrees(math.sqrt(acc / steps)), th
 
 
 # ---------------------------------------------------------------------------------------------

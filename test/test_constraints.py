@@ -1,7 +1,8 @@
 import numpy as np
 import pytest
 
-from artforms_ros.constraints import postural_step_np, residual_sq_sum
+from artforms_ros.arm import PlanarArm
+from artforms_ros.constraints import constraint_matrix, line_floor, postural_step_np, residual_sq_sum
 
 
 @pytest.mark.parametrize("n", [3, 4, 6, 9])
@@ -40,3 +41,45 @@ def test_constraint_step_reduces_the_residual():
     before = residual_sq_sum(th, kv)
     after = residual_sq_sum(th + postural_step_np(th, kv, 0.05), kv)
     assert after < before
+
+
+def _curvate(n, base_deg, bend_deg):
+    return np.radians([base_deg] + [bend_deg] * (n - 1))
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_line_floor_is_zero_where_a_curvate_posture_can_follow_the_line(seed):
+    # equal links, wide stops, bends of 150-170 deg: a curvate hand's distance from the base
+    # grows with the bend there, so every point of the line between two such hands has a curvate
+    # posture (its distance picks the bend, its angle the base)
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(3, 8))
+    arm = PlanarArm(np.full(n, rng.uniform(1, 3)), np.radians([-360] + [5] * (n - 1)),
+                    np.radians([360] + [355] * (n - 1)))
+    t0 = _curvate(n, rng.uniform(80, 100), rng.uniform(150, 158))
+    t1 = _curvate(n, rng.uniform(80, 100), rng.uniform(162, 170))
+    floor, end = line_floor(arm, t0, arm.hand(t0), arm.hand(t1), np.ones(n - 1))
+    assert floor < 1e-3
+    assert np.allclose(arm.hand(end), arm.hand(t1), atol=1e-3 * arm.reach)
+
+
+def test_line_floor_measures_what_a_base_stop_forces_and_inf_out_of_reach():
+    n = 4
+    wide = PlanarArm(np.ones(n), np.radians([-360] + [5] * 3), np.radians([360] + [355] * 3))
+    stopped = PlanarArm(np.ones(n), np.radians([-360] + [5] * 3), np.radians([100] + [355] * 3))
+    t0, t1 = _curvate(n, 90, 120), _curvate(n, 130, 120)     # the line needs the base at up to 130
+    a, b = wide.hand(t0), wide.hand(t1)
+    assert line_floor(wide, t0, a, b, np.ones(3))[0] < 1e-3
+    floor, end = line_floor(stopped, t0, a, b, np.ones(3))
+    assert 1.0 < floor < np.inf
+    lo, hi = stopped.reach_limits()
+    assert np.all(end >= lo - 1e-12) and np.all(end <= hi + 1e-12) and end[0] == pytest.approx(np.radians(100))
+    assert np.allclose(stopped.hand(end), b, atol=1e-3 * n)
+    assert line_floor(stopped, t0, a, np.array([0.0, 5.0]), np.ones(3))[0] == np.inf
+
+
+def test_constraint_matrix_rows_are_eq_4_7():
+    rng = np.random.default_rng(3)
+    kv = rng.uniform(0.5, 1.5, 5)
+    th = rng.uniform(0, 3, 6)
+    assert (constraint_matrix(kv) @ th) @ (constraint_matrix(kv) @ th) == pytest.approx(residual_sq_sum(th, kv))
