@@ -3,7 +3,7 @@
 A suite of arms and tasks is generated from one seed: for every n in ``JOINTS`` some arms with
 random link lengths (longest / shortest <= 3, total reach ``REACH``) and random joint stops,
 each with two tasks, 8 chained targets and 40 chained targets with wander, drawn inside the
-stop-aware reachable region, each run with several seeds (the seed drives the CMAC hash tables
+stop-aware reachable region on straight lines along which the postural constraint can be held, each run with several seeds (the seed drives the CMAC hash tables
 and every other random source). Every arm's configuration follows from n alone by
 :func:`derived_config` (the general rule below); nothing is tuned per arm. Each run is judged
 by :mod:`artforms_ros.criteria` (converged, stable).
@@ -31,6 +31,8 @@ import numpy as np
 
 from .arm import PlanarArm
 from .config import make_config
+from .constraints import line_floor
+from .criteria import postural_bound
 
 JOINTS = (3, 4, 5, 6, 7, 9, 12, 20)
 REACH = 36.0               # lu, the shipped arms' reach
@@ -41,6 +43,7 @@ MIN_RADIUS = 0.25         # targets at least this fraction of the reach from the
 MIN_HOP = 0.2              # consecutive targets at least this fraction of the reach apart
 TARGET_STOP_MARGIN_DEG = 5.0
 MAX_TURN_DEG = 300.0       # a curvate target posture turns the chain by at most this in total
+FLOOR_FRACTION = 0.25      # along every line the constraint can be held to this fraction of the postural bound
 
 
 def derived_config(n: int) -> dict[str, Any]:
@@ -97,29 +100,44 @@ def _straight_path_inside(arm: PlanarArm, a: np.ndarray, b: np.ndarray) -> bool:
     return arm.reachable(a + 0.5 * d)
 
 
+def _line_ok(arm: PlanarArm, theta: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray | None:
+    """The posture at b if the curvate constraint can be held along the line a -> b from
+    posture theta to within FLOOR_FRACTION of the postural bound of "converged"
+    (``constraints.line_floor``), else None: the criteria ask for the posture and the straight
+    line at once, and a line along which the stops forbid the posture asks for what no planner
+    can give (docs/robustness.md)."""
+    floor, end = line_floor(arm, theta, a, b, np.ones(arm.num_joints - 1))
+    return end if floor <= FLOOR_FRACTION * postural_bound(arm.num_joints) else None
+
+
 def _draw_targets(rng: np.random.Generator, arm: PlanarArm, home: np.ndarray, k: int,
                   band: tuple[float, float, float, float], tries: int = 3000,
                   restarts: int = 200) -> list[np.ndarray] | None:
     """k chained targets (module rules); a sequence that gets stuck (no admissible next target
-    in ``tries`` draws) is started afresh, ``restarts`` times at most."""
+    in ``tries`` draws) is started afresh, ``restarts`` times at most. The posture is carried
+    along the sequence from home, line by line, for ``_line_ok``."""
     b0, b1, c0, c1 = band
     n = arm.num_joints
     for _ in range(restarts):
         pts: list[np.ndarray] = []
         prev = arm.hand(home)
+        theta = np.asarray(home, dtype=np.float64)
         for _ in range(tries * k):
             if len(pts) == k:
                 return pts
             p = arm.hand(curvate_posture(n, rng.uniform(b0, b1), rng.uniform(c0, c1)))
             if not MIN_RADIUS * REACH <= np.hypot(*p) <= 0.95 * REACH or np.hypot(*(p - prev)) < MIN_HOP * REACH:
                 continue
-            if len(pts) == k - 1 and (np.hypot(*(p - pts[0])) < MIN_HOP * REACH
-                                      or not _straight_path_inside(arm, p, pts[0])):
+            closing = len(pts) == k - 1
+            if closing and (np.hypot(*(p - pts[0])) < MIN_HOP * REACH or not _straight_path_inside(arm, p, pts[0])):
                 continue          # the chained loop closes back to the first target
             if not _straight_path_inside(arm, prev, p) or not arm.reachable(p):
                 continue
+            at_p = _line_ok(arm, theta, prev, p)
+            if at_p is None or (closing and _line_ok(arm, at_p, p, pts[0]) is None):
+                continue
             pts.append(p)
-            prev = p
+            prev, theta = p, at_p
         if len(pts) == k:
             return pts
     return None
@@ -129,11 +147,11 @@ def generate_arm(rng: np.random.Generator, n: int, arm_id: str, n_targets: dict[
     """One random arm: links U(1, LINK_RATIO) scaled to REACH; base stops [U(0, 60), U(120, 200)]
     deg, non-base stops [U(5, 60), U(190, 250)] deg (the curvate band always exists); home the
     curvate posture with base 90 deg and bends of max(150, 180 - 120 / (n - 1)) deg clipped into
-    the band; targets the hand
-    positions of random curvate postures in the band that are reachable within the stops,
-    between MIN_RADIUS and 0.95 of the reach from the base and at least MIN_HOP * REACH from the
-    previous target, the straight line from the previous target (home for the first) staying
-    inside the workspace (``_straight_path_inside``)."""
+    the band; targets the hand positions of random curvate postures in the band that are
+    reachable within the stops, between MIN_RADIUS and 0.95 of the reach from the base and at
+    least MIN_HOP * REACH from the previous target, the straight line from the previous target
+    (home for the first) staying inside the workspace (``_straight_path_inside``) and letting
+    the constraint be held along it (``_line_ok``)."""
     while True:
         links = rng.uniform(1.0, LINK_RATIO, n)
         links *= REACH / links.sum()
@@ -218,6 +236,21 @@ RESULT_FIELDS = ("cell", "arm", "n", "task", "seed", "links", "min_joints_deg", 
                  "slew_rate_last_100", "hand_effort_last_100", "wall_time_s", "reason")
 
 
+def _finished(cell: Path, values: dict[str, Any], segments: int, rows: dict[str, dict], cid: str) -> bool:
+    """A cell of an earlier run into the same directory counts as done (its row put in ``rows``)
+    only if it ran ``segments`` segments with exactly this configuration: a suite generated
+    differently (another seed, another generator) reuses none of it."""
+    try:
+        r = json.loads((cell / "result.json").read_text())
+        same = json.loads((cell / "config.json").read_text()) == json.loads(json.dumps({"artforms": values}))
+    except (OSError, json.JSONDecodeError):
+        return False
+    if r.get("segments") != segments or not same:
+        return False
+    rows[cid] = r
+    return True
+
+
 def run_suite(out: Path, *, seed: int = 0, segments: int = 3000, joints: Sequence[int] = JOINTS,
               arms_per_n: int = 3, seeds_per_arm: int = 2, tasks: Sequence[str] = TASKS, workers: int | None = None,
               stream=None) -> dict[str, Any]:
@@ -241,15 +274,8 @@ def run_suite(out: Path, *, seed: int = 0, segments: int = 3000, joints: Sequenc
     rows: dict[str, dict] = {}
     todo = []
     for cid, values, meta in cells:
-        f = out / "cells" / cid / "result.json"
-        if f.is_file():
-            try:
-                r = json.loads(f.read_text())
-                if r.get("segments") == segments:
-                    rows[cid] = r
-                    continue
-            except json.JSONDecodeError:
-                pass
+        if _finished(out / "cells" / cid, values, segments, rows, cid):
+            continue
         todo.append((cid, values, meta))
     total = len(cells)
     stream.write(f"[robustness] {total} runs ({len(arms)} arms x {len(tasks)} tasks x {seeds_per_arm} seeds), "

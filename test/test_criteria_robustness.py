@@ -9,10 +9,11 @@ import pytest
 
 from artforms_ros.cli import main
 from artforms_ros.config import make_config
+from artforms_ros.constraints import line_floor
 from artforms_ros.criteria import (CONVERGE_WINDOW, judge, postural_bound, windowed_markdown,
                                    windowed_table)
 from artforms_ros.planner import ArtformsPlanner
-from artforms_ros.robustness import LINK_RATIO, REACH, cell_config, derived_config, generate_suite, run_suite
+from artforms_ros.robustness import FLOOR_FRACTION, LINK_RATIO, REACH, cell_config, derived_config, generate_suite, run_suite
 
 
 def rows(m, **cols):
@@ -74,6 +75,12 @@ def test_generated_suite_is_deterministic_untuned_and_reachable():
             t = np.array(g.targets[task])
             assert len(t) == k and arm.reachable_many(t).all()
             assert np.all(np.hypot(*np.diff(t, axis=0).T) >= 0.2 * REACH - 1e-3)
+        # along every chained line, from home and round the loop, the constraint can be held
+        theta, a = home, arm.hand(home)
+        for b in [np.array(p) for p in g.targets["chained8"]] + [np.array(g.targets["chained8"][0])]:
+            floor, theta = line_floor(arm, theta, a, b, np.ones(g.n - 1))
+            assert floor <= FLOOR_FRACTION * postural_bound(g.n)
+            a = b
         # the configuration depends on n only (the general rule), not on the arm
         rule = make_config(derived_config(g.n))
         assert all(cfg[k] == rule[k] for k in derived_config(g.n))
@@ -94,6 +101,13 @@ def test_run_suite_writes_outputs_and_resumes(tmp_path):
     log2 = io.StringIO()
     run_suite(tmp_path, seed=1, segments=40, joints=(3,), arms_per_n=1, seeds_per_arm=1, workers=1, stream=log2)
     assert "2 already done" in log2.getvalue() and "0 to run" in log2.getvalue()
+    # a cell whose stored configuration is not the one the suite now generates is run again
+    stored = json.loads((cell / "config.json").read_text())
+    stored["artforms"]["linkages"][0] += 0.5
+    (cell / "config.json").write_text(json.dumps(stored))
+    log3 = io.StringIO()
+    run_suite(tmp_path, seed=1, segments=40, joints=(3,), arms_per_n=1, seeds_per_arm=1, workers=1, stream=log3)
+    assert "1 already done" in log3.getvalue() and "1 to run" in log3.getvalue()
 
 
 def test_cli_stability_reads_a_run(tmp_path, capsys):
