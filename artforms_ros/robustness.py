@@ -50,12 +50,15 @@ def derived_config(n: int) -> dict[str, Any]:
     """The general rule: the planner parameters of an n-joint arm, from n only (the shipped
     configurations are close to it): C = 64 up to 4 joints, 128 beyond; memory
     M = max(20000, 5000 n); the critics' outer cone 90 deg up to 4 joints, 135 beyond; the
-    ratchet from 6 joints; 300 steps per segment up to 6 joints, 600 beyond; everything else
-    the schema defaults (q_h 0.04, q_j 0.8 deg, eta 0.5, lambda 0.5, K = 1, Berkinblitt synergy,
-    unit hand step, target radius 1 lu)."""
+    ratchet from 6 joints; 300 steps per segment up to 6 joints, 600 beyond; the hand-direction
+    codon q_h 0.04 up to 4 joints and 0.03 beyond (with C 128 and q_h 0.04 one receptive field
+    spans 5.12 units of direction cosine, so moves for opposite hand directions share ~60 % of
+    their cells; 0.03 brings that to ~48 %, docs/robustness.md); everything else the schema
+    defaults (q_j 0.8 deg, eta 0.5, lambda 0.5, K = 1, Berkinblitt synergy, unit hand step,
+    target radius 1 lu)."""
     return {"num_joints": n, "general": 64 if n <= 4 else 128, "memsize": max(20000, 5000 * n),
             "phi_90_deg": 90.0 if n <= 4 else 135.0, "ratchet": n >= 6,
-            "max_steps_per_segment": 300 if n <= 6 else 600, "quantization_hand": 0.04,
+            "max_steps_per_segment": 300 if n <= 6 else 600, "quantization_hand": 0.04 if n <= 4 else 0.03,
             "quantization_joint_deg": 0.8, "kv": [1.0] * (n - 1), "constraints": 5, "restart_mode": 1}
 
 
