@@ -21,6 +21,7 @@ from .paths import config_file
 from .plots import plot_curves
 
 SEED_MEMORY = {"fig4_2_sequential_unconstrained": 756, "fig4_3_chained_unconstrained": 2039,
+               "fig4_3_chained_unconstrained_no_home_after_failure": 2039,
                "fig4_4_chained_constrained": 1215, "fig4_5_sequential_constrained": 739}
 
 
@@ -214,6 +215,10 @@ def reproduce(out: Path, quick: bool = False) -> Path:
     runs = {
         "fig4_2_sequential_unconstrained": ("seed_3joint_sequential.yaml", {"constraints": 0}),
         "fig4_3_chained_unconstrained": ("seed_3joint_unconstrained.yaml", {}),
+        # the seed has no recovery from a failed segment: the drifting arm carries on from where it
+        # got stuck, as before home_after_failure (docs/learning.md, change 5)
+        "fig4_3_chained_unconstrained_no_home_after_failure": ("seed_3joint_unconstrained.yaml",
+                                                                {"home_after_failure": False}),
         "fig4_4_chained_constrained": ("seed_3joint_chained.yaml", {}),
         "fig4_5_sequential_constrained": ("seed_3joint_sequential.yaml", {}),
     }
