@@ -16,6 +16,7 @@ set-parameters callback; ``config`` validates configurations with :func:`coerce`
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass
 from enum import Enum
 from typing import Any, Iterable, Literal, get_args
@@ -113,7 +114,13 @@ def spec_table(*groups: Iterable[ParamSpec]) -> tuple[ParamSpec, ...]:
 # the value check
 
 
+# YAML 1.1 (PyYAML) reads 1e9 and 1.0e9 as strings: it wants a dot and a signed exponent (1.0e+9)
+_EXPONENT_FLOAT = re.compile(r"[-+]?(\d+\.?\d*|\.\d+)[eE][-+]?\d+")
+
+
 def _as_float(name: str, v: Any) -> float:
+    if isinstance(v, str) and _EXPONENT_FLOAT.fullmatch(v.strip()):
+        v = float(v)
     if isinstance(v, bool) or not isinstance(v, (int, float)):
         raise ConfigError(f"parameter '{name}' must be a number, got {v!r}")
     f = float(v)
