@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .config import load_config
+from .config import SEED_RULES, load_config
 from .experiment import ExperimentResult, run_experiment
 from .paths import config_file
 from .plots import plot_curves
@@ -71,25 +71,29 @@ def table_4_1(out: Path, segments: int, resume: int = 40) -> list[str]:
              f"for {resume} segments. Reduction = 1 - U(after) / U(original).", "",
              "| arm | original U | recorded passes | U after playback | U after resuming | reduction | "
              "heuristic steps while resuming | completed | seed |", "|---|---|---|---|---|---|---|---|---|"]
-    for n, name in ((3, "seed_3joint_chained.yaml"), (4, "seed_4joint_chained.yaml"), (6, "seed_6joint_chained.yaml")):
-        cfg = load_config(config_file(name))
-        print(f"[reproduce] table 4.1: {n} joints", flush=True)
+    # the 3-joint arm also under the seed's rules: the defaults' original memory is leaner (docs/reproduction.md)
+    arms = ((3, "seed_3joint_chained.yaml", {}, ""), (3, "seed_3joint_chained.yaml", SEED_RULES, ", the seed's rules"),
+            (4, "seed_4joint_chained.yaml", {}, ""), (6, "seed_6joint_chained.yaml", {}, ""))
+    for n, name, overrides, label in arms:
+        cfg = load_config(config_file(name), overrides)
+        print(f"[reproduce] table 4.1: {n} joints{label}", flush=True)
         base = run_experiment(cfg, segments=segments, progress=False, plots=False)
         u0 = base.planner.ltm.memory_vectors()
         for passes in (1, 2):
             theta = base.end_postures[-1].copy()
-            bag = out / "table4_1" / f"{n}joint_{passes}pass_bag"
+            tag = f"{n}joint{'_seed_rules' if overrides else ''}_{passes}pass"
+            bag = out / "table4_1" / f"{tag}_bag"
             shutil.rmtree(bag, ignore_errors=True)
             bag.parent.mkdir(parents=True, exist_ok=True)
             record_passes(base.planner, theta, cfg["targets"], bag, passes=passes,
                           start_index=segments % len(cfg["targets"]), train=False)
             # the report regenerates its own files: a rerun into the same --out replaces them
-            pb = train_from_bag(bag, cfg, out=bag.parent / f"{n}joint_{passes}pass_playback.npz", overwrite=True)
+            pb = train_from_bag(bag, cfg, out=bag.parent / f"{tag}_playback.npz", overwrite=True)
             mem = CMAC(pb.planner.ltm.config)
             mem.weights[:], mem.counts[:] = pb.planner.ltm.weights, pb.planner.ltm.counts
             r2 = run_experiment(cfg, segments=resume, ltm=mem, progress=False, plots=False)
             u1 = mem.memory_vectors()
-            lines.append(f"| {n} joints, M {cfg['memsize']} | {u0} | {passes} | {pb.memory_vectors_after} | {u1} | "
+            lines.append(f"| {n} joints{label}, M {cfg['memsize']} | {u0} | {passes} | {pb.memory_vectors_after} | {u1} | "
                          f"{100 * (1 - u1 / u0):.0f}% | {sum(r.heuristic_steps for r in r2.rows)} | "
                          f"{r2.summary['completed_segments']}/{resume} | {SEED_TABLE_4_1[n]} |")
     lines += ["", "Bags and playback memories: `table4_1/`.", ""]

@@ -3,7 +3,7 @@ import math
 import pytest
 import yaml
 
-from artforms_ros.config import SCHEMA, describe_parameters, load_config, make_config
+from artforms_ros.config import SCHEMA, SCHEMA_BY_NAME, describe_parameters, load_config, make_config
 from artforms_ros.errors import ConfigError
 
 
@@ -66,3 +66,22 @@ def test_docs_parameters_md_is_current(config_dir):
 
     doc = (config_dir.parent / "docs" / "parameters.md").read_text()
     assert "\n".join(parameters_markdown()) in doc, "regenerate docs/parameters.md with `artforms params --markdown`"
+
+
+def test_seed_rules_are_valid_keys_that_differ_from_the_defaults_and_are_the_documented_ones(config_dir):
+    from artforms_ros.config import SEED_RULES
+
+    cfg = load_config(config_dir / "seed_3joint_chained.yaml", SEED_RULES)
+    assert all(cfg[k] == v for k, v in SEED_RULES.items())
+    assert all(SCHEMA_BY_NAME[k].default != v for k, v in SEED_RULES.items())
+    doc = (config_dir.parent / "docs" / "learning.md").read_text()
+    block = doc.split("## Running the seed's rules exactly", 1)[1].split("```yaml", 1)[1].split("```", 1)[0]
+    assert yaml.safe_load(block) == SEED_RULES
+
+
+def test_exponent_floats_that_yaml_1_1_reads_as_strings_are_numbers(config_dir):
+    # PyYAML needs 1.0e+9; users write 1e9 and 1.0e9, which it returns as strings
+    for text in ("agc_trust_count: 1e9", "agc_trust_count: 1.0e9", "agc_trust_count: 1.0e+9"):
+        assert load_config(config_dir / "seed_3joint_chained.yaml", yaml.safe_load(text))["agc_trust_count"] == 1e9
+    with pytest.raises(ConfigError, match="must be a number"):
+        load_config(config_dir / "seed_3joint_chained.yaml", {"agc_trust_count": "1e9 please"})
