@@ -261,6 +261,9 @@ def run_suite(out: Path, *, seed: int = 0, segments: int = 3000, joints: Sequenc
     write the results, plot and report. Returns the summary."""
     stream = stream or sys.stderr
     out.mkdir(parents=True, exist_ok=True)
+    stream.write(f"[robustness] drawing {len(joints) * arms_per_n} arms and their targets from seed {seed} "
+                 "(every line is checked: constraints.line_floor)\n")
+    stream.flush()
     arms = generate_suite(seed, joints, arms_per_n)
     write_text_atomic(out / "suite.json", json.dumps({"seed": seed, "arms": [asdict(a) for a in arms]}, indent=1))
     seed_rng = np.random.default_rng([seed, 1])
