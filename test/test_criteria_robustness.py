@@ -118,3 +118,16 @@ def test_cli_stability_reads_a_run(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "| 15-29 |" in out and "converged: False" in out
     assert main(["stability", str(tmp_path / "nope")]) == 2
+
+
+def test_the_generator_refuses_a_line_along_which_the_stops_forbid_the_posture():
+    from artforms_ros.arm import PlanarArm
+    from artforms_ros.robustness import _line_ok
+
+    wide = PlanarArm(np.ones(4), np.radians([-360] + [5] * 3), np.radians([360] + [355] * 3))
+    stopped = PlanarArm(np.ones(4), np.radians([-360] + [5] * 3), np.radians([100] + [355] * 3))
+    t0, t1 = np.radians([90, 120, 120, 120]), np.radians([130, 120, 120, 120])   # base to 130 deg
+    a, b = wide.hand(t0), wide.hand(t1)
+    end = _line_ok(wide, t0, a, b)
+    assert end is not None and np.allclose(wide.hand(end), b, atol=1e-3)
+    assert _line_ok(stopped, t0, a, b) is None
