@@ -97,6 +97,7 @@ def line_floor(arm: PlanarArm, theta: np.ndarray, a: np.ndarray, b: np.ndarray, 
     followed the line at that posture with unit steps, and ``inf`` when the hand cannot be held
     on the line within the stops. A local answer: another route could do better."""
     lo, hi = arm.reach_limits()
+    kv = np.asarray(kv, dtype=np.float64)
     F = constraint_matrix(kv)
     n = arm.num_joints
     th = np.clip(np.asarray(theta, dtype=np.float64), lo, hi)
@@ -136,8 +137,7 @@ def line_floor(arm: PlanarArm, theta: np.ndarray, a: np.ndarray, b: np.ndarray, 
                 break
         if float(np.hypot(*(p - arm.hand(th)))) > 1e-3 * arm.reach:
             return math.inf, th
-        r = F @ th
-        acc += float(r @ r)
+        acc += residual_sq_sum(th, kv)
     return math.degrees(math.sqrt(acc / steps)), th
 
 

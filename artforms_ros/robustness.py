@@ -3,8 +3,9 @@
 A suite of arms and tasks is generated from one seed: for every n in ``JOINTS`` some arms with
 random link lengths (longest / shortest <= 3, total reach ``REACH``) and random joint stops,
 each with two tasks, 8 chained targets and 40 chained targets with wander, drawn inside the
-stop-aware reachable region on straight lines along which the postural constraint can be held, each run with several seeds (the seed drives the CMAC hash tables
-and every other random source). Every arm's configuration follows from n alone by
+stop-aware reachable region on straight lines along which the postural constraint can be held,
+each run with several seeds (the seed drives the CMAC hash tables and every other random
+source). Every arm's configuration follows from n alone by
 :func:`derived_config` (the general rule below); nothing is tuned per arm. Each run is judged
 by :mod:`artforms_ros.criteria` (converged, stable).
 
@@ -109,8 +110,9 @@ def _line_ok(arm: PlanarArm, theta: np.ndarray, a: np.ndarray, b: np.ndarray) ->
     (``constraints.line_floor``), else None: the criteria ask for the posture and the straight
     line at once, and a line along which the stops forbid the posture asks for what no planner
     can give (docs/robustness.md)."""
-    floor, end = line_floor(arm, theta, a, b, np.ones(arm.num_joints - 1))
-    return end if floor <= FLOOR_FRACTION * postural_bound(arm.num_joints) else None
+    n = arm.num_joints
+    floor, end = line_floor(arm, theta, a, b, np.asarray(derived_config(n)["kv"], dtype=np.float64))
+    return end if floor <= FLOOR_FRACTION * postural_bound(n) else None
 
 
 def _draw_targets(rng: np.random.Generator, arm: PlanarArm, home: np.ndarray, k: int,
@@ -239,19 +241,17 @@ RESULT_FIELDS = ("cell", "arm", "n", "task", "seed", "links", "min_joints_deg", 
                  "slew_rate_last_100", "hand_effort_last_100", "wall_time_s", "reason")
 
 
-def _finished(cell: Path, values: dict[str, Any], segments: int, rows: dict[str, dict], cid: str) -> bool:
-    """A cell of an earlier run into the same directory counts as done (its row put in ``rows``)
-    only if it ran ``segments`` segments with exactly this configuration: a suite generated
-    differently (another seed, another generator) reuses none of it."""
+def _finished(cell: Path, values: dict[str, Any], segments: int) -> dict | None:
+    """The row of a cell an earlier run into the same directory finished, if it ran ``segments``
+    segments with exactly this configuration, else None: a suite generated differently (another
+    seed, another generator) reuses none of it."""
     try:
         r = json.loads((cell / "result.json").read_text())
-        same = json.loads((cell / "config.json").read_text()) == json.loads(json.dumps({"artforms": values}))
+        stored = json.loads((cell / "config.json").read_text())
     except (OSError, json.JSONDecodeError):
-        return False
-    if r.get("segments") != segments or not same:
-        return False
-    rows[cid] = r
-    return True
+        return None
+    same = stored == json.loads(json.dumps({"artforms": values}))
+    return r if same and r.get("segments") == segments else None
 
 
 def run_suite(out: Path, *, seed: int = 0, segments: int = 3000, joints: Sequence[int] = JOINTS,
@@ -280,9 +280,11 @@ def run_suite(out: Path, *, seed: int = 0, segments: int = 3000, joints: Sequenc
     rows: dict[str, dict] = {}
     todo = []
     for cid, values, meta in cells:
-        if _finished(out / "cells" / cid, values, segments, rows, cid):
-            continue
-        todo.append((cid, values, meta))
+        done = _finished(out / "cells" / cid, values, segments)
+        if done is not None:
+            rows[cid] = done
+        else:
+            todo.append((cid, values, meta))
     total = len(cells)
     stream.write(f"[robustness] {total} runs ({len(arms)} arms x {len(tasks)} tasks x {seeds_per_arm} seeds), "
                  f"{segments} segments each; {len(rows)} already done in {out}, {len(todo)} to run\n")
