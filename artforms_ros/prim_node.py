@@ -145,7 +145,7 @@ class PrimNode(Node):
         self.throttle = Throttle(2.0)
         self.counts: dict[str, int] = {"rejected_targets": 0, "rejected_hand": 0, "rejected_obstacles": 0,
                                        "rejected_contacts": 0, "contacts": 0, "publish_errors": 0, "autosaves": 0,
-                                       "extra_publishers": 0, "repeated_targets": 0}
+                                       "extra_publishers": 0, "repeated_targets": 0, "joint_commands": 0}
         self._hand_limit = 1.1 * float(self.planner.arm.reach)   # a measured hand cannot be farther out
         self.stepper = Stepper(self.planner, self, self._settings(), first_segment=len(self.metrics.rows),
                                counts=self.counts)
@@ -218,7 +218,10 @@ class PrimNode(Node):
         m = self._cmd_msg
         m.header.stamp = self.get_clock().now().to_msg()
         m.position = self.jmap.to_robot(cmd).tolist()
-        safe_publish(self.pub_cmd, m, self.counts)
+        if safe_publish(self.pub_cmd, m, self.counts):
+            # every command published (planning steps, restart moves, and steps that time out or
+            # that the arm does not follow, which are not trained and not counted as steps)
+            self.counts["joint_commands"] += 1
 
     def segment_ended(self, m: SegmentMetrics, completed: bool) -> None:
         self.metrics.write(m)

@@ -59,7 +59,9 @@ def test_artforms_run_over_dds_records_every_topic(tmp_path, ros_domain):
     counts = {k: v.count for k, v in info.topics.items()}
     for topic in bags.contract_topics():
         assert counts.get(topic if topic.startswith("/") else "/" + topic, 0) > 0, counts
-    assert counts["/joint_command"] == res.summary["total_steps"]    # nothing lost
+    # nothing lost: every command PRIM published is in the bag (under load some are not trained
+    # steps: a step that times out or that the arm does not follow, so count what was sent)
+    assert counts["/joint_command"] == res.summary["joint_commands"] >= res.summary["total_steps"]
     assert counts["/target"] == 24
     assert (bag / "metadata.yaml").is_file()
     # reads back with rosbags ...
