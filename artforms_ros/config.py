@@ -83,6 +83,12 @@ SCHEMA: tuple[ParamSpec, ...] = spec_table((
       "step: 'end' = the posture the recalled move leads to (theta + recalled dtheta; damps the stored "
       "null-space motion, docs/learning.md), 'start' = the context posture, as in the seed's try2lern.c", "",
       choices=("end", "start")),
+    P("postural_null_space", False, "bool", "project the postural training step into the hand's null space over "
+      "the joints the stops leave free (a joint on a stop that the step would push further out takes no "
+      "part), the null-space methods' ranking of the posture under the hand; measured on generated arms "
+      "whose constraint cannot be held along some lines it keeps the hand on the line there but holds the "
+      "posture worse where it can be held, so it is off by default (docs/learning.md, 'The primary task "
+      "first'); false = the seed's unprojected step", ""),
     P("postural_step_max_deg", 1e6, "float", "per-joint bound on one postural constraint step (the seed sets "
       "none)", "deg", 1e-6, 1e6),
     # --- AGC, critics, heuristics (sections 2.4.3, 3.2, 4.8.12) -------------------------

@@ -37,7 +37,8 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from .arm import PlanarArm, check_joints, clamp_joints, fk, jacobian, project_null, ratchet_update, to_target
+from .arm import (PlanarArm, check_joints, clamp_joints, fk, jacobian, project_null, project_null_stops, ratchet_update,
+                  to_target)
 from .cmac import CMAC, CMACConfig, cmac_addresses, cmac_learn_addr, cmac_lookup, cmac_lookup_addr
 from .config import Config
 from .constraints import (MAX_OBSTACLES, N_OBS_FP, N_OBS_STATE, OBS_ACTIVE, OBS_COUNT, OFP_K_GAIN, OFP_THRESHOLD,
@@ -103,6 +104,7 @@ N_FP = 16
 # | I_TRAIN_CRITIC  | 0 if no_adaptive_critic else 1                      |
 # | I_PTARGET       | postural_target: 1 end, 0 start                     |
 # | I_HPOSTURE      | heuristic_posture (0/1)                             |
+# | I_PNULL         | postural_null_space (0/1)                           |
 I_HMODE = 0
 I_FALLBACK = 1
 I_HTRIES = 2
@@ -112,7 +114,8 @@ I_CONSTRAINTS = 5
 I_TRAIN_CRITIC = 6
 I_PTARGET = 7
 I_HPOSTURE = 8
-N_IP = 9
+I_PNULL = 9
+N_IP = 10
 
 SOURCE_LTM = 0
 SOURCE_HEURISTIC = 1
@@ -172,6 +175,7 @@ def parameter_arrays(cfg: Config) -> tuple[np.ndarray, np.ndarray]:
     ip[I_TRAIN_CRITIC] = 0 if cfg["no_adaptive_critic"] else 1
     ip[I_PTARGET] = 1 if cfg["postural_target"] == "end" else 0
     ip[I_HPOSTURE] = 1 if cfg["heuristic_posture"] else 0
+    ip[I_PNULL] = 1 if cfg["postural_null_space"] else 0
     return fp, ip
 
 
@@ -192,13 +196,15 @@ class Workspace(NamedTuple):
     ddj: np.ndarray      # float64[n]: postural step (rad)
     prev_x: np.ndarray   # float64[n+2]: the previous step's context (slew rate)
     kloc: np.ndarray     # float64[n-1]: the local K vector near obstacles
+    orig: np.ndarray     # float64[n]: projection scratch
+    frozen: np.ndarray   # bool[n]: joints held at a stop by the projection
 
     @classmethod
     def allocate(cls, n: int, C: int) -> "Workspace":
         return cls(xd=np.zeros(n + 2), xt=np.zeros(n + 2), addr=np.zeros(C, dtype=np.int64), act=np.zeros(C),
                    y=np.zeros(n), trial=np.zeros(n), pts=np.zeros((n + 1, 2)), jac=np.zeros((2, n)),
                    work=np.zeros(n), dth=np.zeros(n), ddj=np.zeros(n), prev_x=np.zeros(n + 2),
-                   kloc=np.zeros(n - 1))
+                   kloc=np.zeros(n - 1), orig=np.zeros(n), frozen=np.zeros(n, dtype=np.bool_))
 
 
 @njit(cache=True)
@@ -328,7 +334,7 @@ def plan_step(theta, hx, hy, tx, ty, links, lo, hi, W, bitmap, counts, tables, f
 
 
 @njit(cache=True)
-def _train_at(x, theta0, dth, W, bitmap, counts, tables, fp, ip, kv, ws, obs, constrain):
+def _train_at(x, theta0, dth, W, bitmap, counts, tables, fp, ip, kv, ws, obs, constrain, links, lo, hi):
     """Learn the move ``dth`` at context ``x`` and, if ``constrain``, the postural step after it."""
     addr, act, y = ws.addr, ws.act, ws.y
     ss = cmac_addresses(x, tables, addr, act)
@@ -351,6 +357,14 @@ def _train_at(x, theta0, dth, W, bitmap, counts, tables, fp, ip, kv, ws, obs, co
             postural_step(ws.trial, ws.kloc, fp[F_GAIN], ws.ddj)
         else:
             postural_step(ws.trial, kv, fp[F_GAIN], ws.ddj)
+        if ip[I_PNULL] != 0:
+            # the primary task first: only the part of the postural step that leaves the hand
+            # still and that the stops let happen (at the posture the move leads to) is added, so
+            # where the constraint cannot be held the stored move still puts the hand on the line
+            for i in range(y.shape[0]):
+                ws.trial[i] = min(max(theta0[i] + y[i], lo[i]), hi[i])
+            jacobian(theta0, links, ws.pts, ws.jac)
+            project_null_stops(ws.trial, lo, hi, ws.jac, ws.ddj, ws.orig, ws.frozen)
         pmax = fp[F_PMAX]
         for i in range(y.shape[0]):
             y[i] += min(max(ws.ddj[i], -pmax), pmax)
@@ -359,7 +373,7 @@ def _train_at(x, theta0, dth, W, bitmap, counts, tables, fp, ip, kv, ws, obs, co
 
 @njit(cache=True)
 def train_step(theta0, h0x, h0y, theta1, h1x, h1y, dx, dy, tx, ty, W, bitmap, counts, tables, fp, ip, kv, ws, obs,
-               links):
+               links, lo, hi):
     """Learn what the plant did. Returns (code, k_adjustments): code CODE_OK (trained),
     CODE_NO_JOINT_MOTION or CODE_NO_HAND_MOTION; k_adjustments = elbows the retina found near an
     obstacle.
@@ -376,6 +390,7 @@ def train_step(theta0, h0x, h0y, theta1, h1x, h1y, dx, dy, tx, ty, W, bitmap, co
     ws              Workspace
     obs             ObstacleLayer (its K-CMAC is trained near obstacles)
     links           float64[n]  link lengths (lu)
+    lo, hi          float64[n]  joint stops (rad): the postural step's null-space projection holds them
     """
     xt = ws.xt
     dth = ws.dth
@@ -408,7 +423,7 @@ def train_step(theta0, h0x, h0y, theta1, h1x, h1y, dx, dy, tx, ty, W, bitmap, co
             xt[2 + i] = theta0[i]
         if obs.state[OBS_ACTIVE] != 0 and constrain and nadj == 0:
             nadj = obstacle_step(theta1, links, ws.pts, xt, obs, fp[F_ETA])
-        _train_at(xt, theta0, dth, W, bitmap, counts, tables, fp, ip, kv, ws, obs, constrain)
+        _train_at(xt, theta0, dth, W, bitmap, counts, tables, fp, ip, kv, ws, obs, constrain, links, lo, hi)
     return CODE_OK, nadj
 
 
@@ -454,7 +469,7 @@ def kinematic_segment(theta, tx, ty, max_steps, links, lo, hi, ratchet, engaged,
         clamp_joints(cmd, lo, hi, theta1)
         h1x, h1y = fk(theta1, links)
         code, nadj = train_step(theta, hx, hy, theta1, h1x, h1y, rx / dist, ry / dist, tx, ty, W, bitmap, counts,
-                                tables, fp, ip, kv, ws, obs, links)
+                                tables, fp, ip, kv, ws, obs, links, lo, hi)
         count_code(acc, code)
         if obs.state[OBS_COUNT] > 0:
             accumulate_obstacles(acc, clearance(theta1, links, pts, obs), nadj)
@@ -642,7 +657,7 @@ class ArtformsPlanner:
         xd = np.concatenate([d, t0])
         code, nadj = train_step(t0, h0[0], h0[1], t1, h1[0], h1[1], d[0], d[1], tgt[0], tgt[1], self.ltm.weights,
                                 self.ltm.bitmap, self.ltm.counts, self.ltm.tables, self.fp, self.ip, self.kv, self.ws,
-                                self._obs, self.arm.links)
+                                self._obs, self.arm.links, self.arm.min_joints, self.arm.max_joints)
         count_code(self.acc, code)
         if self._obs_state[OBS_COUNT] > 0:
             accumulate_obstacles(self.acc, clearance(t1, self.arm.links, self.ws.pts, self._obs), nadj)
@@ -658,7 +673,8 @@ class ArtformsPlanner:
         code, _ = train_step(np.asarray(theta0, dtype=np.float64), hand0[0], hand0[1],
                              np.asarray(theta1, dtype=np.float64), hand1[0], hand1[1], 0.0, 0.0, far[0], far[1],
                              self.ltm.weights, self.ltm.bitmap, self.ltm.counts, self.ltm.tables, self.fp,
-                             self._playback_ip(), self.kv, self.ws, self._obs, self.arm.links)
+                             self._playback_ip(), self.kv, self.ws, self._obs, self.arm.links, self.arm.min_joints,
+                             self.arm.max_joints)
         return int(code)
 
     def _playback_ip(self) -> np.ndarray:

@@ -77,3 +77,32 @@ def test_reach_and_validation():
         arm([1])
     with pytest.raises(ConfigError, match="min_joints"):
         PlanarArm(np.ones(3), np.zeros(2), np.ones(3))
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_null_space_projection_leaves_the_hand_still_and_holds_the_stops(seed):
+    """project_null_stops: the projected change does not move the hand (to first order), a joint
+    on a stop is never pushed further out, and with no stop in the way it is project_null."""
+    from artforms_ros.arm import project_null, project_null_stops
+
+    rng = np.random.default_rng(seed)
+    n = 6
+    arm = PlanarArm(rng.uniform(1, 3, n), np.radians([0, 20, 20, 20, 20, 20]), np.radians([180, 200, 200, 200, 200, 200]))
+    theta = rng.uniform(arm.min_joints + 0.1, arm.max_joints - 0.1)
+    J = arm.jacobian(theta)
+    v = rng.normal(size=n)
+    free = v.copy()
+    project_null_stops(theta, arm.min_joints, arm.max_joints, J, free, np.zeros(n), np.zeros(n, dtype=np.bool_))
+    plain = v.copy()
+    project_null(J, plain)
+    np.testing.assert_allclose(free, plain, atol=1e-12)
+    theta[2], theta[4] = arm.max_joints[2], arm.min_joints[4]     # two joints on their stops
+    v[2], v[4] = 1.0, -1.0                                        # ... and pushed outward
+    frozen = np.zeros(n, dtype=np.bool_)
+    out = v.copy()
+    project_null_stops(theta, arm.min_joints, arm.max_joints, arm.jacobian(theta), out, np.zeros(n), frozen)
+    assert frozen[2] and frozen[4] and out[2] == 0.0 and out[4] == 0.0
+    np.testing.assert_allclose(arm.jacobian(theta) @ out, 0.0, atol=1e-9)
+    assert not np.allclose(out, 0.0)
+    for j in range(n):
+        assert not (theta[j] >= arm.max_joints[j] and out[j] > 0) and not (theta[j] <= arm.min_joints[j] and out[j] < 0)

@@ -377,3 +377,24 @@ def test_a_trusted_recall_cut_short_by_a_stop_may_be_scaled_past_the_ltm_bound(c
     assert prop.command[1] == pytest.approx(th[1]) and prop.command[0] - th[0] > 1.2 * move[0] / 0.4
     prop, code10 = results["no stop"]
     assert code10 == 1 and prop.heuristic
+
+
+def test_the_null_space_postural_step_leaves_the_stored_hand_step_alone(config_dir):
+    """postural_null_space: the postural training step far from the constraint changes the
+    stored move's hand step (J y) much less than the seed's unprojected step does."""
+    from artforms_ros.planner import Proposal
+
+    dev = {}
+    for on in (False, True):
+        p = ArtformsPlanner(load_config(config_dir / "seed_4joint_chained.yaml", {"postural_null_space": on}))
+        th0 = np.radians([80.0, 60.0, 170.0, 100.0])          # far from the curvate constraint
+        h0 = p.arm.hand(th0)
+        th1 = th0 + np.linalg.pinv(p.arm.jacobian(th0)) @ np.array([0.0, 1.0])
+        h1 = p.arm.hand(th1)
+        d = (h1 - h0) / np.linalg.norm(h1 - h0)
+        for _ in range(5):
+            p.begin_segment(h0, h0 + 10 * d)
+            p.observe(th0, h0, th1, h1, Proposal(command=th1, ok=True, heuristic=False, direction=d))
+        y = p.ltm.lookup(np.r_[d, th0])
+        dev[on] = float(np.linalg.norm(p.arm.jacobian(th0) @ y - (h1 - h0)))
+    assert dev[True] < 0.25 * dev[False]
