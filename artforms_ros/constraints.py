@@ -84,61 +84,131 @@ def constraint_matrix(kv: np.ndarray) -> np.ndarray:
     return F
 
 
+def _hold(arm: PlanarArm, th: np.ndarray, p: np.ndarray, F: np.ndarray, H: np.ndarray, lo: np.ndarray,
+          hi: np.ndarray, newton: int) -> tuple[np.ndarray, bool]:
+    """Newton steps of min |F (th + d)|^2 + damping |d|^2 subject to J d = hand error toward ``p``,
+    with an active set for the stops (a joint the step would push past a stop goes to it and is held
+    there), from ``th``. Returns the posture and whether it puts the hand on ``p`` (1e-3 of the reach)."""
+    n = arm.num_joints
+    th = th.copy()
+    for _ in range(newton):
+        d = np.zeros(n)
+        fixed = np.zeros(n, dtype=bool)
+        for _round in range(n + 1):
+            e = p - arm.hand(th)
+            J = arm.jacobian(th)
+            free = ~fixed
+            m = int(free.sum())
+            K = np.zeros((m + 2, m + 2))
+            K[:m, :m] = H[np.ix_(free, free)]
+            K[:m, m:] = J[:, free].T
+            K[m:, :m] = J[:, free]
+            try:
+                sol = np.linalg.solve(K, np.concatenate([-(F.T @ (F @ th))[free], e]))
+            except np.linalg.LinAlgError:
+                return th, False
+            d = np.zeros(n)
+            d[free] = sol[:m]
+            out = free & ((th + d > hi) | (th + d < lo))
+            if not out.any():
+                break
+            th[out] = np.clip(th[out] + d[out], lo[out], hi[out])   # onto the stop, held there
+            fixed |= out
+        big = float(np.abs(d).max())
+        th = np.clip(th + (d if big <= 0.1 else d * (0.1 / big)), lo, hi)
+        if big < 1e-7:
+            break
+    return th, float(np.hypot(*(p - arm.hand(th)))) <= 1e-3 * arm.reach
+
+
+def _line(a: np.ndarray, b: np.ndarray, spacing: float) -> np.ndarray:
+    """The points ``spacing`` lu apart from a (excluded) to b (included)."""
+    steps = max(1, int(math.ceil(float(np.hypot(*(b - a))) / spacing)))
+    return a + (b - a) * (np.arange(1, steps + 1)[:, None] / steps)
+
+
 def line_floor(arm: PlanarArm, theta: np.ndarray, a: np.ndarray, b: np.ndarray, kv: np.ndarray,
                spacing: float = 1.0, newton: int = 30, damping: float = 1e-3) -> tuple[float, np.ndarray]:
     """How well the constraint of eq. 4.7 can be met with the hand on the straight line from
     ``a`` to ``b``: at points ``spacing`` lu apart the posture within the arm's reach limits
     (``PlanarArm.reach_limits``) that puts the hand on the point with the smallest residual
-    sum f_i^2, continued from ``theta`` (the posture at ``a``) along the line. Each point is a
-    sequence of Newton steps of min |F (theta + d)|^2 + damping |d|^2 subject to J d = hand
-    error, with an active set for the stops (a joint the step would push past a stop goes to
-    it and is held there). Returns (RMS of sqrt(sum f_i^2) over the points in degrees, the
-    posture at ``b``), the first being the postural error density (eq. 4.8) of a planner that
-    followed the line at that posture with unit steps, and ``inf`` when the hand cannot be held
-    on the line within the stops. A local answer: another route could do better."""
+    sum f_i^2, continued from ``theta`` (the posture at ``a``) along the line (``_hold``: Newton
+    steps with an active set for the stops). Returns (RMS of sqrt(sum f_i^2) over the points in
+    degrees, the posture at ``b``), the first being the postural error density (eq. 4.8) of a
+    planner that followed the line at that posture with unit steps, and ``inf`` when the hand
+    cannot be held on the line within the stops. A local answer: another route could do better
+    (:func:`attainable_floor` tries several)."""
     lo, hi = arm.reach_limits()
     kv = np.asarray(kv, dtype=np.float64)
     F = constraint_matrix(kv)
-    n = arm.num_joints
+    H = F.T @ F + damping * np.eye(arm.num_joints)
     th = np.clip(np.asarray(theta, dtype=np.float64), lo, hi)
-    a = np.asarray(a, dtype=np.float64)
-    b = np.asarray(b, dtype=np.float64)
-    H = F.T @ F + damping * np.eye(n)
-    steps = max(1, int(math.ceil(float(np.hypot(*(b - a))) / spacing)))
+    pts = _line(np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64), spacing)
     acc = 0.0
-    for k in range(1, steps + 1):
-        p = a + (b - a) * (k / steps)
-        for _ in range(newton):
-            d = np.zeros(n)
-            fixed = np.zeros(n, dtype=bool)
-            for _round in range(n + 1):
-                e = p - arm.hand(th)
-                J = arm.jacobian(th)
-                free = ~fixed
-                m = int(free.sum())
-                K = np.zeros((m + 2, m + 2))
-                K[:m, :m] = H[np.ix_(free, free)]
-                K[:m, m:] = J[:, free].T
-                K[m:, :m] = J[:, free]
-                try:
-                    sol = np.linalg.solve(K, np.concatenate([-(F.T @ (F @ th))[free], e]))
-                except np.linalg.LinAlgError:
-                    return math.inf, th
-                d = np.zeros(n)
-                d[free] = sol[:m]
-                out = free & ((th + d > hi) | (th + d < lo))
-                if not out.any():
-                    break
-                th[out] = np.clip(th[out] + d[out], lo[out], hi[out])   # onto the stop, held there
-                fixed |= out
-            big = float(np.abs(d).max())
-            th = np.clip(th + (d if big <= 0.1 else d * (0.1 / big)), lo, hi)
-            if big < 1e-7:
-                break
-        if float(np.hypot(*(p - arm.hand(th)))) > 1e-3 * arm.reach:
+    for p in pts:
+        th, ok = _hold(arm, th, p, F, H, lo, hi, newton)
+        if not ok:
             return math.inf, th
         acc += residual_sq_sum(th, kv)
-    return math.degrees(math.sqrt(acc / steps)), th
+    return math.degrees(math.sqrt(acc / len(pts))), th
+
+
+def _reseed(arm: PlanarArm, p: np.ndarray, F: np.ndarray, H: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+            newton: int) -> list[np.ndarray]:
+    """A route from the posture the reach search finds on ``p`` ([] when it finds none)."""
+    found, dist = arm.solve(p)
+    if dist > arm.reach_tolerance:
+        return []
+    th, ok = _hold(arm, found, p, F, H, lo, hi, newton)
+    return [th if ok else found]
+
+
+def attainable_floor(arm: PlanarArm, a: np.ndarray, b: np.ndarray, kv: np.ndarray, spacing: float = 1.0,
+                     branches: int = 16, newton: int = 30, damping: float = 1e-3) -> float:
+    """The least postural error density (deg, as :func:`line_floor`) with which any of several
+    routes holds the hand on the straight line from ``a`` to ``b`` within the stops: ``branches``
+    start postures spread over the stop box (``arm.reach_starts``), each brought onto ``a`` and
+    carried along the line as :func:`line_floor` does; at every point the smallest residual of
+    the routes that hold the hand there (a route that loses the line is restarted from the others'
+    best posture, and when all do, from the posture ``arm.solve`` finds on the point). The best
+    of the routes tried, so an estimate from above of the least a planner on the line could reach
+    (local searches; a better route may exist): the judge of the posture of the user family, where
+    the constraint often cannot be held (docs/robustness.md). ``inf`` only when no posture found
+    holds the hand on some point."""
+    from .arm import reach_starts
+
+    lo, hi = arm.reach_limits()
+    kv = np.asarray(kv, dtype=np.float64)
+    F = constraint_matrix(kv)
+    H = F.T @ F + damping * np.eye(arm.num_joints)
+    a = np.asarray(a, dtype=np.float64)
+    routes = []
+    for th in reach_starts(lo, hi, branches):
+        th, ok = _hold(arm, th, a, F, H, lo, hi, 3 * newton)
+        if ok:
+            routes.append(th)
+    if not routes:
+        routes = _reseed(arm, a, F, H, lo, hi, 3 * newton)
+        if not routes:
+            return math.inf
+    acc = 0.0
+    pts = _line(a, np.asarray(b, dtype=np.float64), spacing)
+    for p in pts:
+        held = []
+        for th in routes:
+            th, ok = _hold(arm, th, p, F, H, lo, hi, newton)
+            if ok:
+                held.append(th)
+        if not held:
+            # every route lost the line (a fold of the workspace, tiny links): start afresh
+            held = _reseed(arm, p, F, H, lo, hi, 3 * newton)
+            if not held:
+                return math.inf
+        res = [residual_sq_sum(th, kv) for th in held]
+        best = held[int(np.argmin(res))]
+        acc += min(res)
+        routes = held + [best] * (len(routes) - len(held))
+    return math.degrees(math.sqrt(acc / len(pts)))
 
 
 # ---------------------------------------------------------------------------------------------

@@ -50,7 +50,7 @@ def columns(rows: Iterable[Any]) -> dict[str, np.ndarray]:
     """The metrics as column arrays (float), from SegmentMetrics rows or metrics.csv dicts."""
     rows = list(rows)
     out: dict[str, np.ndarray] = {}
-    for k in TABLE_FIELDS + ("segment",):
+    for k in TABLE_FIELDS + ("segment", "target_index"):
         # a metrics.csv of an older version has no path_deviation: nan, so no window converges
         vals = [(r.get(k, math.nan) if isinstance(r, Mapping) else getattr(r, k, math.nan)) for r in rows]
         out[k] = np.asarray(vals, dtype=np.float64)
@@ -74,37 +74,56 @@ class Verdict:
     reason: str                         # why not converged / not stable ("" when both hold)
 
 
-def converged_mask(cols: Mapping[str, np.ndarray], n: int, window: int = CONVERGE_WINDOW) -> np.ndarray:
+def postural_excess(cols: Mapping[str, np.ndarray], floors: Mapping[int, float] | None = None) -> np.ndarray:
+    """Each segment's postural error density above what can be attained along its line: minus
+    ``floors[target_index]`` (deg, e.g. ``constraints.attainable_floor`` of the line to that
+    target), never below 0; the postural error itself without floors. A floor that is not
+    finite leaves that segment's posture unjudged (excess 0)."""
+    pe = cols["postural_error"]
+    if not floors:
+        return pe
+    ti = cols["target_index"]
+    fl = np.array([floors.get(int(t), 0.0) if np.isfinite(t) else 0.0 for t in ti], dtype=np.float64)
+    return np.where(np.isfinite(fl), np.maximum(pe - fl, 0.0), 0.0)
+
+
+def converged_mask(cols: Mapping[str, np.ndarray], n: int, window: int = CONVERGE_WINDOW,
+                   floors: Mapping[int, float] | None = None) -> np.ndarray:
     """mask[i] is True when the ``window`` segments ending at index i + window - 1 meet the
-    converged criterion."""
+    converged criterion (the posture judged by :func:`postural_excess` over ``floors``)."""
     m = len(cols["completed"])
     if m < window:
         return np.zeros(0, dtype=bool)
     return ((_window_means(cols["completed"], window) >= 1.0 - 1e-12)
             & (_window_means(cols["heuristic_steps"], window) <= 0.0)
-            & (_window_means(cols["postural_error"], window) <= postural_bound(n))
+            & (_window_means(postural_excess(cols, floors), window) <= postural_bound(n))
             & (_window_means(cols["slew_rate"], window) <= CONVERGE_SLEW)
             & (_window_means(cols["path_deviation"], window) <= CONVERGE_PATH))
 
 
-def judge(rows: Iterable[Any], n: int) -> Verdict:
-    """Converged and stable (module docstring) for one run of an n-joint arm."""
+def judge(rows: Iterable[Any], n: int, floors: Mapping[int, float] | None = None) -> Verdict:
+    """Converged and stable (module docstring) for one run of an n-joint arm. With ``floors``
+    (target index -> the postural error density attainable along the line to that target) the
+    posture is judged by its excess over them (:func:`postural_excess`): where the stops or the
+    arm's proportions forbid the constraint, what is asked is the posture the line allows."""
     cols = columns(rows)
     m = len(cols["completed"])
     if m < CONVERGE_WINDOW:
         return Verdict(False, False, None, None, f"only {m} segments, the criterion needs {CONVERGE_WINDOW}")
-    mask = converged_mask(cols, n)
+    mask = converged_mask(cols, n, floors=floors)
     if not mask.any():
         w = slice(m - CONVERGE_WINDOW, m)
-        last = {k: float(np.mean(cols[k][w])) for k in ("completed", "heuristic_steps", "postural_error",
-                                                        "slew_rate", "path_deviation")}
+        last = {k: float(np.mean(cols[k][w])) for k in ("completed", "heuristic_steps", "slew_rate",
+                                                        "path_deviation")}
+        last["postural_error"] = float(np.mean(postural_excess(cols, floors)[w]))
         why = []
         if last["completed"] < 1:
             why.append(f"{(1 - last['completed']) * CONVERGE_WINDOW:.0f} failed segments")
         if last["heuristic_steps"] > 0:
             why.append(f"{last['heuristic_steps'] * CONVERGE_WINDOW:.0f} heuristic steps")
         if last["postural_error"] > postural_bound(n):
-            why.append(f"postural error {last['postural_error']:.2f} > {postural_bound(n):.2f}")
+            why.append(f"postural error{' above the attainable' if floors else ''} {last['postural_error']:.2f} > "
+                       f"{postural_bound(n):.2f}")
         if last["slew_rate"] > CONVERGE_SLEW:
             why.append(f"slew {last['slew_rate']:.1f}% > {CONVERGE_SLEW:.0f}%")
         if not last["path_deviation"] <= CONVERGE_PATH:

@@ -83,3 +83,32 @@ def test_constraint_matrix_rows_are_eq_4_7():
     kv = rng.uniform(0.5, 1.5, 5)
     th = rng.uniform(0, 3, 6)
     assert (constraint_matrix(kv) @ th) @ (constraint_matrix(kv) @ th) == pytest.approx(residual_sq_sum(th, kv))
+
+
+def test_attainable_floor_matches_a_brute_force_search_on_a_three_joint_arm():
+    """Along a line where the stops forbid the curvate posture (a 3-joint arm has one row of eq.
+    4.7, theta_1 = theta_2), attainable_floor agrees with the least |theta_1 - theta_2| over a
+    dense grid of postures within the stops that put the hand near each point of the line; on a
+    line the equal-angle arm can follow it is ~0."""
+    from artforms_ros.arm import PlanarArm
+    from artforms_ros.constraints import _line, attainable_floor
+
+    links = np.array([11.6716, 10.0708, 8.0572])
+    lo, hi = np.array([17.132, 44.008, 55.407]), np.array([131.478, 195.416, 250.878])
+    arm = PlanarArm(links, np.radians(lo), np.radians(hi), ratchet=False)
+    a, b = np.array([13.4528, -2.4961]), np.array([-6.9229, 26.3303])
+    grid = [np.radians(np.linspace(lo[i], hi[i], 110)) for i in range(3)]
+    A, B, C = np.meshgrid(*grid, indexing="ij")
+    x = links[0] * np.cos(A) - links[1] * np.cos(A + B) + links[2] * np.cos(A + B + C)
+    y = links[0] * np.sin(A) - links[1] * np.sin(A + B) + links[2] * np.sin(A + B + C)
+    best = []
+    for p in _line(a, b, 1.0):
+        near = (x - p[0]) ** 2 + (y - p[1]) ** 2 < 0.4 ** 2
+        best.append(float(np.degrees(np.abs(B - C)[near]).min()))
+    brute = float(np.sqrt(np.mean(np.square(best))))
+    floor = attainable_floor(arm, a, b, np.ones(2))
+    assert brute > 20.0                       # the line asks for a bent posture here
+    assert abs(floor - brute) < 0.1 * brute + 2.0
+    curv = PlanarArm(links, np.radians([0.0, 20.0, 20.0]), np.radians([180.0, 200.0, 200.0]))
+    p0, p1 = curv.hand(np.radians([60, 120, 120])), curv.hand(np.radians([100, 130, 130]))
+    assert attainable_floor(curv, p0, p1, np.ones(2)) < 0.5
