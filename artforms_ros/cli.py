@@ -3,6 +3,7 @@
     artforms experiment --config FILE [--segments N] [--out DIR] [--seed S] [--cmac-seed S] [--window W]
     artforms bench [--json] [--quick]
     artforms params
+    artforms config --links L1 L2 ... [--min-deg ...] [--max-deg ...] [--home-deg ...] [--targets K] --out FILE
     artforms reproduce [--out DIR] [--quick]
     artforms compare [--config FILE] [--segments N] [--null-gain G] [--start curvate|folded|config]
     artforms robustness [--out DIR] [--seed S] [--segments N] [--workers W] ...
@@ -49,12 +50,20 @@ def _cmd_experiment(a: argparse.Namespace) -> int:
 
 
 def _cmd_robustness(a: argparse.Namespace) -> int:
-    from .robustness import JOINTS, run_suite
+    from .robustness import run_suite
 
-    s = run_suite(Path(a.out), seed=a.seed, segments=a.segments, joints=a.joints or JOINTS, arms_per_n=a.arms_per_n,
-                  seeds_per_arm=a.seeds_per_arm, workers=a.workers)
-    print(f"{s['runs']} runs on {s['arms']} arms: converged {s['fraction_converged']:.1%}, converged and stable "
-          f"{s['fraction_stable']:.1%}, median segments to converge {s['median_segments_to_converge']}")
+    out = a.out or ("runs/robustness" if a.family == "curvate" else f"runs/robustness_{a.family}")
+    s = run_suite(Path(out), seed=a.seed, segments=a.segments, joints=a.joints, arms_per_n=a.arms_per_n,
+                  seeds_per_arm=a.seeds_per_arm, workers=a.workers, family=a.family,
+                  overrides=parse_settings(a.set))
+    print(f"{s['family']} family, {s['runs']} runs on {s['arms']} arms: converged {s['fraction_converged']:.1%}, "
+          f"converged and stable {s['fraction_stable']:.1%}, median segments to converge "
+          f"{s['median_segments_to_converge']}")
+    if "comparator_completes" in s:
+        print(f"with the fixed postural bound: stable {s['fraction_stable_fixed_bound']:.1%}; the DLS comparator "
+              f"completes {s['comparator_completes']} runs, the planner every segment of the last 500 in "
+              f"{s['all_completed_where_comparator_does']} of them")
+    a.out = out
     print(f"wrote {Path(a.out) / 'results.csv'}, report.md, fraction_vs_n.png, summary.json")
     return 0
 
@@ -70,6 +79,20 @@ def stability_lines(rows, n: int | None, window: int) -> list[str]:
         lines += ["", f"converged: {v.converged} (after {v.segments_to_converge} segments), stable: {v.stable}"
                   + (f"; {v.reason}" if v.reason else "")]
     return lines
+
+
+def _cmd_config(a: argparse.Namespace) -> int:
+    from .arm_config import arm_configuration, write_arm_config
+
+    values = arm_configuration(a.links, a.min_deg, a.max_deg, a.home_deg, offsets_deg=a.offsets_deg,
+                               directions=a.directions)
+    out = Path(a.out)
+    if out.exists() and not a.force:
+        raise ArtformsError(f"{out} exists; give another --out or --force to replace it")
+    for path in write_arm_config(out, values, targets=a.targets, seed=a.seed, joint_names=a.joint_names):
+        print(f"wrote {path}")
+    print(f"next: artforms experiment --config {out} --segments 3000 --out runs/{out.stem}")
+    return 0
 
 
 def _cmd_stability(a: argparse.Namespace) -> int:
@@ -151,6 +174,19 @@ def _cmd_compare(a: argparse.Namespace) -> int:
     return 0
 
 
+def parse_settings(items: Sequence[str] | None) -> dict:
+    """``KEY=VALUE`` pairs (the value read as YAML: 1, 0.5, true, [1, 2]) as configuration overrides."""
+    import yaml
+
+    out = {}
+    for item in items or ():
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise ArtformsError(f"--set takes KEY=VALUE (a configuration key, `artforms params`), got {item!r}")
+        out[key.strip()] = yaml.safe_load(value)
+    return out
+
+
 def positive_int(text: str) -> int:
     """argparse type: an integer >= 1."""
     try:
@@ -181,14 +217,43 @@ def build_parser() -> argparse.ArgumentParser:
 
     rb = sub.add_parser("robustness", help="a generated suite of untuned arms and tasks: fraction converged and "
                         "stable (docs/robustness.md)")
-    rb.add_argument("--out", default="runs/robustness", help="output directory (finished runs are not rerun)")
+    rb.add_argument("--family", choices=("curvate", "user"), default="curvate",
+                    help="curvate: arms and tasks along whose lines the curvate posture can be held; user: arms and "
+                    "tasks as a user brings them, the posture judged against what each line allows "
+                    "(docs/robustness.md)")
+    rb.add_argument("--out", default=None, help="output directory (finished runs are not rerun; default "
+                    "runs/robustness, runs/robustness_user for the user family)")
     rb.add_argument("--seed", type=int, default=0, help="seed of the generated suite")
     rb.add_argument("--segments", type=positive_int, default=3000, help="path segments per run")
-    rb.add_argument("--joints", type=positive_int, nargs="+", default=None, help="joint counts (default: 3 4 5 6 7 9 12 20)")
-    rb.add_argument("--arms-per-n", type=positive_int, default=3, help="generated arms per joint count")
+    rb.add_argument("--joints", type=positive_int, nargs="+", default=None, help="joint counts (default: 3 4 5 6 7 "
+                    "9 12 20; user family 3 4 5 6 8 10 14)")
+    rb.add_argument("--arms-per-n", type=positive_int, default=None, help="generated arms per joint count "
+                    "(default 3; user family 7)")
     rb.add_argument("--seeds-per-arm", type=positive_int, default=2, help="run seeds per arm and task")
     rb.add_argument("--workers", type=positive_int, default=None, help="worker processes (default: CPU cores)")
+    rb.add_argument("--set", action="append", metavar="KEY=VALUE", help="a configuration key over every run "
+                    "(repeatable), e.g. --set postural_null_space=true: a variant on the same arms and tasks")
     rb.set_defaults(fn=_cmd_robustness)
+
+    cf = sub.add_parser("config", help="write a complete, commented configuration for your own arm (the general "
+                        "rule for its joint count), and on request a target file and a ROS parameter file")
+    cf.add_argument("--links", type=float, nargs="+", required=True, help="link lengths, base to hand (lu)")
+    cf.add_argument("--min-deg", type=float, nargs="+", default=None, help="lower joint stops, planner degrees "
+                    "(180 = straight; default 10 each)")
+    cf.add_argument("--max-deg", type=float, nargs="+", default=None, help="upper joint stops (default 210 each)")
+    cf.add_argument("--home-deg", type=float, nargs="+", default=None, help="home posture (default: base 90, the "
+                    "others bent equally, clipped into the stops)")
+    cf.add_argument("--offsets-deg", type=float, nargs="+", default=None, help="joint_offsets_deg: the planner "
+                    "angle of each robot joint at its zero (0 180 180 ... for a robot whose zero is straight)")
+    cf.add_argument("--directions", type=float, nargs="+", default=None, help="joint_directions: +1 or -1 per joint")
+    cf.add_argument("--joint-names", nargs="+", default=None, help="the robot's joint names, base first: also "
+                    "write <stem>_ros_params.yaml for the nodes")
+    cf.add_argument("--targets", type=int, default=0, help="also write <stem>.tgt with this many chained targets "
+                    "whose lines stay reachable within the stops")
+    cf.add_argument("--seed", type=int, default=0, help="seed of the target draw")
+    cf.add_argument("--out", default="my_arm.yaml", help="the configuration file to write")
+    cf.add_argument("--force", action="store_true", help="replace an existing file")
+    cf.set_defaults(fn=_cmd_config)
 
     st = sub.add_parser("stability", help="windowed stability table of a run (metrics.csv), and the verdict")
     st.add_argument("run", help="run directory (holding metrics.csv) or a metrics.csv")

@@ -24,15 +24,16 @@ import sys
 import tempfile
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Sequence
 
 import numpy as np
 
 from .arm import PlanarArm
+from .arm_config import derived_config, draw_targets
 from .config import make_config
-from .constraints import line_floor
+from .constraints import attainable_floor, line_floor
 from .criteria import postural_bound
 
 JOINTS = (3, 4, 5, 6, 7, 9, 12, 20)
@@ -47,22 +48,6 @@ MAX_TURN_DEG = 300.0       # a curvate target posture turns the chain by at most
 FLOOR_FRACTION = 0.25      # along every line the constraint can be held to this fraction of the postural bound
 
 
-def derived_config(n: int) -> dict[str, Any]:
-    """The general rule: the planner parameters of an n-joint arm, from n only (the shipped
-    configurations are close to it): C = 64 up to 4 joints, 128 beyond; memory
-    M = max(20000, 5000 n); the critics' outer cone 90 deg up to 4 joints, 135 beyond; the
-    ratchet from 6 joints; 300 steps per segment up to 6 joints, 600 beyond; the hand-direction
-    codon q_h 0.04 up to 4 joints and 0.03 beyond (with C 128 and q_h 0.04 one receptive field
-    spans 5.12 units of direction cosine, so moves for opposite hand directions share ~60 % of
-    their cells; 0.03 brings that to ~48 %, docs/robustness.md); everything else the schema
-    defaults (q_j 0.8 deg, eta 0.5, lambda 0.5, K = 1, Berkinblitt synergy, unit hand step,
-    target radius 1 lu)."""
-    return {"num_joints": n, "general": 64 if n <= 4 else 128, "memsize": max(20000, 5000 * n),
-            "phi_90_deg": 90.0 if n <= 4 else 135.0, "ratchet": n >= 6,
-            "max_steps_per_segment": 300 if n <= 6 else 600, "quantization_hand": 0.04 if n <= 4 else 0.03,
-            "quantization_joint_deg": 0.8, "kv": [1.0] * (n - 1), "constraints": 5, "restart_mode": 1}
-
-
 @dataclass(frozen=True)
 class GeneratedArm:
     arm_id: str
@@ -72,6 +57,9 @@ class GeneratedArm:
     max_deg: list[float]
     home_deg: list[float]
     targets: dict[str, list[list[float]]]   # task -> targets
+    # task -> per target, the postural error density attainable along the line to it
+    # (constraints.attainable_floor; the user family's posture is judged against it)
+    floors: dict[str, list[float]] = field(default_factory=dict)
 
 
 def _curvate_band(arm: PlanarArm) -> tuple[float, float, float, float]:
@@ -180,6 +168,61 @@ def generate_arm(rng: np.random.Generator, n: int, arm_id: str, n_targets: dict[
                         [round(float(v), 3) for v in hi], [round(math.degrees(v), 3) for v in home], targets)
 
 
+# The user family (docs/robustness.md, "The user family"): arms and tasks as a user brings them,
+# nothing drawn to suit the constraint. Only what no planner could do is filtered: a target or a
+# point of a line that no posture within the stops reaches.
+USER_JOINTS = (3, 4, 5, 6, 8, 10, 14)
+USER_TASK = "chained6"
+USER_TARGETS = 6
+USER_REACH = (20.0, 50.0)            # lu
+USER_LINK_DECAY = (0.6, 0.95)        # human-like links: each this fraction of the one before
+USER_LINK_SPREAD = 36.0              # uniform links: longest / shortest up to this
+USER_BASE_STOPS = ((-20.0, 60.0), (120.0, 220.0))   # deg: [U(lo), U(hi)]
+USER_JOINT_STOPS = ((20.0, 90.0), (185.0, 270.0))   # deg, every non-base joint
+
+
+def _user_links(rng: np.random.Generator, n: int) -> np.ndarray:
+    """Half the arms human-like (each link a fraction USER_LINK_DECAY of the one before, so a
+    long chain ends in tiny links), half uniform (a short link may sit at the base)."""
+    if rng.random() < 0.5:
+        f = rng.uniform(*USER_LINK_DECAY, n - 1)
+        links = np.concatenate([[1.0], np.cumprod(f)])
+    else:
+        links = rng.uniform(1.0, USER_LINK_SPREAD, n)
+    return links * (rng.uniform(*USER_REACH) / links.sum())
+
+
+def generate_user_arm(rng: np.random.Generator, n: int, arm_id: str, k: int = USER_TARGETS) -> GeneratedArm:
+    """One arm as a user brings it (module constants USER_*): links human-like or uniform, reach
+    U(USER_REACH), asymmetric stops, home a random posture inside the stops, and ``k`` chained
+    targets as ``arm_config.draw_targets`` draws them for a user (random postures within the
+    stops, every point of every line reachable). Nothing else is filtered. ``floors`` holds, per target,
+    the postural error density attainable along the chained line to it (from the one before,
+    the first from the last)."""
+    cfg_ratchet = bool(derived_config(n)["ratchet"])
+    while True:
+        links = _user_links(rng, n)
+        lo = np.concatenate([[rng.uniform(*USER_BASE_STOPS[0])], rng.uniform(*USER_JOINT_STOPS[0], n - 1)])
+        hi = np.concatenate([[rng.uniform(*USER_BASE_STOPS[1])], rng.uniform(*USER_JOINT_STOPS[1], n - 1)])
+        arm = PlanarArm(links, np.radians(lo), np.radians(hi), ratchet=cfg_ratchet)
+        home = np.radians(rng.uniform(lo, hi))
+        pts = draw_targets(arm, home, k, rng)
+        if pts is not None:
+            break
+    targets = [[round(float(x), 4), round(float(y), 4)] for x, y in pts]
+    kv = np.ones(n - 1)
+    tp = [np.asarray(t) for t in targets]
+    floors = [round(attainable_floor(arm, tp[i - 1], tp[i], kv), 3) for i in range(k)]
+    return GeneratedArm(arm_id, n, [round(float(v), 4) for v in links], [round(float(v), 3) for v in lo],
+                        [round(float(v), 3) for v in hi], [round(math.degrees(v), 3) for v in home],
+                        {USER_TASK: targets}, {USER_TASK: floors})
+
+
+def generate_user_suite(seed: int, joints: Sequence[int] = USER_JOINTS, arms_per_n: int = 7) -> list[GeneratedArm]:
+    rng = np.random.default_rng([seed, 2])
+    return [generate_user_arm(rng, n, f"u{n:02d}_a{k}") for n in joints for k in range(arms_per_n)]
+
+
 def generate_suite(seed: int, joints: Sequence[int] = JOINTS, arms_per_n: int = 3) -> list[GeneratedArm]:
     rng = np.random.default_rng(seed)
     return [generate_arm(rng, n, f"n{n:02d}_a{k}", {"chained8": 8, "wander40": 40})
@@ -195,8 +238,16 @@ def cell_config(arm: GeneratedArm, task: str, seed: int, segments: int) -> dict[
     return values
 
 
-def run_cell(cell_id: str, values: dict[str, Any], out_dir: str, meta: dict[str, Any]) -> dict[str, Any]:
-    """Run one cell in this process, judge it, write cells/<id>/result.json; returns the row."""
+COMPARATOR_SEGMENTS = 600   # the DLS comparator's run on a user cell; its last half is judged
+LAST = 500                  # segments at the end whose completion and path deviation are reported
+
+
+def run_cell(cell_id: str, values: dict[str, Any], out_dir: str, meta: dict[str, Any],
+             floors: Sequence[float] | None = None) -> dict[str, Any]:
+    """Run one cell in this process, judge it, write cells/<id>/result.json; returns the row.
+    With ``floors`` (the user family) the posture is judged against what the lines allow, the
+    fixed-bound verdict is kept beside it, and the DLS comparator runs the same task."""
+    from .baseline import run_dls_experiment
     from .criteria import judge, postural_bound
     from .experiment import run_experiment
     from .metrics import MetricsWriter
@@ -210,8 +261,19 @@ def run_cell(cell_id: str, values: dict[str, Any], out_dir: str, meta: dict[str,
     with MetricsWriter(d / "metrics.csv") as w:
         for m in res.rows:
             w.write(m)
-    v = judge(res.rows, cfg.n)
+    fl = {i: float(f) for i, f in enumerate(floors)} if floors else None
+    v = judge(res.rows, cfg.n, floors=fl)
     s = res.summary
+    last = res.rows[-LAST:]
+    extra: dict[str, Any] = {"completed_last_500": sum(bool(r.completed) for r in last),
+                             "path_deviation_last_500": round(float(np.mean([r.path_deviation for r in last])), 4)}
+    if fl is not None:
+        fixed = judge(res.rows, cfg.n)
+        dls = run_dls_experiment(cfg, COMPARATOR_SEGMENTS)[COMPARATOR_SEGMENTS // 2:]
+        extra.update(converged_fixed_bound=fixed.converged, stable_fixed_bound=fixed.stable,
+                     floors=" ".join(f"{f:g}" for f in floors),
+                     dls_completed=round(sum(bool(r.completed) for r in dls) / len(dls), 4),
+                     dls_postural_error=round(float(np.mean([r.postural_error for r in dls])), 3))
     row = dict(meta, cell=cell_id, converged=v.converged, stable=v.stable,
                segments_to_converge=v.segments_to_converge, first_unstable_segment=v.first_unstable_segment,
                reason=v.reason, memory_vectors=s["memory_vectors"], memory_fraction=round(s["memory_fraction"], 4),
@@ -219,7 +281,7 @@ def run_cell(cell_id: str, values: dict[str, Any], out_dir: str, meta: dict[str,
                heuristic_density_last_100=s["heuristic_density_last_100"],
                postural_error_last_100=s["postural_error_last_100"], postural_bound=postural_bound(cfg.n),
                slew_rate_last_100=s["slew_rate_last_100"], hand_effort_last_100=s["hand_effort_last_100"],
-               wall_time_s=round(time.perf_counter() - t0, 2))
+               wall_time_s=round(time.perf_counter() - t0, 2), **extra)
     write_text_atomic(d / "result.json", json.dumps(row, indent=1))
     return row
 
@@ -238,7 +300,9 @@ def write_text_atomic(path: Path, text: str) -> None:
 RESULT_FIELDS = ("cell", "arm", "n", "task", "seed", "links", "min_joints_deg", "max_joints_deg", "converged",
                  "stable", "segments_to_converge", "first_unstable_segment", "memory_vectors", "memory_fraction",
                  "completed", "segments", "heuristic_density_last_100", "postural_error_last_100", "postural_bound",
-                 "slew_rate_last_100", "hand_effort_last_100", "wall_time_s", "reason")
+                 "slew_rate_last_100", "hand_effort_last_100", "completed_last_500", "path_deviation_last_500",
+                 "floors", "converged_fixed_bound", "stable_fixed_bound", "dls_completed", "dls_postural_error",
+                 "wall_time_s", "reason")
 
 
 def _finished(cell: Path, values: dict[str, Any], segments: int) -> dict | None:
@@ -254,18 +318,35 @@ def _finished(cell: Path, values: dict[str, Any], segments: int) -> dict | None:
     return r if same and r.get("segments") == segments else None
 
 
-def run_suite(out: Path, *, seed: int = 0, segments: int = 3000, joints: Sequence[int] = JOINTS,
-              arms_per_n: int = 3, seeds_per_arm: int = 2, tasks: Sequence[str] = TASKS, workers: int | None = None,
+FAMILIES = ("curvate", "user")
+#: per family: joint counts, arms per n, tasks (docs/robustness.md)
+FAMILY_DEFAULTS: dict[str, tuple[tuple[int, ...], int, tuple[str, ...]]] = {
+    "curvate": (JOINTS, 3, TASKS), "user": (USER_JOINTS, 7, (USER_TASK,))}
+
+
+def run_suite(out: Path, *, seed: int = 0, segments: int = 3000, joints: Sequence[int] | None = None,
+              arms_per_n: int | None = None, seeds_per_arm: int = 2, tasks: Sequence[str] | None = None,
+              workers: int | None = None, family: str = "curvate", overrides: dict[str, Any] | None = None,
               stream=None) -> dict[str, Any]:
-    """Generate the suite from ``seed``, run every cell not already finished in ``out`` and
-    write the results, plot and report. Returns the summary."""
+    """Generate the suite of ``family`` from ``seed``, run every cell not already finished in
+    ``out`` and write the results, plot and report. Returns the summary. ``overrides``
+    (configuration keys) are applied over every cell's configuration: a planner variant measured
+    on the same arms and tasks."""
+    if family not in FAMILIES:
+        raise ValueError(f"family must be one of {FAMILIES}, got {family!r}")
+    dj, da, dt = FAMILY_DEFAULTS[family]
+    joints, arms_per_n, tasks = joints or dj, arms_per_n or da, tasks or dt
     stream = stream or sys.stderr
     out.mkdir(parents=True, exist_ok=True)
-    stream.write(f"[robustness] drawing {len(joints) * arms_per_n} arms and their targets from seed {seed} "
-                 "(every line is checked: constraints.line_floor)\n")
+    how = ("every line is checked: constraints.line_floor" if family == "curvate"
+           else "every line point reachable; the attainable posture along each line: constraints.attainable_floor")
+    stream.write(f"[robustness] drawing {len(joints) * arms_per_n} {family} arms and their targets from seed {seed} "
+                 f"({how})\n")
     stream.flush()
-    arms = generate_suite(seed, joints, arms_per_n)
-    write_text_atomic(out / "suite.json", json.dumps({"seed": seed, "arms": [asdict(a) for a in arms]}, indent=1))
+    arms = (generate_suite(seed, joints, arms_per_n) if family == "curvate"
+            else generate_user_suite(seed, joints, arms_per_n))
+    write_text_atomic(out / "suite.json", json.dumps({"seed": seed, "family": family,
+                                                      "arms": [asdict(a) for a in arms]}, indent=1))
     seed_rng = np.random.default_rng([seed, 1])
     cells = []
     for a in arms:
@@ -276,15 +357,17 @@ def run_suite(out: Path, *, seed: int = 0, segments: int = 3000, joints: Sequenc
                 meta = {"arm": a.arm_id, "n": a.n, "task": task, "seed": s, "links": " ".join(map(str, a.links)),
                         "min_joints_deg": " ".join(map(str, a.min_deg)),
                         "max_joints_deg": " ".join(map(str, a.max_deg))}
-                cells.append((cid, cell_config(a, task, s, segments), meta))
+                values = cell_config(a, task, s, segments)
+                values.update(overrides or {})
+                cells.append((cid, values, meta, a.floors.get(task)))
     rows: dict[str, dict] = {}
     todo = []
-    for cid, values, meta in cells:
+    for cid, values, meta, floors in cells:
         done = _finished(out / "cells" / cid, values, segments)
         if done is not None:
             rows[cid] = done
         else:
-            todo.append((cid, values, meta))
+            todo.append((cid, values, meta, floors))
     total = len(cells)
     stream.write(f"[robustness] {total} runs ({len(arms)} arms x {len(tasks)} tasks x {seeds_per_arm} seeds), "
                  f"{segments} segments each; {len(rows)} already done in {out}, {len(todo)} to run\n")
@@ -293,7 +376,8 @@ def run_suite(out: Path, *, seed: int = 0, segments: int = 3000, joints: Sequenc
     workers = max(1, workers or os.cpu_count() or 1)
     if todo:
         with ProcessPoolExecutor(max_workers=workers) as pool:
-            futs = {pool.submit(run_cell, cid, values, str(out), meta): cid for cid, values, meta in todo}
+            futs = {pool.submit(run_cell, cid, values, str(out), meta, floors): cid
+                    for cid, values, meta, floors in todo}
             for k, fut in enumerate(as_completed(futs), 1):
                 r = fut.result()
                 rows[r["cell"]] = r
@@ -301,8 +385,8 @@ def run_suite(out: Path, *, seed: int = 0, segments: int = 3000, joints: Sequenc
                 stream.write(f"[robustness] {len(rows)}/{total} ({time.perf_counter() - t0:.0f}s) {r['cell']}: "
                              f"{state}" + (f" at {r['segments_to_converge']}" if r["converged"] else "") + "\n")
                 stream.flush()
-    ordered = [rows[cid] for cid, _, _ in cells]
-    return write_outputs(out, ordered, seed=seed, segments=segments)
+    ordered = [rows[cid] for cid, _, _, _ in cells]
+    return write_outputs(out, ordered, seed=seed, segments=segments, family=family)
 
 
 def summarize_rows(rows: Sequence[dict]) -> dict[str, Any]:
@@ -313,7 +397,19 @@ def summarize_rows(rows: Sequence[dict]) -> dict[str, Any]:
         rn = [r for r in rows if int(r["n"]) == n]
         per_n[n] = {"runs": len(rn), "converged": sum(r["converged"] for r in rn) / len(rn),
                     "stable": sum(r["stable"] for r in rn) / len(rn)}
-    return {"runs": len(rows), "arms": len({r["arm"] for r in rows}),
+        if "stable_fixed_bound" in rn[0]:
+            per_n[n]["stable_fixed_bound"] = sum(r["stable_fixed_bound"] for r in rn) / len(rn)
+            per_n[n]["comparator_completes"] = sum(r["dls_completed"] >= 1.0 for r in rn)
+            per_n[n]["all_completed_where_comparator_does"] = sum(
+                r["completed_last_500"] == min(LAST, r["segments"]) for r in rn if r["dls_completed"] >= 1.0)
+    extra: dict[str, Any] = {}
+    if rows and "stable_fixed_bound" in rows[0]:
+        comp = [r for r in rows if r["dls_completed"] >= 1.0]
+        extra = {"fraction_stable_fixed_bound": sum(r["stable_fixed_bound"] for r in rows) / len(rows),
+                 "comparator_completes": len(comp),
+                 "all_completed_where_comparator_does": sum(r["completed_last_500"] == min(LAST, r["segments"])
+                                                            for r in comp)}
+    return {"runs": len(rows), "arms": len({r["arm"] for r in rows}), **extra,
             "fraction_converged": len(conv) / len(rows) if rows else float("nan"),
             "fraction_stable": len(stab) / len(rows) if rows else float("nan"),
             "median_segments_to_converge": float(np.median([r["segments_to_converge"] for r in conv])) if conv else None,
@@ -321,7 +417,7 @@ def summarize_rows(rows: Sequence[dict]) -> dict[str, Any]:
             "per_n": per_n}
 
 
-def write_outputs(out: Path, rows: Sequence[dict], *, seed: int, segments: int) -> dict[str, Any]:
+def write_outputs(out: Path, rows: Sequence[dict], *, seed: int, segments: int, family: str = "curvate") -> dict[str, Any]:
     with open(out / "results.csv.tmp", "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=RESULT_FIELDS, extrasaction="ignore")
         w.writeheader()
@@ -329,7 +425,7 @@ def write_outputs(out: Path, rows: Sequence[dict], *, seed: int, segments: int) 
             w.writerow(r)
     os.replace(out / "results.csv.tmp", out / "results.csv")
     summary = summarize_rows(rows)
-    summary.update(seed=seed, segments=segments)
+    summary.update(seed=seed, segments=segments, family=family)
     write_text_atomic(out / "summary.json", json.dumps(summary, indent=1, default=str))
     _plot_fraction(summary, out / "fraction_vs_n.png")
     write_text_atomic(out / "report.md", "\n".join(report_lines(summary, rows, out)) + "\n")
@@ -348,22 +444,44 @@ def _plot_fraction(summary: dict, path: Path) -> None:
 
 def report_lines(summary: dict, rows: Sequence[dict], out: Path, heading: str = "#") -> list[str]:
     med = summary["median_segments_to_converge"]
-    lines = [f"{heading} Robustness suite: generated arms nobody tuned", "",
-             f"`artforms robustness --seed {summary['seed']} --segments {summary['segments']}`: {summary['runs']} runs "
-             f"on {summary['arms']} generated arms (criteria: docs/robustness.md).", "",
+    family = summary.get("family", "curvate")
+    user = family == "user"
+    what = ("arms and tasks as a user brings them (no line rule; the posture judged against what each line "
+            "allows)" if user else "generated arms nobody tuned")
+    lines = [f"{heading} Robustness suite ({family} family): {what}", "",
+             f"`artforms robustness --family {family} --seed {summary['seed']} --segments {summary['segments']}`: "
+             f"{summary['runs']} runs on {summary['arms']} generated arms (criteria: docs/robustness.md).", "",
              f"- converged: **{summary['fraction_converged']:.1%}**; converged and stable: "
              f"**{summary['fraction_stable']:.1%}**",
              f"- median segments to converge (converged runs): {med if med is not None else 'n/a'}",
-             f"- median memory vectors at the end: {summary['median_memory_vectors']}", "",
-             "| n | runs | converged | converged and stable |", "|---|---|---|---|"]
+             f"- median memory vectors at the end: {summary['median_memory_vectors']}"]
+    if user:
+        lines += [f"- converged and stable with the fixed postural bound instead of the attainable one: "
+                  f"{summary['fraction_stable_fixed_bound']:.1%}",
+                  f"- the DLS comparator completes every segment of its last {COMPARATOR_SEGMENTS // 2} in "
+                  f"{summary['comparator_completes']} runs; of those the planner completes every segment of its "
+                  f"last {LAST} in {summary['all_completed_where_comparator_does']}"]
+    lines += ["", "| n | runs | converged | converged and stable |" + (" stable (fixed bound) | comparator "
+              "completes | planner completes there |" if user else ""),
+              "|---|---|---|---|" + ("---|---|---|" if user else "")]
     for n, v in summary["per_n"].items():
-        lines.append(f"| {n} | {v['runs']} | {v['converged']:.2f} | {v['stable']:.2f} |")
+        row = f"| {n} | {v['runs']} | {v['converged']:.2f} | {v['stable']:.2f} |"
+        if user:
+            row += (f" {v['stable_fixed_bound']:.2f} | {v['comparator_completes']} | "
+                    f"{v['all_completed_where_comparator_does']} |")
+        lines.append(row)
     lines += ["", "| run | converged | stable | segments to converge | memory | postural error (last 100) | "
-              "slew % (last 100) | heuristic density (last 100) | why not |", "|---|---|---|---|---|---|---|---|---|"]
+              "slew % (last 100) | heuristic density (last 100) |" + (" completed (last 500) | path deviation "
+              "(last 500) | floors | DLS completed |" if user else "") + " why not |",
+              "|---|---|---|---|---|---|---|---|" + ("---|---|---|---|" if user else "") + "---|"]
     for r in rows:
-        lines.append(f"| {r['cell']} | {int(bool(r['converged']))} | {int(bool(r['stable']))} | "
-                     f"{r['segments_to_converge'] or ''} | {r['memory_vectors']} | {r['postural_error_last_100']:.2f} | "
-                     f"{r['slew_rate_last_100']:.1f} | {r['heuristic_density_last_100']:.4f} | {r['reason']} |")
-    lines += ["", f"Per-run metrics, configuration and memory: `{out.name}/cells/<run>/`; table: `results.csv`; "
+        line = (f"| {r['cell']} | {int(bool(r['converged']))} | {int(bool(r['stable']))} | "
+                f"{r['segments_to_converge'] or ''} | {r['memory_vectors']} | {r['postural_error_last_100']:.2f} | "
+                f"{r['slew_rate_last_100']:.1f} | {r['heuristic_density_last_100']:.4f} |")
+        if user:
+            line += (f" {r['completed_last_500']} | {r['path_deviation_last_500']:.3f} | {r['floors']} | "
+                     f"{r['dls_completed']:.2f} |")
+        lines.append(line + f" {r['reason']} |")
+    lines += ["", f"Per-run metrics and configuration: `{out.name}/cells/<run>/`; table: `results.csv`; "
               "plot: `fraction_vs_n.png`.", ""]
     return lines

@@ -131,3 +131,72 @@ def test_the_generator_refuses_a_line_along_which_the_stops_forbid_the_posture()
     end = _line_ok(wide, t0, a, b)
     assert end is not None and np.allclose(wide.hand(end), b, atol=1e-3)
     assert _line_ok(stopped, t0, a, b) is None
+
+
+def test_floors_judge_the_posture_against_what_the_line_allows():
+    """A run whose postural error on one target sits at that line's attainable floor (far above
+    the fixed bound) converges when judged with the floors, not without them; above the floor by
+    more than the bound it does not."""
+    rr = rows(900)
+    for i, r in enumerate(rr):
+        r["target_index"] = float(i % 3)
+        if i % 3 == 1:
+            r["postural_error"] = 25.0
+    assert judge(rr, 4).converged is False
+    v = judge(rr, 4, floors={0: 0.0, 1: 24.0, 2: 0.0})
+    assert v.converged and v.stable
+    worse = judge(rr, 4, floors={0: 0.0, 1: 5.0, 2: 0.0})
+    assert not worse.converged and "above the attainable" in worse.reason
+
+
+def test_the_user_family_draws_every_line_reachable_and_its_floors():
+    from artforms_ros.arm import PlanarArm
+    from artforms_ros.arm_config import line_points
+    from artforms_ros.robustness import USER_TASK, generate_user_suite
+
+    arms = generate_user_suite(3, joints=(3, 5, 10), arms_per_n=2)
+    assert len({a.arm_id for a in arms}) == 6
+    for a in arms:
+        arm = PlanarArm(np.array(a.links), np.radians(a.min_deg), np.radians(a.max_deg),
+                        ratchet=derived_config(a.n)["ratchet"])
+        assert np.all(np.radians(a.home_deg) >= arm.min_joints - 1e-9)
+        assert np.all(np.radians(a.home_deg) <= arm.max_joints + 1e-9)
+        t = [np.array(p) for p in a.targets[USER_TASK]]
+        assert len(t) == 6 and len(a.floors[USER_TASK]) == 6
+        for i in range(6):
+            assert arm.reachable_many(line_points(t[i - 1], t[i])).all()
+        assert all(np.isfinite(a.floors[USER_TASK]))
+        assert 20.0 <= sum(a.links) <= 50.0
+
+
+def test_run_suite_user_family_reports_both_judgements(tmp_path):
+    log = io.StringIO()
+    s = run_suite(tmp_path, seed=2, segments=40, joints=(3,), arms_per_n=1, seeds_per_arm=1, workers=1,
+                  family="user", overrides={"postural_null_space": True}, stream=log)
+    assert s["family"] == "user" and s["runs"] == 1 and "comparator_completes" in s
+    row = next(csv.DictReader(open(tmp_path / "results.csv")))
+    assert row["floors"] and row["dls_completed"] != "" and row["stable_fixed_bound"] in ("True", "False")
+    cfg = json.loads(next((tmp_path / "cells").iterdir()).joinpath("config.json").read_text())
+    assert cfg["artforms"]["postural_null_space"] is True
+    assert "user family" in (tmp_path / "report.md").read_text()
+
+
+def test_artforms_config_writes_a_file_experiment_takes_unchanged(tmp_path, capsys):
+    from artforms_ros.config import load_config
+    from artforms_ros.experiment import run_experiment
+
+    out = tmp_path / "arm.yaml"
+    assert main(["config", "--links", "4", "1.2", "6", "5", "--min-deg", "-10", "30", "40", "35",
+                 "--max-deg", "200", "220", "230", "240", "--targets", "5", "--joint-names", "a", "b", "c", "d",
+                 "--out", str(out)]) == 0
+    cfg = load_config(out)
+    assert cfg.n == 4 and cfg["linkages"] == [4.0, 1.2, 6.0, 5.0] and len(cfg["targets"]) == 5
+    assert cfg["general"] == derived_config(4)["general"] and "# receptive field shape" in out.read_text()
+    assert "joint_names" in (tmp_path / "arm_ros_params.yaml").read_text()
+    res = run_experiment(cfg, segments=5, plots=False, progress=False)
+    assert len(res.rows) == 5
+    assert main(["config", "--links", "4", "1.2", "--out", str(out)]) == 2          # exists, no --force
+    assert main(["config", "--links", "4", "1.2", "--home-deg", "300", "100", "--out", str(tmp_path / "b.yaml")]) == 2
+    assert "outside the stops" in capsys.readouterr().err
+    assert main(["config", "--links", "4", "1.2", "3", "--joint-names", "a", "a", "b",
+                 "--out", str(tmp_path / "c.yaml")]) == 2
