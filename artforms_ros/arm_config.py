@@ -24,7 +24,11 @@ from .config import SCHEMA_BY_NAME, make_config
 from .errors import ConfigError
 
 
-def derived_config(n: int) -> dict[str, Any]:
+SEED_REACH = 36.0    # lu: the shipped arms' reach, at which the seed's unit step and 1-lu target radius apply
+LOOKAHEAD_STEPS = 3.0  # the rule's line_lookahead, in hand steps
+
+
+def derived_config(n: int, reach: float | None = None) -> dict[str, Any]:
     """The general rule: the planner parameters of an n-joint arm, from n only (the shipped
     configurations are close to it): C = 64 up to 4 joints, 128 beyond; memory
     M = max(20000, 5000 n); the critics' outer cone 90 deg up to 4 joints, 135 beyond; the
@@ -33,11 +37,22 @@ def derived_config(n: int) -> dict[str, Any]:
     spans 5.12 units of direction cosine, so moves for opposite hand directions share ~60 % of
     their cells; 0.03 brings that to ~48 %, docs/robustness.md); everything else the schema
     defaults (q_j 0.8 deg, eta 0.5, lambda 0.5, K = 1, Berkinblitt synergy, unit hand step,
-    target radius 1 lu)."""
-    return {"num_joints": n, "general": 64 if n <= 4 else 128, "memsize": max(20000, 5000 * n),
-            "phi_90_deg": 90.0 if n <= 4 else 135.0, "ratchet": n >= 6,
-            "max_steps_per_segment": 300 if n <= 6 else 600, "quantization_hand": 0.04 if n <= 4 else 0.03,
-            "quantization_joint_deg": 0.8, "kv": [1.0] * (n - 1), "constraints": 5, "restart_mode": 1}
+    target radius 1 lu). The primary task first: the postural training step projected into the
+    hand's null space (``postural_projection: nullspace``) and each step aimed back onto the line
+    LOOKAHEAD_STEPS steps ahead (``line_lookahead``; docs/learning.md, "The primary task first").
+    Given the arm's ``reach`` the hand step, the target radius and the lookahead scale with it
+    (``step_length`` = ``acura`` = reach / SEED_REACH: 1 lu on the seed's 36-lu arms), so an arm of
+    another size or drawn in other units takes the same number of steps along a line."""
+    step = 1.0 if reach is None else round(float(reach) / SEED_REACH, 4)
+    out: dict[str, Any] = {"num_joints": n, "general": 64 if n <= 4 else 128, "memsize": max(20000, 5000 * n),
+                           "phi_90_deg": 90.0 if n <= 4 else 135.0, "ratchet": n >= 6,
+                           "max_steps_per_segment": 300 if n <= 6 else 600,
+                           "quantization_hand": 0.04 if n <= 4 else 0.03, "quantization_joint_deg": 0.8,
+                           "kv": [1.0] * (n - 1), "constraints": 5, "restart_mode": 1,
+                           "postural_projection": "nullspace", "line_lookahead": round(LOOKAHEAD_STEPS * step, 4)}
+    if reach is not None:
+        out["step_length"] = out["acura"] = step
+    return out
 
 
 def rule_home_deg(n: int, min_deg: Sequence[float], max_deg: Sequence[float]) -> list[float]:
@@ -87,7 +102,7 @@ def arm_configuration(links: Sequence[float], min_deg: Sequence[float] | None = 
                           f"{[home[i] for i in outside]}, stops {[(lo[i], hi[i]) for i in outside]} deg; angles are "
                           "the planner's (180 = straight): for a robot whose zero is straight give --offsets-deg "
                           "and --directions, and the home and stops in planner degrees")
-    values = derived_config(n)
+    values = derived_config(n, sum(ln))
     values.update({"linkages": ln, "min_joints_deg": lo, "max_joints_deg": hi, "home_posture_deg": home})
     if offsets_deg is not None:
         values["joint_offsets_deg"] = _vector("joint_offsets_deg", offsets_deg, n)

@@ -232,7 +232,7 @@ def build_parser() -> argparse.ArgumentParser:
     rb.add_argument("--seeds-per-arm", type=positive_int, default=2, help="run seeds per arm and task")
     rb.add_argument("--workers", type=positive_int, default=None, help="worker processes (default: CPU cores)")
     rb.add_argument("--set", action="append", metavar="KEY=VALUE", help="a configuration key over every run "
-                    "(repeatable), e.g. --set postural_null_space=true: a variant on the same arms and tasks")
+                    "(repeatable), e.g. --set postural_projection=nullspace: a variant on the same arms and tasks")
     rb.set_defaults(fn=_cmd_robustness)
 
     cf = sub.add_parser("config", help="write a complete, commented configuration for your own arm (the general "

@@ -83,16 +83,21 @@ SCHEMA: tuple[ParamSpec, ...] = spec_table((
       "step: 'end' = the posture the recalled move leads to (theta + recalled dtheta; damps the stored "
       "null-space motion, docs/learning.md), 'start' = the context posture, as in the seed's try2lern.c", "",
       choices=("end", "start")),
-    P("postural_null_space", False, "bool", "project the postural training step into the hand's null space over "
-      "the joints the stops leave free (a joint on a stop that the step would push further out takes no "
-      "part), the null-space methods' ranking of the posture under the hand; measured on generated arms "
-      "whose constraint cannot be held along some lines it keeps the hand on the line there but holds the "
-      "posture worse where it can be held, so it is off by default (docs/learning.md, 'The primary task "
-      "first'); false = the seed's unprojected step", ""),
+    P("postural_projection", "none", "str", "how the postural training step ranks under the hand: 'none' = the "
+      "seed's step, unprojected; 'nullspace' = projected into the hand's null space over the joints the stops leave "
+      "free (a joint on a stop that the step would push further out takes no part), the null-space methods' "
+      "ranking; 'graded' = the projected step plus the rest of the seed's step in the proportion of the step "
+      "that lies in that null space, so a posture the hand can still improve is pulled as the seed pulls it and "
+      "one held against the hand task gives way (docs/learning.md, 'The primary task first')", "",
+      choices=("none", "nullspace", "graded")),
     P("postural_step_max_deg", 1e6, "float", "per-joint bound on one postural constraint step (the seed sets "
       "none)", "deg", 1e-6, 1e6),
     # --- AGC, critics, heuristics (sections 2.4.3, 3.2, 4.8.12) -------------------------
     P("step_length", 1.0, "float", "nominal hand step (the seed's unit step)", "lu", 1e-6, 1e6, change=Change.RUNTIME),
+    P("line_lookahead", 0.0, "float", "each step aims at the point this far ahead of the hand's foot on the straight "
+      "line from the segment's start to the target (the target once that is nearer): a hand that left the "
+      "line is steered back onto it (pure pursuit); 0 = aim at the target from wherever the hand is, as the "
+      "seed does", "lu", 0.0, 1e6, change=Change.RUNTIME),
     P("agc_threshold_deg", 0.1, "float", "per-joint recall size below which the LTM holds no data here "
       "(sum |dtheta| < n * threshold -> code 9)", "deg", 0.0, 90.0, arm_ini="agc_threshold", change=Change.RUNTIME),
     P("agc_low", 0.8, "float", "AGC accepts a predicted hand step of at least this many step lengths", "", 0.01, 10.0,

@@ -163,8 +163,15 @@ def _reseed(arm: PlanarArm, p: np.ndarray, F: np.ndarray, H: np.ndarray, lo: np.
     return [th if ok else found]
 
 
+class Floor(NamedTuple):
+    """What :func:`attainable_floor` found along a line."""
+
+    density: float      # the least postural error density of the routes (deg; inf: a point no posture found holds)
+    continuous: bool    # some route held the hand on every point from the start without a restart
+
+
 def attainable_floor(arm: PlanarArm, a: np.ndarray, b: np.ndarray, kv: np.ndarray, spacing: float = 1.0,
-                     branches: int = 16, newton: int = 30, damping: float = 1e-3) -> float:
+                     branches: int = 16, newton: int = 30, damping: float = 1e-3) -> Floor:
     """The least postural error density (deg, as :func:`line_floor`) with which any of several
     routes holds the hand on the straight line from ``a`` to ``b`` within the stops: ``branches``
     start postures spread over the stop box (``arm.reach_starts``), each brought onto ``a`` and
@@ -174,7 +181,9 @@ def attainable_floor(arm: PlanarArm, a: np.ndarray, b: np.ndarray, kv: np.ndarra
     of the routes tried, so an estimate from above of the least a planner on the line could reach
     (local searches; a better route may exist): the judge of the posture of the user family, where
     the constraint often cannot be held (docs/robustness.md). ``inf`` only when no posture found
-    holds the hand on some point."""
+    holds the hand on some point. ``continuous`` is False when every route lost the line somewhere
+    (a restart was needed): no route found follows the line without leaving it, a line that a
+    planner moving the hand straight may be unable to follow (a local search: not a proof)."""
     from .arm import reach_starts
 
     lo, hi = arm.reach_limits()
@@ -187,10 +196,12 @@ def attainable_floor(arm: PlanarArm, a: np.ndarray, b: np.ndarray, kv: np.ndarra
         th, ok = _hold(arm, th, a, F, H, lo, hi, 3 * newton)
         if ok:
             routes.append(th)
+    continuous = True
     if not routes:
+        continuous = False
         routes = _reseed(arm, a, F, H, lo, hi, 3 * newton)
         if not routes:
-            return math.inf
+            return Floor(math.inf, False)
     acc = 0.0
     pts = _line(a, np.asarray(b, dtype=np.float64), spacing)
     for p in pts:
@@ -201,14 +212,15 @@ def attainable_floor(arm: PlanarArm, a: np.ndarray, b: np.ndarray, kv: np.ndarra
                 held.append(th)
         if not held:
             # every route lost the line (a fold of the workspace, tiny links): start afresh
+            continuous = False
             held = _reseed(arm, p, F, H, lo, hi, 3 * newton)
             if not held:
-                return math.inf
+                return Floor(math.inf, False)
         res = [residual_sq_sum(th, kv) for th in held]
         best = held[int(np.argmin(res))]
         acc += min(res)
         routes = held + [best] * (len(routes) - len(held))
-    return math.degrees(math.sqrt(acc / len(pts)))
+    return Floor(math.degrees(math.sqrt(acc / len(pts))), continuous)
 
 
 # ---------------------------------------------------------------------------------------------

@@ -74,6 +74,7 @@ from .rng import make_state
 # | F_AGC_MAX_LTM  | agc_max_gain_ltm                               | 1           |
 # | F_COS_ESC      | cos(escape_phi_90_deg), 2.0 when no escape     | 1           |
 # | F_TRUST        | agc_trust_count                                | updates     |
+# | F_LOOK         | line_lookahead (0: aim at the target)          | lu          |
 F_AGC_THR = 0
 F_AGC_LO = 1
 F_AGC_HI = 2
@@ -90,7 +91,8 @@ F_PMAX = 12
 F_AGC_MAX_LTM = 13
 F_COS_ESC = 14
 F_TRUST = 15
-N_FP = 16
+F_LOOK = 16
+N_FP = 17
 #
 # ip: int64[N_IP]
 # | index           | from the configuration                              |
@@ -104,7 +106,7 @@ N_FP = 16
 # | I_TRAIN_CRITIC  | 0 if no_adaptive_critic else 1                      |
 # | I_PTARGET       | postural_target: 1 end, 0 start                     |
 # | I_HPOSTURE      | heuristic_posture (0/1)                             |
-# | I_PNULL         | postural_null_space (0/1)                           |
+# | I_PNULL         | postural_projection: 0 none, 1 nullspace, 2 graded   |
 I_HMODE = 0
 I_FALLBACK = 1
 I_HTRIES = 2
@@ -152,6 +154,7 @@ def parameter_arrays(cfg: Config) -> tuple[np.ndarray, np.ndarray]:
     fp[F_AGC_MAX] = cfg["agc_max_gain"]
     fp[F_AGC_MAX_LTM] = cfg["agc_max_gain_ltm"] if cfg["agc_max_gain_ltm"] > 0 else ltm_gain_bound(cfg.n)
     fp[F_TRUST] = cfg["agc_trust_count"]
+    fp[F_LOOK] = cfg["line_lookahead"]
     esc = cfg["escape_phi_90_deg"]
     fp[F_COS_ESC] = math.cos(math.radians(esc)) if esc > cfg["phi_90_deg"] else 2.0
     fp[F_AGC_THR] = math.radians(cfg["agc_threshold_deg"])
@@ -175,7 +178,7 @@ def parameter_arrays(cfg: Config) -> tuple[np.ndarray, np.ndarray]:
     ip[I_TRAIN_CRITIC] = 0 if cfg["no_adaptive_critic"] else 1
     ip[I_PTARGET] = 1 if cfg["postural_target"] == "end" else 0
     ip[I_HPOSTURE] = 1 if cfg["heuristic_posture"] else 0
-    ip[I_PNULL] = 1 if cfg["postural_null_space"] else 0
+    ip[I_PNULL] = {"none": 0, "nullspace": 1, "graded": 2}[cfg["postural_projection"]]
     return fp, ip
 
 
@@ -205,6 +208,28 @@ class Workspace(NamedTuple):
                    y=np.zeros(n), trial=np.zeros(n), pts=np.zeros((n + 1, 2)), jac=np.zeros((2, n)),
                    work=np.zeros(n), dth=np.zeros(n), ddj=np.zeros(n), prev_x=np.zeros(n + 2),
                    kloc=np.zeros(n - 1), orig=np.zeros(n), frozen=np.zeros(n, dtype=np.bool_))
+
+
+@njit(cache=True)
+def aim_point(sx, sy, tx, ty, hx, hy, look):
+    """Where a step aims: with ``look`` > 0 the point ``look`` lu ahead of the hand's foot on the
+    straight line from the segment's start (sx, sy) to the target (tx, ty), the target itself once
+    that is nearer (pure pursuit: a hand off the line is steered back onto it); with ``look`` <= 0
+    the target (the seed). Returns (x, y) in lu."""
+    if look <= 0.0:
+        return tx, ty
+    ux = tx - sx
+    uy = ty - sy
+    L = np.sqrt(ux * ux + uy * uy)
+    if L <= 1e-12:
+        return tx, ty
+    ux /= L
+    uy /= L
+    a = (hx - sx) * ux + (hy - sy) * uy + look
+    if a >= L:
+        return tx, ty
+    a = max(a, 0.0)
+    return sx + a * ux, sy + a * uy
 
 
 @njit(cache=True)
@@ -365,6 +390,17 @@ def _train_at(x, theta0, dth, W, bitmap, counts, tables, fp, ip, kv, ws, obs, co
                 ws.trial[i] = min(max(theta0[i] + y[i], lo[i]), hi[i])
             jacobian(theta0, links, ws.pts, ws.jac)
             project_null_stops(ws.trial, lo, hi, ws.jac, ws.ddj, ws.orig, ws.frozen)
+            if ip[I_PNULL] == 2:
+                # graded: the share of the step that the hand's null space holds decides how much of
+                # the rest (the part that would move the hand) is kept
+                pn = 0.0
+                po = 0.0
+                for i in range(y.shape[0]):
+                    pn += ws.ddj[i] * ws.ddj[i]
+                    po += ws.orig[i] * ws.orig[i]
+                w = np.sqrt(pn / po) if po > 0.0 else 0.0
+                for i in range(y.shape[0]):
+                    ws.ddj[i] += w * (ws.orig[i] - ws.ddj[i])
         pmax = fp[F_PMAX]
         for i in range(y.shape[0]):
             y[i] += min(max(ws.ddj[i], -pmax), pmax)
@@ -457,12 +493,15 @@ def kinematic_segment(theta, tx, ty, max_steps, links, lo, hi, ratchet, engaged,
     theta1 = np.empty(n)
     acura = fp[F_ACURA]
     steps = 0
+    sx, sy = fk(theta, links)
     while steps < max_steps:
         hx, hy, rx, ry, dist = to_target(theta, links, tx, ty)
         if dist <= acura:
             return True, steps
         steps += 1
-        status, src = plan_step(theta, hx, hy, tx, ty, links, lo, hi, W, bitmap, counts, tables, fp, ip, kv, rng, ws, cmd, acc)
+        ax, ay = aim_point(sx, sy, tx, ty, hx, hy, fp[F_LOOK])
+        status, src = plan_step(theta, hx, hy, ax, ay, links, lo, hi, W, bitmap, counts, tables, fp, ip, kv, rng, ws, cmd,
+                                acc)
         if status != STATUS_OK:
             acc[A_NOMOVE] += 1.0
             continue
@@ -635,7 +674,11 @@ class ArtformsPlanner:
         h = np.asarray(hand, dtype=np.float64).reshape(-1)[:2]
         if not np.all(np.isfinite(h)):
             raise JointStateError(f"hand position is not finite: {h}")
-        status, src = plan_step(th, float(h[0]), float(h[1]), float(tgt[0]), float(tgt[1]), self.arm.links,
+        ax, ay = float(tgt[0]), float(tgt[1])
+        if self.segment_start is not None and target is None:
+            ax, ay = aim_point(float(self.segment_start[0]), float(self.segment_start[1]), ax, ay, float(h[0]),
+                               float(h[1]), self.fp[F_LOOK])
+        status, src = plan_step(th, float(h[0]), float(h[1]), ax, ay, self.arm.links,
                                 self.arm.min_joints, self.arm.max_joints, self.ltm.weights, self.ltm.bitmap,
                                 self.ltm.counts, self.ltm.tables, self.fp, self.ip, self.kv, self.rng, self.ws, self._cmd,
                                 self.acc)

@@ -60,6 +60,8 @@ class GeneratedArm:
     # task -> per target, the postural error density attainable along the line to it
     # (constraints.attainable_floor; the user family's posture is judged against it)
     floors: dict[str, list[float]] = field(default_factory=dict)
+    # task -> per target, whether some route followed the line to it without leaving it
+    continuous: dict[str, list[bool]] = field(default_factory=dict)
 
 
 def _curvate_band(arm: PlanarArm) -> tuple[float, float, float, float]:
@@ -212,10 +214,11 @@ def generate_user_arm(rng: np.random.Generator, n: int, arm_id: str, k: int = US
     targets = [[round(float(x), 4), round(float(y), 4)] for x, y in pts]
     kv = np.ones(n - 1)
     tp = [np.asarray(t) for t in targets]
-    floors = [round(attainable_floor(arm, tp[i - 1], tp[i], kv), 3) for i in range(k)]
+    found = [attainable_floor(arm, tp[i - 1], tp[i], kv) for i in range(k)]
     return GeneratedArm(arm_id, n, [round(float(v), 4) for v in links], [round(float(v), 3) for v in lo],
                         [round(float(v), 3) for v in hi], [round(math.degrees(v), 3) for v in home],
-                        {USER_TASK: targets}, {USER_TASK: floors})
+                        {USER_TASK: targets}, {USER_TASK: [round(f.density, 3) for f in found]},
+                        {USER_TASK: [bool(f.continuous) for f in found]})
 
 
 def generate_user_suite(seed: int, joints: Sequence[int] = USER_JOINTS, arms_per_n: int = 7) -> list[GeneratedArm]:
@@ -230,7 +233,7 @@ def generate_suite(seed: int, joints: Sequence[int] = JOINTS, arms_per_n: int = 
 
 
 def cell_config(arm: GeneratedArm, task: str, seed: int, segments: int) -> dict[str, Any]:
-    values = derived_config(arm.n)
+    values = derived_config(arm.n, sum(arm.links))
     values.update({"linkages": arm.links, "min_joints_deg": arm.min_deg, "max_joints_deg": arm.max_deg,
                    "home_posture_deg": arm.home_deg, "targets": arm.targets[task], "seed": seed,
                    "max_passes": segments, "draw_at_target": False,
@@ -301,7 +304,7 @@ RESULT_FIELDS = ("cell", "arm", "n", "task", "seed", "links", "min_joints_deg", 
                  "stable", "segments_to_converge", "first_unstable_segment", "memory_vectors", "memory_fraction",
                  "completed", "segments", "heuristic_density_last_100", "postural_error_last_100", "postural_bound",
                  "slew_rate_last_100", "hand_effort_last_100", "completed_last_500", "path_deviation_last_500",
-                 "floors", "converged_fixed_bound", "stable_fixed_bound", "dls_completed", "dls_postural_error",
+                 "floors", "lines_followable", "converged_fixed_bound", "stable_fixed_bound", "dls_completed", "dls_postural_error",
                  "wall_time_s", "reason")
 
 
@@ -357,6 +360,8 @@ def run_suite(out: Path, *, seed: int = 0, segments: int = 3000, joints: Sequenc
                 meta = {"arm": a.arm_id, "n": a.n, "task": task, "seed": s, "links": " ".join(map(str, a.links)),
                         "min_joints_deg": " ".join(map(str, a.min_deg)),
                         "max_joints_deg": " ".join(map(str, a.max_deg))}
+                if task in a.continuous:
+                    meta["lines_followable"] = all(a.continuous[task])
                 values = cell_config(a, task, s, segments)
                 values.update(overrides or {})
                 cells.append((cid, values, meta, a.floors.get(task)))
@@ -405,7 +410,10 @@ def summarize_rows(rows: Sequence[dict]) -> dict[str, Any]:
     extra: dict[str, Any] = {}
     if rows and "stable_fixed_bound" in rows[0]:
         comp = [r for r in rows if r["dls_completed"] >= 1.0]
+        fol = [r for r in rows if r.get("lines_followable", True)]
         extra = {"fraction_stable_fixed_bound": sum(r["stable_fixed_bound"] for r in rows) / len(rows),
+                 "followable_runs": len(fol),
+                 "fraction_stable_followable": sum(r["stable"] for r in fol) / len(fol) if fol else float("nan"),
                  "comparator_completes": len(comp),
                  "all_completed_where_comparator_does": sum(r["completed_last_500"] == min(LAST, r["segments"])
                                                             for r in comp)}
@@ -460,7 +468,10 @@ def report_lines(summary: dict, rows: Sequence[dict], out: Path, heading: str = 
                   f"{summary['fraction_stable_fixed_bound']:.1%}",
                   f"- the DLS comparator completes every segment of its last {COMPARATOR_SEGMENTS // 2} in "
                   f"{summary['comparator_completes']} runs; of those the planner completes every segment of its "
-                  f"last {LAST} in {summary['all_completed_where_comparator_does']}"]
+                  f"last {LAST} in {summary['all_completed_where_comparator_does']}",
+                  f"- runs whose every line some route of `attainable_floor` follows without leaving it: "
+                  f"{summary['followable_runs']}; converged and stable among them: "
+                  f"{summary['fraction_stable_followable']:.1%}"]
     lines += ["", "| n | runs | converged | converged and stable |" + (" stable (fixed bound) | comparator "
               "completes | planner completes there |" if user else ""),
               "|---|---|---|---|" + ("---|---|---|" if user else "")]

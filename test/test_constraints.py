@@ -108,7 +108,8 @@ def test_attainable_floor_matches_a_brute_force_search_on_a_three_joint_arm():
     brute = float(np.sqrt(np.mean(np.square(best))))
     floor = attainable_floor(arm, a, b, np.ones(2))
     assert brute > 20.0                       # the line asks for a bent posture here
-    assert abs(floor - brute) < 0.1 * brute + 2.0
+    assert abs(floor.density - brute) < 0.1 * brute + 2.0
     curv = PlanarArm(links, np.radians([0.0, 20.0, 20.0]), np.radians([180.0, 200.0, 200.0]))
     p0, p1 = curv.hand(np.radians([60, 120, 120])), curv.hand(np.radians([100, 130, 130]))
-    assert attainable_floor(curv, p0, p1, np.ones(2)) < 0.5
+    f = attainable_floor(curv, p0, p1, np.ones(2))
+    assert f.density < 0.5 and f.continuous

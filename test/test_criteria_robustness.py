@@ -172,12 +172,12 @@ def test_the_user_family_draws_every_line_reachable_and_its_floors():
 def test_run_suite_user_family_reports_both_judgements(tmp_path):
     log = io.StringIO()
     s = run_suite(tmp_path, seed=2, segments=40, joints=(3,), arms_per_n=1, seeds_per_arm=1, workers=1,
-                  family="user", overrides={"postural_null_space": True}, stream=log)
+                  family="user", overrides={"postural_projection": "nullspace"}, stream=log)
     assert s["family"] == "user" and s["runs"] == 1 and "comparator_completes" in s
     row = next(csv.DictReader(open(tmp_path / "results.csv")))
     assert row["floors"] and row["dls_completed"] != "" and row["stable_fixed_bound"] in ("True", "False")
     cfg = json.loads(next((tmp_path / "cells").iterdir()).joinpath("config.json").read_text())
-    assert cfg["artforms"]["postural_null_space"] is True
+    assert cfg["artforms"]["postural_projection"] == "nullspace"
     assert "user family" in (tmp_path / "report.md").read_text()
 
 

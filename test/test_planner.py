@@ -380,13 +380,14 @@ def test_a_trusted_recall_cut_short_by_a_stop_may_be_scaled_past_the_ltm_bound(c
 
 
 def test_the_null_space_postural_step_leaves_the_stored_hand_step_alone(config_dir):
-    """postural_null_space: the postural training step far from the constraint changes the
-    stored move's hand step (J y) much less than the seed's unprojected step does."""
+    """postural_projection: far from the constraint, the postural training step changes the
+    stored move's hand step (J y) much less projected ('nullspace') than the seed's unprojected
+    step ('none') does; 'graded' lies between the two."""
     from artforms_ros.planner import Proposal
 
     dev = {}
-    for on in (False, True):
-        p = ArtformsPlanner(load_config(config_dir / "seed_4joint_chained.yaml", {"postural_null_space": on}))
+    for mode in ("none", "nullspace", "graded"):
+        p = ArtformsPlanner(load_config(config_dir / "seed_4joint_chained.yaml", {"postural_projection": mode}))
         th0 = np.radians([80.0, 60.0, 170.0, 100.0])          # far from the curvate constraint
         h0 = p.arm.hand(th0)
         th1 = th0 + np.linalg.pinv(p.arm.jacobian(th0)) @ np.array([0.0, 1.0])
@@ -396,5 +397,57 @@ def test_the_null_space_postural_step_leaves_the_stored_hand_step_alone(config_d
             p.begin_segment(h0, h0 + 10 * d)
             p.observe(th0, h0, th1, h1, Proposal(command=th1, ok=True, heuristic=False, direction=d))
         y = p.ltm.lookup(np.r_[d, th0])
-        dev[on] = float(np.linalg.norm(p.arm.jacobian(th0) @ y - (h1 - h0)))
-    assert dev[True] < 0.25 * dev[False]
+        dev[mode] = float(np.linalg.norm(p.arm.jacobian(th0) @ y - (h1 - h0)))
+    assert dev["nullspace"] < 0.25 * dev["none"]
+    assert dev["nullspace"] < dev["graded"] < dev["none"]
+
+
+def test_aim_point_steers_a_hand_off_the_line_back_onto_it():
+    """line_lookahead: a step aims at the point `look` ahead of the hand's foot on the straight
+    start-target line, the target once that is nearer; 0 aims at the target (the seed)."""
+    from artforms_ros.planner import aim_point
+
+    s, t = np.array([0.0, 0.0]), np.array([10.0, 0.0])
+    assert aim_point(*s, *t, 2.0, 1.5, 0.0) == (10.0, 0.0)            # look 0: the target
+    ax, ay = aim_point(*s, *t, 2.0, 1.5, 3.0)
+    assert (ax, ay) == (5.0, 0.0)                                       # on the line, 3 ahead of the foot
+    d_aim = np.array([ax - 2.0, ay - 1.5])
+    d_tgt = t - np.array([2.0, 1.5])
+    assert d_aim[1] / np.linalg.norm(d_aim) < d_tgt[1] / np.linalg.norm(d_tgt) < 0   # turns back harder
+    assert aim_point(*s, *t, 8.5, 0.2, 3.0) == (10.0, 0.0)            # near the end: the target
+    assert aim_point(*s, *t, -4.0, 1.0, 3.0) == (0.0, 0.0)            # behind the start: never behind it
+    assert aim_point(*s, *s, 1.0, 1.0, 3.0) == (0.0, 0.0)             # a zero-length line: the target
+
+
+# A generated 4-joint arm (the user family's generator, seed 2, u04_a1) whose chained task has one
+# line, to target 3, along which the curvate constraint cannot be held (attainable floor 18.2 deg;
+# the other five lines 0): a short distal pair and asymmetric stops.
+HARD_ARM = {"linkages": [11.1583, 9.8696, 6.0613, 5.0083], "min_joints_deg": [-14.272, 70.295, 87.05, 28.131],
+            "max_joints_deg": [188.491, 197.647, 203.996, 239.286], "home_posture_deg": [166.838, 193.598, 175.919, 156.84]}
+HARD_TARGETS = [[-6.2239, 25.9591], [27.444, 5.6892], [17.5149, -13.3008], [-11.3656, 19.7366], [24.4502, 1.0697],
+                [-3.6843, 8.2187]]
+
+
+def test_a_line_whose_posture_cannot_be_held_leaves_the_other_targets_clean():
+    """With the general rule (postural step in the null space, steps aimed back onto the line):
+    the task with the hard line completes every segment, keeps the hand on its lines, and the
+    targets whose lines it shares with the task without the hard target keep their postural error
+    within 1 deg of that clean task's. (The seed's step on the same seed: the target after the
+    hard line at 9.2 deg against 0.6 clean, path deviation 0.09.)"""
+    from artforms_ros.arm_config import derived_config
+    from artforms_ros.experiment import run_experiment
+
+    def last(targets):
+        v = derived_config(4, sum(HARD_ARM["linkages"]))
+        v.update(HARD_ARM, targets=targets, seed=1, draw_at_target=False)
+        return run_experiment(make_config(v), segments=1500, plots=False, progress=False).rows[-300:]
+
+    def pe(rows, t):
+        return float(np.mean([r.postural_error for r in rows if r.target_index == t]))
+
+    hard = last(HARD_TARGETS)
+    clean = last(HARD_TARGETS[:3] + HARD_TARGETS[4:])        # target 3 left out: 4 becomes 3, 5 becomes 4
+    assert all(r.completed for r in hard)
+    assert np.mean([r.path_deviation for r in hard]) <= 0.05
+    for t_hard, t_clean in ((0, 0), (1, 1), (2, 2), (5, 4)):   # the lines both tasks share
+        assert pe(hard, t_hard) <= pe(clean, t_clean) + 1.0, (t_hard, pe(hard, t_hard), pe(clean, t_clean))
