@@ -130,41 +130,27 @@ def project_null(jac, v):
 def project_null_stops(theta, lo, hi, jac, v, orig, frozen):
     """v := the part of joint change v that leaves the hand still (to first order) and that the
     stops let happen: a joint of ``theta`` at a stop that v would push further out is frozen (v 0
-    there) and v is projected into the null space of the hand Jacobian of the free joints, the
-    active set grown until no free joint pushes past its stop. ``orig`` (float64[n]) is scratch,
-    ``frozen`` (bool[n]) is filled. The secondary task of a null-space method ranked under the
-    hand's primary one: where the stops leave no null space, v is 0."""
+    there, its column of ``jac`` zeroed) and v is projected into the null space of the hand
+    Jacobian of the free joints (:func:`project_null`), the active set grown until no free joint
+    pushes past its stop. ``orig`` (float64[n]) is scratch, ``frozen`` (bool[n]) is filled. The
+    secondary task of a null-space method ranked under the hand's primary one: where the stops
+    leave no null space, v is 0."""
     n = v.shape[0]
     for j in range(n):
         orig[j] = v[j]
         frozen[j] = (theta[j] <= lo[j] and v[j] < 0.0) or (theta[j] >= hi[j] and v[j] > 0.0)
     for _round in range(n + 1):
-        a = 0.0
-        b = 0.0
-        c = 0.0
-        r0 = 0.0
-        r1 = 0.0
-        for j in range(n):
-            if not frozen[j]:
-                a += jac[0, j] * jac[0, j]
-                b += jac[0, j] * jac[1, j]
-                c += jac[1, j] * jac[1, j]
-                r0 += jac[0, j] * orig[j]
-                r1 += jac[1, j] * orig[j]
-        det = a * c - b * b
-        if det <= 1e-12 * (a * c + 1e-300):
-            for j in range(n):
-                v[j] = 0.0
-            return
-        u0 = (c * r0 - b * r1) / det
-        u1 = (a * r1 - b * r0) / det
-        more = False
         for j in range(n):
             if frozen[j]:
                 v[j] = 0.0
-                continue
-            v[j] = orig[j] - (jac[0, j] * u0 + jac[1, j] * u1)
-            if (theta[j] <= lo[j] and v[j] < 0.0) or (theta[j] >= hi[j] and v[j] > 0.0):
+                jac[0, j] = 0.0
+                jac[1, j] = 0.0
+            else:
+                v[j] = orig[j]
+        project_null(jac, v)
+        more = False
+        for j in range(n):
+            if not frozen[j] and ((theta[j] <= lo[j] and v[j] < 0.0) or (theta[j] >= hi[j] and v[j] > 0.0)):
                 frozen[j] = True
                 more = True
         if not more:

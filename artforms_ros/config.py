@@ -226,9 +226,11 @@ def _defaults_for(n: int) -> dict[str, Any]:
     return d
 
 
-#: the configuration keys that run the seed's own rules where the defaults differ (docs/learning.md)
+#: the configuration keys that run the seed's own rules where the defaults or the configuration rule
+#: (arm_config.derived_config, `artforms config`) differ (docs/learning.md)
 SEED_RULES: dict[str, Any] = {"postural_target": "start", "agc_max_gain_ltm": 1.0e9, "agc_trust_count": 1.0e9,
-                              "heuristic_posture": False, "escape_phi_90_deg": 0.0, "home_after_failure": False}
+                              "heuristic_posture": False, "escape_phi_90_deg": 0.0, "home_after_failure": False,
+                              "postural_projection": "none", "line_lookahead": 0.0}
 
 
 #: the planner's CMAC arrays may take at most this many bytes (and at most half the RAM)

@@ -68,12 +68,16 @@ def test_docs_parameters_md_is_current(config_dir):
     assert "\n".join(parameters_markdown()) in doc, "regenerate docs/parameters.md with `artforms params --markdown`"
 
 
-def test_seed_rules_are_valid_keys_that_differ_from_the_defaults_and_are_the_documented_ones(config_dir):
+def test_seed_rules_are_valid_keys_that_differ_from_the_defaults_or_the_rule_and_are_the_documented_ones(config_dir):
     from artforms_ros.config import SEED_RULES
 
     cfg = load_config(config_dir / "seed_3joint_chained.yaml", SEED_RULES)
     assert all(cfg[k] == v for k, v in SEED_RULES.items())
-    assert all(SCHEMA_BY_NAME[k].default != v for k, v in SEED_RULES.items())
+    from artforms_ros.arm_config import derived_config
+
+    rule = derived_config(3)
+    # each differs from the default, or undoes what the configuration rule sets
+    assert all(SCHEMA_BY_NAME[k].default != v or (k in rule and rule[k] != v) for k, v in SEED_RULES.items())
     doc = (config_dir.parent / "docs" / "learning.md").read_text()
     block = doc.split("## Running the seed's rules exactly", 1)[1].split("```yaml", 1)[1].split("```", 1)[0]
     assert yaml.safe_load(block) == SEED_RULES
