@@ -11,8 +11,6 @@ that ``artforms experiment --config`` and ``artforms run --config`` take unchang
 from __future__ import annotations
 
 import math
-import os
-import tempfile
 from pathlib import Path
 from typing import Any, Sequence
 
@@ -22,6 +20,7 @@ import yaml
 from .arm import PlanarArm
 from .config import SCHEMA_BY_NAME, make_config
 from .errors import ConfigError
+from .paths import write_text_atomic
 
 
 SEED_REACH = 36.0    # lu: the shipped arms' reach, at which the seed's unit step and 1-lu target radius apply
@@ -194,21 +193,6 @@ def _wrap(text: str, width: int) -> list[str]:
         else:
             line = f"{line} {word}" if line else word
     return out + ([line] if line else [])
-
-
-def write_text_atomic(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file in the same directory and a rename."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
 
 
 def write_arm_config(out: Path, values: dict[str, Any], *, targets: int = 0, seed: int = 0,

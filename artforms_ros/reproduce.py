@@ -308,21 +308,30 @@ def reproduce(out: Path, quick: bool = False) -> Path:
                      f"{np.mean([r.hand_effort for r in w]):.3f} | {w[-1].memory_vectors} |")
     lines += ["", "Postures: `sec5_5_4joint_obstacle/postures.png` (obstacle drawn grey).", ""]
     # --- Robustness suite (generated, untuned arms) ------------------------------------------------
-    from .robustness import JOINTS, run_suite
+    from .robustness import run_suite
 
-    rb = out / "robustness"
-    if quick:
-        summary = run_suite(rb, segments=300, joints=(3, 6), arms_per_n=1, seeds_per_arm=1)
-    else:
-        summary = run_suite(rb, segments=3000, joints=JOINTS)
-    lines += [f"## Robustness suite: {summary['runs']} runs on generated arms", "",
-              f"fraction converged {summary['fraction_converged']:.1%}, converged and stable "
-              f"{summary['fraction_stable']:.1%}, median segments to converge "
-              f"{summary['median_segments_to_converge']}; per-n fractions:", "",
-              "| n | runs | converged | converged and stable |", "|---|---|---|---|"]
-    lines += [f"| {n} | {v['runs']} | {v['converged']:.2f} | {v['stable']:.2f} |" for n, v in summary["per_n"].items()]
-    lines += ["", "Per-run table `robustness/results.csv` and `robustness/report.md`, plot "
-              "`robustness/fraction_vs_n.png` (criteria: docs/robustness.md).", ""]
+    for family, sub in (("curvate", "robustness"), ("user", "robustness_user")):
+        rb = out / sub
+        if quick:
+            summary = run_suite(rb, segments=300, joints=(3, 6), arms_per_n=1, seeds_per_arm=1, family=family)
+        else:
+            summary = run_suite(rb, segments=3000, family=family)
+        what = ("generated arms" if family == "curvate" else
+                "arms and tasks as a user brings them, the posture judged against what each line allows")
+        lines += [f"## Robustness suite ({family} family): {summary['runs']} runs on {what}", "",
+                  f"fraction converged {summary['fraction_converged']:.1%}, converged and stable "
+                  f"{summary['fraction_stable']:.1%}, median segments to converge "
+                  f"{summary['median_segments_to_converge']}; per-n fractions:", "",
+                  "| n | runs | converged | converged and stable |", "|---|---|---|---|"]
+        lines += [f"| {n} | {v['runs']} | {v['converged']:.2f} | {v['stable']:.2f} |"
+                  for n, v in summary["per_n"].items()]
+        if family == "user":
+            lines += ["", f"With the fixed postural bound: {summary['fraction_stable_fixed_bound']:.1%} converged and "
+                      f"stable. The DLS comparator completes every segment of its last 300 in "
+                      f"{summary['comparator_completes']} runs; of those the planner completes every segment of its "
+                      f"last 500 in {summary['all_completed_where_comparator_does']}."]
+        lines += ["", f"Per-run table `{sub}/results.csv` and `{sub}/report.md`, plot "
+                  f"`{sub}/fraction_vs_n.png` (criteria: docs/robustness.md).", ""]
     lines += [f"Total wall time: {time.perf_counter() - t0:.1f} s.", ""]
     report = out / "report.md"
     report.write_text("\n".join(lines))

@@ -1,5 +1,9 @@
 """`artforms robustness`: does learning hold on arms nobody tuned? (docs/robustness.md)
 
+Two families: ``curvate`` (below), whose tasks let the curvate posture be held along every line,
+and ``user`` (:func:`generate_user_suite`), arms and tasks as a user brings them, judged against
+the posture each line allows (``constraints.attainable_floor``).
+
 A suite of arms and tasks is generated from one seed: for every n in ``JOINTS`` some arms with
 random link lengths (longest / shortest <= 3, total reach ``REACH``) and random joint stops,
 each with two tasks, 8 chained targets and 40 chained targets with wander, drawn inside the
@@ -21,7 +25,6 @@ import json
 import math
 import os
 import sys
-import tempfile
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, field
@@ -35,6 +38,7 @@ from .arm_config import derived_config, draw_targets
 from .config import make_config
 from .constraints import attainable_floor, line_floor
 from .criteria import postural_bound
+from .paths import write_text_atomic
 
 JOINTS = (3, 4, 5, 6, 7, 9, 12, 20)
 REACH = 36.0               # lu, the shipped arms' reach
@@ -289,17 +293,6 @@ def run_cell(cell_id: str, values: dict[str, Any], out_dir: str, meta: dict[str,
     return row
 
 
-def write_text_atomic(path: Path, text: str) -> None:
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-
-
 RESULT_FIELDS = ("cell", "arm", "n", "task", "seed", "links", "min_joints_deg", "max_joints_deg", "converged",
                  "stable", "segments_to_converge", "first_unstable_segment", "memory_vectors", "memory_fraction",
                  "completed", "segments", "heuristic_density_last_100", "postural_error_last_100", "postural_bound",
@@ -365,6 +358,8 @@ def run_suite(out: Path, *, seed: int = 0, segments: int = 3000, joints: Sequenc
                 values = cell_config(a, task, s, segments)
                 values.update(overrides or {})
                 cells.append((cid, values, meta, a.floors.get(task)))
+    if cells:
+        make_config(cells[0][1], source="robustness: the generated configuration with --set")  # fails here, not in a worker
     rows: dict[str, dict] = {}
     todo = []
     for cid, values, meta, floors in cells:

@@ -200,3 +200,13 @@ def test_artforms_config_writes_a_file_experiment_takes_unchanged(tmp_path, caps
     assert "outside the stops" in capsys.readouterr().err
     assert main(["config", "--links", "4", "1.2", "3", "--joint-names", "a", "a", "b",
                  "--out", str(tmp_path / "c.yaml")]) == 2
+
+
+def test_robustness_set_refuses_a_malformed_or_unknown_key_before_any_run(tmp_path, capsys):
+    args = ["robustness", "--family", "user", "--out", str(tmp_path), "--segments", "10", "--joints", "3",
+            "--arms-per-n", "1", "--seeds-per-arm", "1"]
+    assert main(args + ["--set", "noequals"]) == 2
+    assert "KEY=VALUE" in capsys.readouterr().err
+    assert main(args + ["--set", "nosuchkey=1"]) == 2
+    assert "nosuchkey" in capsys.readouterr().err
+    assert not (tmp_path / "cells").exists()
