@@ -2,7 +2,9 @@
 Appendix F parts III, VII, VIII). Pure python + numpy + numba; no ROS.
 
 One planning step (``plan_step``):
- 1. context: posture theta and unit direction d from hand to target: CMAC input (d, theta).
+ 1. context: posture theta and unit direction d from hand to target: CMAC input (d, theta); with
+    ``line_lookahead`` > 0 from hand to the point that far ahead on the segment's straight line
+    (``aim_point``: a hand that left the line is steered back onto it).
  2. recall dtheta from the LTM. If sum |dtheta| < n * agc_threshold at a context that is not
     experienced (below) the memory has nothing here (code 9): go to 5.
  3. AGC: scale dtheta until the predicted hand step is within [agc_low, agc_high] (code 10 if
@@ -19,8 +21,9 @@ Then the plant executes the move and ``train_step`` learns what it actually did:
     context (1) or both (2) -- code 1 for no joint motion, 2 for no hand motion;
  7. postural step (constraints = 5): recall at the same context, add eq. 4.7's delta_theta
     taken at the posture the recalled move leads to (``postural_target: end``; the seed takes
-    it at the context posture, ``start``), learn again (skipped on the step that reaches the
-    target: the seed's CloseEnough()).
+    it at the context posture, ``start``), with ``postural_projection`` ranked under the hand
+    (projected into its null space over the joints the stops leave free), learn again (skipped
+    on the step that reaches the target: the seed's CloseEnough()).
 docs/learning.md says why steps 3, 5 and 7 differ from the seed: long runs and untuned arms.
 
 Both are numba kernels; ``kinematic_segment`` fuses them with a kinematic plant for in-process
@@ -675,7 +678,7 @@ class ArtformsPlanner:
         if not np.all(np.isfinite(h)):
             raise JointStateError(f"hand position is not finite: {h}")
         ax, ay = float(tgt[0]), float(tgt[1])
-        if self.segment_start is not None and target is None:
+        if self.fp[F_LOOK] > 0.0 and self.segment_start is not None and target is None:
             ax, ay = aim_point(float(self.segment_start[0]), float(self.segment_start[1]), ax, ay, float(h[0]),
                                float(h[1]), self.fp[F_LOOK])
         status, src = plan_step(th, float(h[0]), float(h[1]), ax, ay, self.arm.links,
