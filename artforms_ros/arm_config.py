@@ -19,6 +19,7 @@ import yaml
 
 from .arm import PlanarArm
 from .config import SCHEMA_BY_NAME, make_config
+from .constraints import line_points
 from .errors import ConfigError
 from .paths import write_text_atomic
 
@@ -116,12 +117,6 @@ MIN_HOP = 0.2               # consecutive targets at least this fraction of the 
 TARGET_RADIUS = (0.25, 0.92)  # targets between these fractions of the reach from the base
 
 
-def line_points(a: np.ndarray, b: np.ndarray, spacing: float = LINE_SPACING) -> np.ndarray:
-    """a, b and the points ``spacing`` apart between them."""
-    k = max(1, int(math.ceil(float(np.hypot(*(b - a))) / spacing)))
-    return a + (b - a) * (np.arange(k + 1)[:, None] / k)
-
-
 def draw_targets(arm: PlanarArm, home: np.ndarray, k: int, rng: np.random.Generator,
                  tries: int = 400) -> list[np.ndarray] | None:
     """``k`` chained targets as a user would set them: each the hand of a random posture within
@@ -143,9 +138,9 @@ def draw_targets(arm: PlanarArm, home: np.ndarray, k: int, rng: np.random.Genera
         closing = len(pts) == k - 1
         if closing and np.hypot(*(p - pts[0])) < MIN_HOP * reach:
             continue
-        line = line_points(prev, p)
+        line = line_points(prev, p, LINE_SPACING)
         if closing:
-            line = np.concatenate([line, line_points(p, pts[0])])
+            line = np.concatenate([line, line_points(p, pts[0], LINE_SPACING)])
         if not np.all(arm.reachable_many(line)):
             continue
         pts.append(p)

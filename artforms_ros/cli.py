@@ -63,8 +63,7 @@ def _cmd_robustness(a: argparse.Namespace) -> int:
         print(f"with the fixed postural bound: stable {s['fraction_stable_fixed_bound']:.1%}; the DLS comparator "
               f"completes {s['comparator_completes']} runs, the planner every segment of the last 500 in "
               f"{s['all_completed_where_comparator_does']} of them")
-    a.out = out
-    print(f"wrote {Path(a.out) / 'results.csv'}, report.md, fraction_vs_n.png, summary.json")
+    print(f"wrote {Path(out) / 'results.csv'}, report.md, fraction_vs_n.png, summary.json")
     return 0
 
 

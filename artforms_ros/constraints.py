@@ -121,10 +121,13 @@ def _hold(arm: PlanarArm, th: np.ndarray, p: np.ndarray, F: np.ndarray, H: np.nd
     return th, float(np.hypot(*(p - arm.hand(th)))) <= 1e-3 * arm.reach
 
 
-def _line(a: np.ndarray, b: np.ndarray, spacing: float) -> np.ndarray:
-    """The points ``spacing`` lu apart from a (excluded) to b (included)."""
+def line_points(a: np.ndarray, b: np.ndarray, spacing: float = 1.0) -> np.ndarray:
+    """a, b and the points between them, at most ``spacing`` lu apart (evenly spaced): the points
+    at which a line is checked (reachability, the constraint floors)."""
+    a = np.asarray(a, dtype=np.float64)
+    b = np.asarray(b, dtype=np.float64)
     steps = max(1, int(math.ceil(float(np.hypot(*(b - a))) / spacing)))
-    return a + (b - a) * (np.arange(1, steps + 1)[:, None] / steps)
+    return a + (b - a) * (np.arange(steps + 1)[:, None] / steps)
 
 
 def line_floor(arm: PlanarArm, theta: np.ndarray, a: np.ndarray, b: np.ndarray, kv: np.ndarray,
@@ -143,7 +146,7 @@ def line_floor(arm: PlanarArm, theta: np.ndarray, a: np.ndarray, b: np.ndarray, 
     F = constraint_matrix(kv)
     H = F.T @ F + damping * np.eye(arm.num_joints)
     th = np.clip(np.asarray(theta, dtype=np.float64), lo, hi)
-    pts = _line(np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64), spacing)
+    pts = line_points(a, b, spacing)[1:]
     acc = 0.0
     for p in pts:
         th, ok = _hold(arm, th, p, F, H, lo, hi, newton)
@@ -203,7 +206,7 @@ def attainable_floor(arm: PlanarArm, a: np.ndarray, b: np.ndarray, kv: np.ndarra
         if not routes:
             return Floor(math.inf, False)
     acc = 0.0
-    pts = _line(a, np.asarray(b, dtype=np.float64), spacing)
+    pts = line_points(a, b, spacing)[1:]
     for p in pts:
         held = []
         for th in routes:

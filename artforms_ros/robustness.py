@@ -34,7 +34,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from .arm import PlanarArm
-from .arm_config import derived_config, draw_targets
+from .arm_config import MIN_HOP, derived_config, draw_targets
 from .config import make_config
 from .constraints import attainable_floor, line_floor
 from .criteria import postural_bound
@@ -46,7 +46,6 @@ LINK_RATIO = 3.0           # longest / shortest link at most this
 TASKS = ("chained8", "wander40")
 WANDER = 0.05              # wander radius as a fraction of the reach
 MIN_RADIUS = 0.25         # targets at least this fraction of the reach from the base
-MIN_HOP = 0.2              # consecutive targets at least this fraction of the reach apart
 TARGET_STOP_MARGIN_DEG = 5.0
 MAX_TURN_DEG = 300.0       # a curvate target posture turns the chain by at most this in total
 FLOOR_FRACTION = 0.25      # along every line the constraint can be held to this fraction of the postural bound

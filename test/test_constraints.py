@@ -91,7 +91,7 @@ def test_attainable_floor_matches_a_brute_force_search_on_a_three_joint_arm():
     dense grid of postures within the stops that put the hand near each point of the line; on a
     line the equal-angle arm can follow it is ~0."""
     from artforms_ros.arm import PlanarArm
-    from artforms_ros.constraints import _line, attainable_floor
+    from artforms_ros.constraints import attainable_floor, line_points
 
     links = np.array([11.6716, 10.0708, 8.0572])
     lo, hi = np.array([17.132, 44.008, 55.407]), np.array([131.478, 195.416, 250.878])
@@ -102,7 +102,7 @@ def test_attainable_floor_matches_a_brute_force_search_on_a_three_joint_arm():
     x = links[0] * np.cos(A) - links[1] * np.cos(A + B) + links[2] * np.cos(A + B + C)
     y = links[0] * np.sin(A) - links[1] * np.sin(A + B) + links[2] * np.sin(A + B + C)
     best = []
-    for p in _line(a, b, 1.0):
+    for p in line_points(a, b, 1.0)[1:]:
         near = (x - p[0]) ** 2 + (y - p[1]) ** 2 < 0.4 ** 2
         best.append(float(np.degrees(np.abs(B - C)[near]).min()))
     brute = float(np.sqrt(np.mean(np.square(best))))

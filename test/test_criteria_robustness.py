@@ -151,7 +151,7 @@ def test_floors_judge_the_posture_against_what_the_line_allows():
 
 def test_the_user_family_draws_every_line_reachable_and_its_floors():
     from artforms_ros.arm import PlanarArm
-    from artforms_ros.arm_config import line_points
+    from artforms_ros.constraints import line_points
     from artforms_ros.robustness import USER_TASK, generate_user_suite
 
     arms = generate_user_suite(3, joints=(3, 5, 10), arms_per_n=2)
