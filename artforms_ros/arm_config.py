@@ -11,6 +11,7 @@ that ``artforms experiment --config`` and ``artforms run --config`` take unchang
 from __future__ import annotations
 
 import math
+import textwrap
 from pathlib import Path
 from typing import Any, Sequence
 
@@ -168,26 +169,15 @@ def render_yaml(values: dict[str, Any], header: Sequence[str] = ()) -> str:
     lines = [f"# {h}" if h else "#" for h in header]
     lines.append("artforms:")
     for key, value in values.items():
-        lines += [f"  # {chunk}" for chunk in _wrap(_comment(key), 94)]
+        lines += [f"  # {chunk}" for chunk in textwrap.wrap(_comment(key), 94, break_on_hyphens=False)]
         lines.append(f"  {_yaml_item(key, value)}")
     rest = [p for p in SCHEMA if p.name not in values and p.length is None]
     if rest:
         lines += ["", "  # --- every other parameter, at its default (`artforms params` documents each) ---"]
         for p in rest:
-            lines += [f"  # {chunk}" for chunk in _wrap(_comment(p.name), 94)]
+            lines += [f"  # {chunk}" for chunk in textwrap.wrap(_comment(p.name), 94, break_on_hyphens=False)]
             lines.append(f"  # {_yaml_item(p.name, p.default)}")
     return "\n".join(lines) + "\n"
-
-
-def _wrap(text: str, width: int) -> list[str]:
-    out, line = [], ""
-    for word in text.split():
-        if line and len(line) + 1 + len(word) > width:
-            out.append(line)
-            line = word
-        else:
-            line = f"{line} {word}" if line else word
-    return out + ([line] if line else [])
 
 
 def write_arm_config(out: Path, values: dict[str, Any], *, targets: int = 0, seed: int = 0,
