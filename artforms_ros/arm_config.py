@@ -27,6 +27,8 @@ from .paths import write_text_atomic
 
 SEED_REACH = 36.0    # lu: the shipped arms' reach, at which the seed's unit step and 1-lu target radius apply
 LOOKAHEAD_STEPS = 3.0  # the rule's line_lookahead, in hand steps
+NULL_RATIO = 1.0       # the rule's postural_null_ratio: posture-only motion at most the hand-moving motion
+STALL_STEPS = 10       # the rule's stall_steps: steps without progress before the planner detours
 
 
 def derived_config(n: int, reach: float | None = None) -> dict[str, Any]:
@@ -40,7 +42,10 @@ def derived_config(n: int, reach: float | None = None) -> dict[str, Any]:
     defaults (q_j 0.8 deg, eta 0.5, lambda 0.5, K = 1, Berkinblitt synergy, unit hand step,
     target radius 1 lu). The primary task first: the postural training step projected into the
     hand's null space (``postural_projection: nullspace``) and each step aimed back onto the line
-    LOOKAHEAD_STEPS steps ahead (``line_lookahead``; docs/learning.md, "The primary task first").
+    LOOKAHEAD_STEPS steps ahead (``line_lookahead``), the posture-only part of a stored move at most
+    NULL_RATIO times its hand-moving part (``postural_null_ratio``), and a detour by the comparator's
+    step after STALL_STEPS steps without progress (``stall_steps``; docs/learning.md, "The primary
+    task first").
     Given the arm's ``reach`` the hand step, the target radius and the lookahead scale with it
     (``step_length`` = ``acura`` = reach / SEED_REACH: 1 lu on the seed's 36-lu arms), so an arm of
     another size or drawn in other units takes the same number of steps along a line."""
@@ -50,7 +55,8 @@ def derived_config(n: int, reach: float | None = None) -> dict[str, Any]:
                            "max_steps_per_segment": 300 if n <= 6 else 600,
                            "quantization_hand": 0.04 if n <= 4 else 0.03, "quantization_joint_deg": 0.8,
                            "kv": [1.0] * (n - 1), "constraints": 5, "restart_mode": 1,
-                           "postural_projection": "nullspace", "line_lookahead": round(LOOKAHEAD_STEPS * step, 4)}
+                           "postural_projection": "nullspace", "line_lookahead": round(LOOKAHEAD_STEPS * step, 4),
+                           "postural_null_ratio": NULL_RATIO, "stall_steps": STALL_STEPS}
     if reach is not None:
         out["step_length"] = out["acura"] = step
     return out

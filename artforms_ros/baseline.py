@@ -37,6 +37,41 @@ def dls_step(theta, links, dx, dy, mu, pts, jac, out):
 
 
 @njit(cache=True)
+def dls_move(theta, links, lo, hi, ex, ey, mu2, kv, null_gain, limit_gain, pts, jac, frozen, ddj, proj, dth):
+    """The comparator's joint move for the hand step (ex, ey) lu at ``theta``, into ``dth``: the
+    active-set DLS step over the joints the stops leave free (``stop_aware_dls``, damping
+    ``mu2`` lu^2), plus, projected into the null space of the free joints' Jacobian, null_gain
+    times the postural step of eq. 4.7 and limit_gain times the pull toward the middle of each
+    joint's range, (mid - theta) / half-range (rad). ``pts``, ``jac``, ``frozen``, ``ddj`` and
+    ``proj`` are scratch (see :func:`dls_segment`)."""
+    n = theta.shape[0]
+    jacobian(theta, links, pts, jac)
+    stop_aware_dls(theta, lo, hi, jac, ex, ey, mu2, frozen, dth)
+    if null_gain > 0.0 or limit_gain > 0.0:
+        if null_gain > 0.0:
+            postural_step(theta, kv, null_gain, ddj)
+        else:
+            for j in range(n):
+                ddj[j] = 0.0
+        if limit_gain > 0.0:
+            for j in range(n):
+                half = 0.5 * (hi[j] - lo[j])
+                ddj[j] += limit_gain * (0.5 * (hi[j] + lo[j]) - theta[j]) / half
+        # (I - J_f^+ J_f) ddj over the free joints
+        jx = 0.0
+        jy = 0.0
+        for j in range(n):
+            if frozen[j]:
+                ddj[j] = 0.0
+            jx += jac[0, j] * ddj[j]
+            jy += jac[1, j] * ddj[j]
+        stop_aware_dls(theta, lo, hi, jac, jx, jy, 1e-12, frozen, proj)
+        for j in range(n):
+            if not frozen[j]:
+                dth[j] += ddj[j] - proj[j]
+
+
+@njit(cache=True)
 def dls_segment(theta, tx, ty, links, lo, hi, step, acura, mu, kv, null_gain, limit_gain, ratchet, engaged, max_steps,
                 pts, jac, dth, ddj, frozen):
     """Run a straight-line segment with DLS; returns (completed, steps). theta updated in place;
@@ -58,30 +93,8 @@ def dls_segment(theta, tx, ty, links, lo, hi, step, acura, mu, kv, null_gain, li
         if dist <= acura:
             return True, steps
         s = min(step, dist)
-        jacobian(theta, links, pts, jac)
-        stop_aware_dls(theta, lo, hi, jac, s * rx / dist, s * ry / dist, mu * mu, frozen, dth)
-        if null_gain > 0.0 or limit_gain > 0.0:
-            if null_gain > 0.0:
-                postural_step(theta, kv, null_gain, ddj)
-            else:
-                for j in range(n):
-                    ddj[j] = 0.0
-            if limit_gain > 0.0:
-                for j in range(n):
-                    half = 0.5 * (hi[j] - lo[j])
-                    ddj[j] += limit_gain * (0.5 * (hi[j] + lo[j]) - theta[j]) / half
-            # (I - J_f^+ J_f) ddj over the free joints
-            jx = 0.0
-            jy = 0.0
-            for j in range(n):
-                if frozen[j]:
-                    ddj[j] = 0.0
-                jx += jac[0, j] * ddj[j]
-                jy += jac[1, j] * ddj[j]
-            stop_aware_dls(theta, lo, hi, jac, jx, jy, 1e-12, frozen, proj)
-            for j in range(n):
-                if not frozen[j]:
-                    dth[j] += ddj[j] - proj[j]
+        dls_move(theta, links, lo, hi, s * rx / dist, s * ry / dist, mu * mu, kv, null_gain, limit_gain, pts, jac,
+                 frozen, ddj, proj, dth)
         for j in range(n):
             trial[j] = theta[j] + dth[j]
         clamp_joints(trial, lo, hi, theta)

@@ -90,6 +90,11 @@ SCHEMA: tuple[ParamSpec, ...] = spec_table((
       "that lies in that null space, so a posture the hand can still improve is pulled as the seed pulls it and "
       "one held against the hand task gives way (docs/learning.md, 'The primary task first')", "",
       choices=("none", "nullspace", "graded")),
+    P("postural_null_ratio", 0.0, "float", "largest posture-only (hand null-space) motion a stored move may carry, "
+      "as a multiple of the joint motion that moves its hand (the minimum-norm part): a posture far from the "
+      "constraint (held off it by the stops along an earlier line) returns to it over several steps, as a "
+      "null-space controller's gain makes it, instead of one stored move snapping the arm across; 0 = unbounded, "
+      "as the seed (docs/learning.md, 'The primary task first')", "", 0.0, 1e6, change=Change.RUNTIME),
     P("postural_step_max_deg", 1e6, "float", "per-joint bound on one postural constraint step (the seed sets "
       "none)", "deg", 1e-6, 1e6),
     # --- AGC, critics, heuristics (sections 2.4.3, 3.2, 4.8.12) -------------------------
@@ -98,6 +103,14 @@ SCHEMA: tuple[ParamSpec, ...] = spec_table((
       "line from the segment's start to the target (the target once that is nearer): a hand that left the "
       "line is steered back onto it (pure pursuit); 0 = aim at the target from wherever the hand is, as the "
       "seed does", "lu", 0.0, 1e6, change=Change.RUNTIME),
+    P("stall_steps", 0, "int", "after this many steps of a segment without bringing the hand nearer the target "
+      "(by a tenth of a step) the planner detours: it aims at the target itself and takes the DLS comparator's "
+      "move (the stop-aware resolved-rate step with the posture and a pull toward mid-range in its null space: a "
+      "heuristic using the arm's model, counted as a heuristic step, code 14, and trained like any executed "
+      "move) until the hand is nearer than ever before in the segment; "
+      "where the stops block the straight line from the posture the arm has, the segment still completes "
+      "(docs/learning.md, 'The primary task first'); 0 = never, as the seed", "steps", 0, 100000,
+      change=Change.RUNTIME),
     P("agc_threshold_deg", 0.1, "float", "per-joint recall size below which the LTM holds no data here "
       "(sum |dtheta| < n * threshold -> code 9)", "deg", 0.0, 90.0, arm_ini="agc_threshold", change=Change.RUNTIME),
     P("agc_low", 0.8, "float", "AGC accepts a predicted hand step of at least this many step lengths", "", 0.01, 10.0,
@@ -230,7 +243,8 @@ def _defaults_for(n: int) -> dict[str, Any]:
 #: (arm_config.derived_config, `artforms config`) differ (docs/learning.md)
 SEED_RULES: dict[str, Any] = {"postural_target": "start", "agc_max_gain_ltm": 1.0e9, "agc_trust_count": 1.0e9,
                               "heuristic_posture": False, "escape_phi_90_deg": 0.0, "home_after_failure": False,
-                              "postural_projection": "none", "line_lookahead": 0.0}
+                              "postural_projection": "none", "line_lookahead": 0.0,
+                              "postural_null_ratio": 0.0, "stall_steps": 0}
 
 
 #: the planner's CMAC arrays may take at most this many bytes (and at most half the RAM)

@@ -32,7 +32,7 @@ from numba import njit
 
 # Failure codes: the one home of the numbers the kernels report and count (module-level ints, so
 # numba compiles them as constants). 1-12 are the return codes of the seed's Appendix F part VII
-# ("heuristic errors"); 13 is ours.
+# ("heuristic errors"); 13 and 14 are ours.
 CODE_OK = 0                  # trained / accepted
 CODE_NO_JOINT_MOTION = 1     # sum of delta joint angles = 0
 CODE_NO_HAND_MOTION = 2      # sum of delta hand moves = 0 (also: the hand already on the target)
@@ -47,7 +47,9 @@ CODE_LTM_AGC_FAILED = 10     # the AGC could not scale the LTM's recall to a uni
 CODE_LTM_CRITIC = 11         # the training (adaptive) critic rejected the LTM's move
 CODE_NUMERIC = 12            # numerical problem normalising a vector (unused)
 CODE_ESCAPE = 13             # a move taken with the cone widened to escape_phi_90_deg (not in the seed)
-N_CODES = CODE_ESCAPE + 1
+CODE_DETOUR = 14             # a stop-aware resolved-rate step toward the target after stall_steps steps without
+                             # progress (not in the seed)
+N_CODES = CODE_DETOUR + 1
 
 # accumulator slots (float64 array)
 A_STEPS = 0

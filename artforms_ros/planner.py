@@ -41,7 +41,8 @@ import numpy as np
 from numba import njit
 
 from .arm import (PlanarArm, check_joints, clamp_joints, fk, jacobian, project_null, project_null_stops, ratchet_update,
-                  to_target)
+                  stop_aware_dls, to_target)
+from .baseline import dls_move
 from .cmac import CMAC, CMACConfig, cmac_addresses, cmac_learn_addr, cmac_lookup, cmac_lookup_addr
 from .config import Config
 from .constraints import (MAX_OBSTACLES, N_OBS_FP, N_OBS_STATE, OBS_ACTIVE, OBS_COUNT, OFP_K_GAIN, OFP_THRESHOLD,
@@ -49,7 +50,7 @@ from .constraints import (MAX_OBSTACLES, N_OBS_FP, N_OBS_STATE, OBS_ACTIVE, OBS_
 from .critics import AGC_NO_FIT, AGC_OK, AGC_ZERO, agc, cone_critic, stop_share
 from .errors import JointStateError, MemoryFileError, TargetError
 from .heuristics import suggest
-from .metrics import (A_NOMOVE, CODE_ESCAPE, CODE_HEURISTICS_FAILED, CODE_LTM_AGC_FAILED, CODE_LTM_CRITIC,
+from .metrics import (A_NOMOVE, CODE_DETOUR, CODE_ESCAPE, CODE_HEURISTICS_FAILED, CODE_LTM_AGC_FAILED, CODE_LTM_CRITIC,
                       CODE_NO_DATA, CODE_NO_HAND_MOTION, CODE_NO_JOINT_MOTION, CODE_NO_UNIT_STEP, CODE_OK,
                       CODE_OUTSIDE_CONE, CODE_ZERO_SUGGESTION, SegmentMetrics, accumulate_obstacles, accumulate_step,
                       count_code, new_accumulator, reset_accumulator, set_segment_line)
@@ -78,6 +79,7 @@ from .rng import make_state
 # | F_COS_ESC      | cos(escape_phi_90_deg), 2.0 when no escape     | 1           |
 # | F_TRUST        | agc_trust_count                                | updates     |
 # | F_LOOK         | line_lookahead (0: aim at the target)          | lu          |
+# | F_NULL_RATIO   | postural_null_ratio (0: unbounded)             | 1           |
 F_AGC_THR = 0
 F_AGC_LO = 1
 F_AGC_HI = 2
@@ -95,7 +97,8 @@ F_AGC_MAX_LTM = 13
 F_COS_ESC = 14
 F_TRUST = 15
 F_LOOK = 16
-N_FP = 17
+F_NULL_RATIO = 17
+N_FP = 18
 #
 # ip: int64[N_IP]
 # | index           | from the configuration                              |
@@ -110,6 +113,7 @@ N_FP = 17
 # | I_PTARGET       | postural_target: 1 end, 0 start                     |
 # | I_HPOSTURE      | heuristic_posture (0/1)                             |
 # | I_PNULL         | postural_projection: 0 none, 1 nullspace, 2 graded   |
+# | I_STALL         | stall_steps (0: never detour)                       |
 I_HMODE = 0
 I_FALLBACK = 1
 I_HTRIES = 2
@@ -120,10 +124,12 @@ I_TRAIN_CRITIC = 6
 I_PTARGET = 7
 I_HPOSTURE = 8
 I_PNULL = 9
-N_IP = 10
+I_STALL = 10
+N_IP = 11
 
 SOURCE_LTM = 0
 SOURCE_HEURISTIC = 1
+DETOUR_LIMIT_GAIN = 1.0   # the detour's pull toward mid-range (rad per step at a stop; baseline.dls_move)
 STATUS_OK = 0
 STATUS_NO_MOVE = -1
 
@@ -158,6 +164,7 @@ def parameter_arrays(cfg: Config) -> tuple[np.ndarray, np.ndarray]:
     fp[F_AGC_MAX_LTM] = cfg["agc_max_gain_ltm"] if cfg["agc_max_gain_ltm"] > 0 else ltm_gain_bound(cfg.n)
     fp[F_TRUST] = cfg["agc_trust_count"]
     fp[F_LOOK] = cfg["line_lookahead"]
+    fp[F_NULL_RATIO] = cfg["postural_null_ratio"]
     esc = cfg["escape_phi_90_deg"]
     fp[F_COS_ESC] = math.cos(math.radians(esc)) if esc > cfg["phi_90_deg"] else 2.0
     fp[F_AGC_THR] = math.radians(cfg["agc_threshold_deg"])
@@ -182,6 +189,7 @@ def parameter_arrays(cfg: Config) -> tuple[np.ndarray, np.ndarray]:
     ip[I_PTARGET] = 1 if cfg["postural_target"] == "end" else 0
     ip[I_HPOSTURE] = 1 if cfg["heuristic_posture"] else 0
     ip[I_PNULL] = {"none": 0, "nullspace": 1, "graded": 2}[cfg["postural_projection"]]
+    ip[I_STALL] = cfg["stall_steps"]
     return fp, ip
 
 
@@ -204,13 +212,16 @@ class Workspace(NamedTuple):
     kloc: np.ndarray     # float64[n-1]: the local K vector near obstacles
     orig: np.ndarray     # float64[n]: projection scratch
     frozen: np.ndarray   # bool[n]: joints held at a stop by the projection
+    prog: np.ndarray     # float64[2]: the segment's progress: nearest distance to the target so far (lu),
+                         # steps since it last shrank (reset_progress at a segment's start)
 
     @classmethod
     def allocate(cls, n: int, C: int) -> "Workspace":
         return cls(xd=np.zeros(n + 2), xt=np.zeros(n + 2), addr=np.zeros(C, dtype=np.int64), act=np.zeros(C),
                    y=np.zeros(n), trial=np.zeros(n), pts=np.zeros((n + 1, 2)), jac=np.zeros((2, n)),
                    work=np.zeros(n), dth=np.zeros(n), ddj=np.zeros(n), prev_x=np.zeros(n + 2),
-                   kloc=np.zeros(n - 1), orig=np.zeros(n), frozen=np.zeros(n, dtype=np.bool_))
+                   kloc=np.zeros(n - 1), orig=np.zeros(n), frozen=np.zeros(n, dtype=np.bool_),
+                   prog=np.array([np.inf, 0.0]))
 
 
 @njit(cache=True)
@@ -236,40 +247,33 @@ def aim_point(sx, sy, tx, ty, hx, hy, look):
 
 
 @njit(cache=True)
-def plan_step(theta, hx, hy, tx, ty, links, lo, hi, W, bitmap, counts, tables, fp, ip, kv, rng, ws, cmd, acc):
-    """Choose the next move. Writes the commanded posture to ``cmd``; returns (status, source):
-    STATUS_OK or STATUS_NO_MOVE, SOURCE_LTM or SOURCE_HEURISTIC. ``ws.xd`` holds the desired
-    context afterwards; each failure on the way is counted in ``acc`` (metrics.CODE_*).
+def reset_progress(prog):
+    """A new segment: no distance seen yet."""
+    prog[0] = np.inf
+    prog[1] = 0.0
 
-    theta           float64[n]     posture (rad)
-    hx, hy          float          hand position at theta (lu)
-    tx, ty          float          target (lu)
-    links           float64[n]     link lengths (lu)
-    lo, hi          float64[n]     joint stops (rad)
-    W, bitmap, counts, tables      the LTM: float64[M, n], uint8[M], uint32[M], CMACTables
-    fp, ip          float64[N_FP], int64[N_IP]  parameters (index table above)
-    kv              float64[n-1]   the K vector of eq. 4.7
-    rng             uint64[1]      generator state, advanced
-    ws              Workspace
-    cmd             float64[n]     out: the commanded posture (rad)
-    acc             float64[ACC_SIZE]  the segment's metrics accumulator
-    """
-    xd, y, trial = ws.xd, ws.y, ws.trial
-    n = theta.shape[0]
-    dx = tx - hx
-    dy = ty - hy
-    dist = np.sqrt(dx * dx + dy * dy)
-    if dist <= 1e-12:
-        count_code(acc, CODE_NO_HAND_MOTION)
-        return STATUS_NO_MOVE, SOURCE_LTM
-    dx /= dist
-    dy /= dist
-    xd[0] = dx
-    xd[1] = dy
-    for i in range(n):
-        xd[2 + i] = theta[i]
-    step = fp[F_STEP]
-    cmac_lookup(W, bitmap, tables, xd, ws.addr, ws.act, y)
+
+@njit(cache=True)
+def note_progress(prog, dist, step, stall):
+    """Count a step that starts ``dist`` lu from the target; returns True when the segment is
+    stalled: ``stall`` > 0 steps have passed since the distance last fell below its least value
+    by a tenth of ``step``. A stalled segment stays so until the hand is nearer than ever before
+    in the segment (by that tenth of a step); then the LTM leads again."""
+    if dist < prog[0] - 0.1 * step or not np.isfinite(prog[0]):
+        prog[0] = dist
+        prog[1] = 0.0
+    else:
+        prog[1] += 1.0
+    return stall > 0 and prog[1] >= stall
+
+
+@njit(cache=True)
+def ltm_step(theta, hx, hy, dx, dy, n, step, links, lo, hi, W, bitmap, counts, tables, fp, ip, rng, ws, cmd, acc):
+    """The LTM's move for hand direction (dx, dy) at ``theta`` (plan_step's arguments): the recall
+    at context ``ws.xd``, scaled by the AGC to a unit hand step and judged by the training
+    critic. Writes ``cmd`` and returns STATUS_OK, or counts why not and returns STATUS_NO_MOVE."""
+    y, trial = ws.y, ws.trial
+    cmac_lookup(W, bitmap, tables, ws.xd, ws.addr, ws.act, y)
     s = 0.0
     for i in range(n):
         s += abs(y[i])
@@ -306,12 +310,72 @@ def plan_step(theta, hx, hy, tx, ty, links, lo, hi, W, bitmap, counts, tables, f
             if ip[I_TRAIN_CRITIC] == 0 or cone_critic(dx, dy, sx, sy, fp[F_COS0], fp[F_COS90], fp[F_NOISE], rng):
                 for i in range(n):
                     cmd[i] = trial[i]
-                return STATUS_OK, SOURCE_LTM
+                return STATUS_OK
             count_code(acc, CODE_LTM_CRITIC)
         else:
             count_code(acc, CODE_LTM_AGC_FAILED)
     else:
         count_code(acc, CODE_NO_DATA)
+    return STATUS_NO_MOVE
+
+
+@njit(cache=True)
+def plan_step(theta, hx, hy, tx, ty, links, lo, hi, W, bitmap, counts, tables, fp, ip, kv, rng, ws, cmd, acc):
+    """Choose the next move. Writes the commanded posture to ``cmd``; returns (status, source):
+    STATUS_OK or STATUS_NO_MOVE, SOURCE_LTM or SOURCE_HEURISTIC. ``ws.xd`` holds the desired
+    context afterwards; each failure on the way is counted in ``acc`` (metrics.CODE_*).
+
+    theta           float64[n]     posture (rad)
+    hx, hy          float          hand position at theta (lu)
+    tx, ty          float          target (lu)
+    links           float64[n]     link lengths (lu)
+    lo, hi          float64[n]     joint stops (rad)
+    W, bitmap, counts, tables      the LTM: float64[M, n], uint8[M], uint32[M], CMACTables
+    fp, ip          float64[N_FP], int64[N_IP]  parameters (index table above)
+    kv              float64[n-1]   the K vector of eq. 4.7
+    rng             uint64[1]      generator state, advanced
+    ws              Workspace (``ws.prog`` says whether the segment is stalled: note_progress)
+    cmd             float64[n]     out: the commanded posture (rad)
+    acc             float64[ACC_SIZE]  the segment's metrics accumulator
+    """
+    xd, y, trial = ws.xd, ws.y, ws.trial
+    n = theta.shape[0]
+    dx = tx - hx
+    dy = ty - hy
+    dist = np.sqrt(dx * dx + dy * dy)
+    if dist <= 1e-12:
+        count_code(acc, CODE_NO_HAND_MOTION)
+        return STATUS_NO_MOVE, SOURCE_LTM
+    dx /= dist
+    dy /= dist
+    xd[0] = dx
+    xd[1] = dy
+    for i in range(n):
+        xd[2 + i] = theta[i]
+    step = fp[F_STEP]
+    stalled = ip[I_STALL] > 0 and ws.prog[1] >= ip[I_STALL]
+    if stalled:
+        # stalled (the stops hold the hand off the way it was going): the comparator's move, the
+        # stop-aware resolved-rate step toward (dx, dy) (the caller aims at the target itself)
+        # with the posture and joint-limit pulls in its null space, in any direction the escape
+        # cone allows; the LTM is not asked (it led here)
+        s = min(step, dist)
+        dls_move(theta, links, lo, hi, s * dx, s * dy, 0.25 * step * step, kv, fp[F_GAIN], DETOUR_LIMIT_GAIN, ws.pts,
+                 ws.jac, ws.frozen, ws.ddj, ws.orig, y)
+        for i in range(n):
+            y[i] += theta[i]
+        clamp_joints(y, lo, hi, trial)
+        sx, sy = fk(trial, links)
+        if cone_critic(dx, dy, sx - hx, sy - hy, fp[F_COS0], min(fp[F_COS_ESC], fp[F_COS90]), fp[F_NOISE], rng):
+            for i in range(n):
+                cmd[i] = trial[i]
+            count_code(acc, CODE_DETOUR)
+            return STATUS_OK, SOURCE_HEURISTIC
+    else:
+        ltm_status = ltm_step(theta, hx, hy, dx, dy, n, step, links, lo, hi, W, bitmap, counts, tables, fp, ip, rng, ws,
+                              cmd, acc)
+        if ltm_status == STATUS_OK:
+            return STATUS_OK, SOURCE_LTM
     for t in range(ip[I_HTRIES]):
         mode = ip[I_HMODE] if t == 0 else ip[I_FALLBACK]
         c = suggest(mode, theta, links, dx, dy, fp[F_MAX_STEP], rng, ws.pts, ws.jac, y)
@@ -362,6 +426,32 @@ def plan_step(theta, hx, hy, tx, ty, links, lo, hi, W, bitmap, counts, tables, f
 
 
 @njit(cache=True)
+def bound_null_motion(theta0, links, y, ratio, ws):
+    """Scale the part of move ``y`` that leaves the hand still (at ``theta0``, first order) down to
+    at most ``ratio`` times the rest (the minimum-norm joint motion of the same hand step), in
+    place; ``ws.ddj`` is scratch. The stored move then carries a posture correction proportional
+    to its hand step, as a null-space controller's gain does, however far the posture is from
+    the constraint."""
+    n = y.shape[0]
+    for i in range(n):
+        ws.ddj[i] = y[i]
+    jacobian(theta0, links, ws.pts, ws.jac)
+    project_null(ws.jac, ws.ddj)
+    nn = 0.0
+    rr = 0.0
+    for i in range(n):
+        nn += ws.ddj[i] * ws.ddj[i]
+        r = y[i] - ws.ddj[i]
+        rr += r * r
+    lim = ratio * np.sqrt(rr)
+    nn = np.sqrt(nn)
+    if nn > lim:
+        f = 1.0 - lim / nn
+        for i in range(n):
+            y[i] -= f * ws.ddj[i]
+
+
+@njit(cache=True)
 def _train_at(x, theta0, dth, W, bitmap, counts, tables, fp, ip, kv, ws, obs, constrain, links, lo, hi):
     """Learn the move ``dth`` at context ``x`` and, if ``constrain``, the postural step after it."""
     addr, act, y = ws.addr, ws.act, ws.y
@@ -407,6 +497,8 @@ def _train_at(x, theta0, dth, W, bitmap, counts, tables, fp, ip, kv, ws, obs, co
         pmax = fp[F_PMAX]
         for i in range(y.shape[0]):
             y[i] += min(max(ws.ddj[i], -pmax), pmax)
+        if fp[F_NULL_RATIO] > 0.0:
+            bound_null_motion(theta0, links, y, fp[F_NULL_RATIO], ws)
         cmac_learn_addr(W, counts, addr, act, ss, y, fp[F_ETA], ws.work)
 
 
@@ -467,12 +559,13 @@ def train_step(theta0, h0x, h0y, theta1, h1x, h1y, dx, dy, tx, ty, W, bitmap, co
 
 
 @njit(cache=True)
-def kinematic_segment(theta, tx, ty, max_steps, links, lo, hi, ratchet, engaged, W, bitmap, counts, tables,
+def kinematic_segment(theta, sx, sy, tx, ty, max_steps, links, lo, hi, ratchet, engaged, W, bitmap, counts, tables,
                       fp, ip, kv, rng, ws, obs, acc, inv_q, C):
     """Run one path segment on a kinematic plant (joint stops, ratchet). ``theta`` is updated in
     place. Returns (completed, steps_taken).
 
     theta           float64[n]  posture (rad), updated
+    sx, sy          float       where the segment's straight line starts (lu; the aim point's line)
     tx, ty          float       target (lu)
     max_steps       int         steps at most
     links           float64[n]  link lengths (lu)
@@ -496,13 +589,15 @@ def kinematic_segment(theta, tx, ty, max_steps, links, lo, hi, ratchet, engaged,
     theta1 = np.empty(n)
     acura = fp[F_ACURA]
     steps = 0
-    sx, sy = fk(theta, links)
     while steps < max_steps:
         hx, hy, rx, ry, dist = to_target(theta, links, tx, ty)
         if dist <= acura:
             return True, steps
         steps += 1
-        ax, ay = aim_point(sx, sy, tx, ty, hx, hy, fp[F_LOOK])
+        if note_progress(ws.prog, dist, fp[F_STEP], ip[I_STALL]):
+            ax, ay = tx, ty
+        else:
+            ax, ay = aim_point(sx, sy, tx, ty, hx, hy, fp[F_LOOK])
         status, src = plan_step(theta, hx, hy, ax, ay, links, lo, hi, W, bitmap, counts, tables, fp, ip, kv, rng, ws, cmd,
                                 acc)
         if status != STATUS_OK:
@@ -653,6 +748,7 @@ class ArtformsPlanner:
         self.segment_target = self.check_target(target)
         self.segment_start = np.asarray(hand, dtype=np.float64).reshape(-1)[:2].copy()
         reset_accumulator(self.acc)
+        reset_progress(self.ws.prog)
         set_segment_line(self.acc, self.segment_start, self.segment_target)
 
     def end_segment(self, completed: bool, *, segment: int, target_index: int, wall_time_s: float) -> SegmentMetrics:
@@ -678,7 +774,9 @@ class ArtformsPlanner:
         if not np.all(np.isfinite(h)):
             raise JointStateError(f"hand position is not finite: {h}")
         ax, ay = float(tgt[0]), float(tgt[1])
-        if self.fp[F_LOOK] > 0.0 and self.segment_start is not None and target is None:
+        stalled = note_progress(self.ws.prog, float(np.hypot(ax - h[0], ay - h[1])), self.fp[F_STEP],
+                                int(self.ip[I_STALL]))
+        if self.fp[F_LOOK] > 0.0 and self.segment_start is not None and target is None and not stalled:
             ax, ay = aim_point(float(self.segment_start[0]), float(self.segment_start[1]), ax, ay, float(h[0]),
                                float(h[1]), self.fp[F_LOOK])
         status, src = plan_step(th, float(h[0]), float(h[1]), ax, ay, self.arm.links,
@@ -734,7 +832,14 @@ class ArtformsPlanner:
         tgt = self.segment_target if target is None else self.check_target(target)
         assert tgt is not None
         self._engaged[0] = self.arm.ratchet_engaged
-        done, steps = kinematic_segment(theta, float(tgt[0]), float(tgt[1]),
+        # the line runs from where begin_segment() put its start for this target, also when the
+        # segment is run a step at a time (a traced first pass, a recorded pass); else from the hand
+        begun = (self.segment_start is not None and self.segment_target is not None
+                 and bool(np.array_equal(tgt, self.segment_target)))
+        start = self.segment_start if begun else self.arm.hand(theta)
+        if not begun:
+            reset_progress(self.ws.prog)
+        done, steps = kinematic_segment(theta, float(start[0]), float(start[1]), float(tgt[0]), float(tgt[1]),
                                         int(max_steps or self.cfg["max_steps_per_segment"]), self.arm.links,
                                         self.arm.min_joints, self.arm.max_joints, bool(self.cfg["ratchet"]),
                                         self._engaged, self.ltm.weights, self.ltm.bitmap, self.ltm.counts,

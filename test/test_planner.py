@@ -451,3 +451,92 @@ def test_a_line_whose_posture_cannot_be_held_leaves_the_other_targets_clean():
     assert np.mean([r.path_deviation for r in hard]) <= 0.05
     for t_hard, t_clean in ((0, 0), (1, 1), (2, 2), (5, 4)):   # the lines both tasks share
         assert pe(hard, t_hard) <= pe(clean, t_clean) + 1.0, (t_hard, pe(hard, t_hard), pe(clean, t_clean))
+
+
+def test_bound_null_motion_keeps_the_hand_step_and_bounds_the_posture_part():
+    """postural_null_ratio: the part of a stored move that leaves the hand still is scaled to at
+    most ratio times the minimum-norm part; the hand's first-order motion J y is unchanged, and a
+    move already within the bound is left as it is."""
+    from artforms_ros.arm import PlanarArm
+    from artforms_ros.planner import Workspace, bound_null_motion
+
+    rng = np.random.default_rng(4)
+    for n in (3, 5, 9):
+        arm = PlanarArm(rng.uniform(0.5, 12.0, n), np.radians([-180.0] * n), np.radians([180.0] * n))
+        th = rng.uniform(-2.0, 2.0, n)
+        J = arm.jacobian(th)
+        rng_part = np.linalg.pinv(J) @ rng.normal(size=2)
+        null = (np.eye(n) - np.linalg.pinv(J) @ J) @ rng.normal(size=n)
+        null *= 5.0 * np.linalg.norm(rng_part) / np.linalg.norm(null)       # 5x the hand-moving part
+        ws = Workspace.allocate(n, 8)
+        for ratio in (0.5, 1.0, 2.0):
+            y = rng_part + null
+            bound_null_motion(th, arm.links, y, ratio, ws)
+            assert np.allclose(J @ y, J @ (rng_part + null), atol=1e-9)
+            kept = (np.eye(n) - np.linalg.pinv(J) @ J) @ y
+            assert np.linalg.norm(kept) == pytest.approx(ratio * np.linalg.norm(rng_part), rel=1e-6)
+        small = rng_part + 0.1 * null
+        y = small.copy()
+        bound_null_motion(th, arm.links, y, 1.0, ws)
+        assert np.allclose(y, small)
+
+
+def test_note_progress_stalls_after_the_given_steps_and_stays_stalled():
+    """stall_steps: a segment is stalled once the hand has not come a tenth of a step nearer the
+    target for that many steps, and stays so, also while the hand moves away, until it is nearer
+    than ever before; 0 never stalls."""
+    from artforms_ros.planner import note_progress, reset_progress
+
+    prog = np.zeros(2)
+    reset_progress(prog)
+    assert not any(note_progress(prog, d, 1.0, 3) for d in (10.0, 9.0, 8.0, 7.95, 7.99))
+    assert note_progress(prog, 7.96, 1.0, 3)          # third step since 8.0 without 0.1 of progress
+    assert note_progress(prog, 12.0, 1.0, 3)          # a detour away from the target: still stalled
+    assert note_progress(prog, 7.95, 1.0, 3)          # back, but not nearer than 8.0 - 0.1
+    assert not note_progress(prog, 7.5, 1.0, 3)       # nearer than ever: the LTM leads again
+    reset_progress(prog)
+    assert not note_progress(prog, 5.0, 1.0, 3)
+    reset_progress(prog)
+    assert not any(note_progress(prog, 5.0, 1.0, 0) for _ in range(50))
+
+
+# A generated 5-joint arm (the user family's generator, seed 1, u05_a3: a 2-lu link between a 10-
+# and a 17-lu one, stops that let the distal joints curl one way only) and the posture it arrives
+# with at the start of its line to target 0: the joints on their upper stops, the line through a
+# region that curl cannot reach.
+TRAP_ARM = {"linkages": [10.0398, 2.0095, 17.3042, 17.2721, 1.1818],
+            "min_joints_deg": [12.413, 58.179, 54.243, 83.388, 66.419],
+            "max_joints_deg": [195.17, 231.684, 265.217, 260.51, 185.034],
+            "home_posture_deg": [130.333, 219.301, 204.333, 252.856, 128.7]}
+TRAP_START_DEG = [189.0, 232.0, 245.0, 230.0, 185.0]
+TRAP_TARGET = [-6.3239, 42.086]
+
+
+def test_a_segment_the_stops_block_completes_by_the_detour_where_the_comparator_completes():
+    """stall_steps (the rule: 10): from a posture whose straight line to the target the stops
+    block, the planner aiming along the line stalls; after stall_steps steps without progress it
+    takes the comparator's move (code 14, counted as heuristic steps) and reaches the target, as
+    the DLS comparator does from the same posture. Without the detour it fails every time."""
+    from artforms_ros.arm_config import derived_config
+    from artforms_ros.baseline import DLSController
+
+    rule = derived_config(5)["stall_steps"]
+    assert rule > 0
+    for seed in (1, 2, 3):
+        outcome = {}
+        for stall in (0, rule):
+            v = derived_config(5, sum(TRAP_ARM["linkages"]))
+            v.update(TRAP_ARM, targets=[TRAP_TARGET], seed=seed, stall_steps=stall)
+            p = ArtformsPlanner(make_config(v))
+            th = np.radians(TRAP_START_DEG)
+            p.begin_segment(p.arm.hand(th), TRAP_TARGET)
+            done, _ = p.run_kinematic_segment(th, TRAP_TARGET)
+            m = p.end_segment(done, segment=0, target_index=0, wall_time_s=0.0)
+            outcome[stall] = (done, m)
+        assert not outcome[0][0]
+        done, m = outcome[rule]
+        assert done and "14:" in m.failure_codes and m.heuristic_steps > 0
+    cfg = make_config(v)
+    ctl = DLSController(p.arm.links, p.arm.min_joints, p.arm.max_joints, step=cfg["step_length"], acura=cfg["acura"],
+                        kv=np.asarray(cfg["kv"]), null_gain=cfg["lambda"] / cfg["joint_scale"])
+    assert ctl.segment(np.radians(TRAP_START_DEG), np.asarray(TRAP_TARGET), max_steps=300)[0]
