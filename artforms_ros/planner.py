@@ -357,11 +357,14 @@ def plan_step(theta, hx, hy, tx, ty, links, lo, hi, W, bitmap, counts, tables, f
     if stalled:
         # stalled (the stops hold the hand off the way it was going): the comparator's move, the
         # stop-aware resolved-rate step toward (dx, dy) (the caller aims at the target itself)
-        # with the posture and joint-limit pulls in its null space, in any direction the escape
-        # cone allows; the LTM is not asked (it led here)
+        # with the posture and joint-limit pulls in its null space (no larger than the rule for a
+        # stored move allows), in any direction the escape cone allows; the LTM is not asked (it
+        # led here)
         s = min(step, dist)
         dls_move(theta, links, lo, hi, s * dx, s * dy, 0.25 * step * step, kv, fp[F_GAIN], DETOUR_LIMIT_GAIN, ws.pts,
                  ws.jac, ws.frozen, ws.ddj, ws.orig, y)
+        if fp[F_NULL_RATIO] > 0.0:
+            bound_null_motion(theta, links, y, fp[F_NULL_RATIO], ws)
         for i in range(n):
             y[i] += theta[i]
         clamp_joints(y, lo, hi, trial)
