@@ -33,6 +33,8 @@ import json
 import os
 import tempfile
 import zipfile
+import zlib
+import dataclasses
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any, NamedTuple, Sequence
@@ -42,7 +44,7 @@ from numba import njit
 
 from .errors import ConfigError, MemoryFileError
 
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2   # 2: the checksum covers the access bitmap too
 FIELD_RECTANGULAR = 0
 FIELD_TAPERED = 1
 HASH_MIXED = 0
@@ -483,10 +485,12 @@ class CMAC:
             intra_sample_collisions=intra / max(len(xs), 1))
 
     # -- persistence -----------------------------------------------------------------------
-    def _checksum(self) -> str:
+    def _checksum(self, version: int = FORMAT_VERSION) -> str:
+        """SHA-256 over the configuration and the arrays: weights and counts (version 1), and the
+        access bitmap too (version 2 on)."""
         h = hashlib.sha256()
         h.update(self.config.to_json().encode())
-        for arr in (self.weights, self.counts):
+        for arr in (self.weights, self.counts) + ((self.bitmap,) if version >= 2 else ()):
             h.update(np.ascontiguousarray(arr).tobytes())
         return h.hexdigest()
 
@@ -519,34 +523,16 @@ class CMAC:
 
     @staticmethod
     def read_header(path: str | os.PathLike[str]) -> dict[str, Any]:
-        path = Path(path)
-        if not path.is_file():
-            raise MemoryFileError(f"memory file {path} does not exist")
-        try:
-            with np.load(path, allow_pickle=False) as z:
-                header = json.loads(bytes(z["header"]).decode())
-        except (zipfile.BadZipFile, ValueError, KeyError, OSError, EOFError, json.JSONDecodeError) as e:
-            raise MemoryFileError(
-                f"memory file {path} is not a readable ARTFORMS memory (truncated or corrupt: {e}); "
-                "restore it from a backup or delete it to start with an empty memory") from e
-        if header.get("format") != "artforms-cmac":
-            raise MemoryFileError(f"{path} is not an ARTFORMS CMAC memory file")
-        if header.get("version") != FORMAT_VERSION:
-            raise MemoryFileError(f"{path} has memory format version {header.get('version')}, "
-                                  f"this build reads version {FORMAT_VERSION}")
-        return header
+        """The header of a memory file, validated (:func:`read_memory_file`)."""
+        return read_memory_file(path)[0]
 
     @classmethod
     def load(cls, path: str | os.PathLike[str], expect: CMACConfig | None = None) -> "CMAC":
-        """Load a memory; refuse a corrupt file or one whose config differs from ``expect``."""
+        """Load a memory; refuse (MemoryFileError) a file that is not a complete, intact memory
+        (:func:`read_memory_file`) or whose configuration differs from ``expect``. The file is
+        only read."""
         path = Path(path)
-        header = cls.read_header(path)
-        cfg_data = dict(header["config"])
-        cfg_data["quantization"] = tuple(cfg_data["quantization"])
-        try:
-            config = CMACConfig(**cfg_data)
-        except (TypeError, ConfigError) as e:
-            raise MemoryFileError(f"{path} holds an invalid CMAC configuration: {e}") from e
+        header, config, arrays = read_memory_file(path)
         if expect is not None and config != expect:
             diffs = {k: (v, getattr(expect, k)) for k, v in asdict(config).items()
                      if getattr(expect, k) != (tuple(v) if isinstance(v, list) else v)}
@@ -554,20 +540,99 @@ class CMAC:
                 f"memory file {path} was made for a different CMAC (file vs expected: {diffs}); "
                 "use a matching configuration or a new memory_file")
         cmac = cls(config)
-        try:
-            with np.load(path, allow_pickle=False) as z:
-                weights, counts, bitmap = z["weights"], z["counts"], z["bitmap"]
-        except (zipfile.BadZipFile, ValueError, KeyError, OSError, EOFError) as e:
-            raise MemoryFileError(f"memory file {path} is truncated or corrupt ({e})") from e
-        if weights.shape != cmac.weights.shape or counts.shape != cmac.counts.shape:
-            raise MemoryFileError(f"memory file {path} arrays do not match its configuration")
-        cmac.weights[:] = weights
-        cmac.counts[:] = counts
-        cmac.bitmap[:] = bitmap
-        if cmac._checksum() != header["checksum"]:
+        cmac.weights[:] = arrays["weights"]
+        cmac.counts[:] = arrays["counts"]
+        cmac.bitmap[:] = arrays["bitmap"]
+        if cmac._checksum(header["version"]) != header["checksum"]:
             raise MemoryFileError(f"memory file {path} fails its checksum (altered or corrupt); "
                                   "restore it from a backup or delete it")
         return cmac
+
+
+MEMORY_ARRAYS = ("header", "weights", "counts", "bitmap")
+_ZIP_LOCAL = b"PK\x03\x04"
+_ZIP_END = b"PK\x05\x06"
+_NPY_MAGIC = b"\x93NUMPY"
+READ_VERSIONS = (1, FORMAT_VERSION)   # version 1's checksum does not cover the bitmap
+
+
+def read_memory_file(path: str | os.PathLike[str]) -> tuple[dict[str, Any], CMACConfig, dict[str, np.ndarray]]:
+    """The one reader of a memory file: (header, configuration, arrays), every part checked
+    before anything is used, else MemoryFileError naming the file and what is wrong: an .npz
+    archive (not a bare .npy, not another file) that ends where its directory says (no tail),
+    holding exactly the arrays header, weights, counts and bitmap; a header that is a JSON object
+    with the format, a version this build reads, a configuration CMACConfig accepts and a
+    checksum; the arrays of the dtype and shape that configuration makes. The checksum is
+    checked by :meth:`CMAC.load` (it needs the arrays in place). The file is never written."""
+    path = Path(path)
+    fix = "restore it from a backup or delete it to start with an empty memory"
+    if not path.is_file():
+        raise MemoryFileError(f"memory file {path} does not exist")
+    try:
+        raw = path.read_bytes()
+    except OSError as e:
+        raise MemoryFileError(f"memory file {path} cannot be read ({e})") from e
+    if raw[:6] == _NPY_MAGIC:
+        raise MemoryFileError(f"memory file {path} is a single .npy array, not an ARTFORMS memory (.npz archive of "
+                              f"header, weights, counts and bitmap, as CMAC.save writes); {fix}")
+    if raw[:4] != _ZIP_LOCAL:
+        raise MemoryFileError(f"memory file {path} is not an ARTFORMS memory ({len(raw)} bytes, not an .npz "
+                              f"archive); {fix}")
+    if len(raw) < 22 or raw[-22:-18] != _ZIP_END:
+        raise MemoryFileError(f"memory file {path} is truncated or corrupt: it does not end where an .npz archive "
+                              f"ends (cut short, or bytes appended after it); {fix}")
+    try:
+        with np.load(io.BytesIO(raw), allow_pickle=False) as z:
+            names = set(z.files)
+            if names != set(MEMORY_ARRAYS):
+                raise MemoryFileError(
+                    f"memory file {path} holds the arrays {sorted(names)}, a memory holds exactly "
+                    f"{list(MEMORY_ARRAYS)}; {fix}")
+            arrays = {k: z[k] for k in MEMORY_ARRAYS}
+    except MemoryFileError:
+        raise
+    except (zipfile.BadZipFile, ValueError, KeyError, OSError, EOFError, zlib.error) as e:
+        raise MemoryFileError(f"memory file {path} is truncated or corrupt ({e}); {fix}") from e
+    hb = arrays["header"]
+    if hb.dtype != np.uint8 or hb.ndim != 1:
+        raise MemoryFileError(f"memory file {path}: its header is a {hb.dtype} array of shape {hb.shape}, "
+                              f"not the bytes of a JSON object; {fix}")
+    try:
+        header = json.loads(hb.tobytes().decode())
+    except (UnicodeDecodeError, json.JSONDecodeError) as e:
+        raise MemoryFileError(f"memory file {path}: its header is not JSON ({e}); {fix}") from e
+    if not isinstance(header, dict):
+        raise MemoryFileError(f"memory file {path}: its header is a JSON {type(header).__name__}, not an object; {fix}")
+    if header.get("format") != "artforms-cmac":
+        raise MemoryFileError(f"{path} is not an ARTFORMS CMAC memory file (header format {header.get('format')!r})")
+    if header.get("version") not in READ_VERSIONS:
+        raise MemoryFileError(f"{path} has memory format version {header.get('version')!r}, "
+                              f"this build reads versions {list(READ_VERSIONS)}")
+    for field, kind in (("config", dict), ("checksum", str)):
+        if not isinstance(header.get(field), kind):
+            raise MemoryFileError(f"memory file {path}: its header has no {field} ({kind.__name__}) but "
+                                  f"{header.get(field)!r}; {fix}")
+    cfg_data = dict(header["config"])
+    fields = {f.name for f in dataclasses.fields(CMACConfig)}
+    if set(cfg_data) != fields:
+        raise MemoryFileError(f"{path} holds an invalid CMAC configuration: fields {sorted(set(cfg_data) ^ fields)} "
+                              "missing or unknown; " + fix)
+    try:
+        if isinstance(cfg_data.get("quantization"), list):
+            cfg_data["quantization"] = tuple(cfg_data["quantization"])
+        config = CMACConfig(**cfg_data)
+    except (TypeError, ValueError, ConfigError) as e:
+        raise MemoryFileError(f"{path} holds an invalid CMAC configuration: {e}") from e
+    M, m = config.memory_size, config.output_dims
+    for name, dtype, shape in (("weights", np.float64, (M, m)), ("counts", np.uint32, (M,)),
+                               ("bitmap", np.uint8, (M,))):
+        a = arrays[name]
+        if a.dtype != dtype or a.shape != shape:
+            raise MemoryFileError(f"memory file {path}: {name} is {a.dtype} of shape {a.shape}, its configuration "
+                                  f"makes {np.dtype(dtype)} of shape {shape}; {fix}")
+    if not np.all(np.isfinite(arrays["weights"])):
+        raise MemoryFileError(f"memory file {path}: its weights hold values that are not finite; {fix}")
+    return header, config, arrays
 
 
 def _mix64_np(z: np.ndarray) -> np.ndarray:
@@ -577,4 +642,4 @@ def _mix64_np(z: np.ndarray) -> np.ndarray:
 
 
 __all__ = ["CMAC", "CMACConfig", "CMACTables", "CollisionStats", "cmac_lookup", "cmac_learn", "cmac_addresses",
-           "cmac_lookup_addr", "cmac_learn_addr", "FORMAT_VERSION"]
+           "cmac_lookup_addr", "cmac_learn_addr", "FORMAT_VERSION", "read_memory_file"]

@@ -1,3 +1,4 @@
+import dataclasses
 import math
 import subprocess
 import sys
@@ -183,3 +184,127 @@ def test_altered_weights_fail_checksum(tmp_path):
     np.savez(tmp_path / "tampered.npz", **arrays)
     with pytest.raises(MemoryFileError, match="checksum"):
         CMAC.load(tmp_path / "tampered.npz")
+
+
+def _memory_variants(p, tmp_path):
+    """Crafted variants of the memory file ``p``: (name, bytes). Every one must be refused."""
+    import io
+    import json
+
+    data = p.read_bytes()
+    with np.load(p) as z:
+        good = {k: z[k] for k in z.files}
+    header = json.loads(bytes(good["header"]).decode())
+
+    def npz(arrays, compressed=True):
+        buf = io.BytesIO()
+        (np.savez_compressed if compressed else np.savez)(buf, **arrays)
+        return buf.getvalue()
+
+    def with_header(h):
+        return npz({**good, "header": np.frombuffer(json.dumps(h).encode(), dtype=np.uint8)})
+
+    out = [("empty", b""), ("text", b"not a memory"), ("random", np.random.default_rng(1).bytes(4096)),
+           ("tail", data + b"garbage after the archive"), ("tail_zero", data + b"\0" * 64)]
+    out += [(f"truncated_{k}", data[: len(data) * k // 10]) for k in range(1, 10)]
+    out += [(f"truncated_last_{k}", data[:-k]) for k in (1, 5, 21)]
+    buf = io.BytesIO()
+    np.save(buf, good["weights"])
+    out.append(("npy_under_npz_name", buf.getvalue()))
+    for name in ("header", "weights", "counts", "bitmap"):
+        out.append((f"missing_{name}", npz({k: v for k, v in good.items() if k != name})))
+    out.append(("extra_array", npz({**good, "extra": np.zeros(3)})))
+    M = good["counts"].shape[0]
+    out += [("bitmap_short", npz({**good, "bitmap": good["bitmap"][: M // 2]})),
+            ("bitmap_long", npz({**good, "bitmap": np.zeros(2 * M, np.uint8)})),
+            ("counts_short", npz({**good, "counts": good["counts"][:10]})),
+            ("weights_transposed", npz({**good, "weights": np.ascontiguousarray(good["weights"].T)})),
+            ("weights_float32", npz({**good, "weights": good["weights"].astype(np.float32)})),
+            ("counts_int64", npz({**good, "counts": good["counts"].astype(np.int64)})),
+            ("bitmap_bool", npz({**good, "bitmap": good["bitmap"].astype(bool)})),
+            ("weights_nan", npz({**good, "weights": np.where(good["weights"] == 0, np.nan, good["weights"])})),
+            ("header_int64", npz({**good, "header": good["header"].astype(np.int64)})),
+            ("header_not_json", npz({**good, "header": np.frombuffer(b"{not json", dtype=np.uint8)})),
+            ("header_not_utf8", npz({**good, "header": np.frombuffer(b"\xff\xfe\x00", dtype=np.uint8)}))]
+    out += [("header_list", with_header([header])), ("header_string", with_header("artforms-cmac")),
+            ("header_null", with_header(None))]
+    for field in ("format", "version", "config", "checksum"):
+        out.append((f"header_without_{field}", with_header({k: v for k, v in header.items() if k != field})))
+    out += [("header_config_list", with_header({**header, "config": list(header["config"].values())})),
+            ("header_config_unknown_field", with_header({**header, "config": {**header["config"], "x": 1}})),
+            ("header_config_missing_field", with_header({**header, "config": {
+                k: v for k, v in header["config"].items() if k != "memory_size"}})),
+            ("header_config_bad_value", with_header({**header, "config": {**header["config"], "generalization": -3}})),
+            ("header_config_other_size", with_header({**header, "config": {**header["config"], "memory_size": M // 2}})),
+            ("header_checksum_number", with_header({**header, "checksum": 12345})),
+            ("header_version_99", with_header({**header, "version": 99})),
+            ("header_format_other", with_header({**header, "format": "something-else"}))]
+    rng = np.random.default_rng(2)
+    for name in ("weights", "counts", "bitmap"):     # a flipped byte inside each array, the zip rewritten intact
+        for k in range(3):
+            a = good[name].copy()
+            raw = a.view(np.uint8).reshape(-1)
+            raw[int(rng.integers(raw.size))] ^= 0x5A
+            out.append((f"flipped_{name}_{k}", npz({**good, name: a})))
+    for k in range(5):                                # a flipped byte anywhere in the file as stored
+        bad = bytearray(data)
+        bad[int(rng.integers(len(bad)))] ^= 0xFF
+        out.append((f"flipped_file_{k}", bytes(bad)))
+    return out
+
+
+def test_every_crafted_memory_file_is_refused_and_left_as_it_was(tmp_path):
+    """The memory reader validates before it uses anything: each crafted variant (format,
+    truncation, tail, arrays missing or extra, shapes, dtypes, non-finite weights, headers of the
+    wrong type or without fields, configurations that do not fit, a flipped byte in every array
+    or anywhere in the file) is refused with a MemoryFileError naming the file, never another
+    exception, and the file is not modified."""
+    c = make()
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        c.learn(np.r_[rng.uniform(-1, 1, 2), rng.uniform(1, 3, 3)], rng.normal(size=3), 0.5)
+    p = c.save(tmp_path / "m.npz")
+    variants = _memory_variants(p, tmp_path)
+    assert len(variants) >= 60
+    for name, blob in variants:
+        f = tmp_path / f"{name}.npz"
+        f.write_bytes(blob)
+        if name.startswith("flipped_file"):
+            # a flip in the archive's own bookkeeping (a timestamp) may leave every array intact
+            try:
+                d = CMAC.load(f, expect=c.config)
+            except MemoryFileError as e:
+                assert f.name in str(e)
+            else:
+                assert np.array_equal(d.weights, c.weights) and np.array_equal(d.counts, c.counts)
+                assert np.array_equal(d.bitmap, c.bitmap), name
+        else:
+            with pytest.raises(MemoryFileError, match=str(f.name)):
+                CMAC.load(f, expect=c.config)
+        assert f.read_bytes() == blob, name
+    assert CMAC.load(p, expect=c.config).memory_vectors() == c.memory_vectors()   # the original still loads
+
+
+def test_a_version_1_memory_still_loads():
+    """Memories written before the checksum covered the bitmap (format version 1) load; the next
+    save writes version 2."""
+    import io
+    import json
+
+    c = make()
+    c.learn(X0, np.ones(3), 1.0)
+    h = {"format": "artforms-cmac", "version": 1, "config": dataclasses.asdict(c.config),
+         "checksum": c._checksum(1), "metadata": {}}
+    import tempfile
+    from pathlib import Path
+
+    with tempfile.TemporaryDirectory() as d:
+        p = Path(d) / "v1.npz"
+        buf = io.BytesIO()
+        np.savez_compressed(buf, header=np.frombuffer(json.dumps(h).encode(), dtype=np.uint8), weights=c.weights,
+                            counts=c.counts, bitmap=c.bitmap)
+        p.write_bytes(buf.getvalue())
+        d2 = CMAC.load(p, expect=c.config)
+        np.testing.assert_array_equal(d2.weights, c.weights)
+        d2.save(p)
+        assert CMAC.read_header(p)["version"] == 2
