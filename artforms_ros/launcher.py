@@ -308,6 +308,38 @@ def start_node(name: str, params: Mapping[str, Any], out: Path, env: Mapping[str
                        node_name=NODE_NAMES.get(name, name))
 
 
+def check_run_config(cfg) -> None:
+    """Refuse (TargetError) a run whose task TASK would refuse, before any node starts or any
+    file is written: no target usable (not finite, or out of reach within the joint stops)."""
+    import numpy as np
+    from task_sim.sequencer import Sequencer
+
+    from .arm import PlanarArm
+
+    arm = PlanarArm(np.asarray(cfg["linkages"], dtype=np.float64), np.radians(cfg["min_joints_deg"]),
+                    np.radians(cfg["max_joints_deg"]))
+    Sequencer(cfg["targets"], segments=1, reachable=lambda p: arm.reachable(p))
+
+
+def _missing_dirs(path: Path) -> list[Path]:
+    """``path`` and those of its parents that do not exist yet, deepest first."""
+    out = []
+    p = Path(path).absolute()
+    while not p.exists():
+        out.append(p)
+        p = p.parent
+    return out
+
+
+def _remove_empty(dirs: list[Path]) -> None:
+    """Remove the directories of :func:`_missing_dirs` again, deepest first, where still empty."""
+    for d in dirs:
+        try:
+            d.rmdir()
+        except OSError:
+            return
+
+
 def prepare_out_dir(out: Path, *, resume: bool, force: bool) -> str:
     """Check ``out`` before a run: a directory holding a run is continued (``resume``), cleared
     (``force``) or refused (HierarchyError). Returns what is resumed ("" for a fresh run)."""
@@ -384,22 +416,27 @@ def run_hierarchy(config: str | os.PathLike = DEFAULT_CONFIG, *, segments: int |
     cfg_path = config_file(config).resolve()
     from .config import load_config
 
-    load_config(cfg_path)  # refuse a bad configuration before starting anything
+    check_run_config(load_config(cfg_path))  # refuse a bad configuration or task before starting anything
     stamp = _timestamp()
     out = Path(out_dir) if out_dir else Path("runs") / f"run_{stamp}"
+    made = _missing_dirs(out)
     out.mkdir(parents=True, exist_ok=True)
     out = out.resolve()
-    resumed = prepare_out_dir(out, resume=resume, force=force)
-    bag: Path | None
-    if record is False:
-        bag = None
-    elif record is None or record is True:
-        bag = (Path("bags") / f"run_{stamp}").resolve()
-    else:
-        bag = Path(record).resolve()
-    if bag is not None and bag.exists() and any(bag.iterdir()):
-        raise HierarchyError(f"bag directory {bag} exists and is not empty; choose another with --record")
-    domain, lease = choose_domain(domain_id)
+    try:
+        resumed = prepare_out_dir(out, resume=resume, force=force)
+        bag: Path | None
+        if record is False:
+            bag = None
+        elif record is None or record is True:
+            bag = (Path("bags") / f"run_{stamp}").resolve()
+        else:
+            bag = Path(record).resolve()
+        if bag is not None and bag.exists() and any(bag.iterdir()):
+            raise HierarchyError(f"bag directory {bag} exists and is not empty; choose another with --record")
+        domain, lease = choose_domain(domain_id)
+    except BaseException:
+        _remove_empty(made)     # a refused run leaves the file system as it found it
+        raise
     env = node_env(domain)
     extra = {k: dict(v) for k, v in (node_params or {}).items()}
     common = {"config_file": str(cfg_path)}

@@ -150,3 +150,19 @@ def test_no_node_outlives_the_launcher(tmp_path, ros_domain, sig):
             os.killpg(launcher.pid, 9)
         for pid in nodes():
             os.kill(int(pid), 9)
+
+
+def test_a_run_refused_for_its_targets_starts_nothing_and_writes_nothing(tmp_path):
+    """Every target out of reach: `artforms run` refuses before any node starts, with the reason,
+    and creates neither the output directory nor the bag; the same directory then takes a run."""
+    from artforms_ros.errors import TargetError
+    from artforms_ros.launcher import run_hierarchy
+
+    cfg = tmp_path / "far.yaml"
+    cfg.write_text("artforms:\n  num_joints: 3\n  linkages: [10.0, 12.0, 15.0]\n  home_posture_deg: [90, 120, 120]\n"
+                   "  targets: [[500.0, 0.0], [0.0, 900.0]]\n")
+    out, bag = tmp_path / "runs" / "r1", tmp_path / "bags" / "b1"
+    with pytest.raises(TargetError, match="none of the 2 targets is usable"):
+        run_hierarchy(cfg, segments=2, record=bag, out_dir=out, progress=False, timeout_s=30)
+    assert not out.exists() and not (tmp_path / "runs").exists() and not bag.exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["far.yaml"]
