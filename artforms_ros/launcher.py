@@ -379,16 +379,23 @@ def describe_run(out: Path) -> str:
 
 
 def choose_domain(domain_id: int | None):
-    """(domain id, lease or None). A given id is refused when this package's nodes run there; the
-    default is leased from DEFAULT_DOMAINS and must have no nodes at all."""
+    """(domain id, lease). A given id is leased exactly (the same lock a chosen one takes, so of
+    two runs started together on one id the second is refused at once, the holder named) and
+    refused when this package's nodes run there all the same (started by hand); the default is
+    leased from DEFAULT_DOMAINS and must have no nodes at all."""
     from .ros_domain import DomainBusyError, domain_nodes, lease_domain, package_nodes
 
     if domain_id is not None:
+        try:
+            lease = lease_domain(exact=int(domain_id))
+        except DomainBusyError as e:
+            raise HierarchyError(str(e)) from None
         ours = package_nodes(domain_nodes(int(domain_id)))
         if ours:
+            lease.release()
             raise HierarchyError(f"ROS_DOMAIN_ID {domain_id} already runs {ours} (another artforms run?); two runs "
                                  "on one domain wreck each other: choose another --domain-id")
-        return int(domain_id), None
+        return int(domain_id), lease
     try:
         lease = lease_domain(*DEFAULT_DOMAINS, accept=lambda d: not domain_nodes(d))
     except DomainBusyError as e:

@@ -4,7 +4,11 @@
   ``<tmp>/artforms_ros_domains/domain_<id>.lock`` held as long as the lease (the process) lives.
   Every ``artforms run`` and every test process on this machine takes its domains through it,
   so two of them never pick the same id at the same time, whatever their pids (the lock goes
-  away with the process, also after SIGKILL). Ids are 0..232: Fast DDS derives its UDP ports
+  away with the process, also after SIGKILL). A domain given by number (``--domain-id``) is
+  leased the same way (``exact``), so two runs started together on it cannot both be admitted;
+  the refusal names the holder (:func:`holder`). The process that holds a lease, and the
+  processes it starts, get a borrowed handle on it (a test leases its domain and runs on it).
+  Ids are 0..232: Fast DDS derives its UDP ports
   from the id (7400 + 250 * id + ...), and above 232 they leave the 16-bit port range.
 * :func:`domain_nodes` -- the nodes a fresh participant discovers on a domain within a short
   wait (the graph of a private rclpy Context); :func:`package_nodes` picks this package's
@@ -26,7 +30,7 @@ from typing import Callable, Iterable
 
 from .errors import ArtformsError
 
-__all__ = ["MAX_DOMAIN_ID", "DomainLease", "DomainBusyError", "lease_domain", "domain_nodes", "package_nodes",
+__all__ = ["MAX_DOMAIN_ID", "DomainLease", "DomainBusyError", "lease_domain", "holder", "domain_nodes", "package_nodes",
            "PACKAGE_NODE_NAMES", "lock_dir", "localhost_context"]
 
 MAX_DOMAIN_ID = 232
@@ -63,6 +67,8 @@ class DomainLease:
             finally:
                 os.close(self._fd)
                 self._fd = None
+                if _HELD.get(self.domain_id) is self:
+                    del _HELD[self.domain_id]
 
     def __enter__(self) -> "DomainLease":
         return self
@@ -77,6 +83,42 @@ class DomainLease:
             pass
 
 
+#: the leases this process holds, by domain id (a second lease on one of them is this process's own)
+_HELD: dict[int, DomainLease] = {}
+
+
+def _holder_pid(domain_id: int) -> int | None:
+    try:
+        return int((lock_dir() / f"domain_{domain_id}.lock").read_text().split()[0])
+    except (OSError, ValueError, IndexError):
+        return None
+
+
+def _ancestors() -> set[int]:
+    """The pids of this process's parent, its parent, ... (from /proc)."""
+    out: set[int] = set()
+    pid = os.getppid()
+    while pid > 1 and pid not in out:
+        out.add(pid)
+        try:
+            pid = int(Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[1])
+        except (OSError, ValueError, IndexError):
+            break
+    return out
+
+
+def holder(domain_id: int) -> str:
+    """Who holds the lease on ``domain_id``, as the lock file says: "process <pid> (<command>)"."""
+    pid = _holder_pid(domain_id)
+    if pid is None:
+        return "another process"
+    try:
+        cmd = Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace").strip()
+    except OSError:
+        cmd = ""
+    return f"process {pid}" + (f" ({cmd[:120]})" if cmd else "")
+
+
 def _try_lock(domain_id: int) -> DomainLease | None:
     path = lock_dir() / f"domain_{domain_id}.lock"
     fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666)
@@ -87,7 +129,9 @@ def _try_lock(domain_id: int) -> DomainLease | None:
         return None
     os.ftruncate(fd, 0)
     os.write(fd, f"{os.getpid()}\n".encode())
-    return DomainLease(domain_id, path, fd)
+    lease = DomainLease(domain_id, path, fd)
+    _HELD[domain_id] = lease
+    return lease
 
 
 def lease_domain(lo: int = 1, hi: int = MAX_DOMAIN_ID, *, exact: int | None = None,
@@ -100,10 +144,20 @@ def lease_domain(lo: int = 1, hi: int = MAX_DOMAIN_ID, *, exact: int | None = No
     if exact is not None:
         if not 0 <= exact <= MAX_DOMAIN_ID:
             raise DomainBusyError(f"ROS_DOMAIN_ID {exact} is outside 0..{MAX_DOMAIN_ID}")
+        own = _HELD.get(exact)
+        if own is not None and own.held:
+            # this process holds it already (a test that leased its domain, then runs on it):
+            # a borrowed handle, whose release leaves the holder's lease alone
+            return DomainLease(exact, own.path)
         lease = _try_lock(exact)
+        if lease is None and _holder_pid(exact) in _ancestors():
+            # held for this process by the one that started it (a test or a script that leased
+            # the domain and runs `artforms run --domain-id` on it): borrowed as well
+            return DomainLease(exact, lock_dir() / f"domain_{exact}.lock")
         if lease is None:
-            raise DomainBusyError(f"ROS_DOMAIN_ID {exact} is in use by another artforms process on this machine "
-                                  f"(lock {lock_dir() / f'domain_{exact}.lock'}); choose another --domain-id")
+            raise DomainBusyError(f"ROS_DOMAIN_ID {exact} is held by {holder(exact)} on this machine "
+                                  f"(lock {lock_dir() / f'domain_{exact}.lock'}); two runs on one domain wreck each "
+                                  "other: choose another --domain-id")
         return lease
     if not 0 <= lo <= hi <= MAX_DOMAIN_ID:
         raise ValueError(f"domain range {lo}..{hi} is not within 0..{MAX_DOMAIN_ID}")

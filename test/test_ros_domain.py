@@ -34,7 +34,7 @@ def test_concurrent_processes_get_distinct_domains_and_locks_die_with_them():
         assert sorted(got) == list(range(10, 16))
         with pytest.raises(DomainBusyError, match="no free ROS_DOMAIN_ID in 10..15"):
             lease_domain(10, 15)
-        with pytest.raises(DomainBusyError, match="in use by another artforms process"):
+        with pytest.raises(DomainBusyError, match=rf"held by process {procs[0].pid} "):
             lease_domain(exact=got[0])
         procs[0].kill()           # SIGKILL: the kernel drops the flock
         procs[0].wait()
@@ -72,3 +72,48 @@ def test_lease_release_accept_veto_and_bounds():
 def test_package_nodes_picks_this_packages_names():
     seen = [("/", "artforms_prim"), ("/arm", "servo_sim"), ("/", "talker"), ("/", "task_sim")]
     assert package_nodes(seen) == ["/arm/servo_sim", "/artforms_prim", "/task_sim"]
+
+
+RUNNER = textwrap.dedent("""
+    import sys
+    from artforms_ros.launcher import HierarchyError, choose_domain
+    sys.stdin.readline()      # start together
+    try:
+        domain, lease = choose_domain(int(sys.argv[1]))
+        print("admitted", flush=True)
+    except HierarchyError as e:
+        print("refused", e, flush=True)
+    sys.stdin.read()          # hold until the test closes stdin
+""")
+
+
+def test_two_runs_started_together_on_one_domain_id_admit_one_and_name_it_to_the_other(tmp_path):
+    """`artforms run --domain-id D` twice at the same instant: the given id is leased like a
+    chosen one, so one run is admitted and the other refused at once with the holder's pid; ten
+    rounds in a row. The lease also holds against a later lease in this process only for itself
+    (a borrowed handle: this process's own lease is not taken away)."""
+    import os
+
+    env = {**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
+    for rnd in range(10):
+        d = 200 + rnd
+        procs = [subprocess.Popen([sys.executable, "-c", RUNNER, str(d)], stdin=subprocess.PIPE,
+                                  stdout=subprocess.PIPE, text=True, env=env) for _ in range(2)]
+        try:
+            for p in procs:
+                p.stdin.write("go\n")
+                p.stdin.flush()
+            lines = [p.stdout.readline().strip() for p in procs]
+            admitted = [i for i, ln in enumerate(lines) if ln == "admitted"]
+            assert len(admitted) == 1, (rnd, lines)
+            other = lines[1 - admitted[0]]
+            assert other.startswith("refused") and f"held by process {procs[admitted[0]].pid} " in other, other
+        finally:
+            for p in procs:
+                p.stdin.close()
+                p.wait(timeout=20)
+    own = lease_domain(exact=210)
+    borrowed = lease_domain(exact=210)
+    borrowed.release()
+    assert own.held
+    own.release()
