@@ -41,6 +41,7 @@ Outputs: ``<out>/metrics.csv``, ``summary.json``, ``memory.npz`` (or the config'
 
 from __future__ import annotations
 
+import collections
 import json
 import math
 import os
@@ -189,7 +190,9 @@ class RunResult:
 
 class RunMonitor:
     """The launcher's own node on the run's domain: keeps the latest typed statuses of TASK
-    (``progress``) and the recorder (``ready``) from ``/diagnostics``, spun in a thread."""
+    (``progress``) and the recorder (``ready``) from ``/diagnostics``, spun in a thread, and
+    every progress status in the order it came (:meth:`drain`), so that none is skipped however
+    fast segments end."""
 
     def __init__(self, domain_id: int):
         from diagnostic_msgs.msg import DiagnosticArray
@@ -204,6 +207,7 @@ class RunMonitor:
         self.node = Node("artforms_run_monitor", context=self.ctx, enable_rosout=False,
                          start_parameter_services=False)
         self.progress: dict[str, float] = {}
+        self._queue: collections.deque[tuple[dict[str, float], str]] = collections.deque()
         self.last_reason = ""
         self.recorder_state = ""
         self._lock = threading.Lock()
@@ -223,6 +227,7 @@ class RunMonitor:
                 if st.node == "task_sim" and st.kind == StatusKind.PROGRESS.value:
                     self.progress = {k: st.number(k) for k in ("segments", "of", "reached", "failed", "elapsed_s")}
                     self.last_reason = st.values.get("last_reason", "")
+                    self._queue.append((dict(self.progress), self.last_reason))
                 elif st.node == NODE_NAMES["recorder"] and st.kind == StatusKind.READY.value:
                     self.recorder_state = st.state
 
@@ -234,6 +239,13 @@ class RunMonitor:
                 if self._stop.is_set() or not self.ctx.ok():
                     return
                 raise
+
+    def drain(self) -> list[tuple[dict[str, float], str]]:
+        """Every progress status (values, last failure reason) since the last drain, in order."""
+        with self._lock:
+            out = list(self._queue)
+            self._queue.clear()
+        return out
 
     def snapshot(self) -> tuple[dict[str, float], str, str]:
         with self._lock:
@@ -260,6 +272,7 @@ class ProgressDisplay:
         self.bar = bool(bar) if bar is not None else bool(getattr(stream, "isatty", lambda: False)())
         self.width = width
         self.shown = -1
+        self.lined = 0          # the segment count of the last progress line written
         self.failed = 0
         self._open = False
 
@@ -282,7 +295,9 @@ class ProgressDisplay:
                               f"{'?' if math.isnan(eta) else f'{eta:.0f} s'}\x1b[K")
             self.stream.flush()
             self._open = True
-        elif k % self.every == 0 or k == of:
+        elif k // self.every > self.lined // self.every or (k == of and k != self.lined):
+            # every multiple of ``every`` crossed gets its line, also when a status was missed
+            self.lined = k
             self._line(f"  progress: {text}")
 
     def _line(self, text: str) -> None:
@@ -500,10 +515,13 @@ def run_hierarchy(config: str | os.PathLike = DEFAULT_CONFIG, *, segments: int |
         while True:
             rc = procs["task_sim"].poll()
             if progress:
-                p, reason, _ = monitor.snapshot()
-                if p:
+                for p, reason in monitor.drain():
                     display.update(p, reason)
             if rc is not None:
+                if progress:
+                    time.sleep(0.2)    # the last statuses TASK published on its way out
+                    for p, reason in monitor.drain():
+                        display.update(p, reason)
                 break
             for name in ("servo_sim", "artforms_prim", "recorder"):
                 q = procs.get(name)

@@ -166,3 +166,55 @@ def test_a_run_refused_for_its_targets_starts_nothing_and_writes_nothing(tmp_pat
         run_hierarchy(cfg, segments=2, record=bag, out_dir=out, progress=False, timeout_s=30)
     assert not out.exists() and not (tmp_path / "runs").exists() and not bag.exists()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["far.yaml"]
+
+
+def test_progress_lines_are_never_dropped_and_come_in_order():
+    """Every multiple of `every` gets its progress line, in order, also when a status in between
+    never arrives (a line at the crossing) and when several arrive at once."""
+    import io
+
+    from artforms_ros.launcher import ProgressDisplay
+
+    for missing in (set(), {10, 20, 150, 299}):
+        buf = io.StringIO()
+        d = ProgressDisplay(buf, every=10, bar=False)
+        for k in range(1, 301):
+            if k not in missing:
+                d.update({"segments": k, "of": 300, "reached": k, "failed": 0, "elapsed_s": k * 0.1})
+        d.close()
+        lines = [ln for ln in buf.getvalue().splitlines() if "progress:" in ln]
+        assert len(lines) == 30, (missing, len(lines))
+        counts = [int(ln.split("progress: ")[1].split("/")[0]) for ln in lines]
+        assert counts == sorted(counts) and counts[-1] == 300
+
+
+def test_the_run_monitor_relays_every_progress_status_in_order(ros_context, ros_domain):
+    """300 progress statuses of TASK published back to back: the monitor's drain gives all of
+    them, in the order they were sent."""
+    import time
+
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.node import Node
+
+    from artforms_ros.contract import DIAGNOSTICS_TOPIC, StatusKind, status_name
+    from artforms_ros.launcher import RunMonitor
+    from artforms_ros.ros_util import diag_array, diag_status, qos
+
+    mon = RunMonitor(ros_domain)
+    node = Node("task_sim", context=ros_context)
+    try:
+        pub = node.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, qos(DIAGNOSTICS_TOPIC, 200))
+        deadline = time.monotonic() + 20
+        while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
+            time.sleep(0.05)
+        got = []
+        for k in range(1, 301):
+            vals = {"segments": k, "of": 300, "reached": k, "failed": 0, "elapsed_s": 0.01 * k, "last_reason": ""}
+            pub.publish(diag_array(node, [diag_status(status_name("task_sim", StatusKind.PROGRESS), vals)]))
+        while len(got) < 300 and time.monotonic() < deadline:
+            got += [int(p["segments"]) for p, _ in mon.drain()]
+            time.sleep(0.05)
+        assert got == list(range(1, 301))
+    finally:
+        node.destroy_node()
+        mon.close()
