@@ -46,6 +46,11 @@ def fastdds_env(base: Mapping[str, str] | None = None) -> dict[str, str]:
     (see the module docstring)."""
     env = os.environ if base is None else base
     if any(env.get(k) for k in PROFILE_VARS):
+        # already ours (this process put it in place for its own participants): the same range
+        ours = str(fastdds_profile())
+        if any(env.get(k) == ours for k in PROFILE_VARS) and \
+                env.get("ROS_AUTOMATIC_DISCOVERY_RANGE", "").strip().upper() in ("", "LOCALHOST"):
+            return {"ROS_AUTOMATIC_DISCOVERY_RANGE": "SYSTEM_DEFAULT"}
         return {}
     if env.get("ARTFORMS_FASTDDS_PROFILE", "").strip().lower() in ("0", "off", "false", "no"):
         return {}

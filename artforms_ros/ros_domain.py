@@ -180,20 +180,31 @@ def lease_domain(lo: int = 1, hi: int = MAX_DOMAIN_ID, *, exact: int | None = No
 
 def localhost_context(domain_id: int):
     """A private, initialised rclpy Context on ``domain_id`` with discovery kept on this machine
-    (whatever this process's environment says); the caller shuts it down."""
+    (whatever this process's environment says), through the same loopback profile as the nodes
+    (``dds.fastdds_env``; put into this process's environment for good); the caller shuts it
+    down."""
     import rclpy
     from rclpy.context import Context
 
+    from .dds import PROFILE_VARS, fastdds_env
+
     ctx = Context()
-    old = os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE")
-    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    want = {"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
+    want.update(fastdds_env({**os.environ, **want}))   # the nodes' loopback profile (dds.py), if it applies
+    # the profile stays: Fast DDS reads it when the participant is made (at the first node), and
+    # this process's later participants and the nodes it starts (node_env) use the same one
+    os.environ.update({k: v for k, v in want.items() if k in PROFILE_VARS})
+    want = {k: v for k, v in want.items() if k not in PROFILE_VARS}
+    old = {k: os.environ.get(k) for k in want}
+    os.environ.update(want)
     try:
         rclpy.init(context=ctx, domain_id=int(domain_id))
     finally:
-        if old is None:
-            del os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"]
-        else:
-            os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = old
+        for k, v in old.items():
+            if v is None:
+                del os.environ[k]
+            else:
+                os.environ[k] = v
     return ctx
 
 

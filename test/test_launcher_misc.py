@@ -218,3 +218,60 @@ def test_the_run_monitor_relays_every_progress_status_in_order(ros_context, ros_
     finally:
         node.destroy_node()
         mon.close()
+
+
+def _sockets(pid: int) -> list[tuple[str, str, int]]:
+    """(protocol, local address, port) of the UDP and TCP sockets process ``pid`` holds (/proc)."""
+    import re
+
+    inodes = set()
+    for fd in os.listdir(f"/proc/{pid}/fd"):
+        try:
+            m = re.match(r"socket:\[(\d+)\]", os.readlink(f"/proc/{pid}/fd/{fd}"))
+        except OSError:
+            continue
+        if m:
+            inodes.add(m.group(1))
+    out = []
+    for table in ("udp", "udp6", "tcp", "tcp6"):
+        for line in Path(f"/proc/net/{table}").read_text().splitlines()[1:]:
+            f = line.split()
+            if f[9] in inodes:
+                addr, port = f[1].split(":")
+                ip = (".".join(str(int(addr[i:i + 2], 16)) for i in (6, 4, 2, 0)) if len(addr) == 8 else addr)
+                out.append((table, ip, int(port, 16)))
+    return out
+
+
+def test_the_launcher_and_every_node_bind_loopback_only(tmp_path, ros_domain):
+    """While `artforms run` is up, every socket of the launcher process (its monitor and domain
+    probe) and of each node is bound to loopback or joined to the loopback multicast group: none
+    on 0.0.0.0 or the host's external address."""
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "out"
+    env = {k: v for k, v in os.environ.items() if k not in ("FASTDDS_DEFAULT_PROFILES_FILE",
+                                                            "FASTRTPS_DEFAULT_PROFILES_FILE")}
+    launcher = subprocess.Popen([sys.executable, "-m", "artforms_ros.cli", "run", "--segments", "5000", "--no-record",
+                                 "--out", str(out), "--domain-id", str(ros_domain)], cwd=tmp_path, env=env,
+                                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 90
+        while not ((out / "metrics.csv").is_file() and len((out / "metrics.csv").read_text().splitlines()) > 3):
+            assert launcher.poll() is None and time.monotonic() < deadline, launcher.stderr.read()
+            time.sleep(0.1)
+        pids = [launcher.pid] + [int(p) for p in subprocess.run(
+            ["pgrep", "-f", f"output_dir:=.*{out}|feedforward_file:=.*{out}"], capture_output=True,
+            text=True).stdout.split() if int(p) != launcher.pid]
+        assert len(pids) == 4
+        listing = {pid: _sockets(pid) for pid in pids}
+        assert all(listing.values()), listing
+        loopback = ("127.0.0.1", "00000000000000000000000001000000")
+        bad = {pid: [s for s in socks if s[1] not in loopback and not s[1].startswith("239.")]
+               for pid, socks in listing.items()}
+        assert not any(bad.values()), f"sockets off loopback: {bad}"
+    finally:
+        if launcher.poll() is None:
+            os.killpg(launcher.pid, 9)
