@@ -276,7 +276,14 @@ def run_cell(cell_id: str, values: dict[str, Any], out_dir: str, meta: dict[str,
     if fl is not None:
         fixed = judge(res.rows, cfg.n)
         dls = run_dls_experiment(cfg, COMPARATOR_SEGMENTS)[COMPARATOR_SEGMENTS // 2:]
+        # the posture against the better-founded of the two attainable figures per line: the floor
+        # (what the line forces, a lower bound) or what the comparator holds there
+        dls_pe = {t: float(np.mean([r.postural_error for r in dls if r.target_index == t])) for t in fl}
+        vs = judge(res.rows, cfg.n, floors={t: max(fl[t], dls_pe[t]) if np.isfinite(dls_pe[t]) else fl[t]
+                                            for t in fl})
         extra.update(converged_fixed_bound=fixed.converged, stable_fixed_bound=fixed.stable,
+                     converged_vs_comparator=vs.converged, stable_vs_comparator=vs.stable,
+                     dls_postural_by_target=" ".join(f"{dls_pe[t]:.3g}" for t in sorted(dls_pe)),
                      floors=" ".join(f"{f:g}" for f in floors),
                      dls_completed=round(sum(bool(r.completed) for r in dls) / len(dls), 4),
                      dls_postural_error=round(float(np.mean([r.postural_error for r in dls])), 3))
@@ -297,6 +304,7 @@ RESULT_FIELDS = ("cell", "arm", "n", "task", "seed", "links", "min_joints_deg", 
                  "completed", "segments", "heuristic_density_last_100", "postural_error_last_100", "postural_bound",
                  "slew_rate_last_100", "hand_effort_last_100", "completed_last_500", "path_deviation_last_500",
                  "floors", "lines_followable", "converged_fixed_bound", "stable_fixed_bound", "dls_completed", "dls_postural_error",
+                 "dls_postural_by_target", "converged_vs_comparator", "stable_vs_comparator",
                  "wall_time_s", "reason")
 
 
@@ -398,6 +406,7 @@ def summarize_rows(rows: Sequence[dict]) -> dict[str, Any]:
                     "stable": sum(r["stable"] for r in rn) / len(rn)}
         if "stable_fixed_bound" in rn[0]:
             per_n[n]["stable_fixed_bound"] = sum(r["stable_fixed_bound"] for r in rn) / len(rn)
+            per_n[n]["stable_vs_comparator"] = sum(bool(r.get("stable_vs_comparator")) for r in rn) / len(rn)
             per_n[n]["comparator_completes"] = sum(r["dls_completed"] >= 1.0 for r in rn)
             per_n[n]["all_completed_where_comparator_does"] = sum(
                 r["completed_last_500"] == min(LAST, r["segments"]) for r in rn if r["dls_completed"] >= 1.0)
@@ -406,6 +415,7 @@ def summarize_rows(rows: Sequence[dict]) -> dict[str, Any]:
         comp = [r for r in rows if r["dls_completed"] >= 1.0]
         fol = [r for r in rows if r.get("lines_followable", True)]
         extra = {"fraction_stable_fixed_bound": sum(r["stable_fixed_bound"] for r in rows) / len(rows),
+                 "fraction_stable_vs_comparator": sum(bool(r.get("stable_vs_comparator")) for r in rows) / len(rows),
                  "followable_runs": len(fol),
                  "fraction_stable_followable": sum(r["stable"] for r in fol) / len(fol) if fol else float("nan"),
                  "comparator_completes": len(comp),
@@ -460,19 +470,23 @@ def report_lines(summary: dict, rows: Sequence[dict], out: Path, heading: str = 
     if user:
         lines += [f"- converged and stable with the fixed postural bound instead of the attainable one: "
                   f"{summary['fraction_stable_fixed_bound']:.1%}",
+                  f"- converged and stable with the posture judged against the larger of the floor and the DLS "
+                  f"comparator's own postural error on each line (what a model-based planner holds there): "
+                  f"{summary['fraction_stable_vs_comparator']:.1%}",
                   f"- the DLS comparator completes every segment of its last {COMPARATOR_SEGMENTS // 2} in "
                   f"{summary['comparator_completes']} runs; of those the planner completes every segment of its "
                   f"last {LAST} in {summary['all_completed_where_comparator_does']}",
                   f"- runs whose every line some route of `attainable_floor` follows without leaving it: "
                   f"{summary['followable_runs']}; converged and stable among them: "
                   f"{summary['fraction_stable_followable']:.1%}"]
-    lines += ["", "| n | runs | converged | converged and stable |" + (" stable (fixed bound) | comparator "
-              "completes | planner completes there |" if user else ""),
-              "|---|---|---|---|" + ("---|---|---|" if user else "")]
+    lines += ["", "| n | runs | converged | converged and stable |" + (" stable (fixed bound) | stable (posture "
+              "vs the comparator) | comparator completes | planner completes there |" if user else ""),
+              "|---|---|---|---|" + ("---|---|---|---|" if user else "")]
     for n, v in summary["per_n"].items():
         row = f"| {n} | {v['runs']} | {v['converged']:.2f} | {v['stable']:.2f} |"
         if user:
-            row += (f" {v['stable_fixed_bound']:.2f} | {v['comparator_completes']} | "
+            row += (f" {v['stable_fixed_bound']:.2f} | {v.get('stable_vs_comparator', float('nan')):.2f} | "
+                    f"{v['comparator_completes']} | "
                     f"{v['all_completed_where_comparator_does']} |")
         lines.append(row)
     lines += ["", "| run | converged | stable | segments to converge | memory | postural error (last 100) | "

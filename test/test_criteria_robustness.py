@@ -176,6 +176,8 @@ def test_run_suite_user_family_reports_both_judgements(tmp_path):
     assert s["family"] == "user" and s["runs"] == 1 and "comparator_completes" in s
     row = next(csv.DictReader(open(tmp_path / "results.csv")))
     assert row["floors"] and row["dls_completed"] != "" and row["stable_fixed_bound"] in ("True", "False")
+    assert row["stable_vs_comparator"] in ("True", "False") and len(row["dls_postural_by_target"].split()) == 6
+    assert "fraction_stable_vs_comparator" in s and "against the larger of the floor" in (tmp_path / "report.md").read_text()
     cfg = json.loads(next((tmp_path / "cells").iterdir()).joinpath("config.json").read_text())
     assert cfg["artforms"]["postural_projection"] == "nullspace"
     assert "user family" in (tmp_path / "report.md").read_text()
