@@ -208,6 +208,30 @@ def scale_50(out: Path, segments: int, window: int) -> list[str]:
     return lines + windowed_markdown(windowed_table(r.rows, window)) + [""]
 
 
+def robustness_lines(summary: dict, family: str, sub: str) -> list[str]:
+    """The report's section on one robustness suite (``summary`` of ``robustness.run_suite``,
+    written under ``sub``)."""
+    what = ("generated arms" if family == "curvate" else
+            "arms and tasks as a user brings them, the posture judged against what each line allows")
+    lines = [f"## Robustness suite ({family} family): {summary['runs']} runs on {what}", "",
+             f"fraction converged {summary['fraction_converged']:.1%}, converged and stable "
+             f"{summary['fraction_stable']:.1%}, median segments to converge "
+             f"{summary['median_segments_to_converge']}; per-n fractions:", "",
+             "| n | runs | converged | converged and stable |", "|---|---|---|---|"]
+    lines += [f"| {n} | {v['runs']} | {v['converged']:.2f} | {v['stable']:.2f} |"
+              for n, v in summary["per_n"].items()]
+    if family == "user":
+        lines += ["", f"With the fixed postural bound: {summary['fraction_stable_fixed_bound']:.1%} converged and "
+                  f"stable; with the posture judged against the larger of the floor and the DLS comparator's own "
+                  f"postural error on each line: {summary.get('fraction_stable_vs_comparator', float('nan')):.1%}. "
+                  f"The DLS comparator completes every segment of its last 300 in "
+                  f"{summary['comparator_completes']} runs; of those the planner completes every segment of its "
+                  f"last 500 in {summary['all_completed_where_comparator_does']}."]
+    lines += ["", f"Per-run table `{sub}/results.csv` and `{sub}/report.md`, plot "
+              f"`{sub}/fraction_vs_n.png` (criteria: docs/robustness.md).", ""]
+    return lines
+
+
 def reproduce(out: Path, quick: bool = False) -> Path:
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
@@ -316,22 +340,7 @@ def reproduce(out: Path, quick: bool = False) -> Path:
             summary = run_suite(rb, segments=300, joints=(3, 6), arms_per_n=1, seeds_per_arm=1, family=family)
         else:
             summary = run_suite(rb, segments=3000, family=family)
-        what = ("generated arms" if family == "curvate" else
-                "arms and tasks as a user brings them, the posture judged against what each line allows")
-        lines += [f"## Robustness suite ({family} family): {summary['runs']} runs on {what}", "",
-                  f"fraction converged {summary['fraction_converged']:.1%}, converged and stable "
-                  f"{summary['fraction_stable']:.1%}, median segments to converge "
-                  f"{summary['median_segments_to_converge']}; per-n fractions:", "",
-                  "| n | runs | converged | converged and stable |", "|---|---|---|---|"]
-        lines += [f"| {n} | {v['runs']} | {v['converged']:.2f} | {v['stable']:.2f} |"
-                  for n, v in summary["per_n"].items()]
-        if family == "user":
-            lines += ["", f"With the fixed postural bound: {summary['fraction_stable_fixed_bound']:.1%} converged and "
-                      f"stable. The DLS comparator completes every segment of its last 300 in "
-                      f"{summary['comparator_completes']} runs; of those the planner completes every segment of its "
-                      f"last 500 in {summary['all_completed_where_comparator_does']}."]
-        lines += ["", f"Per-run table `{sub}/results.csv` and `{sub}/report.md`, plot "
-                  f"`{sub}/fraction_vs_n.png` (criteria: docs/robustness.md).", ""]
+        lines += robustness_lines(summary, family, sub)
     lines += [f"Total wall time: {time.perf_counter() - t0:.1f} s.", ""]
     report = out / "report.md"
     report.write_text("\n".join(lines))
