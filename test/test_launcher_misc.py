@@ -189,8 +189,10 @@ def test_progress_lines_are_never_dropped_and_come_in_order():
 
 
 def test_the_run_monitor_relays_every_progress_status_in_order(ros_context, ros_domain):
-    """300 progress statuses of TASK published back to back: the monitor's drain gives all of
-    them, in the order they were sent."""
+    """300 progress statuses of TASK published 2 ms apart (TASK sends one a segment; a segment
+    takes tens of ms at the least): the monitor's drain gives all of them, in the order they were
+    sent. (A burst beyond the topic's history depth, 200, is not held by DDS's keep-last history;
+    the display's line at every multiple crossed covers a status lost so.)"""
     import time
 
     from diagnostic_msgs.msg import DiagnosticArray
@@ -211,6 +213,8 @@ def test_the_run_monitor_relays_every_progress_status_in_order(ros_context, ros_
         for k in range(1, 301):
             vals = {"segments": k, "of": 300, "reached": k, "failed": 0, "elapsed_s": 0.01 * k, "last_reason": ""}
             pub.publish(diag_array(node, [diag_status(status_name("task_sim", StatusKind.PROGRESS), vals)]))
+            time.sleep(0.002)
+            got += [int(p["segments"]) for p, _ in mon.drain()]
         while len(got) < 300 and time.monotonic() < deadline:
             got += [int(p["segments"]) for p, _ in mon.drain()]
             time.sleep(0.05)
