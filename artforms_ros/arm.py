@@ -15,7 +15,7 @@ stops and the ratchet for Python callers.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Sequence
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 from numba import njit
@@ -219,6 +219,13 @@ class PlanarArm:
         self._pts = np.zeros((n + 1, 2))
         self._jac = np.zeros((2, n))
         self._reach_cache: dict[tuple[float, float], bool] = {}
+
+    @classmethod
+    def from_config(cls, cfg: Mapping[str, Any], *, ratchet: bool | None = None) -> "PlanarArm":
+        """The arm of a configuration (``linkages``, the stops in degrees); ``ratchet`` defaults
+        to the configuration's."""
+        return cls(np.asarray(cfg["linkages"], dtype=np.float64), np.radians(cfg["min_joints_deg"]),
+                   np.radians(cfg["max_joints_deg"]), ratchet=bool(cfg["ratchet"]) if ratchet is None else ratchet)
 
     @property
     def num_joints(self) -> int:

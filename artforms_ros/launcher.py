@@ -326,13 +326,11 @@ def start_node(name: str, params: Mapping[str, Any], out: Path, env: Mapping[str
 def check_run_config(cfg) -> None:
     """Refuse (TargetError) a run whose task TASK would refuse, before any node starts or any
     file is written: no target usable (not finite, or out of reach within the joint stops)."""
-    import numpy as np
     from task_sim.sequencer import Sequencer
 
     from .arm import PlanarArm
 
-    arm = PlanarArm(np.asarray(cfg["linkages"], dtype=np.float64), np.radians(cfg["min_joints_deg"]),
-                    np.radians(cfg["max_joints_deg"]))
+    arm = PlanarArm.from_config(cfg)
     Sequencer(cfg["targets"], segments=1, reachable=lambda p: arm.reachable(p))
 
 

@@ -233,8 +233,7 @@ class ServoNode(Node):
         if self.get_parameter("use_sim_time").value:
             raise ConfigError("use_sim_time must not be set on servo_sim: it is the source of simulated time "
                               "(/clock)")
-        self.arm = PlanarArm(np.asarray(cfg["linkages"]), np.radians(cfg["min_joints_deg"]),
-                             np.radians(cfg["max_joints_deg"]), ratchet=False)
+        self.arm = PlanarArm.from_config(cfg, ratchet=False)
         home = np.radians(np.asarray(cfg["home_posture_deg"], dtype=np.float64))
         self.ff_path: Path | None = None
         rate_limit = math.radians(p["rate_limit_deg"])

@@ -95,8 +95,7 @@ class TaskNode(Node):
         self.cfg = cfg = setup.cfg
         self.p = setup.params
         prim = str(self.p["prim_node"])
-        self.arm = PlanarArm(np.asarray(cfg["linkages"]), np.radians(cfg["min_joints_deg"]),
-                             np.radians(cfg["max_joints_deg"]), ratchet=bool(cfg["ratchet"]))
+        self.arm = PlanarArm.from_config(cfg)
         self.obstacles = [(float(x), float(y), float(cfg["obstacle_radius"])) for x, y in cfg["obstacles"]]
         segments = int(self.p["segments"]) or int(cfg["max_passes"])
         self.segments = segments
