@@ -41,7 +41,7 @@ import numpy as np
 from numba import njit
 
 from .arm import (PlanarArm, check_joints, clamp_joints, fk, jacobian, project_null, project_null_stops, ratchet_update,
-                  stop_aware_dls, to_target)
+                  to_target)
 from .baseline import dls_move
 from .cmac import CMAC, CMACConfig, cmac_addresses, cmac_learn_addr, cmac_lookup, cmac_lookup_addr
 from .config import Config
@@ -264,15 +264,23 @@ def note_progress(prog, dist, step, stall):
         prog[1] = 0.0
     else:
         prog[1] += 1.0
+    return stalled(prog, stall)
+
+
+@njit(cache=True)
+def stalled(prog, stall):
+    """Whether the segment of ``prog`` (note_progress) is stalled: ``stall`` > 0 steps without progress."""
     return stall > 0 and prog[1] >= stall
 
 
 @njit(cache=True)
-def ltm_step(theta, hx, hy, dx, dy, n, step, links, lo, hi, W, bitmap, counts, tables, fp, ip, rng, ws, cmd, acc):
+def ltm_step(theta, hx, hy, dx, dy, links, lo, hi, W, bitmap, counts, tables, fp, ip, rng, ws, cmd, acc):
     """The LTM's move for hand direction (dx, dy) at ``theta`` (plan_step's arguments): the recall
     at context ``ws.xd``, scaled by the AGC to a unit hand step and judged by the training
     critic. Writes ``cmd`` and returns STATUS_OK, or counts why not and returns STATUS_NO_MOVE."""
     y, trial = ws.y, ws.trial
+    n = theta.shape[0]
+    step = fp[F_STEP]
     cmac_lookup(W, bitmap, tables, ws.xd, ws.addr, ws.act, y)
     s = 0.0
     for i in range(n):
@@ -353,8 +361,7 @@ def plan_step(theta, hx, hy, tx, ty, links, lo, hi, W, bitmap, counts, tables, f
     for i in range(n):
         xd[2 + i] = theta[i]
     step = fp[F_STEP]
-    stalled = ip[I_STALL] > 0 and ws.prog[1] >= ip[I_STALL]
-    if stalled:
+    if stalled(ws.prog, ip[I_STALL]):
         # stalled (the stops hold the hand off the way it was going): the comparator's move, the
         # stop-aware resolved-rate step toward (dx, dy) (the caller aims at the target itself)
         # with the posture and joint-limit pulls in its null space (no larger than the rule for a
@@ -375,9 +382,8 @@ def plan_step(theta, hx, hy, tx, ty, links, lo, hi, W, bitmap, counts, tables, f
             count_code(acc, CODE_DETOUR)
             return STATUS_OK, SOURCE_HEURISTIC
     else:
-        ltm_status = ltm_step(theta, hx, hy, dx, dy, n, step, links, lo, hi, W, bitmap, counts, tables, fp, ip, rng, ws,
-                              cmd, acc)
-        if ltm_status == STATUS_OK:
+        if ltm_step(theta, hx, hy, dx, dy, links, lo, hi, W, bitmap, counts, tables, fp, ip, rng, ws, cmd,
+                    acc) == STATUS_OK:
             return STATUS_OK, SOURCE_LTM
     for t in range(ip[I_HTRIES]):
         mode = ip[I_HMODE] if t == 0 else ip[I_FALLBACK]
@@ -639,8 +645,7 @@ class ArtformsPlanner:
     def __init__(self, cfg: Config, ltm: CMAC | None = None):
         self.cfg = cfg
         n = cfg.n
-        self.arm = PlanarArm(np.asarray(cfg["linkages"]), np.radians(cfg["min_joints_deg"]),
-                             np.radians(cfg["max_joints_deg"]), ratchet=bool(cfg["ratchet"]))
+        self.arm = PlanarArm.from_config(cfg)
         want = ltm_config(cfg)
         if ltm is not None and ltm.config != want:
             raise MemoryFileError(f"the memory given was made for {ltm.config}, the configuration needs {want}")
@@ -777,9 +782,9 @@ class ArtformsPlanner:
         if not np.all(np.isfinite(h)):
             raise JointStateError(f"hand position is not finite: {h}")
         ax, ay = float(tgt[0]), float(tgt[1])
-        stalled = note_progress(self.ws.prog, float(np.hypot(ax - h[0], ay - h[1])), self.fp[F_STEP],
-                                int(self.ip[I_STALL]))
-        if self.fp[F_LOOK] > 0.0 and self.segment_start is not None and target is None and not stalled:
+        detour = note_progress(self.ws.prog, float(np.hypot(ax - h[0], ay - h[1])), self.fp[F_STEP],
+                               int(self.ip[I_STALL]))
+        if self.fp[F_LOOK] > 0.0 and self.segment_start is not None and target is None and not detour:
             ax, ay = aim_point(float(self.segment_start[0]), float(self.segment_start[1]), ax, ay, float(h[0]),
                                float(h[1]), self.fp[F_LOOK])
         status, src = plan_step(th, float(h[0]), float(h[1]), ax, ay, self.arm.links,
