@@ -87,9 +87,13 @@ class DomainLease:
 _HELD: dict[int, DomainLease] = {}
 
 
+def _lock_path(domain_id: int) -> Path:
+    return lock_dir() / f"domain_{domain_id}.lock"
+
+
 def _holder_pid(domain_id: int) -> int | None:
     try:
-        return int((lock_dir() / f"domain_{domain_id}.lock").read_text().split()[0])
+        return int(_lock_path(domain_id).read_text().split()[0])
     except (OSError, ValueError, IndexError):
         return None
 
@@ -120,7 +124,7 @@ def holder(domain_id: int) -> str:
 
 
 def _try_lock(domain_id: int) -> DomainLease | None:
-    path = lock_dir() / f"domain_{domain_id}.lock"
+    path = _lock_path(domain_id)
     fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666)
     try:
         fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
@@ -153,10 +157,10 @@ def lease_domain(lo: int = 1, hi: int = MAX_DOMAIN_ID, *, exact: int | None = No
         if lease is None and _holder_pid(exact) in _ancestors():
             # held for this process by the one that started it (a test or a script that leased
             # the domain and runs `artforms run --domain-id` on it): borrowed as well
-            return DomainLease(exact, lock_dir() / f"domain_{exact}.lock")
+            return DomainLease(exact, _lock_path(exact))
         if lease is None:
             raise DomainBusyError(f"ROS_DOMAIN_ID {exact} is held by {holder(exact)} on this machine "
-                                  f"(lock {lock_dir() / f'domain_{exact}.lock'}); two runs on one domain wreck each "
+                                  f"(lock {_lock_path(exact)}); two runs on one domain wreck each "
                                   "other: choose another --domain-id")
         return lease
     if not 0 <= lo <= hi <= MAX_DOMAIN_ID:
