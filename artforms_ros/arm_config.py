@@ -29,6 +29,8 @@ SEED_REACH = 36.0    # lu: the shipped arms' reach, at which the seed's unit ste
 LOOKAHEAD_STEPS = 3.0  # the rule's line_lookahead, in hand steps
 NULL_RATIO = 1.0       # the rule's postural_null_ratio: posture-only motion at most the hand-moving motion
 STALL_STEPS = 10       # the rule's stall_steps: steps without progress before the planner detours
+#: the rule's keys that rank the posture under the hand (docs/learning.md, "The primary task first")
+PRIMARY_TASK_KEYS = ("postural_projection", "line_lookahead", "postural_null_ratio", "stall_steps")
 
 
 def derived_config(n: int, reach: float | None = None) -> dict[str, Any]:

@@ -153,10 +153,11 @@ def run_bench(quick: bool = False, hierarchy: bool = True) -> dict[str, Any]:
     res["planner_9joint_trained_steps_per_second"] = r9["steps_per_second"]
     res["planner_9joint_heuristic_steps_during_bench"] = r9["heuristic_steps"]
     # the same arm under the configuration rule's primary-task keys (arm_config.derived_config):
-    # the postural step projected into the hand's null space, steps aimed back onto the line
-    from .arm_config import derived_config
+    # the postural step projected into the hand's null space, steps aimed back onto the line,
+    # posture corrections at the rate of the hand, the detour
+    from .arm_config import PRIMARY_TASK_KEYS, derived_config
 
-    rule = {k: derived_config(9)[k] for k in ("postural_projection", "line_lookahead")}
+    rule = {k: derived_config(9)[k] for k in PRIMARY_TASK_KEYS}
     p9r = _trained_planner(dict(load_config(config_file("seed_9joint_uncurl.yaml")), **rule), None,
                            200 if quick else 300)
     r9r = bench_planner(p9r, passes=5 if quick else 20)
