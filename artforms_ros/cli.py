@@ -295,9 +295,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     from .bags.cli import register as register_bag
     from .ros_cli import register as register_ros  # imports rclpy only when such a command runs
+    from .ros_tools import register as register_tools
 
     register_bag(sub)
     register_ros(sub)
+    register_tools(sub)
     return p
 
 

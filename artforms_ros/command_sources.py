@@ -1,12 +1,24 @@
-"""Which publishers may command the arm (ROS-free; the nodes supply the ROS graph).
+"""Who may command the arm, and who may control a node (ROS-free; the nodes supply the ROS graph).
 
-The command consumers (``servo_sim``, ``joint_command_bridge``) execute a ``joint_command``
-only when it comes from a *command source*: a node whose name is listed in their
-``command_sources`` parameter (default :data:`artforms_ros.contract.DEFAULT_COMMAND_SOURCES`,
-PRIM and ``artforms check-driver`` of the consumer's namespace). A relative entry
-(``artforms_prim``) resolves in the consumer's namespace, an absolute one (``/arm/artforms_prim``)
-is taken as it is; ``'*'`` (or an empty list) accepts every publisher, as before this check
-existed.
+Two lists, both node names:
+
+* ``command_sources`` (servo_sim, joint_command_bridge): whose ``joint_command`` is executed.
+* ``control_sources`` (every node of the hierarchy): whose *control inputs* are taken -- the
+  inputs that change learning or the task: PRIM's ``target`` and ``obstacle`` topics, SERVO's
+  ``obstacle``, PRIM's services (``save_memory``, ``clear_memory``, ``go_home``,
+  ``go_segment_start``) and every node's parameter writes (``set_parameters``,
+  ``set_parameters_atomically``; reading parameters stays open). Default
+  :data:`artforms_ros.contract.DEFAULT_CONTROL_SOURCES`: the run's own TASK (``task_sim``) and
+  the tools ``artforms call`` / ``artforms param`` start (``artforms_tool``), in the node's
+  namespace. What is refused is counted (``refused_control`` in ``diagnostics``) and logged once
+  per source and input.
+
+An entry is a node name relative to the node's namespace (``artforms_prim``), absolute
+(``/arm/artforms_prim``), or a glob over absolute names (``/_ros2cli_*`` admits ``ros2 param set``
+and ``ros2 service call``, whose node is named ``_ros2cli_<pid>``); ``'*'`` (or an empty list)
+accepts everyone, as before these checks existed.
+
+Topics (``joint_command``, ``target``, ``obstacle``):
 
 How a message is attributed: the subscription receives each message with its MessageInfo, whose
 ``publisher_gid`` is the endpoint gid of the DDS writer that sent it (rclpy >= 9.1, ROS 2
@@ -25,6 +37,19 @@ message: exact, at the price of one graph query per command); while a foreign pu
 present every command is refused and the arm holds its posture, which is safe but lets the
 foreign publisher stop the arm.
 
+Services: rclpy does not give a service callback the identity of the client (the request
+header's writer gid is not exposed to Python), so :class:`ClientGate` judges the service's
+clients instead: a request is executed only while the ROS graph lists at least one client of the
+service (a DDS writer on its request topic) and every client it lists is a control source. A
+foreign client present refuses every request until it leaves: safe, but it lets the foreign
+client block the service; a foreign client that sends and is gone before the request is handled
+is not seen (a race of a few milliseconds, which DDS-Security closes).
+
+Topics whose messages the graph cannot attribute yet (a publisher not yet named) are refused for
+``joint_command`` (PRIM commands again) but *held* for control topics (:class:`HeldMessages`):
+a latched obstacle is sent once, so it waits until the graph names its publisher (at most
+``hold_s``) and is then taken or refused, in order.
+
 What this does not do: a process may take a command source's node name (``-r
 __node:=artforms_prim``) and is then a command source. Authentication needs DDS-Security
 (SROS2), see the README's Security section.
@@ -33,15 +58,18 @@ __node:=artforms_prim``) and is then a command source. Authentication needs DDS-
 from __future__ import annotations
 
 import time
+from collections import deque
 from dataclasses import dataclass
-from typing import Callable, Iterable, Sequence
+from fnmatch import fnmatchcase
+from typing import Any, Callable, Iterable, Sequence
 
-from .contract import DEFAULT_COMMAND_SOURCES
+from .contract import DEFAULT_COMMAND_SOURCES, DEFAULT_CONTROL_SOURCES
 from .errors import ConfigError
 from .params import Change, ParamSpec
 
-__all__ = ["COMMAND_SOURCES_PARAM", "ANY_SOURCE", "UNKNOWN_NODE_NAME", "Publisher", "SourceVerdict",
-           "resolve_sources", "SourceGate", "gid_text"]
+__all__ = ["COMMAND_SOURCES_PARAM", "CONTROL_SOURCES_PARAM", "ANY_SOURCE", "UNKNOWN_NODE_NAME", "Publisher",
+           "SourceVerdict", "resolve_sources", "is_listed", "SourceGate", "ClientGate", "HeldMessages", "RefusalBook",
+           "gid_text"]
 
 #: whose joint_command a command consumer executes, as a node parameter: one spec for servo_sim and the bridge
 COMMAND_SOURCES_PARAM = ParamSpec(
@@ -49,6 +77,14 @@ COMMAND_SOURCES_PARAM = ParamSpec(
     "(relative to this node's namespace, or absolute); a command from any other publisher is refused (counted in "
     "refused_source, WARN naming it), matched by its publisher gid; '*' or an empty list: every publisher (a "
     "start-up WARN). Not settable at run time", change=Change.READ_ONLY)
+
+#: who may control a node (targets, obstacles, services, parameter writes), as a node parameter of every node
+CONTROL_SOURCES_PARAM = ParamSpec(
+    "control_sources", list(DEFAULT_CONTROL_SOURCES), "str_list", "node names whose control inputs this node "
+    "takes: targets, obstacles, service calls (save_memory, clear_memory, go_home, go_segment_start) and "
+    "parameter writes (relative to this node's namespace, absolute, or a glob such as '/_ros2cli_*' for ros2 "
+    "param set / ros2 service call); the rest is refused (counted in refused_control, a WARN once per source); "
+    "'*' or an empty list: everyone (a start-up WARN). Not settable at run time", change=Change.READ_ONLY)
 
 #: the ``command_sources`` entry that accepts every publisher
 ANY_SOURCE = "*"
@@ -89,24 +125,36 @@ class SourceVerdict:
     who: str
     gid: bytes | None
     reason: str = ""
+    #: refused only because the graph does not name the publisher yet (it may later)
+    pending: bool = False
 
 
-def resolve_sources(sources: Sequence[str], namespace: str) -> frozenset[str] | None:
-    """The fully qualified node names of ``sources`` (relative entries resolve in ``namespace``);
-    None when every publisher is accepted (``'*'`` among them, or none given). ConfigError on an
-    entry that is not a node name."""
+def resolve_sources(sources: Sequence[str], namespace: str, param: str = "command_sources") -> frozenset[str] | None:
+    """The fully qualified node names of ``sources`` (relative entries resolve in ``namespace``;
+    an entry with ``*`` or ``?`` is a glob over fully qualified names and must be absolute); None
+    when everyone is accepted (``'*'`` among them, or none given). ConfigError, naming
+    ``param``, on an entry that is not a node name or a glob."""
     entries = [str(s).strip() for s in sources]
     if not entries or ANY_SOURCE in entries:
         return None
     ns = "/" + namespace.strip("/") if namespace.strip("/") else ""
     out = set()
     for e in entries:
-        if not e or e.endswith("/") or any(c.isspace() or c in "*?~{}" for c in e) or "//" in e:
-            raise ConfigError(f"parameter 'command_sources': {e!r} is not a node name (give node names, "
-                              f"relative to this node's namespace or absolute like '/arm/artforms_prim', or "
-                              f"'{ANY_SOURCE}' to accept every publisher)")
+        glob = any(c in "*?" for c in e)
+        if (not e or e.endswith("/") or any(c.isspace() or c in "~{}[]" for c in e) or "//" in e
+                or (glob and not e.startswith("/"))):
+            raise ConfigError(f"parameter {param!r}: {e!r} is not a node name (give node names, relative to this "
+                              f"node's namespace or absolute like '/arm/artforms_prim', an absolute glob like "
+                              f"'/_ros2cli_*', or '{ANY_SOURCE}' to accept everyone)")
         out.add(e if e.startswith("/") else f"{ns}/{e}")
     return frozenset(out)
+
+
+def is_listed(allowed: frozenset[str] | None, fq_name: str) -> bool:
+    """Whether the node ``fq_name`` (``/ns/node``) is among ``allowed`` (None: everyone)."""
+    if allowed is None:
+        return True
+    return fq_name in allowed or any(("*" in a or "?" in a) and fnmatchcase(fq_name, a) for a in allowed)
 
 
 class SourceGate:
@@ -116,8 +164,10 @@ class SourceGate:
     is monotonic seconds. ``allowed`` = :func:`resolve_sources` (None: accept everything)."""
 
     def __init__(self, allowed: frozenset[str] | None, lookup: Callable[[], Iterable[Publisher]], *,
-                 retry_s: float = 0.05, max_cache: int = 4096, clock: Callable[[], float] = time.monotonic):
+                 retry_s: float = 0.05, max_cache: int = 4096, clock: Callable[[], float] = time.monotonic,
+                 role: str = "command source"):
         self.allowed = allowed
+        self.role = role
         self.lookup = lookup
         self.retry_s = float(retry_s)
         self.max_cache = int(max_cache)
@@ -134,7 +184,7 @@ class SourceGate:
         return "any publisher" if self.allowed is None else ", ".join(sorted(self.allowed))
 
     def is_source(self, pub: Publisher) -> bool:
-        return self.allowed is None or (pub.named and pub.fq_name in self.allowed)
+        return self.allowed is None or (pub.named and is_listed(self.allowed, pub.fq_name))
 
     def _refresh(self) -> list[Publisher]:
         self.graph_queries += 1
@@ -167,10 +217,10 @@ class SourceGate:
                     self._unknown[gid] = now
         if pub is None:
             return SourceVerdict(False, "a publisher the ROS graph does not name (yet)", gid,
-                                 "its node is not known, so it is not a command source")
+                                 "its node is not known, so it is not a source", pending=True)
         if self.is_source(pub):
             return SourceVerdict(True, pub.fq_name, gid)
-        return SourceVerdict(False, pub.fq_name, gid, "not a command source")
+        return SourceVerdict(False, pub.fq_name, gid, f"not a {self.role}")
 
     def refusal(self, v: SourceVerdict, what: str, refused: int) -> str:
         """The log line of a refused message (``what``: e.g. 'joint_command ... refused')."""
@@ -186,3 +236,105 @@ class SourceGate:
         return SourceVerdict(False, "an unattributed publisher", None,
                              f"this rclpy gives no publisher gid, so commands are executed only while every "
                              f"publisher on the topic is a command source; others present: {', '.join(foreign)}")
+
+
+class ClientGate:
+    """Decides whether a service request is executed (see the module docstring): only while the
+    graph lists a client of the service and every listed client is a control source.
+    ``lookup()`` lists the writers of the service's request topic."""
+
+    def __init__(self, allowed: frozenset[str] | None, lookup: Callable[[], Iterable[Publisher]]):
+        self.allowed = allowed
+        self.lookup = lookup
+
+    def check(self) -> SourceVerdict:
+        if self.allowed is None:
+            return SourceVerdict(True, "any client", None)
+        clients = list(self.lookup())
+        foreign = sorted({p.fq_name if p.named else f"<unnamed {gid_text(p.gid)[:12]}..>"
+                          for p in clients if not (p.named and is_listed(self.allowed, p.fq_name))})
+        if foreign:
+            return SourceVerdict(False, ", ".join(foreign), None,
+                                 "a client that is not a control source is on this service (a request cannot be "
+                                 "attributed to its client, so none is executed while one is present)")
+        if not clients:
+            return SourceVerdict(False, "a client the ROS graph does not list", None,
+                                 "the caller is not known, so it is not a control source")
+        return SourceVerdict(True, ", ".join(sorted({p.fq_name for p in clients})), None)
+
+
+class RefusalBook:
+    """Counts refused control inputs and says when to log one: the first refusal of each source
+    for each input (``what``), so a flood costs one line per source, not one per message."""
+
+    def __init__(self) -> None:
+        self.refused = 0
+        self.by_input: dict[str, int] = {}
+        self._logged: set[tuple[str, str]] = set()
+
+    def refuse(self, what: str, who: str) -> bool:
+        """Count a refusal of ``what`` from ``who``; True when it is the first of that pair."""
+        self.refused += 1
+        self.by_input[what] = self.by_input.get(what, 0) + 1
+        key = (what, who)
+        if key in self._logged:
+            return False
+        if len(self._logged) < 4096:
+            self._logged.add(key)
+        return True
+
+
+@dataclass
+class _Held:
+    gid: bytes
+    since: float
+    message: Any
+
+
+class HeldMessages:
+    """Messages of control topics whose publisher the graph does not name yet, held in arrival
+    order until it does (then taken or refused) or until ``hold_s`` has passed (refused).
+    ``offer`` is called per message; ``poll`` from a timer. ``take(message)`` handles an accepted
+    message, ``refuse(verdict)`` a refused one."""
+
+    def __init__(self, gate: SourceGate, take: Callable[[Any], None], refuse: Callable[[SourceVerdict], None], *,
+                 hold_s: float = 2.0, max_held: int = 256):
+        self.gate = gate
+        self.take = take
+        self.refuse = refuse
+        self.hold_s = float(hold_s)
+        self.max_held = int(max_held)
+        self._held: deque[_Held] = deque()
+
+    def __len__(self) -> int:
+        return len(self._held)
+
+    def offer(self, gid: bytes | None, message: Any) -> None:
+        if self._held:   # keep the order: behind what is already held
+            if len(self._held) >= self.max_held:
+                self.refuse(SourceVerdict(False, "a publisher the ROS graph does not name (yet)", gid,
+                                          f"{self.max_held} messages already wait for their publishers to be named"))
+                return
+            self._held.append(_Held(b"" if gid is None else bytes(gid), self.gate.clock(), message))
+            self.poll()
+            return
+        v = self.gate.check(gid)
+        if v.allowed:
+            self.take(message)
+        elif v.pending:
+            self._held.append(_Held(bytes(gid), self.gate.clock(), message))
+        else:
+            self.refuse(v)
+
+    def poll(self) -> None:
+        """Decide what can be decided, in order: stop at the first message still unattributed."""
+        while self._held:
+            h = self._held[0]
+            v = self.gate.check(h.gid or None)
+            if v.pending and self.gate.clock() - h.since < self.hold_s:
+                return
+            self._held.popleft()
+            if v.allowed:
+                self.take(h.message)
+            else:
+                self.refuse(v)

@@ -419,7 +419,8 @@ def load_config(path: str | Path | None = None, overrides: Mapping[str, Any] | N
 
 def parameters_markdown() -> Iterable[str]:
     """The parameter table as Markdown (docs/parameters.md is generated from this)."""
-    yield ("At run time (`ros2 param set`): *changeable* parameters are taken by `artforms_prim` while it runs "
+    yield ("At run time (`artforms param NODE NAME VALUE`, or `ros2 param set` where the node's `control_sources` "
+           "admit it): *changeable* parameters are taken by `artforms_prim` while it runs "
            "(the other nodes read the configuration at start-up and refuse changes, with the reason); "
            "*read-only* ones are declared read-only (they shape the memories or the joint mapping); the rest are "
            "refused with the reason: restart the node with the new value.")

@@ -29,7 +29,8 @@ from .errors import ArtformsError
 
 __all__ = ["QosSpec", "QOS_PROFILES", "TopicSpec", "TOPICS", "CONTRACT_TOPICS", "ContractError", "topic",
            "contract_topics", "qos_spec", "recorded_topics", "StatusKind", "SegmentState", "KEY_STATE", "KEY_SEQ", "status_name", "split_status_name",
-           "DIAGNOSTICS_TOPIC", "CLOCK_TOPIC", "PRIM_NODE_NAME", "CHECK_DRIVER_NODE_NAME", "DEFAULT_COMMAND_SOURCES"]
+           "DIAGNOSTICS_TOPIC", "CLOCK_TOPIC", "PRIM_NODE_NAME", "CHECK_DRIVER_NODE_NAME", "DEFAULT_COMMAND_SOURCES",
+           "TASK_NODE_NAME", "TOOL_NODE_NAME", "DEFAULT_CONTROL_SOURCES"]
 
 
 class ContractError(ArtformsError, KeyError):
@@ -105,6 +106,14 @@ CHECK_DRIVER_NODE_NAME = "artforms_check_driver"
 #: whose ``joint_command`` the command consumers (servo_sim, joint_command_bridge) execute by
 #: default: node names relative to the consumer's namespace (artforms_ros/command_sources.py)
 DEFAULT_COMMAND_SOURCES = (PRIM_NODE_NAME, CHECK_DRIVER_NODE_NAME)
+#: TASK's node name (task_sim)
+TASK_NODE_NAME = "task_sim"
+#: the node of the tools ``artforms`` starts to call a node's services or set its parameters
+#: (``artforms call``, ``artforms param``)
+TOOL_NODE_NAME = "artforms_tool"
+#: whose targets, obstacles, service calls and parameter writes a node accepts by default
+#: (``control_sources``): the run's own TASK and the ``artforms`` tools, relative to the node's namespace
+DEFAULT_CONTROL_SOURCES = (TASK_NODE_NAME, TOOL_NODE_NAME)
 
 #: The topic contract, by key (the relative name without a leading slash).
 TOPICS: dict[str, TopicSpec] = {t.name.lstrip("/"): t for t in (

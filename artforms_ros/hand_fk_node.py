@@ -56,6 +56,9 @@ class HandFkNode(Node):
         self.filter = JointStateFilter(self.names)
         self.throttle = Throttle(2.0)
         self.counts = {"published": 0, "publish_errors": 0}
+        from .ros_sources import ControlGuard
+
+        ControlGuard(self, self.p["control_sources"], self.counts).guard_parameter_writes()
         self.pub = self.create_publisher(hand_message_type(self.kind), str(self.p["hand_topic"]),
                                          qos("hand_position"))
         self.pub_diag = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, qos("diagnostics"))

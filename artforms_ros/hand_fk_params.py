@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from .command_sources import CONTROL_SOURCES_PARAM
 from .hand import HAND_TYPE_PARAM
 from .params import Change, ParamSpec as P, spec_table
 
@@ -15,4 +16,5 @@ PARAMS: tuple[P, ...] = spec_table((
     P("frame_id", "base_link", "str", "frame of a stamped hand", change=Change.READ_ONLY),
     P("diagnostics_period", 1.0, "float", "period of the health status on diagnostics", "s", 0.01, 3600.0,
       change=Change.RUNTIME),
+    CONTROL_SOURCES_PARAM,
 ))

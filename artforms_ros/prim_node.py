@@ -119,6 +119,7 @@ class PrimNode(Node):
         from .hand import hand_message_type
         from .ros_contract import qos_profile
         from .ros_params import load_node_config
+        from .ros_sources import ControlGuard
         from .ros_util import JointStateFilter, Throttle, qos
 
         self.t_start = time.monotonic()
@@ -164,20 +165,25 @@ class PrimNode(Node):
         self.create_subscription(JointState, "joint_states", self._on_joint_states, qos("joint_states", 10))
         # latched (transient local) as the contract says; depth 10 on this side so that targets
         # arriving close together are all seen, in order (TASK re-issues one that is lost)
-        self.create_subscription(Point, "target", self._on_target, qos("target", 10))
-        self.create_subscription(Point, "obstacle", self._on_obstacle, qos_profile("latched", 32))
+        # control inputs (targets, obstacles, the services, parameter writes) only from control_sources
+        self.control = control = ControlGuard(self, self.p["control_sources"], self.counts)
+        control.subscribe(Point, "target", self._on_target, qos("target", 10))
+        control.subscribe(Point, "obstacle", self._on_obstacle, qos_profile("latched", 32))
         self.create_subscription(Point, "contact", self._on_contact, qos("contact", 10))
-        self.create_service(Trigger, "~/save_memory", self._srv_save)
-        self.create_service(Trigger, "~/clear_memory", self._srv_clear)
+        control.service(Trigger, "~/save_memory", self._srv_save)
+        control.service(Trigger, "~/clear_memory", self._srv_clear)
         # the restart services await the arm settling: they need a callback group of their own,
         # or the default (mutually exclusive) group would block the joint_states callbacks
         from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 
         moves = MutuallyExclusiveCallbackGroup()
-        self.create_service(Trigger, "~/go_home", self._srv_go_home, callback_group=moves)
-        self.create_service(Trigger, "~/go_segment_start", self._srv_go_segment_start, callback_group=moves)
+        control.service(Trigger, "~/go_home", self._srv_go_home, callback_group=moves)
+        control.service(Trigger, "~/go_segment_start", self._srv_go_segment_start, callback_group=moves)
+        control.guard_parameter_writes()
         # one timer does everything periodic (every entity costs the executor time on each wait)
         self._next_autosave = self.t_start + float(self.p["autosave_period"])
+        self._memory_edits = 0   # clear_memory calls: a change that trains no step
+        self._saved_state: tuple[int, int] | None = (self.planner.total_steps, 0) if self.memory_path.is_file() else None
         self._next_autosave_segment = int(self.p["autosave_segments"]) + self.stepper.seg_index
         self._next_health = self.t_start + float(self.p["diagnostics_period"])
         self._next_graph_check = self.t_start + 1.0
@@ -342,11 +348,13 @@ class PrimNode(Node):
 
     def _on_tick(self) -> None:
         now = time.monotonic()
+        self.control.poll()
         self.stepper.s = self._settings()
         self.stepper.tick(now)
         if self.p["autosave_period"] > 0 and now >= self._next_autosave:
             self._next_autosave = now + float(self.p["autosave_period"])
-            self._autosave()
+            if self._unsaved():      # an idle PRIM does not rewrite the same memory every period
+                self._autosave()
         if now >= self._next_health:
             self._next_health = now + float(self.p["diagnostics_period"])
             self._publish_health()
@@ -403,6 +411,7 @@ class PrimNode(Node):
     def _srv_clear(self, request, response):
         before = self.planner.ltm.memory_vectors()
         self.planner.ltm.clear()
+        self._memory_edits += 1
         response.success = True
         response.message = f"memory cleared ({before} vectors before; {self.memory_path} keeps the old memory until " \
                            f"the next save)"
@@ -411,9 +420,14 @@ class PrimNode(Node):
 
     # -- persistence -----------------------------------------------------------------------------
     def save_memory(self, why: str) -> None:
+        steps = self.planner.total_steps
         self.planner.save_memory(self.memory_path, metadata={"source": f"artforms_prim {why}",
-                                                             "segments": self.stepper.seg_index,
-                                                             "steps": self.planner.total_steps})
+                                                             "segments": self.stepper.seg_index, "steps": steps})
+        self._saved_state = (steps, self._memory_edits)
+
+    def _unsaved(self) -> bool:
+        """Whether the memory changed since the last save (steps trained, or cleared)."""
+        return self._saved_state != (self.planner.total_steps, self._memory_edits)
 
     def _autosave(self) -> None:
         autosave(self, lambda: self.save_memory("autosave"), f"the memory to {self.memory_path}")
@@ -426,6 +440,7 @@ class PrimNode(Node):
         s["run_wall_time_s"] = time.monotonic() - self.t_start
         s["steps_per_second_basis"] = "planning steps of this PRIM process / its active stepping time (DDS)"
         s["memory_file"] = str(self.memory_path)
+        s["obstacles"] = len(self.obstacles)
         s.update({k: v for k, v in self.counts.items() if k != "steps"})
         s.update({f"joint_states_{k}": v for k, v in self.filter.stats().items()})
         return s

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from .command_sources import CONTROL_SOURCES_PARAM
 from .contract import PRIM_NODE_NAME
 from .hand import HAND_TYPE_PARAM
 from .params import Change, ParamSpec as P, spec_table
@@ -22,8 +23,8 @@ PARAMS: tuple[P, ...] = spec_table((
       "command is not learned", "deg", 0.0, 180.0, change=Change.RUNTIME),
     P("joint_margin_deg", 5.0, "float", "joint_states beyond the configured stops by more than this are "
       "refused", "deg", 0.0, 360.0, change=Change.READ_ONLY),
-    P("autosave_period", 30.0, "float", "save the memory atomically this often (0 = only by segments and on "
-      "shutdown)", "s", 0.0, 1e6),
+    P("autosave_period", 2.0, "float", "save the memory atomically this often while it learns (so a kill loses at "
+      "most this much training; 0 = only by segments and on shutdown)", "s", 0.0, 1e6),
     P("autosave_segments", 5, "int", "save the memory after this many segments and every this many after "
       "(0 = only by time and on shutdown)", "segments", 0, 10**8),
     P("home_timeout", 10.0, "float", "go_home / go_segment_start give up after this long", "s", 0.01, 3600.0,
@@ -36,4 +37,5 @@ PARAMS: tuple[P, ...] = spec_table((
     P("diagnostics_period", 1.0, "float", "period of the health status on diagnostics", "s", 0.01, 3600.0),
     P("resume", True, "bool", "append to an existing metrics.csv (a restarted PRIM resumes its run)"),
     HAND_TYPE_PARAM,
+    CONTROL_SOURCES_PARAM,
 ))

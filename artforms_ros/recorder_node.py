@@ -103,6 +103,11 @@ class BagRecorder(Node):
             self.writer.close()
             raise
         guard_parameters(self, runtime_checks(PARAMS))
+        from .ros_sources import ControlGuard
+
+        #: refused parameter writes (the recorder's only control input)
+        self.control_counts: dict[str, int] = {}
+        ControlGuard(self, p["control_sources"], self.control_counts).guard_parameter_writes()
         self.get_logger().info(f"recording {sorted(bag_topics)} to {self.output}")
 
     def _make_callback(self, topic: str):

@@ -6,6 +6,7 @@ the contract's topics)."""
 
 from __future__ import annotations
 
+from .command_sources import CONTROL_SOURCES_PARAM
 from .params import Change, ParamSpec as P, spec_table
 
 NODE_NAME = "bag_recorder"
@@ -13,8 +14,9 @@ PARAMS: tuple[P, ...] = spec_table((
     P("output", "runs/bag_<time>", "str", "bag directory (must not exist)", change=Change.READ_ONLY),
     P("topics", ["<the contract's topics>"], "str_list", "topics to record; relative names resolve in the node's "
       "namespace (default: the whole contract, /diagnostics and /clock included)", change=Change.READ_ONLY),
-    P("flush_period", 1.0, "float", "write the pending chunk and a closing tail this often (a killed recorder "
+    P("flush_period", 0.25, "float", "write the pending chunk and a closing tail this often (a killed recorder "
       "leaves a bag that opens up to the last flush)", "s", 0.0, change=Change.READ_ONLY),
     P("queue_depth", 100, "int", "samples each subscription holds to ride out bursts", "samples", 1,
       change=Change.READ_ONLY),
+    CONTROL_SOURCES_PARAM,
 ))

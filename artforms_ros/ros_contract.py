@@ -12,7 +12,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from .contract import DIAGNOSTICS_TOPIC, QosSpec, StatusKind, qos_spec, status_name, topic
 
 __all__ = ["qos_profile", "publisher_qos", "subscription_qos", "qos", "rosbag2_qos", "offered_qos_profiles",
-           "hardware_id", "publish_health", "health_timer", "message_gid", "command_gate", "DIAGNOSTICS_TOPIC"]
+           "hardware_id", "publish_health", "health_timer", "DIAGNOSTICS_TOPIC"]
 
 
 def qos_profile(name: str | QosSpec, depth: int | None = None) -> QoSProfile:
@@ -99,34 +99,3 @@ def health_timer(node: Any, pub: Any, period_param: str = "diagnostics_period") 
 
     timer = node.create_timer(float(node.p[period_param]), tick)
     return timer
-
-
-def message_gid(info: Any) -> bytes | None:
-    """The publisher's endpoint gid in a subscription's MessageInfo (rclpy >= 9.1: a dict
-    ``{'implementation_identifier', 'data'}``; a plain byte sequence is taken too); None when this
-    rclpy does not give it (Jazzy's 7.1)."""
-    gid = info.get("publisher_gid") if isinstance(info, dict) else getattr(info, "publisher_gid", None)
-    if isinstance(gid, dict):
-        gid = gid.get("data")
-    return None if gid is None else bytes(gid)
-
-
-def command_gate(node: Any, sources: Any, topic_name: str = "joint_command"):
-    """A :class:`~artforms_ros.command_sources.SourceGate` for ``node``'s subscription to
-    ``topic_name`` with the ``command_sources`` parameter value ``sources`` (names relative to
-    the node's namespace); logs what it accepts (a WARN when it accepts every publisher)."""
-    from .command_sources import Publisher, SourceGate, resolve_sources
-
-    resolved = node.resolve_topic_name(topic_name)
-
-    def lookup() -> list[Publisher]:
-        return [Publisher(i.node_namespace, i.node_name, bytes(i.endpoint_gid))
-                for i in node.get_publishers_info_by_topic(resolved)]
-
-    gate = SourceGate(resolve_sources(list(sources), node.get_namespace()), lookup)
-    if gate.accepts_any:
-        node.get_logger().warning(f"command_sources {list(sources)!r}: {topic_name} from ANY publisher on this "
-                                  "ROS_DOMAIN_ID is executed (set command_sources to the planner's node name)")
-    else:
-        node.get_logger().info(f"{topic_name} executed only from {gate.describe()} (command_sources)")
-    return gate

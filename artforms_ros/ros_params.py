@@ -122,7 +122,7 @@ def node_parameters_markdown() -> Iterable[str]:
     yield ""
     yield ("Besides the configuration parameters above (declared by `task_sim`, `artforms_prim`, `servo_sim`, "
            "`joint_command_bridge` and `hand_fk`), each node declares its own, from the table `PARAMS` in the "
-           "module beside it (`prim_node.py` -> `prim_params.py`). At run time *changeable* ones take a new value (`ros2 param set`; a set is checked as a "
+           "module beside it (`prim_node.py` -> `prim_params.py`). At run time *changeable* ones take a new value (`artforms param`; a set is checked as a "
            "whole before anything changes), *read-only* ones are declared read-only, the others are refused "
            "with the reason: restart the node with the new value.")
     yield ""

@@ -22,7 +22,7 @@
 artforms_prim:
   ros__parameters:
     step_timeout: 0.25          # s
-    autosave_period: 30.0       # s
+    autosave_period: 2.0        # s
     marker_scale: 0.01          # m per lu in RViz
     hand_type: point
 servo_sim:

@@ -2,14 +2,18 @@
 
     .venv/bin/python scripts/fault_campaign.py [--segments 200] [--command-sources NODE,...] [KIND ...]
 
-KIND: clean | forged_cmd | forged_state | target_flood | obstacle_flood (default: all). For each,
+KIND: clean | forged_cmd | forged_state | target_flood | obstacle_flood | foreign_control (default:
+all). For each,
 a run of the default 3-joint configuration with an independent rclpy process (the "forger")
 publishing on the run's domain from 3 s in:
 
 * forged_cmd: 20 joint_commands, one a second, 5 of them 1e308, the others random postures;
 * forged_state: 40 finite joint_states, two a second, some 1e308 rad;
 * target_flood: 8000 invalid targets (NaN or 1e9 lu away) at ~660/s;
-* obstacle_flood: one obstacle of radius 1e308, then 3000 obstacles 1000 lu away.
+* obstacle_flood: one obstacle of radius 1e308, then 3000 obstacles 1000 lu away;
+* foreign_control: a node that is not a control source, every second for 10 s: one reachable
+  target, one obstacle on the arm's workspace, a call of PRIM's clear_memory and a set of PRIM's
+  step_timeout (its replies are counted: "foreign_accepted" must stay 0).
 
 Prints one JSON line per run: segments, PRIM's completed count, TASK's reached count and its
 results, metrics.csv rows, postural error over the last 100 segments, and the counters of the
@@ -34,7 +38,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-KINDS = ("clean", "forged_cmd", "forged_state", "target_flood", "obstacle_flood")
+KINDS = ("clean", "forged_cmd", "forged_state", "target_flood", "obstacle_flood", "foreign_control")
 
 
 def forger(kind: str) -> None:
@@ -68,6 +72,7 @@ def forger(kind: str) -> None:
 
     rng = random.Random(1)
     names = ["joint_1", "joint_2", "joint_3"]
+    replies: dict[str, int] = {}
     pause(3.0)
     if kind in ("forged_cmd", "forged_state"):
         topic, count, period, every = (("joint_command", 20, 1.0, 4) if kind == "forged_cmd"
@@ -92,10 +97,46 @@ def forger(kind: str) -> None:
             a = rng.uniform(0, 2 * math.pi)
             pub.publish(Point(x=1000 * math.cos(a), y=1000 * math.sin(a), z=1.0))
             time.sleep(0.005)
+    elif kind == "foreign_control":
+        foreign_control(node, pause, replies)
     pause(2.5)   # servo_sim's next health status (1 Hz) carries the last refusals
-    print(json.dumps({k: servo.get(k) for k in ("refused_source", "refused_out_of_range", "commands")}), flush=True)
+    print(json.dumps({**{k: servo.get(k) for k in ("refused_source", "refused_out_of_range", "commands",
+                                                    "refused_control")}, **replies}), flush=True)
     node.destroy_node()
     rclpy.try_shutdown()
+
+
+def foreign_control(node, pause, replies: dict) -> None:
+    """Targets, obstacles, clear_memory and a parameter write from a node that is no control source."""
+    from geometry_msgs.msg import Point
+    from rcl_interfaces.srv import SetParameters
+    from rclpy.parameter import Parameter
+    from std_srvs.srv import Trigger
+
+    from artforms_ros.ros_contract import qos_profile
+
+    pub_t = node.create_publisher(Point, "target", qos_profile("latched"))
+    pub_o = node.create_publisher(Point, "obstacle", qos_profile("latched", 10))
+    clear = node.create_client(Trigger, "artforms_prim/clear_memory")
+    setp = node.create_client(SetParameters, "artforms_prim/set_parameters")
+    replies.update(foreign_sent=0, foreign_accepted=0, foreign_refused=0, foreign_unanswered=0)
+    end = time.monotonic() + 10.0
+    while not (clear.service_is_ready() and setp.service_is_ready()) and time.monotonic() < end:
+        pause(0.05)
+    for k in range(10):
+        pub_t.publish(Point(x=5.0 + 0.3 * k, y=20.0, z=1000.0 + k))
+        pub_o.publish(Point(x=-4.7, y=1.7 + 0.1 * k, z=1.0))
+        futs = [clear.call_async(Trigger.Request()),
+                setp.call_async(SetParameters.Request(parameters=[Parameter("step_timeout", value=0.3).to_parameter_msg()]))]
+        replies["foreign_sent"] += 2
+        end = time.monotonic() + 1.0
+        while not all(f.done() for f in futs) and time.monotonic() < end:
+            pause(0.02)
+        for f in futs:
+            r = f.result() if f.done() else None
+            ok = None if r is None else (r.success if hasattr(r, "success") else r.results[0].successful)
+            replies["foreign_unanswered" if ok is None else "foreign_accepted" if ok else "foreign_refused"] += 1
+        pause(max(0.0, end - time.monotonic()))
 
 
 def campaign(kind: str, segments: int, tmp: Path, servo_params: dict | None = None) -> dict:
@@ -141,11 +182,14 @@ def campaign(kind: str, segments: int, tmp: Path, servo_params: dict | None = No
             "metrics_rows": len((out / "metrics.csv").read_text().splitlines()) - 1,
             "postural_error_last_100": round(s["postural_error_last_100"], 3),
             "untrained_moves": s.get("untrained_moves"), "rejected_targets": s.get("rejected_targets"),
-            "rejected_obstacles": s.get("rejected_obstacles"),
+            "rejected_obstacles": s.get("rejected_obstacles"), "prim_refused_control": s.get("refused_control"),
+            "obstacles_taken": s.get("obstacles"), "memory_vectors": s.get("memory_vectors"),
             "rejected_joint_states_out_of_range": s.get("joint_states_rejected_out_of_range"),
             "extra_publishers": s.get("extra_publishers"), "reissued_targets": t.get("reissued_targets"),
             "servo_refused_source": heard.get("refused_source"),
             "servo_refused_out_of_range": heard.get("refused_out_of_range"),
+            "servo_refused_control": heard.get("refused_control"),
+            **{k: v for k, v in heard.items() if k.startswith("foreign_")},
             "wall_s": round(time.monotonic() - t0, 1)}
 
 

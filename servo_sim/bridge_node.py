@@ -58,7 +58,8 @@ class JointCommandBridge(Node):
         from sensor_msgs.msg import JointState
 
         from artforms_ros.contract import DIAGNOSTICS_TOPIC
-        from artforms_ros.ros_contract import command_gate, health_timer, qos_profile
+        from artforms_ros.ros_contract import health_timer, qos_profile
+        from artforms_ros.ros_sources import command_gate
         from artforms_ros.ros_params import load_node_config
         from artforms_ros.ros_util import JointStateFilter, Throttle, qos
 
@@ -79,6 +80,9 @@ class JointCommandBridge(Node):
         self.throttle = Throttle(2.0)
         self.counts = {"published": 0, "clamped": 0, "refused_out_of_range": 0, "refused_source": 0,
                        "publish_errors": 0}
+        from artforms_ros.ros_sources import ControlGuard
+
+        ControlGuard(self, self.p["control_sources"], self.counts).guard_parameter_writes()
         if self.output == "trajectory":
             from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
@@ -101,7 +105,7 @@ class JointCommandBridge(Node):
     def _on_command(self, msg, info) -> None:
         """A joint_command with its MessageInfo (two arguments: rclpy then passes the info)."""
         from artforms_ros.joint_map import degrees_text, limit_command
-        from artforms_ros.ros_contract import message_gid
+        from artforms_ros.ros_sources import message_gid
         from artforms_ros.ros_util import planner_posture, safe_publish
 
         source = self.sources.check(message_gid(info))

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from artforms_ros.command_sources import COMMAND_SOURCES_PARAM
+from artforms_ros.command_sources import COMMAND_SOURCES_PARAM, CONTROL_SOURCES_PARAM
 from artforms_ros.params import Change, ParamSpec as P, spec_table
 
 NODE_NAME = "joint_command_bridge"
@@ -23,4 +23,5 @@ PARAMS: tuple[P, ...] = spec_table((
       "JointTrajectory joint_names (its 'joints' parameter; empty: joint_names)", change=Change.READ_ONLY),
     P("diagnostics_period", 1.0, "float", "period of the health status on diagnostics", "s", 0.01, 3600.0,
       change=Change.RUNTIME),
+    CONTROL_SOURCES_PARAM,
 ))

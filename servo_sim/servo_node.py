@@ -221,8 +221,9 @@ class ServoNode(Node):
         from sensor_msgs.msg import JointState
 
         from artforms_ros.contract import DIAGNOSTICS_TOPIC
-        from artforms_ros.ros_contract import command_gate, publisher_qos, qos_profile
+        from artforms_ros.ros_contract import publisher_qos, qos_profile
         from artforms_ros.ros_params import load_node_config
+        from artforms_ros.ros_sources import ControlGuard, command_gate
         from artforms_ros.ros_util import JointStateFilter, Throttle, qos
 
         self.setup = setup = load_node_config(self, PARAMS)
@@ -294,7 +295,9 @@ class ServoNode(Node):
         self.sources = command_gate(self, p["command_sources"])
         self.create_subscription(JointState, "joint_command", self._on_command, qos("joint_command", 100))
         # obstacles are latched by TASK: ask for their history (a volatile publisher still matches)
-        self.create_subscription(Point, "obstacle", self._on_obstacle, qos_profile("latched", 32))
+        self.control = ControlGuard(self, p["control_sources"], self.counts)
+        self.control.subscribe(Point, "obstacle", self._on_obstacle, qos_profile("latched", 32))
+        self.control.guard_parameter_writes()
         self._obstacles: list[tuple[float, float, float]] = []
         self._last_pub = 0.0
         self._last_contact = -1e9
@@ -350,7 +353,7 @@ class ServoNode(Node):
     def _on_command(self, msg, info) -> None:
         """A joint_command with its MessageInfo (two arguments: rclpy then passes the info)."""
         from artforms_ros.joint_map import degrees_text, limit_command
-        from artforms_ros.ros_contract import message_gid
+        from artforms_ros.ros_sources import message_gid
         from artforms_ros.ros_util import planner_posture
 
         source = self.sources.check(message_gid(info))
@@ -454,6 +457,7 @@ class ServoNode(Node):
 
     def _on_timer(self) -> None:
         now = self._now()
+        self.control.poll()
         if not self.event_driven:
             self._step_realtime(now)
         if self._period > 0 and now - self._last_pub >= 0.9 * self._period:

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from artforms_ros.command_sources import COMMAND_SOURCES_PARAM
+from artforms_ros.command_sources import COMMAND_SOURCES_PARAM, CONTROL_SOURCES_PARAM
 from artforms_ros.params import Change, ParamSpec as P, spec_table
 
 NODE_NAME = "servo_sim"
@@ -93,4 +93,5 @@ PARAMS: tuple[P, ...] = spec_table((
       "('' = not persisted)", change=Change.READ_ONLY),
     P("autosave_period", 30.0, "float", "save the feedforward this often (0 = only on shutdown)", "s", 0.0, 1e6,
       change=Change.RUNTIME),
+    CONTROL_SOURCES_PARAM,
 ))

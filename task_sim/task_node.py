@@ -111,6 +111,9 @@ class TaskNode(Node):
         self._plans = iter(self.sequencer)
         self.throttle = Throttle(2.0)
         self.counts = {"rejected_hand": 0, "publish_errors": 0, "reissued_targets": 0}
+        from artforms_ros.ros_sources import ControlGuard
+
+        ControlGuard(self, self.p["control_sources"], self.counts).guard_parameter_writes()
         self.results: list[dict[str, Any]] = []
         self._seq0 = 0                # segments of earlier runs (resume)
         if self.p["resume"] and self.p["output_dir"] and (Path(self.p["output_dir"]) / "task.json").is_file():

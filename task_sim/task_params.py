@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
-from artforms_ros.contract import PRIM_NODE_NAME
+from artforms_ros.command_sources import CONTROL_SOURCES_PARAM
+from artforms_ros.contract import PRIM_NODE_NAME, TASK_NODE_NAME
 from artforms_ros.hand import HAND_TYPE_PARAM
 from artforms_ros.params import Change, ParamSpec as P, spec_table
 
-NODE_NAME = "task_sim"
+NODE_NAME = TASK_NODE_NAME
 PARAMS: tuple[P, ...] = spec_table((
     P("segments", 0, "int", "path segments to run (0 = max_passes of the configuration)", "segments", 0, 10**8),
     P("segment_timeout", 30.0, "float", "a segment not reached after this long is reported failed", "s", 0.01,
@@ -31,4 +32,5 @@ PARAMS: tuple[P, ...] = spec_table((
     P("diagnostics_period", 1.0, "float", "period of the progress status on diagnostics (also sent after every "
       "segment)", "s", 0.01, 3600.0),
     HAND_TYPE_PARAM,
+    CONTROL_SOURCES_PARAM,
 ))

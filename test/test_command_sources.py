@@ -1,13 +1,15 @@
-"""command_sources (ROS-free): resolving the parameter, attributing a message to its publisher by
-gid with a cached graph, and the fallback when rclpy gives no publisher gid."""
+"""command_sources and control_sources (ROS-free): resolving the parameters (names and globs),
+attributing a message to its publisher by gid with a cached graph, the fallback when rclpy gives
+no publisher gid, judging a service request by the service's clients, holding control messages
+until their publisher is named, and logging refusals once per source."""
 
 from __future__ import annotations
 
 import pytest
 
-from artforms_ros.command_sources import (ANY_SOURCE, UNKNOWN_NODE_NAME, Publisher, SourceGate, gid_text,
-                                          resolve_sources)
-from artforms_ros.contract import DEFAULT_COMMAND_SOURCES
+from artforms_ros.command_sources import (ANY_SOURCE, UNKNOWN_NODE_NAME, ClientGate, HeldMessages, Publisher,
+                                          RefusalBook, SourceGate, gid_text, is_listed, resolve_sources)
+from artforms_ros.contract import DEFAULT_COMMAND_SOURCES, DEFAULT_CONTROL_SOURCES
 from artforms_ros.errors import ConfigError
 
 PRIM = Publisher("/arm", "artforms_prim", b"\x01" * 16)
@@ -111,3 +113,79 @@ def test_without_a_gid_every_publisher_must_be_a_source():
     assert not sg.check(None).allowed
     g.pubs.pop()
     assert sg.check(None).allowed
+
+
+TASK = Publisher("/arm", "task_sim", b"\x04" * 16)
+TOOL = Publisher("/arm", "artforms_tool", b"\x05" * 16)
+ROS2CLI = Publisher("/", "_ros2cli_4242", b"\x06" * 16)
+UNNAMED = Publisher("/arm", UNKNOWN_NODE_NAME, b"\x07" * 16)
+
+
+def test_globs_must_be_absolute_and_match_fully_qualified_names():
+    allowed = resolve_sources(["task_sim", "/_ros2cli_*"], "/arm", param="control_sources")
+    assert allowed == {"/arm/task_sim", "/_ros2cli_*"}
+    assert is_listed(allowed, "/_ros2cli_4242") and is_listed(allowed, "/arm/task_sim")
+    assert not is_listed(allowed, "/arm/_ros2cli_1") and not is_listed(allowed, "/arm/forger")
+    assert is_listed(None, "/anyone")
+    with pytest.raises(ConfigError, match="control_sources"):
+        resolve_sources(["_ros2cli_*"], "/arm", param="control_sources")      # relative glob: ambiguous
+
+
+def test_a_service_request_runs_only_while_every_listed_client_is_a_control_source():
+    allowed = resolve_sources(list(DEFAULT_CONTROL_SOURCES), "/arm", param="control_sources")
+    g = Graph()
+    cg = ClientGate(allowed, g)
+    v = cg.check()
+    assert not v.allowed and "not known" in v.reason                       # nobody listed: the caller left
+    g.pubs = [TOOL]
+    assert cg.check().allowed
+    g.pubs = [TOOL, TASK]
+    assert cg.check().allowed
+    g.pubs = [TOOL, FORGER]                                                  # a foreign client blocks everyone
+    v = cg.check()
+    assert not v.allowed and v.who == "/arm/forger" and "not a control source" in v.reason
+    g.pubs = [UNNAMED]
+    assert not cg.check().allowed
+    g.pubs = [FORGER]
+    assert ClientGate(None, g).check().allowed                               # '*': everyone
+
+
+def test_control_messages_wait_for_their_publisher_to_be_named_and_keep_their_order():
+    clock = Clock()
+    g = Graph(TASK)
+    sg = SourceGate(resolve_sources(list(DEFAULT_CONTROL_SOURCES), "/arm"), g, clock=clock, role="control source")
+    taken, refused = [], []
+    held = HeldMessages(sg, taken.append, refused.append, hold_s=2.0)
+    held.offer(TASK.gid, "t1")
+    assert taken == ["t1"] and not len(held)
+    late = Publisher("/arm", "task_sim", b"\x08" * 16)                     # TASK's second publisher, not named yet
+    g.pubs = [TASK, Publisher("/arm", UNKNOWN_NODE_NAME, late.gid)]
+    held.offer(late.gid, "o1")
+    held.offer(TASK.gid, "t2")                                               # behind o1: order kept
+    assert taken == ["t1"] and len(held) == 2 and not refused
+    clock.t = 0.5
+    held.poll()
+    assert taken == ["t1"] and len(held) == 2
+    g.pubs = [TASK, late]                                                    # the graph names it
+    clock.t = 0.6
+    held.poll()
+    assert taken == ["t1", "o1", "t2"] and not len(held) and not refused
+    g.pubs.append(FORGER)
+    held.offer(FORGER.gid, "f1")                                              # a named foreigner: refused at once
+    assert refused and refused[-1].who == "/arm/forger" and "not a control source" in refused[-1].reason
+    ghost = b"\x09" * 16                                                    # never named: refused after hold_s
+    held.offer(ghost, "g1")
+    clock.t = 2.5
+    held.poll()
+    assert len(held) == 1
+    clock.t = 2.7
+    held.poll()
+    assert not len(held) and refused[-1].gid == ghost and taken == ["t1", "o1", "t2"]
+
+
+def test_refusals_are_logged_once_per_source_and_input_and_all_counted():
+    book = RefusalBook()
+    assert book.refuse("target", "/arm/forger")
+    assert not any(book.refuse("target", "/arm/forger") for _ in range(999))
+    assert book.refuse("clear_memory", "/arm/forger") and book.refuse("target", "/arm/other")
+    assert book.refused == 1002 and book.by_input == {"target": 1001, "clear_memory": 1}

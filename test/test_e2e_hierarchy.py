@@ -111,7 +111,7 @@ def test_prim_sigkill_restart_resumes_from_autosave(tmp_path, ros_domain):
     env = node_env(ros_domain)
     cfg = str(ROOT / "config" / "seed_3joint_chained.yaml")
     procs: dict[str, NodeProcess] = {}
-    # the default autosave (every autosave_segments = 5 segments; autosave_period 30 s is far off)
+    # the default autosave (every autosave_segments = 5 segments and every autosave_period = 2 s)
     prim_params = {"config_file": cfg, "output_dir": str(out)}
     try:
         procs["servo_sim"] = start_node("servo_sim", {"config_file": cfg}, out, env)

@@ -9,6 +9,7 @@ memory services, markers.
 from __future__ import annotations
 
 import math
+import time
 from pathlib import Path
 
 import numpy as np
@@ -23,7 +24,10 @@ from artforms_ros.prim_node import LEVEL_COLOURS, PrimNode  # noqa: E402
 from artforms_ros.ros_util import JointStateFilter, qos  # noqa: E402
 from servo_sim.servo_node import ServoNode  # noqa: E402
 from task_sim.task_node import TaskNode  # noqa: E402
-from artforms_ros.contract import DEFAULT_COMMAND_SOURCES  # noqa: E402
+from artforms_ros.contract import DEFAULT_COMMAND_SOURCES, DEFAULT_CONTROL_SOURCES, TOOL_NODE_NAME  # noqa: E402
+
+#: the probe publishes targets and calls services as the test's own tool: a control source here
+PROBE_CONTROL = [*DEFAULT_CONTROL_SOURCES, "/probe"]
 
 @pytest.fixture()
 def ros(ros_context, tmp_path):
@@ -42,9 +46,11 @@ class Harness(NodeHarness):
     def prim(self, **kw):
         kw.setdefault("output_dir", str(self.tmp / "prim"))
         kw.setdefault("autosave_period", 0.0)
+        kw.setdefault("control_sources", PROBE_CONTROL)
         return self.add(PrimNode(context=self.ctx, parameter_overrides=self.params(**kw)))
 
     def servo(self, **kw):
+        kw.setdefault("control_sources", PROBE_CONTROL)
         return self.add(ServoNode(context=self.ctx, parameter_overrides=self.params(**kw)))
 
     def task(self, **kw):
@@ -390,3 +396,145 @@ def test_forged_joint_commands_are_refused_by_default(ros):
     assert prim.counts["untrained_moves"] == 0, prim.counts
     assert sum(r["reached"] for r in task.results) == 20, task.results
     assert prim.counts["steps"] == prim.planner.total_steps         # every step was trained on
+
+
+def test_control_inputs_are_taken_only_from_control_sources(ros, capfd):
+    """A foreign node on the domain ('forger') sends a reachable target and an obstacle, calls
+    clear_memory and sets a parameter: all refused, counted, logged once per source, the run's
+    learning untouched and TASK's segments run as TASK counts them. The run's own TASK drives the
+    run and 'artforms_tool' (the artforms tools' node) may clear and set once the forger's
+    clients are gone."""
+    from rclpy.node import Node
+    from rclpy.parameter import Parameter
+    from rclpy.parameter_client import AsyncParameterClient
+    from std_srvs.srv import Trigger
+
+    from artforms_ros.ros_contract import qos_profile
+
+    own = list(DEFAULT_CONTROL_SOURCES)
+    prim = ros.prim(control_sources=own)
+    servo = ros.servo(control_sources=own)
+    task = ros.task(segments=4, segment_timeout=20.0)
+    forger = ros.add(Node("forger", context=ros.ctx))
+    tool = ros.add(Node(TOOL_NODE_NAME, context=ros.ctx))
+    assert ros.spin_until(lambda: prim.stepper.seg_index >= 1, 20.0), task.state
+    pub_t = forger.create_publisher(Point, "target", qos("target"))
+    pub_o = forger.create_publisher(Point, "obstacle", qos_profile("latched", 10))
+    assert ros.spin_until(lambda: pub_t.get_subscription_count() >= 1 and pub_o.get_subscription_count() >= 2)
+    for _ in range(3):                                   # a flood: counted each time, logged once
+        pub_t.publish(Point(x=5.0, y=20.0, z=999.0))
+    pub_o.publish(Point(x=-4.7, y=1.7, z=1.0))
+    assert ros.spin_until(lambda: prim.control.book.by_input.get("target message", 0) >= 3
+                          and prim.control.book.by_input.get("obstacle message", 0) >= 1
+                          and servo.control.book.by_input.get("obstacle message", 0) >= 1, 5.0), \
+        (prim.control.book.by_input, servo.control.book.by_input, prim.control.held)
+    assert prim.obstacles == [] and servo._obstacles == []
+
+    def call(node, name):
+        cli = node.create_client(Trigger, f"artforms_prim/{name}")
+        assert ros.spin_until(cli.service_is_ready, 5.0)
+        fut = cli.call_async(Trigger.Request())
+        assert ros.spin_until(fut.done, 15.0)
+        return fut.result(), cli
+
+    vectors = prim.planner.ltm.memory_vectors()
+    assert vectors > 0
+    r, cli = call(forger, "clear_memory")
+    assert not r.success and "/forger" in r.message and "control_sources" in r.message, r.message
+    assert prim.planner.ltm.memory_vectors() >= vectors                    # not cleared
+    pc = AsyncParameterClient(forger, "artforms_prim")
+    assert ros.spin_until(pc.services_are_ready, 5.0)
+    fut = pc.set_parameters([Parameter("step_timeout", value=0.3)])
+    assert ros.spin_until(fut.done, 5.0)
+    res = fut.result().results[0]
+    assert not res.successful and "/forger" in res.reason and prim.p["step_timeout"] == 0.25, res.reason
+    fut = pc.get_parameters(["step_timeout"])                              # reading stays open
+    assert ros.spin_until(fut.done, 5.0) and fut.result().values[0].double_value == 0.25
+    # while the forger's client is on clear_memory, nobody's request is executed (it cannot be told apart)
+    r, tool_cli = call(tool, "clear_memory")
+    assert not r.success and "/forger" in r.message
+    ros.remove(forger)                                                     # the forger leaves
+    deadline = time.monotonic() + 10.0
+    while time.monotonic() < deadline:
+        fut = tool_cli.call_async(Trigger.Request())
+        assert ros.spin_until(fut.done, 5.0)
+        if fut.result().success:
+            break
+        ros.spin_for(0.2)
+    assert fut.result().success and prim.planner.ltm.memory_vectors() == 0, fut.result().message
+    tpc = AsyncParameterClient(tool, "artforms_prim")
+    assert ros.spin_until(tpc.services_are_ready, 5.0)
+    fut = tpc.set_parameters([Parameter("step_timeout", value=0.3)])
+    assert ros.spin_until(fut.done, 5.0) and fut.result().results[0].successful, fut.result().results[0].reason
+    assert prim.p["step_timeout"] == 0.3
+    assert ros.spin_until(lambda: task.done, 60.0), (task.state, task.results)
+    assert prim.counts["refused_control"] >= 6 and servo.counts["refused_control"] >= 1
+    ros.remove(prim)                                                       # ends its open segment
+    assert len(task.results) == 4 and len(prim.metrics.rows) == 4, (task.results, len(prim.metrics.rows))
+    err = capfd.readouterr().err
+    assert err.count("target message refused: it comes from /forger") == 1, err
+
+
+def test_prim_autosaves_by_time_what_it_learned_and_not_while_idle(ros):
+    """With the default autosave_period and no saving by segments, what PRIM learned reaches the
+    disk within a few periods (a kill loses at most that much), and an idle PRIM does not rewrite
+    an unchanged memory."""
+    from artforms_ros.prim_params import PARAMS as PRIM_PARAMS
+
+    period = next(p.default for p in PRIM_PARAMS if p.name == "autosave_period")
+    prim = ros.prim(autosave_segments=0, autosave_period=period)
+    ros.servo()
+    ros.pub_target.publish(Point(x=9.0, y=22.0))
+    assert ros.spin_until(lambda: prim.mode == "reached", 15.0)
+    vectors = prim.planner.ltm.memory_vectors()
+    assert vectors > 0
+    saves = prim.counts["autosaves"]
+    assert ros.spin_until(lambda: prim.counts["autosaves"] > saves
+                          and CMAC.load(prim.memory_path).memory_vectors() == vectors, 5 * period + 5.0), \
+        (period, prim.counts["autosaves"])
+    saves = prim.counts["autosaves"]
+    ros.spin_for(2.5 * period)                   # idle: nothing new to save
+    assert prim.counts["autosaves"] == saves
+
+
+def test_artforms_call_and_param_act_as_a_control_source(ros, ros_domain):
+    """`artforms call` / `artforms param` (node artforms_tool, another rclpy Context in a thread)
+    save PRIM's memory, set and read its parameter under the default control_sources; a refused
+    call reports the reason (here: a foreign client on the service)."""
+    import threading
+
+    from rclpy.node import Node
+    from std_srvs.srv import Trigger
+
+    from artforms_ros.ros_tools import call_service, get_parameter, set_parameter
+
+    prim = ros.prim(control_sources=list(DEFAULT_CONTROL_SOURCES))
+    got: dict = {}
+
+    def tools():
+        try:
+            got["save"] = call_service("save_memory", domain_id=ros_domain)
+            got["set"] = set_parameter("artforms_prim", "step_timeout", 0.4, domain_id=ros_domain)
+            got["get"] = get_parameter("artforms_prim", "step_timeout", domain_id=ros_domain)
+            got["bad"] = set_parameter("artforms_prim", "step_timeout", -1.0, domain_id=ros_domain)
+        except Exception as e:          # shown by the assertion below
+            got["error"] = repr(e)
+
+    th = threading.Thread(target=tools)
+    th.start()
+    assert ros.spin_until(lambda: not th.is_alive(), 90.0)
+    th.join()
+    assert "error" not in got, got
+    assert got["save"][0] and prim.memory_path.is_file(), got["save"]
+    assert got["set"] == (True, "") and prim.p["step_timeout"] == 0.4 and got["get"] == 0.4, got
+    assert not got["bad"][0] and "step_timeout" in got["bad"][1], got["bad"]       # the node's own check
+    forger = ros.add(Node("forger", context=ros.ctx))
+    forger.create_client(Trigger, "artforms_prim/clear_memory")
+    assert ros.spin_until(lambda: any(n == "forger" for n, _ in
+                                      [(i.node_name, 0) for i in prim.get_publishers_info_by_topic(
+                                          "rq/artforms_prim/clear_memoryRequest", no_mangle=True)]), 5.0)
+    th = threading.Thread(target=lambda: got.update(clear=call_service("clear_memory", domain_id=ros_domain)))
+    th.start()
+    assert ros.spin_until(lambda: not th.is_alive(), 60.0)
+    th.join()
+    assert not got["clear"][0] and "/forger" in got["clear"][1], got["clear"]

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from artforms_ros.contract import DEFAULT_COMMAND_SOURCES, DIAGNOSTICS_TOPIC
+from artforms_ros.contract import DEFAULT_COMMAND_SOURCES, DEFAULT_CONTROL_SOURCES, DIAGNOSTICS_TOPIC
 from ros_testing import NodeHarness
 
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
@@ -29,6 +29,7 @@ HOME = np.radians([90.0, 120.0, 120.0])
 LO, HI = math.radians(10.0), math.radians(210.0)
 PROBE = "/probe"   # the harness's probe node, which sends the commands
 SOURCES = [*DEFAULT_COMMAND_SOURCES, PROBE]   # PRIM (where a test runs one) and the probe
+CONTROL = [*DEFAULT_CONTROL_SOURCES, PROBE]   # the probe also sends targets and obstacles
 
 
 class Harness(NodeHarness):
@@ -55,6 +56,7 @@ class Harness(NodeHarness):
 
     def servo(self, **kw):
         kw.setdefault("command_sources", SOURCES)
+        kw.setdefault("control_sources", CONTROL)
         return self.add(ServoNode(context=self.ctx, parameter_overrides=self.params(**kw)))
 
     def connected(self, servo) -> bool:
@@ -261,9 +263,9 @@ def test_without_publisher_gids_commands_run_only_while_every_publisher_is_a_sou
     """An rclpy without MessageInfo.publisher_gid (Jazzy): a command cannot be attributed, so it
     is executed only while no foreign publisher is on joint_command; with a forger present even
     PRIM's command is refused (the arm holds), once it is gone PRIM's is executed."""
-    import artforms_ros.ros_contract as rc
+    import artforms_ros.ros_sources as rs
 
-    monkeypatch.setattr(rc, "message_gid", lambda info: None)
+    monkeypatch.setattr(rs, "message_gid", lambda info: None)
     servo, nodes, pubs = _sources_setup(ros)
     q = HOME + np.radians([2.0, -2.0, 2.0])
     pubs["prim"].publish(_cmd(q))
@@ -370,7 +372,8 @@ def test_prim_steps_on_the_dynamic_arm_with_wall_clock_timeouts(ros):
     from artforms_ros.prim_node import PrimNode
 
     prim = ros.add(PrimNode(context=ros.ctx, parameter_overrides=[
-        Parameter("output_dir", value=str(ros.tmp / "prim")), Parameter("autosave_period", value=0.0)]))
+        Parameter("output_dir", value=str(ros.tmp / "prim")), Parameter("autosave_period", value=0.0),
+        Parameter("control_sources", value=CONTROL)]))
     servo = ros.servo()
     assert ros.spin_until(lambda: prim.theta is not None)
     pub = ros.probe.create_publisher(Point, "target", qos("target"))
