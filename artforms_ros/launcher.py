@@ -45,6 +45,7 @@ import collections
 import json
 import math
 import os
+import shlex
 import shutil
 import signal
 import subprocess
@@ -117,6 +118,20 @@ def node_env(domain_id: int, base: Mapping[str, str] | None = None) -> dict[str,
     return env
 
 
+def exit_text(code: int | None) -> str:
+    """'exited with code N', 'was killed by SIGKILL (signal 9)' (a negative Popen return code), or
+    'is still running'."""
+    if code is None:
+        return "is still running"
+    if code < 0:
+        try:
+            name = signal.Signals(-code).name
+        except ValueError:
+            name = "an unknown signal"
+        return f"was killed by {name} (signal {-code})"
+    return f"exited with code {code}"
+
+
 class NodeProcess:
     """One node process in its own process group, output to a log file."""
 
@@ -127,6 +142,10 @@ class NodeProcess:
         self.log_path.parent.mkdir(parents=True, exist_ok=True)
         self.argv = [python or sys.executable, "-m", module, *ros_args_for({"__node": node_name or name, **params})]
         self._log = open(self.log_path, "wb")
+        # the log's first line is the launcher's: a node that dies before it writes anything
+        # (killed during its imports) still has a log that says what was started
+        self._log.write(f"[launcher] {name}: {shlex.join(self.argv)}\n".encode())
+        self._log.flush()
         self.proc = subprocess.Popen(self.argv, stdin=subprocess.DEVNULL, stdout=self._log, stderr=subprocess.STDOUT,
                                      env=dict(env), start_new_session=True, preexec_fn=_child_setup(os.getpid()))
         self.pid = self.proc.pid
@@ -169,10 +188,20 @@ class NodeProcess:
         self.proc.wait(timeout=10)
 
     def log_tail(self, lines: int = 20) -> str:
+        """The last ``lines`` lines of the node's log, under a line naming the log; when the node
+        wrote nothing (it died during its imports), says so."""
         try:
-            return "\n".join(self.log_path.read_text(errors="replace").splitlines()[-lines:])
-        except OSError:
-            return ""
+            text = self.log_path.read_text(errors="replace").splitlines()
+        except OSError as e:
+            return f"(its log {self.log_path} cannot be read: {e})"
+        own = [t for t in text if not t.startswith("[launcher] ")]
+        if not own:
+            return f"(the node wrote nothing to its log {self.log_path} before it ended: it died while starting)"
+        return "\n".join([f"(last lines of {self.log_path})", *text[-lines:]])
+
+    def ended(self) -> str:
+        """How the process ended: 'exited with code N' or 'was killed by SIGNAME (signal N)'."""
+        return exit_text(self.proc.poll())
 
 
 @dataclass
@@ -421,7 +450,7 @@ def run_hierarchy(config: str | os.PathLike = DEFAULT_CONFIG, *, segments: int |
                   domain_id: int | None = None, node_params: Mapping[str, Mapping[str, Any]] | None = None,
                   progress: bool = True, stream: TextIO | None = None, timeout_s: float | None = None,
                   grace_s: float = 10.0, on_started: Callable[[dict[str, NodeProcess]], None] | None = None,
-                  recorder_flush_s: float = 0.5, resume: bool = False, force: bool = False,
+                  recorder_flush_s: float | None = None, resume: bool = False, force: bool = False,
                   autosave_period: float | None = None, progress_bar: bool | None = None) -> RunResult:
     """Run the hierarchy until TASK finishes (see the module docstring).
 
@@ -470,7 +499,8 @@ def run_hierarchy(config: str | os.PathLike = DEFAULT_CONFIG, *, segments: int |
                      **({"segments": int(segments)} if segments else {}),
                      **({"wait_for_nodes": [NODE_NAMES["recorder"]]} if bag else {}),
                      **extra.get("task_sim", {})},
-        "recorder": {"output": str(bag) if bag else "", "flush_period": float(recorder_flush_s), "queue_depth": 1000,
+        "recorder": {"output": str(bag) if bag else "", "queue_depth": 1000,
+                     **({"flush_period": float(recorder_flush_s)} if recorder_flush_s is not None else {}),
                      **extra.get("recorder", {})},
     }
     procs: dict[str, NodeProcess] = {}
@@ -524,13 +554,13 @@ def run_hierarchy(config: str | os.PathLike = DEFAULT_CONFIG, *, segments: int |
             for name in ("servo_sim", "artforms_prim", "recorder"):
                 q = procs.get(name)
                 if q is not None and not q.alive():
-                    raise HierarchyError(f"{name} exited with code {q.poll()} while TASK was running:\n"
+                    raise HierarchyError(f"{name} {q.ended()} while TASK was running:\n"
                                          f"{q.log_tail()}")
             if timeout_s is not None and time.monotonic() - t0 > timeout_s:
                 raise HierarchyError(f"TASK did not finish within {timeout_s} s:\n{procs['task_sim'].log_tail()}")
             time.sleep(0.1)
         if rc != 0:
-            raise HierarchyError(f"task_sim exited with code {rc}:\n{procs['task_sim'].log_tail()}")
+            raise HierarchyError(f"task_sim {exit_text(rc)}:\n{procs['task_sim'].log_tail()}")
     finally:
         display.close()
         codes = _stop_all(procs, grace_s)
@@ -543,7 +573,7 @@ def run_hierarchy(config: str | os.PathLike = DEFAULT_CONFIG, *, segments: int |
                 signal.signal(sig, handler)
     for name in ("artforms_prim", "servo_sim"):
         if codes.get(name, 0) not in (0, -signal.SIGINT):
-            say(f"warning: {name} exited with code {codes[name]}:\n{procs[name].log_tail(8)}")
+            say(f"warning: {name} {exit_text(codes[name])}:\n{procs[name].log_tail(8)}")
     summary_path = out / "summary.json"
     if not summary_path.is_file():
         raise HierarchyError(f"PRIM wrote no {summary_path}:\n{procs['artforms_prim'].log_tail()}")
@@ -608,7 +638,7 @@ def _wait_for_status(monitor: RunMonitor, p: NodeProcess, states: tuple[str, ...
     while time.monotonic() < deadline:
         for q in [p, *also]:
             if not q.alive():
-                raise HierarchyError(f"{q.name} exited with code {q.poll()} at start-up:\n{q.log_tail()}")
+                raise HierarchyError(f"{q.name} {q.ended()} at start-up:\n{q.log_tail()}")
         if monitor.snapshot()[2] in states:
             return
         time.sleep(0.05)

@@ -103,7 +103,8 @@ def register(sub) -> None:
     ow.add_argument("--resume", action="store_true", help="continue the run in --out (memory, metrics, task.json)")
     ow.add_argument("--force", action="store_true", help="replace the run in --out")
     r.add_argument("--autosave-period", type=float, default=None,
-                   help="PRIM saves its memory this often, s (default 30; it also saves every few segments)")
+                   help="PRIM saves its memory this often while it learns, s (default 2; it also saves every "
+                        "few segments)")
     r.add_argument("--timeout", type=float, default=None, help="give up after this many seconds")
     r.set_defaults(fn=_cmd_run)
 
