@@ -1,0 +1,142 @@
+"""docs/architecture.md's module map held against the tree: every module of the three packages,
+every script and launch file is listed, every listed file exists, no file is listed twice, and a
+module the map calls *core* imports neither rclpy nor a module the map calls *ros* when it is
+imported (imports inside functions are the ros side's business: core stays importable without
+ROS)."""
+
+from __future__ import annotations
+
+import ast
+import re
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+MAP = ROOT / "docs" / "architecture.md"
+PACKAGES = ("artforms_ros", "servo_sim", "task_sim")
+LAYERS = {"core", "ros", "both", "tool"}
+
+
+def map_rows() -> list[tuple[list[str], str]]:
+    """(paths as written, expanded relative to the row's first folder; layer) per map row."""
+    section = MAP.read_text().split("## Module map", 1)[1].split("\n## ", 1)[0]
+    rows = []
+    for line in section.splitlines():
+        if not line.startswith("| `"):
+            continue
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        base, paths = "", []
+        for name in re.findall(r"`([^`]+)`", cells[0]):
+            if "/" in name:
+                base = name if name.endswith("/") else name.rsplit("/", 1)[0] + "/"
+                paths.append(name)
+            else:
+                paths.append(base + name)
+        rows.append((paths, cells[1]))
+    return rows
+
+
+def expand(path: str) -> set[str]:
+    if path.endswith("/"):
+        return {str(p.relative_to(ROOT)) for p in (ROOT / path).rglob("*.py")}
+    if "*" in path:
+        return {str(p.relative_to(ROOT)) for p in ROOT.glob(path)}
+    return {path} if (ROOT / path).is_file() else set()
+
+
+def tree() -> set[str]:
+    files = {str(p.relative_to(ROOT)) for pkg in PACKAGES for p in (ROOT / pkg).rglob("*.py")
+             if p.name != "__init__.py" and "__pycache__" not in p.parts}
+    files |= {str(p.relative_to(ROOT)) for pat in ("scripts/*.py", "scripts/*.sh", "launch/*.py") for p in ROOT.glob(pat)}
+    return files
+
+
+def layer_of() -> dict[str, str]:
+    out: dict[str, str] = {}
+    for paths, layer in map_rows():
+        for p in paths:
+            for f in expand(p):
+                out.setdefault(f, layer)
+    return out
+
+
+def module_imports(path: Path) -> set[str]:
+    """Files (relative to ROOT) or top-level packages a module imports at import time."""
+    tree_ = ast.parse(path.read_text())
+    pkg = path.relative_to(ROOT).parent
+    found: set[str] = set()
+
+    def target(mod: str, level: int) -> str:
+        if level:
+            base = pkg
+            for _ in range(level - 1):
+                base = base.parent
+            parts = [*base.parts, *mod.split(".")] if mod else list(base.parts)
+        else:
+            parts = mod.split(".")
+        if parts[0] not in PACKAGES:
+            return parts[0]
+        for cut in range(len(parts), 0, -1):
+            cand = Path(*parts[:cut])
+            if (ROOT / cand).with_suffix(".py").is_file():
+                return str(cand.with_suffix(".py"))
+            if (ROOT / cand / "__init__.py").is_file() and cut == len(parts):
+                return str(cand / "__init__.py")
+        return ".".join(parts)
+
+    def visit(body) -> None:
+        for node in body:
+            if isinstance(node, ast.Import):
+                found.update(target(a.name, 0) for a in node.names)
+            elif isinstance(node, ast.ImportFrom):
+                if node.module is None:      # from . import x
+                    found.update(target(a.name, node.level) for a in node.names)
+                else:
+                    found.add(target(node.module, node.level))
+            elif isinstance(node, ast.If):
+                if not (isinstance(node.test, ast.Name) and node.test.id == "TYPE_CHECKING"):
+                    visit(node.body)
+                    visit(node.orelse)
+            elif isinstance(node, ast.Try):
+                visit(node.body)
+                for h in node.handlers:
+                    visit(h.body)
+    visit(tree_.body)
+    return found
+
+
+def test_every_module_is_on_the_map_and_every_entry_exists():
+    rows = map_rows()
+    assert rows, f"no module map found in {MAP}"
+    bad_layers = [(p, layer) for p, layer in rows if layer not in LAYERS]
+    assert not bad_layers, f"layers must be one of {sorted(LAYERS)}: {bad_layers}"
+    missing_entries = [p for paths, _ in rows for p in paths if not expand(p)]
+    assert not missing_entries, f"the map lists files that do not exist: {missing_entries}"
+    listed: dict[str, int] = {}
+    for paths, _ in rows:
+        for f in set().union(*(expand(p) for p in paths)):
+            listed[f] = listed.get(f, 0) + 1
+    unlisted = sorted(tree() - set(listed))
+    assert not unlisted, f"modules missing from the map in docs/architecture.md: {unlisted}"
+    twice = sorted(f for f, k in listed.items() if k > 1)
+    assert not twice, f"listed in more than one row: {twice}"
+
+
+def test_core_modules_import_nothing_of_ros_when_imported():
+    layers = layer_of()
+    wrong = {}
+    for f, layer in sorted(layers.items()):
+        if layer != "core" or not f.endswith(".py"):
+            continue
+        bad = sorted(m for m in module_imports(ROOT / f)
+                     if m.startswith("rclpy") or m.startswith("rcl_") or layers.get(m) == "ros")
+        if bad:
+            wrong[f] = bad
+    assert not wrong, f"core modules that import ros ones at import time (move the import or the module): {wrong}"
+
+
+def test_the_import_resolver_sees_what_a_module_imports(tmp_path):
+    # the checks above are only as good as this: a relative, an absolute and a guarded import
+    found = module_imports(ROOT / "artforms_ros" / "launcher.py")
+    assert "artforms_ros/dds.py" in found and "artforms_ros/ros_params.py" in found
+    found = module_imports(ROOT / "task_sim" / "task_params.py")
+    assert "artforms_ros/contract.py" in found and "artforms_ros/params.py" in found
