@@ -7,9 +7,11 @@ steps/s for 3 joints in-process. These are reported, never asserted in unit test
 from __future__ import annotations
 
 import math
+import os
 import platform
 import statistics
 import time
+from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
@@ -19,7 +21,7 @@ from .baseline import dls_step
 from .cmac import CMAC, CMACConfig, cmac_lookup, cmac_lookup_learn
 from .config import load_config, make_config
 from .experiment import run_experiment
-from .paths import config_file
+from .paths import DEFAULT_CONFIG, config_file
 from .planner import ArtformsPlanner
 
 
@@ -121,12 +123,48 @@ def bench_dls(n: int) -> dict[str, float]:
     return {f"dls_step_{n}joint_us": us}
 
 
+def bench_hierarchy(config: str | os.PathLike = DEFAULT_CONFIG, segments: int = 80, *, record: bool = False,
+                    domain_id: int | None = None, out_dir: str | os.PathLike | None = None,
+                    plant: str = "dynamic") -> dict[str, Any]:
+    """Planning steps per second of the full hierarchy over DDS (three processes, optionally
+    with the recorder), from PRIM's own counters: steps / active stepping time (PRIM's
+    summary.json). Also the run's wall time and the end-to-end rate including TASK's target
+    turn-around."""
+    import shutil
+    import tempfile
+
+    from .launcher import run_hierarchy
+
+    tmp = Path(tempfile.mkdtemp(prefix="artforms_bench_")) if out_dir is None else Path(out_dir)
+    try:
+        res = run_hierarchy(config, segments=segments, record=(tmp / "bag") if record else False,
+                            out_dir=tmp / "out", domain_id=domain_id, progress=False,
+                            node_params={"artforms_prim": {"marker_rate": 10.0}, "servo_sim": {"plant": plant}},
+                            timeout_s=300)
+        s = res.summary
+        elapsed = float(res.task.get("elapsed_s", float("nan")))
+        return {
+            "dds_steps_per_second": float(s["steps_per_second"]),
+            "dds_total_steps": int(s["total_steps"]),
+            "dds_active_time_s": float(s["wall_time_s"]),
+            "dds_segments": int(s["segments"]),
+            "dds_completed_segments": int(s["completed_segments"]),
+            "dds_task_elapsed_s": elapsed,
+            "dds_end_to_end_steps_per_second": float(s["total_steps"]) / elapsed if elapsed > 0 else float("nan"),
+            "dds_recording": bool(record),
+            "dds_run_wall_time_s": res.wall_time_s,
+        }
+    finally:
+        if out_dir is None:
+            shutil.rmtree(tmp, ignore_errors=True)
+
+
 def bench_dds(quick: bool = False) -> dict[str, Any]:
     """Planning steps per second of the full hierarchy (three processes over DDS on this
     machine), on the kinematic and the dynamic arm, without and with the recorder; 200 segments
     from an empty memory."""
     try:
-        from .launcher import bench_hierarchy
+        import rclpy  # noqa: F401
     except ImportError as e:  # no rclpy on this machine
         return {"dds_error": f"rclpy unavailable: {e}"}
     out: dict[str, Any] = {}

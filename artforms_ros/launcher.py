@@ -1,7 +1,7 @@
 """Start the TASK/PRIM/SERVO hierarchy (and a recorder) as separate processes over DDS.
 
-``run_hierarchy`` is what ``artforms run`` does; ``bench_hierarchy`` measures the planning
-steps per second of the whole hierarchy over DDS (for ``artforms bench``).
+``run_hierarchy`` is what ``artforms run`` does (``artforms bench`` times it:
+:func:`artforms_ros.bench.bench_hierarchy`).
 
 Processes: ``servo_sim``, ``artforms_prim``, ``task_sim`` and ``artforms_record`` (unless
 ``record`` is False), each started as ``sys.executable -m <module> --ros-args -p ...`` (the
@@ -21,7 +21,7 @@ Start order: recorder (it must be subscribed before the first target), SERVO, PR
 launcher learns the nodes' state from their typed statuses on ``/diagnostics`` (a monitor node
 of its own, :class:`RunMonitor`), never from log text: TASK is started once the recorder's
 ``ready`` status says it is matched to the publishers of SERVO and PRIM
-(:func:`recorder_main`), and TASK itself waits (``wait_for_nodes``) until the recorder is
+(the recorder's ``ready_topics``), and TASK itself waits (``wait_for_nodes``) until the recorder is
 matched to its ``target`` and ``obstacle`` publishers, so the bag holds the run from its first
 step. Progress comes from TASK's ``progress`` status: a one-line bar with an ETA on a
 terminal, a line every ``progress_every`` segments otherwise. When TASK exits, PRIM (which then
@@ -61,15 +61,18 @@ from .errors import ArtformsError
 from .paths import DEFAULT_CONFIG, config_file
 from .ros_params import ros_args_for
 
-__all__ = ["HierarchyError", "RunResult", "NodeProcess", "run_hierarchy", "bench_hierarchy", "MODULES",
+__all__ = ["HierarchyError", "RunResult", "NodeProcess", "run_hierarchy", "MODULES", "RECORDER_WAIT_TOPICS",
            "RunMonitor", "RUN_FILES", "DEFAULT_DOMAINS"]
 
 MODULES = {
     "servo_sim": "servo_sim.servo_node",
     "artforms_prim": "artforms_ros.prim_node",
     "task_sim": "task_sim.task_node",
-    "recorder": "artforms_ros.launcher",     # recorder_main(): BagRecorder + "matched" line
+    "recorder": "artforms_ros.recorder_node",
 }
+#: the recorder of a run reports ``matched`` once these have publishers (its ``ready_topics``):
+#: SERVO's and PRIM's topics, so TASK starts only when the bag will hold the run from its first step
+RECORDER_WAIT_TOPICS = ("joint_states", "hand_position", "contact", "joint_command", "markers")
 
 
 NODE_NAMES = {"recorder": "bag_recorder"}
@@ -499,7 +502,7 @@ def run_hierarchy(config: str | os.PathLike = DEFAULT_CONFIG, *, segments: int |
                      **({"segments": int(segments)} if segments else {}),
                      **({"wait_for_nodes": [NODE_NAMES["recorder"]]} if bag else {}),
                      **extra.get("task_sim", {})},
-        "recorder": {"output": str(bag) if bag else "", "queue_depth": 1000,
+        "recorder": {"output": str(bag) if bag else "", "queue_depth": 1000, "ready_topics": list(RECORDER_WAIT_TOPICS),
                      **({"flush_period": float(recorder_flush_s)} if recorder_flush_s is not None else {}),
                      **extra.get("recorder", {})},
     }
@@ -587,46 +590,6 @@ def run_hierarchy(config: str | os.PathLike = DEFAULT_CONFIG, *, segments: int |
 
 
 #: topics SERVO and PRIM publish: the recorder must be matched to them before TASK starts
-RECORDER_WAIT_TOPICS = ("joint_states", "hand_position", "contact", "joint_command", "markers")
-
-
-def recorder_main(args: list[str] | None = None) -> int:
-    """The recorder process of ``artforms run``: recorder_node.BagRecorder plus a ``ready`` status
-    on ``/diagnostics`` (``state = recording``, then ``matched`` once each of RECORDER_WAIT_TOPICS
-    has a matched publisher; the launcher starts TASK only then, so the bag holds the run from
-    its first step), repeated every 0.5 s, and the same as one log line for people."""
-    from .recorder_node import main as recorder_node_main
-
-    def announce_when_matched(node) -> None:
-        from diagnostic_msgs.msg import DiagnosticArray
-
-        from .contract import DIAGNOSTICS_TOPIC, KEY_STATE, StatusKind, status_name
-        from .ros_contract import hardware_id
-        from .ros_util import diag_array, diag_status, qos, safe_publish
-
-        want = {node.resolve_topic_name(t) for t in RECORDER_WAIT_TOPICS}
-        subs = [s for s in node._subs if s.topic_name in want]
-        pub = node.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, qos(DIAGNOSTICS_TOPIC))
-        state = {"matched": False, "next": 0.0}
-
-        def check() -> None:
-            now = time.monotonic()
-            if not state["matched"] and all(s.get_publisher_count() > 0 for s in subs):
-                state["matched"] = True
-                state["next"] = 0.0
-                node.get_logger().info(f"recorder matched publishers on {sorted(want)}")
-            if now >= state["next"]:
-                state["next"] = now + 0.5
-                st = diag_status(status_name(node.get_name(), StatusKind.READY),
-                                 {KEY_STATE: "matched" if state["matched"] else "recording"},
-                                 hardware_id=hardware_id(node))
-                safe_publish(pub, diag_array(node, [st]))
-
-        node.create_timer(0.05, check)
-
-    return recorder_node_main(args if args is not None else sys.argv, setup=announce_when_matched)
-
-
 def _in_main_thread() -> bool:
     import threading
 
@@ -660,39 +623,3 @@ def _stop_all(procs: dict[str, NodeProcess], grace_s: float) -> dict[str, int]:
     return codes
 
 
-def bench_hierarchy(config: str | os.PathLike = DEFAULT_CONFIG, segments: int = 80, *, record: bool = False,
-                    domain_id: int | None = None, out_dir: str | os.PathLike | None = None,
-                    plant: str = "dynamic") -> dict[str, Any]:
-    """Planning steps per second of the full hierarchy over DDS (three processes, optionally
-    with the recorder), from PRIM's own counters: steps / active stepping time (PRIM's
-    summary.json). Also the run's wall time and the end-to-end rate including TASK's target
-    turn-around."""
-    import shutil
-    import tempfile
-
-    tmp = Path(tempfile.mkdtemp(prefix="artforms_bench_")) if out_dir is None else Path(out_dir)
-    try:
-        res = run_hierarchy(config, segments=segments, record=(tmp / "bag") if record else False,
-                            out_dir=tmp / "out", domain_id=domain_id, progress=False,
-                            node_params={"artforms_prim": {"marker_rate": 10.0}, "servo_sim": {"plant": plant}},
-                            timeout_s=300)
-        s = res.summary
-        elapsed = float(res.task.get("elapsed_s", float("nan")))
-        return {
-            "dds_steps_per_second": float(s["steps_per_second"]),
-            "dds_total_steps": int(s["total_steps"]),
-            "dds_active_time_s": float(s["wall_time_s"]),
-            "dds_segments": int(s["segments"]),
-            "dds_completed_segments": int(s["completed_segments"]),
-            "dds_task_elapsed_s": elapsed,
-            "dds_end_to_end_steps_per_second": float(s["total_steps"]) / elapsed if elapsed > 0 else float("nan"),
-            "dds_recording": bool(record),
-            "dds_run_wall_time_s": res.wall_time_s,
-        }
-    finally:
-        if out_dir is None:
-            shutil.rmtree(tmp, ignore_errors=True)
-
-
-if __name__ == "__main__":
-    sys.exit(recorder_main())

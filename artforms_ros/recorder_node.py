@@ -26,7 +26,10 @@ recorded with the run).
 
 Parameters: ``output`` (bag directory, must not exist; default ``runs/bag_<time>``),
 ``topics`` (string list, relative names resolve in the node's namespace; default: the whole
-contract, ``/diagnostics`` and ``/clock`` included), ``flush_period`` (s), ``queue_depth``.
+contract, ``/diagnostics`` and ``/clock`` included), ``flush_period`` (s), ``queue_depth``,
+``ready_topics`` (a ``ready`` status on ``/diagnostics``, ``state`` ``recording`` then
+``matched`` once each of them has a matched publisher: ``artforms run`` starts TASK only then,
+so the bag holds the run from its first step).
 Parameters cannot be changed at run time (a set is refused with the reason).
 
 Run::
@@ -99,6 +102,7 @@ class BagRecorder(Node):
                 self._subs.append(self.create_subscription(
                     _msg_class(spec.msgtype), full, self._make_callback(full), qos, raw=True))
             self._flush_timer = self.create_timer(flush_period, self._flush) if flush_period > 0 else None
+            self._announce_ready([str(x) for x in p["ready_topics"]])
         except BaseException:
             self.writer.close()
             raise
@@ -109,6 +113,41 @@ class BagRecorder(Node):
         self.control_counts: dict[str, int] = {}
         ControlGuard(self, p["control_sources"], self.control_counts).guard_parameter_writes()
         self.get_logger().info(f"recording {sorted(bag_topics)} to {self.output}")
+
+    def _announce_ready(self, topics: list[str]) -> None:
+        """The ``ready`` status (see the module docstring), and the same as one log line."""
+        if not topics:
+            return
+        from diagnostic_msgs.msg import DiagnosticArray
+
+        from .contract import DIAGNOSTICS_TOPIC, KEY_STATE, StatusKind, status_name
+        from .ros_contract import hardware_id
+        from .ros_util import diag_array, diag_status, qos, safe_publish
+
+        want = {self.resolve_topic_name(t) for t in topics}
+        unknown = sorted(want - {s.topic_name for s in self._subs})
+        if unknown:
+            raise BagError(f"recorder parameter 'ready_topics': {unknown} are not recorded (topics: "
+                           f"{sorted(s.topic_name for s in self._subs)})")
+        subs = [s for s in self._subs if s.topic_name in want]
+        pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, qos(DIAGNOSTICS_TOPIC))
+        state = {"matched": False, "next": 0.0}
+        counts: dict[str, int] = {}
+
+        def check() -> None:
+            now = time.monotonic()
+            if not state["matched"] and all(s.get_publisher_count() > 0 for s in subs):
+                state["matched"] = True
+                state["next"] = 0.0
+                self.get_logger().info(f"recorder matched publishers on {sorted(want)}")
+            if now >= state["next"]:
+                state["next"] = now + 0.5
+                st = diag_status(status_name(self.get_name(), StatusKind.READY),
+                                 {KEY_STATE: "matched" if state["matched"] else "recording"},
+                                 hardware_id=hardware_id(self))
+                safe_publish(pub, diag_array(self, [st]), counts)
+
+        self._ready_timer = self.create_timer(0.05, check)
 
     def _make_callback(self, topic: str):
         writer = self.writer
@@ -168,19 +207,12 @@ class BagRecorder(Node):
             super().destroy_node()
 
 
-def main(args: list[str] | None = None, setup=None) -> int:
-    """Console entry (``artforms_record``): record until SIGINT/SIGTERM, then close the bag.
-    ``setup(node)``, if given, runs once the recorder exists (``artforms run`` adds a readiness
-    announcement this way)."""
+def main(args: list[str] | None = None) -> int:
+    """Console entry (``artforms_record``; ``artforms run``'s recorder process): record until
+    SIGINT/SIGTERM, then close the bag."""
     from .ros_util import run_node
 
-    def make() -> BagRecorder:
-        node = BagRecorder()
-        if setup is not None:
-            setup(node)
-        return node
-
-    return run_node(make, args, NODE_NAME)
+    return run_node(BagRecorder, args, NODE_NAME)
 
 
 if __name__ == "__main__":

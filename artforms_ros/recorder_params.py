@@ -16,6 +16,9 @@ PARAMS: tuple[P, ...] = spec_table((
       "namespace (default: the whole contract, /diagnostics and /clock included)", change=Change.READ_ONLY),
     P("flush_period", 0.25, "float", "write the pending chunk and a closing tail this often (a killed recorder "
       "leaves a bag that opens up to the last flush)", "s", 0.0, change=Change.READ_ONLY),
+    P("ready_topics", [], "str_list", "report a ready status on /diagnostics (bag_recorder: ready, state "
+      "'recording', then 'matched' once each of these topics has a matched publisher), every 0.5 s; '[]' = no "
+      "status (artforms run waits for it before it starts TASK)", change=Change.READ_ONLY),
     P("queue_depth", 100, "int", "samples each subscription holds to ride out bursts", "samples", 1,
       change=Change.READ_ONLY),
     CONTROL_SOURCES_PARAM,

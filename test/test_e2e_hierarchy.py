@@ -162,7 +162,8 @@ def test_killed_recorder_bag_still_feeds_playback(tmp_path, ros_domain):
     procs: dict[str, NodeProcess] = {}
     try:
         procs["recorder"] = start_node("recorder", {"output": str(bag), "flush_period": 0.1, "queue_depth": 1000,
-                                                    "topics": ["joint_states", "hand_position"]}, out, env)
+                                                    "topics": ["joint_states", "hand_position"],
+                                                    "ready_topics": ["joint_states", "hand_position"]}, out, env)
         procs["servo_sim"] = start_node("servo_sim", {"config_file": cfg}, out, env)
         procs["artforms_prim"] = start_node("artforms_prim", {"config_file": cfg, "output_dir": str(out)}, out, env)
         _wait(lambda: "matched publishers" in procs["recorder"].log_path.read_text(), 30, "recorder", procs.values())

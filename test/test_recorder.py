@@ -325,3 +325,41 @@ def test_bag_records_the_qos_the_publishers_offer_not_the_contracts(ctx, tmp_pat
     assert [q.reliability for q in by["/joint_states"]] == [QosReliability.BEST_EFFORT]
     assert [q.durability for q in by["/contact"]] == [QosDurability.TRANSIENT_LOCAL]
     assert len(by["/hand_position"]) == 2
+
+
+def test_the_ready_status_says_matched_once_the_ready_topics_have_publishers(ctx, tmp_path: Path):
+    """ready_topics: 'recording' while a named topic has no publisher, then 'matched' (the status
+    artforms run waits for before it starts TASK); a topic that is not recorded is refused."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.parameter import Parameter
+    from sensor_msgs.msg import JointState
+
+    from artforms_ros.contract import DIAGNOSTICS_TOPIC
+    from artforms_ros.ros_contract import publisher_qos
+    from artforms_ros.ros_util import qos
+
+    from artforms_ros.errors import BagError
+    from artforms_ros.recorder_node import BagRecorder
+
+    with pytest.raises(BagError, match="ready_topics"):
+        BagRecorder(str(tmp_path / "bad"), ["joint_states"], context=ctx, node_name="rec_bad",
+                    parameter_overrides=[Parameter("ready_topics", value=["markers"])])
+    rec = BagRecorder(str(tmp_path / "ok"), ["joint_states", "markers"], context=ctx, node_name="rec_ready",
+                      parameter_overrides=[Parameter("ready_topics", value=["joint_states"])])
+    probe = Node("ready_probe", context=ctx)
+    states: list[str] = []
+    probe.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, lambda m: states.extend(
+        kv.value for st in m.status if st.name == "rec_ready: ready" for kv in st.values if kv.key == "state"),
+        qos(DIAGNOSTICS_TOPIC, 100))
+    executor = SingleThreadedExecutor(context=ctx)
+    for n in (rec, probe):
+        executor.add_node(n)
+    try:
+        assert _spin_until(executor, lambda: "recording" in states, timeout=10.0), states
+        assert "matched" not in states
+        probe.create_publisher(JointState, "joint_states", publisher_qos("joint_states"))
+        assert _spin_until(executor, lambda: "matched" in states, timeout=10.0), states
+    finally:
+        executor.shutdown(timeout_sec=1.0)
+        rec.destroy_node()
+        probe.destroy_node()
