@@ -25,3 +25,7 @@ class BagError(ArtformsError):
 
 class JointStateError(ArtformsError, ValueError):
     """A JointState-like input has the wrong length, unknown names, or non-finite values."""
+
+
+class HierarchyError(ArtformsError):
+    """A node of the hierarchy failed (died, or TASK did not finish), or the run cannot start."""

@@ -67,7 +67,7 @@ def dump_stacks(p, path: Path) -> str:
 def one_round(k: int, out: Path, cfg: str, plant: str, env: dict, monitor, args, rng: random.Random,
               rows_before: int) -> dict:
     from artforms_ros.cmac import CMAC
-    from artforms_ros.launcher import NodeProcess
+    from artforms_ros.processes import NodeProcess
     from artforms_ros.metrics import read_metric_rows
 
     res: dict = {"round": k, "ok": False, "codes": {}, "segments": 0, "memory_vectors": -1, "rows": rows_before,
@@ -156,7 +156,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.rounds < 1:
         ap.error("--rounds must be at least 1")
 
-    from artforms_ros.launcher import RunMonitor, choose_domain, node_env
+    from artforms_ros.processes import node_env
+    from artforms_ros.run_monitor import RunMonitor
+    from artforms_ros.run_policy import choose_domain
     from artforms_ros.paths import config_file
 
     cfg = str(config_file(args.config).resolve())

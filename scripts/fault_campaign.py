@@ -141,6 +141,7 @@ def foreign_control(node, pause, replies: dict) -> None:
 
 def campaign(kind: str, segments: int, tmp: Path, servo_params: dict | None = None) -> dict:
     import artforms_ros.launcher as launcher
+    from artforms_ros.processes import node_env
 
     out = tmp / kind
     procs: list[subprocess.Popen] = []
@@ -154,7 +155,7 @@ def campaign(kind: str, segments: int, tmp: Path, servo_params: dict | None = No
 
     def started(_nodes) -> None:
         if kind != "clean":
-            procs.append(subprocess.Popen([sys.executable, __file__, "--forger", kind], env=launcher.node_env(domain[0]),
+            procs.append(subprocess.Popen([sys.executable, __file__, "--forger", kind], env=node_env(domain[0]),
                                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True))
 
     launcher.choose_domain = remember

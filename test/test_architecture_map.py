@@ -136,7 +136,7 @@ def test_core_modules_import_nothing_of_ros_when_imported():
 
 def test_the_import_resolver_sees_what_a_module_imports(tmp_path):
     # the checks above are only as good as this: a relative, an absolute and a guarded import
-    found = module_imports(ROOT / "artforms_ros" / "launcher.py")
+    found = module_imports(ROOT / "artforms_ros" / "processes.py")
     assert "artforms_ros/dds.py" in found and "artforms_ros/ros_params.py" in found
     found = module_imports(ROOT / "task_sim" / "task_params.py")
     assert "artforms_ros/contract.py" in found and "artforms_ros/params.py" in found

@@ -74,7 +74,7 @@ def test_a_ctrl_c_during_start_up_stops_the_node_with_exit_0(where, ros_domain, 
     Ctrl-C, and the process exits 0 without a traceback."""
     import os
 
-    from artforms_ros.launcher import node_env
+    from artforms_ros.processes import node_env
 
     script = tmp_path / "early_stop.py"
     script.write_text(EARLY_STOP)

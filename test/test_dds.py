@@ -60,7 +60,7 @@ def _udp_sockets(pid: int) -> list[str]:
 
 @pytest.mark.skipif(not Path("/proc/net/udp").is_file(), reason="needs Linux /proc")
 def test_a_node_started_like_artforms_run_binds_only_loopback(monkeypatch, tmp_path, ros_domain):
-    from artforms_ros.launcher import node_env
+    from artforms_ros.processes import node_env
 
     env = node_env(ros_domain)
     assert env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "SYSTEM_DEFAULT"

@@ -14,7 +14,8 @@ import numpy as np
 from artforms_ros import bags
 from artforms_ros.cmac import CMAC
 from artforms_ros.config import load_config
-from artforms_ros.launcher import NodeProcess, node_env, run_hierarchy, start_node
+from artforms_ros.launcher import run_hierarchy, start_node
+from artforms_ros.processes import NodeProcess, node_env
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -11,7 +11,7 @@ import pytest
 
 from ros_testing import spin_until
 
-from artforms_ros.launcher import NodeProcess, node_env
+from artforms_ros.processes import NodeProcess, node_env
 from artforms_ros.metrics import read_metric_rows
 
 ARMS = ("/arm_left", "/arm_right")

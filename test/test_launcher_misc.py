@@ -39,7 +39,8 @@ def test_cli_registers_run_and_playback():
 
 
 def test_node_dying_at_startup_is_reported_and_cleaned_up(tmp_path, ros_domain):
-    from artforms_ros.launcher import HierarchyError, run_hierarchy
+    from artforms_ros.errors import HierarchyError
+    from artforms_ros.launcher import run_hierarchy
 
     bad = tmp_path / "bad.yaml"
     bad.write_text("artforms:\n  acura: 1.0\n")
@@ -59,7 +60,7 @@ def test_a_node_killed_while_starting_is_reported_with_its_signal_and_its_log(tm
     import signal
     import sys
 
-    from artforms_ros.launcher import NodeProcess, exit_text
+    from artforms_ros.processes import NodeProcess, exit_text
 
     import os
     import time
@@ -96,7 +97,8 @@ def _row(cls, v=0):
 
 
 def test_output_dir_with_a_run_is_refused_unless_resume_or_force(tmp_path):
-    from artforms_ros.launcher import HierarchyError, prepare_out_dir
+    from artforms_ros.errors import HierarchyError
+    from artforms_ros.run_policy import prepare_out_dir
     from artforms_ros.metrics import MetricsWriter, SegmentMetrics
 
     out = tmp_path / "out"
@@ -134,7 +136,8 @@ def test_metrics_writer_resume_drops_a_row_cut_short(tmp_path):
 def test_a_domain_running_this_packages_nodes_is_refused(ros_context, ros_domain):
     from rclpy.node import Node
 
-    from artforms_ros.launcher import HierarchyError, choose_domain
+    from artforms_ros.errors import HierarchyError
+    from artforms_ros.run_policy import choose_domain
 
     node = Node("artforms_prim", context=ros_context)      # as if another run's PRIM were there
     try:
@@ -209,7 +212,7 @@ def test_progress_lines_are_never_dropped_and_come_in_order():
     never arrives (a line at the crossing) and when several arrive at once."""
     import io
 
-    from artforms_ros.launcher import ProgressDisplay
+    from artforms_ros.run_monitor import ProgressDisplay
 
     for missing in (set(), {10, 20, 150, 299}):
         buf = io.StringIO()
@@ -235,7 +238,7 @@ def test_the_run_monitor_relays_every_progress_status_in_order(ros_context, ros_
     from rclpy.node import Node
 
     from artforms_ros.contract import DIAGNOSTICS_TOPIC, StatusKind, status_name
-    from artforms_ros.launcher import RunMonitor
+    from artforms_ros.run_monitor import RunMonitor
     from artforms_ros.ros_util import diag_array, diag_status, qos
 
     mon = RunMonitor(ros_domain)

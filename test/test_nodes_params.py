@@ -206,7 +206,8 @@ def test_help_starts_nothing(tmp_path):
 def test_sigint_while_stepping_always_exits_zero(tmp_path, ros_domain):
     """rclpy's shutdown race (a KeyboardInterrupt raised inside a take turned into RuntimeError
     by pybind) made about one Ctrl-C in five exit 1; every one must exit 0."""
-    from artforms_ros.launcher import node_env, start_node
+    from artforms_ros.launcher import start_node
+    from artforms_ros.processes import node_env
 
     env = node_env(ros_domain)
     codes = []

@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 from artforms_ros.check_driver import RULES, CheckOptions, check_driver  # noqa: E402
-from artforms_ros.launcher import node_env  # noqa: E402
+from artforms_ros.processes import node_env  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 NAMES = ["shoulder", "elbow", "wrist"]         # the planner's order, base to hand

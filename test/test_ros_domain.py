@@ -76,7 +76,8 @@ def test_package_nodes_picks_this_packages_names():
 
 RUNNER = textwrap.dedent("""
     import sys
-    from artforms_ros.launcher import HierarchyError, choose_domain
+    from artforms_ros.errors import HierarchyError
+    from artforms_ros.run_policy import choose_domain
     sys.stdin.readline()      # start together
     try:
         domain, lease = choose_domain(int(sys.argv[1]))
