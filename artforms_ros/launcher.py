@@ -123,36 +123,15 @@ def run_hierarchy(config: str | os.PathLike = DEFAULT_CONFIG, *, segments: int |
     out = out.resolve()
     try:
         resumed = prepare_out_dir(out, resume=resume, force=force)
-        bag: Path | None
-        if record is False:
-            bag = None
-        elif record is None or record is True:
-            bag = (Path("bags") / f"run_{stamp}").resolve()
-        else:
-            bag = Path(record).resolve()
-        if bag is not None and bag.exists() and any(bag.iterdir()):
-            raise HierarchyError(f"bag directory {bag} exists and is not empty; choose another with --record")
+        bag = _bag_dir(record, stamp)
         domain, lease = choose_domain(domain_id)
     except BaseException:
         _remove_empty(made)     # a refused run leaves the file system as it found it
         raise
     env = node_env(domain)
     extra = {k: dict(v) for k, v in (node_params or {}).items()}
-    common = {"config_file": str(cfg_path)}
-    prim_extra = {"resume": bool(resume), **({"autosave_period": float(autosave_period)}
-                                             if autosave_period is not None else {})}
-    params = {
-        # the dynamic arm's learned feedforward persists next to PRIM's memory
-        "servo_sim": {**common, "feedforward_file": str(out / "servo_feedforward.npz"), **extra.get("servo_sim", {})},
-        "artforms_prim": {**common, "output_dir": str(out), **prim_extra, **extra.get("artforms_prim", {})},
-        "task_sim": {**common, "output_dir": str(out), "resume": bool(resume),
-                     **({"segments": int(segments)} if segments else {}),
-                     **({"wait_for_nodes": [NODE_NAMES["recorder"]]} if bag else {}),
-                     **extra.get("task_sim", {})},
-        "recorder": {"output": str(bag) if bag else "", "queue_depth": 1000, "ready_topics": list(RECORDER_WAIT_TOPICS),
-                     **({"flush_period": float(recorder_flush_s)} if recorder_flush_s is not None else {}),
-                     **extra.get("recorder", {})},
-    }
+    params = _node_params(cfg_path, out, bag, extra, segments=segments, resume=resume,
+                          autosave_period=autosave_period, recorder_flush_s=recorder_flush_s)
     procs: dict[str, NodeProcess] = {}
     t0 = time.monotonic()
 
@@ -180,37 +159,10 @@ def run_hierarchy(config: str | os.PathLike = DEFAULT_CONFIG, *, segments: int |
     display = ProgressDisplay(stream, int(extra.get("task_sim", {}).get("progress_every", 10)), progress_bar)
     try:
         monitor = RunMonitor(domain)
-        if bag is not None:
-            procs["recorder"] = start_node("recorder", params["recorder"], out, env)
-            _wait_for_status(monitor, procs["recorder"], ("recording", "matched"), 20.0)
-        procs["servo_sim"] = start_node("servo_sim", params["servo_sim"], out, env)
-        procs["artforms_prim"] = start_node("artforms_prim", params["artforms_prim"], out, env)
-        if bag is not None:
-            _wait_for_status(monitor, procs["recorder"], ("matched",), 60.0, also=procs.values())
-        procs["task_sim"] = start_node("task_sim", params["task_sim"], out, env)
+        _start_nodes(procs, monitor, params, out, env, recording=bag is not None)
         if on_started is not None:
             on_started(procs)
-        while True:
-            rc = procs["task_sim"].poll()
-            if progress:
-                for p, reason in monitor.drain():
-                    display.update(p, reason)
-            if rc is not None:
-                if progress:
-                    time.sleep(0.2)    # the last statuses TASK published on its way out
-                    for p, reason in monitor.drain():
-                        display.update(p, reason)
-                break
-            for name in ("servo_sim", "artforms_prim", "recorder"):
-                q = procs.get(name)
-                if q is not None and not q.alive():
-                    raise HierarchyError(f"{name} {q.ended()} while TASK was running:\n"
-                                         f"{q.log_tail()}")
-            if timeout_s is not None and time.monotonic() - t0 > timeout_s:
-                raise HierarchyError(f"TASK did not finish within {timeout_s} s:\n{procs['task_sim'].log_tail()}")
-            time.sleep(0.1)
-        if rc != 0:
-            raise HierarchyError(f"task_sim {exit_text(rc)}:\n{procs['task_sim'].log_tail()}")
+        _follow_task(procs, monitor, display if progress else None, timeout_s, t0)
     finally:
         display.close()
         codes = _stop_all(procs, grace_s)
@@ -221,6 +173,89 @@ def run_hierarchy(config: str | os.PathLike = DEFAULT_CONFIG, *, segments: int |
         if in_main:
             for sig, handler in old.items():
                 signal.signal(sig, handler)
+    summary, task = _outcome(out, procs, codes, say)
+    return RunResult(summary=summary, out_dir=out, bag=bag, memory_file=Path(summary.get("memory_file", out / "memory.npz")),
+                     task=task, returncodes=codes, domain_id=domain, wall_time_s=time.monotonic() - t0,
+                     resumed=resumed)
+
+
+def _bag_dir(record: str | os.PathLike | bool | None, stamp: str) -> Path | None:
+    """Where the run's bag goes (None: not recorded); a directory that holds files is refused."""
+    if record is False:
+        return None
+    bag = (Path("bags") / f"run_{stamp}").resolve() if record is None or record is True else Path(record).resolve()
+    if bag.exists() and any(bag.iterdir()):
+        raise HierarchyError(f"bag directory {bag} exists and is not empty; choose another with --record")
+    return bag
+
+
+def _node_params(cfg_path: Path, out: Path, bag: Path | None, extra: Mapping[str, Mapping[str, Any]], *,
+                 segments: int | None, resume: bool, autosave_period: float | None,
+                 recorder_flush_s: float | None) -> dict[str, dict[str, Any]]:
+    """The ROS parameters of each node of a run (``extra``: the caller's, per node, win)."""
+    common = {"config_file": str(cfg_path)}
+    prim_extra = {"resume": bool(resume), **({"autosave_period": float(autosave_period)}
+                                             if autosave_period is not None else {})}
+    return {
+        # the dynamic arm's learned feedforward persists next to PRIM's memory
+        "servo_sim": {**common, "feedforward_file": str(out / "servo_feedforward.npz"), **extra.get("servo_sim", {})},
+        "artforms_prim": {**common, "output_dir": str(out), **prim_extra, **extra.get("artforms_prim", {})},
+        "task_sim": {**common, "output_dir": str(out), "resume": bool(resume),
+                     **({"segments": int(segments)} if segments else {}),
+                     **({"wait_for_nodes": [NODE_NAMES["recorder"]]} if bag else {}),
+                     **extra.get("task_sim", {})},
+        "recorder": {"output": str(bag) if bag else "", "queue_depth": 1000, "ready_topics": list(RECORDER_WAIT_TOPICS),
+                     **({"flush_period": float(recorder_flush_s)} if recorder_flush_s is not None else {}),
+                     **extra.get("recorder", {})},
+    }
+
+
+def _start_nodes(procs: dict[str, NodeProcess], monitor: RunMonitor, params: Mapping[str, Mapping[str, Any]],
+                 out: Path, env: Mapping[str, str], *, recording: bool) -> None:
+    """Start order: the recorder (and its ``recording``), SERVO, PRIM, the recorder ``matched``
+    to their publishers, TASK. ``procs`` is filled as they start (the caller stops them)."""
+    if recording:
+        procs["recorder"] = start_node("recorder", params["recorder"], out, env)
+        _wait_for_status(monitor, procs["recorder"], ("recording", "matched"), 20.0)
+    procs["servo_sim"] = start_node("servo_sim", params["servo_sim"], out, env)
+    procs["artforms_prim"] = start_node("artforms_prim", params["artforms_prim"], out, env)
+    if recording:
+        _wait_for_status(monitor, procs["recorder"], ("matched",), 60.0, also=procs.values())
+    procs["task_sim"] = start_node("task_sim", params["task_sim"], out, env)
+
+
+def _follow_task(procs: Mapping[str, NodeProcess], monitor: RunMonitor, display: ProgressDisplay | None,
+                 timeout_s: float | None, t0: float) -> None:
+    """Relay TASK's progress (every status, in order) until TASK exits 0; HierarchyError when
+    another node dies first, TASK fails or ``timeout_s`` passes."""
+    def relay() -> None:
+        if display is not None:
+            for p, reason in monitor.drain():
+                display.update(p, reason)
+
+    while True:
+        rc = procs["task_sim"].poll()
+        relay()
+        if rc is not None:
+            if display is not None:
+                time.sleep(0.2)    # the last statuses TASK published on its way out
+                relay()
+            break
+        for name in ("servo_sim", "artforms_prim", "recorder"):
+            q = procs.get(name)
+            if q is not None and not q.alive():
+                raise HierarchyError(f"{name} {q.ended()} while TASK was running:\n{q.log_tail()}")
+        if timeout_s is not None and time.monotonic() - t0 > timeout_s:
+            raise HierarchyError(f"TASK did not finish within {timeout_s} s:\n{procs['task_sim'].log_tail()}")
+        time.sleep(0.1)
+    if rc != 0:
+        raise HierarchyError(f"task_sim {exit_text(rc)}:\n{procs['task_sim'].log_tail()}")
+
+
+def _outcome(out: Path, procs: Mapping[str, NodeProcess], codes: Mapping[str, int],
+             say: Callable[[str], None]) -> tuple[dict[str, Any], dict[str, Any]]:
+    """PRIM's summary.json and TASK's task.json of a finished run; a warning for a node that did
+    not stop cleanly; HierarchyError without a summary."""
     for name in ("artforms_prim", "servo_sim"):
         if codes.get(name, 0) not in (0, -signal.SIGINT):
             say(f"warning: {name} {exit_text(codes[name])}:\n{procs[name].log_tail(8)}")
@@ -231,9 +266,7 @@ def run_hierarchy(config: str | os.PathLike = DEFAULT_CONFIG, *, segments: int |
     task = json.loads((out / "task.json").read_text()) if (out / "task.json").is_file() else {}
     for s in task.get("skipped", []):
         say(f"  target {s.get('target_index')} skipped: {s.get('reason')}")
-    return RunResult(summary=summary, out_dir=out, bag=bag, memory_file=Path(summary.get("memory_file", out / "memory.npz")),
-                     task=task, returncodes=codes, domain_id=domain, wall_time_s=time.monotonic() - t0,
-                     resumed=resumed)
+    return summary, task
 
 
 def _in_main_thread() -> bool:
