@@ -43,6 +43,7 @@ import numpy as np
 from numba import njit
 
 from .errors import ConfigError, MemoryFileError
+from .rng import GOLDEN, mix64, mix64_array
 
 FORMAT_VERSION = 2   # 2: the checksum covers the access bitmap too
 FIELD_RECTANGULAR = 0
@@ -54,9 +55,6 @@ _HASHES = {"mixed": HASH_MIXED, "unh": HASH_UNH}
 UNH_TABLE_SIZE = 4096
 UNH_TABLE_RANGE = 1 << 22
 
-_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
-_M1 = np.uint64(0xBF58476D1CE4E5B9)
-_M2 = np.uint64(0x94D049BB133111EB)
 
 
 @dataclass(frozen=True)
@@ -127,13 +125,6 @@ class CMACTables(NamedTuple):
 _PRIME = np.uint64(0x100000001B3)
 
 
-@njit(cache=True, inline="always")
-def _mix64(z):
-    z = (z ^ (z >> np.uint64(30))) * _M1
-    z = (z ^ (z >> np.uint64(27))) * _M2
-    return z ^ (z >> np.uint64(31))
-
-
 @njit(cache=True)
 def cmac_addresses(x, tables, addr, act):
     """Fill ``addr`` (int64[C]) and ``act`` (float64[C]); return sum of act**2.
@@ -167,7 +158,7 @@ def cmac_addresses(x, tables, addr, act):
     ss = 0.0
     for k in range(C):
         if hashing == HASH_MIXED:
-            h = seed ^ (np.uint64(k + 1) * _GOLDEN)
+            h = seed ^ (np.uint64(k + 1) * GOLDEN)
         else:
             hv = unh[d, k % T]
         taper = 0.0
@@ -184,7 +175,7 @@ def cmac_addresses(x, tables, addr, act):
             if fld == FIELD_TAPERED:
                 taper += 1.0 - abs(2.0 * (r + 0.5) / C - 1.0)
         if hashing == HASH_MIXED:
-            addr[k] = np.int64(_mix64(h) % Mu)
+            addr[k] = np.int64(mix64(h) % Mu)
         else:
             addr[k] = hv % M
         a = 1.0 if fld == FIELD_RECTANGULAR else taper / d
@@ -293,12 +284,12 @@ def _virtual_keys(x, tables, keys):
     seed = np.uint64(tables.ipar[TP_SEED])
     d = x.shape[0]
     for k in range(C):
-        h = seed ^ (np.uint64(k + 1) * _GOLDEN)
+        h = seed ^ (np.uint64(k + 1) * GOLDEN)
         for i in range(d):
             q = np.int64(np.floor(x[i] * inv_q[i]))
             c = (q + off[k, i]) // C
             h = (h ^ np.uint64(c & 0xFFFFFFFFFFFF)) * _PRIME
-        keys[k] = _mix64(h)
+        keys[k] = mix64(h)
 
 
 def _odd_displacements(d: int) -> np.ndarray:
@@ -413,10 +404,10 @@ class CMAC:
         r = s - c * C
         with np.errstate(over="ignore"):
             if cfg.hashing == "mixed":
-                h = np.uint64(cfg.seed) ^ ((k + 1).astype(np.uint64) * _GOLDEN)
+                h = np.uint64(cfg.seed) ^ ((k + 1).astype(np.uint64) * GOLDEN)
                 for i in range(d):
                     h = (h ^ (c[:, i] & 0xFFFFFFFFFFFF).astype(np.uint64)) * _PRIME
-                addr = (_mix64_np(h) % np.uint64(M)).astype(np.int64)
+                addr = (mix64_array(h) % np.uint64(M)).astype(np.int64)
             else:
                 T = self._unh.shape[1]
                 hv = self._unh[d, k % T].copy()
@@ -633,12 +624,6 @@ def read_memory_file(path: str | os.PathLike[str]) -> tuple[dict[str, Any], CMAC
     if not np.all(np.isfinite(arrays["weights"])):
         raise MemoryFileError(f"memory file {path}: its weights hold values that are not finite; {fix}")
     return header, config, arrays
-
-
-def _mix64_np(z: np.ndarray) -> np.ndarray:
-    z = (z ^ (z >> np.uint64(30))) * _M1
-    z = (z ^ (z >> np.uint64(27))) * _M2
-    return z ^ (z >> np.uint64(31))
 
 
 __all__ = ["CMAC", "CMACConfig", "CMACTables", "CollisionStats", "cmac_lookup", "cmac_learn", "cmac_addresses",

@@ -769,15 +769,20 @@ class ArtformsPlanner:
             memory_fraction=self.ltm.memory_fraction(), wall_time_s=wall_time_s)
 
     def reached(self, hand: object) -> bool:
-        assert self.segment_target is not None
-        return float(np.hypot(*(np.asarray(hand)[:2] - self.segment_target))) <= self.cfg["acura"]
+        tgt = self._target(None)
+        return float(np.hypot(*(np.asarray(hand)[:2] - tgt))) <= self.cfg["acura"]
+
+    def _target(self, target: object | None) -> np.ndarray:
+        """``target`` checked, or the segment's; TargetError when there is neither."""
+        tgt = self.segment_target if target is None else self.check_target(target)
+        if tgt is None:
+            raise TargetError("no target: call begin_segment() or pass a target")
+        return tgt
 
     # -- one step around an external plant (ROS) ----------------------------------------
     def propose(self, theta: object, hand: object, target: object | None = None) -> Proposal:
         th = self.check_posture(theta)
-        tgt = self.segment_target if target is None else self.check_target(target)
-        if tgt is None:
-            raise TargetError("no target: call begin_segment() or pass a target")
+        tgt = self._target(target)
         h = np.asarray(hand, dtype=np.float64).reshape(-1)[:2]
         if not np.all(np.isfinite(h)):
             raise JointStateError(f"hand position is not finite: {h}")
@@ -803,8 +808,7 @@ class ArtformsPlanner:
         t1 = self.check_posture(theta1, "posture after the step")
         h0 = np.asarray(hand0, dtype=np.float64)[:2]
         h1 = np.asarray(hand1, dtype=np.float64)[:2]
-        tgt = self.segment_target if target is None else np.asarray(target, dtype=np.float64)[:2]
-        assert tgt is not None
+        tgt = self._target(target)
         d = proposal.direction
         xd = np.concatenate([d, t0])
         code, nadj = train_step(t0, h0[0], h0[1], t1, h1[0], h1[1], d[0], d[1], tgt[0], tgt[1], self.ltm.weights,
@@ -837,8 +841,7 @@ class ArtformsPlanner:
     # -- fused in-process segment on a kinematic plant -----------------------------------
     def run_kinematic_segment(self, theta: np.ndarray, target: object, max_steps: int | None = None) -> tuple[bool, int]:
         """Run a whole segment on the built-in kinematic plant; ``theta`` is updated in place."""
-        tgt = self.segment_target if target is None else self.check_target(target)
-        assert tgt is not None
+        tgt = self._target(target)
         self._engaged[0] = self.arm.ratchet_engaged
         # the line runs from where begin_segment() put its start for this target, also when the
         # segment is run a step at a time (a traced first pass, a recorded pass); else from the hand

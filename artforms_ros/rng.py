@@ -1,14 +1,32 @@
-"""A tiny splitmix64 generator usable inside numba kernels, one state per planner, so runs are
-reproducible from a seed and independent of numpy's or numba's global generators."""
+"""splitmix64, the one home of its constants and its finaliser: a tiny generator usable inside
+numba kernels, one state per planner, so runs are reproducible from a seed and independent of
+numpy's or numba's global generators; and the finaliser :func:`mix64` (scalar, in kernels) /
+:func:`mix64_array` (numpy arrays) that the CMAC's hashing uses."""
 
 from __future__ import annotations
 
 import numpy as np
 from numba import njit
 
-_INC = np.uint64(0x9E3779B97F4A7C15)
+#: splitmix64's increment (the golden ratio in 64 bits)
+GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 _M1 = np.uint64(0xBF58476D1CE4E5B9)
 _M2 = np.uint64(0x94D049BB133111EB)
+
+
+@njit(cache=True, inline="always")
+def mix64(z):
+    """splitmix64's finaliser of one uint64."""
+    z = (z ^ (z >> np.uint64(30))) * _M1
+    z = (z ^ (z >> np.uint64(27))) * _M2
+    return z ^ (z >> np.uint64(31))
+
+
+def mix64_array(z: np.ndarray) -> np.ndarray:
+    """:func:`mix64` of every element of a uint64 array (numpy)."""
+    z = (z ^ (z >> np.uint64(30))) * _M1
+    z = (z ^ (z >> np.uint64(27))) * _M2
+    return z ^ (z >> np.uint64(31))
 
 
 def make_state(seed: int) -> np.ndarray:
@@ -17,11 +35,8 @@ def make_state(seed: int) -> np.ndarray:
 
 @njit(cache=True)
 def next_u64(state):
-    state[0] += _INC
-    z = state[0]
-    z = (z ^ (z >> np.uint64(30))) * _M1
-    z = (z ^ (z >> np.uint64(27))) * _M2
-    return z ^ (z >> np.uint64(31))
+    state[0] += GOLDEN
+    return mix64(state[0])
 
 
 @njit(cache=True)

@@ -540,3 +540,23 @@ def test_a_segment_the_stops_block_completes_by_the_detour_where_the_comparator_
     ctl = DLSController(p.arm.links, p.arm.min_joints, p.arm.max_joints, step=cfg["step_length"], acura=cfg["acura"],
                         kv=np.asarray(cfg["kv"]), null_gain=cfg["lambda"] / cfg["joint_scale"])
     assert ctl.segment(np.radians(TRAP_START_DEG), np.asarray(TRAP_TARGET), max_steps=300)[0]
+
+
+def test_stepping_without_a_target_is_a_target_error_not_an_assert():
+    """propose / observe / reached without begin_segment() and without a target: TargetError
+    (with python -O an assert would have vanished and the kernels read a None)."""
+    from artforms_ros.paths import config_file
+
+    cfg = load_config(config_file("seed_3joint_chained.yaml"))
+    p = ArtformsPlanner(cfg)
+    th = p.home.copy()
+    h = p.arm.hand(th)
+    with pytest.raises(TargetError, match="no target"):
+        p.propose(th, h)
+    with pytest.raises(TargetError, match="no target"):
+        p.reached(h)
+    prop = p.propose(th, h, target=(9.0, 22.0))
+    with pytest.raises(TargetError, match="no target"):
+        p.observe(th, h, prop.command, p.arm.hand(prop.command), prop)
+    p.observe(th, h, prop.command, p.arm.hand(prop.command), prop, target=(9.0, 22.0))
+    assert p.total_steps == 1
