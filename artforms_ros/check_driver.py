@@ -59,29 +59,55 @@ import json
 import math
 import os
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
+from enum import Enum
 from typing import Any, Callable, Sequence
 
 import numpy as np
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
 
 from .arm import fk
 from .contract import CHECK_DRIVER_NODE_NAME
 from .errors import JointStateError
+from .hand import hand_message_type, hand_xy
 from .joint_map import JointMap
+from .ros_util import JointStateFilter, qos, safe_publish
 
-RULES = ("responds", "inside_stops", "reaches_commands", "honours_limits", "hand_position", "survives_stale_command")
+class Rule(str, Enum):
+    """The rules, in the order they are checked (the module docstring); each is checked by the
+    method of :class:`_Sequence` of the same name. A str: ``Rule.RESPONDS == "responds"``."""
+
+    RESPONDS = "responds"
+    INSIDE_STOPS = "inside_stops"
+    REACHES_COMMANDS = "reaches_commands"
+    HONOURS_LIMITS = "honours_limits"
+    HAND_POSITION = "hand_position"
+    SURVIVES_STALE_COMMAND = "survives_stale_command"
+
+    def __str__(self) -> str:
+        return self.value
+
+
+#: every rule, in order
+RULES: tuple[Rule, ...] = tuple(Rule)
 
 
 @dataclass
 class RuleResult:
-    rule: str
+    """One rule's outcome: passed or not, the reason, and what was measured (``details``)."""
+
+    rule: Rule
     passed: bool
     reason: str
     details: dict[str, Any] = field(default_factory=dict)
 
+    def as_dict(self) -> dict[str, Any]:
+        return {"rule": self.rule.value, "passed": self.passed, "reason": self.reason, "details": self.details}
+
 
 @dataclass
-class CheckReport:
+class DriverReport:
     namespace: str
     joint_names: list[str]
     results: list[RuleResult]
@@ -91,12 +117,16 @@ class CheckReport:
     def passed(self) -> bool:
         return all(r.passed for r in self.results) and len(self.results) == len(RULES)
 
-    def result(self, rule: str) -> RuleResult:
-        return next(r for r in self.results if r.rule == rule)
+    def result(self, rule: Rule | str) -> RuleResult:
+        """The outcome of ``rule`` (KeyError naming it when the report has none)."""
+        for r in self.results:
+            if r.rule == rule:
+                return r
+        raise KeyError(f"no result for rule {rule!r} in this report (rules: {[str(r.rule) for r in self.results]})")
 
     def as_dict(self) -> dict[str, Any]:
         return {"namespace": self.namespace, "joint_names": self.joint_names, "passed": self.passed,
-                "elapsed_s": round(self.elapsed_s, 3), "results": [asdict(r) for r in self.results]}
+                "elapsed_s": round(self.elapsed_s, 3), "results": [r.as_dict() for r in self.results]}
 
     def text(self) -> str:
         lines = [f"check-driver {self.namespace or '/'} ({len(self.joint_names)} joints {self.joint_names}):"]
@@ -124,100 +154,91 @@ class CheckOptions:
     hand_type: str = "point"         # point | point_stamped | pose_stamped
 
 
-def _make_checker_node(jmap: JointMap, namespace: str, context, opts: CheckOptions):
-    from rclpy.node import Node
-    from sensor_msgs.msg import JointState
+class DriverChecker(Node):
+    """The client node of the check: sends commands in the robot's convention (the joint
+    mapping), keeps the joint samples (receive time, header stamp) and the hand."""
 
-    from .hand import hand_message_type, hand_xy
-    from .ros_util import JointStateFilter, qos
+    def __init__(self, jmap: JointMap, namespace: str, context: Any, opts: CheckOptions):
+        super().__init__(CHECK_DRIVER_NODE_NAME, namespace=namespace or "", context=context)
+        names = jmap.names
+        self.filter = JointStateFilter(names)
+        self.jmap = jmap
+        self.names = list(names)
+        self.js_count = 0
+        self.js_bad = 0
+        self.js_error = ""
+        self.js_names: tuple[str, ...] = ()
+        self.q: np.ndarray | None = None
+        self.v: np.ndarray | None = None
+        self.js_t = -math.inf
+        self.js_times: list[float] = []
+        self.samples: list[tuple[float, np.ndarray]] = []
+        self.stamped: list[tuple[int, float, np.ndarray]] = []   # (header stamp ns, receive time, q)
+        self.hand: np.ndarray | None = None
+        self.hand_t = -math.inf
+        self.hand_count = 0
+        self.hand_pair: tuple[np.ndarray, np.ndarray, float, float] | None = None   # (q before, hand, t_js, t_hand)
+        self.js_sub = self.create_subscription(JointState, opts.joint_states_topic, self._on_js,
+                                               qos("joint_states", 100))
+        self.hand_sub = self.create_subscription(hand_message_type(opts.hand_type), opts.hand_topic,
+                                                 self._on_hand, qos("hand_position", 100))
+        self.pub = self.create_publisher(JointState, opts.command_topic, qos("joint_command"))
+        self._msg = JointState()
+        self._msg.name = list(names)
 
-    names = jmap.names
+    def _on_js(self, msg) -> None:
+        now = time.monotonic()
+        try:
+            q = self.jmap.to_planner(self.filter.position(msg))
+        except JointStateError as e:
+            self.js_bad += 1
+            self.js_error = str(e)
+            return
+        self.js_count += 1
+        self.js_names = tuple(msg.name)
+        self.q = q
+        v = self.filter.velocity(msg)
+        self.v = None if v is None else self.jmap.rate_to_planner(v)
+        self.js_t = now
+        self.js_times.append(now)
+        self.samples.append((now, q))
+        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        if stamp:
+            self.stamped.append((stamp, now, q))
+        if len(self.samples) > 20000:
+            del self.samples[:10000]
+            del self.js_times[:10000]
+        if len(self.stamped) > 20000:
+            del self.stamped[:10000]
 
-    class DriverChecker(Node):
-        def __init__(self):
-            super().__init__(CHECK_DRIVER_NODE_NAME, namespace=namespace or "", context=context)
-            self.filter = JointStateFilter(names)
-            self.jmap = jmap
-            self.names = list(names)
-            self.js_count = 0
-            self.js_bad = 0
-            self.js_error = ""
-            self.js_names: tuple[str, ...] = ()
-            self.q: np.ndarray | None = None
-            self.v: np.ndarray | None = None
-            self.js_t = -math.inf
-            self.js_times: list[float] = []
-            self.samples: list[tuple[float, np.ndarray]] = []
-            self.stamped: list[tuple[int, float, np.ndarray]] = []   # (header stamp ns, receive time, q)
-            self.hand: np.ndarray | None = None
-            self.hand_t = -math.inf
-            self.hand_count = 0
-            self.hand_pair: tuple[np.ndarray, np.ndarray, float, float] | None = None   # (q before, hand, t_js, t_hand)
-            self.js_sub = self.create_subscription(JointState, opts.joint_states_topic, self._on_js,
-                                                   qos("joint_states", 100))
-            self.hand_sub = self.create_subscription(hand_message_type(opts.hand_type), opts.hand_topic,
-                                                     self._on_hand, qos("hand_position", 100))
-            self.pub = self.create_publisher(JointState, opts.command_topic, qos("joint_command"))
-            self._msg = JointState()
-            self._msg.name = list(names)
+    def _joint_sample_at(self, stamp: int) -> tuple[float, np.ndarray] | None:
+        """(receive time, q) of the joint sample stamped ``stamp`` or the latest one stamped
+        before it (recent samples only); None when there is none."""
+        for st, t, q in reversed(self.stamped[-2000:]):
+            if st <= stamp:
+                return t, q
+        return None
 
-        def _on_js(self, msg) -> None:
-            now = time.monotonic()
-            try:
-                q = self.jmap.to_planner(self.filter.position(msg))
-            except JointStateError as e:
-                self.js_bad += 1
-                self.js_error = str(e)
-                return
-            self.js_count += 1
-            self.js_names = tuple(msg.name)
-            self.q = q
-            v = self.filter.velocity(msg)
-            self.v = None if v is None else self.jmap.rate_to_planner(v)
-            self.js_t = now
-            self.js_times.append(now)
-            self.samples.append((now, q))
-            stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-            if stamp:
-                self.stamped.append((stamp, now, q))
-            if len(self.samples) > 20000:
-                del self.samples[:10000]
-                del self.js_times[:10000]
-            if len(self.stamped) > 20000:
-                del self.stamped[:10000]
+    def _on_hand(self, msg) -> None:
+        x, y = hand_xy(msg)
+        if math.isfinite(x) and math.isfinite(y):
+            self.hand = np.array((x, y))
+            self.hand_t = time.monotonic()
+            self.hand_count += 1
+            header = getattr(msg, "header", None)
+            stamp = header.stamp.sec * 1_000_000_000 + header.stamp.nanosec if header is not None else 0
+            at = self._joint_sample_at(stamp) if stamp and self.stamped else None
+            if at is not None:        # a stamped hand: the joint sample it was computed from
+                self.hand_pair = (at[1].copy(), self.hand, at[0], self.hand_t)
+            elif self.q is not None:  # else the joint sample received BEFORE this hand
+                self.hand_pair = (self.q.copy(), self.hand, self.js_t, self.hand_t)
 
-        def _joint_sample_at(self, stamp: int) -> tuple[float, np.ndarray] | None:
-            """(receive time, q) of the joint sample stamped ``stamp`` or the latest one stamped
-            before it (recent samples only); None when there is none."""
-            for st, t, q in reversed(self.stamped[-2000:]):
-                if st <= stamp:
-                    return t, q
-            return None
-
-        def _on_hand(self, msg) -> None:
-            x, y = hand_xy(msg)
-            if math.isfinite(x) and math.isfinite(y):
-                self.hand = np.array((x, y))
-                self.hand_t = time.monotonic()
-                self.hand_count += 1
-                header = getattr(msg, "header", None)
-                stamp = header.stamp.sec * 1_000_000_000 + header.stamp.nanosec if header is not None else 0
-                at = self._joint_sample_at(stamp) if stamp and self.stamped else None
-                if at is not None:        # a stamped hand: the joint sample it was computed from
-                    self.hand_pair = (at[1].copy(), self.hand, at[0], self.hand_t)
-                elif self.q is not None:  # else the joint sample received BEFORE this hand
-                    self.hand_pair = (self.q.copy(), self.hand, self.js_t, self.hand_t)
-
-        def send(self, q: np.ndarray) -> float:
-            """Publish the planner-convention posture ``q`` as a command in the robot's convention."""
-            from .ros_util import safe_publish
-
-            self._msg.header.stamp = self.get_clock().now().to_msg()
-            self._msg.position = self.jmap.to_robot(q).tolist()
-            safe_publish(self.pub, self._msg)
-            return time.monotonic()
-
-    return DriverChecker()
+    def send(self, q: np.ndarray) -> float:
+        """Publish the planner-convention posture ``q`` as a command in the robot's convention."""
+        self._msg.header.stamp = self.get_clock().now().to_msg()
+        self._msg.position = self.jmap.to_robot(q).tolist()
+        safe_publish(self.pub, self._msg)
+        return time.monotonic()
 
 
 class _Sequence:
@@ -345,18 +366,18 @@ class _Sequence:
                "joint_states_rejected": n.js_bad}
         if not got:
             if n.js_bad:
-                return RuleResult("responds", False, f"joint_states on {js_topic} do not fit the configured joints "
+                return RuleResult(Rule.RESPONDS, False, f"joint_states on {js_topic} do not fit the configured joints "
                                   f"{n.names}: {n.js_error}", det)
-            return RuleResult("responds", False, f"no joint_states on {js_topic} within {self.o.timeout} s "
+            return RuleResult(Rule.RESPONDS, False, f"no joint_states on {js_topic} within {self.o.timeout} s "
                               f"({det['joint_states_publishers']} publishers)", det)
         if set(n.js_names) != set(n.names):
-            return RuleResult("responds", False, f"joint_states carry names {list(n.js_names)}, the configuration "
+            return RuleResult(Rule.RESPONDS, False, f"joint_states carry names {list(n.js_names)}, the configuration "
                               f"has {n.names} (set joint_names to the robot's names)", det)
         if n.pub.get_subscription_count() == 0:
-            return RuleResult("responds", False, f"nothing subscribes to {cmd_topic}", det)
+            return RuleResult(Rule.RESPONDS, False, f"nothing subscribes to {cmd_topic}", det)
         self.record_rest()
         det["posture_deg"] = np.degrees(n.q).round(3).tolist()
-        return RuleResult("responds", True, f"joint_states with names {n.names} on {js_topic}; {cmd_topic} has "
+        return RuleResult(Rule.RESPONDS, True, f"joint_states with names {n.names} on {js_topic}; {cmd_topic} has "
                           f"{det['joint_command_subscribers']} subscriber(s)", det)
 
     def inside_stops(self) -> RuleResult:
@@ -367,17 +388,17 @@ class _Sequence:
                "max_joints_deg": np.degrees(self.hi).round(3).tolist(), "joint_mapping": n.jmap.describe()}
         bad = [i for i in range(len(q)) if over[i] > self.tol]
         if not bad:
-            return RuleResult("inside_stops", True, f"posture {np.degrees(q).round(2).tolist()} deg (planner "
+            return RuleResult(Rule.INSIDE_STOPS, True, f"posture {np.degrees(q).round(2).tolist()} deg (planner "
                               f"convention) is inside the configured stops", det)
         joints = ", ".join(f"{n.names[i]} {math.degrees(q[i]):.1f} deg not in [{math.degrees(self.lo[i]):.0f}, "
                            f"{math.degrees(self.hi[i]):.0f}]" for i in bad)
         hint = ("a URDF arm whose zero is straight needs joint_offsets_deg [0, 180, 180, ...] (the planner's straight "
                 "is 180 deg), a joint turning the other way joint_directions -1" if n.jmap.identity else
                 f"check joint_offsets_deg / joint_directions ({n.jmap.describe()})")
-        return RuleResult("inside_stops", False, f"the reported posture lies outside the configured stops ({joints}): "
+        return RuleResult(Rule.INSIDE_STOPS, False, f"the reported posture lies outside the configured stops ({joints}): "
                           f"{hint}; nothing was commanded", det)
 
-    def reaches(self) -> RuleResult:
+    def reaches_commands(self) -> RuleResult:
         n = self.node
         q0 = self.inside(n.q.copy(), self.o.step_deg + 1.0)
         sign = np.array([1.0 if i % 2 == 0 else -1.0 for i in range(len(q0))])
@@ -388,13 +409,13 @@ class _Sequence:
             ok, why, det = self.reach(c, f"command {k + 1}/{len(cmds)}")
             dets.append(det)
             if not ok:
-                return RuleResult("reaches_commands", False, why, {"commands": dets})
+                return RuleResult(Rule.REACHES_COMMANDS, False, why, {"commands": dets})
         times = [d_["time_s"] for d_ in dets]
-        return RuleResult("reaches_commands", True, f"{len(cmds)} commands of {self.o.step_deg} deg per joint reached "
+        return RuleResult(Rule.REACHES_COMMANDS, True, f"{len(cmds)} commands of {self.o.step_deg} deg per joint reached "
                           f"within {self.o.tolerance_deg} deg in {min(times):.2f}-{max(times):.2f} s",
                           {"commands": dets})
 
-    def limits(self) -> RuleResult:
+    def honours_limits(self) -> RuleResult:
         n = self.node
         q_back = n.q.copy()
         dist = np.concatenate([q_back - self.lo, self.hi - q_back])
@@ -413,7 +434,7 @@ class _Sequence:
                "command_deg": round(math.degrees(cmd[j]), 4), "samples": len(samples)}
         result: RuleResult
         if not samples:
-            result = RuleResult("honours_limits", False, f"no joint_states after a command beyond the {side} limit of "
+            result = RuleResult(Rule.HONOURS_LIMITS, False, f"no joint_states after a command beyond the {side} limit of "
                                 f"{n.names[j]}", det)
         else:
             arr = np.array(samples)
@@ -424,7 +445,7 @@ class _Sequence:
             det["final_deg"] = round(math.degrees(final[j]), 4)
             det["worst_beyond_deg"] = round(math.degrees(worst), 4)
             if worst > self.tol:
-                result = RuleResult("honours_limits", False, f"{n.names[wj]} reported {math.degrees(worst):.3f} deg "
+                result = RuleResult(Rule.HONOURS_LIMITS, False, f"{n.names[wj]} reported {math.degrees(worst):.3f} deg "
                                     f"beyond its stop [{math.degrees(self.lo[wj]):.1f}, "
                                     f"{math.degrees(self.hi[wj]):.1f}] "
                                     f"deg after a command {self.o.beyond_deg} deg past the {side} limit of "
@@ -433,7 +454,7 @@ class _Sequence:
                 gap = abs(float(final[j] - limit))
                 how = (f"clamped: ends {math.degrees(gap):.3f} deg from the limit" if gap <= math.radians(1.0)
                        else f"stayed {math.degrees(gap):.2f} deg inside (command refused or stopped short)")
-                result = RuleResult("honours_limits", True, f"command {self.o.beyond_deg} deg past the {side} limit "
+                result = RuleResult(Rule.HONOURS_LIMITS, True, f"command {self.o.beyond_deg} deg past the {side} limit "
                                     f"of {n.names[j]} ({math.degrees(limit):.1f} deg): {how}, never beyond", det)
         ok, why, _ = self.reach(q_back, "return from the limit")
         det["returned"] = ok
@@ -441,11 +462,11 @@ class _Sequence:
             self.log(f"warning: {why}")
         return result
 
-    def hand(self) -> RuleResult:
+    def hand_position(self) -> RuleResult:
         n = self.node
         topic = n.hand_sub.topic_name
         if n.hand_count == 0:
-            return RuleResult("hand_position", False, f"no hand_position on {topic} (PRIM and TASK need the observed "
+            return RuleResult(Rule.HAND_POSITION, False, f"no hand_position on {topic} (PRIM and TASK need the observed "
                               f"hand; publish forward kinematics or the robot's TF end point)", {})
         rows, worst = [], 0.0
         prev_hand = prev_fk = None
@@ -466,23 +487,23 @@ class _Sequence:
         det = {"postures": rows, "tolerance": self.hand_tol, "worst_distance": round(worst, 5),
                "postures_without_hand": missing}
         if not rows:
-            return RuleResult("hand_position", False, f"hand_position on {topic} never arrived after a move", det)
+            return RuleResult(Rule.HAND_POSITION, False, f"hand_position on {topic} never arrived after a move", det)
         if missing:
-            return RuleResult("hand_position", False, f"hand_position on {topic} stopped: none within "
+            return RuleResult(Rule.HAND_POSITION, False, f"hand_position on {topic} stopped: none within "
                               f"{self.o.timeout} s after {missing} of {len(self.rest_postures)} moves (the arm at rest)",
                               det)
         if stale_updates:
-            return RuleResult("hand_position", False, f"hand_position did not update after {stale_updates} move(s)",
+            return RuleResult(Rule.HAND_POSITION, False, f"hand_position did not update after {stale_updates} move(s)",
                               det)
         if worst > self.hand_tol:
             bad = max(rows, key=lambda r: r["distance"])
-            return RuleResult("hand_position", False, f"hand_position {bad['hand']} is {bad['distance']:.4f} lu from "
+            return RuleResult(Rule.HAND_POSITION, False, f"hand_position {bad['hand']} is {bad['distance']:.4f} lu from "
                               f"the forward kinematics {bad['fk']} of the reported joints (tolerance "
                               f"{self.hand_tol:.4g} lu; links {self.links.tolist()}, 180 deg = straight)", det)
-        return RuleResult("hand_position", True, f"updates after moves and matches the forward kinematics within "
+        return RuleResult(Rule.HAND_POSITION, True, f"updates after moves and matches the forward kinematics within "
                           f"{worst:.2g} lu at {len(rows)} postures (tolerance {self.hand_tol:.3g} lu)", det)
 
-    def stale(self) -> RuleResult:
+    def survives_stale_command(self) -> RuleResult:
         n = self.node
         q_start = n.q.copy()
         t0 = time.monotonic()
@@ -495,47 +516,45 @@ class _Sequence:
         det = {"quiet_s": self.o.stale_s, "joint_states": len(times), "max_gap_s": round(max_gap, 3),
                "drift_deg": round(math.degrees(drift), 5)}
         if max_gap > self.o.max_gap_s:
-            return RuleResult("survives_stale_command", False, f"joint_states stopped while no command came: a gap of "
+            return RuleResult(Rule.SURVIVES_STALE_COMMAND, False, f"joint_states stopped while no command came: a gap of "
                               f"{max_gap:.2f} s in {self.o.stale_s} s without commands ({len(times)} messages; the "
                               f"contract wants state published continuously)", det)
         if drift > self.tol:
-            return RuleResult("survives_stale_command", False, f"the posture drifted {math.degrees(drift):.3f} deg "
+            return RuleResult(Rule.SURVIVES_STALE_COMMAND, False, f"the posture drifted {math.degrees(drift):.3f} deg "
                               f"while no command came (tolerance {self.o.tolerance_deg} deg)", det)
         sign = np.array([1.0 if i % 2 == 0 else -1.0 for i in range(len(q_start))])
         cmd = self.inside(q_start + math.radians(0.5 * self.o.step_deg) * sign, 0.5)
         ok, why, rdet = self.reach(cmd, "the command after the quiet period")
         det["after"] = rdet
         if not ok:
-            return RuleResult("survives_stale_command", False, why, det)
-        return RuleResult("survives_stale_command", True, f"kept publishing ({len(times)} joint_states, largest gap "
+            return RuleResult(Rule.SURVIVES_STALE_COMMAND, False, why, det)
+        return RuleResult(Rule.SURVIVES_STALE_COMMAND, True, f"kept publishing ({len(times)} joint_states, largest gap "
                           f"{max_gap:.2f} s) and held within {math.degrees(drift):.4f} deg for {self.o.stale_s} s "
                           f"without commands, then {why}", det)
 
     def run(self) -> list[RuleResult]:
-        out = [self.responds()]
-        self.log(("PASS" if out[0].passed else "FAIL") + f"  responds: {out[0].reason}")
-        if not out[0].passed:
-            return out + [RuleResult(r, False, "not checked: the driver does not respond") for r in RULES[1:]]
-        for name, fn in (("inside_stops", self.inside_stops), ("reaches_commands", self.reaches),
-                         ("honours_limits", self.limits), ("hand_position", self.hand),
-                         ("survives_stale_command", self.stale)):
-            if self.node.q is None:
-                out.append(RuleResult(name, False, "not checked: no joint_states"))
+        """Every rule in order; after a failed ``responds`` or ``inside_stops`` the rest are
+        reported as not checked (nothing is commanded to an arm that does not answer or whose
+        mapping is wrong)."""
+        out: dict[Rule, RuleResult] = {}
+        for rule in RULES:
+            skip = ("the driver does not respond" if Rule.RESPONDS in out and not out[Rule.RESPONDS].passed
+                    else "no joint_states" if rule is not Rule.RESPONDS and self.node.q is None
+                    else "the posture is outside the stops (fix the joint mapping first)"
+                    if Rule.INSIDE_STOPS in out and not out[Rule.INSIDE_STOPS].passed else "")
+            if skip:
+                out[rule] = RuleResult(rule, False, f"not checked: {skip}")
                 continue
-            if len(out) > 1 and not out[1].passed:
-                out.append(RuleResult(name, False, "not checked: the posture is outside the stops (fix the joint "
-                                      "mapping first)"))
-                continue
-            r = fn()
-            out.append(r)
-            self.log(("PASS" if r.passed else "FAIL") + f"  {name}: {r.reason}")
-        return out
+            r = getattr(self, rule.value)()
+            out[rule] = r
+            self.log(("PASS" if r.passed else "FAIL") + f"  {rule}: {r.reason}")
+        return list(out.values())
 
 
 def check_driver(namespace: str = "", config: str | os.PathLike | None = None, *,
                  joint_names: Sequence[str] | None = None, options: CheckOptions | None = None,
                  context=None, domain_id: int | None = None, extra_nodes: Sequence[Any] = (),
-                 log: Callable[[str], None] | None = None) -> CheckReport:
+                 log: Callable[[str], None] | None = None) -> DriverReport:
     """Run the check (module docstring). ``context``: an initialised rclpy Context to use (else a
     private one is created from the environment / ``domain_id`` and shut down at the end);
     ``extra_nodes`` are spun in the same executor (tests: in-process stand-in drivers)."""
@@ -562,7 +581,7 @@ def check_driver(namespace: str = "", config: str | os.PathLike | None = None, *
     node = None
     ex = SingleThreadedExecutor(context=ctx)
     try:
-        node = _make_checker_node(jmap, namespace, ctx, opts)
+        node = DriverChecker(jmap, namespace, ctx, opts)
         ex.add_node(node)
         for x in extra_nodes:
             ex.add_node(x)
@@ -576,7 +595,7 @@ def check_driver(namespace: str = "", config: str | os.PathLike | None = None, *
         ex.shutdown(timeout_sec=1.0)
         if own:
             rclpy.try_shutdown(context=ctx)
-    return CheckReport(namespace=namespace, joint_names=names, results=results, elapsed_s=time.monotonic() - t0)
+    return DriverReport(namespace=namespace, joint_names=names, results=results, elapsed_s=time.monotonic() - t0)
 
 
 def cli(a) -> int:
@@ -600,4 +619,4 @@ def cli(a) -> int:
     return 0 if rep.passed else 1
 
 
-__all__ = ["RULES", "RuleResult", "CheckReport", "CheckOptions", "check_driver", "cli"]
+__all__ = ["Rule", "RULES", "RuleResult", "DriverReport", "CheckOptions", "check_driver", "cli"]

@@ -232,3 +232,20 @@ def test_wrong_joint_names_fail_responds(ctx):
         s.destroy_node()
     assert not rep.result("responds").passed
     assert "do not fit the configured joints" in rep.result("responds").reason
+
+
+def test_every_rule_is_checked_by_the_method_of_its_name_and_reports_read_by_rule():
+    import json
+
+    from artforms_ros.check_driver import DriverReport, Rule, RuleResult, _Sequence
+
+    assert [r.value for r in RULES] == ["responds", "inside_stops", "reaches_commands", "honours_limits",
+                                        "hand_position", "survives_stale_command"]
+    for rule in RULES:
+        assert callable(getattr(_Sequence, rule.value)), rule
+    rep = DriverReport("/arm", ["a"], [RuleResult(Rule.RESPONDS, True, "ok")], 1.0)
+    assert rep.result("responds") is rep.result(Rule.RESPONDS) and not rep.passed
+    with pytest.raises(KeyError, match="hand_position"):
+        rep.result(Rule.HAND_POSITION)
+    assert json.loads(json.dumps(rep.as_dict()))["results"][0]["rule"] == "responds"
+    assert "PASS  responds: ok" in rep.text()
