@@ -33,7 +33,7 @@ setup(
         (f"share/{PACKAGE}/launch", glob("launch/*.py")),
     ],
     include_package_data=True,
-    python_requires=">=3.10",
+    python_requires=">=3.11",   # enum.StrEnum; ROS 2 Jazzy and newer run 3.12
     install_requires=[
         "setuptools",
         "numpy>=1.24",

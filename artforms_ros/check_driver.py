@@ -60,7 +60,7 @@ import math
 import os
 import time
 from dataclasses import dataclass, field
-from enum import Enum
+from enum import StrEnum
 from typing import Any, Callable, Sequence
 
 import numpy as np
@@ -74,7 +74,7 @@ from .hand import hand_message_type, hand_xy
 from .joint_map import JointMap
 from .ros_util import JointStateFilter, qos, safe_publish
 
-class Rule(str, Enum):
+class Rule(StrEnum):
     """The rules, in the order they are checked (the module docstring); each is checked by the
     method of :class:`_Sequence` of the same name. A str: ``Rule.RESPONDS == "responds"``."""
 
@@ -84,9 +84,6 @@ class Rule(str, Enum):
     HONOURS_LIMITS = "honours_limits"
     HAND_POSITION = "hand_position"
     SURVIVES_STALE_COMMAND = "survives_stale_command"
-
-    def __str__(self) -> str:
-        return self.value
 
 
 #: every rule, in order

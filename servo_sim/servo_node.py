@@ -8,7 +8,7 @@ The arm inside (parameter ``plant``; the node talks to it through ``servo_sim.pl
   command starts a quintic interpolation over ``step_time`` from the current desired state to
   the command, at rest. Links, joint stops, home posture and obstacles come from the
   configuration; masses, friction, torque limits, gravity, gains and the CMAC are node
-  parameters (defaults derived from the links, see :func:`dynamics_config`).
+  parameters (defaults derived from the links, see :func:`servo_sim.plant_config.dynamics_config`).
 * ``kinematic``: :class:`KinematicPlant` -- every accepted command is executed at once
   (clamped, optionally rate-limited); for fast tests and comparisons. It has no time:
   ``real_time_factor`` and ``/clock`` do not apply to it.
@@ -100,105 +100,47 @@ from __future__ import annotations
 import math
 import sys
 import time
+from enum import StrEnum
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 from rclpy.node import Node
 
 from artforms_ros.arm import PlanarArm
-from artforms_ros.errors import ConfigError, MemoryFileError
-from servo_sim.plant import DynamicPlant, KinematicPlant, Plant
+from artforms_ros.errors import ConfigError
+from servo_sim.plant import DynamicPlant, Plant
+from servo_sim.plant_config import build_plant
 from servo_sim.servo_params import NODE_NAME, PARAMS
 
 SIM_TIMER_PERIOD = 0.005      # s of wall time between simulation updates when running against the clock
-FRICTION_RATE = 0.5           # /s: default viscous friction = this x M_jj(home)
-TORQUE_ACCEL = 300.0          # rad/s^2: default torque limit = this x M_jj(home) + gravity torque
 
 
-# ---------------------------------------------------------------------------------------------
-# building the dynamic plant from the configuration + node parameters
+class ServoMode(StrEnum):
+    """How servo_sim runs its plant: the kinematic arm (each command executed at once), the
+    dynamic arm event-driven (``real_time_factor`` 0: each command simulated to its end as fast as
+    the machine can) or against the clock (``real_time_factor`` > 0)."""
+
+    KINEMATIC = "kinematic"
+    EVENT_DRIVEN = "dynamic, event-driven"
+    REALTIME = "dynamic, against the clock"
 
 
-def _per_joint(name: str, values: Sequence[float], n: int, default: np.ndarray, positive: bool = True) -> np.ndarray:
-    if len(values) == 0:
-        return default
-    arr = np.asarray(values, dtype=np.float64).reshape(-1)
-    if arr.shape[0] == 1:
-        arr = np.full(n, arr[0])
-    if arr.shape[0] != n:
-        raise ConfigError(f"parameter '{name}' must hold 1 or {n} values (num_joints = {n}), got {len(values)}")
-    if not np.all(np.isfinite(arr)) or (np.any(arr <= 0) if positive else np.any(arr < 0)):
-        raise ConfigError(f"parameter '{name}' must hold finite values {'> 0' if positive else '>= 0'}, "
-                          f"got {list(values)}")
-    return arr
+class ServoState(StrEnum):
+    """What the arm is doing (``state`` in the health status): no command yet, executing one,
+    executed (settled on it, at rest short of it, or still moving at ``settle_timeout``), or
+    holding its posture after ``command_timeout`` without commands."""
+
+    IDLE = "idle"
+    MOVING = "moving"
+    SETTLED = "settled"
+    AT_REST = "at_rest"
+    UNSETTLED = "unsettled"
+    HOLDING = "holding"
 
 
-def dynamics_config(cfg: Mapping[str, Any], p: Mapping[str, Any]):
-    """The :class:`~servo_sim.dynamics.ArmDynamicsConfig` of the configured arm.
-
-    Defaults scale with the arm, so any configuration gets a well-behaved servo: link masses
-    ``mass_per_length`` x length; viscous friction ``FRICTION_RATE`` (0.5 /s) x M_jj at the home
-    posture (a 2-s velocity time constant per joint); torque limits ``TORQUE_ACCEL`` (300 rad/s^2)
-    x M_jj(home) plus the largest gravity torque the joint can see (g x sum over the links it
-    carries of mass x farthest lever) -- about 30 x the peak acceleration of a planner step of a
-    few degrees over ``step_time``."""
-    from servo_sim.dynamics import ArmDynamicsConfig, dyn_params, mass_bias
-
-    links = np.asarray(cfg["linkages"], dtype=np.float64)
-    n = links.shape[0]
-    lo, hi = np.radians(cfg["min_joints_deg"]), np.radians(cfg["max_joints_deg"])
-    masses = _per_joint("link_masses", p["link_masses"], n, float(p["mass_per_length"]) * links)
-    g = float(p["gravity"])
-    base = ArmDynamicsConfig(links=links, masses=masses, link_model=p["link_model"], gravity=g,
-                             min_joints=lo, max_joints=hi)
-    home = np.clip(np.radians(cfg["home_posture_deg"]), lo, hi)
-    dp = dyn_params(base)
-    M, h, cs = np.zeros((n, n)), np.zeros(n), np.zeros((4, n))
-    mass_bias(home, np.zeros(n), dp.K, dp.inertia, dp.grav, dp.friction, M, h, cs)
-    mjj = np.diag(M).copy()
-    r = links / 2.0 if p["link_model"] == "rod" else links
-    grav_t = np.array([abs(g) * sum(masses[i] * (links[j:i].sum() + r[i]) for i in range(j, n)) for j in range(n)])
-    friction = _per_joint("friction", p["friction"], n, FRICTION_RATE * mjj, positive=False)
-    torque = _per_joint("torque_limits", p["torque_limits"], n, TORQUE_ACCEL * mjj + grav_t)
-    return ArmDynamicsConfig(links=links, masses=masses, link_model=p["link_model"], friction=friction,
-                             torque_limits=torque, gravity=g, min_joints=lo, max_joints=hi)
-
-
-def controller_config(p: Mapping[str, Any], n: int):
-    from servo_sim.controller import ControllerConfig
-
-    kp, kd = list(p["kp"]), list(p["kd"])
-    if bool(kp) != bool(kd):
-        raise ConfigError("parameters 'kp' and 'kd' must be given together (or both left empty to use bandwidth_hz)")
-    quant = list(p["feedforward_quantization"]) or None
-    try:
-        return ControllerConfig(
-            kp=_per_joint("kp", kp, n, None, positive=False) if kp else None,
-            kd=_per_joint("kd", kd, n, None, positive=False) if kd else None,
-            bandwidth_hz=float(p["bandwidth_hz"]), damping=float(p["damping"]), gain_mode=p["gain_mode"],
-            feedforward=bool(p["feedforward"]), learning=bool(p["feedforward_learning"]),
-            eta=float(p["feedforward_eta"]), training=p["feedforward_training"],
-            cmac_generalization=int(p["feedforward_generalization"]),
-            cmac_memory_size=int(p["feedforward_memory_size"]), cmac_quantization=quant,
-            step_time=float(p["step_time"]))
-    except ConfigError as e:
-        raise ConfigError(f"servo controller parameters: {e}") from None
-
-
-def make_simulator(cfg: Mapping[str, Any], p: Mapping[str, Any], link_radius: float = 0.0):
-    """ServoSimulator for the configured arm at its home posture (clamped to the stops)."""
-    from servo_sim.sim import ServoConfig, ServoSimulator
-
-    dyn = dynamics_config(cfg, p)
-    ctrl = controller_config(p, dyn.num_joints)
-    try:
-        ctrl.cmac_config(dyn.num_joints)
-    except ConfigError as e:
-        raise ConfigError(f"parameter 'feedforward_quantization': {e}") from None
-    home = np.clip(np.radians(cfg["home_posture_deg"]), dyn.min_joints, dyn.max_joints)
-    return ServoSimulator(ServoConfig(dynamics=dyn, controller=ctrl, dt=1e-3, initial_joints=home,
-                                      link_radius=link_radius))
+#: the counts key of each way a command ends
+_ENDED_COUNT = {ServoState.SETTLED: "settled", ServoState.AT_REST: "at_rest", ServoState.UNSETTLED: "settle_timeouts"}
 
 
 def _time_msg(t: float):
@@ -214,17 +156,23 @@ def _time_msg(t: float):
 class ServoNode(Node):
     """The SERVO node; ``**kwargs`` go to rclpy's Node (context=, parameter_overrides=, ...)."""
 
+    @property
+    def dynamic(self) -> bool:
+        """The dynamic arm (either mode of it)."""
+        return self.mode is not ServoMode.KINEMATIC
+
+    @property
+    def event_driven(self) -> bool:
+        """Each command executed to its end as it arrives (the kinematic arm, or the dynamic one
+        at real_time_factor 0), not against the clock."""
+        return self.mode is not ServoMode.REALTIME
+
     def __init__(self, *, node_name: str = NODE_NAME, plant: Plant | None = None, **kwargs: Any):
         super().__init__(node_name, **kwargs)
-        from diagnostic_msgs.msg import DiagnosticArray
         from geometry_msgs.msg import Point
-        from sensor_msgs.msg import JointState
 
-        from artforms_ros.contract import DIAGNOSTICS_TOPIC
-        from artforms_ros.ros_contract import publisher_qos, qos_profile
         from artforms_ros.ros_params import load_node_config
-        from artforms_ros.ros_sources import ControlGuard, command_gate
-        from artforms_ros.ros_util import JointStateFilter, Throttle, qos
+        from artforms_ros.ros_util import JointStateFilter, Throttle
 
         self.setup = setup = load_node_config(self, PARAMS)
         self.cfg = cfg = setup.cfg
@@ -235,35 +183,23 @@ class ServoNode(Node):
             raise ConfigError("use_sim_time must not be set on servo_sim: it is the source of simulated time "
                               "(/clock)")
         self.arm = PlanarArm.from_config(cfg, ratchet=False)
-        home = np.radians(np.asarray(cfg["home_posture_deg"], dtype=np.float64))
         self.ff_path: Path | None = None
-        rate_limit = math.radians(p["rate_limit_deg"])
         if plant is not None:
             self.plant = plant
-        elif p["plant"] == "kinematic":
-            self.plant = KinematicPlant(self.arm, home, rate_limit)
         else:
-            self.plant = DynamicPlant(make_simulator(cfg, p, float(p["link_radius"])), rate_limit,
-                                      bool(p["gain_schedule"]), float(p["max_joint_velocity"]))
-            if p["feedforward_file"]:
-                self.ff_path = Path(p["feedforward_file"])
-                if self.ff_path.is_file():
-                    try:
-                        self.plant.sim.load_feedforward(self.ff_path)
-                    except MemoryFileError as e:
-                        raise MemoryFileError(
-                            f"feedforward_file {self.ff_path} cannot be used: {e}. Move it away (or set "
-                            f"feedforward_file:='') to start with an empty feedforward") from None
-                    self.get_logger().info(f"feedforward loaded from {self.ff_path}: "
-                                           f"{self.plant.sim.cmac.memory_vectors()} vectors")
+            self.plant, self.ff_path = build_plant(cfg, p, self.arm)
+            if self.ff_path is not None and self.ff_path.is_file():
+                self.get_logger().info(f"feedforward loaded from {self.ff_path}: "
+                                       f"{self.plant.sim.cmac.memory_vectors()} vectors")
         if not isinstance(self.plant, Plant):
             raise ConfigError(f"plant {type(self.plant).__name__} does not implement servo_sim.plant.Plant")
         self.kind = str(self.plant.kind)
-        self.dynamic = isinstance(self.plant, DynamicPlant)
         rtf = float(p["real_time_factor"])
-        self.rtf = rtf if self.dynamic else 0.0
-        self.event_driven = self.rtf == 0.0
-        self.clocked = self.dynamic and self.rtf != 1.0 and bool(p["publish_clock"])
+        dynamic = isinstance(self.plant, DynamicPlant)
+        self.rtf = rtf if dynamic else 0.0
+        self.mode = (ServoMode.KINEMATIC if not dynamic else ServoMode.EVENT_DRIVEN if self.rtf == 0.0
+                     else ServoMode.REALTIME)
+        self.clocked = dynamic and self.rtf != 1.0 and bool(p["publish_clock"])
         self.filter = JointStateFilter(self.names)
         self.throttle = Throttle(2.0)
         self.counts: dict[str, int] = {"commands": 0, "clamped": 0, "refused_out_of_range": 0, "refused_source": 0,
@@ -271,7 +207,7 @@ class ServoNode(Node):
                                        "stale_holds": 0,
                                        "settled": 0, "at_rest": 0, "settle_timeouts": 0, "contacts": 0,
                                        "publish_errors": 0, "obstacles": 0, "autosaves": 0}
-        self.state = "idle"              # idle (no command yet) | moving | settled | unsettled | holding
+        self.state = ServoState.IDLE
         self.holding = False
         self._pending = False            # realtime mode: a command is being executed
         self._t_rest: float | None = None  # realtime mode: when the arm came within rest_tolerance_deg
@@ -281,6 +217,35 @@ class ServoNode(Node):
         self.sim_time_executed = 0.0     # simulated s spent on commands (event-driven)
         self.lag_s = 0.0                 # realtime mode: simulated time dropped (could not keep up)
         self._Point = Point
+        self._obstacles: list[tuple[float, float, float]] = []
+        self._last_pub = 0.0
+        self._last_contact = -1e9
+        rate = float(p["publish_rate"])
+        self._period = 1.0 / rate if rate > 0 else 0.0
+        now = self._now()
+        self._next_health = now + 1.0
+        self._last_health = -math.inf
+        self._diag_dirty = False
+        self._next_autosave = now + float(p["autosave_period"])
+        self._wall_anchor = now
+        self._sim_anchor = self.plant.time
+        self._connect()
+        self.publish_state()
+        self._publish_clock()
+        self.get_logger().info(self._describe())
+
+    def _connect(self) -> None:
+        """Publishers, subscriptions (behind command_sources / control_sources) and the timer."""
+        from diagnostic_msgs.msg import DiagnosticArray
+        from geometry_msgs.msg import Point
+        from sensor_msgs.msg import JointState
+
+        from artforms_ros.contract import DIAGNOSTICS_TOPIC
+        from artforms_ros.ros_contract import publisher_qos, qos_profile
+        from artforms_ros.ros_sources import ControlGuard, command_gate
+        from artforms_ros.ros_util import qos
+
+        p = self.p
         # reliable, as ros2_control's joint_state_broadcaster (a best-effort subscriber matches it too)
         self.pub_js = self.create_publisher(JointState, "joint_states", publisher_qos("joint_states"))
         self.pub_hand = self.create_publisher(Point, "hand_position", qos("hand_position"))
@@ -298,28 +263,13 @@ class ServoNode(Node):
         self.control = ControlGuard(self, p["control_sources"], self.counts)
         self.control.subscribe(Point, "obstacle", self._on_obstacle, qos_profile("latched", 32))
         self.control.guard_parameter_writes()
-        self._obstacles: list[tuple[float, float, float]] = []
-        self._last_pub = 0.0
-        self._last_contact = -1e9
-        rate = float(p["publish_rate"])
-        self._period = 1.0 / rate if rate > 0 else 0.0
-        now = self._now()
-        self._next_health = now + 1.0
-        self._last_health = -math.inf
-        self._diag_dirty = False
-        self._next_autosave = now + float(p["autosave_period"])
-        self._wall_anchor = now
-        self._sim_anchor = self.plant.time
         if self.event_driven:
-            self.create_timer(self._period if rate > 0 else 0.1, self._on_timer)
+            self.create_timer(self._period if self._period > 0 else 0.1, self._on_timer)
         else:
             self.create_timer(SIM_TIMER_PERIOD, self._on_timer)
         self._js_msg = JointState()
         self._js_msg.name = list(self.names)
         self._hand_msg = Point()
-        self.publish_state()
-        self._publish_clock()
-        self.get_logger().info(self._describe())
 
     def _describe(self) -> str:
         cfg, p = self.cfg, self.p
@@ -390,7 +340,7 @@ class ServoNode(Node):
             self._diag_dirty = True
             if self.throttle.ok("resume"):
                 self.get_logger().info("joint_command received: resuming")
-        self.state = "moving"
+        self.state = ServoState.MOVING
         if self.event_driven:
             self._execute()
         else:
@@ -416,8 +366,8 @@ class ServoNode(Node):
         bound = float(self.plant.last_duration) + float(self.p["settle_timeout"])
         self.sim_time_executed += self.plant.run_until_settled(tol, vtol, bound, rest, float(self.p["rest_time"]))
         if self.plant.settled(tol, vtol):
-            return "settled"
-        return "at_rest" if self.plant.settled(rest, math.inf) else "unsettled"
+            return ServoState.SETTLED
+        return ServoState.AT_REST if self.plant.settled(rest, math.inf) else ServoState.UNSETTLED
 
     def _execute(self) -> None:
         """Event-driven: simulate the command until executed (settled, at rest, settle_timeout),
@@ -426,15 +376,15 @@ class ServoNode(Node):
         self.publish_state()
         self._publish_clock()
 
-    def _executed(self, how: str) -> None:
-        """The current command is executed: how = settled | at_rest | unsettled (settle_timeout)."""
+    def _executed(self, how: ServoState) -> None:
+        """The current command is executed: how = SETTLED | AT_REST | UNSETTLED (settle_timeout)."""
         self._pending = False
         self._t_rest = None
         self._t_done_wall = self._now()
         self._t_done_sim = self.plant.time
-        if self.state == "moving":
+        if self.state is ServoState.MOVING:
             self.state = how
-            self.counts[{"settled": "settled", "at_rest": "at_rest", "unsettled": "settle_timeouts"}[how]] += 1
+            self.counts[_ENDED_COUNT[how]] += 1
 
     def _on_obstacle(self, msg) -> None:
         from artforms_ros.constraints import MAX_OBSTACLES
@@ -487,19 +437,19 @@ class ServoNode(Node):
             ran = self.plant.run_until_settled(tol, vtol, need)
             t = self.plant.time
             if self.plant.settled(tol, vtol):
-                self._executed("settled")
+                self._executed(ServoState.SETTLED)
                 self.publish_state()
             elif self.plant.settled(math.radians(self.p["rest_tolerance_deg"]), math.inf):
                 if self._t_rest is None:
                     self._t_rest = t
                 elif t - self._t_rest >= float(self.p["rest_time"]):
-                    self._executed("at_rest")
+                    self._executed(ServoState.AT_REST)
                     self.publish_state()
             else:
                 self._t_rest = None
             bound = float(self.plant.last_duration) + float(self.p["settle_timeout"])
             if self._pending and t - self._t_cmd_sim >= bound:
-                self._executed("unsettled")
+                self._executed(ServoState.UNSETTLED)
             if need - ran >= 0.5 * dt:
                 self.plant.advance(need - ran)
         else:
@@ -513,7 +463,7 @@ class ServoNode(Node):
         if idle < float(self.p["command_timeout"]):
             return
         self.holding = True
-        self.state = "holding"
+        self.state = ServoState.HOLDING
         if self._count_event("stale_holds"):
             self.get_logger().info(f"no joint_command for {idle:.3f} s (command_timeout "
                                    f"{self.p['command_timeout']} s) after the last one was executed: holding "
@@ -569,7 +519,7 @@ class ServoNode(Node):
 
     def health(self, reset: bool = False) -> dict[str, Any]:
         """Health key/values; ``tracking_rms_deg`` is over the 1 kHz ticks since the last reset."""
-        out: dict[str, Any] = {"plant": self.kind, "state": self.state,
+        out: dict[str, Any] = {"plant": self.kind, "state": self.state.value,
                                "real_time_factor": self.rtf, "sim_time": float(self.plant.time),
                                **self.counts, "rejected": self.filter.rejected_total, **self.filter.stats()}
         if self.dynamic:
@@ -588,7 +538,7 @@ class ServoNode(Node):
         self._last_health = self._now() if now is None else now
         self._diag_dirty = False
         level = 1 if self.holding else 0
-        msg = (f"holding: no joint_command for {self.p['command_timeout']} s" if self.holding else self.state)
+        msg = (f"holding: no joint_command for {self.p['command_timeout']} s" if self.holding else self.state.value)
         publish_health(self, self.pub_diag, self.health(True), self.counts, level, msg)
 
     # -- persistence -----------------------------------------------------------------------

@@ -481,7 +481,7 @@ def test_dynamics_defaults_scale_with_the_arm():
     from artforms_ros.config import load_config
     from artforms_ros.paths import config_file
     from artforms_ros.ros_params import NODE_PARAMS
-    from servo_sim.servo_node import dynamics_config
+    from servo_sim.plant_config import dynamics_config
 
     p = {x.name: x.default for x in NODE_PARAMS["servo_sim"]}
     d = dynamics_config(load_config(config_file("seed_3joint_chained.yaml")), p)

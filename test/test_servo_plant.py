@@ -19,7 +19,7 @@ def _params(**kw):
 
 
 def _dynamic(cfg, **kw):
-    from servo_sim.servo_node import make_simulator
+    from servo_sim.plant_config import make_simulator
 
     p = _params(**kw)
     return DynamicPlant(make_simulator(cfg, p), 0.0, bool(p["gain_schedule"]), float(p["max_joint_velocity"]))
