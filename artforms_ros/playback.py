@@ -162,6 +162,204 @@ def _companion(info, name: str | None, ns: str) -> str | None:
         return None
 
 
+@dataclass
+class _BagTopics:
+    """The topics of one arm in a bag: its joint states, and the hand and command next to them
+    (None: absent or empty)."""
+
+    joint_states: str
+    hand: str | None
+    command: str | None
+
+
+def _arm_topics(path: str | os.PathLike, info, joint_states_topic: str, hand_topic: str | None,
+                command_topic: str | None, namespace: str | None, stats: MotionStats) -> _BagTopics:
+    """Stage 1: which topics of the bag are the arm's (notes in ``stats`` for a hand left out)."""
+    if not info.topics:
+        raise NoSuchTopicError(f"bag {path} declares no topics at all ({info.message_count} messages): nothing "
+                               "was recorded")
+    js_topic = _joint_states_topic(info, joint_states_topic, namespace, path)
+    ns = _namespace_of(js_topic)
+    stats.topics["joint_states"] = js_topic
+    h_topic = _companion(info, hand_topic, ns)
+    if hand_topic and h_topic is None:
+        stats.notes.append(f"no {hand_topic!r} topic next to {js_topic}: hand left None (from kinematics)")
+    elif h_topic is not None and info.topics[h_topic].count == 0:
+        stats.notes.append(f"{h_topic} holds no messages: hand left None (from kinematics)")
+        h_topic = None
+    if h_topic is not None:
+        if info.topics[h_topic].msgtype not in HAND_TYPES.values():
+            raise BagFormatError(f"hand topic {h_topic} is {info.topics[h_topic].msgtype}; accepted: "
+                                 f"{sorted(HAND_TYPES.values())}")
+        stats.topics["hand"] = h_topic
+    cmd_topic = _companion(info, command_topic, ns)
+    if cmd_topic is not None and info.topics[cmd_topic].count == 0:
+        cmd_topic = None
+    return _BagTopics(js_topic, h_topic, cmd_topic)
+
+
+@dataclass
+class _Samples:
+    """What stage 2 read: joint samples in the arm's order (receive time, posture) and hands."""
+
+    names: tuple[str, ...] | None
+    js_t: list[int] = field(default_factory=list)
+    js_q: list[np.ndarray] = field(default_factory=list)
+    h_t: list[int] = field(default_factory=list)
+    h_xy: list[tuple[float, float]] = field(default_factory=list)
+    foreign: Counter = field(default_factory=Counter)
+
+
+def _read_samples(path: str | os.PathLike, topics: _BagTopics, names: tuple[str, ...] | None, reader: str,
+                  stats: MotionStats) -> _Samples:
+    """Stage 2: one pass over the joint states and hands; joints matched by name (never by
+    position), every message that does not fit counted in ``stats``."""
+    out = _Samples(names)
+    order_cache: dict[tuple[str, ...], np.ndarray | None] = {}
+    extras: set[str] = set()
+    wanted = [topics.joint_states] + ([topics.hand] if topics.hand else [])
+    for topic, t, msg in read_messages(path, wanted, reader=reader):
+        if topic == topics.hand:
+            stats.hand_positions += 1
+            x, y = hand_position(msg)
+            if math.isfinite(x) and math.isfinite(y):
+                out.h_t.append(t)
+                out.h_xy.append((x, y))
+            continue
+        stats.joint_states += 1
+        pos = np.asarray(msg.position, dtype=np.float64)
+        msg_names = tuple(msg.name)
+        if not msg_names:
+            stats.unnamed += 1
+            continue
+        if len(msg_names) != pos.shape[0] or len(set(msg_names)) != len(msg_names):
+            stats.wrong_length += 1
+            continue
+        if out.names is None:
+            out.names = msg_names
+            stats.notes.append(f"joint order taken from the first message: {list(out.names)}")
+        idx = order_cache.get(msg_names, False)
+        if idx is False:
+            where = {n: i for i, n in enumerate(msg_names)}
+            if all(n in where for n in out.names):
+                idx = np.array([where[n] for n in out.names])
+                extras.update(set(msg_names) - set(out.names))
+            else:
+                idx = None
+            if len(order_cache) < 256:
+                order_cache[msg_names] = idx
+        if idx is None:
+            if len(msg_names) < len(out.names):
+                stats.wrong_length += 1   # too few joints for the arm
+            else:
+                stats.unknown_names += 1
+            out.foreign[msg_names] += 1
+            continue
+        pos = pos[idx]
+        if not np.all(np.isfinite(pos)):
+            stats.non_finite += 1
+            continue
+        out.js_t.append(t)
+        out.js_q.append(pos)
+    if extras:
+        stats.notes.append(f"{topics.joint_states} also carries joints {sorted(extras)}, not the arm's: ignored")
+    return out
+
+
+def _no_joint_samples(js_topic: str, samples: _Samples, stats: MotionStats) -> None:
+    """Why no joint sample fits the arm, as the error that says what to pass (or nothing)."""
+    names = samples.names or ()
+    if samples.foreign:
+        seen = samples.foreign.most_common(1)[0][0]
+        missing = [n for n in names if n not in seen]
+        extra = [n for n in seen if n not in names]
+        raise JointMismatchError(
+            f"the bag's {js_topic} names {len(seen)} joints {list(seen)}; the arm has {len(names)} "
+            f"{list(names)}: missing {missing}, extra {extra}. Joints are matched by name: pass the bag's names "
+            "in arm order (base to hand) with --joint-names")
+    if stats.unnamed:
+        raise JointMismatchError(f"the bag's {js_topic} messages carry no joint names ({stats.unnamed} of them); "
+                                 "joints are matched by name, never by position")
+
+
+def _time_ordered(samples: _Samples, joint_map: JointMapping | None, stats: MotionStats) -> tuple[np.ndarray, np.ndarray]:
+    """Stage 3: the joint samples in the planner's convention, in time order, one per stamp."""
+    t = np.asarray(samples.js_t, dtype=np.int64)
+    q = np.vstack(samples.js_q)
+    if joint_map is not None:
+        q = np.asarray(joint_map.to_planner(q), dtype=np.float64).reshape(q.shape)
+    order = np.argsort(t, kind="stable")
+    t, q = t[order], q[order]
+    keep = np.ones(t.shape[0], dtype=bool)
+    keep[1:] = t[1:] != t[:-1]
+    stats.duplicate_time = int((~keep).sum())
+    return t[keep], q[keep]
+
+
+def _from_first_command(path: str | os.PathLike, cmd_topic: str | None, t: np.ndarray, q: np.ndarray, reader: str,
+                        stats: MotionStats) -> tuple[np.ndarray, np.ndarray]:
+    """Stage 4: drop what came before the first command, keeping the posture it started from."""
+    if cmd_topic is None:
+        return t, q
+    first_cmd = min(m.timestamp_ns for m in read_raw(path, [cmd_topic], reader=reader))
+    stats.topics["command"] = cmd_topic
+    before = int(np.searchsorted(t, first_cmd, side="left"))
+    drop = max(0, before - 1)   # keep the last posture before the first command: motion starts there
+    stats.before_command = drop
+    return t[drop:], q[drop:]
+
+
+def _paired_with_hands(samples: _Samples, t: np.ndarray, q: np.ndarray, match_tolerance_s: float,
+                       stats: MotionStats) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """Stage 5: each joint sample with the hand nearest in time (within ``match_tolerance_s``);
+    the unmatched ones dropped and counted. None when the hand topic held no finite sample."""
+    ht = np.asarray(samples.h_t, dtype=np.int64)
+    hxy = np.asarray(samples.h_xy, dtype=np.float64).reshape(-1, 2)
+    o = np.argsort(ht, kind="stable")
+    ht, hxy = ht[o], hxy[o]
+    if ht.shape[0] == 0:
+        stats.unmatched = int(t.shape[0])
+        return None
+    j = np.searchsorted(ht, t)
+    lo = np.clip(j - 1, 0, ht.shape[0] - 1)
+    hi = np.clip(j, 0, ht.shape[0] - 1)
+    pick = np.where(np.abs(ht[hi] - t) < np.abs(t - ht[lo]), hi, lo)
+    ok = np.abs(ht[pick] - t) <= int(round(match_tolerance_s * 1e9))
+    stats.unmatched = int((~ok).sum())
+    return t[ok], q[ok], hxy[pick[ok]]
+
+
+def _stretches(t: np.ndarray, q: np.ndarray, hand: np.ndarray | None, names: tuple[str, ...], max_gap_s: float,
+               max_joint_jump: float | None, idle_tolerance: float, min_samples: int,
+               stats: MotionStats) -> MotionStretches:
+    """Stage 6: split at pauses and jumps, drop the still runs and the too-short pieces."""
+    out = MotionStretches([], stats)
+    if t.shape[0] == 0:
+        return out
+    split = np.zeros(t.shape[0], dtype=bool)
+    gap = np.diff(t) > int(round(max_gap_s * 1e9))
+    split[1:] |= gap
+    stats.gaps = int(gap.sum())
+    if max_joint_jump is not None:
+        jump = np.any(np.abs(np.diff(q, axis=0)) > max_joint_jump, axis=1) & ~gap
+        split[1:] |= jump
+        stats.jumps = int(jump.sum())
+    bounds = np.flatnonzero(split).tolist() + [t.shape[0]]
+    start = 0
+    for end in bounds:
+        piece = _drop_idle(t[start:end], q[start:end], None if hand is None else hand[start:end], idle_tolerance,
+                           stats)
+        if piece is None:
+            pass
+        elif len(piece[0]) >= max(1, min_samples):
+            out.append(MotionStretch(piece[0], piece[1], piece[2], tuple(names)))
+            stats.accepted += len(piece[0])
+        else:
+            stats.short_stretches += 1
+        start = end
+    return out
+
+
 def extract_motion(path: str | os.PathLike, joint_states_topic: str = "joint_states",
                    hand_topic: str | None = "hand_position", joint_names: Sequence[str] | None = None, *,
                    namespace: str | None = None, command_topic: str | None = "joint_command",
@@ -179,164 +377,29 @@ def extract_motion(path: str | os.PathLike, joint_states_topic: str = "joint_sta
     (rad): a joint change at most this large is no motion. See the module docstring for
     topics, names, ``joint_map`` and idle time. Raises a BagError subclass when the bag cannot
     be read, has no such topic, is ambiguous, or no message has the arm's joints.
-    """
-    info = bag_info(path, reader=reader)
-    if not info.topics:
-        raise NoSuchTopicError(f"bag {path} declares no topics at all ({info.message_count} messages): nothing "
-                               "was recorded")
-    js_topic = _joint_states_topic(info, joint_states_topic, namespace, path)
-    ns = _namespace_of(js_topic)
-    stats = MotionStats()
-    stats.topics["joint_states"] = js_topic
-    h_topic = _companion(info, hand_topic, ns)
-    hand_xy = None
-    if hand_topic and h_topic is None:
-        stats.notes.append(f"no {hand_topic!r} topic next to {js_topic}: hand left None (from kinematics)")
-    elif h_topic is not None and info.topics[h_topic].count == 0:
-        stats.notes.append(f"{h_topic} holds no messages: hand left None (from kinematics)")
-        h_topic = None
-    if h_topic is not None:
-        if info.topics[h_topic].msgtype not in HAND_TYPES.values():
-            raise BagFormatError(f"hand topic {h_topic} is {info.topics[h_topic].msgtype}; accepted: "
-                                 f"{sorted(HAND_TYPES.values())}")
-        hand_xy = hand_position
-        stats.topics["hand"] = h_topic
-    cmd_topic = _companion(info, command_topic, ns)
-    if cmd_topic is not None and info.topics[cmd_topic].count == 0:
-        cmd_topic = None
 
+    Six stages: the arm's topics, one pass reading its samples, time order, from the first
+    command, pairing with the hand, stretches.
+    """
     names: tuple[str, ...] | None = tuple(str(n) for n in joint_names) if joint_names is not None else None
+    stats = MotionStats()
+    topics = _arm_topics(path, bag_info(path, reader=reader), joint_states_topic, hand_topic, command_topic,
+                         namespace, stats)
     if names is not None and (len(set(names)) != len(names) or not names):
         raise BagError(f"joint_names must be distinct and not empty: {list(names)}")
-    js_t: list[int] = []
-    js_q: list[np.ndarray] = []
-    h_t: list[int] = []
-    h_xy: list[tuple[float, float]] = []
-    order_cache: dict[tuple[str, ...], np.ndarray | None] = {}
-    foreign: Counter = Counter()
-    extras: set[str] = set()
-    wanted = [js_topic] + ([h_topic] if h_topic else [])
-    for topic, t, msg in read_messages(path, wanted, reader=reader):
-        if topic == h_topic:
-            stats.hand_positions += 1
-            x, y = hand_xy(msg)
-            if math.isfinite(x) and math.isfinite(y):
-                h_t.append(t)
-                h_xy.append((x, y))
-            continue
-        stats.joint_states += 1
-        pos = np.asarray(msg.position, dtype=np.float64)
-        msg_names = tuple(msg.name)
-        if not msg_names:
-            stats.unnamed += 1
-            continue
-        if len(msg_names) != pos.shape[0] or len(set(msg_names)) != len(msg_names):
-            stats.wrong_length += 1
-            continue
-        if names is None:
-            names = msg_names
-            stats.notes.append(f"joint order taken from the first message: {list(names)}")
-        idx = order_cache.get(msg_names, False)
-        if idx is False:
-            where = {n: i for i, n in enumerate(msg_names)}
-            if all(n in where for n in names):
-                idx = np.array([where[n] for n in names])
-                extras.update(set(msg_names) - set(names))
-            else:
-                idx = None
-            if len(order_cache) < 256:
-                order_cache[msg_names] = idx
-        if idx is None:
-            if len(msg_names) < len(names):
-                stats.wrong_length += 1   # too few joints for the arm
-            else:
-                stats.unknown_names += 1
-            foreign[msg_names] += 1
-            continue
-        pos = pos[idx]
-        if not np.all(np.isfinite(pos)):
-            stats.non_finite += 1
-            continue
-        js_t.append(t)
-        js_q.append(pos)
-    if extras:
-        stats.notes.append(f"{js_topic} also carries joints {sorted(extras)}, not the arm's: ignored")
-
-    if not js_t:
-        if foreign:
-            seen = foreign.most_common(1)[0][0]
-            missing = [n for n in names if n not in seen]
-            extra = [n for n in seen if n not in names]
-            raise JointMismatchError(
-                f"the bag's {js_topic} names {len(seen)} joints {list(seen)}; the arm has {len(names)} "
-                f"{list(names)}: missing {missing}, extra {extra}. Joints are matched by name: pass the bag's names "
-                "in arm order (base to hand) with --joint-names")
-        if stats.unnamed:
-            raise JointMismatchError(f"the bag's {js_topic} messages carry no joint names ({stats.unnamed} of them); "
-                                     "joints are matched by name, never by position")
+    samples = _read_samples(path, topics, names, reader, stats)
+    if not samples.js_t:
+        _no_joint_samples(topics.joint_states, samples, stats)
         return MotionStretches([], stats)
-    t = np.asarray(js_t, dtype=np.int64)
-    q = np.vstack(js_q)
-    if joint_map is not None:
-        q = np.asarray(joint_map.to_planner(q), dtype=np.float64).reshape(q.shape)
-    order = np.argsort(t, kind="stable")
-    t, q = t[order], q[order]
-    keep = np.ones(t.shape[0], dtype=bool)
-    keep[1:] = t[1:] != t[:-1]
-    stats.duplicate_time = int((~keep).sum())
-    t, q = t[keep], q[keep]
-
-    if cmd_topic is not None:
-        first_cmd = min(m.timestamp_ns for m in read_raw(path, [cmd_topic], reader=reader))
-        stats.topics["command"] = cmd_topic
-        before = int(np.searchsorted(t, first_cmd, side="left"))
-        drop = max(0, before - 1)   # keep the last posture before the first command: motion starts there
-        stats.before_command = drop
-        t, q = t[drop:], q[drop:]
-
+    t, q = _time_ordered(samples, joint_map, stats)
+    t, q = _from_first_command(path, topics.command, t, q, reader, stats)
     hand = None
-    if h_topic is not None:
-        ht = np.asarray(h_t, dtype=np.int64)
-        hxy = np.asarray(h_xy, dtype=np.float64).reshape(-1, 2)
-        o = np.argsort(ht, kind="stable")
-        ht, hxy = ht[o], hxy[o]
-        if ht.shape[0] == 0:
-            stats.unmatched = int(t.shape[0])
+    if topics.hand is not None:
+        paired = _paired_with_hands(samples, t, q, match_tolerance_s, stats)
+        if paired is None:
             return MotionStretches([], stats)
-        j = np.searchsorted(ht, t)
-        lo = np.clip(j - 1, 0, ht.shape[0] - 1)
-        hi = np.clip(j, 0, ht.shape[0] - 1)
-        pick = np.where(np.abs(ht[hi] - t) < np.abs(t - ht[lo]), hi, lo)
-        ok = np.abs(ht[pick] - t) <= int(round(match_tolerance_s * 1e9))
-        stats.unmatched = int((~ok).sum())
-        t, q, hand = t[ok], q[ok], hxy[pick[ok]]
-
-    # split into stretches
-    if t.shape[0] == 0:
-        return MotionStretches([], stats)
-    split = np.zeros(t.shape[0], dtype=bool)
-    gap = np.diff(t) > int(round(max_gap_s * 1e9))
-    split[1:] |= gap
-    stats.gaps = int(gap.sum())
-    if max_joint_jump is not None:
-        jump = np.any(np.abs(np.diff(q, axis=0)) > max_joint_jump, axis=1) & ~gap
-        split[1:] |= jump
-        stats.jumps = int(jump.sum())
-    bounds = np.flatnonzero(split).tolist() + [t.shape[0]]
-    out = MotionStretches([], stats)
-    start = 0
-    for end in bounds:
-        piece = _drop_idle(t[start:end], q[start:end], None if hand is None else hand[start:end], idle_tolerance,
-                           stats)
-        if piece is None:
-            pass
-        elif len(piece[0]) >= max(1, min_samples):
-            out.append(MotionStretch(piece[0], piece[1], piece[2], tuple(names)))
-            stats.accepted += len(piece[0])
-        else:
-            stats.short_stretches += 1
-        start = end
-    return out
+        t, q, hand = paired
+    return _stretches(t, q, hand, samples.names, max_gap_s, max_joint_jump, idle_tolerance, min_samples, stats)
 
 
 def _drop_idle(t: np.ndarray, q: np.ndarray, hand: np.ndarray | None, tol: float, stats: MotionStats):
