@@ -482,6 +482,7 @@ def test_prim_autosaves_by_time_what_it_learned_and_not_while_idle(ros):
     from artforms_ros.prim_params import PARAMS as PRIM_PARAMS
 
     period = next(p.default for p in PRIM_PARAMS if p.name == "autosave_period")
+    assert 0 < period <= 5.0, "a kill must lose at most a few seconds of training by default"
     prim = ros.prim(autosave_segments=0, autosave_period=period)
     ros.servo()
     ros.pub_target.publish(Point(x=9.0, y=22.0))
