@@ -1,7 +1,8 @@
 """How much a SIGKILLed recorder loses: publish JointState at ~100 Hz to a recorder process,
 SIGKILL it at a random moment 2-3 s in, and count the messages sent before the kill that are not
-in the bag (each round in a namespace of its own, so a dead recorder's subscription is never
-mistaken for the next one's).
+in the bag. Each round has a namespace and a publishing participant of its own: a reliable
+writer that still holds a SIGKILLed reader (until its lease expires) delivers late to the next
+one, which would be counted as the next recorder's loss.
 
     .venv/bin/python scripts/recorder_kill_loss.py [--rounds 8] [--flush-period S]
 
@@ -45,10 +46,6 @@ def main(argv: list[str] | None = None) -> int:
 
     lease = lease_domain()
     env = {**node_env(lease.domain_id), "PYTHONUNBUFFERED": "1"}
-    ctx = localhost_context(lease.domain_id)
-    node = Node("recorder_loss_publisher", context=ctx)
-    ex = SingleThreadedExecutor(context=ctx)
-    ex.add_node(node)
     rng = random.Random(0)
     lost: list[int] = []
     rate: list[float] = []
@@ -56,6 +53,10 @@ def main(argv: list[str] | None = None) -> int:
     try:
         for k in range(a.rounds):
             out = tmp / f"bag{k}"
+            ctx = localhost_context(lease.domain_id)
+            node = Node("recorder_loss_publisher", context=ctx)
+            ex = SingleThreadedExecutor(context=ctx)
+            ex.add_node(node)
             pub = node.create_publisher(JointState, f"/r{k}/joint_states", qos_profile("reliable"))
             argv_ = [sys.executable, "-m", "artforms_ros.recorder_node", "--ros-args", "-r", f"__ns:=/r{k}",
                      "-p", f"output:={out}", "-p", "topics:=['joint_states']"]
@@ -86,10 +87,10 @@ def main(argv: list[str] | None = None) -> int:
                 got = sum(1 for _ in bags.read_raw(files[0])) if files else 0
             lost.append(sent - got)
             rate.append(sent / (t_kill - t0))
-            node.destroy_publisher(pub)
+            ex.shutdown(timeout_sec=1.0)
+            node.destroy_node()
+            rclpy.try_shutdown(context=ctx)
     finally:
-        node.destroy_node()
-        rclpy.try_shutdown(context=ctx)
         lease.release()
         import shutil
 
