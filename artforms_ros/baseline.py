@@ -163,7 +163,7 @@ def run_dls_experiment(cfg, segments: int, *, mu: float = 0.5, null_gain: float 
     rows."""
     import time
 
-    from task_sim.sequencer import RESTART_HOME, RESTART_SEGMENT
+    from .sequencer import RESTART_HOME, RESTART_SEGMENT
 
     from .experiment import make_sequencer
     from .metrics import SegmentMetrics, accumulate_step, new_accumulator, set_segment_line

@@ -15,7 +15,7 @@ from typing import Callable
 
 import numpy as np
 
-from task_sim.sequencer import RESTART_HOME, RESTART_SEGMENT, Sequencer
+from .sequencer import RESTART_HOME, RESTART_SEGMENT, Sequencer
 
 from .cmac import CMAC
 from .config import Config, kv_for_segment

@@ -24,7 +24,7 @@ RUN_FILES = ("metrics.csv", "summary.json", "memory.npz", "memory.kfield.npz", "
 def check_run_config(cfg) -> None:
     """Refuse (TargetError) a run whose task TASK would refuse, before any node starts or any
     file is written: no target usable (not finite, or out of reach within the joint stops)."""
-    from task_sim.sequencer import Sequencer
+    from .sequencer import Sequencer
 
     from .arm import PlanarArm
 

@@ -1,6 +1,6 @@
 """``task_sim``: the TASK level as a ROS 2 node.
 
-Sequences the configured targets with :class:`task_sim.sequencer.Sequencer` (chained or radial
+Sequences the configured targets with :class:`artforms_ros.sequencer.Sequencer` (chained or radial
 ``restart_mode``, ``practices``, ``segments`` (0: ``max_passes``), gradual introduction
 ``target_mode``, random ``wander``) after checking reach: a target outside the arm's annulus is
 reported (log + ``diagnostics``) and skipped, never chased.
@@ -57,7 +57,7 @@ from artforms_ros.arm import PlanarArm
 from artforms_ros.contract import DIAGNOSTICS_TOPIC, SegmentState, StatusKind, status_name
 from artforms_ros.ros_util import finite_hand
 
-from .sequencer import RESTART_HOME, RESTART_SEGMENT, Sequencer
+from artforms_ros.sequencer import RESTART_HOME, RESTART_SEGMENT, Sequencer
 from .task_params import NODE_NAME, PARAMS
 
 

@@ -140,3 +140,31 @@ def test_the_import_resolver_sees_what_a_module_imports(tmp_path):
     assert "artforms_ros/dds.py" in found and "artforms_ros/ros_params.py" in found
     found = module_imports(ROOT / "task_sim" / "task_params.py")
     assert "artforms_ros/contract.py" in found and "artforms_ros/params.py" in found
+
+
+def all_imports(path: Path) -> set[str]:
+    """Top-level package names a module imports anywhere (inside functions too)."""
+    names: set[str] = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            names.update(a.name.split(".")[0] for a in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+            names.add(node.module.split(".")[0])
+    return names
+
+
+def test_the_level_packages_talk_only_where_the_architecture_page_says():
+    allowed_servo = {"artforms_ros/cli.py", "artforms_ros/bench.py"}   # artforms servo-bench, the bench's servo row
+    wrong = []
+    for p in sorted((ROOT / "artforms_ros").rglob("*.py")):
+        rel = str(p.relative_to(ROOT))
+        used = all_imports(p)
+        if "task_sim" in used:
+            wrong.append(f"{rel} imports task_sim")
+        if "servo_sim" in used and rel not in allowed_servo:
+            wrong.append(f"{rel} imports servo_sim")
+    for pkg, other in (("servo_sim", "task_sim"), ("task_sim", "servo_sim")):
+        for p in sorted((ROOT / pkg).rglob("*.py")):
+            if other in all_imports(p):
+                wrong.append(f"{p.relative_to(ROOT)} imports {other}")
+    assert not wrong, wrong

@@ -9,7 +9,7 @@ from artforms_ros.cli import main
 from artforms_ros.config import load_config
 from artforms_ros.errors import ConfigError, TargetError
 from artforms_ros.experiment import run_experiment
-from task_sim.sequencer import Sequencer
+from artforms_ros.sequencer import Sequencer
 
 D = np.radians
 

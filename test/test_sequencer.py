@@ -1,4 +1,4 @@
-"""task_sim.sequencer: the order, restarts and reach checks of the TASK level (no ROS)."""
+"""artforms_ros.sequencer: the order, restarts and reach checks of the TASK level (no ROS; shared by TASK and the in-process experiment)."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from task_sim.sequencer import RESTART_HOME, RESTART_NONE, RESTART_SEGMENT, Sequencer
+from artforms_ros.sequencer import RESTART_HOME, RESTART_NONE, RESTART_SEGMENT, Sequencer
 
 TARGETS = [(9.0, 22.0), (-9.0, 22.0), (0.0, 30.0)]
 

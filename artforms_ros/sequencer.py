@@ -1,4 +1,5 @@
-"""Target sequencing, the TASK level's one home (seed §2.4, §4.4, §4.8.3, §4.8.11).
+"""Target sequencing, the TASK level's one home, shared by TASK (task_sim) and the in-process
+experiment (seed §2.4, §4.4, §4.8.3, §4.8.11).
 
 A :class:`Sequencer` turns a target set into the ordered path segments of an experiment:
 chained (each segment starts where the last ended) or radial/sequential reaching (every
@@ -19,7 +20,7 @@ from typing import Callable, Iterator, Sequence
 
 import numpy as np
 
-from artforms_ros.errors import ConfigError, TargetError
+from .errors import ConfigError, TargetError
 
 RESTART_NONE = "none"
 RESTART_HOME = "home"
