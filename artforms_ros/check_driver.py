@@ -72,7 +72,8 @@ from .contract import CHECK_DRIVER_NODE_NAME
 from .errors import JointStateError
 from .hand import hand_message_type, hand_xy
 from .joint_map import JointMap
-from .ros_util import JointStateFilter, qos, safe_publish
+from .inputs import JointStateFilter
+from .ros_contract import qos, safe_publish
 
 class Rule(StrEnum):
     """The rules, in the order they are checked (the module docstring); each is checked by the

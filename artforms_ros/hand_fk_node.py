@@ -47,7 +47,8 @@ class HandFkNode(Node):
         from .hand import hand_message_type
         from .ros_contract import health_timer
         from .ros_params import load_node_config
-        from .ros_util import JointStateFilter, Throttle, qos
+        from .inputs import JointStateFilter, Throttle
+        from .ros_contract import qos
 
         s = load_node_config(self, PARAMS)
         self.cfg, self.p, self.names, self.jmap = s.cfg, s.params, s.joint_names, s.jmap
@@ -70,9 +71,11 @@ class HandFkNode(Node):
 
     def _on_js(self, msg) -> None:
         from .hand import hand_message
-        from .ros_util import planner_posture, safe_publish
+        from .inputs import planner_posture
+        from .ros_contract import safe_publish
 
-        q = planner_posture(self, msg, "joint_states")
+        q = planner_posture(msg, self.filter, self.jmap, "joint_states", warn=self.get_logger().warning,
+                            throttle=self.throttle)
         if q is None:
             return
         x, y = fk(q, self.links)
@@ -86,7 +89,7 @@ class HandFkNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    from .ros_util import run_node
+    from .node_main import run_node
 
     return run_node(lambda: HandFkNode(), args, NODE_NAME)
 

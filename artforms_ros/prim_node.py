@@ -66,7 +66,8 @@ from .contract import DIAGNOSTICS_TOPIC, KEY_SEQ, KEY_STATE, SegmentState, Statu
 from .errors import TargetError
 from .metrics import MetricsWriter, SegmentMetrics, summarize, write_summary
 from .planner import ArtformsPlanner, parameter_arrays
-from .ros_util import autosave, finite_hand, planner_posture
+from .inputs import finite_hand, planner_posture
+from .persistence import autosave
 from .stepper import Mode, Stepper, StepperSettings
 from .prim_params import NODE_NAME, PARAMS
 
@@ -120,7 +121,8 @@ class PrimNode(Node):
         from .ros_contract import qos_profile
         from .ros_params import load_node_config
         from .ros_sources import ControlGuard
-        from .ros_util import JointStateFilter, Throttle, qos
+        from .inputs import JointStateFilter, Throttle
+        from .ros_contract import qos
 
         self.t_start = time.monotonic()
         self.done = False
@@ -219,7 +221,7 @@ class PrimNode(Node):
         return self.stepper.seg_steps
 
     def send(self, cmd: np.ndarray) -> None:
-        from .ros_util import safe_publish
+        from .ros_contract import safe_publish
 
         m = self._cmd_msg
         m.header.stamp = self.get_clock().now().to_msg()
@@ -279,12 +281,13 @@ class PrimNode(Node):
             self.get_logger().warning(f"{text} [{self.counts[key]} refused so far]")
 
     def _on_hand(self, msg) -> None:
-        hand = finite_hand(self, msg, self._hand_limit)
+        hand = finite_hand(msg, self._hand_limit, self.counts, warn=self.get_logger().warning, throttle=self.throttle)
         if hand is not None:
             self.stepper.on_hand(hand, time.monotonic())
 
     def _on_joint_states(self, msg) -> None:
-        theta = planner_posture(self, msg, "joint_states")
+        theta = planner_posture(msg, self.filter, self.jmap, "joint_states", warn=self.get_logger().warning,
+                                throttle=self.throttle)
         if theta is None:
             return
         v = self.filter.velocity(msg)
@@ -323,7 +326,7 @@ class PrimNode(Node):
                                                       "segment": st.seg_index})
 
     def _on_obstacle(self, msg) -> None:
-        from .ros_util import check_obstacle
+        from .inputs import check_obstacle
 
         try:
             ob = check_obstacle(msg, self.cfg["obstacle_radius"], float(self.planner.arm.reach), self.obstacles,
@@ -430,7 +433,8 @@ class PrimNode(Node):
         return self._saved_state != (self.planner.total_steps, self._memory_edits)
 
     def _autosave(self) -> None:
-        autosave(self, lambda: self.save_memory("autosave"), f"the memory to {self.memory_path}")
+        autosave(lambda: self.save_memory("autosave"), f"the memory to {self.memory_path}", self.counts,
+                 self.get_logger().error)
 
     def summary(self) -> dict[str, Any]:
         st = self.stepper
@@ -464,7 +468,8 @@ class PrimNode(Node):
     # -- diagnostics and markers ---------------------------------------------------------------
     def _publish_diag_status(self, kind: StatusKind, values: dict, level: int = 0, message: str = "") -> None:
         from .ros_contract import hardware_id
-        from .ros_util import diag_array, diag_status, safe_publish
+        from .diagnostics import diag_array, diag_status
+        from .ros_contract import safe_publish
 
         safe_publish(self.pub_diag, diag_array(self, [diag_status(status_name(self.get_name(), kind), values, level,
                                                                   message, hardware_id(self))]), self.counts)
@@ -480,7 +485,7 @@ class PrimNode(Node):
     def _publish_markers(self, now: float) -> None:
         if self.theta is None or not self.context.ok():
             return
-        from .ros_util import safe_publish
+        from .ros_contract import safe_publish
 
         self._last_markers = now
         safe_publish(self.pub_markers, self.markers(), self.counts)
@@ -547,7 +552,7 @@ class PrimNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    from .ros_util import run_node
+    from .node_main import run_node
 
     return run_node(lambda: PrimNode(), args, NODE_NAME)
 

@@ -5,9 +5,10 @@ Subscriptions are raw (no deserialisation): the CDR bytes go straight to
 simulated time when ``use_sim_time`` is set, as ``ros2 bag record --use-sim-time`` does).
 
 Every ``flush_period`` seconds the pending chunk goes to disk followed by a closing tail, and
-``metadata.yaml`` is rewritten atomically (it exists from the start): a recorder killed with
-SIGKILL leaves a directory that rosbags, mcap and ``ros2 bag`` open as it is, holding every
-message up to the last flush. SIGINT / SIGTERM / shutdown close the bag properly in
+``metadata.yaml`` is rewritten atomically whenever a topic appears and at most every
+METADATA_PERIOD_S otherwise (it exists from the start): a recorder killed with SIGKILL leaves a
+directory that rosbags, mcap and ``ros2 bag`` open as it is, holding every message up to the last
+flush (its metadata lists every topic; its counts may be up to METADATA_PERIOD_S old). SIGINT / SIGTERM / shutdown close the bag properly in
 ``finally`` (full summary and indexes).
 
 Topics and QoS come from :mod:`artforms_ros.contract`: each topic is subscribed with the
@@ -53,7 +54,10 @@ from .errors import BagError
 from .recorder_params import NODE_NAME, PARAMS
 from .ros_contract import offered_qos_profiles, qos_profile
 
-__all__ = ["BagRecorder", "qos_profile", "main"]
+__all__ = ["BagRecorder", "qos_profile", "main", "METADATA_PERIOD_S"]
+
+#: the recorder rewrites metadata.yaml at most this often (s) between topics appearing
+METADATA_PERIOD_S = 1.0
 
 
 def _msg_class(msgtype: str):
@@ -90,7 +94,10 @@ class BagRecorder(Node):
             self.counts[full] = 0
             if spec.optional:
                 optional.append(full)
-        self.writer = BagWriter(out, bag_topics, optional=optional, late_channels=True)
+        # metadata.yaml at most once a second (and whenever a topic appears): its rewrite costs ~40
+        # checkpoints, and the flush period is short so that a kill loses little
+        self.writer = BagWriter(out, bag_topics, optional=optional, late_channels=True,
+                                metadata_period_s=METADATA_PERIOD_S)
         #: per topic: "publishers" (their discovered QoS is in the bag) or "contract" (the fallback)
         self.qos_source: dict[str, str] = {}
         self.output = self.writer.path
@@ -122,7 +129,8 @@ class BagRecorder(Node):
 
         from .contract import DIAGNOSTICS_TOPIC, KEY_STATE, StatusKind, status_name
         from .ros_contract import hardware_id
-        from .ros_util import diag_array, diag_status, qos, safe_publish
+        from .diagnostics import diag_array, diag_status
+        from .ros_contract import qos, safe_publish
 
         want = {self.resolve_topic_name(t) for t in topics}
         unknown = sorted(want - {s.topic_name for s in self._subs})
@@ -210,7 +218,7 @@ class BagRecorder(Node):
 def main(args: list[str] | None = None) -> int:
     """Console entry (``artforms_record``; ``artforms run``'s recorder process): record until
     SIGINT/SIGTERM, then close the bag."""
-    from .ros_util import run_node
+    from .node_main import run_node
 
     return run_node(BagRecorder, args, NODE_NAME)
 

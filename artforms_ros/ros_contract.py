@@ -12,7 +12,19 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from .contract import DIAGNOSTICS_TOPIC, QosSpec, StatusKind, qos_spec, status_name, topic
 
 __all__ = ["qos_profile", "publisher_qos", "subscription_qos", "qos", "rosbag2_qos", "offered_qos_profiles",
-           "hardware_id", "publish_health", "health_timer", "DIAGNOSTICS_TOPIC"]
+           "hardware_id", "publish_health", "health_timer", "safe_publish", "DIAGNOSTICS_TOPIC"]
+
+
+def safe_publish(pub: Any, msg: Any, counter: dict | None = None, key: str = "publish_errors") -> bool:
+    """publish(); an RCLError (flood, shutdown) is counted in ``counter[key]`` and swallowed
+    (docs/architecture.md: ``publish()`` can raise under flood; never fatal)."""
+    try:
+        pub.publish(msg)
+        return True
+    except Exception:  # rclpy._rclpy_pybind11.RCLError and friends
+        if counter is not None:
+            counter[key] = counter.get(key, 0) + 1
+        return False
 
 
 def qos_profile(name: str | QosSpec, depth: int | None = None) -> QoSProfile:
@@ -80,8 +92,8 @@ def publish_health(node: Any, pub: Any, values: Any, counts: dict[str, int] | No
                    message: str = "") -> bool:
     """Publish ``node``'s periodic health status (``"<node>: health"``, StatusKind.HEALTH, with
     ``values`` as its key/values) on ``pub``, a /diagnostics publisher; False when the publish
-    failed (counted in ``counts``, see ros_util.safe_publish)."""
-    from .ros_util import diag_array, diag_status, safe_publish
+    failed (counted in ``counts``, see :func:`safe_publish`)."""
+    from .diagnostics import diag_array, diag_status
 
     status = diag_status(status_name(node.get_name(), StatusKind.HEALTH), values, level, message, hardware_id(node))
     return safe_publish(pub, diag_array(node, [status]), counts)

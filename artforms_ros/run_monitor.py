@@ -28,7 +28,7 @@ class RunMonitor:
 
         from .contract import DIAGNOSTICS_TOPIC
         from .ros_domain import localhost_context
-        from .ros_util import qos
+        from .ros_contract import qos
 
         self.ctx = localhost_context(domain_id)
         self.node = Node("artforms_run_monitor", context=self.ctx, enable_rosout=False,
@@ -47,7 +47,7 @@ class RunMonitor:
 
     def _on_diag(self, msg) -> None:
         from .contract import StatusKind
-        from .ros_util import read_statuses
+        from .diagnostics import read_statuses
 
         for st in read_statuses(msg):
             with self._lock:

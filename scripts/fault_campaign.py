@@ -52,7 +52,7 @@ def forger(kind: str) -> None:
 
     from artforms_ros.contract import DIAGNOSTICS_TOPIC
     from artforms_ros.ros_contract import qos_profile
-    from artforms_ros.ros_util import qos
+    from artforms_ros.ros_contract import qos
 
     rclpy.init()
     node = Node("forger")

@@ -61,7 +61,8 @@ class JointCommandBridge(Node):
         from artforms_ros.ros_contract import health_timer, qos_profile
         from artforms_ros.ros_sources import command_gate
         from artforms_ros.ros_params import load_node_config
-        from artforms_ros.ros_util import JointStateFilter, Throttle, qos
+        from artforms_ros.inputs import JointStateFilter, Throttle
+        from artforms_ros.ros_contract import qos
 
         s = load_node_config(self, PARAMS)
         self.cfg, self.p, self.names, self.jmap = s.cfg, s.params, s.joint_names, s.jmap
@@ -106,7 +107,8 @@ class JointCommandBridge(Node):
         """A joint_command with its MessageInfo (two arguments: rclpy then passes the info)."""
         from artforms_ros.joint_map import degrees_text, limit_command
         from artforms_ros.ros_sources import message_gid
-        from artforms_ros.ros_util import planner_posture, safe_publish
+        from artforms_ros.inputs import planner_posture
+        from artforms_ros.ros_contract import safe_publish
 
         source = self.sources.check(message_gid(info))
         if not source.allowed:
@@ -115,7 +117,8 @@ class JointCommandBridge(Node):
                 self.get_logger().warning(self.sources.refusal(source, "joint_command refused",
                                                                self.counts["refused_source"]))
             return
-        q = planner_posture(self, msg, "joint_command")
+        q = planner_posture(msg, self.filter, self.jmap, "joint_command", warn=self.get_logger().warning,
+                            throttle=self.throttle)
         if q is None:
             return
         qc, verdict = limit_command(q, self.lo, self.hi, math.radians(self.p["command_margin_deg"]))
@@ -161,7 +164,7 @@ class JointCommandBridge(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    from artforms_ros.ros_util import run_node
+    from artforms_ros.node_main import run_node
 
     return run_node(lambda: JointCommandBridge(), args, NODE_NAME)
 

@@ -172,7 +172,7 @@ class ServoNode(Node):
         from geometry_msgs.msg import Point
 
         from artforms_ros.ros_params import load_node_config
-        from artforms_ros.ros_util import JointStateFilter, Throttle
+        from artforms_ros.inputs import JointStateFilter, Throttle
 
         self.setup = setup = load_node_config(self, PARAMS)
         self.cfg = cfg = setup.cfg
@@ -243,7 +243,7 @@ class ServoNode(Node):
         from artforms_ros.contract import DIAGNOSTICS_TOPIC
         from artforms_ros.ros_contract import publisher_qos, qos_profile
         from artforms_ros.ros_sources import ControlGuard, command_gate
-        from artforms_ros.ros_util import qos
+        from artforms_ros.ros_contract import qos
 
         p = self.p
         # reliable, as ros2_control's joint_state_broadcaster (a best-effort subscriber matches it too)
@@ -304,7 +304,7 @@ class ServoNode(Node):
         """A joint_command with its MessageInfo (two arguments: rclpy then passes the info)."""
         from artforms_ros.joint_map import degrees_text, limit_command
         from artforms_ros.ros_sources import message_gid
-        from artforms_ros.ros_util import planner_posture
+        from artforms_ros.inputs import planner_posture
 
         source = self.sources.check(message_gid(info))
         if not source.allowed:
@@ -312,7 +312,8 @@ class ServoNode(Node):
                 self.get_logger().warning(self.sources.refusal(source, "joint_command refused (holding posture)",
                                                                self.counts["refused_source"]))
             return
-        q = planner_posture(self, msg, "joint_command", " (holding posture)")
+        q = planner_posture(msg, self.filter, self.jmap, "joint_command", note=" (holding posture)",
+                            warn=self.get_logger().warning, throttle=self.throttle)
         if q is None:
             self._diag_dirty = True
             return
@@ -389,7 +390,7 @@ class ServoNode(Node):
     def _on_obstacle(self, msg) -> None:
         from artforms_ros.constraints import MAX_OBSTACLES
         from artforms_ros.errors import TargetError
-        from artforms_ros.ros_util import check_obstacle
+        from artforms_ros.inputs import check_obstacle
 
         try:   # the same check as PRIM's: both hold the same obstacles
             ob = check_obstacle(msg, self.cfg["obstacle_radius"], float(self.arm.reach), self._obstacles, MAX_OBSTACLES)
@@ -487,12 +488,12 @@ class ServoNode(Node):
     def _publish_clock(self) -> None:
         if self.pub_clock is None:
             return
-        from artforms_ros.ros_util import safe_publish
+        from artforms_ros.ros_contract import safe_publish
 
         safe_publish(self.pub_clock, self._Clock(clock=_time_msg(self.plant.time)), self.counts)
 
     def publish_state(self) -> None:
-        from artforms_ros.ros_util import safe_publish
+        from artforms_ros.ros_contract import safe_publish
 
         q, v, e, hand = self.plant.state()
         h = self._hand_msg
@@ -550,9 +551,10 @@ class ServoNode(Node):
                                                             "commands": self.counts["commands"]})
 
     def _autosave(self) -> None:
-        from artforms_ros.ros_util import autosave
+        from artforms_ros.persistence import autosave
 
-        autosave(self, lambda: self.save_feedforward("autosave"), f"the feedforward to {self.ff_path}")
+        autosave(lambda: self.save_feedforward("autosave"), f"the feedforward to {self.ff_path}", self.counts,
+                 self.get_logger().error)
 
     def on_shutdown(self) -> None:
         """Save the feedforward (run_node calls this in finally)."""
@@ -566,7 +568,7 @@ class ServoNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    from artforms_ros.ros_util import run_node
+    from artforms_ros.node_main import run_node
 
     return run_node(lambda: ServoNode(), args, NODE_NAME)
 

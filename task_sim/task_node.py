@@ -55,7 +55,7 @@ from rclpy.node import Node
 
 from artforms_ros.arm import PlanarArm
 from artforms_ros.contract import DIAGNOSTICS_TOPIC, SegmentState, StatusKind, status_name
-from artforms_ros.ros_util import finite_hand
+from artforms_ros.inputs import finite_hand
 
 from artforms_ros.sequencer import RESTART_HOME, RESTART_SEGMENT, Sequencer
 from .task_params import NODE_NAME, PARAMS
@@ -84,7 +84,8 @@ class TaskNode(Node):
         from artforms_ros.hand import hand_message_type
         from artforms_ros.ros_contract import qos_profile
         from artforms_ros.ros_params import load_node_config
-        from artforms_ros.ros_util import Throttle, qos
+        from artforms_ros.inputs import Throttle
+        from artforms_ros.ros_contract import qos
 
         from rclpy.task import Future
 
@@ -169,7 +170,8 @@ class TaskNode(Node):
 
     # -- callbacks ----------------------------------------------------------------------------
     def _on_hand(self, msg) -> None:
-        hand = finite_hand(self, msg, 1.1 * float(self.arm.reach))
+        hand = finite_hand(msg, 1.1 * float(self.arm.reach), self.counts, warn=self.get_logger().warning,
+                           throttle=self.throttle)
         if hand is None:
             return
         self.hand = hand
@@ -179,7 +181,7 @@ class TaskNode(Node):
     def _on_diag(self, msg) -> None:
         if self.state is not TaskState.REACHING:
             return
-        from artforms_ros.ros_util import read_statuses
+        from artforms_ros.diagnostics import read_statuses
 
         for s in read_statuses(msg):
             if s.node != self._prim_name or (s.hardware_id and s.hardware_id != self._prim_fqn):
@@ -265,7 +267,7 @@ class TaskNode(Node):
         self._issue(now)
 
     def _publish_target(self, now: float) -> None:
-        from artforms_ros.ros_util import safe_publish
+        from artforms_ros.ros_contract import safe_publish
 
         tx, ty = self.plan.target
         for ob in (self.obstacles if self.plan.segment >= self.cfg["obstacle_onset"] else ()):
@@ -323,7 +325,8 @@ class TaskNode(Node):
 
     def _progress(self, now: float, log: bool = True) -> None:
         from artforms_ros.ros_contract import hardware_id
-        from artforms_ros.ros_util import diag_array, diag_status, safe_publish
+        from artforms_ros.diagnostics import diag_array, diag_status
+        from artforms_ros.ros_contract import safe_publish
 
         self._t_diag = now
         t = self._tally()
@@ -358,7 +361,7 @@ class TaskNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    from artforms_ros.ros_util import run_node
+    from artforms_ros.node_main import run_node
 
     return run_node(lambda: TaskNode(), args, NODE_NAME)
 

@@ -573,3 +573,30 @@ def test_a_readable_checkpoint_is_listed_in_metadata(tmp_path: Path, monkeypatch
                 w.write("hand_position", 1_000 * (i + 1) + 1, bags.serialize(bags.point(i, 1.0, 0.0)))
     assert len(seen) > 3 and any(in_file for in_file, _ in seen)
     assert all(in_file <= listed for in_file, listed in seen), seen
+
+
+def test_a_metadata_period_rewrites_metadata_when_a_topic_appears_and_otherwise_at_most_that_often(tmp_path: Path):
+    """metadata_period_s: a killed bag's metadata lists every topic whose messages are readable
+    (rewritten when a channel appears), while its counts may lag by up to the period."""
+    topics = bags.contract_topics(["joint_states", "hand_position"])
+    w = bags.BagWriter(tmp_path / "b", topics, late_channels=True, metadata_period_s=3600.0)
+
+    def meta():
+        m = yaml.safe_load((tmp_path / "b" / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+        return {t["topic_metadata"]["name"]: t["message_count"] for t in m["topics_with_message_count"]}
+
+    try:
+        w.write_msg("joint_states", 1, bags.joint_state(["a"], [0.0]))
+        w.flush()
+        assert meta() == {"joint_states": 1}                       # a new channel: rewritten
+        for i in range(5):
+            w.write_msg("joint_states", 10 + i, bags.joint_state(["a"], [float(i)]))
+        w.flush()
+        assert meta() == {"joint_states": 1}                       # within the period: counts lag
+        assert len(list(bags.read_raw(tmp_path / "b"))) == 6       # ... the messages are readable
+        w.write_msg("hand_position", 20, bags.point(1.0, 2.0))
+        w.flush()
+        assert meta() == {"joint_states": 6, "hand_position": 1}   # a topic appeared: listed at once
+    finally:
+        w.close()
+    assert meta() == {"joint_states": 6, "hand_position": 1}

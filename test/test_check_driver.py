@@ -21,7 +21,8 @@ from sensor_msgs.msg import JointState  # noqa: E402
 from artforms_ros.arm import fk  # noqa: E402
 from artforms_ros.check_driver import RULES, CheckOptions, check_driver  # noqa: E402
 from artforms_ros.processes import node_env  # noqa: E402
-from artforms_ros.ros_util import JointStateFilter, qos  # noqa: E402
+from artforms_ros.inputs import JointStateFilter  # noqa: E402
+from artforms_ros.ros_contract import qos  # noqa: E402
 from ros_testing import stop_process  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -36,7 +36,7 @@ def test_five_consecutive_ctrl_c_stops_exit_0_and_keep_the_memory(tmp_path):
 EARLY_STOP = r"""
 import os, signal, sys
 import artforms_ros.dds as dds
-from artforms_ros.ros_util import run_node
+from artforms_ros.node_main import run_node
 from rclpy.node import Node
 
 where = sys.argv[1]

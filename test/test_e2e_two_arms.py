@@ -28,7 +28,8 @@ def test_two_arms_in_two_namespaces_share_a_domain(ros_context, ros_domain, tmp_
     from rclpy.node import Node
 
     from artforms_ros.contract import DIAGNOSTICS_TOPIC
-    from artforms_ros.ros_util import qos, read_statuses
+    from artforms_ros.diagnostics import read_statuses
+    from artforms_ros.ros_contract import qos
 
     env = node_env(ros_domain)
     procs: dict[tuple[str, str], NodeProcess] = {}

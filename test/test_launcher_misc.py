@@ -239,7 +239,8 @@ def test_the_run_monitor_relays_every_progress_status_in_order(ros_context, ros_
 
     from artforms_ros.contract import DIAGNOSTICS_TOPIC, StatusKind, status_name
     from artforms_ros.run_monitor import RunMonitor
-    from artforms_ros.ros_util import diag_array, diag_status, qos
+    from artforms_ros.diagnostics import diag_array, diag_status
+    from artforms_ros.ros_contract import qos
 
     mon = RunMonitor(ros_domain)
     node = Node("task_sim", context=ros_context)

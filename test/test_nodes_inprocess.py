@@ -21,7 +21,8 @@ from sensor_msgs.msg import JointState  # noqa: E402
 
 from artforms_ros.cmac import CMAC  # noqa: E402
 from artforms_ros.prim_node import LEVEL_COLOURS, PrimNode  # noqa: E402
-from artforms_ros.ros_util import JointStateFilter, qos  # noqa: E402
+from artforms_ros.inputs import JointStateFilter  # noqa: E402
+from artforms_ros.ros_contract import qos  # noqa: E402
 from servo_sim.servo_node import ServoNode  # noqa: E402
 from task_sim.task_node import TaskNode  # noqa: E402
 from artforms_ros.contract import DEFAULT_COMMAND_SOURCES, DEFAULT_CONTROL_SOURCES, TOOL_NODE_NAME  # noqa: E402

@@ -24,7 +24,8 @@ from artforms_ros.errors import JointStateError  # noqa: E402
 from artforms_ros.hand_fk_node import HandFkNode  # noqa: E402
 from artforms_ros.joint_map import JointMap  # noqa: E402
 from artforms_ros.prim_node import PrimNode  # noqa: E402
-from artforms_ros.ros_util import JointStateFilter, qos  # noqa: E402
+from artforms_ros.inputs import JointStateFilter  # noqa: E402
+from artforms_ros.ros_contract import qos  # noqa: E402
 from servo_sim.servo_node import ServoNode  # noqa: E402
 from task_sim.task_node import TaskNode  # noqa: E402
 

@@ -143,7 +143,7 @@ def test_hand_fk_maps_matches_by_name_and_rejects_bad_joint_states(ros_context, 
     from artforms_ros.arm import fk
     from artforms_ros.hand import hand_xy
     from artforms_ros.hand_fk_node import HandFkNode
-    from artforms_ros.ros_util import qos
+    from artforms_ros.ros_contract import qos
 
     cfg = tmp_path / "urdf_arm.yaml"
     cfg.write_text(URDF_CFG)

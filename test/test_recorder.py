@@ -230,7 +230,7 @@ def test_recorder_without_clock_publisher_has_no_clock_topic(ctx, tmp_path: Path
 def test_diagnostics_carry_the_node_as_hardware_id(ctx):
     from artforms_ros.contract import DIAGNOSTICS_TOPIC, topic
     from artforms_ros.ros_contract import hardware_id, publisher_qos, subscription_qos
-    from artforms_ros.ros_util import diag_array, diag_status
+    from artforms_ros.diagnostics import diag_array, diag_status
 
     node = Node("artforms_prim", namespace="/arm_left", context=ctx)
     try:
@@ -336,7 +336,7 @@ def test_the_ready_status_says_matched_once_the_ready_topics_have_publishers(ctx
 
     from artforms_ros.contract import DIAGNOSTICS_TOPIC
     from artforms_ros.ros_contract import publisher_qos
-    from artforms_ros.ros_util import qos
+    from artforms_ros.ros_contract import qos
 
     from artforms_ros.errors import BagError
     from artforms_ros.recorder_node import BagRecorder

@@ -20,7 +20,7 @@ from rosgraph_msgs.msg import Clock  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
 from artforms_ros.errors import ConfigError, MemoryFileError  # noqa: E402
-from artforms_ros.ros_util import qos  # noqa: E402
+from artforms_ros.ros_contract import qos  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from servo_sim.servo_node import ServoNode  # noqa: E402
 

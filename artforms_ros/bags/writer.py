@@ -19,8 +19,10 @@ file without a tail, which the reader still salvages and ``artforms bag recover`
 from __future__ import annotations
 
 import copy
+import math
 import os
 import struct
+import time
 from pathlib import Path
 from typing import Any, Iterable, Mapping
 
@@ -111,11 +113,17 @@ class BagWriter:
     forces the pending chunk out (the recorder calls it periodically, so a SIGKILL loses at
     most one flush period). Chunks are not compressed (rosbag2's MCAP default), which also
     lets a cut-off chunk be salvaged. Not thread-safe: write from one thread.
+
+    ``metadata_period_s``: at a checkpoint metadata.yaml is rewritten only when a topic got its
+    channel since the last rewrite or this long has passed (0: at every checkpoint). The topics are
+    then always listed before their messages become readable; only the counts in a killed bag's
+    metadata may be up to this old. A rewrite costs ~40 times a chunk and its tail (5 ms against
+    0.14 ms, measured), so a recorder that checkpoints often sets it.
     """
 
     def __init__(self, path: str | os.PathLike, topics: Mapping[str, Any], *, chunk_size: int = 256 * 1024,
                  custom_data: Mapping[str, str] | None = None, optional: Iterable[str] = (),
-                 late_channels: bool = False):
+                 late_channels: bool = False, metadata_period_s: float = 0.0):
         from mcap.writer import CompressionType, Writer
 
         self.path = Path(path)
@@ -140,6 +148,9 @@ class BagWriter:
         self._writer.start(profile="ros2", library="artforms_ros.bags (mcap python)")
         self._schema_ids: dict[str, int] = {}
         self._channel: dict[str, int] = {}
+        self.metadata_period_s = float(metadata_period_s)
+        self._metadata_at = -math.inf        # monotonic time of the last metadata.yaml rewrite
+        self._metadata_channels = -1         # channels listed by it
         for info in self.topics.values():
             if info.name not in self._optional and info.name not in self._late:
                 self._register(info)
@@ -237,7 +248,10 @@ class BagWriter:
         # topics must be listed by then (a kill between the two left rosbag2 tools a directory
         # whose metadata hid a topic that has messages; the other order costs only a tail-less
         # file for the moment of the metadata write, which the reader salvages)
-        self._write_metadata(fsync=False)
+        now = time.monotonic()
+        if len(self._channel) != self._metadata_channels or now - self._metadata_at >= self.metadata_period_s:
+            self._write_metadata(fsync=False)
+            self._metadata_at, self._metadata_channels = now, len(self._channel)
         self._file.put_tail()
 
     @property
