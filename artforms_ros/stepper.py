@@ -151,6 +151,7 @@ class Stepper:
         self.seg_active_time = 0.0
         self.seg_steps = 0
         self.seg_reached = False     # the open segment signalled segment_reached
+        self.seg_closest = math.inf  # the nearest any hand sample of the open segment came to its target
         self.seg_start_theta: np.ndarray | None = None
         self.active_time = 0.0       # time segments were being worked on (steps/s basis)
 
@@ -159,6 +160,10 @@ class Stepper:
         self.hand = np.asarray(hand, dtype=np.float64)
         self.hand_t = now
         self.hand_seq += 1
+        if self.seg_active and self.target is not None:
+            d = math.hypot(float(self.hand[0] - self.target[0]), float(self.hand[1] - self.target[1]))
+            if d < self.seg_closest:
+                self.seg_closest = d
         if self.pending is not None:
             self._try_step(now)
 
@@ -329,6 +334,7 @@ class Stepper:
         self.seg_active_time = 0.0
         self.seg_steps = 0
         self.seg_reached = False
+        self.seg_closest = math.inf
         self.seg_start_theta = self.theta.copy()
         self.mode = Mode.STEPPING
 
@@ -346,9 +352,12 @@ class Stepper:
         self._stop_segment_clock(now, self.mode if self.mode is not Mode.STEPPING else Mode.IDLE)
         assert self.theta is not None
         # a segment whose reaching was signalled (TASK was told) is completed, whatever the hand
-        # does afterwards; otherwise the hand now decides, by kinematics when it is stale
+        # does afterwards; so is one whose hand came within acura at any sample, as TASK judges
+        # it (the hand may pass the target mid-step: TASK then sends the next target while this
+        # step is in flight); otherwise the hand now decides, by kinematics when it is stale
         hand = self.hand if self.hand_live(now) else self.planner.arm.hand(self.theta)
-        completed = self.seg_reached or bool(self.planner.reached(hand))
+        completed = (self.seg_reached or self.seg_closest <= float(self.planner.cfg["acura"])
+                     or bool(self.planner.reached(hand)))
         m = self.planner.end_segment(completed, segment=self.seg_index, target_index=self.target_index,
                                      wall_time_s=self.seg_active_time)
         self.seg_active = False

@@ -173,3 +173,32 @@ def test_kv_schedule_sets_k_per_segment(rig):
     execute()
     st.on_target(np.array([-9.0, 22.0]), 1, clock["t"])
     assert st.seg_index == 1 and np.allclose(pl.kv, [3.0, 4.0])
+
+
+def test_a_hand_that_passed_the_target_mid_step_completes_the_segment_as_task_judged_it(rig):
+    """TASK judges "reached" on every hand sample; a sample within acura in the middle of a step
+    (the arm passing through) makes TASK send the next target while that step is in flight. PRIM
+    must count the segment completed too, or metrics.csv and task.json disagree."""
+    st, pl, sink, measure, execute, clock = rig
+    measure(pl.home)
+    target = np.array([9.0, 22.0])
+    st.on_target(target, 0, 0.02)
+    assert st.pending is not None and not sink.reached
+    clock["t"] += 0.005
+    st.on_hand(target + np.array([0.3, 0.0]), clock["t"])        # mid-step, within acura (1 lu)
+    st.on_target(np.array([-9.0, 22.0]), 1, clock["t"] + 0.001)   # TASK moved on
+    execute()                                                      # the step in flight ends away from it
+    (m, completed), = sink.ended[:1]
+    assert completed and m.completed and m.segment == 0
+
+
+def test_a_segment_cut_short_without_the_hand_near_the_target_is_not_completed(rig):
+    st, pl, sink, measure, execute, clock = rig
+    measure(pl.home)
+    st.on_target(np.array([9.0, 22.0]), 0, 0.02)
+    clock["t"] += 0.005
+    st.on_hand(np.array([9.0, 22.0]) + np.array([3.0, 0.0]), clock["t"])   # 3 lu away: not within acura
+    st.on_target(np.array([-9.0, 22.0]), 1, clock["t"] + 0.001)
+    execute()
+    (m, completed), = sink.ended[:1]
+    assert not completed and not m.completed
