@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import signal
 import sys
 import time
 
@@ -48,6 +49,11 @@ def main(argv=None) -> int:
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64MultiArray
 
+    # SIGINT only recorded in Python (as the nodes' run_node does): rclpy's own handler, chained in
+    # front of it, shuts the context down and spin ends with ExternalShutdownException. Python's
+    # default handler raised KeyboardInterrupt at a random point, once inside rclpy's Task
+    # constructor, and that half-built Task's __del__ printed a traceback into the test's log
+    signal.signal(signal.SIGINT, lambda signum, frame: None)
     rclpy.init()
     node = rclpy.create_node("urdf_arm_driver", namespace=a.ns)
     pub = node.create_publisher(JointState, "/joint_states", QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
