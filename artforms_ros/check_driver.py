@@ -530,16 +530,26 @@ class _Sequence:
                           f"{max_gap:.2f} s) and held within {math.degrees(drift):.4f} deg for {self.o.stale_s} s "
                           f"without commands, then {why}", det)
 
+    def _skip(self, rule: Rule, done: dict[Rule, RuleResult]) -> str:
+        """Why ``rule`` is not checked after the outcomes ``done`` ('' = check it)."""
+        def failed(r: Rule) -> bool:
+            return r in done and not done[r].passed
+
+        if failed(Rule.RESPONDS):
+            return "the driver does not respond"
+        if rule is not Rule.RESPONDS and self.node.q is None:
+            return "no joint_states"
+        if failed(Rule.INSIDE_STOPS):
+            return "the posture is outside the stops (fix the joint mapping first)"
+        return ""
+
     def run(self) -> list[RuleResult]:
         """Every rule in order; after a failed ``responds`` or ``inside_stops`` the rest are
         reported as not checked (nothing is commanded to an arm that does not answer or whose
         mapping is wrong)."""
         out: dict[Rule, RuleResult] = {}
         for rule in RULES:
-            skip = ("the driver does not respond" if Rule.RESPONDS in out and not out[Rule.RESPONDS].passed
-                    else "no joint_states" if rule is not Rule.RESPONDS and self.node.q is None
-                    else "the posture is outside the stops (fix the joint mapping first)"
-                    if Rule.INSIDE_STOPS in out and not out[Rule.INSIDE_STOPS].passed else "")
+            skip = self._skip(rule, out)
             if skip:
                 out[rule] = RuleResult(rule, False, f"not checked: {skip}")
                 continue

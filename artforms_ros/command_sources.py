@@ -157,6 +157,12 @@ def is_listed(allowed: frozenset[str] | None, fq_name: str) -> bool:
     return fq_name in allowed or any(("*" in a or "?" in a) and fnmatchcase(fq_name, a) for a in allowed)
 
 
+def _others(pubs: Iterable[Publisher], is_source: Callable[[Publisher], bool]) -> list[str]:
+    """The endpoints of ``pubs`` that are not sources, by node name (unnamed ones by gid), sorted."""
+    return sorted({p.fq_name if p.named else f"<unnamed {gid_text(p.gid)[:12]}..>" for p in pubs
+                   if not is_source(p)})
+
+
 class SourceGate:
     """Decides per message whether its publisher is a command source (see the module docstring).
 
@@ -228,9 +234,7 @@ class SourceGate:
                 f"{self.describe()} [{refused} refused so far]")
 
     def _check_unattributed(self) -> SourceVerdict:
-        pubs = self._refresh()
-        foreign = sorted({p.fq_name if p.named else f"<unnamed {gid_text(p.gid)[:12]}..>"
-                          for p in pubs if not self.is_source(p)})
+        foreign = _others(self._refresh(), self.is_source)
         if not foreign:
             return SourceVerdict(True, "a command source (every publisher on the topic is one)", None)
         return SourceVerdict(False, "an unattributed publisher", None,
@@ -251,8 +255,7 @@ class ClientGate:
         if self.allowed is None:
             return SourceVerdict(True, "any client", None)
         clients = list(self.lookup())
-        foreign = sorted({p.fq_name if p.named else f"<unnamed {gid_text(p.gid)[:12]}..>"
-                          for p in clients if not (p.named and is_listed(self.allowed, p.fq_name))})
+        foreign = _others(clients, lambda p: p.named and is_listed(self.allowed, p.fq_name))
         if foreign:
             return SourceVerdict(False, ", ".join(foreign), None,
                                  "a client that is not a control source is on this service (a request cannot be "

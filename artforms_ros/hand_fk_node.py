@@ -45,10 +45,9 @@ class HandFkNode(Node):
 
         from .contract import DIAGNOSTICS_TOPIC
         from .hand import hand_message_type
-        from .ros_contract import health_timer
+        from .ros_contract import health_timer, qos
         from .ros_params import load_node_config
         from .inputs import JointStateFilter, Throttle
-        from .ros_contract import qos
 
         s = load_node_config(self, PARAMS)
         self.cfg, self.p, self.names, self.jmap = s.cfg, s.params, s.joint_names, s.jmap

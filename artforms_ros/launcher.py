@@ -51,11 +51,12 @@ from pathlib import Path
 from typing import Any, Callable, Mapping, TextIO
 
 from .errors import HierarchyError
+from .node_main import in_main_thread
 from .paths import DEFAULT_CONFIG, config_file
 from .processes import NodeProcess, exit_text, node_env
 from .recorder_params import NODE_NAME as RECORDER_NODE_NAME
 from .run_monitor import ProgressDisplay, RunMonitor
-from .run_policy import _missing_dirs, _remove_empty, check_run_config, choose_domain, prepare_out_dir
+from .run_policy import check_run_config, choose_domain, missing_dirs, prepare_out_dir, remove_empty
 
 __all__ = ["RunResult", "run_hierarchy", "start_node", "MODULES", "RECORDER_WAIT_TOPICS"]
 
@@ -118,7 +119,7 @@ def run_hierarchy(config: str | os.PathLike = DEFAULT_CONFIG, *, segments: int |
     check_run_config(load_config(cfg_path))  # refuse a bad configuration or task before starting anything
     stamp = _timestamp()
     out = Path(out_dir) if out_dir else Path("runs") / f"run_{stamp}"
-    made = _missing_dirs(out)
+    made = missing_dirs(out)
     out.mkdir(parents=True, exist_ok=True)
     out = out.resolve()
     try:
@@ -126,7 +127,7 @@ def run_hierarchy(config: str | os.PathLike = DEFAULT_CONFIG, *, segments: int |
         bag = _bag_dir(record, stamp)
         domain, lease = choose_domain(domain_id)
     except BaseException:
-        _remove_empty(made)     # a refused run leaves the file system as it found it
+        remove_empty(made)      # a refused run leaves the file system as it found it
         raise
     env = node_env(domain)
     extra = {k: dict(v) for k, v in (node_params or {}).items()}
@@ -148,7 +149,7 @@ def run_hierarchy(config: str | os.PathLike = DEFAULT_CONFIG, *, segments: int |
     def on_term(signum, frame):  # SIGTERM / SIGHUP of the launcher: stop the nodes like Ctrl-C
         raise KeyboardInterrupt
 
-    in_main = _in_main_thread()
+    in_main = in_main_thread()
     old = {sig: signal.getsignal(sig) for sig in (signal.SIGTERM, signal.SIGINT, signal.SIGHUP)}
     if in_main:
         signal.signal(signal.SIGTERM, on_term)
@@ -267,12 +268,6 @@ def _outcome(out: Path, procs: Mapping[str, NodeProcess], codes: Mapping[str, in
     for s in task.get("skipped", []):
         say(f"  target {s.get('target_index')} skipped: {s.get('reason')}")
     return summary, task
-
-
-def _in_main_thread() -> bool:
-    import threading
-
-    return threading.current_thread() is threading.main_thread()
 
 
 def _wait_for_status(monitor: RunMonitor, p: NodeProcess, states: tuple[str, ...], timeout: float, also=()) -> None:

@@ -15,12 +15,12 @@ from typing import Any, Callable, Sequence
 
 from .errors import ArtformsError, ConfigError
 
-__all__ = ["run_node", "node_help", "EXIT_CONFIG"]
+__all__ = ["run_node", "node_help", "in_main_thread", "EXIT_CONFIG"]
 
 EXIT_CONFIG = 2
 
 
-def _in_main_thread() -> bool:
+def in_main_thread() -> bool:
     import threading
 
     return threading.current_thread() is threading.main_thread()
@@ -68,7 +68,7 @@ def run_node(make: Callable[[], Any], args: list[str] | None = None, name: str =
     # Until rclpy.init has installed rclpy's handler, a SIGINT reaches only this one: it must be
     # honoured after init (else the node starts and spins until killed).
     stopped: list[int] = []
-    if _in_main_thread():
+    if in_main_thread():
         signal.signal(signal.SIGINT, lambda signum, frame: stopped.append(signum))
 
     import faulthandler
@@ -78,7 +78,7 @@ def run_node(make: Callable[[], Any], args: list[str] | None = None, name: str =
 
     from .dds import apply_fastdds_env
 
-    if _in_main_thread():
+    if in_main_thread():
         # a stop that hangs can be looked at: SIGUSR1 writes every thread's Python stack to stderr
         faulthandler.register(signal.SIGUSR1, all_threads=True, chain=False)
 

@@ -118,11 +118,10 @@ class PrimNode(Node):
         from visualization_msgs.msg import MarkerArray
 
         from .hand import hand_message_type
-        from .ros_contract import qos_profile
+        from .ros_contract import qos, qos_profile
         from .ros_params import load_node_config
         from .ros_sources import ControlGuard
         from .inputs import JointStateFilter, Throttle
-        from .ros_contract import qos
 
         self.t_start = time.monotonic()
         self.done = False
@@ -467,9 +466,8 @@ class PrimNode(Node):
 
     # -- diagnostics and markers ---------------------------------------------------------------
     def _publish_diag_status(self, kind: StatusKind, values: dict, level: int = 0, message: str = "") -> None:
-        from .ros_contract import hardware_id
+        from .ros_contract import hardware_id, safe_publish
         from .diagnostics import diag_array, diag_status
-        from .ros_contract import safe_publish
 
         safe_publish(self.pub_diag, diag_array(self, [diag_status(status_name(self.get_name(), kind), values, level,
                                                                   message, hardware_id(self))]), self.counts)

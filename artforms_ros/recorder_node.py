@@ -128,9 +128,8 @@ class BagRecorder(Node):
         from diagnostic_msgs.msg import DiagnosticArray
 
         from .contract import DIAGNOSTICS_TOPIC, KEY_STATE, StatusKind, status_name
-        from .ros_contract import hardware_id
+        from .ros_contract import hardware_id, qos, safe_publish
         from .diagnostics import diag_array, diag_status
-        from .ros_contract import qos, safe_publish
 
         want = {self.resolve_topic_name(t) for t in topics}
         unknown = sorted(want - {s.topic_name for s in self._subs})
@@ -140,7 +139,6 @@ class BagRecorder(Node):
         subs = [s for s in self._subs if s.topic_name in want]
         pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, qos(DIAGNOSTICS_TOPIC))
         state = {"matched": False, "next": 0.0}
-        counts: dict[str, int] = {}
 
         def check() -> None:
             now = time.monotonic()
@@ -153,7 +151,7 @@ class BagRecorder(Node):
                 st = diag_status(status_name(self.get_name(), StatusKind.READY),
                                  {KEY_STATE: "matched" if state["matched"] else "recording"},
                                  hardware_id=hardware_id(self))
-                safe_publish(pub, diag_array(self, [st]), counts)
+                safe_publish(pub, diag_array(self, [st]))
 
         self._ready_timer = self.create_timer(0.05, check)
 

@@ -102,7 +102,6 @@ class ControlGuard:
         self.book = RefusalBook()
         self.hold_s = float(hold_s)
         self._held: list[HeldMessages] = []
-        self._gates: list[SourceGate] = []
         if self.allowed is None:
             node.get_logger().warning(f"control_sources {list(sources)!r}: targets, obstacles, service calls and "
                                       "parameter writes from ANYONE on this ROS_DOMAIN_ID are taken")
@@ -113,11 +112,12 @@ class ControlGuard:
         return "everyone" if self.allowed is None else ", ".join(sorted(self.allowed))
 
     def _refused(self, what: str, v: SourceVerdict) -> str:
-        self.counts[REFUSED_CONTROL] = self.counts.get(REFUSED_CONTROL, 0) + 1
+        first = self.book.refuse(what, v.who)
+        self.counts[REFUSED_CONTROL] = self.book.refused
         gid = f" (publisher gid {gid_text(v.gid)})" if v.gid is not None else ""
         reason = (f"{what} refused: it comes from {v.who}{gid}, {v.reason}; control_sources: {self.describe()} "
                   f"(a node parameter, read-only: restart the node to widen it)")
-        if self.book.refuse(what, v.who):
+        if first:
             self.node.get_logger().warning(f"{reason} [{self.counts[REFUSED_CONTROL]} control inputs refused so far; "
                                            f"further ones from this source are counted, not logged]")
         return reason
@@ -128,7 +128,6 @@ class ControlGuard:
         messages of control sources."""
         gate = SourceGate(self.allowed, _publishers(self.node, self.node.resolve_topic_name(topic_name)),
                           role="control source")
-        self._gates.append(gate)
         held = HeldMessages(gate, callback, lambda v: self._refused(f"{topic_name} message", v), hold_s=self.hold_s)
         self._held.append(held)
         return self.node.create_subscription(msg_type, topic_name, lambda msg, info: held.offer(message_gid(info), msg),

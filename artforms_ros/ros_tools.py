@@ -52,13 +52,29 @@ def _target(node_name: str, namespace: str) -> str:
     return f"/{ns}/{node_name}" if ns else f"/{node_name}"
 
 
-def _wait(ex: Any, fut: Any, timeout: float, what: str) -> Any:
+def _spin_until(ex: Any, cond: Any, timeout: float) -> bool:
+    """Spin ``ex`` until ``cond()`` holds or ``timeout`` s passed; returns ``cond()``."""
     end = time.monotonic() + timeout
-    while not fut.done() and time.monotonic() < end:
-        ex.spin_once(timeout_sec=0.02)
-    if not fut.done():
+    while not cond() and time.monotonic() < end:
+        ex.spin_once(timeout_sec=0.05)
+    return bool(cond())
+
+
+def _wait(ex: Any, fut: Any, timeout: float, what: str) -> Any:
+    if not _spin_until(ex, fut.done, timeout):
         raise ToolError(f"{what}: no answer within {timeout} s")
     return fut.result()
+
+
+def _until_known(ex: Any, send: Any, outcome: Any) -> tuple[bool, str]:
+    """``outcome(send())`` = (taken, reason), sent again while the node refuses because the graph
+    does not name this tool's client yet (for up to _RETRY_S)."""
+    retry_until = time.monotonic() + _RETRY_S
+    while True:
+        ok, why = outcome(send())
+        if ok or _NOT_KNOWN_YET not in why or time.monotonic() > retry_until:
+            return ok, why
+        ex.spin_once(timeout_sec=0.2)
 
 
 def _with_node(namespace: str, domain_id: int | None, fn: Any) -> Any:
@@ -91,25 +107,22 @@ def call_service(service: str, *, node_name: str = PRIM_NODE_NAME, namespace: st
 
     def go(node: Any, ex: Any) -> tuple[bool, str]:
         cli = node.create_client(Trigger, name)
-        end = time.monotonic() + timeout
-        while not cli.service_is_ready() and time.monotonic() < end:
-            ex.spin_once(timeout_sec=0.05)
-        if not cli.service_is_ready():
+        if not _spin_until(ex, cli.service_is_ready, timeout):
             raise ToolError(f"no service {name} answers within {timeout} s (is the run up, on this ROS_DOMAIN_ID "
                             f"and namespace?)")
-        retry_until = time.monotonic() + _RETRY_S
-        while True:
-            r = _wait(ex, cli.call_async(Trigger.Request()), timeout, name)
-            if r.success or _NOT_KNOWN_YET not in r.message or time.monotonic() > retry_until:
-                return bool(r.success), str(r.message)
-            ex.spin_once(timeout_sec=0.2)
+        return _until_known(ex, lambda: _wait(ex, cli.call_async(Trigger.Request()), timeout, name),
+                            lambda r: (bool(r.success), str(r.message)))
     return _with_node(namespace, domain_id, go)
 
 
-def _parameter_client(node: Any, target: str) -> Any:
+def _parameter_client(node: Any, ex: Any, target: str, timeout: float) -> Any:
+    """A parameter client of ``target`` whose services answer (ToolError when they do not)."""
     from rclpy.parameter_client import AsyncParameterClient
 
-    return AsyncParameterClient(node, target)
+    pc = AsyncParameterClient(node, target)
+    if not _spin_until(ex, pc.services_are_ready, timeout):
+        raise ToolError(f"node {target} does not answer parameter requests within {timeout} s")
+    return pc
 
 
 def get_parameter(node_name: str, name: str, *, namespace: str = "", domain_id: int | None = None,
@@ -121,23 +134,12 @@ def get_parameter(node_name: str, name: str, *, namespace: str = "", domain_id: 
     target = _target(node_name, namespace)
 
     def go(node: Any, ex: Any) -> Any:
-        pc = _parameter_client(node, target)
-        if not _ready(pc, ex, timeout):
-            raise ToolError(f"node {target} does not answer parameter requests within {timeout} s")
+        pc = _parameter_client(node, ex, target, timeout)
         r = _wait(ex, pc.get_parameters([name]), timeout, f"{target} get_parameters")
         if not r.values or r.values[0].type == 0:
             raise ToolError(f"node {target} has no parameter {name!r}")
         return parameter_value_to_python(r.values[0])
     return _with_node(namespace, domain_id, go)
-
-
-def _ready(pc: Any, ex: Any, timeout: float) -> bool:
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if pc.services_are_ready():
-            return True
-        ex.spin_once(timeout_sec=0.05)
-    return bool(pc.services_are_ready())
 
 
 def set_parameter(node_name: str, name: str, value: Any, *, namespace: str = "", domain_id: int | None = None,
@@ -148,16 +150,10 @@ def set_parameter(node_name: str, name: str, value: Any, *, namespace: str = "",
     target = _target(node_name, namespace)
 
     def go(node: Any, ex: Any) -> tuple[bool, str]:
-        pc = _parameter_client(node, target)
-        if not _ready(pc, ex, timeout):
-            raise ToolError(f"node {target} does not answer parameter requests within {timeout} s")
-        retry_until = time.monotonic() + _RETRY_S
-        while True:
-            r = _wait(ex, pc.set_parameters([Parameter(name, value=value)]), timeout, f"{target} set_parameters")
-            res = r.results[0]
-            if res.successful or _NOT_KNOWN_YET not in res.reason or time.monotonic() > retry_until:
-                return bool(res.successful), str(res.reason)
-            ex.spin_once(timeout_sec=0.2)
+        pc = _parameter_client(node, ex, target, timeout)
+        return _until_known(ex, lambda: _wait(ex, pc.set_parameters([Parameter(name, value=value)]), timeout,
+                                              f"{target} set_parameters"),
+                            lambda r: (bool(r.results[0].successful), str(r.results[0].reason)))
     return _with_node(namespace, domain_id, go)
 
 
@@ -196,20 +192,23 @@ def _cmd_param(a: argparse.Namespace) -> int:
     return 0 if ok else 1
 
 
+def _where(p: Any, timeout_help: str) -> None:
+    """The options both tools share: where the node is and how long to wait for it."""
+    p.add_argument("--namespace", default="", help="the run's namespace (default: none)")
+    p.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: the environment's)")
+    p.add_argument("--timeout", type=float, default=10.0, help=timeout_help)
+
+
 def register(sub: Any) -> None:
     c = sub.add_parser("call", help="call a PRIM service (save_memory, clear_memory, go_home, go_segment_start) "
                                     "as artforms_tool, a control source by default")
     c.add_argument("service", help=f"one of {', '.join(PRIM_SERVICES)} (a Trigger service of --node)")
     c.add_argument("--node", default=PRIM_NODE_NAME, help="the node offering it (default PRIM)")
-    c.add_argument("--namespace", default="", help="the run's namespace (default: none)")
-    c.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: the environment's)")
-    c.add_argument("--timeout", type=float, default=10.0, help="seconds to wait for the service and its reply")
+    _where(c, "seconds to wait for the service and its reply")
     c.set_defaults(fn=_cmd_call)
     p = sub.add_parser("param", help="read or set a node's parameter as artforms_tool, a control source by default")
     p.add_argument("node", help="the node (artforms_prim, servo_sim, task_sim, ...), relative to --namespace")
     p.add_argument("name", help="the parameter")
     p.add_argument("value", nargs="?", default=None, help="new value, as YAML; omitted: print the value")
-    p.add_argument("--namespace", default="", help="the run's namespace (default: none)")
-    p.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: the environment's)")
-    p.add_argument("--timeout", type=float, default=10.0, help="seconds to wait for the node and its reply")
+    _where(p, "seconds to wait for the node and its reply")
     p.set_defaults(fn=_cmd_param)

@@ -9,7 +9,8 @@ from pathlib import Path
 
 from .errors import HierarchyError
 
-__all__ = ["DEFAULT_DOMAINS", "RUN_FILES", "check_run_config", "prepare_out_dir", "describe_run", "choose_domain"]
+__all__ = ["DEFAULT_DOMAINS", "RUN_FILES", "check_run_config", "missing_dirs", "remove_empty", "prepare_out_dir",
+           "describe_run", "choose_domain"]
 
 
 #: the range the default ROS_DOMAIN_ID of a run is leased from
@@ -32,7 +33,7 @@ def check_run_config(cfg) -> None:
     Sequencer(cfg["targets"], segments=1, reachable=lambda p: arm.reachable(p))
 
 
-def _missing_dirs(path: Path) -> list[Path]:
+def missing_dirs(path: Path) -> list[Path]:
     """``path`` and those of its parents that do not exist yet, deepest first."""
     out = []
     p = Path(path).absolute()
@@ -42,8 +43,8 @@ def _missing_dirs(path: Path) -> list[Path]:
     return out
 
 
-def _remove_empty(dirs: list[Path]) -> None:
-    """Remove the directories of :func:`_missing_dirs` again, deepest first, where still empty."""
+def remove_empty(dirs: list[Path]) -> None:
+    """Remove the directories of :func:`missing_dirs` again, deepest first, where still empty."""
     for d in dirs:
         try:
             d.rmdir()

@@ -51,8 +51,7 @@ def forger(kind: str) -> None:
     from sensor_msgs.msg import JointState
 
     from artforms_ros.contract import DIAGNOSTICS_TOPIC
-    from artforms_ros.ros_contract import qos_profile
-    from artforms_ros.ros_contract import qos
+    from artforms_ros.ros_contract import qos, qos_profile
 
     rclpy.init()
     node = Node("forger")

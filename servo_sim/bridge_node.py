@@ -58,11 +58,10 @@ class JointCommandBridge(Node):
         from sensor_msgs.msg import JointState
 
         from artforms_ros.contract import DIAGNOSTICS_TOPIC
-        from artforms_ros.ros_contract import health_timer, qos_profile
-        from artforms_ros.ros_sources import command_gate
+        from artforms_ros.ros_contract import health_timer, qos, qos_profile
+        from artforms_ros.ros_sources import ControlGuard, command_gate
         from artforms_ros.ros_params import load_node_config
         from artforms_ros.inputs import JointStateFilter, Throttle
-        from artforms_ros.ros_contract import qos
 
         s = load_node_config(self, PARAMS)
         self.cfg, self.p, self.names, self.jmap = s.cfg, s.params, s.joint_names, s.jmap
@@ -81,7 +80,6 @@ class JointCommandBridge(Node):
         self.throttle = Throttle(2.0)
         self.counts = {"published": 0, "clamped": 0, "refused_out_of_range": 0, "refused_source": 0,
                        "publish_errors": 0}
-        from artforms_ros.ros_sources import ControlGuard
 
         ControlGuard(self, self.p["control_sources"], self.counts).guard_parameter_writes()
         if self.output == "trajectory":

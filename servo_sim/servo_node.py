@@ -241,9 +241,8 @@ class ServoNode(Node):
         from sensor_msgs.msg import JointState
 
         from artforms_ros.contract import DIAGNOSTICS_TOPIC
-        from artforms_ros.ros_contract import publisher_qos, qos_profile
+        from artforms_ros.ros_contract import publisher_qos, qos, qos_profile
         from artforms_ros.ros_sources import ControlGuard, command_gate
-        from artforms_ros.ros_contract import qos
 
         p = self.p
         # reliable, as ros2_control's joint_state_broadcaster (a best-effort subscriber matches it too)

@@ -82,10 +82,9 @@ class TaskNode(Node):
 
         from artforms_ros.errors import ConfigError
         from artforms_ros.hand import hand_message_type
-        from artforms_ros.ros_contract import qos_profile
+        from artforms_ros.ros_contract import qos, qos_profile
         from artforms_ros.ros_params import load_node_config
         from artforms_ros.inputs import Throttle
-        from artforms_ros.ros_contract import qos
 
         from rclpy.task import Future
 
@@ -324,9 +323,8 @@ class TaskNode(Node):
                 "reissued_targets": self.counts["reissued_targets"], "resumed_segments": self._seq0}
 
     def _progress(self, now: float, log: bool = True) -> None:
-        from artforms_ros.ros_contract import hardware_id
+        from artforms_ros.ros_contract import hardware_id, safe_publish
         from artforms_ros.diagnostics import diag_array, diag_status
-        from artforms_ros.ros_contract import safe_publish
 
         self._t_diag = now
         t = self._tally()

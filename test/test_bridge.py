@@ -15,8 +15,7 @@ from std_msgs.msg import Float64MultiArray  # noqa: E402
 from trajectory_msgs.msg import JointTrajectory  # noqa: E402
 
 from artforms_ros.errors import ConfigError  # noqa: E402
-from artforms_ros.ros_contract import qos_profile  # noqa: E402
-from artforms_ros.ros_contract import qos  # noqa: E402
+from artforms_ros.ros_contract import qos, qos_profile  # noqa: E402
 from servo_sim.bridge_node import JointCommandBridge  # noqa: E402
 
 ROBOT = ["shoulder", "elbow", "wrist"]

@@ -335,8 +335,7 @@ def test_the_ready_status_says_matched_once_the_ready_topics_have_publishers(ctx
     from sensor_msgs.msg import JointState
 
     from artforms_ros.contract import DIAGNOSTICS_TOPIC
-    from artforms_ros.ros_contract import publisher_qos
-    from artforms_ros.ros_contract import qos
+    from artforms_ros.ros_contract import publisher_qos, qos
 
     from artforms_ros.errors import BagError
     from artforms_ros.recorder_node import BagRecorder
