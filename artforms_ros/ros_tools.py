@@ -14,7 +14,8 @@ artforms_ros/command_sources.py), where ``ros2 service call`` / ``ros2 param set
 
 A control source is judged by the node's view of the ROS graph, which names a new client's node
 a moment after the client exists; a refusal that says the caller is not known yet is retried
-for up to 2 s.
+for up to 2 s. A request without a reply is sent again every 2 s (a reply sent before the server
+has matched this client's reply reader is lost) until ``--timeout``.
 """
 
 from __future__ import annotations
@@ -33,6 +34,8 @@ PRIM_SERVICES = ("save_memory", "clear_memory", "go_home", "go_segment_start")
 #: a refusal that may pass once the graph names this tool's client (command_sources.ClientGate)
 _NOT_KNOWN_YET = "not known"
 _RETRY_S = 2.0
+#: a request without a reply is sent again after this long
+_RESEND_S = 2.0
 
 
 class ToolError(RuntimeError):
@@ -60,10 +63,19 @@ def _spin_until(ex: Any, cond: Any, timeout: float) -> bool:
     return bool(cond())
 
 
-def _wait(ex: Any, fut: Any, timeout: float, what: str) -> Any:
-    if not _spin_until(ex, fut.done, timeout):
-        raise ToolError(f"{what}: no answer within {timeout} s")
-    return fut.result()
+def _ask(ex: Any, send: Any, timeout: float, what: str) -> Any:
+    """The reply to ``send()`` (a Future), sent again every _RESEND_S without one: a service can be
+    ready for this client before the server has matched the client's reply reader, and that first
+    reply is lost. Every request of these tools may be repeated (saves, moves home, clears, sets).
+    ToolError when nothing answers within ``timeout``."""
+    end = time.monotonic() + timeout
+    while True:
+        left = end - time.monotonic()
+        fut = send()
+        if _spin_until(ex, fut.done, min(_RESEND_S, max(0.0, left))):
+            return fut.result()
+        if time.monotonic() >= end:
+            raise ToolError(f"{what}: no answer within {timeout} s")
 
 
 def _until_known(ex: Any, send: Any, outcome: Any) -> tuple[bool, str]:
@@ -110,7 +122,7 @@ def call_service(service: str, *, node_name: str = PRIM_NODE_NAME, namespace: st
         if not _spin_until(ex, cli.service_is_ready, timeout):
             raise ToolError(f"no service {name} answers within {timeout} s (is the run up, on this ROS_DOMAIN_ID "
                             f"and namespace?)")
-        return _until_known(ex, lambda: _wait(ex, cli.call_async(Trigger.Request()), timeout, name),
+        return _until_known(ex, lambda: _ask(ex, lambda: cli.call_async(Trigger.Request()), timeout, name),
                             lambda r: (bool(r.success), str(r.message)))
     return _with_node(namespace, domain_id, go)
 
@@ -135,7 +147,7 @@ def get_parameter(node_name: str, name: str, *, namespace: str = "", domain_id: 
 
     def go(node: Any, ex: Any) -> Any:
         pc = _parameter_client(node, ex, target, timeout)
-        r = _wait(ex, pc.get_parameters([name]), timeout, f"{target} get_parameters")
+        r = _ask(ex, lambda: pc.get_parameters([name]), timeout, f"{target} get_parameters")
         if not r.values or r.values[0].type == 0:
             raise ToolError(f"node {target} has no parameter {name!r}")
         return parameter_value_to_python(r.values[0])
@@ -151,8 +163,8 @@ def set_parameter(node_name: str, name: str, value: Any, *, namespace: str = "",
 
     def go(node: Any, ex: Any) -> tuple[bool, str]:
         pc = _parameter_client(node, ex, target, timeout)
-        return _until_known(ex, lambda: _wait(ex, pc.set_parameters([Parameter(name, value=value)]), timeout,
-                                              f"{target} set_parameters"),
+        return _until_known(ex, lambda: _ask(ex, lambda: pc.set_parameters([Parameter(name, value=value)]), timeout,
+                                             f"{target} set_parameters"),
                             lambda r: (bool(r.results[0].successful), str(r.results[0].reason)))
     return _with_node(namespace, domain_id, go)
 
