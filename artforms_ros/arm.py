@@ -399,7 +399,7 @@ def stop_aware_dls(theta, lo, hi, jac, ex, ey, mu2, frozen, step):
 
 
 @njit(cache=True)
-def _descend(theta, px, py, links, lo, hi, iters, tol, pts, jac, frozen):
+def descend(theta, px, py, links, lo, hi, iters, tol, pts, jac, frozen):
     """Projected LM descent from theta (in place) toward (px, py); returns the final distance."""
     n = theta.shape[0]
     mu2 = 1e-2 * (links.sum() ** 2)
@@ -492,7 +492,7 @@ def reach_search(points, links, lo, hi, starts, iters, tol, best):
             else:
                 for j in range(n):
                     theta[j] = starts[s - N_ARC_STARTS, j]
-            e = _descend(theta, points[k, 0], points[k, 1], links, lo, hi, iters, tol, pts, jac, frozen)
+            e = descend(theta, points[k, 0], points[k, 1], links, lo, hi, iters, tol, pts, jac, frozen)
             if e < out[k]:
                 out[k] = e
                 for j in range(n):

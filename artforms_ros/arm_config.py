@@ -29,8 +29,11 @@ SEED_REACH = 36.0    # lu: the shipped arms' reach, at which the seed's unit ste
 LOOKAHEAD_STEPS = 3.0  # the rule's line_lookahead, in hand steps
 NULL_RATIO = 1.0       # the rule's postural_null_ratio: posture-only motion at most the hand-moving motion
 STALL_STEPS = 10       # the rule's stall_steps: steps without progress before the planner detours
+GUARD_STEPS = 2.0      # the rule's line_guard, in hand steps: farther off the line than this, the step detours back
+DETOUR_DAMPING = 0.1   # the rule's detour_damping: the detour is the posture-optimal step
 #: the rule's keys that rank the posture under the hand (docs/learning.md, "The primary task first")
-PRIMARY_TASK_KEYS = ("postural_projection", "line_lookahead", "postural_null_ratio", "stall_steps")
+PRIMARY_TASK_KEYS = ("postural_projection", "line_lookahead", "postural_null_ratio", "stall_steps", "line_guard",
+                     "detour_damping")
 
 
 def derived_config(n: int, reach: float | None = None) -> dict[str, Any]:
@@ -45,10 +48,12 @@ def derived_config(n: int, reach: float | None = None) -> dict[str, Any]:
     target radius 1 lu). The primary task first: the postural training step projected into the
     hand's null space (``postural_projection: nullspace``) and each step aimed back onto the line
     LOOKAHEAD_STEPS steps ahead (``line_lookahead``), the posture-only part of a stored move at most
-    NULL_RATIO times its hand-moving part (``postural_null_ratio``), and a detour by the comparator's
-    step after STALL_STEPS steps without progress (``stall_steps``; docs/learning.md, "The primary
-    task first").
-    Given the arm's ``reach`` the hand step, the target radius and the lookahead scale with it
+    NULL_RATIO times its hand-moving part (``postural_null_ratio``), a detour by the comparator's
+    step after STALL_STEPS steps without progress (``stall_steps``), and a hand farther than
+    GUARD_STEPS hand steps off the line brought back by the posture-optimal step with damping
+    DETOUR_DAMPING where that step can finish the segment (``line_guard``, ``detour_damping``;
+    docs/learning.md, "The primary task first").
+    Given the arm's ``reach`` the hand step, the target radius, the lookahead and the guard scale with it
     (``step_length`` = ``acura`` = reach / SEED_REACH: 1 lu on the seed's 36-lu arms), so an arm of
     another size or drawn in other units takes the same number of steps along a line."""
     step = 1.0 if reach is None else round(float(reach) / SEED_REACH, 4)
@@ -58,7 +63,8 @@ def derived_config(n: int, reach: float | None = None) -> dict[str, Any]:
                            "quantization_hand": 0.04 if n <= 4 else 0.03, "quantization_joint_deg": 0.8,
                            "kv": [1.0] * (n - 1), "constraints": 5, "restart_mode": 1,
                            "postural_projection": "nullspace", "line_lookahead": round(LOOKAHEAD_STEPS * step, 4),
-                           "postural_null_ratio": NULL_RATIO, "stall_steps": STALL_STEPS}
+                           "postural_null_ratio": NULL_RATIO, "stall_steps": STALL_STEPS,
+                           "line_guard": round(GUARD_STEPS * step, 4), "detour_damping": DETOUR_DAMPING}
     if reach is not None:
         out["step_length"] = out["acura"] = step
     return out

@@ -103,13 +103,23 @@ SCHEMA: tuple[ParamSpec, ...] = spec_table((
       "line from the segment's start to the target (the target once that is nearer): a hand that left the "
       "line is steered back onto it (pure pursuit); 0 = aim at the target from wherever the hand is, as the "
       "seed does", "lu", 0.0, 1e6, change=Change.RUNTIME),
+    P("line_guard", 0.0, "float", "a step whose hand is farther than this from the straight line from the "
+      "segment's start to the target is the guard's move toward the aim point on the line (a heuristic using the "
+      "arm's model, code 14, trained like any executed move), where that move, simulated from the posture at hand, "
+      "finishes the segment; released for the rest of a segment that stalls or that the guard cannot bring "
+      "nearer the line (docs/learning.md, 'The primary task first', change 11); 0 = never, as the seed", "lu",
+      0.0, 1e6, change=Change.RUNTIME),
+    P("detour_damping", 0.0, "float", "the line guard's move: > 0 = the posture-optimal hand step "
+      "(constraints.posture_optimal_step: the posture held as well as the stops allow, this damping on the "
+      "joint motion), 0 = the stall detour's (the DLS comparator's) move", "", 0.0, 1e6, change=Change.RUNTIME),
     P("stall_steps", 0, "int", "after this many steps of a segment without bringing the hand nearer the target "
       "(by a tenth of a step) the planner detours: it aims at the target itself and takes the DLS comparator's "
       "move (the stop-aware resolved-rate step with the posture and a pull toward mid-range in its null space: a "
       "heuristic using the arm's model, counted as a heuristic step, code 14, and trained like any executed "
-      "move) until the hand is nearer than ever before in the segment; "
-      "where the stops block the straight line from the posture the arm has, the segment still completes "
-      "(docs/learning.md, 'The primary task first'); 0 = never, as the seed", "steps", 0, 100000,
+      "move) until the hand is nearer than ever before in the segment; after twice as many steps without "
+      "progress the segment moves straight in joint space to a posture on the target (code 15) to its end, so "
+      "a reachable target is always reached "
+      "(docs/learning.md, 'The primary task first', changes 10 and 12); 0 = never, as the seed", "steps", 0, 100000,
       change=Change.RUNTIME),
     P("agc_threshold_deg", 0.1, "float", "per-joint recall size below which the LTM holds no data here "
       "(sum |dtheta| < n * threshold -> code 9)", "deg", 0.0, 90.0, arm_ini="agc_threshold", change=Change.RUNTIME),
@@ -244,7 +254,8 @@ def _defaults_for(n: int) -> dict[str, Any]:
 SEED_RULES: dict[str, Any] = {"postural_target": "start", "agc_max_gain_ltm": 1.0e9, "agc_trust_count": 1.0e9,
                               "heuristic_posture": False, "escape_phi_90_deg": 0.0, "home_after_failure": False,
                               "postural_projection": "none", "line_lookahead": 0.0,
-                              "postural_null_ratio": 0.0, "stall_steps": 0}
+                              "postural_null_ratio": 0.0, "stall_steps": 0, "line_guard": 0.0,
+                              "detour_damping": 0.0}
 
 
 #: the planner's CMAC arrays may take at most this many bytes (and at most half the RAM)

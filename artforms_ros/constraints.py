@@ -67,6 +67,142 @@ def postural_step(theta, kv, gain, out):
             out[i] = gain * kv[i - 1] * (residual(theta, kv, i - 1) - residual(theta, kv, i))
 
 
+@njit(cache=True)
+def _solve_in_place(A, b, m):
+    """Solve A[:m, :m] x = b[:m] by Gaussian elimination with partial pivoting, x into b; A is
+    destroyed. Returns False when A is singular (a pivot below 1e-14)."""
+    for k in range(m):
+        p = k
+        big = abs(A[k, k])
+        for r in range(k + 1, m):
+            if abs(A[r, k]) > big:
+                big = abs(A[r, k])
+                p = r
+        if big < 1e-14:
+            return False
+        if p != k:
+            for c in range(m):
+                t = A[k, c]
+                A[k, c] = A[p, c]
+                A[p, c] = t
+            t = b[k]
+            b[k] = b[p]
+            b[p] = t
+        for r in range(k + 1, m):
+            f = A[r, k] / A[k, k]
+            if f != 0.0:
+                for c in range(k, m):
+                    A[r, c] -= f * A[k, c]
+                b[r] -= f * b[k]
+    for k in range(m - 1, -1, -1):
+        s = b[k]
+        for c in range(k + 1, m):
+            s -= A[k, c] * b[c]
+        b[k] = s / A[k, k]
+    return True
+
+
+@njit(cache=True)
+def posture_optimal_step(theta, jac, lo, hi, ex, ey, kv, mu, kkt, rhs, fixed, dth):
+    """The hand step (ex, ey) lu at ``theta`` with the posture held as well as the stops allow, as
+    a null-space controller with a converged secondary task does: dth minimises
+    sum_i f_i(theta + dth)^2 + mu |dth|^2 subject to J dth = (ex, ey) (first order), with an active
+    set for the stops (a joint the step would push past its stop goes onto it and is held there,
+    the others re-solved). Returns False (dth zero) when no free joints can make the step.
+
+    theta   float64[n]   posture (rad)
+    jac     float64[2, n]  hand Jacobian at theta (lu / rad)
+    lo, hi  float64[n]   joint stops (rad)
+    ex, ey  float        the hand step (lu)
+    kv      float64[n-1] the K vector of eq. 4.7
+    mu      float        damping (rad^-2 against the squared residuals): the larger, the smaller the
+                         posture correction per step
+    kkt     float64[n+2, n+2], rhs float64[n+2], fixed bool[n]: scratch
+    dth     float64[n]   out (rad)
+    """
+    n = theta.shape[0]
+    for j in range(n):
+        fixed[j] = False
+        dth[j] = 0.0
+    for _round in range(n + 1):
+        # free joints' indices in order; fixed joints keep their dth (onto a stop or 0)
+        m = 0
+        for j in range(n):
+            if not fixed[j]:
+                m += 1
+        if m == 0:
+            for j in range(n):
+                dth[j] = 0.0
+            return False
+        # residual gradient of the fixed part: g = F^T F (theta + dth_fixed)
+        rx = ex
+        ry = ey
+        for j in range(n):
+            if fixed[j]:
+                rx -= jac[0, j] * dth[j]
+                ry -= jac[1, j] * dth[j]
+        for r in range(m + 2):
+            rhs[r] = 0.0
+            for c in range(m + 2):
+                kkt[r, c] = 0.0
+        # H = F^T F + mu I over the free joints; F has rows i = 1..n-2: kv[i-1] e_i - kv[i] e_{i+1}
+        a = 0
+        for j in range(n):
+            if fixed[j]:
+                continue
+            b = 0
+            for k in range(n):
+                if fixed[k]:
+                    continue
+                h = 0.0
+                for i in range(1, n - 1):
+                    fj = kv[i - 1] if j == i else (-kv[i] if j == i + 1 else 0.0)
+                    fk = kv[i - 1] if k == i else (-kv[i] if k == i + 1 else 0.0)
+                    h += fj * fk
+                if j == k:
+                    h += mu
+                kkt[a, b] = h
+                b += 1
+            g = 0.0
+            for i in range(1, n - 1):
+                fj = kv[i - 1] if j == i else (-kv[i] if j == i + 1 else 0.0)
+                if fj != 0.0:
+                    fi = kv[i - 1] * theta[i] - kv[i] * theta[i + 1]
+                    if fixed[i]:
+                        fi += kv[i - 1] * dth[i]
+                    if fixed[i + 1]:
+                        fi -= kv[i] * dth[i + 1]
+                    g += fj * fi
+            rhs[a] = -g
+            kkt[a, m] = jac[0, j]
+            kkt[a, m + 1] = jac[1, j]
+            kkt[m, a] = jac[0, j]
+            kkt[m + 1, a] = jac[1, j]
+            a += 1
+        rhs[m] = rx
+        rhs[m + 1] = ry
+        if not _solve_in_place(kkt, rhs, m + 2):
+            for j in range(n):
+                dth[j] = 0.0
+            return False
+        more = False
+        a = 0
+        for j in range(n):
+            if fixed[j]:
+                continue
+            d = rhs[a]
+            a += 1
+            if theta[j] + d > hi[j] or theta[j] + d < lo[j]:
+                dth[j] = min(max(theta[j] + d, lo[j]), hi[j]) - theta[j]
+                fixed[j] = True
+                more = True
+            else:
+                dth[j] = d
+        if not more:
+            return True
+    return True
+
+
 def postural_step_np(theta: np.ndarray, kv: np.ndarray, gain: float) -> np.ndarray:
     out = np.zeros(len(theta))
     postural_step(np.asarray(theta, dtype=np.float64), np.asarray(kv, dtype=np.float64), float(gain), out)

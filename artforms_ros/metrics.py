@@ -49,7 +49,9 @@ CODE_NUMERIC = 12            # numerical problem normalising a vector (unused)
 CODE_ESCAPE = 13             # a move taken with the cone widened to escape_phi_90_deg (not in the seed)
 CODE_DETOUR = 14             # a stop-aware resolved-rate step toward the target after stall_steps steps without
                              # progress (not in the seed)
-N_CODES = CODE_DETOUR + 1
+CODE_RECONFIGURE = 15        # a joint-space step toward a posture on the target after the detour stalled too
+                             # (not in the seed)
+N_CODES = CODE_RECONFIGURE + 1
 
 # accumulator slots (float64 array)
 A_STEPS = 0

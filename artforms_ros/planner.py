@@ -40,19 +40,19 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from .arm import (PlanarArm, check_joints, clamp_joints, fk, jacobian, project_null, project_null_stops, ratchet_update,
-                  to_target)
+from .arm import (PlanarArm, check_joints, clamp_joints, descend, fk, jacobian, project_null, project_null_stops,
+                  ratchet_update, reach_starts, to_target)
 from .baseline import dls_move
 from .cmac import CMAC, CMACConfig, cmac_addresses, cmac_learn_addr, cmac_lookup, cmac_lookup_addr
 from .config import Config
 from .constraints import (MAX_OBSTACLES, N_OBS_FP, N_OBS_STATE, OBS_ACTIVE, OBS_COUNT, OFP_K_GAIN, OFP_THRESHOLD,
-                          ObstacleLayer, clearance, local_k, obstacle_step, postural_step)
+                          ObstacleLayer, clearance, local_k, obstacle_step, postural_step, posture_optimal_step)
 from .critics import AGC_NO_FIT, AGC_OK, AGC_ZERO, agc, cone_critic, stop_share
 from .errors import JointStateError, MemoryFileError, TargetError
 from .heuristics import suggest
 from .metrics import (A_NOMOVE, CODE_DETOUR, CODE_ESCAPE, CODE_HEURISTICS_FAILED, CODE_LTM_AGC_FAILED, CODE_LTM_CRITIC,
                       CODE_NO_DATA, CODE_NO_HAND_MOTION, CODE_NO_JOINT_MOTION, CODE_NO_UNIT_STEP, CODE_OK,
-                      CODE_OUTSIDE_CONE, CODE_ZERO_SUGGESTION, SegmentMetrics, accumulate_obstacles, accumulate_step,
+                      CODE_OUTSIDE_CONE, CODE_RECONFIGURE, CODE_ZERO_SUGGESTION, SegmentMetrics, accumulate_obstacles, accumulate_step,
                       count_code, new_accumulator, reset_accumulator, set_segment_line)
 from .rng import make_state
 
@@ -98,7 +98,9 @@ F_COS_ESC = 14
 F_TRUST = 15
 F_LOOK = 16
 F_NULL_RATIO = 17
-N_FP = 18
+F_DETOUR_MU = 18
+F_GUARD = 19
+N_FP = 20
 #
 # ip: int64[N_IP]
 # | index           | from the configuration                              |
@@ -129,6 +131,10 @@ N_IP = 11
 
 SOURCE_LTM = 0
 SOURCE_HEURISTIC = 1
+RECONFIGURE_MAX_JOINT = 0.35  # rad: a reconfiguring step turns no joint further (20 deg)
+RECONFIGURE_AFTER = 2     # stall_steps times: steps without progress before a segment reconfigures
+RECONFIGURE_STARTS = 16   # start postures of the reconfiguring search for a posture on the target
+GUARD_EXCURSIONS = 2      # the line guard brings the hand back this often per segment at most (guard_line)
 DETOUR_LIMIT_GAIN = 1.0   # the detour's pull toward mid-range (rad per step at a stop; baseline.dls_move)
 STATUS_OK = 0
 STATUS_NO_MOVE = -1
@@ -165,6 +171,8 @@ def parameter_arrays(cfg: Config) -> tuple[np.ndarray, np.ndarray]:
     fp[F_TRUST] = cfg["agc_trust_count"]
     fp[F_LOOK] = cfg["line_lookahead"]
     fp[F_NULL_RATIO] = cfg["postural_null_ratio"]
+    fp[F_DETOUR_MU] = cfg["detour_damping"]
+    fp[F_GUARD] = cfg["line_guard"]
     esc = cfg["escape_phi_90_deg"]
     fp[F_COS_ESC] = math.cos(math.radians(esc)) if esc > cfg["phi_90_deg"] else 2.0
     fp[F_AGC_THR] = math.radians(cfg["agc_threshold_deg"])
@@ -212,8 +220,16 @@ class Workspace(NamedTuple):
     kloc: np.ndarray     # float64[n-1]: the local K vector near obstacles
     orig: np.ndarray     # float64[n]: projection scratch
     frozen: np.ndarray   # bool[n]: joints held at a stop by the projection
-    prog: np.ndarray     # float64[2]: the segment's progress: nearest distance to the target so far (lu),
-                         # steps since it last shrank (reset_progress at a segment's start)
+    prog: np.ndarray     # float64[5]: the segment's progress (reset_progress at a segment's start): nearest
+                         # distance to the target so far (lu), steps since it last shrank; the line
+                         # guard (guard_line): 1 this step detours, 0 not, -1 released; its least
+                         # distance off the line (lu) and steps since that shrank; its excursions;
+                         # 1 once the segment reconfigures (reconfigure_step)
+    kkt: np.ndarray      # float64[n+2, n+2]: posture_optimal_step's system
+    rhs: np.ndarray      # float64[n+2]: its right-hand side
+    goal: np.ndarray     # float64[n]: the posture on the target a reconfiguring segment moves to (rad)
+    starts: np.ndarray   # float64[RECONFIGURE_STARTS, n]: start postures of its search (the stop box's
+                         # centre and a Halton sequence in it, arm.reach_starts; set by the planner)
 
     @classmethod
     def allocate(cls, n: int, C: int) -> "Workspace":
@@ -221,7 +237,8 @@ class Workspace(NamedTuple):
                    y=np.zeros(n), trial=np.zeros(n), pts=np.zeros((n + 1, 2)), jac=np.zeros((2, n)),
                    work=np.zeros(n), dth=np.zeros(n), ddj=np.zeros(n), prev_x=np.zeros(n + 2),
                    kloc=np.zeros(n - 1), orig=np.zeros(n), frozen=np.zeros(n, dtype=np.bool_),
-                   prog=np.array([np.inf, 0.0]))
+                   prog=np.array([np.inf, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]), kkt=np.zeros((n + 2, n + 2)), rhs=np.zeros(n + 2),
+                   goal=np.zeros(n), starts=np.zeros((RECONFIGURE_STARTS, n)))
 
 
 @njit(cache=True)
@@ -249,8 +266,9 @@ def aim_point(sx, sy, tx, ty, hx, hy, look):
 @njit(cache=True)
 def reset_progress(prog):
     """A new segment: no distance seen yet."""
+    for i in range(prog.shape[0]):
+        prog[i] = 0.0
     prog[0] = np.inf
-    prog[1] = 0.0
 
 
 @njit(cache=True)
@@ -271,6 +289,162 @@ def note_progress(prog, dist, step, stall):
 def stalled(prog, stall):
     """Whether the segment of ``prog`` (note_progress) is stalled: ``stall`` > 0 steps without progress."""
     return stall > 0 and prog[1] >= stall
+
+
+@njit(cache=True)
+def reconfigure_step(theta, tx, ty, links, lo, hi, fp, ws, y):
+    """A step of a reconfiguring segment into ``y``: on its first call (``ws.prog[6]`` = 0) the
+    posture nearest ``theta`` (in joint space) found to put the hand on the target (tx, ty) within
+    a tenth of acura, by projected descent from ``theta`` and from ``ws.starts``, goes to
+    ``ws.goal`` and ``ws.prog[6]`` to 1; then each call moves straight toward it by at most
+    RECONFIGURE_MAX_JOINT rad per joint and about one hand step. Returns False when no such
+    posture was found or the goal is reached (the caller goes on as without)."""
+    n = theta.shape[0]
+    step = fp[F_STEP]
+    if ws.prog[6] == 0.0:
+        tol = 0.1 * fp[F_ACURA]
+        best = np.inf
+        th = np.empty(n)
+        for k in range(ws.starts.shape[0] + 1):
+            for i in range(n):
+                th[i] = theta[i] if k == 0 else min(max(ws.starts[k - 1, i], lo[i]), hi[i])
+            err = descend(th, tx, ty, links, lo, hi, 200, tol, ws.pts, ws.jac, ws.frozen)
+            if err <= tol:
+                d = 0.0
+                for i in range(n):
+                    d += (th[i] - theta[i]) ** 2
+                if d < best:
+                    best = d
+                    for i in range(n):
+                        ws.goal[i] = th[i]
+        if not np.isfinite(best):
+            return False
+        ws.prog[6] = 1.0
+    big = 0.0
+    for i in range(n):
+        y[i] = ws.goal[i] - theta[i]
+        big = max(big, abs(y[i]))
+    if big <= 1e-9:
+        return False
+    a = min(1.0, RECONFIGURE_MAX_JOINT / big)
+    hx, hy = fk(theta, links)
+    for _ in range(8):
+        for i in range(n):
+            ws.trial[i] = theta[i] + a * y[i]
+        px, py = fk(ws.trial, links)
+        if np.sqrt((px - hx) ** 2 + (py - hy) ** 2) <= 1.5 * step:
+            break
+        a *= 0.5
+    for i in range(n):
+        y[i] *= a
+    return True
+
+
+@njit(cache=True)
+def detour_move(theta, links, lo, hi, ex, ey, kv, fp, ws, y):
+    """The stall detour's joint move for the hand step (ex, ey) lu at ``theta``, into ``y``: the
+    comparator's (baseline.dls_move, its null-space pulls bounded as a stored move's are)."""
+    step = fp[F_STEP]
+    dls_move(theta, links, lo, hi, ex, ey, 0.25 * step * step, kv, fp[F_GAIN], DETOUR_LIMIT_GAIN, ws.pts, ws.jac,
+             ws.frozen, ws.ddj, ws.orig, y)
+    if fp[F_NULL_RATIO] > 0.0:
+        bound_null_motion(theta, links, y, fp[F_NULL_RATIO], ws)
+
+
+@njit(cache=True)
+def guard_move(theta, links, lo, hi, ex, ey, kv, fp, ws, y):
+    """The line guard's joint move for the hand step (ex, ey) lu at ``theta``, into ``y``: the
+    posture-optimal step (constraints.posture_optimal_step) with detour_damping > 0, else the stall
+    detour's move."""
+    if fp[F_DETOUR_MU] > 0.0:
+        jacobian(theta, links, ws.pts, ws.jac)
+        posture_optimal_step(theta, ws.jac, lo, hi, ex, ey, kv, fp[F_DETOUR_MU], ws.kkt, ws.rhs, ws.frozen, y)
+    else:
+        detour_move(theta, links, lo, hi, ex, ey, kv, fp, ws, y)
+
+
+@njit(cache=True)
+def route_holds(theta, links, lo, hi, sx, sy, tx, ty, kv, fp, stall, ws):
+    """Whether the line guard's own move (the posture-optimal step toward the aim point on the
+    line (sx, sy) -> (tx, ty), detour_damping) would, repeated from ``theta``, bring the hand to the
+    target: simulated on the arm's model, at most 4 times as many steps as the line and the way
+    back to it are long, giving up after ``stall`` steps without coming nearer the target (by a
+    tenth of a step). ``ws.kkt``, ``ws.rhs``, ``ws.frozen`` are scratch."""
+    n = theta.shape[0]
+    th = theta.copy()
+    d = np.empty(n)
+    step = fp[F_STEP]
+    hx, hy = fk(th, links)
+    best = np.sqrt((tx - hx) ** 2 + (ty - hy) ** 2)
+    limit = int(4.0 * (best + np.sqrt((sx - hx) ** 2 + (sy - hy) ** 2)) / step) + 10
+    idle = 0
+    for _ in range(limit):
+        dist = np.sqrt((tx - hx) ** 2 + (ty - hy) ** 2)
+        if dist <= fp[F_ACURA]:
+            return True
+        if dist < best - 0.1 * step:
+            best = dist
+            idle = 0
+        else:
+            idle += 1
+            if stall > 0 and idle >= stall:
+                return False
+        ax, ay = aim_point(sx, sy, tx, ty, hx, hy, max(fp[F_LOOK], step))
+        ex = ax - hx
+        ey = ay - hy
+        e = np.sqrt(ex * ex + ey * ey)
+        if e <= 1e-12:
+            return False
+        s = min(step, e) / e
+        guard_move(th, links, lo, hi, s * ex, s * ey, kv, fp, ws, d)
+        for i in range(n):
+            th[i] = min(max(th[i] + d[i], lo[i]), hi[i])
+        hx, hy = fk(th, links)
+    return False
+
+
+@njit(cache=True)
+def guard_line(prog, theta, links, lo, hi, sx, sy, tx, ty, hx, hy, kv, fp, stall, ws):
+    """Set ``prog[2]`` to 1 (this step detours back toward the line) when line_guard > 0 and the
+    hand (hx, hy) at ``theta`` is farther than line_guard lu from the straight line
+    (sx, sy) -> (tx, ty), else to 0. The guard takes over only where its own move can finish the
+    segment from there (route_holds, checked once per excursion off the line); it is released for
+    the rest of the segment (``prog[2]`` = -1) when it cannot, when the segment stalled
+    (note_progress), after GUARD_EXCURSIONS excursions, or after ``stall`` > 0 guarded steps
+    without bringing the hand nearer the line (by a tenth of a step): the LTM and the stall detour
+    then go on as without the guard."""
+    guard = fp[F_GUARD]
+    step = fp[F_STEP]
+    if guard <= 0.0 or prog[2] < 0.0:
+        return
+    if stalled(prog, stall):
+        prog[2] = -1.0
+        return
+    ux = tx - sx
+    uy = ty - sy
+    L = np.sqrt(ux * ux + uy * uy)
+    if L <= 1e-12:
+        prog[2] = 0.0
+        return
+    off = abs((hx - sx) * uy - (hy - sy) * ux) / L
+    if off <= guard:
+        prog[2] = 0.0
+        return
+    if prog[2] == 0.0:
+        prog[5] += 1.0     # a new excursion
+        if prog[5] > GUARD_EXCURSIONS or not route_holds(theta, links, lo, hi, sx, sy, tx, ty, kv, fp, stall, ws):
+            prog[2] = -1.0
+            return
+        prog[3] = off
+        prog[4] = 0.0
+    elif off < prog[3] - 0.1 * step:
+        prog[3] = off
+        prog[4] = 0.0
+    else:
+        prog[4] += 1.0
+    prog[2] = 1.0
+    if stall > 0 and prog[4] >= stall:
+        prog[2] = -1.0
 
 
 @njit(cache=True)
@@ -361,17 +535,25 @@ def plan_step(theta, hx, hy, tx, ty, links, lo, hi, W, bitmap, counts, tables, f
     for i in range(n):
         xd[2 + i] = theta[i]
     step = fp[F_STEP]
-    if stalled(ws.prog, ip[I_STALL]):
+    if stalled(ws.prog, ip[I_STALL]) or ws.prog[2] > 0.5:
         # stalled (the stops hold the hand off the way it was going): the comparator's move, the
         # stop-aware resolved-rate step toward (dx, dy) (the caller aims at the target itself)
         # with the posture and joint-limit pulls in its null space (no larger than the rule for a
         # stored move allows), in any direction the escape cone allows; the LTM is not asked (it
         # led here)
         s = min(step, dist)
-        dls_move(theta, links, lo, hi, s * dx, s * dy, 0.25 * step * step, kv, fp[F_GAIN], DETOUR_LIMIT_GAIN, ws.pts,
-                 ws.jac, ws.frozen, ws.ddj, ws.orig, y)
-        if fp[F_NULL_RATIO] > 0.0:
-            bound_null_motion(theta, links, y, fp[F_NULL_RATIO], ws)
+        if ws.prog[6] > 0.0 or (ip[I_STALL] > 0 and ws.prog[1] >= RECONFIGURE_AFTER * ip[I_STALL]):
+            # the detour stalled as long again: straight in joint space to a posture on the target
+            # (the stop box is convex, so that way stays inside it); held for the rest of the segment
+            if reconfigure_step(theta, tx, ty, links, lo, hi, fp, ws, y):
+                for i in range(n):
+                    cmd[i] = min(max(theta[i] + y[i], lo[i]), hi[i])
+                count_code(acc, CODE_RECONFIGURE)
+                return STATUS_OK, SOURCE_HEURISTIC
+        if stalled(ws.prog, ip[I_STALL]):
+            detour_move(theta, links, lo, hi, s * dx, s * dy, kv, fp, ws, y)
+        else:
+            guard_move(theta, links, lo, hi, s * dx, s * dy, kv, fp, ws, y)
         for i in range(n):
             y[i] += theta[i]
         clamp_joints(y, lo, hi, trial)
@@ -607,6 +789,7 @@ def kinematic_segment(theta, sx, sy, tx, ty, max_steps, links, lo, hi, ratchet, 
             ax, ay = tx, ty
         else:
             ax, ay = aim_point(sx, sy, tx, ty, hx, hy, fp[F_LOOK])
+        guard_line(ws.prog, theta, links, lo, hi, sx, sy, tx, ty, hx, hy, kv, fp, ip[I_STALL], ws)
         status, src = plan_step(theta, hx, hy, ax, ay, links, lo, hi, W, bitmap, counts, tables, fp, ip, kv, rng, ws, cmd,
                                 acc)
         if status != STATUS_OK:
@@ -654,6 +837,8 @@ class ArtformsPlanner:
         self.fp, self.ip = parameter_arrays(cfg)
         self.rng = make_state(cfg["seed"])
         self.ws = Workspace.allocate(n, cfg["general"])
+        lo, hi = self.arm.reach_limits()
+        self.ws.starts[:] = reach_starts(lo, hi, RECONFIGURE_STARTS)
         self.acc = new_accumulator()
         self._inv_q = 1.0 / np.asarray(self.ltm.config.quantization)
         self._engaged = np.zeros(1, dtype=np.bool_)
@@ -792,6 +977,10 @@ class ArtformsPlanner:
         if self.fp[F_LOOK] > 0.0 and self.segment_start is not None and target is None and not detour:
             ax, ay = aim_point(float(self.segment_start[0]), float(self.segment_start[1]), ax, ay, float(h[0]),
                                float(h[1]), self.fp[F_LOOK])
+        if self.segment_start is not None and target is None:
+            guard_line(self.ws.prog, th, self.arm.links, self.arm.min_joints, self.arm.max_joints,
+                       float(self.segment_start[0]), float(self.segment_start[1]), float(tgt[0]), float(tgt[1]),
+                       float(h[0]), float(h[1]), self.kv, self.fp, int(self.ip[I_STALL]), self.ws)
         status, src = plan_step(th, float(h[0]), float(h[1]), ax, ay, self.arm.links,
                                 self.arm.min_joints, self.arm.max_joints, self.ltm.weights, self.ltm.bitmap,
                                 self.ltm.counts, self.ltm.tables, self.fp, self.ip, self.kv, self.rng, self.ws, self._cmd,

@@ -113,3 +113,62 @@ def test_attainable_floor_matches_a_brute_force_search_on_a_three_joint_arm():
     p0, p1 = curv.hand(np.radians([60, 120, 120])), curv.hand(np.radians([100, 130, 130]))
     f = attainable_floor(curv, p0, p1, np.ones(2))
     assert f.density < 0.5 and f.continuous
+
+
+def _optimal_step(n, theta, links, lo, hi, e, mu):
+    from artforms_ros.constraints import posture_optimal_step
+
+    jac = PlanarArm(links, [-600.0] * n, [600.0] * n).jacobian(theta)   # the stops are the kernel's
+    d = np.zeros(n)
+    ok = posture_optimal_step(theta, np.ascontiguousarray(jac), lo, hi, float(e[0]), float(e[1]),
+                              np.ones(n - 1), mu, np.zeros((n + 2, n + 2)), np.zeros(n + 2),
+                              np.zeros(n, dtype=np.bool_), d)
+    return ok, d, jac
+
+
+@pytest.mark.parametrize("n", [3, 5, 9])
+def test_the_posture_optimal_step_makes_the_hand_step_and_is_the_constrained_optimum(n):
+    """posture_optimal_step (the line guard's move) with no stop in the way: J d = e exactly, and d
+    is the minimiser of sum f_i(theta + d)^2 + mu |d|^2 under that constraint (the KKT system
+    solved by numpy), so no other step of the same hand motion leaves a smaller posture error."""
+    rng = np.random.default_rng(n)
+    links = rng.uniform(3.0, 9.0, n)
+    theta = np.radians(rng.uniform(60.0, 160.0, n))
+    lo, hi = np.full(n, -10.0), np.full(n, 10.0)
+    e = np.array([0.3, -0.5])
+    mu = 0.1
+    ok, d, J = _optimal_step(n, theta, links, lo, hi, e, mu)
+    assert ok
+    assert np.allclose(J @ d, e, atol=1e-9)
+    F = constraint_matrix(np.ones(n - 1))
+    H = F.T @ F + mu * np.eye(n)
+    K = np.block([[H, J.T], [J, np.zeros((2, 2))]])
+    ref = np.linalg.solve(K, np.concatenate([-(F.T @ (F @ theta)), e]))[:n]
+    assert np.allclose(d, ref, atol=1e-9)
+    cost = lambda x: float(np.sum((F @ (theta + x)) ** 2) + mu * x @ x)  # noqa: E731
+    for _ in range(20):   # any other step of the same hand motion costs more
+        z = rng.normal(size=n)
+        z -= np.linalg.pinv(J) @ (J @ z)
+        assert cost(d + 0.05 * z) > cost(d)
+
+
+def test_the_posture_optimal_step_holds_the_stops_and_says_when_it_cannot_move():
+    """A joint the step would push past its stop goes onto the stop and is held there, the others
+    make the hand step; with every joint pinned there is no step (False, d = 0)."""
+    n = 5
+    links = np.array([6.0, 5.0, 4.0, 3.0, 2.0])
+    theta = np.radians([40.0, 150.0, 150.0, 150.0, 150.0])
+    free = _optimal_step(n, theta, links, np.full(n, -10.0), np.full(n, 10.0), np.array([0.4, 0.2]), 0.1)[1]
+    j = int(np.argmax(np.abs(free)))
+    lo, hi = np.full(n, -10.0), np.full(n, 10.0)
+    if free[j] > 0:
+        hi[j] = theta[j] + 0.25 * free[j]
+    else:
+        lo[j] = theta[j] + 0.25 * free[j]
+    ok, d, J = _optimal_step(n, theta, links, lo, hi, np.array([0.4, 0.2]), 0.1)
+    assert ok
+    assert np.all(theta + d <= hi + 1e-12) and np.all(theta + d >= lo - 1e-12)
+    assert abs(d[j] - 0.25 * free[j]) < 1e-12          # onto the stop
+    assert np.allclose(J @ d, [0.4, 0.2], atol=1e-9)  # the others make up the hand step
+    ok, d, _ = _optimal_step(n, theta, links, theta.copy(), theta.copy(), np.array([0.4, 0.2]), 0.1)
+    assert not ok and not d.any()

@@ -542,6 +542,64 @@ def test_a_segment_the_stops_block_completes_by_the_detour_where_the_comparator_
     assert ctl.segment(np.radians(TRAP_START_DEG), np.asarray(TRAP_TARGET), max_steps=300)[0]
 
 
+# a generated user arm (5 joints, asymmetric stops) whose sixth line passes 3.4 lu from the base:
+# following it asks for the base to swing ~150 deg over 20 lu while the posture holds
+BASE_ARM = {"linkages": [6.8459, 8.0795, 10.4891, 8.8246, 12.1538],
+            "min_joints_deg": [10.454, 71.868, 81.007, 54.587, 68.564],
+            "max_joints_deg": [161.993, 234.436, 208.43, 266.992, 267.748],
+            "home_posture_deg": [141.819, 105.559, 192.104, 96.32, 267.595]}
+BASE_TARGETS = [[32.7592, 13.0709], [4.6187, 18.1833], [17.6616, 23.3232], [24.5346, -25.7602],
+                [5.539, -29.0514], [0.6189, 37.0185]]
+
+
+def test_a_line_past_the_base_is_followed_with_the_line_guard():
+    """line_guard (the rule: 2 hand steps): the line to the sixth target passes 3.4 lu from the
+    base. Without the guard the LTM's hand leaves it by up to 9 lu on the way past the base, every
+    joint ends on a stop and the segment fails on every pass; with it the hand is brought back by
+    the posture-optimal step wherever that step can finish the segment, the LTM learns the route,
+    and over the last 300 segments every segment completes with no heuristic step and the hand on
+    its lines (path deviation <= 0.05)."""
+    from artforms_ros.arm_config import derived_config
+    from artforms_ros.experiment import run_experiment
+
+    def last(**over):
+        v = derived_config(5, sum(BASE_ARM["linkages"]))
+        v.update(BASE_ARM, targets=BASE_TARGETS, seed=1892879597, draw_at_target=False, **over)
+        return run_experiment(make_config(v), segments=600, plots=False, progress=False).rows[-300:]
+
+    assert derived_config(5, 36.0)["line_guard"] > 0
+    guarded = last()
+    assert all(r.completed for r in guarded)
+    assert sum(r.heuristic_steps for r in guarded) == 0
+    assert np.mean([r.path_deviation for r in guarded]) <= 0.05
+    unguarded = last(line_guard=0.0)   # the stall detour and the reconfiguration get there, every pass
+    assert all(r.heuristic_steps > 0 or not r.completed for r in unguarded if r.target_index == 5)
+
+
+def test_a_segment_whose_detour_stalls_too_completes_by_reconfiguring():
+    """From a posture in which the stops pin the arm short of the target (found on the arm
+    above: the base and the two next joints on their stops, the hand 20 lu short), neither the LTM
+    nor the stall detour gets nearer; after twice stall_steps steps the planner moves straight in
+    joint space to a posture on the target (code 15, heuristic steps) and the segment completes.
+    With the reconfiguration out of reach (stall_steps 0: no detour either) it fails."""
+    from artforms_ros.arm_config import derived_config
+
+    start = np.radians([10.5, 71.9, 81.0, 104.4, 178.0])
+    outcome = {}
+    for stall in (0, derived_config(5)["stall_steps"]):
+        v = derived_config(5, sum(BASE_ARM["linkages"]))
+        v.update(BASE_ARM, targets=[BASE_TARGETS[5]], seed=3, stall_steps=stall)
+        p = ArtformsPlanner(make_config(v))
+        th = start.copy()
+        p.begin_segment(p.arm.hand(th), BASE_TARGETS[5])
+        done, _ = p.run_kinematic_segment(th, BASE_TARGETS[5])
+        outcome[stall] = (done, p.end_segment(done, segment=0, target_index=0, wall_time_s=0.0), th)
+    assert not outcome[0][0]
+    done, m, th = outcome[v["stall_steps"]]
+    assert done and "15:" in m.failure_codes and m.heuristic_steps > 0
+    assert np.all(th >= p.arm.min_joints - 1e-12) and np.all(th <= p.arm.max_joints + 1e-12)
+
+
 def test_stepping_without_a_target_is_a_target_error_not_an_assert():
     """propose / observe / reached without begin_segment() and without a target: TargetError
     (with python -O an assert would have vanished and the kernels read a None)."""
@@ -560,3 +618,4 @@ def test_stepping_without_a_target_is_a_target_error_not_an_assert():
         p.observe(th, h, prop.command, p.arm.hand(prop.command), prop)
     p.observe(th, h, prop.command, p.arm.hand(prop.command), prop, target=(9.0, 22.0))
     assert p.total_steps == 1
+
