@@ -129,6 +129,7 @@ I_PNULL = 9
 I_STALL = 10
 N_IP = 11
 
+NO_TARGET = math.inf   # train_step's target when there is none (playback): never within acura
 SOURCE_LTM = 0
 SOURCE_HEURISTIC = 1
 RECONFIGURE_MAX_JOINT = 0.35  # rad: a reconfiguring step turns no joint further (20 deg)
@@ -705,7 +706,8 @@ def train_step(theta0, h0x, h0y, theta1, h1x, h1y, dx, dy, tx, ty, W, bitmap, co
     theta1          float64[n]  posture after the step (rad)
     h1x, h1y        float       hand after the step (lu)
     dx, dy          float       desired unit hand direction of the step (the desired context)
-    tx, ty          float       target (lu): no postural step within acura of it
+    tx, ty          float       target (lu): no postural step within acura of it; NO_TARGET (inf):
+                                none, every step is constrained (playback has no CloseEnough())
     W, bitmap, counts, tables   the LTM: float64[M, n], uint8[M], uint32[M], CMACTables (trained)
     fp, ip          float64[N_FP], int64[N_IP]  parameters (index table above)
     kv              float64[n-1]  the K vector of eq. 4.7
@@ -998,8 +1000,13 @@ class ArtformsPlanner:
         h0 = np.asarray(hand0, dtype=np.float64)[:2]
         h1 = np.asarray(hand1, dtype=np.float64)[:2]
         tgt = self._target(target)
-        d = proposal.direction
-        xd = np.concatenate([d, t0])
+        # the desired context is the step's aim (the proposal's direction); the direction the step's
+        # training and hand effort are reckoned against is the target's from the hand, as in the fused
+        # loop (kinematic_segment), so both paths learn and measure the same with line_lookahead
+        xd = np.concatenate([proposal.direction, t0])
+        rx, ry = float(tgt[0] - h0[0]), float(tgt[1] - h0[1])
+        dist = math.sqrt(rx * rx + ry * ry)
+        d = np.array([rx / dist, ry / dist]) if dist > 0.0 else proposal.direction
         code, nadj = train_step(t0, h0[0], h0[1], t1, h1[0], h1[1], d[0], d[1], tgt[0], tgt[1], self.ltm.weights,
                                 self.ltm.bitmap, self.ltm.counts, self.ltm.tables, self.fp, self.ip, self.kv, self.ws,
                                 self._obs, self.arm.links, self.arm.min_joints, self.arm.max_joints)
@@ -1014,9 +1021,8 @@ class ArtformsPlanner:
 
     def train_exemplar(self, theta0: np.ndarray, hand0: np.ndarray, theta1: np.ndarray, hand1: np.ndarray) -> int:
         """Playback training (§4.8.10.1): direct inverse + postural step from a recorded move."""
-        far = np.asarray(hand1, dtype=np.float64)[:2] + 1e9  # no CloseEnough() skip in playback
         code, _ = train_step(np.asarray(theta0, dtype=np.float64), hand0[0], hand0[1],
-                             np.asarray(theta1, dtype=np.float64), hand1[0], hand1[1], 0.0, 0.0, far[0], far[1],
+                             np.asarray(theta1, dtype=np.float64), hand1[0], hand1[1], 0.0, 0.0, NO_TARGET, NO_TARGET,
                              self.ltm.weights, self.ltm.bitmap, self.ltm.counts, self.ltm.tables, self.fp,
                              self._playback_ip(), self.kv, self.ws, self._obs, self.arm.links, self.arm.min_joints,
                              self.arm.max_joints)

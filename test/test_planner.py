@@ -619,3 +619,40 @@ def test_stepping_without_a_target_is_a_target_error_not_an_assert():
     p.observe(th, h, prop.command, p.arm.hand(prop.command), prop, target=(9.0, 22.0))
     assert p.total_steps == 1
 
+
+def test_split_propose_observe_equals_fused_loop_with_the_rule():
+    """With the configuration rule (lookahead, line guard, stall detour, reconfiguration) the ROS
+    path learns, moves and measures exactly what the fused loop does, on the arm whose line passes
+    the base (the guard and the detours act there)."""
+    from dataclasses import asdict
+
+    from artforms_ros.arm_config import derived_config
+
+    v = derived_config(5, sum(BASE_ARM["linkages"]))
+    v.update(BASE_ARM, targets=BASE_TARGETS, seed=5)
+    cfg = make_config(v)
+    a, b = ArtformsPlanner(cfg), ArtformsPlanner(cfg)
+    ta, tb = a.home.copy(), b.home.copy()
+    heuristic = 0
+    for k in range(24):
+        tgt = np.array(BASE_TARGETS[k % 6])
+        a.begin_segment(a.arm.hand(ta), tgt)
+        done, _ = a.run_kinematic_segment(ta, tgt)
+        ma = a.end_segment(done, segment=k, target_index=k % 6, wall_time_s=0.0)
+        heuristic += ma.heuristic_steps
+        b.begin_segment(b.arm.hand(tb), tgt)
+        for _ in range(cfg["max_steps_per_segment"]):
+            h = b.arm.hand(tb)
+            if b.reached(h):
+                break
+            p = b.propose(tb, h)
+            if not p.ok:
+                continue
+            t1 = b.arm.clamp(p.command)
+            b.observe(tb, h, t1, b.arm.hand(t1), p)
+            tb = t1
+        mb = b.end_segment(b.reached(b.arm.hand(tb)), segment=k, target_index=k % 6, wall_time_s=0.0)
+        np.testing.assert_array_equal(ta, tb)
+        np.testing.assert_equal(asdict(ma), asdict(mb))   # every metric, hand effort and failure codes too
+    assert heuristic > 0
+    np.testing.assert_array_equal(a.ltm.weights, b.ltm.weights)
