@@ -979,7 +979,7 @@ class ArtformsPlanner:
         if self.fp[F_LOOK] > 0.0 and self.segment_start is not None and target is None and not detour:
             ax, ay = aim_point(float(self.segment_start[0]), float(self.segment_start[1]), ax, ay, float(h[0]),
                                float(h[1]), self.fp[F_LOOK])
-        if self.segment_start is not None and target is None:
+        if self.fp[F_GUARD] > 0.0 and self.segment_start is not None and target is None:
             guard_line(self.ws.prog, th, self.arm.links, self.arm.min_joints, self.arm.max_joints,
                        float(self.segment_start[0]), float(self.segment_start[1]), float(tgt[0]), float(tgt[1]),
                        float(h[0]), float(h[1]), self.kv, self.fp, int(self.ip[I_STALL]), self.ws)
