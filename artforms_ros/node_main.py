@@ -10,7 +10,9 @@
 
 from __future__ import annotations
 
+import os
 import sys
+import threading
 from typing import Any, Callable, Sequence
 
 from .errors import ArtformsError, ConfigError
@@ -18,6 +20,10 @@ from .errors import ArtformsError, ConfigError
 __all__ = ["run_node", "node_help", "in_main_thread", "EXIT_CONFIG"]
 
 EXIT_CONFIG = 2
+#: s: once the node's own shutdown (saving, closing bags) is done, the DDS teardown that follows
+#: (destroy_node, rclpy shutdown) gets this long; Fast DDS can deadlock in it (a receive thread
+#: holding the participant's lock), and then the process exits without waiting for it
+TEARDOWN_TIMEOUT_S = 10.0
 
 
 def in_main_thread() -> bool:
@@ -130,6 +136,7 @@ def run_node(make: Callable[[], Any], args: list[str] | None = None, name: str =
             except Exception as e:  # never lose the destroy/shutdown below
                 print(f"[{name}] error during shutdown: {e!r}", file=sys.stderr, flush=True)
                 rc = rc or 1
+            watchdog = _teardown_watchdog(name, rc)
             try:
                 if executor is not None:
                     executor.shutdown(timeout_sec=1.0)
@@ -142,4 +149,21 @@ def run_node(make: Callable[[], Any], args: list[str] | None = None, name: str =
         elif executor is not None:   # stopped before the node existed
             executor.shutdown(timeout_sec=1.0)
         rclpy.try_shutdown()
+        if node is not None:
+            watchdog.cancel()
     return rc
+
+
+def _teardown_watchdog(name: str, rc: int) -> threading.Timer:
+    """A started daemon timer that ends the process with ``rc`` if the DDS teardown after the node's
+    own shutdown has not returned within TEARDOWN_TIMEOUT_S (everything it keeps is saved by then)."""
+    def expire() -> None:
+        print(f"[{name}] note: the DDS teardown did not return within {TEARDOWN_TIMEOUT_S:g} s after the node "
+              f"had saved everything; exiting without it", file=sys.stderr, flush=True)
+        sys.stdout.flush()
+        os._exit(rc)
+
+    t = threading.Timer(TEARDOWN_TIMEOUT_S, expire)
+    t.daemon = True
+    t.start()
+    return t

@@ -319,3 +319,27 @@ def test_the_launcher_and_every_node_bind_loopback_only(tmp_path, ros_domain):
     finally:
         if launcher.poll() is None:
             os.killpg(launcher.pid, 9)
+
+
+def test_a_hung_dds_teardown_does_not_keep_a_saved_node_alive():
+    """node_main's teardown watchdog: once a node's own shutdown is done, a DDS teardown that does not
+    return (Fast DDS can deadlock in destroy_node) ends the process with the run's exit code after
+    TEARDOWN_TIMEOUT_S, saying so; a teardown that returns cancels it."""
+    import subprocess
+    import sys
+    import time
+
+    code = ("import time, artforms_ros.node_main as m\n"
+            "m.TEARDOWN_TIMEOUT_S = 0.3\n"
+            "m._teardown_watchdog('artforms_prim', 0)\n"
+            "time.sleep(60)\n")
+    t0 = time.monotonic()
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=50)
+    assert p.returncode == 0 and time.monotonic() - t0 < 45
+    assert "did not return within 0.3 s" in p.stderr
+    code = ("import time, artforms_ros.node_main as m\n"
+            "m.TEARDOWN_TIMEOUT_S = 0.3\n"
+            "m._teardown_watchdog('x', 3).cancel()\n"
+            "time.sleep(1.0)\n")
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=50)
+    assert p.returncode == 0 and "did not return" not in p.stderr
