@@ -327,15 +327,14 @@ def test_a_hung_dds_teardown_does_not_keep_a_saved_node_alive():
     TEARDOWN_TIMEOUT_S, saying so; a teardown that returns cancels it."""
     import subprocess
     import sys
-    import time
 
     code = ("import time, artforms_ros.node_main as m\n"
             "m.TEARDOWN_TIMEOUT_S = 0.3\n"
             "m._teardown_watchdog('artforms_prim', 0)\n"
-            "time.sleep(60)\n")
-    t0 = time.monotonic()
-    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=50)
-    assert p.returncode == 0 and time.monotonic() - t0 < 45
+            "time.sleep(20)\n"
+            "print('the teardown returned')\n")
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert p.returncode == 0 and "the teardown returned" not in p.stdout   # ended by the watchdog
     assert "did not return within 0.3 s" in p.stderr
     code = ("import time, artforms_ros.node_main as m\n"
             "m.TEARDOWN_TIMEOUT_S = 0.3\n"
