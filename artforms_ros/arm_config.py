@@ -31,9 +31,10 @@ NULL_RATIO = 1.0       # the rule's postural_null_ratio: posture-only motion at 
 STALL_STEPS = 10       # the rule's stall_steps: steps without progress before the planner detours
 GUARD_STEPS = 2.0      # the rule's line_guard, in hand steps: farther off the line than this, the step detours back
 DETOUR_DAMPING = 0.1   # the rule's detour_damping: the detour is the posture-optimal step
+RANGE_GAIN = 2.5       # the rule's agc_max_gain_range: a trusted recall of 0.4 of a unit hand step is still a move
 #: the rule's keys that rank the posture under the hand (docs/learning.md, "The primary task first")
 PRIMARY_TASK_KEYS = ("postural_projection", "line_lookahead", "postural_null_ratio", "stall_steps", "line_guard",
-                     "detour_damping")
+                     "detour_damping", "agc_max_gain_range")
 
 
 def derived_config(n: int, reach: float | None = None) -> dict[str, Any]:
@@ -51,8 +52,9 @@ def derived_config(n: int, reach: float | None = None) -> dict[str, Any]:
     NULL_RATIO times its hand-moving part (``postural_null_ratio``), a detour by the comparator's
     step after STALL_STEPS steps without progress (``stall_steps``), and a hand farther than
     GUARD_STEPS hand steps off the line brought back by the posture-optimal step with damping
-    DETOUR_DAMPING where that step can finish the segment (``line_guard``, ``detour_damping``;
-    docs/learning.md, "The primary task first").
+    DETOUR_DAMPING where that step can finish the segment (``line_guard``, ``detour_damping``), and
+    a trusted recall that the LTM gain bound refuses scaled on its hand-moving part alone
+    up to RANGE_GAIN (``agc_max_gain_range``; docs/learning.md, "The primary task first").
     Given the arm's ``reach`` the hand step, the target radius, the lookahead and the guard scale with it
     (``step_length`` = ``acura`` = reach / SEED_REACH: 1 lu on the seed's 36-lu arms), so an arm of
     another size or drawn in other units takes the same number of steps along a line."""
@@ -64,7 +66,8 @@ def derived_config(n: int, reach: float | None = None) -> dict[str, Any]:
                            "kv": [1.0] * (n - 1), "constraints": 5, "restart_mode": 1,
                            "postural_projection": "nullspace", "line_lookahead": round(LOOKAHEAD_STEPS * step, 4),
                            "postural_null_ratio": NULL_RATIO, "stall_steps": STALL_STEPS,
-                           "line_guard": round(GUARD_STEPS * step, 4), "detour_damping": DETOUR_DAMPING}
+                           "line_guard": round(GUARD_STEPS * step, 4), "detour_damping": DETOUR_DAMPING,
+                           "agc_max_gain_range": RANGE_GAIN}
     if reach is not None:
         out["step_length"] = out["acura"] = step
     return out

@@ -136,6 +136,10 @@ SCHEMA: tuple[ParamSpec, ...] = spec_table((
       "trained back, so an amplified recall amplifies its own null-space content, the more of it the "
       "more joints (docs/learning.md). 0 = max(1.5, 1 + 6 / (n - 1)) (3 joints: 4, 9: 1.75, 13 and "
       "more: 1.5); 1e9 = the seed's unlimited gain", "", 0.0, 1e9),
+    P("agc_max_gain_range", 0.0, "float", "a trusted recall that needs more gain than agc_max_gain_ltm is "
+      "scaled on its hand-moving part alone, by at most this factor (the part that leaves the hand still "
+      "stays as recalled, so nothing the bound guards against is amplified), instead of being refused "
+      "(code 10); 0 (or not above agc_max_gain_ltm) = refused", "", 0.0, 1e9, change=Change.RUNTIME),
     P("agc_trust_count", 8.0, "float", "mean training count of a context's cells from which its LTM recall is "
       "bounded by agc_max_gain_ltm and counts as data whatever its size (fainter, less trained recalls may "
       "be scaled up to agc_max_gain, and below n * agc_threshold_deg count as no data, as in the seed)",
@@ -255,7 +259,7 @@ SEED_RULES: dict[str, Any] = {"postural_target": "start", "agc_max_gain_ltm": 1.
                               "heuristic_posture": False, "escape_phi_90_deg": 0.0, "home_after_failure": False,
                               "postural_projection": "none", "line_lookahead": 0.0,
                               "postural_null_ratio": 0.0, "stall_steps": 0, "line_guard": 0.0,
-                              "detour_damping": 0.0}
+                              "detour_damping": 0.0, "agc_max_gain_range": 0.0}
 
 
 #: the planner's CMAC arrays may take at most this many bytes (and at most half the RAM)

@@ -47,7 +47,7 @@ from .cmac import CMAC, CMACConfig, cmac_addresses, cmac_learn_addr, cmac_lookup
 from .config import Config
 from .constraints import (MAX_OBSTACLES, N_OBS_FP, N_OBS_STATE, OBS_ACTIVE, OBS_COUNT, OFP_K_GAIN, OFP_THRESHOLD,
                           ObstacleLayer, clearance, local_k, obstacle_step, postural_step, posture_optimal_step)
-from .critics import AGC_NO_FIT, AGC_OK, AGC_ZERO, agc, cone_critic, stop_share
+from .critics import AGC_NO_FIT, AGC_OK, AGC_ZERO, agc, cone_critic, predict_posture, stop_share
 from .errors import JointStateError, MemoryFileError, TargetError
 from .heuristics import suggest
 from .metrics import (A_NOMOVE, CODE_DETOUR, CODE_ESCAPE, CODE_HEURISTICS_FAILED, CODE_LTM_AGC_FAILED, CODE_LTM_CRITIC,
@@ -80,6 +80,9 @@ from .rng import make_state
 # | F_TRUST        | agc_trust_count                                | updates     |
 # | F_LOOK         | line_lookahead (0: aim at the target)          | lu          |
 # | F_NULL_RATIO   | postural_null_ratio (0: unbounded)             | 1           |
+# | F_DETOUR_MU    | detour_damping                                 | 1           |
+# | F_GUARD        | line_guard (0: no guard)                       | lu          |
+# | F_AGC_RANGE    | agc_max_gain_range (0: off)                    | 1           |
 F_AGC_THR = 0
 F_AGC_LO = 1
 F_AGC_HI = 2
@@ -100,7 +103,8 @@ F_LOOK = 16
 F_NULL_RATIO = 17
 F_DETOUR_MU = 18
 F_GUARD = 19
-N_FP = 20
+F_AGC_RANGE = 20
+N_FP = 21
 #
 # ip: int64[N_IP]
 # | index           | from the configuration                              |
@@ -174,6 +178,7 @@ def parameter_arrays(cfg: Config) -> tuple[np.ndarray, np.ndarray]:
     fp[F_NULL_RATIO] = cfg["postural_null_ratio"]
     fp[F_DETOUR_MU] = cfg["detour_damping"]
     fp[F_GUARD] = cfg["line_guard"]
+    fp[F_AGC_RANGE] = cfg["agc_max_gain_range"]
     esc = cfg["escape_phi_90_deg"]
     fp[F_COS_ESC] = math.cos(math.radians(esc)) if esc > cfg["phi_90_deg"] else 2.0
     fp[F_AGC_THR] = math.radians(cfg["agc_threshold_deg"])
@@ -449,6 +454,39 @@ def guard_line(prog, theta, links, lo, hi, sx, sy, tx, ty, hx, hy, kv, fp, stall
 
 
 @njit(cache=True)
+def range_agc(theta, hx, hy, links, lo, hi, step, fp, ip, ws, y, trial):
+    """The AGC of a trusted recall (``ws.work``, as recalled) that the bound refuses, on its
+    hand-moving part alone: y = null + g * range (range = J+ J recall at ``theta``, null the rest),
+    g rescaled to a unit hand step (at most agc_max_gain_range). The bound is there because a gain
+    amplifies the null-space content that is trained back with the move; scaling the range part
+    leaves that content as recalled. Writes ``y`` and ``trial``; returns agc()'s (status, sx, sy)."""
+    n = theta.shape[0]
+    for i in range(n):
+        ws.ddj[i] = ws.work[i]
+    jacobian(theta, links, ws.pts, ws.jac)
+    project_null(ws.jac, ws.ddj)
+    g = 1.0
+    sx = 0.0
+    sy = 0.0
+    for _ in range(ip[I_AGC_IT] + 1):
+        for i in range(n):
+            y[i] = ws.ddj[i] + g * (ws.work[i] - ws.ddj[i])
+        predict_posture(theta, y, lo, hi, trial)
+        x1, y1 = fk(trial, links)
+        sx = x1 - hx
+        sy = y1 - hy
+        L = np.sqrt(sx * sx + sy * sy)
+        if L < 1e-9 * step:
+            return AGC_ZERO, sx, sy
+        if fp[F_AGC_LO] * step <= L <= fp[F_AGC_HI] * step:
+            return AGC_OK, sx, sy
+        g *= step / L
+        if g > fp[F_AGC_RANGE]:
+            break
+    return AGC_NO_FIT, sx, sy
+
+
+@njit(cache=True)
 def ltm_step(theta, hx, hy, dx, dy, links, lo, hi, W, bitmap, counts, tables, fp, ip, rng, ws, cmd, acc):
     """The LTM's move for hand direction (dx, dy) at ``theta`` (plan_step's arguments): the recall
     at context ``ws.xd``, scaled by the AGC to a unit hand step and judged by the training
@@ -489,6 +527,8 @@ def ltm_step(theta, hx, hy, dx, dy, links, lo, hi, W, bitmap, counts, tables, fp
                     y[i] = ws.work[i]
                 st, sx, sy = agc(theta, hx, hy, y, links, lo, hi, step, fp[F_AGC_LO], fp[F_AGC_HI], ip[I_AGC_IT],
                                  min(gmax * share, fp[F_AGC_MAX]), trial)
+        if st == AGC_NO_FIT and bounded and fp[F_AGC_RANGE] > gmax:
+            st, sx, sy = range_agc(theta, hx, hy, links, lo, hi, step, fp, ip, ws, y, trial)
         if st == AGC_OK:
             if ip[I_TRAIN_CRITIC] == 0 or cone_critic(dx, dy, sx, sy, fp[F_COS0], fp[F_COS90], fp[F_NOISE], rng):
                 for i in range(n):

@@ -488,6 +488,63 @@ def test_bound_null_motion_keeps_the_hand_step_and_bounds_the_posture_part():
         assert np.allclose(y, small)
 
 
+def _trusted_short_recall(n, range_gain):
+    """A 9-joint planner whose LTM holds, at one context (trained 40 times: trusted), a move that
+    is mostly posture (null-space) motion and moves the hand 0.55 of a unit step in the context's
+    direction; returns (planner, theta, the stored move, its null-space part, J, its ltm_step
+    status, the command, the failure counts)."""
+    from artforms_ros.metrics import ACC_SIZE
+    from artforms_ros.planner import STATUS_OK, ltm_step
+
+    rng = np.random.default_rng(11)
+    links = list(np.round(rng.uniform(1.0, 6.0, n), 3))
+    cfg = make_config({"num_joints": n, "linkages": links, "min_joints_deg": [-170.0] * n,
+                       "max_joints_deg": [170.0] * n, "home_posture_deg": [10.0] * n, "ratchet": False,
+                       "targets": [[5.0, 5.0]], "agc_max_gain_range": range_gain}, source="test")
+    p = ArtformsPlanner(cfg)
+    th = np.radians(rng.uniform(-60.0, 60.0, n))
+    J = p.arm.jacobian(th)
+    Jp = np.linalg.pinv(J)
+    d = np.array([0.6, 0.8])
+    hand_part = Jp @ (0.55 * cfg["step_length"] * d)
+    null = (np.eye(n) - Jp @ J) @ rng.normal(size=n)
+    null *= 1.5 * np.linalg.norm(hand_part) / np.linalg.norm(null)
+    move = hand_part + null
+    x = np.concatenate([d, th])
+    for _ in range(40):
+        p.ltm.learn(x, move, eta=0.5)
+    p.ws.xd[:] = x
+    cmd = np.zeros(n)
+    acc = np.zeros(ACC_SIZE)
+    hx, hy = p.arm.hand(th)
+    st = ltm_step(th, hx, hy, d[0], d[1], p.arm.links, p.arm.min_joints, p.arm.max_joints, p.ltm.weights,
+                  p.ltm.bitmap,
+                  p.ltm.counts, p.ltm.tables, p.fp, p.ip, p.rng, p.ws, cmd, acc)
+    return p, th, p.ltm.lookup(x), J, st == STATUS_OK, cmd, acc
+
+
+def test_a_trusted_short_recall_is_scaled_on_its_hand_part_alone_with_agc_max_gain_range():
+    """agc_max_gain_range: a well-trained recall that needs more gain than agc_max_gain_ltm allows is
+    refused (code 10) without the key; with it, the hand-moving part alone is scaled to a unit
+    step and the part that leaves the hand still is executed as recalled (not amplified)."""
+    from artforms_ros.metrics import A_CODES, CODE_LTM_AGC_FAILED
+    from artforms_ros.planner import F_AGC_MAX_LTM
+
+    n = 9
+    p, th, recall, J, ok, cmd, acc = _trusted_short_recall(n, 0.0)
+    assert not ok and acc[A_CODES + CODE_LTM_AGC_FAILED] >= 1       # the bound (1.75 for 9 joints) refuses gain 1.8
+    p, th, recall, J, ok, cmd, acc = _trusted_short_recall(n, 2.5)
+    assert ok and acc[A_CODES + CODE_LTM_AGC_FAILED] == 0
+    step = np.hypot(*(p.arm.hand(cmd) - p.arm.hand(th)))
+    assert p.cfg["agc_low"] * p.cfg["step_length"] <= step <= p.cfg["agc_high"] * p.cfg["step_length"]
+    P = np.eye(n) - np.linalg.pinv(J) @ J
+    np.testing.assert_allclose(P @ (cmd - th), P @ recall, atol=1e-9)    # the posture part as recalled
+    gain = np.linalg.norm(J @ (cmd - th)) / np.linalg.norm(J @ recall)
+    assert p.fp[F_AGC_MAX_LTM] < gain <= 2.5                             # more than the bound
+    p, th, recall, J, ok, cmd, acc = _trusted_short_recall(n, 1.7)    # not above the bound: refused
+    assert not ok and acc[A_CODES + CODE_LTM_AGC_FAILED] >= 1
+
+
 def test_note_progress_stalls_after_the_given_steps_and_stays_stalled():
     """stall_steps: a segment is stalled once the hand has not come a tenth of a step nearer the
     target for that many steps, and stays so, also while the hand moves away, until it is nearer
