@@ -55,13 +55,13 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            "artforms = artforms_ros.cli:main",
-            "artforms_prim = artforms_ros.prim_node:main",
+            "artforms = artforms_ros.cli.main:main",
+            "artforms_prim = artforms_ros.ros.prim_node:main",
             "task_sim = task_sim.task_node:main",
             "servo_sim = servo_sim.servo_node:main",
             "joint_command_bridge = servo_sim.bridge_node:main",
-            "artforms_record = artforms_ros.recorder_node:main",
-            "hand_fk = artforms_ros.hand_fk_node:main",
+            "artforms_record = artforms_ros.ros.recorder_node:main",
+            "hand_fk = artforms_ros.ros.hand_fk_node:main",
         ],
     },
 )

@@ -14,7 +14,7 @@ to continue it (PRIM and TASK resume).
 Needs a ROS 2 distribution (launch, launch_ros); set ROS_DOMAIN_ID to one of the run's own
 (``artforms run`` leases one). On one machine (discovery range unset or LOCALHOST, no Fast DDS
 profile of your own) the nodes get the shipped profile config/fastdds_localhost.xml (loopback +
-shared memory only, artforms_ros/dds.py) as with ``artforms run``; for several machines set
+shared memory only, artforms_ros/ros/dds.py) as with ``artforms run``; for several machines set
 ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET. The whole launch shuts down when ``task_sim`` exits (an
 OnProcessExit handler), which stops PRIM (it saves its memory and summary.json), SERVO and the
 recorder with SIGINT.
@@ -80,7 +80,7 @@ def _hierarchy(context):
 
 
 def generate_launch_description():
-    from artforms_ros.dds import fastdds_env
+    from artforms_ros.ros.dds import fastdds_env
 
     dds = [SetEnvironmentVariable(k, v) for k, v in fastdds_env().items()]
     return LaunchDescription(dds + [

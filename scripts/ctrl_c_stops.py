@@ -33,7 +33,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-NODES = (("servo_sim", "servo_sim.servo_node"), ("artforms_prim", "artforms_ros.prim_node"),
+NODES = (("servo_sim", "servo_sim.servo_node"), ("artforms_prim", "artforms_ros.ros.prim_node"),
          ("task_sim", "task_sim.task_node"))
 
 
@@ -66,9 +66,9 @@ def dump_stacks(p, path: Path) -> str:
 
 def one_round(k: int, out: Path, cfg: str, plant: str, env: dict, monitor, args, rng: random.Random,
               rows_before: int) -> dict:
-    from artforms_ros.cmac import CMAC
-    from artforms_ros.processes import NodeProcess
-    from artforms_ros.metrics import read_metric_rows
+    from artforms_ros.core.cmac import CMAC
+    from artforms_ros.run.processes import NodeProcess
+    from artforms_ros.core.metrics import read_metric_rows
 
     res: dict = {"round": k, "ok": False, "codes": {}, "segments": 0, "memory_vectors": -1, "rows": rows_before,
                  "problem": ""}
@@ -156,10 +156,10 @@ def main(argv: list[str] | None = None) -> int:
     if args.rounds < 1:
         ap.error("--rounds must be at least 1")
 
-    from artforms_ros.processes import node_env
-    from artforms_ros.run_monitor import RunMonitor
-    from artforms_ros.run_policy import choose_domain
-    from artforms_ros.paths import config_file
+    from artforms_ros.run.processes import node_env
+    from artforms_ros.run.run_monitor import RunMonitor
+    from artforms_ros.run.run_policy import choose_domain
+    from artforms_ros.core.paths import config_file
 
     cfg = str(config_file(args.config).resolve())
     domain, lease = choose_domain(None)

@@ -50,8 +50,8 @@ def forger(kind: str) -> None:
     from rclpy.node import Node
     from sensor_msgs.msg import JointState
 
-    from artforms_ros.contract import DIAGNOSTICS_TOPIC
-    from artforms_ros.ros_contract import qos, qos_profile
+    from artforms_ros.core.contract import DIAGNOSTICS_TOPIC
+    from artforms_ros.ros.ros_contract import qos, qos_profile
 
     rclpy.init()
     node = Node("forger")
@@ -112,7 +112,7 @@ def foreign_control(node, pause, replies: dict) -> None:
     from rclpy.parameter import Parameter
     from std_srvs.srv import Trigger
 
-    from artforms_ros.ros_contract import qos_profile
+    from artforms_ros.ros.ros_contract import qos_profile
 
     pub_t = node.create_publisher(Point, "target", qos_profile("latched"))
     pub_o = node.create_publisher(Point, "obstacle", qos_profile("latched", 10))
@@ -139,8 +139,8 @@ def foreign_control(node, pause, replies: dict) -> None:
 
 
 def campaign(kind: str, segments: int, tmp: Path, servo_params: dict | None = None) -> dict:
-    import artforms_ros.launcher as launcher
-    from artforms_ros.processes import node_env
+    import artforms_ros.run.launcher as launcher
+    from artforms_ros.run.processes import node_env
 
     out = tmp / kind
     procs: list[subprocess.Popen] = []

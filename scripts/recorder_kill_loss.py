@@ -40,9 +40,9 @@ def main(argv: list[str] | None = None) -> int:
     from sensor_msgs.msg import JointState
 
     from artforms_ros import bags
-    from artforms_ros.processes import node_env
-    from artforms_ros.ros_contract import qos_profile
-    from artforms_ros.ros_domain import lease_domain, localhost_context
+    from artforms_ros.run.processes import node_env
+    from artforms_ros.ros.ros_contract import qos_profile
+    from artforms_ros.ros.ros_domain import lease_domain, localhost_context
 
     lease = lease_domain()
     env = {**node_env(lease.domain_id), "PYTHONUNBUFFERED": "1"}
@@ -58,7 +58,7 @@ def main(argv: list[str] | None = None) -> int:
             ex = SingleThreadedExecutor(context=ctx)
             ex.add_node(node)
             pub = node.create_publisher(JointState, f"/r{k}/joint_states", qos_profile("reliable"))
-            argv_ = [sys.executable, "-m", "artforms_ros.recorder_node", "--ros-args", "-r", f"__ns:=/r{k}",
+            argv_ = [sys.executable, "-m", "artforms_ros.ros.recorder_node", "--ros-args", "-r", f"__ns:=/r{k}",
                      "-p", f"output:={out}", "-p", "topics:=['joint_states']"]
             if a.flush_period is not None:
                 argv_ += ["-p", f"flush_period:={a.flush_period}"]

@@ -8,7 +8,7 @@ like ``servo_sim`` does (wrong length, unknown/missing names, NaN/inf ->
 rejected with a throttled log line and counted; the node keeps running), matches it by name to
 the configured ``joint_names`` (default ``joint_1 .. joint_n``; set them to the robot's names),
 checks it against the configuration's joint stops in the planner's convention (through the joint
-mapping ``joint_directions`` / ``joint_offsets_deg``, artforms_ros/joint_map.py: ``joint_command``
+mapping ``joint_directions`` / ``joint_offsets_deg``, artforms_ros/core/joint_map.py: ``joint_command``
 is in the robot's convention): beyond a stop by more than ``command_margin_deg`` -> refused
 (counted, logged), otherwise clamped onto it (``clamp_to_limits``, counted); and publishes, in
 the order of ``controller_joints`` (the controller's own ``joints`` list; default
@@ -42,7 +42,7 @@ from typing import Any
 import numpy as np
 from rclpy.node import Node
 
-from artforms_ros.errors import JointStateError
+from artforms_ros.core.errors import JointStateError
 from servo_sim.bridge_params import NODE_NAME, PARAMS
 
 DEFAULT_TOPICS = {"trajectory": "joint_trajectory_controller/joint_trajectory",
@@ -57,11 +57,11 @@ class JointCommandBridge(Node):
         from diagnostic_msgs.msg import DiagnosticArray
         from sensor_msgs.msg import JointState
 
-        from artforms_ros.contract import DIAGNOSTICS_TOPIC
-        from artforms_ros.ros_contract import health_timer, qos, qos_profile
-        from artforms_ros.ros_sources import ControlGuard, command_gate
-        from artforms_ros.ros_params import load_node_config
-        from artforms_ros.inputs import JointStateFilter, Throttle
+        from artforms_ros.core.contract import DIAGNOSTICS_TOPIC
+        from artforms_ros.ros.ros_contract import health_timer, qos, qos_profile
+        from artforms_ros.ros.ros_sources import ControlGuard, command_gate
+        from artforms_ros.ros.ros_params import load_node_config
+        from artforms_ros.ros.inputs import JointStateFilter, Throttle
 
         s = load_node_config(self, PARAMS)
         self.cfg, self.p, self.names, self.jmap = s.cfg, s.params, s.joint_names, s.jmap
@@ -69,7 +69,7 @@ class JointCommandBridge(Node):
         try:
             self.out_order = self.jmap.robot_order(self.out_names)
         except JointStateError as e:
-            from artforms_ros.errors import ConfigError
+            from artforms_ros.core.errors import ConfigError
 
             raise ConfigError(f"parameter 'controller_joints': {e}") from None
         self.lo = np.radians(np.asarray(self.cfg["min_joints_deg"], dtype=np.float64))
@@ -103,10 +103,10 @@ class JointCommandBridge(Node):
 
     def _on_command(self, msg, info) -> None:
         """A joint_command with its MessageInfo (two arguments: rclpy then passes the info)."""
-        from artforms_ros.joint_map import degrees_text, limit_command
-        from artforms_ros.ros_sources import message_gid
-        from artforms_ros.inputs import planner_posture
-        from artforms_ros.ros_contract import safe_publish
+        from artforms_ros.core.joint_map import degrees_text, limit_command
+        from artforms_ros.ros.ros_sources import message_gid
+        from artforms_ros.ros.inputs import planner_posture
+        from artforms_ros.ros.ros_contract import safe_publish
 
         source = self.sources.check(message_gid(info))
         if not source.allowed:
@@ -162,7 +162,7 @@ class JointCommandBridge(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    from artforms_ros.node_main import run_node
+    from artforms_ros.ros.node_main import run_node
 
     return run_node(lambda: JointCommandBridge(), args, NODE_NAME)
 

@@ -22,7 +22,7 @@ Two ways of training it (``ControllerConfig.training``):
   states to come near the desired ones for what is learnt to be used, so it converges more slowly
   and fills about four times more memory (measured; both variants meet the benchmark target).
 
-CMAC layout: one CMAC (``artforms_ros.cmac.CMAC``) with 3n inputs ``(q_0..q_{n-1}, qd_0.., qdd_0..)``
+CMAC layout: one CMAC (``artforms_ros.core.cmac.CMAC``) with 3n inputs ``(q_0..q_{n-1}, qd_0.., qdd_0..)``
 and n outputs (the joint torques), so the coupling torques of a joint's neighbours are learnt as
 well. Quantization is per input *kind* (rad, rad/s, rad/s^2 per codon), the same for every joint.
 By default it follows the step time T of the interpolation (a planner step of a few degrees over
@@ -65,8 +65,8 @@ from typing import Sequence
 import numpy as np
 from numba import njit
 
-from artforms_ros.cmac import CMACConfig, cmac_lookup
-from artforms_ros.errors import ConfigError
+from artforms_ros.core.cmac import CMACConfig, cmac_lookup
+from artforms_ros.core.errors import ConfigError
 
 FIELD_WIDTH_Q = 2.0         # rad, per receptive field
 FIELD_WIDTH_QD = 0.48       # rad/s x step_time

@@ -1,4 +1,4 @@
-"""Planar n-link rigid-body dynamics in the arm convention of ``artforms_ros.arm`` (§2.4.2).
+"""Planar n-link rigid-body dynamics in the arm convention of ``artforms_ros.core.arm`` (§2.4.2).
 
 Convention
 ----------
@@ -56,8 +56,8 @@ from typing import NamedTuple, Sequence
 import numpy as np
 from numba import njit
 
-from artforms_ros.arm import closest_on_segment, joint_positions
-from artforms_ros.errors import ConfigError
+from artforms_ros.core.arm import closest_on_segment, joint_positions
+from artforms_ros.core.errors import ConfigError
 
 LINK_MODELS = ("rod", "point")
 

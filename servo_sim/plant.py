@@ -16,7 +16,7 @@ from typing import Protocol, Sequence, runtime_checkable
 
 import numpy as np
 
-from artforms_ros.arm import PlanarArm, fk
+from artforms_ros.core.arm import PlanarArm, fk
 from servo_sim.dynamics import Contact, link_contacts
 
 __all__ = ["Plant", "KinematicPlant", "DynamicPlant"]

@@ -11,8 +11,8 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from artforms_ros.arm import PlanarArm
-from artforms_ros.errors import ConfigError, MemoryFileError
+from artforms_ros.core.arm import PlanarArm
+from artforms_ros.core.errors import ConfigError, MemoryFileError
 from servo_sim.plant import DynamicPlant, KinematicPlant, Plant
 
 __all__ = ["FRICTION_RATE", "TORQUE_ACCEL", "dynamics_config", "controller_config", "make_simulator", "build_plant"]

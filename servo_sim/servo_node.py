@@ -57,7 +57,7 @@ The clock starts only once the previous command has been executed because a plan
 commands one step at a time and waits for the arm to settle (PRIM) is not stale while the arm
 is still moving.
 
-The joint mapping (``joint_directions``, ``joint_offsets_deg``; artforms_ros/joint_map.py): the
+The joint mapping (``joint_directions``, ``joint_offsets_deg``; artforms_ros/core/joint_map.py): the
 node plays the robot, so ``joint_command`` and ``joint_states`` are in the robot's convention and
 mapped at the boundary; the simulated arm, its stops and the hand are the planner's.
 
@@ -67,7 +67,7 @@ the message's MessageInfo, matched against the ROS graph) belongs to a node name
 this node's namespace; ``'*'`` accepts any publisher, with a WARN at start-up). Any other
 publisher's command -- another run on the domain, a stray tool, a forger -- is refused before it
 is looked at (``refused_source``, throttled WARN naming the publishing node and gid), the arm
-keeps its posture. artforms_ros/command_sources.py says how and what it does not protect against.
+keeps its posture. artforms_ros/ros/command_sources.py says how and what it does not protect against.
 
 Validation: a ``joint_command`` with wrong length, unknown/missing names or NaN/inf positions is
 rejected (throttled log line, counted per reason) and the arm keeps its posture; one beyond a
@@ -107,8 +107,8 @@ from typing import Any
 import numpy as np
 from rclpy.node import Node
 
-from artforms_ros.arm import PlanarArm
-from artforms_ros.errors import ConfigError
+from artforms_ros.core.arm import PlanarArm
+from artforms_ros.core.errors import ConfigError
 from servo_sim.plant import DynamicPlant, Plant
 from servo_sim.plant_config import build_plant
 from servo_sim.servo_params import NODE_NAME, PARAMS
@@ -171,8 +171,8 @@ class ServoNode(Node):
         super().__init__(node_name, **kwargs)
         from geometry_msgs.msg import Point
 
-        from artforms_ros.ros_params import load_node_config
-        from artforms_ros.inputs import JointStateFilter, Throttle
+        from artforms_ros.ros.ros_params import load_node_config
+        from artforms_ros.ros.inputs import JointStateFilter, Throttle
 
         self.setup = setup = load_node_config(self, PARAMS)
         self.cfg = cfg = setup.cfg
@@ -240,9 +240,9 @@ class ServoNode(Node):
         from geometry_msgs.msg import Point
         from sensor_msgs.msg import JointState
 
-        from artforms_ros.contract import DIAGNOSTICS_TOPIC
-        from artforms_ros.ros_contract import publisher_qos, qos, qos_profile
-        from artforms_ros.ros_sources import ControlGuard, command_gate
+        from artforms_ros.core.contract import DIAGNOSTICS_TOPIC
+        from artforms_ros.ros.ros_contract import publisher_qos, qos, qos_profile
+        from artforms_ros.ros.ros_sources import ControlGuard, command_gate
 
         p = self.p
         # reliable, as ros2_control's joint_state_broadcaster (a best-effort subscriber matches it too)
@@ -301,9 +301,9 @@ class ServoNode(Node):
 
     def _on_command(self, msg, info) -> None:
         """A joint_command with its MessageInfo (two arguments: rclpy then passes the info)."""
-        from artforms_ros.joint_map import degrees_text, limit_command
-        from artforms_ros.ros_sources import message_gid
-        from artforms_ros.inputs import planner_posture
+        from artforms_ros.core.joint_map import degrees_text, limit_command
+        from artforms_ros.ros.ros_sources import message_gid
+        from artforms_ros.ros.inputs import planner_posture
 
         source = self.sources.check(message_gid(info))
         if not source.allowed:
@@ -387,9 +387,9 @@ class ServoNode(Node):
             self.counts[_ENDED_COUNT[how]] += 1
 
     def _on_obstacle(self, msg) -> None:
-        from artforms_ros.constraints import MAX_OBSTACLES
-        from artforms_ros.errors import TargetError
-        from artforms_ros.inputs import check_obstacle
+        from artforms_ros.core.constraints import MAX_OBSTACLES
+        from artforms_ros.core.errors import TargetError
+        from artforms_ros.ros.inputs import check_obstacle
 
         try:   # the same check as PRIM's: both hold the same obstacles
             ob = check_obstacle(msg, self.cfg["obstacle_radius"], float(self.arm.reach), self._obstacles, MAX_OBSTACLES)
@@ -487,12 +487,12 @@ class ServoNode(Node):
     def _publish_clock(self) -> None:
         if self.pub_clock is None:
             return
-        from artforms_ros.ros_contract import safe_publish
+        from artforms_ros.ros.ros_contract import safe_publish
 
         safe_publish(self.pub_clock, self._Clock(clock=_time_msg(self.plant.time)), self.counts)
 
     def publish_state(self) -> None:
-        from artforms_ros.ros_contract import safe_publish
+        from artforms_ros.ros.ros_contract import safe_publish
 
         q, v, e, hand = self.plant.state()
         h = self._hand_msg
@@ -533,7 +533,7 @@ class ServoNode(Node):
         return out
 
     def _publish_health(self, now: float | None = None) -> None:
-        from artforms_ros.ros_contract import publish_health
+        from artforms_ros.ros.ros_contract import publish_health
 
         self._last_health = self._now() if now is None else now
         self._diag_dirty = False
@@ -550,7 +550,7 @@ class ServoNode(Node):
                                                             "commands": self.counts["commands"]})
 
     def _autosave(self) -> None:
-        from artforms_ros.persistence import autosave
+        from artforms_ros.ros.persistence import autosave
 
         autosave(lambda: self.save_feedforward("autosave"), f"the feedforward to {self.ff_path}", self.counts,
                  self.get_logger().error)
@@ -567,7 +567,7 @@ class ServoNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    from artforms_ros.node_main import run_node
+    from artforms_ros.ros.node_main import run_node
 
     return run_node(lambda: ServoNode(), args, NODE_NAME)
 

@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from artforms_ros.command_sources import COMMAND_SOURCES_PARAM, CONTROL_SOURCES_PARAM
-from artforms_ros.params import Change, ParamSpec as P, spec_table
+from artforms_ros.ros.command_sources import COMMAND_SOURCES_PARAM, CONTROL_SOURCES_PARAM
+from artforms_ros.core.params import Change, ParamSpec as P, spec_table
 
 NODE_NAME = "servo_sim"
 PARAMS: tuple[P, ...] = spec_table((

@@ -27,9 +27,9 @@ from typing import Any, Sequence
 import numpy as np
 from numba import njit
 
-from artforms_ros.arm import check_joints, fk, joint_positions
-from artforms_ros.cmac import CMAC, cmac_addresses, cmac_learn, cmac_learn_addr
-from artforms_ros.errors import ConfigError
+from artforms_ros.core.arm import check_joints, fk, joint_positions
+from artforms_ros.core.cmac import CMAC, cmac_addresses, cmac_learn, cmac_learn_addr
+from artforms_ros.core.errors import ConfigError
 
 from .controller import TRAINING_MODES, ControllerConfig, control_torque, quintic_coefficients, quintic_eval
 from .dynamics import (ArmDynamicsConfig, Contact, apply_joint_stops, dyn_params, energy_kernel,

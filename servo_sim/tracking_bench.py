@@ -25,7 +25,7 @@ from .dynamics import ArmDynamicsConfig
 from .sim import ServoConfig, ServoSimulator
 
 if TYPE_CHECKING:
-    from artforms_ros.cmac import CMAC
+    from artforms_ros.core.cmac import CMAC
 
 
 def benchmark_arm(num_joints: int, gravity: float = 0.0) -> ArmDynamicsConfig:
@@ -63,9 +63,9 @@ def planner_like_loop(num_joints: int, steps: int = 40, max_step_deg: float = 1.
 def prim_trajectory(num_joints: int, segments: int = 300, seed: int = 0) -> np.ndarray:
     """Joint commands of one converged pass of an in-process PRIM run (the planner's chained
     octagon, ``config/targets_8.tgt``) for a ``num_joints`` arm: the posture after every step."""
-    from artforms_ros.config import load_config, make_config
-    from artforms_ros.experiment import run_experiment
-    from artforms_ros.paths import config_file
+    from artforms_ros.core.config import load_config, make_config
+    from artforms_ros.studies.experiment import run_experiment
+    from artforms_ros.core.paths import config_file
 
     if num_joints == 3:
         cfg = load_config(config_file("seed_3joint_chained.yaml"), {"seed": seed})
@@ -113,7 +113,7 @@ def generalisation_check(trained: "CMAC", num_joints: int, others: dict[str, np.
                          controller: ControllerConfig, dynamics: ArmDynamicsConfig) -> dict[str, dict[str, float]]:
     """RMS (rad) of one pass of each motion in ``others`` with PD only, with PD + the trained CMAC
     frozen (no further learning) and with learning on from the trained CMAC and from a fresh one."""
-    from artforms_ros.cmac import CMAC
+    from artforms_ros.core.cmac import CMAC
 
     res: dict[str, dict[str, float]] = {}
     lo, hi = dynamics.min_joints, dynamics.max_joints

@@ -1,6 +1,6 @@
 """``task_sim``: the TASK level as a ROS 2 node.
 
-Sequences the configured targets with :class:`artforms_ros.sequencer.Sequencer` (chained or radial
+Sequences the configured targets with :class:`artforms_ros.core.sequencer.Sequencer` (chained or radial
 ``restart_mode``, ``practices``, ``segments`` (0: ``max_passes``), gradual introduction
 ``target_mode``, random ``wander``) after checking reach: a target outside the arm's annulus is
 reported (log + ``diagnostics``) and skipped, never chased.
@@ -53,11 +53,11 @@ from typing import Any
 import numpy as np
 from rclpy.node import Node
 
-from artforms_ros.arm import PlanarArm
-from artforms_ros.contract import DIAGNOSTICS_TOPIC, SegmentState, StatusKind, status_name
-from artforms_ros.inputs import finite_hand
+from artforms_ros.core.arm import PlanarArm
+from artforms_ros.core.contract import DIAGNOSTICS_TOPIC, SegmentState, StatusKind, status_name
+from artforms_ros.ros.inputs import finite_hand
 
-from artforms_ros.sequencer import RESTART_HOME, RESTART_SEGMENT, Sequencer
+from artforms_ros.core.sequencer import RESTART_HOME, RESTART_SEGMENT, Sequencer
 from .task_params import NODE_NAME, PARAMS
 
 
@@ -80,11 +80,11 @@ class TaskNode(Node):
         from geometry_msgs.msg import Point
         from std_srvs.srv import Trigger
 
-        from artforms_ros.errors import ConfigError
-        from artforms_ros.hand import hand_message_type
-        from artforms_ros.ros_contract import qos, qos_profile
-        from artforms_ros.ros_params import load_node_config
-        from artforms_ros.inputs import Throttle
+        from artforms_ros.core.errors import ConfigError
+        from artforms_ros.ros.hand import hand_message_type
+        from artforms_ros.ros.ros_contract import qos, qos_profile
+        from artforms_ros.ros.ros_params import load_node_config
+        from artforms_ros.ros.inputs import Throttle
 
         from rclpy.task import Future
 
@@ -111,7 +111,7 @@ class TaskNode(Node):
         self._plans = iter(self.sequencer)
         self.throttle = Throttle(2.0)
         self.counts = {"rejected_hand": 0, "publish_errors": 0, "reissued_targets": 0}
-        from artforms_ros.ros_sources import ControlGuard
+        from artforms_ros.ros.ros_sources import ControlGuard
 
         ControlGuard(self, self.p["control_sources"], self.counts).guard_parameter_writes()
         self.results: list[dict[str, Any]] = []
@@ -155,7 +155,7 @@ class TaskNode(Node):
             doc = json.loads(path.read_text())
             self.results = list(doc["results"])
         except (OSError, ValueError, KeyError, TypeError) as e:
-            from artforms_ros.errors import ConfigError
+            from artforms_ros.core.errors import ConfigError
 
             raise ConfigError(f"resume: {path} cannot be continued ({e}); move it away or start a new output_dir") \
                 from None
@@ -180,7 +180,7 @@ class TaskNode(Node):
     def _on_diag(self, msg) -> None:
         if self.state is not TaskState.REACHING:
             return
-        from artforms_ros.diagnostics import read_statuses
+        from artforms_ros.ros.diagnostics import read_statuses
 
         for s in read_statuses(msg):
             if s.node != self._prim_name or (s.hardware_id and s.hardware_id != self._prim_fqn):
@@ -266,7 +266,7 @@ class TaskNode(Node):
         self._issue(now)
 
     def _publish_target(self, now: float) -> None:
-        from artforms_ros.ros_contract import safe_publish
+        from artforms_ros.ros.ros_contract import safe_publish
 
         tx, ty = self.plan.target
         for ob in (self.obstacles if self.plan.segment >= self.cfg["obstacle_onset"] else ()):
@@ -323,8 +323,8 @@ class TaskNode(Node):
                 "reissued_targets": self.counts["reissued_targets"], "resumed_segments": self._seq0}
 
     def _progress(self, now: float, log: bool = True) -> None:
-        from artforms_ros.ros_contract import hardware_id, safe_publish
-        from artforms_ros.diagnostics import diag_array, diag_status
+        from artforms_ros.ros.ros_contract import hardware_id, safe_publish
+        from artforms_ros.ros.diagnostics import diag_array, diag_status
 
         self._t_diag = now
         t = self._tally()
@@ -359,7 +359,7 @@ class TaskNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    from artforms_ros.node_main import run_node
+    from artforms_ros.ros.node_main import run_node
 
     return run_node(lambda: TaskNode(), args, NODE_NAME)
 

@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-from artforms_ros.command_sources import CONTROL_SOURCES_PARAM
-from artforms_ros.contract import PRIM_NODE_NAME, TASK_NODE_NAME
-from artforms_ros.hand import HAND_TYPE_PARAM
-from artforms_ros.params import Change, ParamSpec as P, spec_table
+from artforms_ros.ros.command_sources import CONTROL_SOURCES_PARAM
+from artforms_ros.core.contract import PRIM_NODE_NAME, TASK_NODE_NAME
+from artforms_ros.ros.hand import HAND_TYPE_PARAM
+from artforms_ros.core.params import Change, ParamSpec as P, spec_table
 
 NODE_NAME = TASK_NODE_NAME
 PARAMS: tuple[P, ...] = spec_table((

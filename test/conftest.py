@@ -28,6 +28,7 @@ def pytest_configure(config):
     # DDS traffic of any node test stays on this machine.
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     sys.path.insert(0, str(ROOT))
+    sys.path.insert(0, str(ROOT / "test"))   # the helpers beside this file (ros_testing) for the test tree below
     if not HAVE_RCLPY and os.environ.get("CI", "").lower() in ("1", "true", "yes"):
         raise pytest.UsageError("rclpy is not importable: the node tests cannot run (CI=true refuses to skip "
                                 "them); run scripts/setup.sh")
@@ -55,7 +56,7 @@ def config_dir() -> Path:
 @pytest.fixture
 def ros_domains():
     """``lease()`` -> a fresh ROS_DOMAIN_ID held until the test ends."""
-    from artforms_ros.ros_domain import lease_domain
+    from artforms_ros.ros.ros_domain import lease_domain
 
     leases = []
 

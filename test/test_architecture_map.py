@@ -134,12 +134,35 @@ def test_core_modules_import_nothing_of_ros_when_imported():
     assert not wrong, f"core modules that import ros ones at import time (move the import or the module): {wrong}"
 
 
+ROS_FREE_FOLDERS = ("artforms_ros/core/", "artforms_ros/studies/", "artforms_ros/bags/")
+
+
+def test_the_ros_free_folders_hold_only_core_modules():
+    """The folders are the layers: whatever the map calls *ros* lives in ros/, run/ or cli/."""
+    layers = layer_of()
+    wrong = sorted(f for f, layer in layers.items() if f.startswith(ROS_FREE_FOLDERS) and layer != "core")
+    assert not wrong, f"modules of the ros layer inside a ROS-free folder (move them to artforms_ros/ros/): {wrong}"
+
+
+def test_the_test_tree_mirrors_the_packages():
+    """test/artforms_ros/<folder>/ for artforms_ros/<folder>/, test/servo_sim/ for servo_sim/; no test
+    file for a folder that does not exist, and the basenames unique (pytest imports them by name)."""
+    tests = sorted((ROOT / "test").rglob("test_*.py"))
+    names = [p.name for p in tests]
+    assert len(names) == len(set(names)), sorted({n for n in names if names.count(n) > 1})
+    for p in tests:
+        rel = p.relative_to(ROOT / "test")
+        if len(rel.parts) == 1 or rel.parts[0] == "e2e":
+            continue
+        assert (ROOT / Path(*rel.parts[:-1])).is_dir(), f"{rel} mirrors no package folder"
+
+
 def test_the_import_resolver_sees_what_a_module_imports(tmp_path):
     # the checks above are only as good as this: a relative, an absolute and a guarded import
-    found = module_imports(ROOT / "artforms_ros" / "processes.py")
-    assert "artforms_ros/dds.py" in found and "artforms_ros/ros_params.py" in found
+    found = module_imports(ROOT / "artforms_ros" / "run" / "processes.py")
+    assert "artforms_ros/ros/dds.py" in found and "artforms_ros/ros/ros_params.py" in found
     found = module_imports(ROOT / "task_sim" / "task_params.py")
-    assert "artforms_ros/contract.py" in found and "artforms_ros/params.py" in found
+    assert "artforms_ros/core/contract.py" in found and "artforms_ros/core/params.py" in found
 
 
 def all_imports(path: Path) -> set[str]:
@@ -154,7 +177,7 @@ def all_imports(path: Path) -> set[str]:
 
 
 def test_the_level_packages_talk_only_where_the_architecture_page_says():
-    allowed_servo = {"artforms_ros/cli.py", "artforms_ros/bench.py"}   # artforms servo-bench, the bench's servo row
+    allowed_servo = {"artforms_ros/cli/main.py", "artforms_ros/studies/bench.py"}   # artforms servo-bench, the bench's servo row
     wrong = []
     for p in sorted((ROOT / "artforms_ros").rglob("*.py")):
         rel = str(p.relative_to(ROOT))

@@ -10,21 +10,21 @@
 * :mod:`.messages` -- the rosbags typestore, CDR, message builders.
 * :mod:`.errors` -- one exception type per failure, all deriving from BagError.
 
-The topic contract (names, types, QoS) comes from :mod:`artforms_ros.contract` only. This
+The topic contract (names, types, QoS) comes from :mod:`artforms_ros.core.contract` only. This
 package never imports rclpy.
 """
 
 from __future__ import annotations
 
-from ..contract import contract_topics
-from .errors import *  # noqa: F401,F403
-from .errors import __all__ as _errors_all
-from .messages import (clock, deserialize, header, joint_state, msg_class, normalize_msgtype, point, point_stamped,
+from artforms_ros.core.contract import contract_topics
+from artforms_ros.bags.errors import *  # noqa: F401,F403
+from artforms_ros.bags.errors import __all__ as _errors_all
+from artforms_ros.bags.messages import (clock, deserialize, header, joint_state, msg_class, normalize_msgtype, point, point_stamped,
                        pose_stamped, serialize, time_msg, typestore)
-from .reader import BagSource, McapScanner, bag_info, find_topic, open_bag, read_messages, read_raw, topic_candidates
-from .records import BagInfo, BagMessage, ChannelRecord, Damage, RawMessage, SchemaRecord, TopicInfo
-from .recover import CheckReport, check_bag, recover_bag
-from .writer import BagWriter
+from artforms_ros.bags.reader import BagSource, McapScanner, bag_info, find_topic, open_bag, read_messages, read_raw, topic_candidates
+from artforms_ros.bags.records import BagInfo, BagMessage, ChannelRecord, Damage, RawMessage, SchemaRecord, TopicInfo
+from artforms_ros.bags.recover import CheckReport, check_bag, recover_bag
+from artforms_ros.bags.writer import BagWriter
 
 __all__ = [
     *_errors_all, "BagWriter", "BagMessage", "RawMessage", "TopicInfo", "BagInfo", "Damage", "SchemaRecord",
@@ -32,5 +32,5 @@ __all__ = [
     "deserialize", "msg_class", "time_msg", "header", "point", "point_stamped", "pose_stamped", "joint_state", "clock",
     "read_messages", "read_raw", "bag_info", "find_topic", "topic_candidates", "recover_bag", "check_bag",
     "CheckReport",
-    "contract_topics",  # from artforms_ros.contract, for callers of the former bags module
+    "contract_topics",  # from artforms_ros.core.contract, for callers of the former bags module
 ]

@@ -30,14 +30,14 @@ def _print_info(info, label: str = "") -> None:
 
 
 def _cmd_info(a: argparse.Namespace) -> int:
-    from .reader import bag_info
+    from artforms_ros.bags.reader import bag_info
 
     _print_info(bag_info(a.bag), f"{a.bag}: ")
     return 0
 
 
 def _cmd_check(a: argparse.Namespace) -> int:
-    from .recover import check_bag
+    from artforms_ros.bags.recover import check_bag
 
     rep = check_bag(a.bag)
     for name, state in rep.readers.items():
@@ -49,7 +49,7 @@ def _cmd_check(a: argparse.Namespace) -> int:
 
 
 def _cmd_recover(a: argparse.Namespace) -> int:
-    from .recover import check_bag, recover_bag
+    from artforms_ros.bags.recover import check_bag, recover_bag
 
     out = Path(a.out) if a.out else Path(str(Path(a.bag)).rstrip("/") + "_recovered")
     info = recover_bag(a.bag, out)

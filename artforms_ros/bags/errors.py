@@ -1,9 +1,9 @@
 """Exception and warning types of :mod:`artforms_ros.bags`. Every error derives from
-:class:`artforms_ros.errors.BagError`; each message names the bag and what to do."""
+:class:`artforms_ros.core.errors.BagError`; each message names the bag and what to do."""
 
 from __future__ import annotations
 
-from ..errors import BagError
+from artforms_ros.core.errors import BagError
 
 __all__ = ["BagError", "BagMissingError", "NotABagError", "BagEmptyError", "BagFormatError", "BagCorruptError",
            "BagCRCError", "BagTruncatedError", "BagExistsError", "BagWriteError", "MessageDecodeError",

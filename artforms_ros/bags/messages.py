@@ -7,7 +7,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from .errors import BagFormatError, MessageDecodeError
+from artforms_ros.bags.errors import BagFormatError, MessageDecodeError
 
 __all__ = ["typestore", "fresh_typestore", "normalize_msgtype", "msg_class", "serialize", "deserialize",
            "register_definition", "time_msg", "header", "point", "point_stamped", "pose_stamped", "joint_state",

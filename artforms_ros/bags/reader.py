@@ -30,12 +30,12 @@ from typing import Iterable, Iterator
 
 import yaml
 
-from .errors import (AmbiguousTopicError, BagCorruptError, BagCRCError, BagDamagedWarning, BagEmptyError, BagError,
+from artforms_ros.bags.errors import (AmbiguousTopicError, BagCorruptError, BagCRCError, BagDamagedWarning, BagEmptyError, BagError,
                      BagFormatError, BagMissingError, BagTruncatedError, BagTruncatedWarning, MessageDecodeError,
                      NotABagError)
-from .messages import fresh_typestore, register_definition
-from .records import BagInfo, BagMessage, ChannelRecord, Damage, RawMessage, SchemaRecord, TopicInfo
-from .writer import MCAP_MAGIC
+from artforms_ros.bags.messages import fresh_typestore, register_definition
+from artforms_ros.bags.records import BagInfo, BagMessage, ChannelRecord, Damage, RawMessage, SchemaRecord, TopicInfo
+from artforms_ros.bags.writer import MCAP_MAGIC
 
 __all__ = ["McapScanner", "BagSource", "open_bag", "read_raw", "read_messages", "bag_info", "find_topic",
            "topic_candidates"]

@@ -8,10 +8,10 @@ import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .errors import BagError, BagExistsError, BagTruncatedWarning
-from .reader import bag_info, read_raw
-from .records import BagInfo, TopicInfo
-from .writer import BagWriter
+from artforms_ros.bags.errors import BagError, BagExistsError, BagTruncatedWarning
+from artforms_ros.bags.reader import bag_info, read_raw
+from artforms_ros.bags.records import BagInfo, TopicInfo
+from artforms_ros.bags.writer import BagWriter
 
 __all__ = ["CheckReport", "check_bag", "recover_bag"]
 

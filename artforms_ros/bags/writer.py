@@ -28,10 +28,10 @@ from typing import Any, Iterable, Mapping
 
 import yaml
 
-from ..contract import ContractError, QosSpec, qos_spec
-from .errors import BagExistsError, BagFormatError, BagWriteError
-from .messages import normalize_msgtype, serialize, typestore
-from .records import TopicInfo
+from artforms_ros.core.contract import ContractError, QosSpec, qos_spec
+from artforms_ros.bags.errors import BagExistsError, BagFormatError, BagWriteError
+from artforms_ros.bags.messages import normalize_msgtype, serialize, typestore
+from artforms_ros.bags.records import TopicInfo
 
 __all__ = ["BagWriter", "resolve_qos", "MCAP_MAGIC", "CHECKPOINT_TAIL"]
 
@@ -99,7 +99,7 @@ class BagWriter:
     """Write a rosbag2 directory holding one CRC-protected MCAP file.
 
     ``topics`` maps topic name -> ``(msgtype, qos)`` where ``qos`` is a contract QoS profile
-    name (``artforms_ros.contract.QOS_PROFILES``), a rosbag2 QoS dict, a list of them or None; a
+    name (``artforms_ros.core.contract.QOS_PROFILES``), a rosbag2 QoS dict, a list of them or None; a
     :class:`TopicInfo` is accepted too (keeps a given definition and type hash, as recovery
     needs). ``optional`` names topics whose channel is only created with their first message
     (a bag without simulated time gets no empty ``/clock``). ``late_channels``: every other

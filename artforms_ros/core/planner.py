@@ -1,0 +1,1127 @@
+"""ArtformsPlanner: the ARTISTS / ARTFORMS-2 per-step loop (§2.4.3, §3.2, §4.1, Fig. 4.1,
+Appendix F parts III, VII, VIII). Pure python + numpy + numba; no ROS.
+
+One planning step (``plan_step``):
+ 1. context: posture theta and unit direction d from hand to target: CMAC input (d, theta); with
+    ``line_lookahead`` > 0 from hand to the point that far ahead on the segment's straight line
+    (``aim_point``: a hand that left the line is steered back onto it).
+ 2. recall dtheta from the LTM. If sum |dtheta| < n * agc_threshold at a context that is not
+    experienced (below) the memory has nothing here (code 9): go to 5.
+ 3. AGC: scale dtheta until the predicted hand step is within [agc_low, agc_high] (code 10 if
+    it cannot). At a well-trained context (its cells updated ``agc_trust_count`` times on
+    average) the gain is bounded by ``agc_max_gain_ltm``.
+ 4. training critic: accept when the predicted step lies in the allowed cone (else code 11).
+ 5. heuristics: the configured generator (Berkinblitt by default) for the first suggestion, the
+    fallback generator (random flailing) after that, each carrying eq. 4.7's postural step
+    projected into the hand's null space (``heuristic_posture``); each suggestion AGC-scaled and
+    judged by the heuristic critic (codes 4, 5, 6, 8); ``heuristic_tries`` suggestions at most
+    (code 7), then one more round with the cone widened to ``escape_phi_90_deg`` (code 13).
+Then the plant executes the move and ``train_step`` learns what it actually did:
+ 6. direct inverse step: learn dtheta_observed at the observed context (teacher 0), the desired
+    context (1) or both (2) -- code 1 for no joint motion, 2 for no hand motion;
+ 7. postural step (constraints = 5): recall at the same context, add eq. 4.7's delta_theta
+    taken at the posture the recalled move leads to (``postural_target: end``; the seed takes
+    it at the context posture, ``start``), with ``postural_projection`` ranked under the hand
+    (projected into its null space over the joints the stops leave free), learn again (skipped
+    on the step that reaches the target: the seed's CloseEnough()).
+docs/learning.md says why steps 3, 5 and 7 differ from the seed: long runs and untuned arms.
+
+Both are numba kernels; ``kinematic_segment`` fuses them with a kinematic plant for in-process
+experiments, and the ROS node calls ``propose``/``observe`` around the real plant.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from artforms_ros.core.arm import (PlanarArm, check_joints, clamp_joints, descend, fk, jacobian, project_null, project_null_stops,
+                  ratchet_update, reach_starts, to_target)
+from artforms_ros.studies.baseline import dls_move
+from artforms_ros.core.cmac import CMAC, CMACConfig, cmac_addresses, cmac_learn_addr, cmac_lookup, cmac_lookup_addr
+from artforms_ros.core.config import Config
+from artforms_ros.core.constraints import (MAX_OBSTACLES, N_OBS_FP, N_OBS_STATE, OBS_ACTIVE, OBS_COUNT, OFP_K_GAIN, OFP_THRESHOLD,
+                          ObstacleLayer, clearance, local_k, obstacle_step, postural_step, posture_optimal_step)
+from artforms_ros.core.critics import AGC_NO_FIT, AGC_OK, AGC_ZERO, agc, cone_critic, predict_posture, stop_share
+from artforms_ros.core.errors import JointStateError, MemoryFileError, TargetError
+from artforms_ros.core.heuristics import suggest
+from artforms_ros.core.metrics import (A_NOMOVE, CODE_DETOUR, CODE_ESCAPE, CODE_HEURISTICS_FAILED, CODE_LTM_AGC_FAILED, CODE_LTM_CRITIC,
+                      CODE_NO_DATA, CODE_NO_HAND_MOTION, CODE_NO_JOINT_MOTION, CODE_NO_UNIT_STEP, CODE_OK,
+                      CODE_OUTSIDE_CONE, CODE_RECONFIGURE, CODE_ZERO_SUGGESTION, SegmentMetrics, accumulate_obstacles, accumulate_step,
+                      count_code, new_accumulator, reset_accumulator, set_segment_line)
+from artforms_ros.core.rng import make_state
+
+# The kernels' parameter vectors, built from a Config by parameter_arrays(). The one home of
+# their indices (module-level ints: numba compiles them as constants).
+#
+# fp: float64[N_FP]
+# | index          | from the configuration                         | unit        |
+# |----------------|------------------------------------------------|-------------|
+# | F_AGC_THR      | agc_threshold_deg (no data below n * this)     | rad         |
+# | F_AGC_LO       | agc_low                                        | step_length |
+# | F_AGC_HI       | agc_high                                       | step_length |
+# | F_MAX_STEP     | max_step_deg (largest heuristic joint change)  | rad         |
+# | F_COS0         | cos(phi_0_deg)                                 | 1           |
+# | F_COS90        | cos(phi_90_deg)                                | 1           |
+# | F_NOISE        | critic noise half-width sqrt(3 noise (cos0 - cos90)) | 1     |
+# | F_ETA          | eta (LTM and K-CMAC learning rate)             | 1           |
+# | F_GAIN         | lambda / joint_scale (eq. 4.7's gain)          | 1           |
+# | F_ACURA        | acura (target reached within)                  | lu          |
+# | F_STEP         | step_length                                    | lu          |
+# | F_AGC_MAX      | agc_max_gain                                   | 1           |
+# | F_PMAX         | postural_step_max_deg                          | rad         |
+# | F_AGC_MAX_LTM  | agc_max_gain_ltm                               | 1           |
+# | F_COS_ESC      | cos(escape_phi_90_deg), 2.0 when no escape     | 1           |
+# | F_TRUST        | agc_trust_count                                | updates     |
+# | F_LOOK         | line_lookahead (0: aim at the target)          | lu          |
+# | F_NULL_RATIO   | postural_null_ratio (0: unbounded)             | 1           |
+# | F_DETOUR_MU    | detour_damping                                 | 1           |
+# | F_GUARD        | line_guard (0: no guard)                       | lu          |
+# | F_AGC_RANGE    | agc_max_gain_range (0: off)                    | 1           |
+F_AGC_THR = 0
+F_AGC_LO = 1
+F_AGC_HI = 2
+F_MAX_STEP = 3
+F_COS0 = 4
+F_COS90 = 5
+F_NOISE = 6
+F_ETA = 7
+F_GAIN = 8
+F_ACURA = 9
+F_STEP = 10
+F_AGC_MAX = 11
+F_PMAX = 12
+F_AGC_MAX_LTM = 13
+F_COS_ESC = 14
+F_TRUST = 15
+F_LOOK = 16
+F_NULL_RATIO = 17
+F_DETOUR_MU = 18
+F_GUARD = 19
+F_AGC_RANGE = 20
+N_FP = 21
+#
+# ip: int64[N_IP]
+# | index           | from the configuration                              |
+# |-----------------|-----------------------------------------------------|
+# | I_HMODE         | heuristic_mode (first suggestion)                   |
+# | I_FALLBACK      | fallback_heuristic_mode (later suggestions, escape) |
+# | I_HTRIES        | heuristic_tries                                     |
+# | I_AGC_IT        | agc_iterations                                      |
+# | I_TEACHER       | teacher: 0 observed, 1 desired, 2 both contexts     |
+# | I_CONSTRAINTS   | constraints (0: no postural step)                   |
+# | I_TRAIN_CRITIC  | 0 if no_adaptive_critic else 1                      |
+# | I_PTARGET       | postural_target: 1 end, 0 start                     |
+# | I_HPOSTURE      | heuristic_posture (0/1)                             |
+# | I_PNULL         | postural_projection: 0 none, 1 nullspace, 2 graded   |
+# | I_STALL         | stall_steps (0: never detour)                       |
+I_HMODE = 0
+I_FALLBACK = 1
+I_HTRIES = 2
+I_AGC_IT = 3
+I_TEACHER = 4
+I_CONSTRAINTS = 5
+I_TRAIN_CRITIC = 6
+I_PTARGET = 7
+I_HPOSTURE = 8
+I_PNULL = 9
+I_STALL = 10
+N_IP = 11
+
+NO_TARGET = math.inf   # train_step's target when there is none (playback): never within acura
+SOURCE_LTM = 0
+SOURCE_HEURISTIC = 1
+RECONFIGURE_MAX_JOINT = 0.35  # rad: a reconfiguring step turns no joint further (20 deg)
+RECONFIGURE_AFTER = 2     # stall_steps times: steps without progress before a segment reconfigures
+RECONFIGURE_STARTS = 16   # start postures of the reconfiguring search for a posture on the target
+GUARD_EXCURSIONS = 2      # the line guard brings the hand back this often per segment at most (guard_line)
+DETOUR_LIMIT_GAIN = 1.0   # the detour's pull toward mid-range (rad per step at a stop; baseline.dls_move)
+STATUS_OK = 0
+STATUS_NO_MOVE = -1
+
+
+def ltm_config(cfg: Config) -> CMACConfig:
+    """The LTM CMAC structure a configuration implies: inputs (dx, dy, theta_1..n), outputs dtheta."""
+    n = cfg.n
+    qj = math.radians(cfg["quantization_joint_deg"])
+    return CMACConfig(input_dims=n + 2, output_dims=n,
+                      quantization=(cfg["quantization_hand"],) * 2 + (qj,) * n,
+                      generalization=cfg["general"], memory_size=cfg["memsize"], field=cfg["tapered"],
+                      hashing=cfg["hashing"], seed=cfg["cmac_seed"])
+
+
+def ltm_gain_bound(n: int) -> float:
+    """The default bound on the AGC gain of a well-trained LTM recall, max(1.5, 1 + 6 / (n - 1)):
+    an arm of n joints has n - 2 null-space directions that an amplified recall amplifies too
+    (measured on the generated suite, docs/learning.md: 4 suits 3-7 joints, 1.5 suits 9-20; below
+    1.5 the routine shortfall of a well-aimed recall on 20 joints, 0.70-0.75 of a unit step, was
+    refused and left to the heuristics)."""
+    return max(1.5, 1.0 + 6.0 / (n - 1))
+
+
+def parameter_arrays(cfg: Config) -> tuple[np.ndarray, np.ndarray]:
+    """The kernels' (fp, ip) vectors of a configuration (index table above)."""
+    cos0 = math.cos(math.radians(cfg["phi_0_deg"]))
+    cos90 = math.cos(math.radians(cfg["phi_90_deg"]))
+    noise_amp = math.sqrt(3.0 * cfg["noise"] * max(cos0 - cos90, 0.0))  # uniform: var = a^2 / 3
+    fp = np.zeros(N_FP)
+    fp[F_PMAX] = math.radians(cfg["postural_step_max_deg"])
+    fp[F_AGC_MAX] = cfg["agc_max_gain"]
+    fp[F_AGC_MAX_LTM] = cfg["agc_max_gain_ltm"] if cfg["agc_max_gain_ltm"] > 0 else ltm_gain_bound(cfg.n)
+    fp[F_TRUST] = cfg["agc_trust_count"]
+    fp[F_LOOK] = cfg["line_lookahead"]
+    fp[F_NULL_RATIO] = cfg["postural_null_ratio"]
+    fp[F_DETOUR_MU] = cfg["detour_damping"]
+    fp[F_GUARD] = cfg["line_guard"]
+    fp[F_AGC_RANGE] = cfg["agc_max_gain_range"]
+    esc = cfg["escape_phi_90_deg"]
+    fp[F_COS_ESC] = math.cos(math.radians(esc)) if esc > cfg["phi_90_deg"] else 2.0
+    fp[F_AGC_THR] = math.radians(cfg["agc_threshold_deg"])
+    fp[F_AGC_LO] = cfg["agc_low"]
+    fp[F_AGC_HI] = cfg["agc_high"]
+    fp[F_MAX_STEP] = math.radians(cfg["max_step_deg"])
+    fp[F_COS0] = cos0
+    fp[F_COS90] = cos90
+    fp[F_NOISE] = noise_amp
+    fp[F_ETA] = cfg["eta"]
+    fp[F_GAIN] = cfg["lambda"] / cfg["joint_scale"]
+    fp[F_ACURA] = cfg["acura"]
+    fp[F_STEP] = cfg["step_length"]
+    ip = np.zeros(N_IP, dtype=np.int64)
+    ip[I_HMODE] = cfg["heuristic_mode"]
+    ip[I_FALLBACK] = cfg["fallback_heuristic_mode"]
+    ip[I_HTRIES] = cfg["heuristic_tries"]
+    ip[I_AGC_IT] = cfg["agc_iterations"]
+    ip[I_TEACHER] = cfg["teacher"]
+    ip[I_CONSTRAINTS] = cfg["constraints"]
+    ip[I_TRAIN_CRITIC] = 0 if cfg["no_adaptive_critic"] else 1
+    ip[I_PTARGET] = 1 if cfg["postural_target"] == "end" else 0
+    ip[I_HPOSTURE] = 1 if cfg["heuristic_posture"] else 0
+    ip[I_PNULL] = {"none": 0, "nullspace": 1, "graded": 2}[cfg["postural_projection"]]
+    ip[I_STALL] = cfg["stall_steps"]
+    return fp, ip
+
+
+class Workspace(NamedTuple):
+    """Scratch arrays of the kernels for an ``n``-joint arm and an LTM of ``C`` layers (allocated
+    once per planner by :meth:`allocate`; the kernels take it as it is)."""
+
+    xd: np.ndarray       # float64[n+2]: desired context of the current step (direction, posture)
+    xt: np.ndarray       # float64[n+2]: training context
+    addr: np.ndarray     # int64[C]: LTM addresses
+    act: np.ndarray      # float64[C]: LTM activations
+    y: np.ndarray        # float64[n]: recalled / suggested move (rad)
+    trial: np.ndarray    # float64[n]: predicted posture (rad)
+    pts: np.ndarray      # float64[n+1, 2]: joint positions (lu)
+    jac: np.ndarray      # float64[2, n]: hand Jacobian (lu / rad)
+    work: np.ndarray     # float64[n]: CMAC learning scratch
+    dth: np.ndarray      # float64[n]: executed joint change (rad)
+    ddj: np.ndarray      # float64[n]: postural step (rad)
+    prev_x: np.ndarray   # float64[n+2]: the previous step's context (slew rate)
+    kloc: np.ndarray     # float64[n-1]: the local K vector near obstacles
+    orig: np.ndarray     # float64[n]: projection scratch
+    frozen: np.ndarray   # bool[n]: joints held at a stop by the projection
+    prog: np.ndarray     # float64[5]: the segment's progress (reset_progress at a segment's start): nearest
+                         # distance to the target so far (lu), steps since it last shrank; the line
+                         # guard (guard_line): 1 this step detours, 0 not, -1 released; its least
+                         # distance off the line (lu) and steps since that shrank; its excursions;
+                         # 1 once the segment reconfigures (reconfigure_step)
+    kkt: np.ndarray      # float64[n+2, n+2]: posture_optimal_step's system
+    rhs: np.ndarray      # float64[n+2]: its right-hand side
+    goal: np.ndarray     # float64[n]: the posture on the target a reconfiguring segment moves to (rad)
+    starts: np.ndarray   # float64[RECONFIGURE_STARTS, n]: start postures of its search (the stop box's
+                         # centre and a Halton sequence in it, arm.reach_starts; set by the planner)
+
+    @classmethod
+    def allocate(cls, n: int, C: int) -> "Workspace":
+        return cls(xd=np.zeros(n + 2), xt=np.zeros(n + 2), addr=np.zeros(C, dtype=np.int64), act=np.zeros(C),
+                   y=np.zeros(n), trial=np.zeros(n), pts=np.zeros((n + 1, 2)), jac=np.zeros((2, n)),
+                   work=np.zeros(n), dth=np.zeros(n), ddj=np.zeros(n), prev_x=np.zeros(n + 2),
+                   kloc=np.zeros(n - 1), orig=np.zeros(n), frozen=np.zeros(n, dtype=np.bool_),
+                   prog=np.array([np.inf, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]), kkt=np.zeros((n + 2, n + 2)), rhs=np.zeros(n + 2),
+                   goal=np.zeros(n), starts=np.zeros((RECONFIGURE_STARTS, n)))
+
+
+@njit(cache=True)
+def aim_point(sx, sy, tx, ty, hx, hy, look):
+    """Where a step aims: with ``look`` > 0 the point ``look`` lu ahead of the hand's foot on the
+    straight line from the segment's start (sx, sy) to the target (tx, ty), the target itself once
+    that is nearer (pure pursuit: a hand off the line is steered back onto it); with ``look`` <= 0
+    the target (the seed). Returns (x, y) in lu."""
+    if look <= 0.0:
+        return tx, ty
+    ux = tx - sx
+    uy = ty - sy
+    L = np.sqrt(ux * ux + uy * uy)
+    if L <= 1e-12:
+        return tx, ty
+    ux /= L
+    uy /= L
+    a = (hx - sx) * ux + (hy - sy) * uy + look
+    if a >= L:
+        return tx, ty
+    a = max(a, 0.0)
+    return sx + a * ux, sy + a * uy
+
+
+@njit(cache=True)
+def reset_progress(prog):
+    """A new segment: no distance seen yet."""
+    for i in range(prog.shape[0]):
+        prog[i] = 0.0
+    prog[0] = np.inf
+
+
+@njit(cache=True)
+def note_progress(prog, dist, step, stall):
+    """Count a step that starts ``dist`` lu from the target; returns True when the segment is
+    stalled: ``stall`` > 0 steps have passed since the distance last fell below its least value
+    by a tenth of ``step``. A stalled segment stays so until the hand is nearer than ever before
+    in the segment (by that tenth of a step); then the LTM leads again."""
+    if dist < prog[0] - 0.1 * step or not np.isfinite(prog[0]):
+        prog[0] = dist
+        prog[1] = 0.0
+    else:
+        prog[1] += 1.0
+    return stalled(prog, stall)
+
+
+@njit(cache=True)
+def stalled(prog, stall):
+    """Whether the segment of ``prog`` (note_progress) is stalled: ``stall`` > 0 steps without progress."""
+    return stall > 0 and prog[1] >= stall
+
+
+@njit(cache=True)
+def reconfigure_step(theta, tx, ty, links, lo, hi, fp, ws, y):
+    """A step of a reconfiguring segment into ``y``: on its first call (``ws.prog[6]`` = 0) the
+    posture nearest ``theta`` (in joint space) found to put the hand on the target (tx, ty) within
+    a tenth of acura, by projected descent from ``theta`` and from ``ws.starts``, goes to
+    ``ws.goal`` and ``ws.prog[6]`` to 1; then each call moves straight toward it by at most
+    RECONFIGURE_MAX_JOINT rad per joint and about one hand step. Returns False when no such
+    posture was found or the goal is reached (the caller goes on as without)."""
+    n = theta.shape[0]
+    step = fp[F_STEP]
+    if ws.prog[6] == 0.0:
+        tol = 0.1 * fp[F_ACURA]
+        best = np.inf
+        th = np.empty(n)
+        for k in range(ws.starts.shape[0] + 1):
+            for i in range(n):
+                th[i] = theta[i] if k == 0 else min(max(ws.starts[k - 1, i], lo[i]), hi[i])
+            err = descend(th, tx, ty, links, lo, hi, 200, tol, ws.pts, ws.jac, ws.frozen)
+            if err <= tol:
+                d = 0.0
+                for i in range(n):
+                    d += (th[i] - theta[i]) ** 2
+                if d < best:
+                    best = d
+                    for i in range(n):
+                        ws.goal[i] = th[i]
+        if not np.isfinite(best):
+            return False
+        ws.prog[6] = 1.0
+    big = 0.0
+    for i in range(n):
+        y[i] = ws.goal[i] - theta[i]
+        big = max(big, abs(y[i]))
+    if big <= 1e-9:
+        return False
+    a = min(1.0, RECONFIGURE_MAX_JOINT / big)
+    hx, hy = fk(theta, links)
+    for _ in range(8):
+        for i in range(n):
+            ws.trial[i] = theta[i] + a * y[i]
+        px, py = fk(ws.trial, links)
+        if np.sqrt((px - hx) ** 2 + (py - hy) ** 2) <= 1.5 * step:
+            break
+        a *= 0.5
+    for i in range(n):
+        y[i] *= a
+    return True
+
+
+@njit(cache=True)
+def detour_move(theta, links, lo, hi, ex, ey, kv, fp, ws, y):
+    """The stall detour's joint move for the hand step (ex, ey) lu at ``theta``, into ``y``: the
+    comparator's (baseline.dls_move, its null-space pulls bounded as a stored move's are)."""
+    step = fp[F_STEP]
+    dls_move(theta, links, lo, hi, ex, ey, 0.25 * step * step, kv, fp[F_GAIN], DETOUR_LIMIT_GAIN, ws.pts, ws.jac,
+             ws.frozen, ws.ddj, ws.orig, y)
+    if fp[F_NULL_RATIO] > 0.0:
+        bound_null_motion(theta, links, y, fp[F_NULL_RATIO], ws)
+
+
+@njit(cache=True)
+def guard_move(theta, links, lo, hi, ex, ey, kv, fp, ws, y):
+    """The line guard's joint move for the hand step (ex, ey) lu at ``theta``, into ``y``: the
+    posture-optimal step (constraints.posture_optimal_step) with detour_damping > 0, else the stall
+    detour's move."""
+    if fp[F_DETOUR_MU] > 0.0:
+        jacobian(theta, links, ws.pts, ws.jac)
+        posture_optimal_step(theta, ws.jac, lo, hi, ex, ey, kv, fp[F_DETOUR_MU], ws.kkt, ws.rhs, ws.frozen, y)
+    else:
+        detour_move(theta, links, lo, hi, ex, ey, kv, fp, ws, y)
+
+
+@njit(cache=True)
+def route_holds(theta, links, lo, hi, sx, sy, tx, ty, kv, fp, stall, ws):
+    """Whether the line guard's own move (the posture-optimal step toward the aim point on the
+    line (sx, sy) -> (tx, ty), detour_damping) would, repeated from ``theta``, bring the hand to the
+    target: simulated on the arm's model, at most 4 times as many steps as the line and the way
+    back to it are long, giving up after ``stall`` steps without coming nearer the target (by a
+    tenth of a step). ``ws.kkt``, ``ws.rhs``, ``ws.frozen`` are scratch."""
+    n = theta.shape[0]
+    th = theta.copy()
+    d = np.empty(n)
+    step = fp[F_STEP]
+    hx, hy = fk(th, links)
+    best = np.sqrt((tx - hx) ** 2 + (ty - hy) ** 2)
+    limit = int(4.0 * (best + np.sqrt((sx - hx) ** 2 + (sy - hy) ** 2)) / step) + 10
+    idle = 0
+    for _ in range(limit):
+        dist = np.sqrt((tx - hx) ** 2 + (ty - hy) ** 2)
+        if dist <= fp[F_ACURA]:
+            return True
+        if dist < best - 0.1 * step:
+            best = dist
+            idle = 0
+        else:
+            idle += 1
+            if stall > 0 and idle >= stall:
+                return False
+        ax, ay = aim_point(sx, sy, tx, ty, hx, hy, max(fp[F_LOOK], step))
+        ex = ax - hx
+        ey = ay - hy
+        e = np.sqrt(ex * ex + ey * ey)
+        if e <= 1e-12:
+            return False
+        s = min(step, e) / e
+        guard_move(th, links, lo, hi, s * ex, s * ey, kv, fp, ws, d)
+        for i in range(n):
+            th[i] = min(max(th[i] + d[i], lo[i]), hi[i])
+        hx, hy = fk(th, links)
+    return False
+
+
+@njit(cache=True)
+def guard_line(prog, theta, links, lo, hi, sx, sy, tx, ty, hx, hy, kv, fp, stall, ws):
+    """Set ``prog[2]`` to 1 (this step detours back toward the line) when line_guard > 0 and the
+    hand (hx, hy) at ``theta`` is farther than line_guard lu from the straight line
+    (sx, sy) -> (tx, ty), else to 0. The guard takes over only where its own move can finish the
+    segment from there (route_holds, checked once per excursion off the line); it is released for
+    the rest of the segment (``prog[2]`` = -1) when it cannot, when the segment stalled
+    (note_progress), after GUARD_EXCURSIONS excursions, or after ``stall`` > 0 guarded steps
+    without bringing the hand nearer the line (by a tenth of a step): the LTM and the stall detour
+    then go on as without the guard."""
+    guard = fp[F_GUARD]
+    step = fp[F_STEP]
+    if guard <= 0.0 or prog[2] < 0.0:
+        return
+    if stalled(prog, stall):
+        prog[2] = -1.0
+        return
+    ux = tx - sx
+    uy = ty - sy
+    L = np.sqrt(ux * ux + uy * uy)
+    if L <= 1e-12:
+        prog[2] = 0.0
+        return
+    off = abs((hx - sx) * uy - (hy - sy) * ux) / L
+    if off <= guard:
+        prog[2] = 0.0
+        return
+    if prog[2] == 0.0:
+        prog[5] += 1.0     # a new excursion
+        if prog[5] > GUARD_EXCURSIONS or not route_holds(theta, links, lo, hi, sx, sy, tx, ty, kv, fp, stall, ws):
+            prog[2] = -1.0
+            return
+        prog[3] = off
+        prog[4] = 0.0
+    elif off < prog[3] - 0.1 * step:
+        prog[3] = off
+        prog[4] = 0.0
+    else:
+        prog[4] += 1.0
+    prog[2] = 1.0
+    if stall > 0 and prog[4] >= stall:
+        prog[2] = -1.0
+
+
+@njit(cache=True)
+def range_agc(theta, hx, hy, links, lo, hi, step, fp, ip, ws, y, trial):
+    """The AGC of a trusted recall (``ws.work``, as recalled) that the bound refuses, on its
+    hand-moving part alone: y = null + g * range (range = J+ J recall at ``theta``, null the rest),
+    g rescaled to a unit hand step (at most agc_max_gain_range). The bound is there because a gain
+    amplifies the null-space content that is trained back with the move; scaling the range part
+    leaves that content as recalled. Writes ``y`` and ``trial``; returns agc()'s (status, sx, sy)."""
+    n = theta.shape[0]
+    for i in range(n):
+        ws.ddj[i] = ws.work[i]
+    jacobian(theta, links, ws.pts, ws.jac)
+    project_null(ws.jac, ws.ddj)
+    g = 1.0
+    sx = 0.0
+    sy = 0.0
+    for _ in range(ip[I_AGC_IT] + 1):
+        for i in range(n):
+            y[i] = ws.ddj[i] + g * (ws.work[i] - ws.ddj[i])
+        predict_posture(theta, y, lo, hi, trial)
+        x1, y1 = fk(trial, links)
+        sx = x1 - hx
+        sy = y1 - hy
+        L = np.sqrt(sx * sx + sy * sy)
+        if L < 1e-9 * step:
+            return AGC_ZERO, sx, sy
+        if fp[F_AGC_LO] * step <= L <= fp[F_AGC_HI] * step:
+            return AGC_OK, sx, sy
+        g *= step / L
+        if g > fp[F_AGC_RANGE]:
+            break
+    return AGC_NO_FIT, sx, sy
+
+
+@njit(cache=True)
+def ltm_step(theta, hx, hy, dx, dy, links, lo, hi, W, bitmap, counts, tables, fp, ip, rng, ws, cmd, acc):
+    """The LTM's move for hand direction (dx, dy) at ``theta`` (plan_step's arguments): the recall
+    at context ``ws.xd``, scaled by the AGC to a unit hand step and judged by the training
+    critic. Writes ``cmd`` and returns STATUS_OK, or counts why not and returns STATUS_NO_MOVE."""
+    y, trial = ws.y, ws.trial
+    n = theta.shape[0]
+    step = fp[F_STEP]
+    cmac_lookup(W, bitmap, tables, ws.xd, ws.addr, ws.act, y)
+    s = 0.0
+    for i in range(n):
+        s += abs(y[i])
+    trusted = False
+    if s > 0.0:
+        exp = 0.0
+        for k in range(ws.addr.shape[0]):
+            exp += counts[ws.addr[k]]
+        trusted = exp >= fp[F_TRUST] * ws.addr.shape[0]
+    # the seed's "no data" test is the recall's size; an experienced context (its cells trained
+    # agc_trust_count times on average) has data whatever the size: a long chain of short links
+    # moves its hand a unit step with less than n * agc_threshold of joint motion
+    if s > 0.0 and (s >= n * fp[F_AGC_THR] or trusted):
+        # an experienced context whose recall needs a large gain is inconsistent, not merely
+        # faint: its gain is bounded by agc_max_gain_ltm, since every executed move is trained
+        # back (docs/learning.md)
+        gmax = fp[F_AGC_MAX_LTM] if trusted else fp[F_AGC_MAX]
+        bounded = gmax < fp[F_AGC_MAX]
+        if bounded:
+            for i in range(n):
+                ws.work[i] = y[i]     # the recall as recalled, for a second try below
+        st, sx, sy = agc(theta, hx, hy, y, links, lo, hi, step, fp[F_AGC_LO], fp[F_AGC_HI], ip[I_AGC_IT], gmax, trial)
+        if st == AGC_NO_FIT and bounded:
+            # ... unless a joint stop is what makes it short: the bound is on the recall's own
+            # shortfall; the share of the hand step a stop cuts off may be made up by the other
+            # joints (docs/learning.md, change 2)
+            share = stop_share(theta, hx, hy, ws.work, links, lo, hi, trial)
+            if share > 1.0:
+                for i in range(n):
+                    y[i] = ws.work[i]
+                st, sx, sy = agc(theta, hx, hy, y, links, lo, hi, step, fp[F_AGC_LO], fp[F_AGC_HI], ip[I_AGC_IT],
+                                 min(gmax * share, fp[F_AGC_MAX]), trial)
+        if st == AGC_NO_FIT and bounded and fp[F_AGC_RANGE] > gmax:
+            st, sx, sy = range_agc(theta, hx, hy, links, lo, hi, step, fp, ip, ws, y, trial)
+        if st == AGC_OK:
+            if ip[I_TRAIN_CRITIC] == 0 or cone_critic(dx, dy, sx, sy, fp[F_COS0], fp[F_COS90], fp[F_NOISE], rng):
+                for i in range(n):
+                    cmd[i] = trial[i]
+                return STATUS_OK
+            count_code(acc, CODE_LTM_CRITIC)
+        else:
+            count_code(acc, CODE_LTM_AGC_FAILED)
+    else:
+        count_code(acc, CODE_NO_DATA)
+    return STATUS_NO_MOVE
+
+
+@njit(cache=True)
+def plan_step(theta, hx, hy, tx, ty, links, lo, hi, W, bitmap, counts, tables, fp, ip, kv, rng, ws, cmd, acc):
+    """Choose the next move. Writes the commanded posture to ``cmd``; returns (status, source):
+    STATUS_OK or STATUS_NO_MOVE, SOURCE_LTM or SOURCE_HEURISTIC. ``ws.xd`` holds the desired
+    context afterwards; each failure on the way is counted in ``acc`` (metrics.CODE_*).
+
+    theta           float64[n]     posture (rad)
+    hx, hy          float          hand position at theta (lu)
+    tx, ty          float          target (lu)
+    links           float64[n]     link lengths (lu)
+    lo, hi          float64[n]     joint stops (rad)
+    W, bitmap, counts, tables      the LTM: float64[M, n], uint8[M], uint32[M], CMACTables
+    fp, ip          float64[N_FP], int64[N_IP]  parameters (index table above)
+    kv              float64[n-1]   the K vector of eq. 4.7
+    rng             uint64[1]      generator state, advanced
+    ws              Workspace (``ws.prog`` says whether the segment is stalled: note_progress)
+    cmd             float64[n]     out: the commanded posture (rad)
+    acc             float64[ACC_SIZE]  the segment's metrics accumulator
+    """
+    xd, y, trial = ws.xd, ws.y, ws.trial
+    n = theta.shape[0]
+    dx = tx - hx
+    dy = ty - hy
+    dist = np.sqrt(dx * dx + dy * dy)
+    if dist <= 1e-12:
+        count_code(acc, CODE_NO_HAND_MOTION)
+        return STATUS_NO_MOVE, SOURCE_LTM
+    dx /= dist
+    dy /= dist
+    xd[0] = dx
+    xd[1] = dy
+    for i in range(n):
+        xd[2 + i] = theta[i]
+    step = fp[F_STEP]
+    if stalled(ws.prog, ip[I_STALL]) or ws.prog[2] > 0.5:
+        # stalled (the stops hold the hand off the way it was going): the comparator's move, the
+        # stop-aware resolved-rate step toward (dx, dy) (the caller aims at the target itself)
+        # with the posture and joint-limit pulls in its null space (no larger than the rule for a
+        # stored move allows), in any direction the escape cone allows; the LTM is not asked (it
+        # led here)
+        s = min(step, dist)
+        if ws.prog[6] > 0.0 or (ip[I_STALL] > 0 and ws.prog[1] >= RECONFIGURE_AFTER * ip[I_STALL]):
+            # the detour stalled as long again: straight in joint space to a posture on the target
+            # (the stop box is convex, so that way stays inside it); held for the rest of the segment
+            if reconfigure_step(theta, tx, ty, links, lo, hi, fp, ws, y):
+                for i in range(n):
+                    cmd[i] = min(max(theta[i] + y[i], lo[i]), hi[i])
+                count_code(acc, CODE_RECONFIGURE)
+                return STATUS_OK, SOURCE_HEURISTIC
+        if stalled(ws.prog, ip[I_STALL]):
+            detour_move(theta, links, lo, hi, s * dx, s * dy, kv, fp, ws, y)
+        else:
+            guard_move(theta, links, lo, hi, s * dx, s * dy, kv, fp, ws, y)
+        for i in range(n):
+            y[i] += theta[i]
+        clamp_joints(y, lo, hi, trial)
+        sx, sy = fk(trial, links)
+        if cone_critic(dx, dy, sx - hx, sy - hy, fp[F_COS0], min(fp[F_COS_ESC], fp[F_COS90]), fp[F_NOISE], rng):
+            for i in range(n):
+                cmd[i] = trial[i]
+            count_code(acc, CODE_DETOUR)
+            return STATUS_OK, SOURCE_HEURISTIC
+    else:
+        if ltm_step(theta, hx, hy, dx, dy, links, lo, hi, W, bitmap, counts, tables, fp, ip, rng, ws, cmd,
+                    acc) == STATUS_OK:
+            return STATUS_OK, SOURCE_LTM
+    for t in range(ip[I_HTRIES]):
+        mode = ip[I_HMODE] if t == 0 else ip[I_FALLBACK]
+        c = suggest(mode, theta, links, dx, dy, fp[F_MAX_STEP], rng, ws.pts, ws.jac, y)
+        if c != CODE_OK:
+            count_code(acc, c)
+            continue
+        if ip[I_HPOSTURE] != 0 and ip[I_CONSTRAINTS] != 0:
+            # the suggestion carries eq. 4.7's postural step too, projected into the hand's null
+            # space (the heuristics, like the critics, may use the arm's model) and no larger than
+            # the suggestion itself: heuristic moves then do not kink the arm onto its stops
+            # (docs/learning.md)
+            postural_step(theta, kv, fp[F_GAIN], ws.ddj)
+            jacobian(theta, links, ws.pts, ws.jac)
+            project_null(ws.jac, ws.ddj)
+            m = 0.0
+            for i in range(n):
+                m = max(m, abs(ws.ddj[i]))
+            f = 1.0 if m <= fp[F_MAX_STEP] else fp[F_MAX_STEP] / m
+            for i in range(n):
+                y[i] += f * ws.ddj[i]
+        st, sx, sy = agc(theta, hx, hy, y, links, lo, hi, step, fp[F_AGC_LO], fp[F_AGC_HI], ip[I_AGC_IT], fp[F_AGC_MAX], trial)
+        if st != AGC_OK:
+            count_code(acc, CODE_ZERO_SUGGESTION if st == AGC_ZERO else CODE_NO_UNIT_STEP)
+            continue
+        if cone_critic(dx, dy, sx, sy, fp[F_COS0], fp[F_COS90], fp[F_NOISE], rng):
+            for i in range(n):
+                cmd[i] = trial[i]
+            return STATUS_OK, SOURCE_HEURISTIC
+        count_code(acc, CODE_OUTSIDE_CONE)
+    count_code(acc, CODE_HEURISTICS_FAILED)
+    if fp[F_COS_ESC] < fp[F_COS90]:
+        # stuck: no suggestion keeps the hand inside the allowed cone (typically joints pinned on
+        # their stops in a kinked posture). Try the fallback generator once more with the cone
+        # widened to escape_phi_90 (the seed's Lyapunov counter-example, section 4.9: a move
+        # that first increases the distance to the target can be the only way on).
+        for t in range(ip[I_HTRIES]):
+            c = suggest(ip[I_FALLBACK], theta, links, dx, dy, fp[F_MAX_STEP], rng, ws.pts, ws.jac, y)
+            if c != CODE_OK:
+                continue
+            st, sx, sy = agc(theta, hx, hy, y, links, lo, hi, step, fp[F_AGC_LO], fp[F_AGC_HI], ip[I_AGC_IT],
+                             fp[F_AGC_MAX], trial)
+            if st == AGC_OK and cone_critic(dx, dy, sx, sy, fp[F_COS0], fp[F_COS_ESC], fp[F_NOISE], rng):
+                for i in range(n):
+                    cmd[i] = trial[i]
+                count_code(acc, CODE_ESCAPE)
+                return STATUS_OK, SOURCE_HEURISTIC
+    return STATUS_NO_MOVE, SOURCE_HEURISTIC
+
+
+@njit(cache=True)
+def bound_null_motion(theta0, links, y, ratio, ws):
+    """Scale the part of move ``y`` that leaves the hand still (at ``theta0``, first order) down to
+    at most ``ratio`` times the rest (the minimum-norm joint motion of the same hand step), in
+    place; ``ws.ddj`` is scratch. The stored move then carries a posture correction proportional
+    to its hand step, as a null-space controller's gain does, however far the posture is from
+    the constraint."""
+    n = y.shape[0]
+    for i in range(n):
+        ws.ddj[i] = y[i]
+    jacobian(theta0, links, ws.pts, ws.jac)
+    project_null(ws.jac, ws.ddj)
+    nn = 0.0
+    rr = 0.0
+    for i in range(n):
+        nn += ws.ddj[i] * ws.ddj[i]
+        r = y[i] - ws.ddj[i]
+        rr += r * r
+    lim = ratio * np.sqrt(rr)
+    nn = np.sqrt(nn)
+    if nn > lim:
+        f = 1.0 - lim / nn
+        for i in range(n):
+            y[i] -= f * ws.ddj[i]
+
+
+@njit(cache=True)
+def _train_at(x, theta0, dth, W, bitmap, counts, tables, fp, ip, kv, ws, obs, constrain, links, lo, hi):
+    """Learn the move ``dth`` at context ``x`` and, if ``constrain``, the postural step after it."""
+    addr, act, y = ws.addr, ws.act, ws.y
+    ss = cmac_addresses(x, tables, addr, act)
+    for k in range(addr.shape[0]):
+        bitmap[addr[k]] = 1
+    cmac_learn_addr(W, counts, addr, act, ss, dth, fp[F_ETA], ws.work)
+    if constrain:
+        cmac_lookup_addr(W, addr, act, y)
+        # eq. 4.7's gradient at the context posture (the seed) or at the posture the recalled
+        # move leads to ('end': F is linear, so this adds -gain * H * y, a damping of the stored
+        # constraint-violating motion that the seed's integrating update lacks; docs/learning.md)
+        if ip[I_PTARGET] == 1:
+            for i in range(y.shape[0]):
+                ws.trial[i] = theta0[i] + y[i]
+        else:
+            for i in range(y.shape[0]):
+                ws.trial[i] = theta0[i]
+        if obs.state[OBS_ACTIVE] != 0:
+            local_k(obs, x, kv, ws.kloc)
+            postural_step(ws.trial, ws.kloc, fp[F_GAIN], ws.ddj)
+        else:
+            postural_step(ws.trial, kv, fp[F_GAIN], ws.ddj)
+        if ip[I_PNULL] != 0:
+            # the primary task first: only the part of the postural step that leaves the hand
+            # still and that the stops let happen (at the posture the move leads to) is added, so
+            # where the constraint cannot be held the stored move still puts the hand on the line
+            for i in range(y.shape[0]):
+                ws.trial[i] = min(max(theta0[i] + y[i], lo[i]), hi[i])
+            jacobian(theta0, links, ws.pts, ws.jac)
+            project_null_stops(ws.trial, lo, hi, ws.jac, ws.ddj, ws.orig, ws.frozen)
+            if ip[I_PNULL] == 2:
+                # graded: the share of the step that the hand's null space holds decides how much of
+                # the rest (the part that would move the hand) is kept
+                pn = 0.0
+                po = 0.0
+                for i in range(y.shape[0]):
+                    pn += ws.ddj[i] * ws.ddj[i]
+                    po += ws.orig[i] * ws.orig[i]
+                w = np.sqrt(pn / po) if po > 0.0 else 0.0
+                for i in range(y.shape[0]):
+                    ws.ddj[i] += w * (ws.orig[i] - ws.ddj[i])
+        pmax = fp[F_PMAX]
+        for i in range(y.shape[0]):
+            y[i] += min(max(ws.ddj[i], -pmax), pmax)
+        if fp[F_NULL_RATIO] > 0.0:
+            bound_null_motion(theta0, links, y, fp[F_NULL_RATIO], ws)
+        cmac_learn_addr(W, counts, addr, act, ss, y, fp[F_ETA], ws.work)
+
+
+@njit(cache=True)
+def train_step(theta0, h0x, h0y, theta1, h1x, h1y, dx, dy, tx, ty, W, bitmap, counts, tables, fp, ip, kv, ws, obs,
+               links, lo, hi):
+    """Learn what the plant did. Returns (code, k_adjustments): code CODE_OK (trained),
+    CODE_NO_JOINT_MOTION or CODE_NO_HAND_MOTION; k_adjustments = elbows the retina found near an
+    obstacle.
+
+    theta0          float64[n]  posture before the step (rad)
+    h0x, h0y        float       hand before the step (lu)
+    theta1          float64[n]  posture after the step (rad)
+    h1x, h1y        float       hand after the step (lu)
+    dx, dy          float       desired unit hand direction of the step (the desired context)
+    tx, ty          float       target (lu): no postural step within acura of it; NO_TARGET (inf):
+                                none, every step is constrained (playback has no CloseEnough())
+    W, bitmap, counts, tables   the LTM: float64[M, n], uint8[M], uint32[M], CMACTables (trained)
+    fp, ip          float64[N_FP], int64[N_IP]  parameters (index table above)
+    kv              float64[n-1]  the K vector of eq. 4.7
+    ws              Workspace
+    obs             ObstacleLayer (its K-CMAC is trained near obstacles)
+    links           float64[n]  link lengths (lu)
+    lo, hi          float64[n]  joint stops (rad): the postural step's null-space projection holds them
+    """
+    xt = ws.xt
+    dth = ws.dth
+    n = theta0.shape[0]
+    moved = False
+    for i in range(n):
+        dth[i] = theta1[i] - theta0[i]
+        if dth[i] != 0.0:
+            moved = True
+    if not moved:
+        return CODE_NO_JOINT_MOTION, 0
+    sx = h1x - h0x
+    sy = h1y - h0y
+    L = np.sqrt(sx * sx + sy * sy)
+    if L <= 0.0:
+        return CODE_NO_HAND_MOTION, 0
+    rx = tx - h1x
+    ry = ty - h1y
+    constrain = ip[I_CONSTRAINTS] != 0 and np.sqrt(rx * rx + ry * ry) > fp[F_ACURA]
+    teacher = ip[I_TEACHER]
+    nadj = 0
+    for pass_ in range(2):
+        if pass_ == 0 and not (teacher == 0 or teacher == 2):
+            continue
+        if pass_ == 1 and not (teacher == 1 or teacher == 2):
+            continue
+        xt[0] = sx / L if pass_ == 0 else dx
+        xt[1] = sy / L if pass_ == 0 else dy
+        for i in range(n):
+            xt[2 + i] = theta0[i]
+        if obs.state[OBS_ACTIVE] != 0 and constrain and nadj == 0:
+            nadj = obstacle_step(theta1, links, ws.pts, xt, obs, fp[F_ETA])
+        _train_at(xt, theta0, dth, W, bitmap, counts, tables, fp, ip, kv, ws, obs, constrain, links, lo, hi)
+    return CODE_OK, nadj
+
+
+@njit(cache=True)
+def kinematic_segment(theta, sx, sy, tx, ty, max_steps, links, lo, hi, ratchet, engaged, W, bitmap, counts, tables,
+                      fp, ip, kv, rng, ws, obs, acc, inv_q, C):
+    """Run one path segment on a kinematic plant (joint stops, ratchet). ``theta`` is updated in
+    place. Returns (completed, steps_taken).
+
+    theta           float64[n]  posture (rad), updated
+    sx, sy          float       where the segment's straight line starts (lu; the aim point's line)
+    tx, ty          float       target (lu)
+    max_steps       int         steps at most
+    links           float64[n]  link lengths (lu)
+    lo, hi          float64[n]  joint stops (rad); the ratchet tightens them
+    ratchet         bool        the seed's ratchet is on
+    engaged         bool[1]     the ratchet's state, updated
+    W, bitmap, counts, tables   the LTM: float64[M, n], uint8[M], uint32[M], CMACTables
+    fp, ip          float64[N_FP], int64[N_IP]  parameters (index table above)
+    kv              float64[n-1]  the K vector of eq. 4.7
+    rng             uint64[1]   generator state, advanced
+    ws              Workspace
+    obs             ObstacleLayer
+    acc             float64[ACC_SIZE]  the segment's metrics accumulator
+    inv_q           float64[n+2]  1 / the LTM's quantization (slew rate)
+    C               int         the LTM's generalization (slew rate)
+    """
+    pts = ws.pts
+    dth = ws.dth
+    n = theta.shape[0]
+    cmd = np.empty(n)
+    theta1 = np.empty(n)
+    acura = fp[F_ACURA]
+    steps = 0
+    while steps < max_steps:
+        hx, hy, rx, ry, dist = to_target(theta, links, tx, ty)
+        if dist <= acura:
+            return True, steps
+        steps += 1
+        if note_progress(ws.prog, dist, fp[F_STEP], ip[I_STALL]):
+            ax, ay = tx, ty
+        else:
+            ax, ay = aim_point(sx, sy, tx, ty, hx, hy, fp[F_LOOK])
+        guard_line(ws.prog, theta, links, lo, hi, sx, sy, tx, ty, hx, hy, kv, fp, ip[I_STALL], ws)
+        status, src = plan_step(theta, hx, hy, ax, ay, links, lo, hi, W, bitmap, counts, tables, fp, ip, kv, rng, ws, cmd,
+                                acc)
+        if status != STATUS_OK:
+            acc[A_NOMOVE] += 1.0
+            continue
+        clamp_joints(cmd, lo, hi, theta1)
+        h1x, h1y = fk(theta1, links)
+        code, nadj = train_step(theta, hx, hy, theta1, h1x, h1y, rx / dist, ry / dist, tx, ty, W, bitmap, counts,
+                                tables, fp, ip, kv, ws, obs, links, lo, hi)
+        count_code(acc, code)
+        if obs.state[OBS_COUNT] > 0:
+            accumulate_obstacles(acc, clearance(theta1, links, pts, obs), nadj)
+        for i in range(n):
+            dth[i] = theta1[i] - theta[i]
+        accumulate_step(acc, theta1, dth, h1x - hx, h1y - hy, rx / dist, ry / dist, src == SOURCE_HEURISTIC, kv,
+                        ws.xd, ws.prev_x, inv_q, C)
+        for i in range(n):
+            theta[i] = theta1[i]
+        if ratchet:
+            engaged[0] = ratchet_update(theta, lo, hi, engaged[0])
+    hx, hy = fk(theta, links)
+    return np.sqrt((tx - hx) ** 2 + (ty - hy) ** 2) <= acura, steps
+
+
+@dataclass
+class Proposal:
+    command: np.ndarray   # commanded posture (rad), joint stops applied
+    ok: bool              # False: no acceptable move was found (hold posture)
+    heuristic: bool       # the move came from a heuristic, not from the LTM
+    direction: np.ndarray  # desired unit hand direction of this step
+
+
+class ArtformsPlanner:
+    """The planner for one arm. The LTM is a :class:`CMAC`; metrics accumulate per segment."""
+
+    def __init__(self, cfg: Config, ltm: CMAC | None = None):
+        self.cfg = cfg
+        n = cfg.n
+        self.arm = PlanarArm.from_config(cfg)
+        want = ltm_config(cfg)
+        if ltm is not None and ltm.config != want:
+            raise MemoryFileError(f"the memory given was made for {ltm.config}, the configuration needs {want}")
+        self.ltm = ltm if ltm is not None else CMAC(want)
+        self.kv = np.asarray(cfg["kv"], dtype=np.float64)
+        self.fp, self.ip = parameter_arrays(cfg)
+        self.rng = make_state(cfg["seed"])
+        self.ws = Workspace.allocate(n, cfg["general"])
+        lo, hi = self.arm.reach_limits()
+        self.ws.starts[:] = reach_starts(lo, hi, RECONFIGURE_STARTS)
+        self.acc = new_accumulator()
+        self._inv_q = 1.0 / np.asarray(self.ltm.config.quantization)
+        self._engaged = np.zeros(1, dtype=np.bool_)
+        self._cmd = np.zeros(n)
+        self.home = np.radians(np.asarray(cfg["home_posture_deg"], dtype=np.float64))
+        self.segment_start: np.ndarray | None = None
+        self.segment_target: np.ndarray | None = None
+        self.total_steps = 0
+        self._init_obstacle_layer(cfg)
+
+    # -- obstacle layer (section 5.3) ---------------------------------------------------------
+    def _init_obstacle_layer(self, cfg: Config) -> None:
+        n, C = cfg.n, cfg["general"]
+        rq = cfg["retina_quantization"]
+        self.retina = CMAC(CMACConfig(input_dims=2, output_dims=1, quantization=(rq, rq),
+                                      generalization=cfg["retina_general"], memory_size=cfg["retina_memsize"],
+                                      seed=cfg["cmac_seed"] + 1))
+        kc = ltm_config(cfg)
+        self.kcmac = CMAC(CMACConfig(input_dims=kc.input_dims, output_dims=n - 1, quantization=kc.quantization,
+                                     generalization=kc.generalization, memory_size=kc.memory_size, field=kc.field,
+                                     hashing=kc.hashing, seed=cfg["cmac_seed"] + 2))
+        self._obs_state = np.zeros(N_OBS_STATE, dtype=np.int64)
+        ofp = np.zeros(N_OBS_FP)
+        ofp[OFP_THRESHOLD], ofp[OFP_K_GAIN] = cfg["retina_threshold"], cfg["k_gain"]
+        self._obs_centers = np.zeros((MAX_OBSTACLES, 3))
+        Cr = cfg["retina_general"]
+        self._obs = ObstacleLayer(
+            state=self._obs_state, retina_w=self.retina.weights, retina_bitmap=self.retina.bitmap,
+            retina_tables=self.retina.tables, k_w=self.kcmac.weights, k_bitmap=self.kcmac.bitmap,
+            k_counts=self.kcmac.counts, k_tables=self.kcmac.tables, ofp=ofp, centers=self._obs_centers,
+            r_addr=np.zeros(Cr, dtype=np.int64), r_act=np.zeros(Cr), r_out=np.zeros(self.retina.config.output_dims),
+            k_addr=np.zeros(C, dtype=np.int64), k_act=np.zeros(C), k_vec=np.zeros(n - 1), k_work=np.zeros(n - 1))
+        for ob in cfg["obstacles"]:  # known for the clearance metric; the retina sees them when presented
+            self._register_obstacle(np.asarray(ob, dtype=np.float64), cfg["obstacle_radius"])
+
+    def _register_obstacle(self, p: np.ndarray, radius: float) -> None:
+        k = int(self._obs_state[OBS_COUNT])
+        if any(np.allclose(self._obs_centers[i, :2], p) for i in range(k)) or k >= MAX_OBSTACLES:
+            return
+        self._obs_centers[k] = (p[0], p[1], radius)
+        self._obs_state[OBS_COUNT] = k + 1
+
+    @property
+    def obstacles(self) -> np.ndarray:
+        """Presented obstacles as rows (x, y, radius)."""
+        return self._obs_centers[: self._obs_state[OBS_COUNT]].copy()
+
+    def add_obstacle(self, point: object, radius: float | None = None) -> None:
+        """Present an exterior obstacle: train the retina (R-CMAC) to 1.0 there with eta = 1."""
+        p = np.asarray(point, dtype=np.float64).reshape(-1)[:2]
+        if p.shape[0] != 2 or not np.all(np.isfinite(p)):
+            raise TargetError(f"obstacle must be a finite (x, y), got {point!r}")
+        self.retina.learn(p, [1.0], eta=1.0)
+        self._register_obstacle(p, self.cfg["obstacle_radius"] if radius is None else float(radius))
+        self._obs_state[OBS_ACTIVE] = 1
+
+    def touch(self, point: object) -> None:
+        """A contact reported by the arm's touch sheath (section 5.3.2.1): mark it on the retina."""
+        p = np.asarray(point, dtype=np.float64).reshape(-1)[:2]
+        if p.shape[0] != 2 or not np.all(np.isfinite(p)):
+            raise TargetError(f"contact point must be a finite (x, y), got {point!r}")
+        self.retina.learn(p, [1.0], eta=1.0)
+        self._obs_state[OBS_ACTIVE] = 1
+
+    def clear_obstacles(self) -> None:
+        """Forget the retina (a short-term memory); the learned K field stays in the K-CMAC."""
+        self.retina.clear()
+        self._obs_state[OBS_ACTIVE] = 0
+
+    def local_k(self, theta: object, direction: object) -> np.ndarray:
+        """The K vector the postural step uses at context (direction, theta)."""
+        x = np.concatenate([np.asarray(direction, dtype=np.float64)[:2], self.check_posture(theta)])
+        out = np.zeros(self.num_joints - 1)
+        local_k(self._obs, x, self.kv, out)
+        return out
+
+    def clearance(self, theta: object) -> float:
+        """Smallest distance from a link to a presented obstacle's surface (inf without obstacles)."""
+        return float(clearance(self.check_posture(theta), self.arm.links, self.ws.pts, self._obs))
+
+    # -- input validation ---------------------------------------------------------------
+    @property
+    def num_joints(self) -> int:
+        return self.cfg.n
+
+    def check_posture(self, theta: object, what: str = "posture") -> np.ndarray:
+        return check_joints(theta, self.num_joints, what)
+
+    def check_target(self, target: object) -> np.ndarray:
+        t = np.asarray(target, dtype=np.float64).reshape(-1)[:2]
+        if t.shape[0] != 2 or not np.all(np.isfinite(t)):
+            raise TargetError(f"target must be a finite (x, y), got {target!r}")
+        if not self.arm.reachable(t):
+            raise TargetError(f"target ({t[0]:.3f}, {t[1]:.3f}) is out of reach: no posture within the joint stops "
+                              f"puts the hand there (PlanarArm.reachable)")
+        return t
+
+    # -- segments -------------------------------------------------------------------------
+    def begin_segment(self, hand: object, target: object) -> None:
+        self.segment_target = self.check_target(target)
+        self.segment_start = np.asarray(hand, dtype=np.float64).reshape(-1)[:2].copy()
+        reset_accumulator(self.acc)
+        reset_progress(self.ws.prog)
+        set_segment_line(self.acc, self.segment_start, self.segment_target)
+
+    def end_segment(self, completed: bool, *, segment: int, target_index: int, wall_time_s: float) -> SegmentMetrics:
+        if self.segment_start is None or self.segment_target is None:
+            raise RuntimeError("end_segment() without begin_segment()")
+        pathlength = float(np.hypot(*(self.segment_target - self.segment_start)))
+        return SegmentMetrics.from_accumulator(
+            self.acc, segment=segment, target_index=target_index, target=self.segment_target, completed=completed,
+            pathlength=pathlength, memory_vectors=self.ltm.memory_vectors(),
+            memory_fraction=self.ltm.memory_fraction(), wall_time_s=wall_time_s)
+
+    def reached(self, hand: object) -> bool:
+        tgt = self._target(None)
+        return float(np.hypot(*(np.asarray(hand)[:2] - tgt))) <= self.cfg["acura"]
+
+    def _target(self, target: object | None) -> np.ndarray:
+        """``target`` checked, or the segment's; TargetError when there is neither."""
+        tgt = self.segment_target if target is None else self.check_target(target)
+        if tgt is None:
+            raise TargetError("no target: call begin_segment() or pass a target")
+        return tgt
+
+    # -- one step around an external plant (ROS) ----------------------------------------
+    def propose(self, theta: object, hand: object, target: object | None = None) -> Proposal:
+        th = self.check_posture(theta)
+        tgt = self._target(target)
+        h = np.asarray(hand, dtype=np.float64).reshape(-1)[:2]
+        if not np.all(np.isfinite(h)):
+            raise JointStateError(f"hand position is not finite: {h}")
+        ax, ay = float(tgt[0]), float(tgt[1])
+        detour = note_progress(self.ws.prog, float(np.hypot(ax - h[0], ay - h[1])), self.fp[F_STEP],
+                               int(self.ip[I_STALL]))
+        if self.fp[F_LOOK] > 0.0 and self.segment_start is not None and target is None and not detour:
+            ax, ay = aim_point(float(self.segment_start[0]), float(self.segment_start[1]), ax, ay, float(h[0]),
+                               float(h[1]), self.fp[F_LOOK])
+        if self.fp[F_GUARD] > 0.0 and self.segment_start is not None and target is None:
+            guard_line(self.ws.prog, th, self.arm.links, self.arm.min_joints, self.arm.max_joints,
+                       float(self.segment_start[0]), float(self.segment_start[1]), float(tgt[0]), float(tgt[1]),
+                       float(h[0]), float(h[1]), self.kv, self.fp, int(self.ip[I_STALL]), self.ws)
+        status, src = plan_step(th, float(h[0]), float(h[1]), ax, ay, self.arm.links,
+                                self.arm.min_joints, self.arm.max_joints, self.ltm.weights, self.ltm.bitmap,
+                                self.ltm.counts, self.ltm.tables, self.fp, self.ip, self.kv, self.rng, self.ws, self._cmd,
+                                self.acc)
+        if status != STATUS_OK:
+            self.acc[A_NOMOVE] += 1.0
+        return Proposal(command=self._cmd.copy() if status == STATUS_OK else th.copy(), ok=status == STATUS_OK,
+                        heuristic=src == SOURCE_HEURISTIC, direction=self.ws.xd[:2].copy())
+
+    def observe(self, theta0: object, hand0: object, theta1: object, hand1: object, proposal: Proposal,
+                target: object | None = None) -> int:
+        """Train on what the arm actually did after ``proposal`` and add the step's metrics."""
+        t0 = self.check_posture(theta0, "posture before the step")
+        t1 = self.check_posture(theta1, "posture after the step")
+        h0 = np.asarray(hand0, dtype=np.float64)[:2]
+        h1 = np.asarray(hand1, dtype=np.float64)[:2]
+        tgt = self._target(target)
+        # the desired context is the step's aim (the proposal's direction); the direction the step's
+        # training and hand effort are reckoned against is the target's from the hand, as in the fused
+        # loop (kinematic_segment), so both paths learn and measure the same with line_lookahead
+        xd = np.concatenate([proposal.direction, t0])
+        rx, ry = float(tgt[0] - h0[0]), float(tgt[1] - h0[1])
+        dist = math.sqrt(rx * rx + ry * ry)
+        d = np.array([rx / dist, ry / dist]) if dist > 0.0 else proposal.direction
+        code, nadj = train_step(t0, h0[0], h0[1], t1, h1[0], h1[1], d[0], d[1], tgt[0], tgt[1], self.ltm.weights,
+                                self.ltm.bitmap, self.ltm.counts, self.ltm.tables, self.fp, self.ip, self.kv, self.ws,
+                                self._obs, self.arm.links, self.arm.min_joints, self.arm.max_joints)
+        count_code(self.acc, code)
+        if self._obs_state[OBS_COUNT] > 0:
+            accumulate_obstacles(self.acc, clearance(t1, self.arm.links, self.ws.pts, self._obs), nadj)
+        accumulate_step(self.acc, t1, t1 - t0, h1[0] - h0[0], h1[1] - h0[1], d[0], d[1], proposal.heuristic, self.kv,
+                        xd, self.ws.prev_x, self._inv_q, self.cfg["general"])
+        self.arm.update_ratchet(t1)
+        self.total_steps += 1
+        return int(code)
+
+    def train_exemplar(self, theta0: np.ndarray, hand0: np.ndarray, theta1: np.ndarray, hand1: np.ndarray) -> int:
+        """Playback training (§4.8.10.1): direct inverse + postural step from a recorded move."""
+        code, _ = train_step(np.asarray(theta0, dtype=np.float64), hand0[0], hand0[1],
+                             np.asarray(theta1, dtype=np.float64), hand1[0], hand1[1], 0.0, 0.0, NO_TARGET, NO_TARGET,
+                             self.ltm.weights, self.ltm.bitmap, self.ltm.counts, self.ltm.tables, self.fp,
+                             self._playback_ip(), self.kv, self.ws, self._obs, self.arm.links, self.arm.min_joints,
+                             self.arm.max_joints)
+        return int(code)
+
+    def _playback_ip(self) -> np.ndarray:
+        ip = self.ip.copy()
+        ip[I_TEACHER] = 0
+        return ip
+
+    # -- fused in-process segment on a kinematic plant -----------------------------------
+    def run_kinematic_segment(self, theta: np.ndarray, target: object, max_steps: int | None = None) -> tuple[bool, int]:
+        """Run a whole segment on the built-in kinematic plant; ``theta`` is updated in place."""
+        tgt = self._target(target)
+        self._engaged[0] = self.arm.ratchet_engaged
+        # the line runs from where begin_segment() put its start for this target, also when the
+        # segment is run a step at a time (a traced first pass, a recorded pass); else from the hand
+        begun = (self.segment_start is not None and self.segment_target is not None
+                 and bool(np.array_equal(tgt, self.segment_target)))
+        start = self.segment_start if begun else self.arm.hand(theta)
+        if not begun:
+            reset_progress(self.ws.prog)
+        done, steps = kinematic_segment(theta, float(start[0]), float(start[1]), float(tgt[0]), float(tgt[1]),
+                                        int(max_steps or self.cfg["max_steps_per_segment"]), self.arm.links,
+                                        self.arm.min_joints, self.arm.max_joints, bool(self.cfg["ratchet"]),
+                                        self._engaged, self.ltm.weights, self.ltm.bitmap, self.ltm.counts,
+                                        self.ltm.tables, self.fp, self.ip, self.kv, self.rng, self.ws, self._obs,
+                                        self.acc, self._inv_q, self.cfg["general"])
+        self.arm.ratchet_engaged = bool(self._engaged[0])
+        self.total_steps += int(steps)
+        return bool(done), int(steps)
+
+    # -- persistence ---------------------------------------------------------------------------
+    @staticmethod
+    def k_field_path(memory_path: str | Path) -> Path:
+        """Where the K-CMAC (the learned constraint field) is kept beside an LTM file."""
+        p = Path(memory_path)
+        return p.with_name(p.stem + ".kfield" + p.suffix)
+
+    def save_memory(self, path: str | Path, metadata: dict | None = None) -> Path:
+        """Atomically save the LTM to ``path`` and, once obstacles have shaped it, the K-CMAC
+        beside it (``k_field_path``); the retina is a short-term memory and is not saved."""
+        out = self.ltm.save(path, metadata=metadata)
+        if self.kcmac.memory_vectors() > 0:
+            self.kcmac.save(self.k_field_path(path), metadata=metadata)
+        return out
+
+    @classmethod
+    def from_memory(cls, cfg: Config, path: str | Path) -> "ArtformsPlanner":
+        """A planner whose LTM (and K field, if saved) come from ``path``; MemoryFileError when a
+        file is corrupt or was made for another configuration."""
+        planner = cls(cfg, ltm=CMAC.load(path, expect=ltm_config(cfg)))
+        kpath = cls.k_field_path(path)
+        if kpath.is_file():
+            k = CMAC.load(kpath, expect=planner.kcmac.config)
+            planner.kcmac.weights[:], planner.kcmac.counts[:] = k.weights, k.counts
+        return planner
+
+    def local_experience(self, theta: np.ndarray, direction: np.ndarray) -> float:
+        """Training level of the LTM around (direction, theta): mean update count of its cells."""
+        return self.ltm.experience(np.concatenate([np.asarray(direction, dtype=np.float64)[:2],
+                                                   np.asarray(theta, dtype=np.float64)]))

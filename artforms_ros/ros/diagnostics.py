@@ -1,0 +1,80 @@
+"""The typed side of ``/diagnostics``: a DiagnosticArray as :class:`Status` records (node, kind,
+state, values; :func:`read_statuses`, ROS-free) so TASK and the launcher act on named fields,
+never on log text; the message builders :func:`diag_status` and :func:`diag_array`."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Mapping, Sequence
+
+from artforms_ros.core.contract import KEY_SEQ, KEY_STATE, split_status_name
+
+__all__ = ["Status", "read_statuses", "diag_status", "diag_array"]
+
+
+def diag_status(name: str, values: Mapping[str, Any], level: int = 0, message: str = "", hardware_id: str = ""):
+    from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+
+    s = DiagnosticStatus()
+    s.level = bytes([int(level)])
+    s.name = name
+    s.message = message
+    s.hardware_id = hardware_id
+    s.values = [KeyValue(key=str(k), value=(f"{v:.6g}" if isinstance(v, float) else str(v)))
+                for k, v in values.items()]
+    return s
+
+
+def diag_array(node, statuses: Sequence[Any]):
+    """The DiagnosticArray of ``statuses``, stamped now; a status without a ``hardware_id`` gets
+    the node's (ros_contract.hardware_id: namespace + name)."""
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    from artforms_ros.ros.ros_contract import hardware_id
+
+    for s in statuses:
+        if not s.hardware_id:
+            s.hardware_id = hardware_id(node)
+    a = DiagnosticArray()
+    a.header.stamp = node.get_clock().now().to_msg()
+    a.status = list(statuses)
+    return a
+
+
+@dataclass(frozen=True)
+class Status:
+    """One DiagnosticStatus of the contract (named ``"<node>: <kind>"``), typed."""
+
+    node: str
+    kind: str
+    level: int
+    message: str
+    values: Mapping[str, str]
+    hardware_id: str = ""     # the publishing node's fully qualified name (contract convention)
+
+    @property
+    def state(self) -> str:
+        return self.values.get(KEY_STATE, "")
+
+    def number(self, key: str, default: float = math.nan) -> float:
+        """A numeric value (``default`` when missing or not a number)."""
+        try:
+            return float(self.values[key])
+        except (KeyError, ValueError):
+            return default
+
+    @property
+    def seq(self) -> float:
+        return self.number(KEY_SEQ, 0.0)
+
+
+def read_statuses(msg: Any) -> list[Status]:
+    """The statuses of a DiagnosticArray as :class:`Status` records."""
+    out = []
+    for s in msg.status:
+        node, kind = split_status_name(s.name)
+        level = s.level[0] if isinstance(s.level, (bytes, bytearray)) else int(s.level)
+        out.append(Status(node=node, kind=kind, level=int(level), message=s.message,
+                          values={kv.key: kv.value for kv in s.values}, hardware_id=s.hardware_id))
+    return out

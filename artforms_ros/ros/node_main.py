@@ -1,0 +1,169 @@
+"""The main() of every node, :func:`run_node`: ``rclpy.init`` with rclpy's own SIGINT/SIGTERM
+  handlers, a SingleThreadedExecutor spun until the node's ``finished`` future completes (TASK) or forever (PRIM, SERVO), a Ctrl-C that came before rclpy's handler was
+  installed honoured right after ``rclpy.init`` (nothing is built or spun; it used to be lost, and
+  the node ran on), ``KeyboardInterrupt``/``ExternalShutdownException`` as a normal stop
+  (and so any error raised inside rclpy once a signal has shut the context down: the Ctrl-C
+  race never exits non-zero), ``-h``/``--help`` prints the node's parameters and starts nothing, a clear
+  FATAL line and exit code 2 for a configuration error, and in ``finally``: the node's
+  ``on_shutdown()`` (save state), ``destroy_node()``, ``rclpy.try_shutdown()``.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import threading
+from typing import Any, Callable, Sequence
+
+from artforms_ros.core.errors import ArtformsError, ConfigError
+
+__all__ = ["run_node", "node_help", "in_main_thread", "EXIT_CONFIG"]
+
+EXIT_CONFIG = 2
+#: s: once the node's own shutdown (saving, closing bags) is done, the DDS teardown that follows
+#: (destroy_node, rclpy shutdown) gets this long; Fast DDS can deadlock in it (a receive thread
+#: holding the participant's lock), and then the process exits without waiting for it
+TEARDOWN_TIMEOUT_S = 10.0
+
+
+def in_main_thread() -> bool:
+    import threading
+
+    return threading.current_thread() is threading.main_thread()
+
+
+def _wants_help(argv: Sequence[str]) -> bool:
+    """-h / --help before any --ros-args section."""
+    for a in argv[1:]:
+        if a == "--ros-args":
+            return False
+        if a in ("-h", "--help"):
+            return True
+    return False
+
+
+def node_help(name: str) -> str:
+    """Usage of a node executable: how to pass parameters and its own parameter table."""
+    from artforms_ros.core.params import describe_line
+    from artforms_ros.ros.ros_params import own_parameters
+
+    specs = own_parameters(name)
+    configured = any(p.name == "config_file" for p in specs)
+    lines = [f"usage: {name} [--ros-args -p NAME:=VALUE ... | --params-file FILE]", "",
+             f"{name}'s own parameters" + (" (and every configuration parameter: `artforms params`):" if configured
+                                           else ":")]
+    lines += ["  " + describe_line(p) for p in specs]
+    return "\n".join(lines)
+
+
+def run_node(make: Callable[[], Any], args: list[str] | None = None, name: str = "node") -> int:
+    """main() of a node: see the module docstring. ``make()`` builds the node (after init); a
+    node with a ``finished`` Future ends the process when it completes (``exit_code`` is the
+    process's exit code), and may define
+    ``on_shutdown()`` (called in finally, before destroy_node, also after SIGINT/SIGTERM)."""
+    import signal
+
+    argv = list(args if args is not None else sys.argv)
+    if _wants_help(argv):
+        print(node_help(name))
+        return 0
+    # SIGINT: only recorded here; rclpy's own handler (chained in front of this one) shuts the
+    # context down and the executor ends with ExternalShutdownException. Python's default
+    # handler would also raise KeyboardInterrupt at a random point inside rclpy, where pybind
+    # turns it into a RuntimeError: the exit code then depended on timing.
+    # Until rclpy.init has installed rclpy's handler, a SIGINT reaches only this one: it must be
+    # honoured after init (else the node starts and spins until killed).
+    stopped: list[int] = []
+    if in_main_thread():
+        signal.signal(signal.SIGINT, lambda signum, frame: stopped.append(signum))
+
+    import faulthandler
+
+    import rclpy
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+
+    from artforms_ros.ros.dds import apply_fastdds_env
+
+    if in_main_thread():
+        # a stop that hangs can be looked at: SIGUSR1 writes every thread's Python stack to stderr
+        faulthandler.register(signal.SIGUSR1, all_threads=True, chain=False)
+
+    def stop_requested() -> bool:
+        # a Python call: a Python-level handler still pending runs before this returns
+        return bool(stopped)
+
+    apply_fastdds_env()   # one machine unless the environment says otherwise (dds.py)
+    rclpy.init(args=argv)
+    node = None
+    executor = None
+    rc = 0
+    try:
+        # the executor first: built on a context that a Ctrl-C has just shut down, rclpy's
+        # Executor fails half-way and prints a traceback from its __del__
+        executor = SingleThreadedExecutor()
+        if stop_requested():        # Ctrl-C before rclpy's handler existed: build nothing
+            return 0
+        node = make()
+        executor.add_node(node)
+        finished = getattr(node, "finished", None)
+        if not stop_requested():    # (a Ctrl-C while the node was built: rclpy shut the context down)
+            if finished is None:
+                executor.spin()
+            else:
+                # no timeout: a timeout makes rclpy create a timer on every spin_once (slow)
+                executor.spin_until_future_complete(finished)
+            rc = int(getattr(node, "exit_code", 0) or 0)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        rc = 0
+    except ConfigError as e:
+        print(f"[{name}] FATAL: invalid configuration: {e}", file=sys.stderr, flush=True)
+        rc = EXIT_CONFIG
+    except ArtformsError as e:
+        print(f"[{name}] FATAL: {e}", file=sys.stderr, flush=True)
+        rc = 1
+    except Exception:
+        if rclpy.ok() and not stopped:
+            raise
+        # Ctrl-C / SIGTERM landed inside rclpy (a take or publish on a context being shut down
+        # raises RCLError / RuntimeError): that is the requested stop, not a failure
+        rc = 0
+    finally:
+        if node is not None:
+            try:
+                hook = getattr(node, "on_shutdown", None)
+                if hook is not None:
+                    hook()
+            except Exception as e:  # never lose the destroy/shutdown below
+                print(f"[{name}] error during shutdown: {e!r}", file=sys.stderr, flush=True)
+                rc = rc or 1
+            watchdog = _teardown_watchdog(name, rc)
+            try:
+                if executor is not None:
+                    executor.shutdown(timeout_sec=1.0)
+                node.destroy_node()
+            except Exception as e:  # the same shutdown race, on the way out
+                if rclpy.ok() and not stopped:
+                    raise
+                print(f"[{name}] note: {type(e).__name__} while destroying the node after shutdown", file=sys.stderr,
+                      flush=True)
+        elif executor is not None:   # stopped before the node existed
+            executor.shutdown(timeout_sec=1.0)
+        rclpy.try_shutdown()
+        if node is not None:
+            watchdog.cancel()
+    return rc
+
+
+def _teardown_watchdog(name: str, rc: int) -> threading.Timer:
+    """A started daemon timer that ends the process with ``rc`` if the DDS teardown after the node's
+    own shutdown has not returned within TEARDOWN_TIMEOUT_S (everything it keeps is saved by then)."""
+    def expire() -> None:
+        print(f"[{name}] note: the DDS teardown did not return within {TEARDOWN_TIMEOUT_S:g} s after the node "
+              f"had saved everything; exiting without it", file=sys.stderr, flush=True)
+        sys.stdout.flush()
+        os._exit(rc)
+
+    t = threading.Timer(TEARDOWN_TIMEOUT_S, expire)
+    t.daemon = True
+    t.start()
+    return t

@@ -1,0 +1,299 @@
+"""Start the TASK/PRIM/SERVO hierarchy (and a recorder) as separate processes over DDS.
+
+``run_hierarchy`` is what ``artforms run`` does (``artforms bench`` times it:
+:func:`artforms_ros.studies.bench.bench_hierarchy`).
+
+Processes: ``servo_sim``, ``artforms_prim``, ``task_sim`` and ``artforms_record`` (unless
+``record`` is False), each started as ``sys.executable -m <module> --ros-args -p ...`` (the
+same code as the console scripts; no dependence on PATH), each in its own session/process
+group (so a terminal's Ctrl-C reaches only the launcher, which then stops them in order) and
+with a parent-death signal (``PR_SET_PDEATHSIG``: SIGTERM when the launcher goes, however it
+goes -- SIGKILL or a crash included -- so no node outlives it), with
+
+* ``ROS_DOMAIN_ID``: ``domain_id`` if given (refused when this package's nodes already run
+  there: two runs on one domain wreck each other), else a domain of this run's own in
+  110..232, leased for the run (:mod:`artforms_ros.ros.ros_domain`: no other ``artforms run`` or
+  test on this machine gets it) and checked to have no nodes at all;
+* ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``: DDS discovery stays on this machine;
+* stdout/stderr of each node in ``<out>/logs/<node>.log``.
+
+Start order: recorder (it must be subscribed before the first target), SERVO, PRIM, TASK. The
+launcher learns the nodes' state from their typed statuses on ``/diagnostics`` (a monitor node
+of its own, :class:`RunMonitor`), never from log text: TASK is started once the recorder's
+``ready`` status says it is matched to the publishers of SERVO and PRIM
+(the recorder's ``ready_topics``), and TASK itself waits (``wait_for_nodes``) until the recorder is
+matched to its ``target`` and ``obstacle`` publishers, so the bag holds the run from its first
+step. Progress comes from TASK's ``progress`` status: a one-line bar with an ETA on a
+terminal, a line every ``progress_every`` segments otherwise. When TASK exits, PRIM (which then
+writes summary.json and saves its memory), SERVO and the recorder (last, so it records to the
+end) are stopped, each with SIGINT, then SIGTERM after ``grace_s``, then SIGKILL; the same
+happens in ``finally`` on Ctrl-C/SIGTERM/SIGHUP of the launcher or when a node dies. A node
+that dies early raises :class:`HierarchyError` with the tail of its log.
+
+Output directory: a new one by default. An existing one that holds a run (metrics.csv,
+memory.npz, task.json) is refused unless ``resume`` (PRIM and TASK continue it; the launcher
+says what it resumes) or ``force`` (the old run's files are removed first).
+
+Outputs: ``<out>/metrics.csv``, ``summary.json``, ``memory.npz`` (or the config's
+``memory_file``), ``servo_feedforward.npz`` (the dynamic servo's learned CMAC feedforward),
+``task.json``, ``logs/``; the bag in ``record`` (default ``bags/run_<timestamp>``).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Mapping, TextIO
+
+from artforms_ros.core.errors import HierarchyError
+from artforms_ros.ros.node_main import in_main_thread
+from artforms_ros.core.paths import DEFAULT_CONFIG, config_file
+from artforms_ros.run.processes import NodeProcess, exit_text, node_env
+from artforms_ros.ros.recorder_params import NODE_NAME as RECORDER_NODE_NAME
+from artforms_ros.run.run_monitor import ProgressDisplay, RunMonitor
+from artforms_ros.run.run_policy import check_run_config, choose_domain, missing_dirs, prepare_out_dir, remove_empty
+
+__all__ = ["RunResult", "run_hierarchy", "start_node", "MODULES", "RECORDER_WAIT_TOPICS"]
+
+MODULES = {
+    "servo_sim": "servo_sim.servo_node",
+    "artforms_prim": "artforms_ros.ros.prim_node",
+    "task_sim": "task_sim.task_node",
+    "recorder": "artforms_ros.ros.recorder_node",
+}
+#: the recorder of a run reports ``matched`` once these have publishers (its ``ready_topics``):
+#: SERVO's and PRIM's topics, so TASK starts only when the bag will hold the run from its first step
+RECORDER_WAIT_TOPICS = ("joint_states", "hand_position", "contact", "joint_command", "markers")
+
+
+NODE_NAMES = {"recorder": RECORDER_NODE_NAME}
+
+
+@dataclass
+class RunResult:
+    summary: dict[str, Any]
+    out_dir: Path
+    bag: Path | None
+    memory_file: Path
+    task: dict[str, Any]
+    returncodes: dict[str, int] = field(default_factory=dict)
+    domain_id: int = 0
+    wall_time_s: float = 0.0
+    resumed: str = ""          # what the run continued ("" for a fresh run)
+
+
+def _timestamp() -> str:
+    return time.strftime("%Y%m%d_%H%M%S")
+
+
+def start_node(name: str, params: Mapping[str, Any], out: Path, env: Mapping[str, str]) -> NodeProcess:
+    return NodeProcess(name, MODULES[name], params, out / "logs" / f"{name}.log", env,
+                       node_name=NODE_NAMES.get(name, name))
+
+
+def run_hierarchy(config: str | os.PathLike = DEFAULT_CONFIG, *, segments: int | None = None,
+                  record: str | os.PathLike | bool | None = None, out_dir: str | os.PathLike | None = None,
+                  domain_id: int | None = None, node_params: Mapping[str, Mapping[str, Any]] | None = None,
+                  progress: bool = True, stream: TextIO | None = None, timeout_s: float | None = None,
+                  grace_s: float = 10.0, on_started: Callable[[dict[str, NodeProcess]], None] | None = None,
+                  recorder_flush_s: float | None = None, resume: bool = False, force: bool = False,
+                  autosave_period: float | None = None, progress_bar: bool | None = None) -> RunResult:
+    """Run the hierarchy until TASK finishes (see the module docstring).
+
+    ``record``: a bag directory, None for ``bags/run_<timestamp>``, False for no recording.
+    ``node_params``: extra ROS parameters per node name (``servo_sim``, ``artforms_prim``,
+    ``task_sim``, ``recorder``). ``timeout_s``: give up (HierarchyError) if TASK has not
+    finished by then. ``on_started(procs)`` is called once all processes are started (tests use
+    it for fault injection). ``resume`` / ``force``: see the module docstring.
+    ``autosave_period``: PRIM saves its memory this often (s; it also saves by segments).
+    ``progress_bar``: None = a bar when ``stream`` is a terminal."""
+    stream = stream or sys.stderr
+    cfg_path = config_file(config).resolve()
+    from artforms_ros.core.config import load_config
+
+    check_run_config(load_config(cfg_path))  # refuse a bad configuration or task before starting anything
+    stamp = _timestamp()
+    out = Path(out_dir) if out_dir else Path("runs") / f"run_{stamp}"
+    made = missing_dirs(out)
+    out.mkdir(parents=True, exist_ok=True)
+    out = out.resolve()
+    try:
+        resumed = prepare_out_dir(out, resume=resume, force=force)
+        bag = _bag_dir(record, stamp)
+        domain, lease = choose_domain(domain_id)
+    except BaseException:
+        remove_empty(made)      # a refused run leaves the file system as it found it
+        raise
+    env = node_env(domain)
+    extra = {k: dict(v) for k, v in (node_params or {}).items()}
+    params = _node_params(cfg_path, out, bag, extra, segments=segments, resume=resume,
+                          autosave_period=autosave_period, recorder_flush_s=recorder_flush_s)
+    procs: dict[str, NodeProcess] = {}
+    t0 = time.monotonic()
+
+    def say(text: str) -> None:
+        if progress:
+            stream.write(text + "\n")
+            stream.flush()
+
+    say(f"artforms run: ROS_DOMAIN_ID={domain} (localhost only), config {cfg_path}, output {out}"
+        + (f", bag {bag}" if bag else ", not recording"))
+    if resumed:
+        say(f"resuming {out}: {resumed}")
+
+    def on_term(signum, frame):  # SIGTERM / SIGHUP of the launcher: stop the nodes like Ctrl-C
+        raise KeyboardInterrupt
+
+    in_main = in_main_thread()
+    old = {sig: signal.getsignal(sig) for sig in (signal.SIGTERM, signal.SIGINT, signal.SIGHUP)}
+    if in_main:
+        signal.signal(signal.SIGTERM, on_term)
+        signal.signal(signal.SIGHUP, on_term)
+        # Ctrl-C must stop the run even when SIGINT was inherited as ignored (a background job)
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+    monitor = None
+    display = ProgressDisplay(stream, int(extra.get("task_sim", {}).get("progress_every", 10)), progress_bar)
+    try:
+        monitor = RunMonitor(domain)
+        _start_nodes(procs, monitor, params, out, env, recording=bag is not None)
+        if on_started is not None:
+            on_started(procs)
+        _follow_task(procs, monitor, display if progress else None, timeout_s, t0)
+    finally:
+        display.close()
+        codes = _stop_all(procs, grace_s)
+        if monitor is not None:
+            monitor.close()
+        if lease is not None:
+            lease.release()
+        if in_main:
+            for sig, handler in old.items():
+                signal.signal(sig, handler)
+    summary, task = _outcome(out, procs, codes, say)
+    return RunResult(summary=summary, out_dir=out, bag=bag, memory_file=Path(summary.get("memory_file", out / "memory.npz")),
+                     task=task, returncodes=codes, domain_id=domain, wall_time_s=time.monotonic() - t0,
+                     resumed=resumed)
+
+
+def _bag_dir(record: str | os.PathLike | bool | None, stamp: str) -> Path | None:
+    """Where the run's bag goes (None: not recorded); a directory that holds files is refused."""
+    if record is False:
+        return None
+    bag = (Path("bags") / f"run_{stamp}").resolve() if record is None or record is True else Path(record).resolve()
+    if bag.exists() and any(bag.iterdir()):
+        raise HierarchyError(f"bag directory {bag} exists and is not empty; choose another with --record")
+    return bag
+
+
+def _node_params(cfg_path: Path, out: Path, bag: Path | None, extra: Mapping[str, Mapping[str, Any]], *,
+                 segments: int | None, resume: bool, autosave_period: float | None,
+                 recorder_flush_s: float | None) -> dict[str, dict[str, Any]]:
+    """The ROS parameters of each node of a run (``extra``: the caller's, per node, win)."""
+    common = {"config_file": str(cfg_path)}
+    prim_extra = {"resume": bool(resume), **({"autosave_period": float(autosave_period)}
+                                             if autosave_period is not None else {})}
+    return {
+        # the dynamic arm's learned feedforward persists next to PRIM's memory
+        "servo_sim": {**common, "feedforward_file": str(out / "servo_feedforward.npz"), **extra.get("servo_sim", {})},
+        "artforms_prim": {**common, "output_dir": str(out), **prim_extra, **extra.get("artforms_prim", {})},
+        "task_sim": {**common, "output_dir": str(out), "resume": bool(resume),
+                     **({"segments": int(segments)} if segments else {}),
+                     **({"wait_for_nodes": [NODE_NAMES["recorder"]]} if bag else {}),
+                     **extra.get("task_sim", {})},
+        "recorder": {"output": str(bag) if bag else "", "queue_depth": 1000, "ready_topics": list(RECORDER_WAIT_TOPICS),
+                     **({"flush_period": float(recorder_flush_s)} if recorder_flush_s is not None else {}),
+                     **extra.get("recorder", {})},
+    }
+
+
+def _start_nodes(procs: dict[str, NodeProcess], monitor: RunMonitor, params: Mapping[str, Mapping[str, Any]],
+                 out: Path, env: Mapping[str, str], *, recording: bool) -> None:
+    """Start order: the recorder (and its ``recording``), SERVO, PRIM, the recorder ``matched``
+    to their publishers, TASK. ``procs`` is filled as they start (the caller stops them)."""
+    if recording:
+        procs["recorder"] = start_node("recorder", params["recorder"], out, env)
+        _wait_for_status(monitor, procs["recorder"], ("recording", "matched"), 20.0)
+    procs["servo_sim"] = start_node("servo_sim", params["servo_sim"], out, env)
+    procs["artforms_prim"] = start_node("artforms_prim", params["artforms_prim"], out, env)
+    if recording:
+        _wait_for_status(monitor, procs["recorder"], ("matched",), 60.0, also=procs.values())
+    procs["task_sim"] = start_node("task_sim", params["task_sim"], out, env)
+
+
+def _follow_task(procs: Mapping[str, NodeProcess], monitor: RunMonitor, display: ProgressDisplay | None,
+                 timeout_s: float | None, t0: float) -> None:
+    """Relay TASK's progress (every status, in order) until TASK exits 0; HierarchyError when
+    another node dies first, TASK fails or ``timeout_s`` passes."""
+    def relay() -> None:
+        if display is not None:
+            for p, reason in monitor.drain():
+                display.update(p, reason)
+
+    while True:
+        rc = procs["task_sim"].poll()
+        relay()
+        if rc is not None:
+            if display is not None:
+                time.sleep(0.2)    # the last statuses TASK published on its way out
+                relay()
+            break
+        for name in ("servo_sim", "artforms_prim", "recorder"):
+            q = procs.get(name)
+            if q is not None and not q.alive():
+                raise HierarchyError(f"{name} {q.ended()} while TASK was running:\n{q.log_tail()}")
+        if timeout_s is not None and time.monotonic() - t0 > timeout_s:
+            raise HierarchyError(f"TASK did not finish within {timeout_s} s:\n{procs['task_sim'].log_tail()}")
+        time.sleep(0.1)
+    if rc != 0:
+        raise HierarchyError(f"task_sim {exit_text(rc)}:\n{procs['task_sim'].log_tail()}")
+
+
+def _outcome(out: Path, procs: Mapping[str, NodeProcess], codes: Mapping[str, int],
+             say: Callable[[str], None]) -> tuple[dict[str, Any], dict[str, Any]]:
+    """PRIM's summary.json and TASK's task.json of a finished run; a warning for a node that did
+    not stop cleanly; HierarchyError without a summary."""
+    for name in ("artforms_prim", "servo_sim"):
+        if codes.get(name, 0) not in (0, -signal.SIGINT):
+            say(f"warning: {name} {exit_text(codes[name])}:\n{procs[name].log_tail(8)}")
+    summary_path = out / "summary.json"
+    if not summary_path.is_file():
+        raise HierarchyError(f"PRIM wrote no {summary_path}:\n{procs['artforms_prim'].log_tail()}")
+    summary = json.loads(summary_path.read_text())
+    task = json.loads((out / "task.json").read_text()) if (out / "task.json").is_file() else {}
+    for s in task.get("skipped", []):
+        say(f"  target {s.get('target_index')} skipped: {s.get('reason')}")
+    return summary, task
+
+
+def _wait_for_status(monitor: RunMonitor, p: NodeProcess, states: tuple[str, ...], timeout: float, also=()) -> None:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        for q in [p, *also]:
+            if not q.alive():
+                raise HierarchyError(f"{q.name} {q.ended()} at start-up:\n{q.log_tail()}")
+        if monitor.snapshot()[2] in states:
+            return
+        time.sleep(0.05)
+    raise HierarchyError(f"{p.name} did not report {' or '.join(states)} within {timeout} s:\n{p.log_tail()}")
+
+
+def _stop_all(procs: dict[str, NodeProcess], grace_s: float) -> dict[str, int]:
+    """Stop in order: TASK (if still running), PRIM, SERVO, recorder. Never raises."""
+    codes: dict[str, int] = {}
+    for name in ("task_sim", "artforms_prim", "servo_sim", "recorder"):
+        p = procs.get(name)
+        if p is None:
+            continue
+        try:
+            codes[name] = p.stop(grace_s=grace_s if name in ("artforms_prim", "recorder") else 5.0)
+        except Exception as e:  # keep stopping the others
+            codes[name] = -1
+            sys.stderr.write(f"stopping {name} failed: {e!r}\n")
+    return codes
+
+

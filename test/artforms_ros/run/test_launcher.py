@@ -1,0 +1,344 @@
+"""Launcher pieces that need no DDS: argument formatting, the launch file, the CLI wiring, and
+failure handling (a node that dies at start-up is reported, nothing is left running)."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+from artforms_ros.ros.ros_params import ros_args_for
+
+ROOT = Path(__file__).resolve().parents[3]
+
+
+def test_ros_args_formatting():
+    assert ros_args_for({"__node": "x", "a": 1.5, "b": "p q", "c": [1.0, 2.0], "d": True}) == [
+        "--ros-args", "-r", "__node:=x", "-p", "a:=1.5", "-p", 'b:="p q"', "-p", "c:=[1.0, 2.0]", "-p", "d:=true"]
+
+
+def test_launch_file_is_valid_python():
+    src = (ROOT / "launch" / "hierarchy_launch.py").read_text()
+    compile(src, "hierarchy_launch.py", "exec")
+    assert "generate_launch_description" in src and "OnProcessExit" in src
+    for exe in ("servo_sim", "artforms_prim", "task_sim", "artforms_record"):
+        assert f'executable="{exe}"' in src
+
+
+def test_cli_registers_run_and_playback():
+    from artforms_ros.cli.main import build_parser
+
+    p = build_parser()
+    a = p.parse_args(["run", "--segments", "5", "--no-record", "--domain-id", "7"])
+    assert a.segments == 5 and a.no_record and a.domain_id == 7
+    with pytest.raises(SystemExit):
+        p.parse_args(["run", "--record", "x", "--no-record"])
+    a = p.parse_args(["playback", "b", "--out", "o.npz"])
+    assert a.bag == "b" and a.memory is None
+
+
+def test_node_dying_at_startup_is_reported_and_cleaned_up(tmp_path, ros_domain):
+    from artforms_ros.core.errors import HierarchyError
+    from artforms_ros.run.launcher import run_hierarchy
+
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("artforms:\n  acura: 1.0\n")
+    with pytest.raises(HierarchyError, match="exited with code 2"):
+        run_hierarchy(bad, segments=2, record=False, out_dir=tmp_path / "out", domain_id=ros_domain,
+                      progress=False, timeout_s=60, node_params={"servo_sim": {"bogus": 1}})
+    import subprocess
+
+    left = subprocess.run(["pgrep", "-f", str(tmp_path)], capture_output=True, text=True).stdout.split()
+    assert left == [], f"processes left behind: {left}"
+
+
+def test_a_node_killed_while_starting_is_reported_with_its_signal_and_its_log(tmp_path):
+    """A node SIGKILLed before it wrote anything: the report says it was killed, by what, and that
+    its log is empty (the launcher's own first line names what was started); a node that wrote
+    lines before dying shows them."""
+    import signal
+    import sys
+
+    from artforms_ros.run.processes import NodeProcess, exit_text
+
+    import os
+    import time
+
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    script = tmp_path / "slow.py"
+    script.write_text("import time, sys\ntime.sleep(30)\n")
+    q = NodeProcess("slow", "slow", {}, tmp_path / "slow.log", {**env, "PYTHONPATH": str(tmp_path)},
+                    python=sys.executable)
+    q.kill()
+    assert q.ended() == "was killed by SIGKILL (signal 9)" and exit_text(-signal.SIGTERM).startswith("was killed by SIGTERM")
+    tail = q.log_tail()
+    assert "wrote nothing" in tail and str(q.log_path) in tail, tail
+    assert q.log_path.read_text().startswith("[launcher] slow: ")
+    talk = tmp_path / "talk.py"
+    talk.write_text("import time\nprint('loading the memory', flush=True)\ntime.sleep(30)\n")
+    r = NodeProcess("talk", "talk", {}, tmp_path / "talk.log", {**env, "PYTHONPATH": str(tmp_path)},
+                    python=sys.executable)
+    deadline = time.monotonic() + 20
+    while "loading the memory" not in r.log_path.read_text() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    r.kill()
+    assert "loading the memory" in r.log_tail() and "wrote nothing" not in r.log_tail()
+    assert exit_text(2) == "exited with code 2" and exit_text(None) == "is still running"
+    for proc in (q, r):
+        proc.stop(grace_s=0.1, term_s=0.1)
+
+
+def _row(cls, v=0):
+    from dataclasses import fields
+
+    return cls(**{f.name: True if f.name == "completed" else "" if f.name == "failure_codes" else v
+                  for f in fields(cls)})
+
+
+def test_output_dir_with_a_run_is_refused_unless_resume_or_force(tmp_path):
+    from artforms_ros.core.errors import HierarchyError
+    from artforms_ros.run.run_policy import prepare_out_dir
+    from artforms_ros.core.metrics import MetricsWriter, SegmentMetrics
+
+    out = tmp_path / "out"
+    out.mkdir()
+    assert prepare_out_dir(out, resume=False, force=False) == ""          # empty: a fresh run
+    row = _row(SegmentMetrics)
+    with MetricsWriter(out / "metrics.csv") as w:
+        w.write(row)
+        w.write(row)
+    (out / "task.json").write_text("{}")
+    (out / "logs").mkdir()
+    with pytest.raises(HierarchyError, match=r"holds a run \(2 segments in metrics.csv, task.json\); pass --resume"):
+        prepare_out_dir(out, resume=False, force=False)
+    assert prepare_out_dir(out, resume=True, force=False) == "2 segments in metrics.csv, task.json"
+    assert (out / "metrics.csv").is_file()
+    assert prepare_out_dir(out, resume=False, force=True) == ""
+    assert not (out / "metrics.csv").exists() and not (out / "task.json").exists() and not (out / "logs").exists()
+
+
+def test_metrics_writer_resume_drops_a_row_cut_short(tmp_path):
+    from artforms_ros.core.metrics import MetricsWriter, SegmentMetrics, read_metric_rows
+
+    p = tmp_path / "metrics.csv"
+    row = _row(SegmentMetrics, 2)
+    with MetricsWriter(p) as w:
+        w.write(row)
+    with open(p, "a") as f:
+        f.write("1,1,1.0,1.0,Tr")                 # SIGKILL mid-row
+    with MetricsWriter(p, append=True) as w:
+        assert len(w.rows) == 1
+        w.write(row)
+    assert len(read_metric_rows(p)) == 2 and p.read_text().count("\n") == 3
+
+
+def test_a_domain_running_this_packages_nodes_is_refused(ros_context, ros_domain):
+    from rclpy.node import Node
+
+    from artforms_ros.core.errors import HierarchyError
+    from artforms_ros.run.run_policy import choose_domain
+
+    node = Node("artforms_prim", context=ros_context)      # as if another run's PRIM were there
+    try:
+        with pytest.raises(HierarchyError, match=f"ROS_DOMAIN_ID {ros_domain} already runs"):
+            choose_domain(ros_domain)
+    finally:
+        node.destroy_node()
+    d, lease = choose_domain(None)                         # the default: a leased domain of its own
+    try:
+        assert 110 <= d <= 232 and lease is not None and lease.held and d != ros_domain
+    finally:
+        lease.release()
+
+
+@pytest.mark.parametrize("sig", ["SIGHUP", "SIGKILL"])
+def test_no_node_outlives_the_launcher(tmp_path, ros_domain, sig):
+    """`artforms run` hung up or SIGKILLed: every node goes too (parent-death signal); after a
+    SIGHUP they are stopped in order (PRIM writes its summary)."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "out"
+    launcher = subprocess.Popen([sys.executable, "-m", "artforms_ros.cli.main", "run", "--segments", "5000", "--no-record",
+                                 "--out", str(out), "--domain-id", str(ros_domain)], cwd=tmp_path,
+                                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, start_new_session=True)
+
+    def nodes() -> list[str]:   # the node processes (their arguments name the output directory)
+        pids = subprocess.run(["pgrep", "-f", f"output_dir:=.*{out}|feedforward_file:=.*{out}"], capture_output=True,
+                              text=True).stdout.split()
+        return [p for p in pids if int(p) != launcher.pid]
+
+    try:
+        deadline = time.monotonic() + 90
+        while not ((out / "metrics.csv").is_file() and len((out / "metrics.csv").read_text().splitlines()) > 3):
+            assert launcher.poll() is None and time.monotonic() < deadline, launcher.stderr.read()
+            time.sleep(0.1)
+        assert len(nodes()) == 3
+        launcher.send_signal(getattr(signal, sig))
+        deadline = time.monotonic() + 30
+        while nodes() and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert nodes() == [], f"left running after {sig} of the launcher"
+        if sig == "SIGHUP":
+            assert launcher.wait(timeout=10) != 0 and (out / "summary.json").is_file()
+    finally:
+        if launcher.poll() is None:
+            os.killpg(launcher.pid, 9)
+        for pid in nodes():
+            os.kill(int(pid), 9)
+
+
+def test_a_run_refused_for_its_targets_starts_nothing_and_writes_nothing(tmp_path):
+    """Every target out of reach: `artforms run` refuses before any node starts, with the reason,
+    and creates neither the output directory nor the bag; the same directory then takes a run."""
+    from artforms_ros.core.errors import TargetError
+    from artforms_ros.run.launcher import run_hierarchy
+
+    cfg = tmp_path / "far.yaml"
+    cfg.write_text("artforms:\n  num_joints: 3\n  linkages: [10.0, 12.0, 15.0]\n  home_posture_deg: [90, 120, 120]\n"
+                   "  targets: [[500.0, 0.0], [0.0, 900.0]]\n")
+    out, bag = tmp_path / "runs" / "r1", tmp_path / "bags" / "b1"
+    with pytest.raises(TargetError, match="none of the 2 targets is usable"):
+        run_hierarchy(cfg, segments=2, record=bag, out_dir=out, progress=False, timeout_s=30)
+    assert not out.exists() and not (tmp_path / "runs").exists() and not bag.exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["far.yaml"]
+
+
+def test_progress_lines_are_never_dropped_and_come_in_order():
+    """Every multiple of `every` gets its progress line, in order, also when a status in between
+    never arrives (a line at the crossing) and when several arrive at once."""
+    import io
+
+    from artforms_ros.run.run_monitor import ProgressDisplay
+
+    for missing in (set(), {10, 20, 150, 299}):
+        buf = io.StringIO()
+        d = ProgressDisplay(buf, every=10, bar=False)
+        for k in range(1, 301):
+            if k not in missing:
+                d.update({"segments": k, "of": 300, "reached": k, "failed": 0, "elapsed_s": k * 0.1})
+        d.close()
+        lines = [ln for ln in buf.getvalue().splitlines() if "progress:" in ln]
+        assert len(lines) == 30, (missing, len(lines))
+        counts = [int(ln.split("progress: ")[1].split("/")[0]) for ln in lines]
+        assert counts == sorted(counts) and counts[-1] == 300
+
+
+def test_the_run_monitor_relays_every_progress_status_in_order(ros_context, ros_domain):
+    """300 progress statuses of TASK published 2 ms apart (TASK sends one a segment; a segment
+    takes tens of ms at the least): the monitor's drain gives all of them, in the order they were
+    sent. (A burst beyond the topic's history depth, 200, is not held by DDS's keep-last history;
+    the display's line at every multiple crossed covers a status lost so.)"""
+    import time
+
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.node import Node
+
+    from artforms_ros.core.contract import DIAGNOSTICS_TOPIC, StatusKind, status_name
+    from artforms_ros.run.run_monitor import RunMonitor
+    from artforms_ros.ros.diagnostics import diag_array, diag_status
+    from artforms_ros.ros.ros_contract import qos
+
+    mon = RunMonitor(ros_domain)
+    node = Node("task_sim", context=ros_context)
+    try:
+        pub = node.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, qos(DIAGNOSTICS_TOPIC, 200))
+        deadline = time.monotonic() + 20
+        while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
+            time.sleep(0.05)
+        got = []
+        for k in range(1, 301):
+            vals = {"segments": k, "of": 300, "reached": k, "failed": 0, "elapsed_s": 0.01 * k, "last_reason": ""}
+            pub.publish(diag_array(node, [diag_status(status_name("task_sim", StatusKind.PROGRESS), vals)]))
+            time.sleep(0.002)
+            got += [int(p["segments"]) for p, _ in mon.drain()]
+        while len(got) < 300 and time.monotonic() < deadline:
+            got += [int(p["segments"]) for p, _ in mon.drain()]
+            time.sleep(0.05)
+        assert got == list(range(1, 301))
+    finally:
+        node.destroy_node()
+        mon.close()
+
+
+def _sockets(pid: int) -> list[tuple[str, str, int]]:
+    """(protocol, local address, port) of the UDP and TCP sockets process ``pid`` holds (/proc)."""
+    import re
+
+    inodes = set()
+    for fd in os.listdir(f"/proc/{pid}/fd"):
+        try:
+            m = re.match(r"socket:\[(\d+)\]", os.readlink(f"/proc/{pid}/fd/{fd}"))
+        except OSError:
+            continue
+        if m:
+            inodes.add(m.group(1))
+    out = []
+    for table in ("udp", "udp6", "tcp", "tcp6"):
+        for line in Path(f"/proc/net/{table}").read_text().splitlines()[1:]:
+            f = line.split()
+            if f[9] in inodes:
+                addr, port = f[1].split(":")
+                ip = (".".join(str(int(addr[i:i + 2], 16)) for i in (6, 4, 2, 0)) if len(addr) == 8 else addr)
+                out.append((table, ip, int(port, 16)))
+    return out
+
+
+def test_the_launcher_and_every_node_bind_loopback_only(tmp_path, ros_domain):
+    """While `artforms run` is up, every socket of the launcher process (its monitor and domain
+    probe) and of each node is bound to loopback or joined to the loopback multicast group: none
+    on 0.0.0.0 or the host's external address."""
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "out"
+    env = {k: v for k, v in os.environ.items() if k not in ("FASTDDS_DEFAULT_PROFILES_FILE",
+                                                            "FASTRTPS_DEFAULT_PROFILES_FILE")}
+    launcher = subprocess.Popen([sys.executable, "-m", "artforms_ros.cli.main", "run", "--segments", "5000", "--no-record",
+                                 "--out", str(out), "--domain-id", str(ros_domain)], cwd=tmp_path, env=env,
+                                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 90
+        while not ((out / "metrics.csv").is_file() and len((out / "metrics.csv").read_text().splitlines()) > 3):
+            assert launcher.poll() is None and time.monotonic() < deadline, launcher.stderr.read()
+            time.sleep(0.1)
+        pids = [launcher.pid] + [int(p) for p in subprocess.run(
+            ["pgrep", "-f", f"output_dir:=.*{out}|feedforward_file:=.*{out}"], capture_output=True,
+            text=True).stdout.split() if int(p) != launcher.pid]
+        assert len(pids) == 4
+        listing = {pid: _sockets(pid) for pid in pids}
+        assert all(listing.values()), listing
+        loopback = ("127.0.0.1", "00000000000000000000000001000000")
+        bad = {pid: [s for s in socks if s[1] not in loopback and not s[1].startswith("239.")]
+               for pid, socks in listing.items()}
+        assert not any(bad.values()), f"sockets off loopback: {bad}"
+    finally:
+        if launcher.poll() is None:
+            os.killpg(launcher.pid, 9)
+
+
+def test_a_hung_dds_teardown_does_not_keep_a_saved_node_alive():
+    """node_main's teardown watchdog: once a node's own shutdown is done, a DDS teardown that does not
+    return (Fast DDS can deadlock in destroy_node) ends the process with the run's exit code after
+    TEARDOWN_TIMEOUT_S, saying so; a teardown that returns cancels it."""
+    import subprocess
+    import sys
+
+    code = ("import time, artforms_ros.ros.node_main as m\n"
+            "m.TEARDOWN_TIMEOUT_S = 0.3\n"
+            "m._teardown_watchdog('artforms_prim', 0)\n"
+            "time.sleep(20)\n"
+            "print('the teardown returned')\n")
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert p.returncode == 0 and "the teardown returned" not in p.stdout   # ended by the watchdog
+    assert "did not return within 0.3 s" in p.stderr
+    code = ("import time, artforms_ros.ros.node_main as m\n"
+            "m.TEARDOWN_TIMEOUT_S = 0.3\n"
+            "m._teardown_watchdog('x', 3).cancel()\n"
+            "time.sleep(1.0)\n")
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=50)
+    assert p.returncode == 0 and "did not return" not in p.stderr

@@ -1,0 +1,214 @@
+"""The converged / stable criteria, the windowed table, and the generated robustness suite."""
+
+import csv
+import io
+import json
+
+import numpy as np
+import pytest
+
+from artforms_ros.cli.main import main
+from artforms_ros.core.config import make_config
+from artforms_ros.core.constraints import line_floor
+from artforms_ros.studies.criteria import (CONVERGE_WINDOW, judge, postural_bound, windowed_markdown,
+                                   windowed_table)
+from artforms_ros.core.planner import ArtformsPlanner
+from artforms_ros.studies.robustness import FLOOR_FRACTION, LINK_RATIO, REACH, cell_config, derived_config, generate_suite, run_suite
+
+
+def rows(m, **cols):
+    base = {"completed": 1.0, "heuristic_steps": 0.0, "heuristic_density": 0.0, "postural_error": 1.0,
+            "slew_rate": 15.0, "hand_effort": 0.02, "path_deviation": 0.02, "memory_vectors": 1000.0}
+    out = [dict(base, segment=float(i)) for i in range(m)]
+    for k, spans in cols.items():
+        for (a, b, v) in spans:
+            for i in range(a, b):
+                out[i][k] = v
+    return out
+
+
+def test_a_clean_run_converges_after_one_window_and_is_stable():
+    v = judge(rows(600), 3)
+    assert (v.converged, v.stable, v.segments_to_converge) == (True, True, CONVERGE_WINDOW)
+
+
+def test_convergence_waits_for_a_window_free_of_heuristic_steps_and_bounds():
+    assert judge(rows(800, heuristic_steps=[(0, 300, 1.0)]), 3).segments_to_converge == 500
+    assert judge(rows(800, postural_error=[(0, 800, postural_bound(3) + 0.1)]), 3).converged is False
+    assert judge(rows(800, postural_error=[(0, 800, postural_bound(3) + 0.1)]), 9).converged is True
+    v = judge(rows(800, slew_rate=[(0, 800, 31.0)]), 3)
+    assert not v.converged and "slew 31.0% > 30%" in v.reason
+    v = judge(rows(800, path_deviation=[(0, 800, 0.06)], completed=[(700, 701, 0.0)]), 3)
+    assert not v.converged and "path deviation" in v.reason and "1 failed" in v.reason
+    assert judge(rows(800, hand_effort=[(0, 800, 0.2)]), 3).converged      # a zig-zag along the line is not judged
+    assert not judge(rows(150), 3).converged
+
+
+def test_stability_breaks_on_a_late_heuristic_or_slew_window_only():
+    late = rows(1500, heuristic_density=[(1000, 1100, 0.02)], heuristic_steps=[(1000, 1100, 1.0)])
+    v = judge(late, 4)
+    assert v.converged and not v.stable and 901 <= v.first_unstable_segment <= 1000
+    assert judge(rows(1500, slew_rate=[(1000, 1060, 80.0)]), 4).stable is False   # window mean 0.6*80+0.4*15 = 54
+    assert judge(rows(1500, slew_rate=[(1000, 1040, 80.0)]), 4).stable is True    # window mean 0.4*80+0.6*15 = 41
+    assert postural_bound(3) == pytest.approx(3.0) and postural_bound(11) == pytest.approx(9.0)
+
+
+def test_windowed_table_sums_and_means():
+    t = windowed_table(rows(1200, heuristic_steps=[(0, 10, 2.0)], memory_vectors=[(1000, 1200, 1500.0)]), 500)
+    assert [(w["first"], w["last"]) for w in t] == [(0, 499), (500, 999), (1000, 1199)]
+    assert t[0]["heuristic_steps"] == 20 and t[1]["heuristic_steps"] == 0 and t[2]["memory_vectors"] == 1500
+    assert len(windowed_markdown(t)) == 2 + 3
+
+
+def test_generated_suite_is_deterministic_untuned_and_reachable():
+    a, b, c = generate_suite(5, (3, 7), 2), generate_suite(5, (3, 7), 2), generate_suite(6, (3, 7), 2)
+    assert a == b and a != c
+    for g in a:
+        links = np.array(g.links)
+        assert links.sum() == pytest.approx(REACH, abs=1e-2) and links.max() / links.min() <= LINK_RATIO + 1e-3
+        cfg = make_config(cell_config(g, "wander40", 1, 100))
+        arm = ArtformsPlanner(cfg).arm
+        lo, hi = arm.reach_limits()
+        home = np.radians(g.home_deg)
+        assert np.all(home >= lo - 1e-9) and np.all(home <= hi + 1e-9)
+        for task, k in (("chained8", 8), ("wander40", 40)):
+            t = np.array(g.targets[task])
+            assert len(t) == k and arm.reachable_many(t).all()
+            assert np.all(np.hypot(*np.diff(t, axis=0).T) >= 0.2 * REACH - 1e-3)
+        # along every chained line, from home and round the loop, the constraint can be held
+        theta, a = home, arm.hand(home)
+        for b in [np.array(p) for p in g.targets["chained8"]] + [np.array(g.targets["chained8"][0])]:
+            floor, theta = line_floor(arm, theta, a, b, np.ones(g.n - 1))
+            assert floor <= FLOOR_FRACTION * postural_bound(g.n)
+            a = b
+        # the configuration depends on n only (the general rule), not on the arm
+        rule = make_config(derived_config(g.n))
+        assert all(cfg[k] == rule[k] for k in derived_config(g.n))
+
+
+def test_run_suite_writes_outputs_and_resumes(tmp_path):
+    log = io.StringIO()
+    s = run_suite(tmp_path, seed=1, segments=40, joints=(3,), arms_per_n=1, seeds_per_arm=1, workers=1, stream=log)
+    assert s["runs"] == 2 and "2 to run" in log.getvalue()
+    with open(tmp_path / "results.csv") as f:
+        table = list(csv.DictReader(f))
+    assert [r["task"] for r in table] == ["chained8", "wander40"] and all(r["segments"] == "40" for r in table)
+    assert table[0]["converged"] == "False" and "only 40 segments" in table[0]["reason"]
+    assert (tmp_path / "fraction_vs_n.png").stat().st_size > 1000 and "| 3 | 2 |" in (tmp_path / "report.md").read_text()
+    cell = tmp_path / "cells" / table[0]["cell"]
+    assert json.loads((cell / "result.json").read_text())["cell"] == table[0]["cell"]
+    assert len((cell / "metrics.csv").read_text().splitlines()) == 41
+    log2 = io.StringIO()
+    run_suite(tmp_path, seed=1, segments=40, joints=(3,), arms_per_n=1, seeds_per_arm=1, workers=1, stream=log2)
+    assert "2 already done" in log2.getvalue() and "0 to run" in log2.getvalue()
+    # a cell whose stored configuration is not the one the suite now generates is run again
+    stored = json.loads((cell / "config.json").read_text())
+    stored["artforms"]["linkages"][0] += 0.5
+    (cell / "config.json").write_text(json.dumps(stored))
+    log3 = io.StringIO()
+    run_suite(tmp_path, seed=1, segments=40, joints=(3,), arms_per_n=1, seeds_per_arm=1, workers=1, stream=log3)
+    assert "1 already done" in log3.getvalue() and "1 to run" in log3.getvalue()
+
+
+def test_cli_stability_reads_a_run(tmp_path, capsys):
+    assert main(["experiment", "--segments", "30", "--out", str(tmp_path), "--quiet", "--window", "10"]) == 0
+    assert (tmp_path / "stability.md").read_text().count("\n| 0-9 |") == 1
+    capsys.readouterr()
+    assert main(["stability", str(tmp_path / "metrics.csv"), "--window", "15", "--joints", "3"]) == 0
+    out = capsys.readouterr().out
+    assert "| 15-29 |" in out and "converged: False" in out
+    assert main(["stability", str(tmp_path / "nope")]) == 2
+
+
+def test_the_generator_refuses_a_line_along_which_the_stops_forbid_the_posture():
+    from artforms_ros.core.arm import PlanarArm
+    from artforms_ros.studies.robustness import _line_ok
+
+    wide = PlanarArm(np.ones(4), np.radians([-360] + [5] * 3), np.radians([360] + [355] * 3))
+    stopped = PlanarArm(np.ones(4), np.radians([-360] + [5] * 3), np.radians([100] + [355] * 3))
+    t0, t1 = np.radians([90, 120, 120, 120]), np.radians([130, 120, 120, 120])   # base to 130 deg
+    a, b = wide.hand(t0), wide.hand(t1)
+    end = _line_ok(wide, t0, a, b)
+    assert end is not None and np.allclose(wide.hand(end), b, atol=1e-3)
+    assert _line_ok(stopped, t0, a, b) is None
+
+
+def test_floors_judge_the_posture_against_what_the_line_allows():
+    """A run whose postural error on one target sits at that line's attainable floor (far above
+    the fixed bound) converges when judged with the floors, not without them; above the floor by
+    more than the bound it does not."""
+    rr = rows(900)
+    for i, r in enumerate(rr):
+        r["target_index"] = float(i % 3)
+        if i % 3 == 1:
+            r["postural_error"] = 25.0
+    assert judge(rr, 4).converged is False
+    v = judge(rr, 4, floors={0: 0.0, 1: 24.0, 2: 0.0})
+    assert v.converged and v.stable
+    worse = judge(rr, 4, floors={0: 0.0, 1: 5.0, 2: 0.0})
+    assert not worse.converged and "above the attainable" in worse.reason
+
+
+def test_the_user_family_draws_every_line_reachable_and_its_floors():
+    from artforms_ros.core.arm import PlanarArm
+    from artforms_ros.core.constraints import line_points
+    from artforms_ros.studies.robustness import USER_TASK, generate_user_suite
+
+    arms = generate_user_suite(3, joints=(3, 5, 10), arms_per_n=2)
+    assert len({a.arm_id for a in arms}) == 6
+    for a in arms:
+        arm = PlanarArm(np.array(a.links), np.radians(a.min_deg), np.radians(a.max_deg),
+                        ratchet=derived_config(a.n)["ratchet"])
+        assert np.all(np.radians(a.home_deg) >= arm.min_joints - 1e-9)
+        assert np.all(np.radians(a.home_deg) <= arm.max_joints + 1e-9)
+        t = [np.array(p) for p in a.targets[USER_TASK]]
+        assert len(t) == 6 and len(a.floors[USER_TASK]) == 6
+        for i in range(6):
+            assert arm.reachable_many(line_points(t[i - 1], t[i])).all()
+        assert all(np.isfinite(a.floors[USER_TASK]))
+        assert 20.0 <= sum(a.links) <= 50.0
+
+
+def test_run_suite_user_family_reports_both_judgements(tmp_path):
+    log = io.StringIO()
+    s = run_suite(tmp_path, seed=2, segments=40, joints=(3,), arms_per_n=1, seeds_per_arm=1, workers=1,
+                  family="user", overrides={"postural_projection": "nullspace"}, stream=log)
+    assert s["family"] == "user" and s["runs"] == 1 and "comparator_completes" in s
+    row = next(csv.DictReader(open(tmp_path / "results.csv")))
+    assert row["floors"] and row["dls_completed"] != "" and row["stable_fixed_bound"] in ("True", "False")
+    assert row["stable_vs_comparator"] in ("True", "False") and len(row["dls_postural_by_target"].split()) == 6
+    assert "fraction_stable_vs_comparator" in s and "against the larger of the floor" in (tmp_path / "report.md").read_text()
+    cfg = json.loads(next((tmp_path / "cells").iterdir()).joinpath("config.json").read_text())
+    assert cfg["artforms"]["postural_projection"] == "nullspace"
+    assert "user family" in (tmp_path / "report.md").read_text()
+
+
+def test_artforms_config_writes_a_file_experiment_takes_unchanged(tmp_path, capsys):
+    from artforms_ros.core.config import load_config
+    from artforms_ros.studies.experiment import run_experiment
+
+    out = tmp_path / "arm.yaml"
+    assert main(["config", "--links", "4", "1.2", "6", "5", "--min-deg", "-10", "30", "40", "35",
+                 "--max-deg", "200", "220", "230", "240", "--targets", "5", "--joint-names", "a", "b", "c", "d",
+                 "--out", str(out)]) == 0
+    cfg = load_config(out)
+    assert cfg.n == 4 and cfg["linkages"] == [4.0, 1.2, 6.0, 5.0] and len(cfg["targets"]) == 5
+    assert cfg["general"] == derived_config(4)["general"] and "# receptive field shape" in out.read_text()
+    assert "joint_names" in (tmp_path / "arm_ros_params.yaml").read_text()
+    res = run_experiment(cfg, segments=5, plots=False, progress=False)
+    assert len(res.rows) == 5
+    assert main(["config", "--links", "4", "1.2", "--out", str(out)]) == 2          # exists, no --force
+    assert main(["config", "--links", "4", "1.2", "--home-deg", "300", "100", "--out", str(tmp_path / "b.yaml")]) == 2
+    assert "outside the stops" in capsys.readouterr().err
+    assert main(["config", "--links", "4", "1.2", "3", "--joint-names", "a", "a", "b",
+                 "--out", str(tmp_path / "c.yaml")]) == 2
+
+
+def test_robustness_set_refuses_a_malformed_or_unknown_key_before_any_run(tmp_path, capsys):
+    args = ["robustness", "--family", "user", "--out", str(tmp_path), "--segments", "10", "--joints", "3",
+            "--arms-per-n", "1", "--seeds-per-arm", "1"]
+    assert main(args + ["--set", "noequals"]) == 2
+    assert "KEY=VALUE" in capsys.readouterr().err
+    assert main(args + ["--set", "nosuchkey=1"]) == 2
+    assert "nosuchkey" in capsys.readouterr().err
+    assert not (tmp_path / "cells").exists()
