@@ -22,7 +22,7 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, NamedTuple, Sequence
 
 import numpy as np
 from numba import njit
@@ -105,19 +105,69 @@ class ServoState:
     contacts: list[Contact]
 
 
+class ServoGains(NamedTuple):
+    """The controller's settings as servo_loop takes them."""
+
+    kp: np.ndarray       # float64[n]: proportional gains (N m / rad)
+    kd: np.ndarray       # float64[n]: derivative gains (N m s / rad)
+    ff_on: bool          # the CMAC feedforward is added to the PD torque
+    learn_on: bool       # the CMAC is trained
+    eta: float           # its learning rate
+    train_every: int     # train on every k-th tick
+    train_mode: int      # 0 'observed', 1 'desired' (controller.TRAINING_MODES)
+
+
+class ServoScratch(NamedTuple):
+    """servo_loop's scratch arrays (allocated once per simulator)."""
+
+    addr: np.ndarray     # int64[C]: CMAC addresses of a lookup
+    act: np.ndarray      # float64[C]: their activations
+    work: np.ndarray     # float64[n]: CMAC learning scratch
+    xin: np.ndarray      # float64[3n]: the desired state (q, qd, qdd), the lookup's input
+    xl: np.ndarray       # float64[3n]: the observed state, the 'observed' training input
+    M: np.ndarray        # float64[n, n]: mass matrix
+    h: np.ndarray        # float64[n]: Coriolis, gravity, friction
+    cs: np.ndarray       # float64[4, n]: dynamics scratch
+    wk: np.ndarray       # float64[10, n]: RK4 scratch
+
+
+class TickLog(NamedTuple):
+    """Per-tick rows servo_loop writes (arrays of zero rows: nothing logged)."""
+
+    q: np.ndarray        # float64[ticks, n]: posture at the start of each tick (rad)
+    qd: np.ndarray       # float64[ticks, n]: joint velocities (rad/s)
+    q_des: np.ndarray    # float64[ticks, n]: the desired posture (rad)
+    tau: np.ndarray      # float64[ticks, n]: the torque applied during the tick (N m)
+
+
 @njit(cache=True)
-def servo_loop(ticks, dt, S, sc, coef,
-               K, inertia, grav, fric, tau_max, lo, hi,
-               kp, kd, ff_on, learn_on, eta, train_every, train_mode,
-               weights, bitmap, counts, tables, addr, act, work, xin, xl,
-               M, h, cs, wk, log_q, log_qd, log_qdes, log_tau):
+def servo_loop(ticks, dt, S, sc, coef, dyn, gains, mem, ws, log):
     """Run ``ticks`` control ticks of dt: desired state, PD + FF, CMAC training, RK4, joint stops.
     train_mode 0 ('observed'): delta rule at the observed state of the previous tick toward the
     torque applied during it; 1 ('desired'): delta rule at the desired state (the lookup's
     addresses) toward the torque applied now, i.e. w += eta tau_fb a / sum a^2. 'observed' does
     not train on a tick the arm spent on a joint stop (its observed acceleration is then the stop's
-    impulse, not the arm's dynamics); 'desired' trains on every (k-th) tick. Logs row k of log_*
-    when k < log_*.shape[0]; accumulates the squared tracking error."""
+    impulse, not the arm's dynamics); 'desired' trains on every (k-th) tick. Logs row k of the
+    log when k < log.q.shape[0]; accumulates the squared tracking error.
+
+    ticks   int                control ticks to run
+    dt      float              tick (s)
+    S       float64[S_ROWS, n] the servo state rows (Q, QD, QDES, ...: module constants), updated
+    sc      float64[SC_LEN]    the servo scalars (T_SEG, T_LEN, TIME, ...), updated
+    coef    float64[6, n]      the current segment's quintic coefficients
+    dyn     DynParams          the arm's dynamics (dynamics.dyn_params): mass matrix terms, friction,
+                               torque limits, joint stops
+    gains   ServoGains         the controller: PD gains, feedforward / learning on, eta, training
+    mem     CMACArrays         the feedforward CMAC (trained in place)
+    ws      ServoScratch       scratch arrays
+    log     TickLog            per-tick rows written (zero rows: no log)
+    """
+    K, inertia, grav, fric, tau_max, lo, hi = dyn.K, dyn.inertia, dyn.grav, dyn.friction, dyn.torque_limits, dyn.lo, dyn.hi
+    kp, kd, ff_on, learn_on, eta = gains.kp, gains.kd, gains.ff_on, gains.learn_on, gains.eta
+    train_every, train_mode = gains.train_every, gains.train_mode
+    weights, bitmap, counts, tables = mem.weights, mem.bitmap, mem.counts, mem.tables
+    addr, act, work, xin, xl, M, h, cs, wk = ws.addr, ws.act, ws.work, ws.xin, ws.xl, ws.M, ws.h, ws.cs, ws.wk
+    log_q, log_qd, log_qdes, log_tau = log.q, log.qd, log.q_des, log.tau
     n = S.shape[1]
     q = S[Q]
     qd = S[QD]
@@ -181,14 +231,11 @@ def servo_loop(ticks, dt, S, sc, coef,
 
 
 @njit(cache=True)
-def servo_loop_until_settled(max_ticks, min_ticks, tol, vel_tol, dt, S, sc, coef,
-                             K, inertia, grav, fric, tau_max, lo, hi,
-                             kp, kd, ff_on, learn_on, eta, train_every, train_mode,
-                             weights, bitmap, counts, tables, addr, act, work, xin, xl,
-                             M, h, cs, wk, nolog):
+def servo_loop_until_settled(max_ticks, min_ticks, tol, vel_tol, dt, S, sc, coef, dyn, gains, mem, ws, nolog):
     """Run ticks (one servo_loop tick at a time, compiled: no per-tick call overhead) until the
-    current segment has ended and every joint is within ``tol`` of the target and slower than
-    ``vel_tol`` -- but at least ``min_ticks`` and at most ``max_ticks``. Returns the ticks run."""
+    current segment has ended and every joint is within ``tol`` (rad) of the target and slower
+    than ``vel_tol`` (rad/s) -- but at least ``min_ticks`` and at most ``max_ticks``. Returns the
+    ticks run. The other arguments are servo_loop's; ``nolog`` a TickLog of zero rows."""
     n = S.shape[1]
     k = 0
     while k < max_ticks:
@@ -200,10 +247,7 @@ def servo_loop_until_settled(max_ticks, min_ticks, tol, vel_tol, dt, S, sc, coef
                     break
             if ok:
                 return k
-        servo_loop(1, dt, S, sc, coef, K, inertia, grav, fric, tau_max, lo, hi,
-                   kp, kd, ff_on, learn_on, eta, train_every, train_mode,
-                   weights, bitmap, counts, tables, addr, act, work, xin, xl,
-                   M, h, cs, wk, nolog, nolog, nolog, nolog)
+        servo_loop(1, dt, S, sc, coef, dyn, gains, mem, ws, nolog)
         k += 1
     return k
 
@@ -232,6 +276,9 @@ class ServoSimulator:
         self._act = np.zeros(self.cmac_config.generalization)
         self._work = np.zeros(n)
         self._nolog = np.zeros((0, n))
+        self._nolog_rec = TickLog(self._nolog, self._nolog, self._nolog, self._nolog)
+        self._ws = ServoScratch(self._addr, self._act, self._work, self._xin, self._xl, self._M, self._h, self._cs,
+                                self._wk)
         self.feedforward_enabled = bool(ccfg.feedforward)
         self.learning_enabled = bool(ccfg.learning)
         self.eta = float(ccfg.eta)
@@ -241,6 +288,11 @@ class ServoSimulator:
         mass_bias(self.S[Q], np.zeros(n), self._p.K, self._p.inertia, self._p.grav, self._p.friction,
                   self._M, self._h, self._cs)
         self.kp, self.kd = ccfg.gains(self._M.copy())
+
+    def _gains(self) -> ServoGains:
+        """The controller as servo_loop takes it (the flags may change between calls)."""
+        return ServoGains(self.kp, self.kd, bool(self.feedforward_enabled), bool(self.learning_enabled),
+                          float(self.eta), int(self.config.controller.train_every), int(self._train_mode))
 
     # -- commands ------------------------------------------------------------------------------
     def reset(self, q: Sequence[float] | None = None) -> None:
@@ -296,14 +348,8 @@ class ServoSimulator:
             lq, lv, lqd, lt = (np.zeros((ticks, self.n)) for _ in range(4))
         else:
             lq = lv = lqd = lt = self._nolog
-        p = self._p
-        c = self.cmac
-        servo_loop(ticks, self.config.dt, self.S, self.sc, self.coef,
-                   p.K, p.inertia, p.grav, p.friction, p.torque_limits, p.lo, p.hi,
-                   self.kp, self.kd, self.feedforward_enabled, self.learning_enabled, self.eta,
-                   int(self.config.controller.train_every), self._train_mode,
-                   c.weights, c.bitmap, c.counts, c.tables, self._addr, self._act, self._work, self._xin,
-                   self._xl, self._M, self._h, self._cs, self._wk, lq, lv, lqd, lt)
+        servo_loop(ticks, self.config.dt, self.S, self.sc, self.coef, self._p, self._gains(), self.cmac.arrays,
+                   self._ws, TickLog(lq, lv, lqd, lt))
         return {"q": lq, "qd": lv, "q_des": lqd, "tau": lt} if log else None
 
     def advance_until_settled(self, max_seconds: float, tol: float = 0.5 * np.pi / 180.0,
@@ -316,14 +362,8 @@ class ServoSimulator:
         min_ticks = int(round(float(min_seconds) / dt))
         if max_ticks <= 0:
             return 0.0
-        p = self._p
-        c = self.cmac
         k = servo_loop_until_settled(max_ticks, min_ticks, float(tol), float(vel_tol), dt, self.S, self.sc,
-                                     self.coef, p.K, p.inertia, p.grav, p.friction, p.torque_limits, p.lo, p.hi,
-                                     self.kp, self.kd, self.feedforward_enabled, self.learning_enabled, self.eta,
-                                     int(self.config.controller.train_every), self._train_mode,
-                                     c.weights, c.bitmap, c.counts, c.tables, self._addr, self._act, self._work,
-                                     self._xin, self._xl, self._M, self._h, self._cs, self._wk, self._nolog)
+                                     self.coef, self._p, self._gains(), self.cmac.arrays, self._ws, self._nolog_rec)
         return k * dt
 
     # -- observation ------------------------------------------------------------------------------

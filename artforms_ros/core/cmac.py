@@ -122,6 +122,16 @@ class CMACTables(NamedTuple):
     qbuf: np.ndarray     # int64[2, d]: scratch (quantized coordinates split into cell and rest)
 
 
+class CMACArrays(NamedTuple):
+    """A CMAC's memory as the kernels take it (:attr:`CMAC.arrays`): the weights, the bitmap of
+    cells ever written, the per-cell update counts and the structure."""
+
+    weights: np.ndarray  # float64[M, m]: M memory vectors of the m outputs
+    bitmap: np.ndarray   # uint8[M]: 1 where a vector was ever trained
+    counts: np.ndarray   # uint32[M]: how often each vector was trained
+    tables: CMACTables
+
+
 _PRIME = np.uint64(0x100000001B3)
 
 
@@ -336,6 +346,11 @@ class CMAC:
         self._work = np.zeros(m, dtype=np.float64)
 
     # -- compiled single-sample path -------------------------------------------------------
+    @property
+    def arrays(self) -> CMACArrays:
+        """The memory as one record for the kernels (the same arrays, not copies)."""
+        return CMACArrays(self.weights, self.bitmap, self.counts, self._tables)
+
     @property
     def tables(self) -> CMACTables:
         """The structure the numba kernels take (see ``cmac_addresses``)."""
