@@ -89,12 +89,30 @@ def agc(theta, hx, hy, dth, links, lo, hi, step, agc_low, agc_high, iterations, 
     max_gain    float       largest total scale factor
     trial       float64[n]  out: the predicted posture theta + dth within the stops (rad)
     """
+    return agc_part(theta, hx, hy, dth[:0], dth, links, lo, hi, step, agc_low, agc_high, iterations, max_gain, trial)
+
+
+@njit(cache=True)
+def agc_part(theta, hx, hy, keep, dth, links, lo, hi, step, agc_low, agc_high, iterations, max_gain, trial):
+    """:func:`agc` of the move ``keep + dth`` that scales ``dth`` alone (``keep`` executed as it is;
+    a zero-length ``keep``: none, the AGC of ``dth``). The planner scales the hand-moving part of
+    a trusted recall this way, where the part that leaves the hand still must not be amplified.
+
+    keep        float64[n] or float64[0]  the part of the move that is not scaled (rad)
+    (the other arguments as :func:`agc`; ``trial`` = theta + keep + dth within the stops)
+    """
     n = theta.shape[0]
     sx = 0.0
     sy = 0.0
     gain = 1.0
+    part = keep.shape[0] > 0
     for _ in range(iterations):
-        predict_posture(theta, dth, lo, hi, trial)
+        if part:
+            for i in range(n):
+                trial[i] = keep[i] + dth[i]
+            predict_posture(theta, trial, lo, hi, trial)
+        else:
+            predict_posture(theta, dth, lo, hi, trial)
         x, y = fk(trial, links)
         sx = x - hx
         sy = y - hy

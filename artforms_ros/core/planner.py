@@ -47,7 +47,7 @@ from artforms_ros.core.cmac import CMAC, CMACConfig, cmac_addresses, cmac_learn_
 from artforms_ros.core.config import Config
 from artforms_ros.core.constraints import (MAX_OBSTACLES, N_OBS_FP, N_OBS_STATE, OBS_ACTIVE, OBS_COUNT, OFP_K_GAIN, OFP_THRESHOLD,
                           ObstacleLayer, clearance, local_k, obstacle_step, postural_step, posture_optimal_step)
-from artforms_ros.core.critics import AGC_NO_FIT, AGC_OK, AGC_ZERO, agc, cone_critic, predict_posture, stop_share
+from artforms_ros.core.critics import AGC_NO_FIT, AGC_OK, AGC_ZERO, agc, agc_part, cone_critic, stop_share
 from artforms_ros.core.errors import JointStateError, MemoryFileError, TargetError
 from artforms_ros.core.heuristics import suggest
 from artforms_ros.core.metrics import (A_NOMOVE, CODE_DETOUR, CODE_ESCAPE, CODE_HEURISTICS_FAILED, CODE_LTM_AGC_FAILED, CODE_LTM_CRITIC,
@@ -456,34 +456,20 @@ def guard_line(prog, theta, links, lo, hi, sx, sy, tx, ty, hx, hy, kv, fp, stall
 @njit(cache=True)
 def range_agc(theta, hx, hy, links, lo, hi, step, fp, ip, ws, y, trial):
     """The AGC of a trusted recall (``ws.work``, as recalled) that the bound refuses, on its
-    hand-moving part alone: y = null + g * range (range = J+ J recall at ``theta``, null the rest),
-    g rescaled to a unit hand step (at most agc_max_gain_range). The bound is there because a gain
-    amplifies the null-space content that is trained back with the move; scaling the range part
-    leaves that content as recalled. Writes ``y`` and ``trial``; returns agc()'s (status, sx, sy)."""
+    hand-moving part alone: null + g * range (range = J+ J recall at ``theta``, null the rest), g
+    rescaled to a unit hand step, at most agc_max_gain_range (critics.agc_part; its first try is
+    the recall itself). The bound is there because a gain amplifies the null-space content that is
+    trained back with the move; scaling the range part leaves that content as recalled. Writes
+    ``trial`` (``y`` = the scaled range part, ``ws.ddj`` = the null part); returns agc's (status, sx, sy)."""
     n = theta.shape[0]
     for i in range(n):
         ws.ddj[i] = ws.work[i]
     jacobian(theta, links, ws.pts, ws.jac)
     project_null(ws.jac, ws.ddj)
-    g = 1.0
-    sx = 0.0
-    sy = 0.0
-    for _ in range(ip[I_AGC_IT] + 1):
-        for i in range(n):
-            y[i] = ws.ddj[i] + g * (ws.work[i] - ws.ddj[i])
-        predict_posture(theta, y, lo, hi, trial)
-        x1, y1 = fk(trial, links)
-        sx = x1 - hx
-        sy = y1 - hy
-        L = np.sqrt(sx * sx + sy * sy)
-        if L < 1e-9 * step:
-            return AGC_ZERO, sx, sy
-        if fp[F_AGC_LO] * step <= L <= fp[F_AGC_HI] * step:
-            return AGC_OK, sx, sy
-        g *= step / L
-        if g > fp[F_AGC_RANGE]:
-            break
-    return AGC_NO_FIT, sx, sy
+    for i in range(n):
+        y[i] = ws.work[i] - ws.ddj[i]
+    return agc_part(theta, hx, hy, ws.ddj, y, links, lo, hi, step, fp[F_AGC_LO], fp[F_AGC_HI], ip[I_AGC_IT] + 1,
+                    fp[F_AGC_RANGE], trial)
 
 
 @njit(cache=True)
