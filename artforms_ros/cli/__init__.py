@@ -1,5 +1,1 @@
-"""The `artforms` command."""
-
-from artforms_ros.cli.main import main
-
-__all__ = ["main"]
+"""The `artforms` command (`main.main`; `python -m artforms_ros.cli`)."""
