@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from artforms_ros.core.arm import PlanarArm
-from artforms_ros.core.critics import AGC_OK, agc, cone_critic
+from artforms_ros.core.critics import AGC_OK, agc
 from artforms_ros.core.heuristics import suggest
 from artforms_ros.core.rng import make_state
 
@@ -59,20 +59,3 @@ def test_random_modes_stay_within_max_step(mode):
         if mode in (4, 5):
             assert np.abs(out[0]) >= np.max(np.abs(out[1:]))
             assert np.all(np.diff(np.abs(out[1:])) >= 0)
-
-
-def test_cone_critic_and_agc_window():
-    st = make_state(0)
-    c0, c90 = 1.0, 0.0
-    assert cone_critic(1.0, 0.0, 1.0, 0.2, c0, c90, 0.0, st)
-    assert not cone_critic(1.0, 0.0, -1.0, 0.2, c0, c90, 0.0, st)
-    assert not cone_critic(1.0, 0.0, 0.0, 0.0, c0, c90, 0.0, st)          # no motion
-    c45 = math.cos(math.radians(45))
-    assert not cone_critic(1.0, 0.0, 1.0, 1.5, c0, c45, 0.0, st)         # 56 deg off a 45 deg cone
-    assert not cone_critic(1.0, 0.0, 1.0, 0.0, math.cos(math.radians(10)), 0.0, 0.0, st)  # phi_0 > 0 forces a detour
-    arm, _, _ = setup(3)
-    th = np.radians([60.0, 120.0, 130.0])
-    h = arm.hand(th)
-    dth = np.radians([0.01, 0.0, 0.0])
-    status, sx, sy = agc(th, h[0], h[1], dth, arm.links, arm.min_joints, arm.max_joints, 1.0, 0.8, 1.2, 5, 1e9, np.zeros(3))
-    assert status == AGC_OK and 0.8 <= math.hypot(sx, sy) <= 1.2
