@@ -28,8 +28,10 @@ from artforms_ros.core.errors import ArtformsError
 
 def _cmd_experiment(a: argparse.Namespace) -> int:
     from artforms_ros.core.config import load_config
-    from artforms_ros.studies.experiment import run_experiment
+    from artforms_ros.core.metrics import summary_lines
     from artforms_ros.core.paths import config_file
+    from artforms_ros.core.run_dir import missing_dirs, prepare_out_dir, remove_empty
+    from artforms_ros.studies.experiment import run_experiment
 
     overrides = {}
     if a.seed is not None:
@@ -38,12 +40,24 @@ def _cmd_experiment(a: argparse.Namespace) -> int:
         overrides["cmac_seed"] = a.cmac_seed
     cfg = load_config(config_file(a.config), overrides)
     out = Path(a.out)
+    made = missing_dirs(out)
     out.mkdir(parents=True, exist_ok=True)
-    res = run_experiment(cfg, segments=a.segments, out_dir=out, progress=not a.quiet)
-    print(json.dumps(res.summary, indent=2, sort_keys=True))
-    lines = stability_lines(res.rows, cfg.n, a.window)
+    try:
+        resumed = prepare_out_dir(out, resume=a.resume, force=a.force)
+    except BaseException:
+        remove_empty(made)      # a refused run leaves the file system as it found it
+        raise
+    if resumed and not a.quiet:
+        print(f"resuming {out}: {resumed}", file=sys.stderr)
+    res = run_experiment(cfg, segments=a.segments, out_dir=out, progress=not a.quiet, resume=bool(resumed))
+    lines = stability_lines(res.earlier_rows + res.rows, cfg.n, a.window)
     (out / "stability.md").write_text("\n".join(lines) + "\n")
-    print("\n".join(lines))
+    if a.json:
+        print(json.dumps(res.summary, indent=2, sort_keys=True))
+    elif not a.quiet:
+        print("\n".join(summary_lines(res.summary)))
+        print()
+        print("\n".join(lines))
     print(f"wrote {out / 'metrics.csv'}, {out / 'summary.json'}, {out / 'memory.npz'}, {out / 'stability.md'} "
           f"and PNG plots to {out}")
     return 0
@@ -211,7 +225,12 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--cmac-seed", type=int, default=None, help="seed of the CMAC hash tables alone (overrides "
                    "the one derived from --seed)")
     e.add_argument("--window", type=positive_int, default=500, help="segments per row of the stability table")
-    e.add_argument("--quiet", action="store_true", help="no progress output")
+    e.add_argument("--resume", action="store_true", help="continue the run in --out: its memory loaded, its "
+                   "metrics.csv appended to (an --out that holds a run is otherwise refused)")
+    e.add_argument("--force", action="store_true", help="replace the run in --out")
+    e.add_argument("--json", action="store_true", help="print the whole summary (summary.json) instead of the "
+                   "short table and the stability table")
+    e.add_argument("--quiet", action="store_true", help="no progress, no tables: only where the files went")
     e.set_defaults(fn=_cmd_experiment)
 
     rb = sub.add_parser("robustness", help="a generated suite of untuned arms and tasks: fraction converged and "

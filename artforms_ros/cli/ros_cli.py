@@ -1,11 +1,11 @@
 """``artforms run`` and ``artforms playback`` (registered into the ``artforms`` command by cli.py).
 
     artforms run [--config FILE] [--segments N] [--record DIR | --no-record] [--domain-id D]
-                 [--out DIR [--resume | --force]] [--autosave-period S] [--timeout S]
+                 [--out DIR [--resume | --force]] [--autosave-period S] [--timeout S] [--json]
         The three nodes as separate processes over DDS on this machine (launcher.run_hierarchy),
-        plus a recorder; a progress bar with ETA on a terminal; prints the learning summary (the
-        keys of summary.json) and where the bag and memory went. An --out that holds a run is
-        continued with --resume, replaced with --force, otherwise refused. Exit 0 on success,
+        plus a recorder; a progress bar with ETA on a terminal; prints the learning summary (a
+        short table; the keys of summary.json with --json) and where the bag and memory went. An
+        --out that holds a run is continued with --resume, replaced with --force, otherwise refused. Exit 0 on success,
         non-zero with a one-line message if a node failed or the run cannot start.
 
     artforms check-driver [--namespace NS] [--config FILE] [--joint-names a,b,c] [--timeout S]
@@ -32,6 +32,7 @@ from artforms_ros.core.paths import DEFAULT_CONFIG
 
 
 def _cmd_run(a: argparse.Namespace) -> int:
+    from artforms_ros.core.metrics import summary_lines
     from artforms_ros.run.launcher import run_hierarchy
 
     record = False if a.no_record else (a.record or None)
@@ -41,7 +42,10 @@ def _cmd_run(a: argparse.Namespace) -> int:
     except KeyboardInterrupt:
         print("artforms run: interrupted; every node was stopped", file=sys.stderr)
         return 130
-    print(json.dumps(res.summary, indent=2, sort_keys=True))
+    if a.json:
+        print(json.dumps(res.summary, indent=2, sort_keys=True))
+    else:
+        print("\n".join(summary_lines(res.summary)))
     if res.resumed:
         print(f"resumed: {res.resumed}")
     t = res.task
@@ -106,6 +110,8 @@ def register(sub) -> None:
                    help="PRIM saves its memory this often while it learns, s (default 2; it also saves every "
                         "few segments)")
     r.add_argument("--timeout", type=float, default=None, help="give up after this many seconds")
+    r.add_argument("--json", action="store_true", help="print the whole summary (summary.json) instead of the "
+                   "short table")
     r.set_defaults(fn=_cmd_run)
 
     p = sub.add_parser("playback", help="train a memory from a bag's joint_states + hand_position")

@@ -29,3 +29,8 @@ class JointStateError(ArtformsError, ValueError):
 
 class HierarchyError(ArtformsError):
     """A node of the hierarchy failed (died, or TASK did not finish), or the run cannot start."""
+
+
+class OutputDirError(ArtformsError):
+    """An output directory already holds a run that a new one would replace (continue it with
+    --resume, replace it with --force, or choose another directory)."""

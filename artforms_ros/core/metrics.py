@@ -312,6 +312,24 @@ def summarize(rows: Iterable[SegmentMetrics], *, memory_vectors: int, memory_fra
     }
 
 
+def summary_lines(summary: dict) -> list[str]:
+    """The learning summary (:func:`summarize`) as a short table for a terminal; the whole of it
+    is summary.json (``--json`` prints that)."""
+    def f(key: str, fmt: str) -> str:
+        v = summary.get(key)
+        return "-" if v is None or (isinstance(v, float) and not math.isfinite(v)) else format(v, fmt)
+
+    rows = [("segments completed", f"{f('completed_segments', 'd')} of {f('segments', 'd')}"),
+            ("memory vectors", f"{f('memory_vectors', 'd')} ({f('memory_fraction', '.1%')} of the memory)"),
+            ("heuristic steps, last 100 segments", f("heuristic_steps_last_100", "d")),
+            ("postural error, last 100 (deg)", f("postural_error_last_100", ".2f")),
+            ("slew rate, last 100 (%)", f("slew_rate_last_100", ".1f")),
+            ("hand effort, last 100", f("hand_effort_last_100", ".3f")),
+            ("planning steps", f"{f('total_steps', 'd')} at {f('steps_per_second', ',.0f')} steps/s")]
+    w = max(len(k) for k, _ in rows)
+    return [f"{k:<{w}}  {v}" for k, v in rows]
+
+
 def write_summary(path: str | Path, summary: dict) -> None:
     """summary.json, atomically (temp file + rename)."""
     path = Path(path)

@@ -56,7 +56,8 @@ from artforms_ros.core.paths import DEFAULT_CONFIG, config_file
 from artforms_ros.run.processes import NodeProcess, exit_text, node_env
 from artforms_ros.ros.recorder_params import NODE_NAME as RECORDER_NODE_NAME
 from artforms_ros.run.run_monitor import ProgressDisplay, RunMonitor
-from artforms_ros.run.run_policy import check_run_config, choose_domain, missing_dirs, prepare_out_dir, remove_empty
+from artforms_ros.core.run_dir import missing_dirs, prepare_out_dir, remove_empty
+from artforms_ros.run.run_policy import check_run_config, choose_domain
 
 __all__ = ["RunResult", "run_hierarchy", "start_node", "MODULES", "RECORDER_WAIT_TOPICS"]
 

@@ -36,6 +36,7 @@ class ExperimentResult:
     hand_paths_first: list[np.ndarray] = field(default_factory=list)
     end_postures: list[np.ndarray] = field(default_factory=list)   # posture at the end of every segment
     out_dir: Path | None = None
+    earlier_rows: list[SegmentMetrics] = field(default_factory=list)   # a resumed run's rows before this one
 
 
 def make_sequencer(cfg: Config, planner: ArtformsPlanner, segments: int) -> Sequencer:
@@ -72,17 +73,31 @@ class Progress:
 
 
 def run_experiment(cfg: Config, *, segments: int | None = None, out_dir: str | Path | None = None,
-                   ltm: CMAC | None = None, plots: bool = True, progress: bool = True,
+                   ltm: CMAC | None = None, plots: bool = True, progress: bool = True, resume: bool = False,
                    on_segment: Callable[[SegmentMetrics], None] | None = None) -> ExperimentResult:
+    """Run ``segments`` path segments (default ``max_passes``) in this process. With ``out_dir``
+    the metrics go to its metrics.csv as they happen and the summary, the memory and the plots at
+    the end. ``resume`` continues the run in ``out_dir`` (as ``artforms run --resume``): its
+    memory.npz is loaded (unless ``ltm`` is given), its metrics.csv is appended to, the new
+    segments are numbered on from its rows, and the summary covers all of them; the targets start
+    again from the first and the arm from home."""
     segments = int(cfg["max_passes"] if segments is None else segments)
     if segments < 1:
         raise ConfigError(f"segments must be >= 1, got {segments}")
+    out = Path(out_dir) if out_dir else None
+    if resume and out is None:
+        raise ConfigError("resume needs the output directory of the run to continue (out_dir)")
+    if resume and ltm is None and (out / "memory.npz").is_file():
+        from artforms_ros.core.planner import ltm_config
+
+        ltm = CMAC.load(out / "memory.npz", expect=ltm_config(cfg))
     planner = ArtformsPlanner(cfg, ltm=ltm)
     seq = make_sequencer(cfg, planner, segments)
     for s in seq.skipped:
         log.warning("target %d at (%.2f, %.2f) skipped: %s", s.target_index, *s.target, s.reason)
-    out = Path(out_dir) if out_dir else None
-    writer = MetricsWriter(out / "metrics.csv") if out else None
+    writer = MetricsWriter(out / "metrics.csv", append=resume) if out else None
+    earlier = list(writer.rows) if writer else []
+    first = earlier[-1].segment + 1 if earlier else 0
     prog = Progress(segments, "experiment") if progress else None
     theta = planner.home.copy()
     seg_start_theta = theta.copy()
@@ -113,7 +128,7 @@ def run_experiment(cfg: Config, *, segments: int | None = None, out_dir: str | P
                 result.hand_paths_first.append(np.array(path))
             else:
                 done, steps = planner.run_kinematic_segment(theta, plan.target)
-            m = planner.end_segment(done, segment=plan.segment, target_index=plan.target_index,
+            m = planner.end_segment(done, segment=first + plan.segment, target_index=plan.target_index,
                                     wall_time_s=time.perf_counter() - t0)
             rows.append(m)
             failed = not done
@@ -133,16 +148,17 @@ def run_experiment(cfg: Config, *, segments: int | None = None, out_dir: str | P
         if writer:
             writer.close()
     wall = time.perf_counter() - t_run
-    result.summary = summarize(rows, memory_vectors=planner.ltm.memory_vectors(),
+    result.earlier_rows = earlier
+    result.summary = summarize(earlier + rows, memory_vectors=planner.ltm.memory_vectors(),
                                memory_fraction=planner.ltm.memory_fraction(), wall_time_s=wall,
                                total_steps=planner.total_steps)
     if out:
         write_summary(out / "summary.json", result.summary)
         planner.ltm.save(out / "memory.npz", metadata={"source": "artforms experiment",
-                                                       "segments": len(rows)})
+                                                       "segments": len(earlier) + len(rows)})
         if plots:
             from artforms_ros.studies.plots import plot_metrics, plot_postures
-            plot_metrics(rows, out / "metrics.png", title=f"{cfg.n}-joint ARTFORMS run")
+            plot_metrics(earlier + rows, out / "metrics.png", title=f"{cfg.n}-joint ARTFORMS run")
             if cfg["draw_at_target"]:
                 plot_postures(planner.arm, cfg["targets"], result, out / "postures.png",
                               home=planner.home)

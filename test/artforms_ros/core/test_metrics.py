@@ -8,7 +8,7 @@ import pytest
 
 from artforms_ros.core.metrics import (A_CODES, A_HEUR, A_POST, A_STEPS, CODE_DETOUR, CODE_OK, CSV_FIELDS, N_CODES,
                                        MetricsWriter, SegmentMetrics, count_code, new_accumulator, read_metric_rows,
-                                       read_metrics, summarize)
+                                       read_metrics, summarize, summary_lines)
 
 
 def _row(i, **kw):
@@ -68,3 +68,14 @@ def test_summary_takes_the_last_window():
     assert s["postural_error_last_100"] == pytest.approx(np.mean([r.postural_error for r in rows[50:]]))
     assert s["steps_per_second"] == 200.0
     assert math.isnan(summarize([], memory_vectors=0, memory_fraction=0.0, wall_time_s=0.0, total_steps=0)["steps_per_second"])
+
+
+def test_summary_lines_are_a_short_table_of_the_summary():
+    rows = [_row(i) for i in range(10)]
+    s = summarize(rows, memory_vectors=7, memory_fraction=0.5, wall_time_s=2.0, total_steps=400)
+    lines = summary_lines(s)
+    assert lines[0].split()[-3:] == [str(s["completed_segments"]), "of", "10"]
+    assert any("7 (50.0% of the memory)" in l for l in lines) and lines[-1].endswith("400 at 200 steps/s")
+    assert len({l.index(l.split("  ")[-1].strip()) for l in lines}) == 1      # one column of values
+    empty = summary_lines(summarize([], memory_vectors=0, memory_fraction=0.0, wall_time_s=0.0, total_steps=0))
+    assert empty[-1].endswith("0 at - steps/s")

@@ -96,28 +96,6 @@ def _row(cls, v=0):
                   for f in fields(cls)})
 
 
-def test_output_dir_with_a_run_is_refused_unless_resume_or_force(tmp_path):
-    from artforms_ros.core.errors import HierarchyError
-    from artforms_ros.run.run_policy import prepare_out_dir
-    from artforms_ros.core.metrics import MetricsWriter, SegmentMetrics
-
-    out = tmp_path / "out"
-    out.mkdir()
-    assert prepare_out_dir(out, resume=False, force=False) == ""          # empty: a fresh run
-    row = _row(SegmentMetrics)
-    with MetricsWriter(out / "metrics.csv") as w:
-        w.write(row)
-        w.write(row)
-    (out / "task.json").write_text("{}")
-    (out / "logs").mkdir()
-    with pytest.raises(HierarchyError, match=r"holds a run \(2 segments in metrics.csv, task.json\); pass --resume"):
-        prepare_out_dir(out, resume=False, force=False)
-    assert prepare_out_dir(out, resume=True, force=False) == "2 segments in metrics.csv, task.json"
-    assert (out / "metrics.csv").is_file()
-    assert prepare_out_dir(out, resume=False, force=True) == ""
-    assert not (out / "metrics.csv").exists() and not (out / "task.json").exists() and not (out / "logs").exists()
-
-
 def test_metrics_writer_resume_drops_a_row_cut_short(tmp_path):
     from artforms_ros.core.metrics import MetricsWriter, SegmentMetrics, read_metric_rows
 

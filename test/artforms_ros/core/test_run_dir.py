@@ -1,0 +1,48 @@
+"""core.run_dir: an output directory that holds a run is continued, replaced or refused (artforms run
+and artforms experiment alike); the directories a refused run made are removed again."""
+
+from dataclasses import fields
+
+import pytest
+
+from artforms_ros.core.errors import OutputDirError
+from artforms_ros.core.metrics import MetricsWriter, SegmentMetrics
+from artforms_ros.core.run_dir import missing_dirs, prepare_out_dir, remove_empty
+
+
+def _row():
+    return SegmentMetrics(**{f.name: True if f.name == "completed" else "" if f.name == "failure_codes" else 0
+                             for f in fields(SegmentMetrics)})
+
+
+def test_output_dir_with_a_run_is_refused_unless_resume_or_force(tmp_path):
+
+    out = tmp_path / "out"
+    out.mkdir()
+    assert prepare_out_dir(out, resume=False, force=False) == ""          # empty: a fresh run
+    row = _row()
+    with MetricsWriter(out / "metrics.csv") as w:
+        w.write(row)
+        w.write(row)
+    (out / "task.json").write_text("{}")
+    (out / "logs").mkdir()
+    with pytest.raises(OutputDirError, match=r"holds a run \(2 segments in metrics.csv, task.json\); pass --resume"):
+        prepare_out_dir(out, resume=False, force=False)
+    assert prepare_out_dir(out, resume=True, force=False) == "2 segments in metrics.csv, task.json"
+    assert (out / "metrics.csv").is_file()
+    assert prepare_out_dir(out, resume=False, force=True) == ""
+    assert not (out / "metrics.csv").exists() and not (out / "task.json").exists() and not (out / "logs").exists()
+    with MetricsWriter(out / "metrics.csv") as w:
+        w.write(row)
+    with pytest.raises(OutputDirError, match="contradict"):
+        prepare_out_dir(out, resume=True, force=True)
+
+
+def test_missing_dirs_are_removed_again_when_still_empty(tmp_path):
+    deep = tmp_path / "a" / "b" / "c"
+    made = missing_dirs(deep)
+    assert made == [deep, deep.parent, deep.parent.parent]
+    deep.mkdir(parents=True)
+    (tmp_path / "a" / "keep.txt").write_text("x")
+    remove_empty(made)
+    assert not (tmp_path / "a" / "b").exists() and (tmp_path / "a" / "keep.txt").is_file()
