@@ -54,6 +54,7 @@ import numpy as np
 from rclpy.node import Node
 
 from artforms_ros.core.arm import PlanarArm
+from artforms_ros.core.config import require_targets
 from artforms_ros.core.contract import DIAGNOSTICS_TOPIC, SegmentState, StatusKind, status_name
 from artforms_ros.ros.inputs import finite_hand
 
@@ -99,6 +100,7 @@ class TaskNode(Node):
         self.obstacles = [(float(x), float(y), float(cfg["obstacle_radius"])) for x, y in cfg["obstacles"]]
         segments = int(self.p["segments"]) or int(cfg["max_passes"])
         self.segments = segments
+        require_targets(cfg, "task_sim")
         try:
             self.sequencer = Sequencer(cfg["targets"], segments=segments, chained=cfg["restart_mode"] == 1,
                                  practices=cfg["practices"], target_mode=cfg["target_mode"], wander=cfg["wander"],

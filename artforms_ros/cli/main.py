@@ -28,6 +28,7 @@ from artforms_ros.core.errors import ArtformsError
 
 def _cmd_experiment(a: argparse.Namespace) -> int:
     from artforms_ros.core.config import load_config
+    from artforms_ros.core.config import require_targets
     from artforms_ros.core.metrics import summary_lines
     from artforms_ros.core.paths import config_file
     from artforms_ros.core.run_dir import missing_dirs, prepare_out_dir, remove_empty
@@ -39,6 +40,7 @@ def _cmd_experiment(a: argparse.Namespace) -> int:
     if a.cmac_seed is not None:
         overrides["cmac_seed"] = a.cmac_seed
     cfg = load_config(config_file(a.config), overrides)
+    require_targets(cfg, "experiment")       # before anything is written
     out = Path(a.out)
     made = missing_dirs(out)
     out.mkdir(parents=True, exist_ok=True)

@@ -294,6 +294,8 @@ def make_config(values: Mapping[str, Any] | None = None, *, source: str = "confi
     ks = values.get("kv_schedule")
     if isinstance(ks, (list, tuple)) and ks and all(isinstance(r, (list, tuple)) for r in ks):
         values["kv_schedule"] = [x for row in ks for x in row]   # rows [[segment, k...], ...] -> flat
+    if "num_joints" not in values and isinstance(values.get("linkages"), (list, tuple)):
+        values["num_joints"] = len(values["linkages"])      # the count is implied by the links
     n = coerce(SCHEMA_BY_NAME["num_joints"], values.get("num_joints", 3))
     cfg = _defaults_for(n)
     for k, v in values.items():
@@ -361,7 +363,8 @@ def read_target_file(path: str | Path) -> list[list[float]]:
     """Targets file: one target per line, 'x y' or 'x, y'; '#' starts a comment."""
     path = Path(path)
     if not path.is_file():
-        raise ConfigError(f"target_file_name {str(path)!r} does not exist")
+        raise ConfigError(f"target_file_name {str(path)!r} does not exist (a relative name is looked for beside "
+                          "the configuration file, then among the shipped target files)")
     pts: list[list[float]] = []
     for lineno, line in enumerate(read_text_file(path, "target file").splitlines(), 1):
         line = line.split("#", 1)[0].replace(",", " ").strip()
@@ -427,9 +430,38 @@ def load_config(path: str | Path | None = None, overrides: Mapping[str, Any] | N
         values = _extract_params(doc, str(p))
         tf = values.get("target_file_name")
         if isinstance(tf, str) and tf and not Path(tf).is_absolute():
-            values["target_file_name"] = str((p.parent / tf).resolve())
+            values["target_file_name"] = str(find_target_file(tf, p.parent))
     values.update(overrides or {})
-    return make_config(values, source=str(path) if path else "overrides")
+    cfg = make_config(values, source=str(path) if path else "overrides")
+    cfg.task_source = None if values.get("targets") or values.get("target_file_name") or path is None else str(path)
+    return cfg
+
+
+def require_targets(cfg: Config, what: str) -> None:
+    """Refuse (ConfigError) to run a task from a configuration file that gives no targets: the
+    schema's one default target would make any arm "converge". A node that takes its targets
+    from a topic (PRIM) does not call this."""
+    src = getattr(cfg, "task_source", None)
+    if src:
+        raise ConfigError(f"{what}: configuration file {src} gives no targets: add 'targets: [[x, y], ...]' (lu) or "
+                          "'target_file_name: FILE' (one 'x y' per line), or let `artforms config --targets K` "
+                          "draw K reachable ones for the arm")
+
+
+def find_target_file(name: str, beside: Path) -> Path:
+    """A relative target file of a configuration: beside the configuration file, else among the
+    shipped ones (``targets_8.tgt``); the path beside the file when neither has it (the error
+    then names both places)."""
+    from artforms_ros.core.paths import share_dirs
+
+    here = (beside / name).resolve()
+    if here.is_file():
+        return here
+    for d in share_dirs():
+        cand = d / "config" / name
+        if cand.is_file():
+            return cand.resolve()
+    return here
 
 
 def parameters_markdown() -> Iterable[str]:

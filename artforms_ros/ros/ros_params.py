@@ -360,6 +360,8 @@ def declare_node_parameters(node, params: Iterable[ParamSpec], argv: Iterable[st
     if "targets" in overrides and "target_file_name" not in overrides:
         cfg_values["target_file_name"] = ""   # explicit targets win over the file's target file
     cfg = make_config(cfg_values, source=f"{path} + ROS parameters of {node.get_name()}")
+    if not ({"targets", "target_file_name"} & set(overrides)):
+        cfg.task_source = base.task_source   # a file without targets stays one (config.require_targets)
     values = {name: declare(node, p) for name, p in own.items() if name != "config_file"}
     values["config_file"] = node.get_parameter("config_file").value
     names = [str(x) for x in values.pop("joint_names")] or default_joint_names(cfg.n)

@@ -19,7 +19,9 @@ def check_run_config(cfg) -> None:
     from artforms_ros.core.sequencer import Sequencer
 
     from artforms_ros.core.arm import PlanarArm
+    from artforms_ros.core.config import require_targets
 
+    require_targets(cfg, "run")
     arm = PlanarArm.from_config(cfg)
     Sequencer(cfg["targets"], segments=1, reachable=lambda p: arm.reachable(p))
 

@@ -18,7 +18,7 @@ import numpy as np
 from artforms_ros.core.sequencer import RESTART_HOME, RESTART_SEGMENT, Sequencer
 
 from artforms_ros.core.cmac import CMAC
-from artforms_ros.core.config import Config, kv_for_segment
+from artforms_ros.core.config import Config, kv_for_segment, require_targets
 from artforms_ros.core.errors import ConfigError
 from artforms_ros.core.metrics import MetricsWriter, SegmentMetrics, summarize, write_summary
 from artforms_ros.core.planner import ArtformsPlanner
@@ -84,6 +84,7 @@ def run_experiment(cfg: Config, *, segments: int | None = None, out_dir: str | P
     segments = int(cfg["max_passes"] if segments is None else segments)
     if segments < 1:
         raise ConfigError(f"segments must be >= 1, got {segments}")
+    require_targets(cfg, "experiment")
     out = Path(out_dir) if out_dir else None
     if resume and out is None:
         raise ConfigError("resume needs the output directory of the run to continue (out_dir)")

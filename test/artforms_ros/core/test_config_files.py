@@ -1,5 +1,7 @@
 """User file errors are one-line ConfigErrors naming the file and the problem (issue: careless users)."""
 
+from pathlib import Path
+
 import pytest
 
 from artforms_ros.core.config import load_config, make_config, planner_memory_bytes, read_target_file
@@ -77,3 +79,44 @@ def test_joint_mapping_parameters_are_validated():
     with pytest.raises(ConfigError, match="joint_offsets_deg"):
         make_config({"joint_offsets_deg": [0.0, 180.0]})
     assert make_config({"num_joints": 5})["joint_offsets_deg"] == [0.0] * 5
+
+
+def test_a_relative_target_file_is_found_beside_the_file_then_among_the_shipped_ones(tmp_path):
+    from artforms_ros.core.config import load_config
+
+    cfg_file = tmp_path / "arm.yaml"
+    cfg_file.write_text("artforms:\n  target_file_name: targets_8.tgt\n")
+    cfg = load_config(cfg_file)
+    assert len(cfg["targets"]) == 8 and Path(cfg["target_file_name"]).parent.name == "config"   # the shipped one
+    (tmp_path / "targets_8.tgt").write_text("1 20\n2 21\n")
+    cfg = load_config(cfg_file)
+    assert cfg["targets"] == [[1.0, 20.0], [2.0, 21.0]]                                           # beside wins
+    cfg_file.write_text("artforms:\n  target_file_name: nowhere.tgt\n")
+    with pytest.raises(ConfigError, match="beside the configuration file, then among the shipped"):
+        load_config(cfg_file)
+
+
+def test_num_joints_follows_from_the_links_when_not_given(tmp_path):
+    from artforms_ros.core.config import load_config
+
+    f = tmp_path / "five.yaml"
+    f.write_text("artforms:\n  linkages: [8, 7, 6, 5, 4]\n  targets: [[10, 10]]\n")
+    cfg = load_config(f)
+    assert cfg.n == 5 and len(cfg["home_posture_deg"]) == 5
+    f.write_text("artforms:\n  num_joints: 3\n  linkages: [8, 7, 6, 5, 4]\n  targets: [[10, 10]]\n")
+    with pytest.raises(ConfigError, match="has 5 entries but num_joints = 3"):
+        load_config(f)                                          # a count given and contradicted is still an error
+
+
+def test_a_file_without_targets_runs_no_task_but_says_how_to_give_them(tmp_path):
+    from artforms_ros.core.config import load_config
+    from artforms_ros.run.run_policy import check_run_config
+    from artforms_ros.studies.experiment import run_experiment
+
+    f = tmp_path / "no_targets.yaml"
+    f.write_text("artforms:\n  linkages: [10, 12, 15]\n")
+    cfg = load_config(f)                                        # PRIM takes its targets from the topic: loads
+    for run in (lambda: run_experiment(cfg, segments=2, progress=False), lambda: check_run_config(cfg)):
+        with pytest.raises(ConfigError, match="gives no targets: add 'targets:.*artforms config --targets K"):
+            run()
+    assert run_experiment(load_config(f, {"targets": [[5.0, 25.0]]}), segments=2, progress=False).rows
