@@ -24,7 +24,7 @@ of its own, :class:`RunMonitor`), never from log text: TASK is started once the 
 (the recorder's ``ready_topics``), and TASK itself waits (``wait_for_nodes``) until the recorder is
 matched to its ``target`` and ``obstacle`` publishers, so the bag holds the run from its first
 step. Progress comes from TASK's ``progress`` status: a one-line bar with an ETA on a
-terminal, a line every ``progress_every`` segments otherwise. When TASK exits, PRIM (which then
+terminal, a line every PROGRESS_EVERY_S seconds otherwise and a last one with the true count. When TASK exits, PRIM (which then
 writes summary.json and saves its memory), SERVO and the recorder (last, so it records to the
 end) are stopped, each with SIGINT, then SIGTERM after ``grace_s``, then SIGKILL; the same
 happens in ``finally`` on Ctrl-C/SIGTERM/SIGHUP of the launcher or when a node dies. A node
@@ -69,6 +69,8 @@ MODULES = {
 }
 #: the recorder of a run reports ``matched`` once these have publishers (its ``ready_topics``):
 #: SERVO's and PRIM's topics, so TASK starts only when the bag will hold the run from its first step
+#: off a terminal, a progress line this often (s of the run)
+PROGRESS_EVERY_S = 10.0
 RECORDER_WAIT_TOPICS = ("joint_states", "hand_position", "contact", "joint_command", "markers")
 
 
@@ -158,7 +160,7 @@ def run_hierarchy(config: str | os.PathLike = DEFAULT_CONFIG, *, segments: int |
         # Ctrl-C must stop the run even when SIGINT was inherited as ignored (a background job)
         signal.signal(signal.SIGINT, signal.default_int_handler)
     monitor = None
-    display = ProgressDisplay(stream, int(extra.get("task_sim", {}).get("progress_every", 10)), progress_bar)
+    display = ProgressDisplay(stream, PROGRESS_EVERY_S, progress_bar)
     try:
         monitor = RunMonitor(domain)
         _start_nodes(procs, monitor, params, out, env, recording=bag is not None)

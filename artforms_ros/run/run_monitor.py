@@ -91,17 +91,21 @@ class RunMonitor:
 
 
 class ProgressDisplay:
-    """TASK's progress: a one-line bar with an ETA on a terminal, else a line every ``every`` segments."""
+    """TASK's progress: a one-line bar with an ETA on a terminal; otherwise (a log, a pipe) a line
+    every ``every_s`` seconds of the run (TASK's ``elapsed_s``, so it does not depend on how often
+    statuses come) and a last line with the true count when the run ends or is stopped."""
 
-    def __init__(self, stream: TextIO, every: int = 10, bar: bool | None = None, width: int = 30):
+    def __init__(self, stream: TextIO, every_s: float = 10.0, bar: bool | None = None, width: int = 30):
         self.stream = stream
-        self.every = max(1, int(every))
+        self.every_s = max(0.0, float(every_s))
         self.bar = bool(bar) if bar is not None else bool(getattr(stream, "isatty", lambda: False)())
         self.width = width
         self.shown = -1
-        self.lined = 0          # the segment count of the last progress line written
+        self.lined = -1         # the segment count of the last progress line written
+        self.lined_s = 0.0      # and the run's time then
         self.failed = 0
         self._open = False
+        self._text = ""
 
     def update(self, p: Mapping[str, float], reason: str = "") -> None:
         k = int(p.get("segments", 0) or 0)
@@ -115,6 +119,7 @@ class ProgressDisplay:
         self.failed = failed
         self.shown = k
         text = f"{k}/{of} segments, {int(p.get('reached', 0) or 0)} reached, {failed} failed, {elapsed:.1f} s"
+        self._text = text
         if self.bar:
             eta = elapsed / k * (of - k) if k > 0 and of >= k else math.nan
             filled = int(self.width * k / of) if of > 0 else 0
@@ -122,9 +127,8 @@ class ProgressDisplay:
                               f"{'?' if math.isnan(eta) else f'{eta:.0f} s'}\x1b[K")
             self.stream.flush()
             self._open = True
-        elif k // self.every > self.lined // self.every or (k == of and k != self.lined):
-            # every multiple of ``every`` crossed gets its line, also when a status was missed
-            self.lined = k
+        elif elapsed - self.lined_s >= self.every_s or (k == of and k != self.lined):
+            self.lined, self.lined_s = k, elapsed
             self._line(f"  progress: {text}")
 
     def _line(self, text: str) -> None:
@@ -135,7 +139,12 @@ class ProgressDisplay:
         self.stream.flush()
 
     def close(self) -> None:
+        """End the display: a terminal's bar gets its newline; a log its last line with the true
+        count, unless the last line written already says it."""
         if self._open:
             self.stream.write("\n")
             self.stream.flush()
             self._open = False
+        elif not self.bar and self._text and self.shown != self.lined:
+            self.lined = self.shown
+            self._line(f"  progress: {self._text}")

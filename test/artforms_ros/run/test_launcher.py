@@ -185,25 +185,31 @@ def test_a_run_refused_for_its_targets_starts_nothing_and_writes_nothing(tmp_pat
     assert sorted(p.name for p in tmp_path.iterdir()) == ["far.yaml"]
 
 
-def test_progress_lines_are_never_dropped_and_come_in_order():
-    """Every multiple of `every` gets its progress line, in order, also when a status in between
-    never arrives (a line at the crossing) and when several arrive at once."""
+def test_progress_lines_off_a_terminal_come_by_time_in_order_and_end_with_the_true_count():
+    """Off a terminal: a line every every_s seconds of the run (TASK's elapsed_s), in order, also
+    when statuses in between never arrive; the last line says the true count, at the end of the
+    run and when it is stopped early (it once said 0/300 after an interrupt)."""
     import io
 
     from artforms_ros.run.run_monitor import ProgressDisplay
 
     for missing in (set(), {10, 20, 150, 299}):
         buf = io.StringIO()
-        d = ProgressDisplay(buf, every=10, bar=False)
+        d = ProgressDisplay(buf, every_s=10.0, bar=False)
         for k in range(1, 301):
             if k not in missing:
                 d.update({"segments": k, "of": 300, "reached": k, "failed": 0, "elapsed_s": k * 0.1})
         d.close()
         lines = [ln for ln in buf.getvalue().splitlines() if "progress:" in ln]
-        assert len(lines) == 30, (missing, len(lines))
         counts = [int(ln.split("progress: ")[1].split("/")[0]) for ln in lines]
         assert counts == sorted(counts) and counts[-1] == 300
-
+        assert 3 <= len(lines) <= 4, lines                    # 30 s of run: ~10 s apart, not one per 10 segments
+    buf = io.StringIO()
+    d = ProgressDisplay(buf, every_s=10.0, bar=False)
+    for k in range(1, 124):
+        d.update({"segments": k, "of": 300, "reached": k, "failed": 0, "elapsed_s": k * 0.01})
+    d.close()                                                 # stopped at 123 of 300 after 1.2 s
+    assert buf.getvalue().splitlines()[-1].startswith("  progress: 123/300 segments")
 
 def test_the_run_monitor_relays_every_progress_status_in_order(ros_context, ros_domain):
     """300 progress statuses of TASK published 2 ms apart (TASK sends one a segment; a segment
