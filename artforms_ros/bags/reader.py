@@ -557,4 +557,5 @@ def _rosbags_info(src: BagSource) -> BagInfo:
         count = sum(t.count for t in topics.values())
         start = rb.start_time if count else None
         end = rb.end_time if count else None
-        return BagInfo([Path(p) for p in getattr(rb, "paths", [])], topics, False, count, start, end, src.storage)
+        files = list(src.files) or [Path(p) for p in getattr(rb, "paths", [])]   # metadata.yaml's files
+        return BagInfo(files, topics, False, count, start, end, src.storage)

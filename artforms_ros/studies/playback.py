@@ -138,8 +138,11 @@ def _joint_states_topic(info, name: str, namespace: str | None, path) -> str:
                                   f"--namespace (one of {spaces}) or give the full topic name", exc.candidates) from None
     if found is None:
         others = topic_candidates(info.topics, name.rsplit("/", 1)[-1])
+        js = sorted(t for t, ti in info.topics.items() if ti.msgtype.endswith("/JointState"))
         hint = (f"; {name.rsplit('/', 1)[-1]!r} exists as {others} (check --namespace)" if others else
-                "; name the JointState topic with --joint-states-topic")
+                f"; its JointState topics are {js}: name one with --joint-states-topic" if js else
+                "; it holds no sensor_msgs/msg/JointState topic at all, so nothing of an arm's motion was "
+                "recorded in it")
         where = f" in namespace {namespace!r}" if namespace else ""
         raise NoSuchTopicError(f"bag {path} has no {name!r} topic{where}; it has {sorted(info.topics)}{hint}")
     msgtype = info.topics[found].msgtype
@@ -183,9 +186,11 @@ def _arm_topics(path: str | os.PathLike, info, joint_states_topic: str, hand_top
     stats.topics["joint_states"] = js_topic
     h_topic = _companion(info, hand_topic, ns)
     if hand_topic and h_topic is None:
-        stats.notes.append(f"no {hand_topic!r} topic next to {js_topic}: hand left None (from kinematics)")
+        stats.notes.append(f"no {hand_topic!r} topic next to {js_topic}: the hand is computed from the joint "
+                           "states (forward kinematics of the configured arm)")
     elif h_topic is not None and info.topics[h_topic].count == 0:
-        stats.notes.append(f"{h_topic} holds no messages: hand left None (from kinematics)")
+        stats.notes.append(f"{h_topic} holds no messages: the hand is computed from the joint states (forward "
+                           "kinematics of the configured arm)")
         h_topic = None
     if h_topic is not None:
         if info.topics[h_topic].msgtype not in HAND_TYPES.values():

@@ -157,6 +157,7 @@ def test_sqlite3_bag_via_rosbags(tmp_path: Path):
     rosbags_joint_states(tmp_path / "db", "sqlite3", "/arm/joint_states", 6)
     info = bags.bag_info(tmp_path / "db")
     assert info.storage == "sqlite3" and info.topics["/arm/joint_states"].count == 6
+    assert [f.suffix for f in info.files] == [".db3"]          # `artforms bag info` said "0 file(s)"
     got = list(bags.read_messages(tmp_path / "db", topics="joint_states"))
     assert [(m.timestamp_ns, list(m.message.position)) for m in got] == [(100 + i, [i, -i]) for i in range(6)]
     # the own MCAP bags read through rosbags too, with the same result

@@ -165,6 +165,7 @@ def test_idle_time_is_skipped_and_fk_is_announced(cfg, motion, reference, tmp_pa
             w.write_msg("joint_states", t, bags.joint_state(ARM, q))
     fk = train_from_bag(js_only, cfg)
     assert fk.hand_from_fk and any("forward kinematics" in n for n in fk.notes)
+    assert not any("None" in n for n in fk.notes + fk.stats.notes)    # it said "hand left None"
     assert not reference.hand_from_fk and not any("forward kinematics" in n for n in reference.notes)
 
 
@@ -255,3 +256,23 @@ def test_bag_in_the_robots_joint_convention_trains_through_the_configured_mappin
     assert np.allclose(res.planner.ltm.weights, reference.planner.ltm.weights, atol=1e-9)
     raw = train_from_bag(bag, cfg, hand_topic="hand")       # the same bag read as if in the planner's convention
     assert not np.allclose(raw.planner.ltm.weights, reference.planner.ltm.weights, atol=1e-6)
+
+
+def test_a_bag_without_the_joint_states_topic_says_what_it_has(cfg, motion, tmp_path):
+    """A bag whose JointState topic has another name is told to name it (and which it is); a bag
+    with no JointState topic at all is told so, not to name a topic it does not have."""
+    js, hand = motion
+    other = tmp_path / "other"
+    with bags.BagWriter(other, {"/robot/positions": ("sensor_msgs/msg/JointState", "reliable"),
+                                "hand_position": bags.contract_topics(["hand_position"])["hand_position"]}) as w:
+        for t, q in js[:5]:
+            w.write_msg("/robot/positions", t, bags.joint_state(ARM, q))
+    with pytest.raises(bags.NoSuchTopicError, match=r"JointState topics are \['/robot/positions'\]: name one"):
+        train_from_bag(other, cfg)
+    none = tmp_path / "none"
+    with bags.BagWriter(none, bags.contract_topics(["hand_position"])) as w:
+        for t, h in hand[:5]:
+            w.write_msg("hand_position", t, bags.point(*h))
+    with pytest.raises(bags.NoSuchTopicError, match="holds no sensor_msgs/msg/JointState topic at all") as e:
+        train_from_bag(none, cfg)
+    assert "--joint-states-topic" not in str(e.value)
