@@ -608,7 +608,7 @@ def check_driver(namespace: str = "", config: str | os.PathLike | None = None, *
 
 def cli(a) -> int:
     """``artforms check-driver`` (argparse namespace from ros_cli)."""
-    from artforms_ros.ros.dds import apply_fastdds_env
+    from artforms_ros.ros.dds import apply_fastdds_env, describe_discovery
 
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     apply_fastdds_env()
@@ -621,7 +621,7 @@ def cli(a) -> int:
     printer = None if a.json else (lambda s: print(s, flush=True))
     if printer:
         printer(f"check-driver: namespace {a.namespace or '/'}, ROS_DOMAIN_ID={os.environ.get('ROS_DOMAIN_ID', '0')}, "
-                f"discovery {os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE']}, config {a.config}")
+                f"discovery: {describe_discovery()}, config {a.config}")
     rep = check_driver(a.namespace, a.config, joint_names=names, options=opts, log=printer)
     print(json.dumps(rep.as_dict(), indent=2) if a.json else rep.text().splitlines()[-1])
     return 0 if rep.passed else 1

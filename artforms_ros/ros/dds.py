@@ -27,7 +27,8 @@ import os
 from pathlib import Path
 from typing import Mapping
 
-__all__ = ["LOCALHOST_PROFILE", "fastdds_profile", "fastdds_env", "apply_fastdds_env", "profile_variable"]
+__all__ = ["LOCALHOST_PROFILE", "fastdds_profile", "fastdds_env", "apply_fastdds_env", "profile_variable",
+           "describe_discovery"]
 
 LOCALHOST_PROFILE = "fastdds_localhost.xml"
 PROFILE_VARS = ("FASTDDS_DEFAULT_PROFILES_FILE", "FASTRTPS_DEFAULT_PROFILES_FILE")
@@ -76,3 +77,16 @@ def apply_fastdds_env() -> dict[str, str]:
     add = fastdds_env()
     os.environ.update(add)
     return add
+
+
+def describe_discovery(base: Mapping[str, str] | None = None) -> str:
+    """What the DDS settings of ``base`` (default ``os.environ``) mean, for a user: "this machine
+    only" when the shipped profile is in place (its ``SYSTEM_DEFAULT`` range is how the profile
+    keeps every socket on loopback, not a wider discovery), else the range and any profile."""
+    env = os.environ if base is None else base
+    profile = next((env[k] for k in PROFILE_VARS if env.get(k)), "")
+    rng = env.get("ROS_AUTOMATIC_DISCOVERY_RANGE", "").strip() or "unset (SUBNET)"
+    if profile and profile == str(fastdds_profile()):
+        return f"this machine only (Fast DDS on loopback and shared memory: {LOCALHOST_PROFILE})"
+    return f"ROS_AUTOMATIC_DISCOVERY_RANGE={rng}" + (f", Fast DDS profile {profile}" if profile else "") + \
+        (f", ROS_STATIC_PEERS={env['ROS_STATIC_PEERS']}" if env.get("ROS_STATIC_PEERS") else "")

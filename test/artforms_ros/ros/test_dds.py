@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from artforms_ros.ros.dds import fastdds_env, fastdds_profile
+from artforms_ros.ros.dds import describe_discovery, fastdds_env, fastdds_profile
 from ros_testing import stop_process
 
 
@@ -27,6 +27,18 @@ def test_fastdds_env_only_for_one_machine_and_never_over_the_users_choice():
                  {"ARTFORMS_FASTDDS_PROFILE": "off"}, {"RMW_IMPLEMENTATION": "rmw_cyclonedds_cpp"}):
         assert fastdds_env(user) == {}, user
     assert fastdds_env({**add}) == {}     # idempotent: a child of a configured process keeps it
+
+
+def test_the_discovery_is_described_as_what_it_means():
+    """check-driver printed 'discovery SYSTEM_DEFAULT' under an exported LOCALHOST: the range the
+    loopback profile needs, which reads like the opposite of what it does."""
+    env = {"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
+    env.update(fastdds_env(env))
+    assert env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "SYSTEM_DEFAULT"
+    text = describe_discovery(env)
+    assert text.startswith("this machine only") and "SYSTEM_DEFAULT" not in text
+    assert describe_discovery({"ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET"}) == "ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET"
+    assert "profile /x.xml" in describe_discovery({"FASTDDS_DEFAULT_PROFILES_FILE": "/x.xml"})
 
 
 def test_profile_allows_only_loopback_and_shared_memory():
