@@ -56,6 +56,16 @@ def node_help(name: str) -> str:
     return "\n".join(lines)
 
 
+def ros_args_error(e: BaseException) -> str:
+    """rcl's complaint about a node's --ros-args, without the C source location it appends."""
+    from rclpy._rclpy_pybind11 import UnknownROSArgsError
+
+    if isinstance(e, UnknownROSArgsError):
+        return f"unknown ROS argument(s) {e}"
+    text = str(e).removeprefix("failed to initialize rcl: ")
+    return text.split(", at /")[0].strip()
+
+
 def run_node(make: Callable[[], Any], args: list[str] | None = None, name: str = "node") -> int:
     """main() of a node: see the module docstring. ``make()`` builds the node (after init); a
     node with a ``finished`` Future ends the process when it completes (``exit_code`` is the
@@ -93,7 +103,13 @@ def run_node(make: Callable[[], Any], args: list[str] | None = None, name: str =
         return bool(stopped)
 
     apply_fastdds_env()   # one machine unless the environment says otherwise (dds.py)
-    rclpy.init(args=argv)
+    try:
+        rclpy.init(args=argv)
+    except Exception as e:   # rcl's argument parser: one line that says what, not a traceback
+        print(f"[FATAL] {name}: the command line's ROS arguments are not valid: {ros_args_error(e)} "
+              f"(`--ros-args -p name:=value -r from:=to --params-file FILE`; `{name} --help` lists the parameters)",
+              file=sys.stderr, flush=True)
+        return EXIT_CONFIG
     node = None
     executor = None
     rc = 0

@@ -203,6 +203,16 @@ def test_help_starts_nothing(tmp_path):
         assert "ready" not in p.stdout + p.stderr and list(tmp_path.iterdir()) == []   # no runs/ directory
 
 
+def test_wrong_ros_args_give_one_line_and_exit_2(tmp_path):
+    """A malformed or unknown --ros-args gave rclpy's traceback; now one FATAL line naming it."""
+    for args, said in ((["--ros-args", "-p"], "trailing -p flag"), (["--ros-args", "--bogus"], "['--bogus']")):
+        p = subprocess.run([sys.executable, "-m", MODULES["servo_sim"], *args], cwd=tmp_path, capture_output=True,
+                           text=True, timeout=60, env=_env())
+        assert p.returncode == 2, p.stderr
+        assert "Traceback" not in p.stderr and "[FATAL] servo_sim: the command line's ROS arguments are not valid" \
+            in p.stderr and said in p.stderr, p.stderr
+
+
 def test_sigint_while_stepping_always_exits_zero(tmp_path, ros_domain):
     """rclpy's shutdown race (a KeyboardInterrupt raised inside a take turned into RuntimeError
     by pybind) made about one Ctrl-C in five exit 1; every one must exit 0."""
