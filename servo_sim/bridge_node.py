@@ -59,6 +59,7 @@ class JointCommandBridge(Node):
 
         from artforms_ros.core.contract import DIAGNOSTICS_TOPIC
         from artforms_ros.ros.ros_contract import health_timer, qos, qos_profile
+        from artforms_ros.ros.command_sources import DISCOVERY_HOLD_S, HOLD_POLL_S, HeldMessages
         from artforms_ros.ros.ros_sources import ControlGuard, command_gate
         from artforms_ros.ros.ros_params import load_node_config
         from artforms_ros.ros.inputs import JointStateFilter, Throttle
@@ -79,6 +80,7 @@ class JointCommandBridge(Node):
         self.filter = JointStateFilter(self.names)
         self.throttle = Throttle(2.0)
         self.counts = {"published": 0, "clamped": 0, "refused_out_of_range": 0, "refused_source": 0,
+                       "held_for_discovery": 0,
                        "publish_errors": 0}
 
         ControlGuard(self, self.p["control_sources"], self.counts).guard_parameter_writes()
@@ -94,6 +96,10 @@ class JointCommandBridge(Node):
             self.pub = self.create_publisher(Float64MultiArray, self.topic, qos_profile("reliable"))
         self.pub_diag = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, qos("diagnostics"))
         self.sources = command_gate(self, self.p["command_sources"])
+        # a command whose publisher discovery has not named yet (its first ones, typically) waits
+        # for the name a bounded time, counted, instead of being refused with a WARN
+        self.commands = HeldMessages(self.sources, self._take_command, self._refuse_source, hold_s=DISCOVERY_HOLD_S)
+        self.create_timer(HOLD_POLL_S, lambda: self.commands.poll() if len(self.commands) else None)
         self.create_subscription(JointState, "joint_command", self._on_command, qos("joint_command", 100))
         self.health_timer = health_timer(self, self.pub_diag)
         self.get_logger().info(f"joint_command -> {self.pub.topic_name} "
@@ -108,13 +114,23 @@ class JointCommandBridge(Node):
         from artforms_ros.ros.inputs import planner_posture
         from artforms_ros.ros.ros_contract import safe_publish
 
-        source = self.sources.check(message_gid(info))
-        if not source.allowed:
-            self.counts["refused_source"] += 1
-            if self.throttle.ok("refused_source"):
-                self.get_logger().warning(self.sources.refusal(source, "joint_command refused",
-                                                               self.counts["refused_source"]))
-            return
+        held = len(self.commands)
+        self.commands.offer(message_gid(info), msg)
+        if len(self.commands) > held:
+            self.counts["held_for_discovery"] += 1
+
+    def _refuse_source(self, source) -> None:
+        self.counts["refused_source"] += 1
+        if self.throttle.ok("refused_source"):
+            self.get_logger().warning(self.sources.refusal(source, "joint_command refused",
+                                                           self.counts["refused_source"]))
+
+    def _take_command(self, msg) -> None:
+        """A joint_command from a command source: checked against the stops, mapped, published."""
+        from artforms_ros.core.joint_map import degrees_text, limit_command
+        from artforms_ros.ros.inputs import planner_posture
+        from artforms_ros.ros.ros_contract import safe_publish
+
         q = planner_posture(msg, self.filter, self.jmap, "joint_command", warn=self.get_logger().warning,
                             throttle=self.throttle)
         if q is None:

@@ -203,6 +203,7 @@ class ServoNode(Node):
         self.filter = JointStateFilter(self.names)
         self.throttle = Throttle(2.0)
         self.counts: dict[str, int] = {"commands": 0, "clamped": 0, "refused_out_of_range": 0, "refused_source": 0,
+                                       "held_for_discovery": 0,
                                        "rate_limited": 0,
                                        "stale_holds": 0,
                                        "settled": 0, "at_rest": 0, "settle_timeouts": 0, "contacts": 0,
@@ -242,6 +243,7 @@ class ServoNode(Node):
 
         from artforms_ros.core.contract import DIAGNOSTICS_TOPIC
         from artforms_ros.ros.ros_contract import publisher_qos, qos, qos_profile
+        from artforms_ros.ros.command_sources import DISCOVERY_HOLD_S, HOLD_POLL_S, HeldMessages
         from artforms_ros.ros.ros_sources import ControlGuard, command_gate
 
         p = self.p
@@ -257,6 +259,10 @@ class ServoNode(Node):
             self._Clock = Clock
             self.pub_clock = self.create_publisher(Clock, "/clock", qos("/clock"))
         self.sources = command_gate(self, p["command_sources"])
+        # a command whose publisher discovery has not named yet waits for the name a bounded time,
+        # counted (held_for_discovery), instead of being refused with a WARN
+        self.commands = HeldMessages(self.sources, self._take_command, self._refuse_source, hold_s=DISCOVERY_HOLD_S)
+        self.create_timer(HOLD_POLL_S, lambda: self.commands.poll() if len(self.commands) else None)
         self.create_subscription(JointState, "joint_command", self._on_command, qos("joint_command", 100))
         # obstacles are latched by TASK: ask for their history (a volatile publisher still matches)
         self.control = ControlGuard(self, p["control_sources"], self.counts)
@@ -305,12 +311,22 @@ class ServoNode(Node):
         from artforms_ros.ros.ros_sources import message_gid
         from artforms_ros.ros.inputs import planner_posture
 
-        source = self.sources.check(message_gid(info))
-        if not source.allowed:
-            if self._count_event("refused_source"):
-                self.get_logger().warning(self.sources.refusal(source, "joint_command refused (holding posture)",
-                                                               self.counts["refused_source"]))
-            return
+        held = len(self.commands)
+        self.commands.offer(message_gid(info), msg)
+        if len(self.commands) > held:
+            self.counts["held_for_discovery"] += 1
+            self._diag_dirty = True
+
+    def _refuse_source(self, source) -> None:
+        if self._count_event("refused_source"):
+            self.get_logger().warning(self.sources.refusal(source, "joint_command refused (holding posture)",
+                                                           self.counts["refused_source"]))
+
+    def _take_command(self, msg) -> None:
+        """A joint_command from a command source: checked, then given to the plant."""
+        from artforms_ros.core.joint_map import degrees_text, limit_command
+        from artforms_ros.ros.inputs import planner_posture
+
         q = planner_posture(msg, self.filter, self.jmap, "joint_command", note=" (holding posture)",
                             warn=self.get_logger().warning, throttle=self.throttle)
         if q is None:

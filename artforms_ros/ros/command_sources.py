@@ -287,6 +287,12 @@ class RefusalBook:
         return True
 
 
+#: how long a message whose publisher discovery has not named yet waits for the name (s), and how
+#: often the nodes look again (s)
+DISCOVERY_HOLD_S = 2.0
+HOLD_POLL_S = 0.02
+
+
 @dataclass
 class _Held:
     gid: bytes

@@ -166,3 +166,42 @@ def test_bridge_forwards_only_commands_of_its_command_sources(ctx, tmp_path, cap
         probe_gid = [bytes(i.endpoint_gid) for i in bridge.get_publishers_info_by_topic("/arm/joint_command")
                      if i.node_name == "probe"]
         assert len(probe_gid) == 1 and gid_text(probe_gid[0]) in err
+
+
+def test_a_command_that_comes_before_its_publisher_is_discovered_waits_for_the_name(ctx, tmp_path, capfd):
+    """A joint_command whose publisher the graph does not name yet (its first commands, before
+    discovery completes) was refused with a WARN that read like an attack; it now waits for the
+    name (held_for_discovery) and is forwarded once PRIM is named; a publisher still unnamed
+    after DISCOVERY_HOLD_S is refused, with the WARN."""
+    from rclpy.node import Node
+
+    from artforms_ros.core.contract import PRIM_NODE_NAME
+    from artforms_ros.ros.command_sources import DISCOVERY_HOLD_S
+
+    with NodeHarness(ctx, tmp_path) as h:
+        bridge = h.add(JointCommandBridge(context=ctx, namespace="/arm", parameter_overrides=[
+            Parameter("output", value="forward"), Parameter("joint_names", value=ROBOT)]))
+        prim = h.add(Node(PRIM_NODE_NAME, namespace="/arm", context=ctx))
+        got: list = []
+        h.probe.create_subscription(Float64MultiArray, bridge.pub.topic_name, got.append, qos_profile("reliable"))
+        pub = prim.create_publisher(JointState, "/arm/joint_command", qos("joint_command"))
+        assert h.spin_until(lambda: pub.get_subscription_count() > 0 and bridge.pub.get_subscription_count() > 0)
+        graph = bridge.sources.lookup
+        bridge.sources.lookup = lambda: []              # discovery has not named PRIM yet
+        q = [math.radians(91.0), math.radians(121.0), math.radians(119.0)]
+        pub.publish(js(ROBOT, q))
+        assert h.spin_until(lambda: bridge.counts["held_for_discovery"] == 1)
+        h.spin_for(0.1)
+        assert got == [] and bridge.counts["refused_source"] == 0
+        bridge.sources.lookup = graph                   # now it does
+        assert h.spin_until(lambda: len(got) == 1, timeout=DISCOVERY_HOLD_S)
+        assert list(got[0].data) == pytest.approx(q) and bridge.counts["refused_source"] == 0
+        assert "joint_command refused" not in capfd.readouterr().err
+        ghost = h.add(Node("ghost", namespace="/arm", context=ctx)).create_publisher(
+            JointState, "/arm/joint_command", qos("joint_command"))
+        assert h.spin_until(lambda: ghost.get_subscription_count() > 0)
+        bridge.sources.lookup = lambda: []              # a publisher the graph never names
+        ghost.publish(js(ROBOT, q))
+        assert h.spin_until(lambda: bridge.counts["refused_source"] == 1, timeout=DISCOVERY_HOLD_S + 2.0)
+        assert len(got) == 1 and bridge.counts["held_for_discovery"] == 2
+        assert "does not name (yet)" in capfd.readouterr().err
