@@ -24,8 +24,8 @@ of its own, :class:`RunMonitor`), never from log text: TASK is started once the 
 (the recorder's ``ready_topics``), and TASK itself waits (``wait_for_nodes``) until the recorder is
 matched to its ``target`` and ``obstacle`` publishers, so the bag holds the run from its first
 step. Progress comes from TASK's ``progress`` status: a one-line bar with an ETA on a
-terminal, a line every PROGRESS_EVERY_S seconds otherwise and a last one with the true count. When TASK exits, PRIM (which then
-writes summary.json and saves its memory), SERVO and the recorder (last, so it records to the
+terminal, a line every PROGRESS_EVERY_S seconds otherwise and a last one with the true count.
+When TASK exits, PRIM (which then writes summary.json and saves its memory), SERVO and the recorder (last, so it records to the
 end) are stopped, each with SIGINT, then SIGTERM after ``grace_s``, then SIGKILL; the same
 happens in ``finally`` on Ctrl-C/SIGTERM/SIGHUP of the launcher or when a node dies. A node
 that dies early raises :class:`HierarchyError` with the tail of its log.
@@ -69,12 +69,12 @@ MODULES = {
 }
 #: the recorder of a run reports ``matched`` once these have publishers (its ``ready_topics``):
 #: SERVO's and PRIM's topics, so TASK starts only when the bag will hold the run from its first step
-#: off a terminal, a progress line this often (s of the run)
-PROGRESS_EVERY_S = 10.0
 RECORDER_WAIT_TOPICS = ("joint_states", "hand_position", "contact", "joint_command", "markers")
 
 
 NODE_NAMES = {"recorder": RECORDER_NODE_NAME}
+#: off a terminal, a progress line this often (s of the run)
+PROGRESS_EVERY_S = 10.0
 
 
 @dataclass
