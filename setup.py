@@ -42,6 +42,7 @@ setup(
         "matplotlib>=3.6",
         "rosbags>=0.10",
         "mcap>=1.1",
+        "dask[distributed]>=2024.1",   # artforms sweep: an embedded LocalCluster or an existing scheduler
     ],
     extras_require={
         "ros": ROS_WHEELS,

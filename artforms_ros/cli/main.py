@@ -65,6 +65,22 @@ def _cmd_experiment(a: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_sweep(a: argparse.Namespace) -> int:
+    import os
+
+    from artforms_ros.studies.sweep import parse_grid, run_sweep
+
+    grid = parse_grid(a.grid)
+    res = run_sweep(Path(a.out), grid, config=a.config, seeds=a.seeds, segments=a.segments,
+                    workers=a.workers or os.cpu_count(), scheduler=a.scheduler)
+    rows = res["rows"]
+    stable = sum(r["stable"] == "True" for r in rows)
+    print(f"sweep: {len(rows)} runs in {res['results']} ({res['ran']} run now), {stable} converged and stable")
+    if res["plots"]:
+        print("heat maps: " + ", ".join(str(p) for p in res["plots"]))
+    return 0
+
+
 def _cmd_robustness(a: argparse.Namespace) -> int:
     from artforms_ros.studies.robustness import run_suite
 
@@ -234,6 +250,22 @@ def build_parser() -> argparse.ArgumentParser:
                    "short table and the stability table")
     e.add_argument("--quiet", action="store_true", help="no progress, no tables: only where the files went")
     e.set_defaults(fn=_cmd_experiment)
+
+    sw = sub.add_parser("sweep", help="a grid over configuration parameters (the seed's section 4.8 study), one "
+                        "run per cell and seed on a Dask cluster; resumable results.csv and heat maps")
+    sw.add_argument("--config", default="seed_3joint_chained.yaml", help="the base configuration (YAML file or "
+                    "shipped name)")
+    sw.add_argument("--grid", action="append", required=True, metavar="KEY=v1,v2",
+                    help="a configuration key and its values (repeatable): --grid general=32,64 "
+                    "--grid quantization_hand=0.02,0.04")
+    sw.add_argument("--seeds", type=int, nargs="+", default=[0], help="run seeds of every cell (default 0)")
+    sw.add_argument("--segments", type=positive_int, default=1000, help="path segments per run")
+    sw.add_argument("--out", default="runs/sweep", help="output directory (finished cells are not rerun)")
+    sw.add_argument("--workers", type=positive_int, default=None, help="worker processes of the embedded Dask "
+                    "cluster (default: CPU cores)")
+    sw.add_argument("--scheduler", default=None, metavar="ADDRESS", help="an existing Dask scheduler "
+                    "(tcp://host:8786) instead of the embedded cluster")
+    sw.set_defaults(fn=_cmd_sweep)
 
     rb = sub.add_parser("robustness", help="a generated suite of untuned arms and tasks: fraction converged and "
                         "stable (docs/robustness.md)")

@@ -1,0 +1,91 @@
+"""studies.sweep / `artforms sweep`: the grid, the cells, a resumable 4-cell sweep on an embedded
+Dask cluster of 2 workers, and the same through a scheduler and a worker started separately."""
+
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from artforms_ros.core.errors import ConfigError
+from artforms_ros.studies.sweep import make_cells, parse_grid, read_results, run_cell, run_sweep
+
+ROOT = Path(__file__).resolve().parents[3]
+SEGMENTS = 24
+
+
+def test_the_grid_takes_configuration_keys_and_checks_their_values():
+    g = parse_grid(["general=32,64", "quantization_hand=0.02, 0.04", "kv=[1, 1],[2, 1]"])
+    assert g == {"general": [32, 64], "quantization_hand": [0.02, 0.04], "kv": [[1.0, 1.0], [2.0, 1.0]]}
+    for bad, said in ((["genral=32"], "not a configuration key"), (["general=32", "general=64"], "given twice"),
+                      (["seed=1,2"], "--seeds"), (["general=32,32"], "listed twice"), (["general"], "KEY=v1"),
+                      (["eta=0.5,7"], "eta"), ([], "at least one")):
+        with pytest.raises(ConfigError, match=said):
+            parse_grid(bad)
+
+
+def test_cells_are_every_combination_for_every_seed_with_stable_ids():
+    g = {"general": [32, 64], "quantization_hand": [0.02, 0.04, 0.08]}
+    cells = make_cells(g, [0, 1], base="seed_3joint_chained.yaml", segments=100)
+    assert len(cells) == 12 and len({c.cell_id for c in cells}) == 12
+    assert cells == make_cells(g, [0, 1], base="seed_3joint_chained.yaml", segments=100)
+    assert {c.cell_id for c in make_cells(g, [0, 1], base="seed_3joint_chained.yaml", segments=200)}.isdisjoint(
+        c.cell_id for c in cells)                                       # another length: other runs
+    assert cells[1].overrides() == {"general": 32, "quantization_hand": 0.02, "seed": 1}
+
+
+def test_a_four_cell_sweep_on_two_workers_is_resumable_and_draws_its_heat_maps(tmp_path):
+    grid = parse_grid(["general=32,64", "quantization_hand=0.02,0.04"])
+    res = run_sweep(tmp_path, grid, config="seed_3joint_chained.yaml", seeds=[0], segments=SEGMENTS, workers=2)
+    assert res["cells"] == 4 and res["ran"] == 4 and len(res["rows"]) == 4
+    assert {(r["general"], r["quantization_hand"]) for r in res["rows"]} == {("32", "0.02"), ("32", "0.04"),
+                                                                             ("64", "0.02"), ("64", "0.04")}
+    assert all(int(r["segments"]) == SEGMENTS for r in res["rows"])
+    assert [p.name for p in res["plots"]] == ["heatmap_memory_vectors.png", "heatmap_heuristic_density_last_100.png",
+                                              "heatmap_slew_rate_last_100.png"]
+    assert all(p.stat().st_size > 0 for p in res["plots"])
+    # what a worker ran is what this process runs for the same cell
+    row = next(r for r in res["rows"] if r["general"] == "64" and r["quantization_hand"] == "0.04")
+    here = run_cell(str(ROOT / "config" / "seed_3joint_chained.yaml"),
+                    {"general": 64, "quantization_hand": 0.04, "seed": 0}, SEGMENTS)
+    assert int(row["memory_vectors"]) == here["memory_vectors"] and int(row["total_steps"]) == here["total_steps"]
+    # resumable: nothing is run again; a second seed runs only its own cells
+    again = run_sweep(tmp_path, grid, config="seed_3joint_chained.yaml", seeds=[0], segments=SEGMENTS, workers=2)
+    assert again["ran"] == 0 and len(read_results(tmp_path / "results.csv")) == 4
+    more = run_sweep(tmp_path, grid, config="seed_3joint_chained.yaml", seeds=[0, 1], segments=SEGMENTS, workers=2)
+    assert more["ran"] == 4 and len(more["rows"]) == 8
+    with pytest.raises(ConfigError, match="other columns"):
+        run_sweep(tmp_path, parse_grid(["eta=0.25,0.5"]), config="seed_3joint_chained.yaml", seeds=[0],
+                  segments=SEGMENTS, workers=1)
+
+
+def test_a_sweep_runs_on_a_scheduler_and_worker_started_separately(tmp_path):
+    env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    sched_file = tmp_path / "scheduler.json"
+    procs = [subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler", "--scheduler-file",
+                               str(sched_file), "--port", "0", "--host", "127.0.0.1", "--no-dashboard"],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env, cwd=tmp_path)]
+    try:
+        deadline = time.monotonic() + 60
+        while not sched_file.is_file() and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert sched_file.is_file(), "the scheduler did not start"
+        procs.append(subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", "--scheduler-file",
+                                       str(sched_file), "--nworkers", "1", "--nthreads", "1", "--no-dashboard"],
+                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env, cwd=tmp_path))
+        import json
+
+        address = json.loads(sched_file.read_text())["address"]
+        res = run_sweep(tmp_path / "out", parse_grid(["general=32,64"]), config="seed_3joint_chained.yaml",
+                        seeds=[0], segments=SEGMENTS, scheduler=address)
+        assert res["ran"] == 2 and len(res["rows"]) == 2 and res["plots"] == []      # one key: no heat map
+    finally:
+        for p in reversed(procs):
+            p.terminate()
+        for p in procs:
+            try:
+                p.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                p.kill()
