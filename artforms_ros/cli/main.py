@@ -229,11 +229,8 @@ def positive_int(text: str) -> int:
     return v
 
 
-def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="artforms", description="ARTFORMS-2 CMAC trajectory planner (Rudolph 1992)")
-    p.add_argument("-v", "--verbose", action="store_true")
-    sub = p.add_subparsers(dest="cmd", required=True)
-
+def _add_experiment(sub) -> None:
+    """`artforms experiment`."""
     e = sub.add_parser("experiment", help="in-process run on a kinematic plant; writes CSV, JSON, PNG")
     e.add_argument("--config", default="seed_3joint_chained.yaml", help="YAML file or shipped config name")
     e.add_argument("--segments", type=positive_int, default=None, help="path segments (default: max_passes)")
@@ -251,6 +248,9 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--quiet", action="store_true", help="no progress, no tables: only where the files went")
     e.set_defaults(fn=_cmd_experiment)
 
+
+def _add_sweep(sub) -> None:
+    """`artforms sweep`."""
     sw = sub.add_parser("sweep", help="a grid over configuration parameters (the seed's section 4.8 study), one "
                         "run per cell and seed on a Dask cluster; resumable results.csv and heat maps")
     sw.add_argument("--config", default="seed_3joint_chained.yaml", help="the base configuration (YAML file or "
@@ -266,6 +266,15 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--scheduler", default=None, metavar="ADDRESS", help="an existing Dask scheduler "
                     "(tcp://host:8786) instead of the embedded cluster")
     sw.set_defaults(fn=_cmd_sweep)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="artforms", description="ARTFORMS-2 CMAC trajectory planner (Rudolph 1992)")
+    p.add_argument("-v", "--verbose", action="store_true")
+    sub = p.add_subparsers(dest="cmd", required=True)
+
+    _add_experiment(sub)
+    _add_sweep(sub)
 
     rb = sub.add_parser("robustness", help="a generated suite of untuned arms and tasks: fraction converged and "
                         "stable (docs/robustness.md)")
