@@ -30,7 +30,7 @@ from servo_sim.servo_node import ServoNode  # noqa: E402
 from task_sim.task_node import TaskNode  # noqa: E402
 
 NAMES = ["shoulder", "elbow", "wrist"]
-URDF_CFG = "artforms:\n  joint_offsets_deg: [0.0, 180.0, 180.0]   # zero = straight\n"
+URDF_CFG = "artforms:\n  joint_offsets_deg: [0.0, 180.0, 180.0]   # zero = straight\n  targets: [[0.0, 25.0]]\n"
 
 
 @pytest.fixture()

@@ -43,7 +43,7 @@ def test_node_dying_at_startup_is_reported_and_cleaned_up(tmp_path, ros_domain):
     from artforms_ros.run.launcher import run_hierarchy
 
     bad = tmp_path / "bad.yaml"
-    bad.write_text("artforms:\n  acura: 1.0\n")
+    bad.write_text("artforms:\n  acura: 1.0\n  targets: [[0.0, 25.0]]\n")
     with pytest.raises(HierarchyError, match="exited with code 2"):
         run_hierarchy(bad, segments=2, record=False, out_dir=tmp_path / "out", domain_id=ros_domain,
                       progress=False, timeout_s=60, node_params={"servo_sim": {"bogus": 1}})
