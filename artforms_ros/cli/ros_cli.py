@@ -51,7 +51,6 @@ def _cmd_run(a: argparse.Namespace) -> int:
     t = res.task
     print(f"TASK: {t.get('reached', '?')}/{t.get('segments', '?')} segments reached, {t.get('failed', '?')} failed, "
           f"{t.get('skipped_targets', 0)} targets skipped (unreachable)")
-    print(f"planning steps over DDS: {res.summary['total_steps']} at {res.summary['steps_per_second']:.0f} steps/s")
     print(f"memory: {res.memory_file}")
     print(f"metrics: {res.out_dir / 'metrics.csv'}, summary: {res.out_dir / 'summary.json'}, logs: "
           f"{res.out_dir / 'logs'}")
