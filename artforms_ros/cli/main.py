@@ -81,6 +81,26 @@ def _cmd_sweep(a: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_view(a: argparse.Namespace) -> int:
+    from artforms_ros.core.config import load_config
+    from artforms_ros.core.paths import config_file
+    from artforms_ros.studies.view import view_data, write_view
+
+    cfg = load_config(config_file(a.config))
+    names = [n.strip() for n in a.joint_names.split(",")] if a.joint_names else None
+    data = view_data(a.bag, cfg, joint_names=names, namespace=a.namespace, joint_states_topic=a.joint_states_topic)
+    window = None
+    if a.segments:
+        first, sep, last = a.segments.partition(":")
+        try:
+            window = (int(first), int(last) if sep else int(first))
+        except ValueError:
+            raise ArtformsError(f"--segments takes FIRST:LAST (segment numbers from 0), got {a.segments!r}") from None
+    out = write_view(data, a.out, metrics=a.metrics, frames=a.frames, fps=a.fps, segments=window, title=a.title)
+    print(f"wrote {out} from {data.t_s[-1]:.1f} s of motion and {len(data.targets)} targets in {a.bag}")
+    return 0
+
+
 def _cmd_robustness(a: argparse.Namespace) -> int:
     from artforms_ros.studies.robustness import run_suite
 
@@ -249,6 +269,26 @@ def _add_experiment(sub) -> None:
     e.set_defaults(fn=_cmd_experiment)
 
 
+def _add_view(sub) -> None:
+    """`artforms view`."""
+    v = sub.add_parser("view", help="an animation (GIF) of the arm from a bag: postures, the hand path against the "
+                       "straight line, targets, and the learning curves beside it")
+    v.add_argument("bag", help="rosbag2 directory (MCAP or sqlite3) or .mcap file of the contract's topics")
+    v.add_argument("--config", default="seed_3joint_chained.yaml", help="the arm's configuration (links, joint "
+                   "mapping)")
+    v.add_argument("--out", default="view.gif", help="the GIF to write")
+    v.add_argument("--metrics", default=None, help="a run's metrics.csv: its learning curves beside the arm")
+    v.add_argument("--frames", type=positive_int, default=200, help="frames, spread over the recorded motion")
+    v.add_argument("--fps", type=positive_int, default=20, help="frames per second of the GIF")
+    v.add_argument("--namespace", default=None, help="the arm's namespace in a bag holding several")
+    v.add_argument("--joint-names", default=None, help="the bag's joint names, base to hand (default joint_1..n)")
+    v.add_argument("--joint-states-topic", default="joint_states", help="sensor_msgs/JointState topic")
+    v.add_argument("--segments", default=None, metavar="FIRST:LAST", help="only these segments (from 0), e.g. "
+                   "0:40 for the first passes")
+    v.add_argument("--title", default="", help="title of the arm panel")
+    v.set_defaults(fn=_cmd_view)
+
+
 def _add_sweep(sub) -> None:
     """`artforms sweep`."""
     sw = sub.add_parser("sweep", help="a grid over configuration parameters (the seed's section 4.8 study), one "
@@ -275,6 +315,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     _add_experiment(sub)
     _add_sweep(sub)
+    _add_view(sub)
 
     rb = sub.add_parser("robustness", help="a generated suite of untuned arms and tasks: fraction converged and "
                         "stable (docs/robustness.md)")

@@ -1,0 +1,181 @@
+"""``artforms view BAG``: an animation (GIF) of the arm from any bag of the contract: the postures of
+its ``joint_states`` (mapped to the planner's convention by the configuration), the hand's path
+against the straight line to each target, the targets and, with a run's ``metrics.csv``, the
+learning curves beside it with the segment being shown marked.
+
+What is drawn comes from the bag alone (plus the configuration's links, for the arm's shape):
+the arm of a real robot's bag is drawn as well as the simulator's. Frames are spread evenly over
+the recorded motion (idle time left out, as playback training leaves it out)."""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from artforms_ros.core.errors import BagError, ConfigError
+
+__all__ = ["ViewData", "view_data", "write_view"]
+
+
+@dataclass
+class ViewData:
+    """What one animation shows, in the planner's convention and units."""
+
+    t_s: np.ndarray          # [N] seconds from the first sample
+    theta: np.ndarray        # [N, n] postures (rad)
+    joints: np.ndarray       # [N, n + 1, 2] base, elbows and hand (lu)
+    targets_t_s: np.ndarray  # [K] when each target was published (s, same clock)
+    targets: np.ndarray      # [K, 2]
+    reach: float
+    segments: np.ndarray     # [K] the segment each target starts (TASK's sequence number - 1)
+
+
+def view_data(bag: str | os.PathLike, cfg, *, joint_names: Sequence[str] | None = None, namespace: str | None = None,
+              joint_states_topic: str = "joint_states", target_topic: str = "target") -> ViewData:
+    """The postures, elbows and targets of a bag (BagError when it holds no motion of this arm)."""
+    from artforms_ros.bags import find_topic, read_messages
+    from artforms_ros.core.arm import PlanarArm
+    from artforms_ros.core.joint_map import default_joint_names, joint_map_from_config
+    from artforms_ros.studies.playback import extract_motion
+
+    names = list(joint_names or default_joint_names(cfg.n))
+    stretches = extract_motion(bag, joint_states_topic, None, names, namespace=namespace,
+                               joint_map=joint_map_from_config(cfg, names), command_topic=None, max_gap_s=1e9)
+    if not stretches:
+        raise BagError(f"bag {bag} holds no motion of the configured {cfg.n}-joint arm on {joint_states_topic!r}")
+    t_ns = np.concatenate([s.t_ns for s in stretches])
+    theta = np.concatenate([s.theta for s in stretches])
+    arm = PlanarArm.from_config(cfg)
+    joints = np.array([arm.positions(th) for th in theta])
+    from artforms_ros.bags import bag_info
+
+    info = bag_info(bag)
+    ttopic = find_topic(info.topics, target_topic, namespace)
+    tt, tp, seq = [], [], []
+    if ttopic is not None:
+        for m in read_messages(bag, topics=[ttopic]):
+            p = m.message
+            if not (math.isfinite(p.x) and math.isfinite(p.y)):
+                continue
+            # TASK numbers its targets 1, 2, ... in z and re-issues one PRIM has not acknowledged:
+            # a re-issue is the same target, not a new segment
+            z = int(p.z) if math.isfinite(p.z) and p.z >= 1 else 0
+            if tp and (z == seq[-1] if z else (p.x, p.y) == tp[-1]):
+                continue
+            tt.append(m.timestamp_ns)
+            tp.append((p.x, p.y))
+            seq.append(z)
+    t0 = int(t_ns[0])
+    return ViewData((t_ns - t0) * 1e-9, theta, joints, (np.array(tt, dtype=np.int64) - t0) * 1e-9 if tt else np.zeros(0),
+                    np.array(tp, dtype=np.float64).reshape(-1, 2), float(arm.reach),
+                    np.array([z - 1 if z else k for k, z in enumerate(seq)], dtype=np.int64))
+
+
+def write_view(data: ViewData, out: str | os.PathLike, *, metrics: str | os.PathLike | None = None, frames: int = 200,
+               fps: int = 20, trail: int = 2, segments: tuple[int, int] | None = None, title: str = "") -> Path:
+    """The animation as a GIF (matplotlib's Pillow writer); returns its path. The hand path shows
+    the current segment and the ``trail - 1`` before it; ``segments`` (first, last) limits the
+    animation to those segments (TASK's numbering from 0)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.animation import FuncAnimation, PillowWriter
+
+    out = Path(out)
+    if out.suffix.lower() != ".gif":
+        raise ConfigError(f"--out {out}: the animation is written as a GIF (give a name ending in .gif)")
+    if frames < 2:
+        raise ConfigError(f"frames must be >= 2, got {frames}")
+    n_samples = len(data.t_s)
+    lo_i, hi_i = 0, n_samples - 1
+    if segments is not None:
+        first, last = segments
+        inside = np.nonzero((data.segments >= first) & (data.segments <= last))[0]
+        if not len(inside):
+            raise ConfigError(f"segments {first}:{last}: the bag's targets are segments "
+                              f"{int(data.segments.min()) if len(data.segments) else 0}..."
+                              f"{int(data.segments.max()) if len(data.segments) else 0}")
+        lo_i = int(np.searchsorted(data.t_s, data.targets_t_s[inside[0]]))
+        after = inside[-1] + 1
+        hi_i = int(np.searchsorted(data.t_s, data.targets_t_s[after])) - 1 if after < len(data.targets_t_s) else hi_i
+        hi_i = max(lo_i + 1, min(hi_i, n_samples - 1))
+    idx = np.unique(np.linspace(lo_i, hi_i, min(frames, hi_i - lo_i + 1)).round().astype(int))
+    rows = None
+    if metrics is not None:
+        from artforms_ros.core.metrics import read_metric_rows
+
+        rows = read_metric_rows(metrics)
+    fig = plt.figure(figsize=(9.0 if rows else 5.0, 4.6))
+    ax = fig.add_subplot(1, 2, 1) if rows else fig.add_subplot(1, 1, 1)
+    r = data.reach * 1.05
+    ax.set_xlim(-r, r)
+    ax.set_ylim(-r, r)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (lu)")
+    ax.set_ylabel("y (lu)")
+    ax.set_title(title or "the arm, its hand path and the straight line to the target", fontsize=9)
+    if len(data.targets):
+        ax.scatter(data.targets[:, 0], data.targets[:, 1], s=14, c="0.6", marker="x", label="targets")
+    (arm_line,) = ax.plot([], [], "-o", color="tab:blue", lw=2.5, ms=4)
+    (path_line,) = ax.plot([], [], "-", color="tab:orange", lw=1.2, label="hand path")
+    (goal_line,) = ax.plot([], [], "--", color="tab:green", lw=1.0, label="straight line")
+    (target_dot,) = ax.plot([], [], "*", color="tab:red", ms=12)
+    ax.legend(loc="lower left", fontsize=7)
+    hand = data.joints[:, -1, :]
+    marker = None
+    if rows:
+        ax2 = fig.add_subplot(1, 2, 2)
+        seg = np.array([m.segment for m in rows])
+        ax2.plot(seg, [m.postural_error for m in rows], lw=0.8, label="postural error (deg)")
+        ax2.plot(seg, [m.heuristic_steps for m in rows], lw=0.8, label="heuristic steps")
+        ax2.set_yscale("symlog")
+        ax2.set_xlabel("segment")
+        ax2.set_title("learning curves (metrics.csv)", fontsize=9)
+        ax2.legend(fontsize=7)
+        marker = ax2.axvline(0, color="tab:red", lw=1.0)
+    n_targets = len(data.targets_t_s)
+
+    def target_at(t: float) -> int:
+        return int(np.searchsorted(data.targets_t_s, t, side="right")) - 1 if n_targets else -1
+
+    def draw(k: int):
+        i = idx[k]
+        t = data.t_s[i]
+        arm_line.set_data(data.joints[i, :, 0], data.joints[i, :, 1])
+        j = target_at(t)
+        since = data.targets_t_s[max(j - trail + 1, 0)] if j >= 0 else 0.0
+        lo = int(np.searchsorted(data.t_s, since))
+        path_line.set_data(hand[lo:i + 1, 0], hand[lo:i + 1, 1])
+        if j >= 0:
+            start = int(np.searchsorted(data.t_s, data.targets_t_s[j]))
+            s = hand[min(start, n_samples - 1)]
+            goal = data.targets[j]
+            goal_line.set_data([s[0], goal[0]], [s[1], goal[1]])
+            target_dot.set_data([goal[0]], [goal[1]])
+            if marker is not None:
+                marker.set_xdata([data.segments[j], data.segments[j]])
+        return arm_line, path_line, goal_line, target_dot
+
+    fig.tight_layout()
+    anim = FuncAnimation(fig, draw, frames=len(idx), blit=False)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_name(f".{out.name}.tmp.gif")
+    shown = [-1]
+
+    def progress(i: int, n: int) -> None:   # about 0.2 s a frame: say how far it is
+        if (i + 1) * 10 // n > shown[0]:
+            shown[0] = (i + 1) * 10 // n
+            sys.stderr.write(f"\rartforms view: frame {i + 1}/{n}" + ("\n" if i + 1 == n else ""))
+            sys.stderr.flush()
+
+    anim.save(tmp, writer=PillowWriter(fps=fps), progress_callback=progress)
+    plt.close(fig)
+    tmp.replace(out)
+    return out
