@@ -28,7 +28,7 @@ import numpy as np
 from numba import njit
 
 from artforms_ros.core.arm import check_joints, fk, joint_positions
-from artforms_ros.core.cmac import CMAC, cmac_addresses, cmac_learn, cmac_learn_addr
+from artforms_ros.core.cmac import CMAC, CMACArrays, cmac_addresses, cmac_learn, cmac_learn_addr
 from artforms_ros.core.errors import ConfigError
 
 from .controller import TRAINING_MODES, ControllerConfig, control_torque, quintic_coefficients, quintic_eval
@@ -277,6 +277,8 @@ class ServoSimulator:
         self._work = np.zeros(n)
         self._nolog = np.zeros((0, n))
         self._nolog_rec = TickLog(self._nolog, self._nolog, self._nolog, self._nolog)
+        self._records_key: tuple | None = None
+        self._records_cache: tuple[ServoGains, CMACArrays] | None = None
         self._ws = ServoScratch(self._addr, self._act, self._work, self._xin, self._xl, self._M, self._h, self._cs,
                                 self._wk)
         self.feedforward_enabled = bool(ccfg.feedforward)
@@ -289,10 +291,17 @@ class ServoSimulator:
                   self._M, self._h, self._cs)
         self.kp, self.kd = ccfg.gains(self._M.copy())
 
-    def _gains(self) -> ServoGains:
-        """The controller as servo_loop takes it (the flags may change between calls)."""
-        return ServoGains(self.kp, self.kd, bool(self.feedforward_enabled), bool(self.learning_enabled),
-                          float(self.eta), int(self.config.controller.train_every), int(self._train_mode))
+    def _records(self) -> tuple[ServoGains, CMACArrays]:
+        """The controller and the feedforward memory as servo_loop takes them, rebuilt only when
+        a flag, eta or the memory changed (advance() runs every few ms against the clock)."""
+        key = (bool(self.feedforward_enabled), bool(self.learning_enabled), float(self.eta), id(self.cmac),
+               id(self.kp), id(self.kd))
+        if key != self._records_key:
+            self._records_key = key
+            self._records_cache = (ServoGains(self.kp, self.kd, key[0], key[1], key[2],
+                                              int(self.config.controller.train_every), int(self._train_mode)),
+                                   self.cmac.arrays)
+        return self._records_cache
 
     # -- commands ------------------------------------------------------------------------------
     def reset(self, q: Sequence[float] | None = None) -> None:
@@ -348,8 +357,9 @@ class ServoSimulator:
             lq, lv, lqd, lt = (np.zeros((ticks, self.n)) for _ in range(4))
         else:
             lq = lv = lqd = lt = self._nolog
-        servo_loop(ticks, self.config.dt, self.S, self.sc, self.coef, self._p, self._gains(), self.cmac.arrays,
-                   self._ws, TickLog(lq, lv, lqd, lt))
+        gains, mem = self._records()
+        servo_loop(ticks, self.config.dt, self.S, self.sc, self.coef, self._p, gains, mem, self._ws,
+                   TickLog(lq, lv, lqd, lt) if log else self._nolog_rec)
         return {"q": lq, "qd": lv, "q_des": lqd, "tau": lt} if log else None
 
     def advance_until_settled(self, max_seconds: float, tol: float = 0.5 * np.pi / 180.0,
@@ -362,8 +372,9 @@ class ServoSimulator:
         min_ticks = int(round(float(min_seconds) / dt))
         if max_ticks <= 0:
             return 0.0
+        gains, mem = self._records()
         k = servo_loop_until_settled(max_ticks, min_ticks, float(tol), float(vel_tol), dt, self.S, self.sc,
-                                     self.coef, self._p, self._gains(), self.cmac.arrays, self._ws, self._nolog_rec)
+                                     self.coef, self._p, gains, mem, self._ws, self._nolog_rec)
         return k * dt
 
     # -- observation ------------------------------------------------------------------------------
