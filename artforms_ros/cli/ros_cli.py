@@ -2,6 +2,7 @@
 
     artforms run [--config FILE] [--segments N] [--record DIR | --no-record] [--domain-id D]
                  [--out DIR [--resume | --force]] [--autosave-period S] [--timeout S] [--json]
+                 [--namespace NS] [--joint-names a,b,c]
         The three nodes as separate processes over DDS on this machine (launcher.run_hierarchy),
         plus a recorder; a progress bar with ETA on a terminal; prints the learning summary (a
         short table; the keys of summary.json with --json) and where the bag and memory went. An
@@ -37,8 +38,10 @@ def _cmd_run(a: argparse.Namespace) -> int:
 
     record = False if a.no_record else (a.record or None)
     try:
+        names = [n.strip() for n in a.joint_names.split(",") if n.strip()] if a.joint_names else None
         res = run_hierarchy(a.config, segments=a.segments, record=record, out_dir=a.out, domain_id=a.domain_id,
-                            timeout_s=a.timeout, resume=a.resume, force=a.force, autosave_period=a.autosave_period)
+                            timeout_s=a.timeout, resume=a.resume, force=a.force, autosave_period=a.autosave_period,
+                            namespace=a.namespace, joint_names=names)
     except KeyboardInterrupt:
         print("artforms run: interrupted; every node was stopped", file=sys.stderr)
         return 130
@@ -109,6 +112,10 @@ def register(sub) -> None:
                    help="PRIM saves its memory this often while it learns, s (default 2; it also saves every "
                         "few segments)")
     r.add_argument("--timeout", type=float, default=None, help="give up after this many seconds")
+    r.add_argument("--namespace", default=None, help="run every node in this namespace (/arm: the arm's topics "
+                   "are /arm/joint_states, ...; /diagnostics stays global)")
+    r.add_argument("--joint-names", default=None, metavar="a,b,c", help="the arm's joint names, base to hand "
+                   "(SERVO publishes them, PRIM expects them; default joint_1..joint_n)")
     r.add_argument("--json", action="store_true", help="print the whole summary (summary.json) instead of the "
                    "short table")
     r.set_defaults(fn=_cmd_run)

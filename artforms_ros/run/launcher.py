@@ -48,7 +48,7 @@ import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Mapping, TextIO
+from typing import Any, Callable, Mapping, Sequence, TextIO
 
 from artforms_ros.core.errors import HierarchyError
 from artforms_ros.ros.node_main import in_main_thread
@@ -105,7 +105,8 @@ def run_hierarchy(config: str | os.PathLike = DEFAULT_CONFIG, *, segments: int |
                   progress: bool = True, stream: TextIO | None = None, timeout_s: float | None = None,
                   grace_s: float = 10.0, on_started: Callable[[dict[str, NodeProcess]], None] | None = None,
                   recorder_flush_s: float | None = None, resume: bool = False, force: bool = False,
-                  autosave_period: float | None = None, progress_bar: bool | None = None) -> RunResult:
+                  autosave_period: float | None = None, progress_bar: bool | None = None,
+                  namespace: str | None = None, joint_names: Sequence[str] | None = None) -> RunResult:
     """Run the hierarchy until TASK finishes (see the module docstring).
 
     ``record``: a bag directory, None for ``bags/run_<timestamp>``, False for no recording.
@@ -114,7 +115,10 @@ def run_hierarchy(config: str | os.PathLike = DEFAULT_CONFIG, *, segments: int |
     finished by then. ``on_started(procs)`` is called once all processes are started (tests use
     it for fault injection). ``resume`` / ``force``: see the module docstring.
     ``autosave_period``: PRIM saves its memory this often (s; it also saves by segments).
-    ``progress_bar``: None = a bar when ``stream`` is a terminal."""
+    ``progress_bar``: None = a bar when ``stream`` is a terminal. ``namespace``: every node of the
+    run in it (``/arm``: the arm's topics are ``/arm/joint_states`` ...; ``/diagnostics`` stays
+    global). ``joint_names``: the arm's joint names, base to hand (SERVO publishes them, PRIM
+    expects them; default joint_1 .. joint_n)."""
     stream = stream or sys.stderr
     cfg_path = config_file(config).resolve()
     from artforms_ros.core.config import load_config
@@ -135,7 +139,8 @@ def run_hierarchy(config: str | os.PathLike = DEFAULT_CONFIG, *, segments: int |
     env = node_env(domain)
     extra = {k: dict(v) for k, v in (node_params or {}).items()}
     params = _node_params(cfg_path, out, bag, extra, segments=segments, resume=resume,
-                          autosave_period=autosave_period, recorder_flush_s=recorder_flush_s)
+                          autosave_period=autosave_period, recorder_flush_s=recorder_flush_s,
+                          namespace=namespace, joint_names=joint_names)
     procs: dict[str, NodeProcess] = {}
     t0 = time.monotonic()
 
@@ -195,20 +200,25 @@ def _bag_dir(record: str | os.PathLike | bool | None, stamp: str) -> Path | None
 
 def _node_params(cfg_path: Path, out: Path, bag: Path | None, extra: Mapping[str, Mapping[str, Any]], *,
                  segments: int | None, resume: bool, autosave_period: float | None,
-                 recorder_flush_s: float | None) -> dict[str, dict[str, Any]]:
+                 recorder_flush_s: float | None, namespace: str | None = None,
+                 joint_names: Sequence[str] | None = None) -> dict[str, dict[str, Any]]:
     """The ROS parameters of each node of a run (``extra``: the caller's, per node, win)."""
-    common = {"config_file": str(cfg_path)}
+    ns = {"__ns": "/" + namespace.strip("/")} if namespace and namespace.strip("/") else {}
+    common = {**ns, "config_file": str(cfg_path)}
+    names = {"joint_names": [str(n) for n in joint_names]} if joint_names else {}
     prim_extra = {"resume": bool(resume), **({"autosave_period": float(autosave_period)}
                                              if autosave_period is not None else {})}
     return {
         # the dynamic arm's learned feedforward persists next to PRIM's memory
-        "servo_sim": {**common, "feedforward_file": str(out / "servo_feedforward.npz"), **extra.get("servo_sim", {})},
-        "artforms_prim": {**common, "output_dir": str(out), **prim_extra, **extra.get("artforms_prim", {})},
+        "servo_sim": {**common, **names, "feedforward_file": str(out / "servo_feedforward.npz"),
+                      **extra.get("servo_sim", {})},
+        "artforms_prim": {**common, **names, "output_dir": str(out), **prim_extra, **extra.get("artforms_prim", {})},
         "task_sim": {**common, "output_dir": str(out), "resume": bool(resume),
                      **({"segments": int(segments)} if segments else {}),
                      **({"wait_for_nodes": [NODE_NAMES["recorder"]]} if bag else {}),
                      **extra.get("task_sim", {})},
-        "recorder": {"output": str(bag) if bag else "", "queue_depth": 1000, "ready_topics": list(RECORDER_WAIT_TOPICS),
+        "recorder": {**ns, "output": str(bag) if bag else "", "queue_depth": 1000,
+                     "ready_topics": list(RECORDER_WAIT_TOPICS),
                      **({"flush_period": float(recorder_flush_s)} if recorder_flush_s is not None else {}),
                      **extra.get("recorder", {})},
     }

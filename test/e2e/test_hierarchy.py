@@ -199,3 +199,19 @@ def test_killed_recorder_bag_still_feeds_playback(tmp_path, ros_domain):
     assert res.stats.rejected == 0
     assert res.steps_trained > 50 and res.memory_vectors_after > res.memory_vectors_before == 0
     assert len(res.warnings) == len(caught)
+
+
+def test_artforms_run_in_a_namespace_with_its_own_joint_names(tmp_path, ros_domain):
+    """`artforms run --namespace /arm1 --joint-names ...`: every node in the namespace, the arm's
+    topics under it, SERVO's joint_states with the given names, every segment reached."""
+    cfg = e2e_config(tmp_path)
+    bag = tmp_path / "bag"
+    names = ["shoulder", "elbow", "wrist"]
+    res = run_hierarchy(cfg, segments=6, record=bag, out_dir=tmp_path / "out", domain_id=ros_domain, progress=False,
+                        timeout_s=120, namespace="arm1", joint_names=names)
+    assert res.task["reached"] == 6 and res.task["failed"] == 0, res.task
+    topics = bags.bag_info(bag).topics
+    assert topics["/arm1/joint_states"].count > 0 and topics["/arm1/joint_command"].count > 0, sorted(topics)
+    assert "/joint_states" not in topics and topics["/diagnostics"].count > 0
+    first = next(iter(bags.read_messages(bag, topics=["/arm1/joint_states"])))
+    assert list(first.message.name) == names
