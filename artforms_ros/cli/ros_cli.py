@@ -2,7 +2,8 @@
 
     artforms run [--config FILE] [--segments N] [--record DIR | --no-record] [--domain-id D]
                  [--out DIR [--resume | --force]] [--autosave-period S] [--timeout S] [--json]
-                 [--namespace NS] [--joint-names a,b,c]
+                 [--namespace NS] [--joint-names a,b,c] [--driver sim|external [--bridge] [--hand-fk]
+                 [--joint-states-topic T] [--hand-type K]] [--params-file FILE]
         The three nodes as separate processes over DDS on this machine (launcher.run_hierarchy),
         plus a recorder; a progress bar with ETA on a terminal; prints the learning summary (a
         short table; the keys of summary.json with --json) and where the bag and memory went. An
@@ -41,7 +42,9 @@ def _cmd_run(a: argparse.Namespace) -> int:
         names = [n.strip() for n in a.joint_names.split(",") if n.strip()] if a.joint_names else None
         res = run_hierarchy(a.config, segments=a.segments, record=record, out_dir=a.out, domain_id=a.domain_id,
                             timeout_s=a.timeout, resume=a.resume, force=a.force, autosave_period=a.autosave_period,
-                            namespace=a.namespace, joint_names=names)
+                            namespace=a.namespace, joint_names=names, driver=a.driver, params_file=a.params_file,
+                            hand_fk=a.hand_fk, bridge=a.bridge, joint_states_topic=a.joint_states_topic,
+                            hand_type=a.hand_type)
     except KeyboardInterrupt:
         print("artforms run: interrupted; every node was stopped", file=sys.stderr)
         return 130
@@ -116,6 +119,19 @@ def register(sub) -> None:
                    "are /arm/joint_states, ...; /diagnostics stays global)")
     r.add_argument("--joint-names", default=None, metavar="a,b,c", help="the arm's joint names, base to hand "
                    "(SERVO publishes them, PRIM expects them; default joint_1..joint_n)")
+    r.add_argument("--driver", choices=("sim", "external"), default="sim", help="sim: servo_sim is the arm; "
+                   "external: a driver already running in --namespace is (a real arm): check-driver runs first and "
+                   "the run stops with its report unless every rule passes")
+    r.add_argument("--params-file", default=None, help="a ROS parameter file given to every node the run starts "
+                   "(e.g. the bridge's controller_joints and output)")
+    r.add_argument("--bridge", action="store_true", help="with --driver external: start the joint_command bridge "
+                   "(a ros2_control robot: JointTrajectory or Float64MultiArray, set in --params-file)")
+    r.add_argument("--hand-fk", action="store_true", help="with --driver external: start hand_fk (the hand from "
+                   "the joint states, for a robot without a hand sensor)")
+    r.add_argument("--joint-states-topic", default=None, help="where the driver publishes its joint states "
+                   "(/joint_states for a ros2_control joint_state_broadcaster)")
+    r.add_argument("--hand-type", default=None, choices=("point", "point_stamped", "pose_stamped"),
+                   help="the hand's message type (default: the nodes' own default, point)")
     r.add_argument("--json", action="store_true", help="print the whole summary (summary.json) instead of the "
                    "short table")
     r.set_defaults(fn=_cmd_run)

@@ -86,6 +86,12 @@ class BagRecorder(Node):
         bag_topics: dict[str, tuple[str, str]] = {}
         resolved: dict[str, str] = {}
         optional = []
+        from dataclasses import replace
+
+        from artforms_ros.ros.hand import HAND_TYPES
+
+        if "hand_position" in specs:   # the hand's type is the run's (hand_type), not always Point
+            specs["hand_position"] = replace(specs["hand_position"], msgtype=HAND_TYPES[str(p["hand_type"])])
         for name, spec in specs.items():
             full = self.resolve_topic_name(name if name.startswith("/") or not spec.name.startswith("/")
                                            else spec.name)

@@ -7,6 +7,7 @@ the contract's topics)."""
 from __future__ import annotations
 
 from artforms_ros.ros.command_sources import CONTROL_SOURCES_PARAM
+from artforms_ros.ros.hand import HAND_TYPE_PARAM
 from artforms_ros.core.params import Change, ParamSpec as P, spec_table
 
 NODE_NAME = "bag_recorder"
@@ -21,5 +22,6 @@ PARAMS: tuple[P, ...] = spec_table((
       "status (artforms run waits for it before it starts TASK)", change=Change.READ_ONLY),
     P("queue_depth", 100, "int", "samples each subscription holds to ride out bursts", "samples", 1,
       change=Change.READ_ONLY),
+    HAND_TYPE_PARAM,   # hand_position is recorded with this type (a driver's hand_fk may publish PointStamped)
     CONTROL_SOURCES_PARAM,
 ))

@@ -487,12 +487,21 @@ def load_node_config(node, params: Iterable[ParamSpec], apply: Callable[[Config]
 
 
 def ros_args_for(params: Mapping[str, Any]) -> list[str]:
-    """``--ros-args -p name:=value ...`` for a subprocess (values JSON-encoded, a YAML subset)."""
+    """``--ros-args [--params-file F] -r ... -p name:=value ...`` for a subprocess (values
+    JSON-encoded, a YAML subset). Keys ``__node`` / ``__ns`` are the node's name and namespace,
+    ``__remap:FROM`` a topic remapping (``-r FROM:=value``), ``__params_file`` a parameter file
+    (the ``-p`` values after it win)."""
     import json
 
     out = ["--ros-args"]
+    if params.get("__params_file"):
+        out += ["--params-file", str(params["__params_file"])]
     for k, v in params.items():
-        if k.startswith("__"):
+        if k == "__params_file":
+            continue
+        if k.startswith("__remap:"):
+            out += ["-r", f"{k[len('__remap:'):]}:={v}"]
+        elif k.startswith("__"):
             out += ["-r", f"{k}:={v}"]
         else:
             out += ["-p", f"{k}:={json.dumps(v)}"]

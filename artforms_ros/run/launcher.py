@@ -66,7 +66,13 @@ MODULES = {
     "artforms_prim": "artforms_ros.ros.prim_node",
     "task_sim": "task_sim.task_node",
     "recorder": "artforms_ros.ros.recorder_node",
+    "joint_command_bridge": "servo_sim.bridge_node",
+    "hand_fk": "artforms_ros.ros.hand_fk_node",
 }
+#: what ``driver`` may be: the simulated arm, or a driver that is already running (a real arm)
+DRIVERS = ("sim", "external")
+#: the recorder's ``ready_topics`` in front of an external driver (``contact`` is the simulator's)
+EXTERNAL_WAIT_TOPICS = ("joint_states", "hand_position", "joint_command", "markers")
 #: the recorder of a run reports ``matched`` once these have publishers (its ``ready_topics``):
 #: SERVO's and PRIM's topics, so TASK starts only when the bag will hold the run from its first step
 RECORDER_WAIT_TOPICS = ("joint_states", "hand_position", "contact", "joint_command", "markers")
@@ -106,7 +112,10 @@ def run_hierarchy(config: str | os.PathLike = DEFAULT_CONFIG, *, segments: int |
                   grace_s: float = 10.0, on_started: Callable[[dict[str, NodeProcess]], None] | None = None,
                   recorder_flush_s: float | None = None, resume: bool = False, force: bool = False,
                   autosave_period: float | None = None, progress_bar: bool | None = None,
-                  namespace: str | None = None, joint_names: Sequence[str] | None = None) -> RunResult:
+                  namespace: str | None = None, joint_names: Sequence[str] | None = None,
+                  driver: str = "sim", params_file: str | os.PathLike | None = None, hand_fk: bool = False,
+                  bridge: bool = False, joint_states_topic: str | None = None, hand_type: str | None = None,
+                  check_timeout: float = 10.0) -> RunResult:
     """Run the hierarchy until TASK finishes (see the module docstring).
 
     ``record``: a bag directory, None for ``bags/run_<timestamp>``, False for no recording.
@@ -118,7 +127,19 @@ def run_hierarchy(config: str | os.PathLike = DEFAULT_CONFIG, *, segments: int |
     ``progress_bar``: None = a bar when ``stream`` is a terminal. ``namespace``: every node of the
     run in it (``/arm``: the arm's topics are ``/arm/joint_states`` ...; ``/diagnostics`` stays
     global). ``joint_names``: the arm's joint names, base to hand (SERVO publishes them, PRIM
-    expects them; default joint_1 .. joint_n)."""
+    expects them; default joint_1 .. joint_n).
+
+    ``driver="external"``: no servo_sim; the arm is a driver already running in ``namespace`` (a
+    real robot). The joint_command bridge (``bridge``, a ros2_control robot) and ``hand_fk`` (a
+    robot without a hand sensor) are started as asked, then ``artforms check-driver`` runs
+    against the driver with the run's settings, and the run stops with its report unless every
+    rule passes. ``params_file``: a ROS parameter file given to every node started (the
+    bridge's ``controller_joints`` and ``output``, say; the launcher's own ``-p`` values win);
+    ``joint_states_topic`` where the driver publishes (``/joint_states`` for a ros2_control
+    joint_state_broadcaster: PRIM, hand_fk, the recorder and the check are pointed there);
+    ``hand_type`` the hand's message type (point, point_stamped, pose_stamped)."""
+    if driver not in DRIVERS:
+        raise HierarchyError(f"driver must be one of {DRIVERS}, got {driver!r}")
     stream = stream or sys.stderr
     cfg_path = config_file(config).resolve()
     from artforms_ros.core.config import load_config
@@ -132,6 +153,8 @@ def run_hierarchy(config: str | os.PathLike = DEFAULT_CONFIG, *, segments: int |
     try:
         resumed = prepare_out_dir(out, resume=resume, force=force)
         bag = _bag_dir(record, stamp)
+        if driver == "external" and domain_id is None:   # the driver's domain, not one of the run's own
+            domain_id = int(os.environ.get("ROS_DOMAIN_ID", "0") or 0)
         domain, lease = choose_domain(domain_id)
     except BaseException:
         remove_empty(made)      # a refused run leaves the file system as it found it
@@ -140,7 +163,8 @@ def run_hierarchy(config: str | os.PathLike = DEFAULT_CONFIG, *, segments: int |
     extra = {k: dict(v) for k, v in (node_params or {}).items()}
     params = _node_params(cfg_path, out, bag, extra, segments=segments, resume=resume,
                           autosave_period=autosave_period, recorder_flush_s=recorder_flush_s,
-                          namespace=namespace, joint_names=joint_names)
+                          namespace=namespace, joint_names=joint_names, params_file=params_file,
+                          joint_states_topic=joint_states_topic, hand_type=hand_type, external=driver == "external")
     procs: dict[str, NodeProcess] = {}
     t0 = time.monotonic()
 
@@ -168,7 +192,12 @@ def run_hierarchy(config: str | os.PathLike = DEFAULT_CONFIG, *, segments: int |
     display = ProgressDisplay(stream, PROGRESS_EVERY_S, progress_bar)
     try:
         monitor = RunMonitor(domain)
-        _start_nodes(procs, monitor, params, out, env, recording=bag is not None)
+        if driver == "external":
+            _start_external(procs, monitor, params, out, env, recording=bag is not None, bridge=bridge,
+                            hand_fk=hand_fk, check=_check_args(cfg_path, namespace, joint_names, joint_states_topic,
+                                                               hand_type, check_timeout), say=say)
+        else:
+            _start_nodes(procs, monitor, params, out, env, recording=bag is not None)
         if on_started is not None:
             on_started(procs)
         _follow_task(procs, monitor, display if progress else None, timeout_s, t0)
@@ -201,26 +230,37 @@ def _bag_dir(record: str | os.PathLike | bool | None, stamp: str) -> Path | None
 def _node_params(cfg_path: Path, out: Path, bag: Path | None, extra: Mapping[str, Mapping[str, Any]], *,
                  segments: int | None, resume: bool, autosave_period: float | None,
                  recorder_flush_s: float | None, namespace: str | None = None,
-                 joint_names: Sequence[str] | None = None) -> dict[str, dict[str, Any]]:
+                 joint_names: Sequence[str] | None = None, params_file: str | os.PathLike | None = None,
+                 joint_states_topic: str | None = None, hand_type: str | None = None,
+                 external: bool = False) -> dict[str, dict[str, Any]]:
     """The ROS parameters of each node of a run (``extra``: the caller's, per node, win)."""
     ns = {"__ns": "/" + namespace.strip("/")} if namespace and namespace.strip("/") else {}
+    if params_file:
+        ns["__params_file"] = str(Path(params_file).resolve())
     common = {**ns, "config_file": str(cfg_path)}
     names = {"joint_names": [str(n) for n in joint_names]} if joint_names else {}
+    js = {"__remap:joint_states": joint_states_topic} if joint_states_topic else {}
+    hand = {"hand_type": hand_type} if hand_type else {}
     prim_extra = {"resume": bool(resume), **({"autosave_period": float(autosave_period)}
                                              if autosave_period is not None else {})}
     return {
         # the dynamic arm's learned feedforward persists next to PRIM's memory
         "servo_sim": {**common, **names, "feedforward_file": str(out / "servo_feedforward.npz"),
                       **extra.get("servo_sim", {})},
-        "artforms_prim": {**common, **names, "output_dir": str(out), **prim_extra, **extra.get("artforms_prim", {})},
-        "task_sim": {**common, "output_dir": str(out), "resume": bool(resume),
+        "artforms_prim": {**common, **names, **js, **hand, "output_dir": str(out), **prim_extra,
+                          **extra.get("artforms_prim", {})},
+        "task_sim": {**common, **hand, "output_dir": str(out), "resume": bool(resume),
                      **({"segments": int(segments)} if segments else {}),
                      **({"wait_for_nodes": [NODE_NAMES["recorder"]]} if bag else {}),
                      **extra.get("task_sim", {})},
-        "recorder": {**ns, "output": str(bag) if bag else "", "queue_depth": 1000,
-                     "ready_topics": list(RECORDER_WAIT_TOPICS),
+        "recorder": {**ns, **js, **hand, "output": str(bag) if bag else "", "queue_depth": 1000,
+                     "ready_topics": [joint_states_topic if t == "joint_states" and joint_states_topic else t
+                                      for t in (EXTERNAL_WAIT_TOPICS if external else RECORDER_WAIT_TOPICS)],
                      **({"flush_period": float(recorder_flush_s)} if recorder_flush_s is not None else {}),
                      **extra.get("recorder", {})},
+        "joint_command_bridge": {**common, **names, **extra.get("joint_command_bridge", {})},
+        "hand_fk": {**common, **names, **hand, **({"joint_states_topic": joint_states_topic} if joint_states_topic else {}),
+                    **extra.get("hand_fk", {})},
     }
 
 
@@ -232,6 +272,59 @@ def _start_nodes(procs: dict[str, NodeProcess], monitor: RunMonitor, params: Map
         procs["recorder"] = start_node("recorder", params["recorder"], out, env)
         _wait_for_status(monitor, procs["recorder"], ("recording", "matched"), 20.0)
     procs["servo_sim"] = start_node("servo_sim", params["servo_sim"], out, env)
+    procs["artforms_prim"] = start_node("artforms_prim", params["artforms_prim"], out, env)
+    if recording:
+        _wait_for_status(monitor, procs["recorder"], ("matched",), 60.0, also=procs.values())
+    procs["task_sim"] = start_node("task_sim", params["task_sim"], out, env)
+
+
+def _check_args(cfg_path: Path, namespace: str | None, joint_names: Sequence[str] | None,
+                joint_states_topic: str | None, hand_type: str | None, timeout: float) -> list[str]:
+    """``artforms check-driver`` with the run's settings (a process of its own on the run's domain)."""
+    args = [sys.executable, "-m", "artforms_ros.cli.main", "check-driver", "--config", str(cfg_path), "--json",
+            "--timeout", str(float(timeout))]
+    if namespace:
+        args += ["--namespace", "/" + namespace.strip("/")]
+    if joint_names:
+        args += ["--joint-names", ",".join(joint_names)]
+    if joint_states_topic:
+        args += ["--joint-states-topic", joint_states_topic]
+    if hand_type:
+        args += ["--hand-type", hand_type]
+    return args
+
+
+def _start_external(procs: dict[str, NodeProcess], monitor: RunMonitor, params: Mapping[str, Mapping[str, Any]],
+                    out: Path, env: Mapping[str, str], *, recording: bool, bridge: bool, hand_fk: bool,
+                    check: list[str], say: Callable[[str], None]) -> None:
+    """In front of a running driver: the recorder, the bridge and hand_fk as asked, check-driver
+    (the run stops with its report unless every rule passes), PRIM, the recorder matched, TASK."""
+    import subprocess
+
+    if recording:
+        procs["recorder"] = start_node("recorder", params["recorder"], out, env)
+        _wait_for_status(monitor, procs["recorder"], ("recording", "matched"), 20.0)
+    for name, wanted in (("joint_command_bridge", bridge), ("hand_fk", hand_fk)):
+        if wanted:
+            procs[name] = start_node(name, params[name], out, env)
+    say("checking the driver (artforms check-driver) ...")
+    with open(out / "logs" / "check_driver.log", "wb") as log:
+        done = subprocess.run(check, stdout=subprocess.PIPE, stderr=log, env=dict(env), timeout=600)
+    for name, p in procs.items():
+        if not p.alive():
+            raise HierarchyError(f"{name} {p.ended()} while the driver was checked:\n{p.log_tail()}")
+    try:
+        report = json.loads(done.stdout.decode())
+    except ValueError:
+        raise HierarchyError(f"check-driver gave no report (exit {done.returncode}); see "
+                             f"{out / 'logs' / 'check_driver.log'}") from None
+    (out / "check_driver.json").write_text(json.dumps(report, indent=2) + "\n")
+    failed = [r for r in report.get("results", []) if not r.get("passed")]
+    if done.returncode != 0 or failed:
+        lines = [f"  {r.get('rule')}: {r.get('reason')}" for r in failed]
+        raise HierarchyError("the driver failed artforms check-driver, so nothing was started against it:\n"
+                             + "\n".join(lines) + f"\n(the whole report: {out / 'check_driver.json'})")
+    say(f"check-driver: {len(report.get('results', []))} of {len(report.get('results', []))} rules passed")
     procs["artforms_prim"] = start_node("artforms_prim", params["artforms_prim"], out, env)
     if recording:
         _wait_for_status(monitor, procs["recorder"], ("matched",), 60.0, also=procs.values())
@@ -298,7 +391,7 @@ def _wait_for_status(monitor: RunMonitor, p: NodeProcess, states: tuple[str, ...
 def _stop_all(procs: dict[str, NodeProcess], grace_s: float) -> dict[str, int]:
     """Stop in order: TASK (if still running), PRIM, SERVO, recorder. Never raises."""
     codes: dict[str, int] = {}
-    for name in ("task_sim", "artforms_prim", "servo_sim", "recorder"):
+    for name in ("task_sim", "artforms_prim", "servo_sim", "joint_command_bridge", "hand_fk", "recorder"):
         p = procs.get(name)
         if p is None:
             continue

@@ -233,3 +233,48 @@ def test_prim_and_task_complete_every_segment_on_the_zero_is_straight_robot(urdf
     assert summary["rejected_hand"] == 0 and summary["total_steps"] > E2E_SEGMENTS
     print(f"{E2E_SEGMENTS}/{E2E_SEGMENTS} segments on the zero-is-straight robot, {summary['total_steps']} steps, "
           f"{summary.get('hand_fallbacks', 0)} hand fallbacks, {doc['elapsed_s']:.1f} s")
+
+
+def test_one_artforms_run_command_against_a_driver_that_is_already_up(tmp_path, monkeypatch, ros_domain):
+    """Only the stand-in driver is started by hand; one `artforms run --driver external` then
+    starts the bridge, hand_fk, the recorder, check-driver (which passes), PRIM and TASK in
+    /arm, reaches every segment and records the bag; a driver that fails the check stops the
+    run with the report and starts nothing against it."""
+    from artforms_ros.core.errors import HierarchyError
+    from artforms_ros import bags
+    from artforms_ros.run.launcher import run_hierarchy
+
+    cfg = tmp_path / "urdf_arm.yaml"
+    cfg.write_text(URDF_CFG)
+    env = node_env(ros_domain)
+    for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE"):
+        monkeypatch.setenv(k, env[k])
+    params = tmp_path / "arm_params.yaml"
+    params.write_text("/**:\n  ros__parameters:\n    output: forward\n    controller_joints: "
+                      + "[" + ", ".join(f"'{n}'" for n in CTRL_ORDER) + "]\n")
+    log = open(tmp_path / "driver.log", "wb")
+    driver = _spawn([sys.executable, str(ROOT / "test" / "urdf_arm_driver.py"), "--ns", "/arm", "--names",
+                     ",".join(NAMES), "--order", ",".join(JS_ORDER), "--controller", ",".join(CTRL_ORDER), "--home",
+                     "90,-60,-60", "--lower", "10,-170,-170", "--upper", "210,30,30"], env, log)
+    common = dict(domain_id=ros_domain, progress=False, timeout_s=300, driver="external", namespace="/arm",
+                  joint_names=NAMES, bridge=True, hand_fk=True, joint_states_topic="/joint_states",
+                  hand_type="point_stamped", params_file=params, check_timeout=15.0)
+    try:
+        res = run_hierarchy(cfg, segments=8, record=tmp_path / "bag", out_dir=tmp_path / "run", **common)
+        assert res.task["reached"] == 8 and res.task["failed"] == 0, res.task
+        import json
+
+        report = json.loads((tmp_path / "run" / "check_driver.json").read_text())
+        assert report["passed"] and all(r["passed"] for r in report["results"])
+        topics = bags.bag_info(tmp_path / "bag").topics
+        assert topics["/arm/joint_command"].count > 0 and topics["/joint_states"].count > 0, sorted(topics)
+        assert "servo_sim" not in res.returncodes
+        # the same run against the robot without its joint mapping: check-driver fails, nothing starts
+        plain = tmp_path / "identity.yaml"
+        plain.write_text(URDF_CFG.replace("- 180.0", "- 0.0"))
+        with pytest.raises(HierarchyError, match="failed artforms check-driver"):
+            run_hierarchy(plain, segments=2, record=False, out_dir=tmp_path / "run2", **common)
+        assert not (tmp_path / "run2" / "metrics.csv").exists()
+    finally:
+        _stop([driver])
+        log.close()
