@@ -192,12 +192,13 @@ def run_hierarchy(config: str | os.PathLike = DEFAULT_CONFIG, *, segments: int |
     display = ProgressDisplay(stream, PROGRESS_EVERY_S, progress_bar)
     try:
         monitor = RunMonitor(domain)
+        start_arm = None
         if driver == "external":
-            _start_external(procs, monitor, params, out, env, recording=bag is not None, bridge=bridge,
-                            hand_fk=hand_fk, check=_check_args(cfg_path, namespace, joint_names, joint_states_topic,
-                                                               hand_type, check_timeout), say=say)
-        else:
-            _start_nodes(procs, monitor, params, out, env, recording=bag is not None)
+            check = _check_args(cfg_path, namespace, joint_names, joint_states_topic, hand_type, check_timeout)
+
+            def start_arm() -> None:
+                _external_arm(procs, params, out, env, bridge=bridge, hand_fk=hand_fk, check=check, say=say)
+        _start_nodes(procs, monitor, params, out, env, recording=bag is not None, start_arm=start_arm)
         if on_started is not None:
             on_started(procs)
         _follow_task(procs, monitor, display if progress else None, timeout_s, t0)
@@ -265,13 +266,19 @@ def _node_params(cfg_path: Path, out: Path, bag: Path | None, extra: Mapping[str
 
 
 def _start_nodes(procs: dict[str, NodeProcess], monitor: RunMonitor, params: Mapping[str, Mapping[str, Any]],
-                 out: Path, env: Mapping[str, str], *, recording: bool) -> None:
-    """Start order: the recorder (and its ``recording``), SERVO, PRIM, the recorder ``matched``
-    to their publishers, TASK. ``procs`` is filled as they start (the caller stops them)."""
+                 out: Path, env: Mapping[str, str], *, recording: bool,
+                 start_arm: Callable[[], None] | None = None) -> None:
+    """Start order: the recorder (and its ``recording``), the arm's side (SERVO, or what
+    ``start_arm`` starts and checks in front of an external driver), PRIM, the recorder
+    ``matched`` to their publishers, TASK. ``procs`` is filled as they start (the caller stops
+    them)."""
     if recording:
         procs["recorder"] = start_node("recorder", params["recorder"], out, env)
         _wait_for_status(monitor, procs["recorder"], ("recording", "matched"), 20.0)
-    procs["servo_sim"] = start_node("servo_sim", params["servo_sim"], out, env)
+    if start_arm is None:
+        procs["servo_sim"] = start_node("servo_sim", params["servo_sim"], out, env)
+    else:
+        start_arm()
     procs["artforms_prim"] = start_node("artforms_prim", params["artforms_prim"], out, env)
     if recording:
         _wait_for_status(monitor, procs["recorder"], ("matched",), 60.0, also=procs.values())
@@ -294,16 +301,14 @@ def _check_args(cfg_path: Path, namespace: str | None, joint_names: Sequence[str
     return args
 
 
-def _start_external(procs: dict[str, NodeProcess], monitor: RunMonitor, params: Mapping[str, Mapping[str, Any]],
-                    out: Path, env: Mapping[str, str], *, recording: bool, bridge: bool, hand_fk: bool,
-                    check: list[str], say: Callable[[str], None]) -> None:
-    """In front of a running driver: the recorder, the bridge and hand_fk as asked, check-driver
-    (the run stops with its report unless every rule passes), PRIM, the recorder matched, TASK."""
+def _external_arm(procs: dict[str, NodeProcess], params: Mapping[str, Mapping[str, Any]], out: Path,
+                  env: Mapping[str, str], *, bridge: bool, hand_fk: bool, check: list[str],
+                  say: Callable[[str], None]) -> None:
+    """The arm's side in front of a running driver: the bridge and hand_fk as asked, then
+    check-driver; HierarchyError with the failing rules unless every rule passes (PRIM and TASK
+    are then never started)."""
     import subprocess
 
-    if recording:
-        procs["recorder"] = start_node("recorder", params["recorder"], out, env)
-        _wait_for_status(monitor, procs["recorder"], ("recording", "matched"), 20.0)
     for name, wanted in (("joint_command_bridge", bridge), ("hand_fk", hand_fk)):
         if wanted:
             procs[name] = start_node(name, params[name], out, env)
@@ -319,16 +324,13 @@ def _start_external(procs: dict[str, NodeProcess], monitor: RunMonitor, params: 
         raise HierarchyError(f"check-driver gave no report (exit {done.returncode}); see "
                              f"{out / 'logs' / 'check_driver.log'}") from None
     (out / "check_driver.json").write_text(json.dumps(report, indent=2) + "\n")
-    failed = [r for r in report.get("results", []) if not r.get("passed")]
+    results = report.get("results", [])
+    failed = [r for r in results if not r.get("passed")]
     if done.returncode != 0 or failed:
         lines = [f"  {r.get('rule')}: {r.get('reason')}" for r in failed]
         raise HierarchyError("the driver failed artforms check-driver, so nothing was started against it:\n"
                              + "\n".join(lines) + f"\n(the whole report: {out / 'check_driver.json'})")
-    say(f"check-driver: {len(report.get('results', []))} of {len(report.get('results', []))} rules passed")
-    procs["artforms_prim"] = start_node("artforms_prim", params["artforms_prim"], out, env)
-    if recording:
-        _wait_for_status(monitor, procs["recorder"], ("matched",), 60.0, also=procs.values())
-    procs["task_sim"] = start_node("task_sim", params["task_sim"], out, env)
+    say(f"check-driver: {len(results)} of {len(results)} rules passed")
 
 
 def _follow_task(procs: Mapping[str, NodeProcess], monitor: RunMonitor, display: ProgressDisplay | None,
