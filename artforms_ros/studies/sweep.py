@@ -138,10 +138,10 @@ def run_sweep(out: Path, grid: Mapping[str, Sequence[Any]], *, config: str, seed
     load_config(_config_path(config), {k: v[0] for k, v in grid.items()})      # a bad base or value: now, not in a worker
     cells = make_cells(grid, seeds, base=str(config), segments=segments)
     path = out / "results.csv"
-    done = {r["cell"] for r in read_results(path)}
+    old = read_results(path)
+    done = {r["cell"] for r in old}
     todo = [c for c in cells if c.cell_id not in done]
     columns = ["cell", *grid, "seed", *SUMMARY_COLUMNS, "converged", "stable", "segments_to_converge", "wall_time_s"]
-    old = read_results(path)
     if old and list(old[0].keys()) != columns:
         raise ConfigError(f"{path} holds a sweep over other columns ({', '.join(old[0].keys())}); give another --out")
     (out / "sweep.json").write_text(json.dumps({"config": str(config), "segments": segments, "seeds": list(seeds),
