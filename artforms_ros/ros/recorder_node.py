@@ -44,6 +44,7 @@ from __future__ import annotations
 import importlib
 import sys
 import time
+from dataclasses import replace
 from typing import Any, Sequence
 
 from rclpy.node import Node
@@ -51,6 +52,7 @@ from rclpy.node import Node
 from artforms_ros.bags import BagWriter
 from artforms_ros.core.contract import ContractError, recorded_topics, topic
 from artforms_ros.core.errors import BagError
+from artforms_ros.ros.hand import HAND_TYPES
 from artforms_ros.ros.recorder_params import NODE_NAME, PARAMS
 from artforms_ros.ros.ros_contract import offered_qos_profiles, qos_profile
 
@@ -86,10 +88,6 @@ class BagRecorder(Node):
         bag_topics: dict[str, tuple[str, str]] = {}
         resolved: dict[str, str] = {}
         optional = []
-        from dataclasses import replace
-
-        from artforms_ros.ros.hand import HAND_TYPES
-
         if "hand_position" in specs:   # the hand's type is the run's (hand_type), not always Point
             specs["hand_position"] = replace(specs["hand_position"], msgtype=HAND_TYPES[str(p["hand_type"])])
         for name, spec in specs.items():

@@ -39,7 +39,7 @@ class ViewData:
 def view_data(bag: str | os.PathLike, cfg, *, joint_names: Sequence[str] | None = None, namespace: str | None = None,
               joint_states_topic: str = "joint_states", target_topic: str = "target") -> ViewData:
     """The postures, elbows and targets of a bag (BagError when it holds no motion of this arm)."""
-    from artforms_ros.bags import find_topic, read_messages
+    from artforms_ros.bags import bag_info, find_topic, read_messages
     from artforms_ros.core.arm import PlanarArm
     from artforms_ros.core.joint_map import default_joint_names, joint_map_from_config
     from artforms_ros.studies.playback import extract_motion
@@ -53,10 +53,7 @@ def view_data(bag: str | os.PathLike, cfg, *, joint_names: Sequence[str] | None 
     theta = np.concatenate([s.theta for s in stretches])
     arm = PlanarArm.from_config(cfg)
     joints = np.array([arm.positions(th) for th in theta])
-    from artforms_ros.bags import bag_info
-
-    info = bag_info(bag)
-    ttopic = find_topic(info.topics, target_topic, namespace)
+    ttopic = find_topic(bag_info(bag).topics, target_topic, namespace)
     tt, tp, seq = [], [], []
     if ttopic is not None:
         for m in read_messages(bag, topics=[ttopic]):
