@@ -57,10 +57,9 @@ def node_help(name: str) -> str:
 
 
 def ros_args_error(e: BaseException) -> str:
-    """rcl's complaint about a node's --ros-args, without the C source location it appends."""
-    from rclpy._rclpy_pybind11 import UnknownROSArgsError
-
-    if isinstance(e, UnknownROSArgsError):
+    """rcl's complaint about a node's --ros-args, without the C source location it appends (by
+    the exception's name: its class lives in rclpy's private extension module)."""
+    if type(e).__name__ == "UnknownROSArgsError":
         return f"unknown ROS argument(s) {e}"
     text = str(e).removeprefix("failed to initialize rcl: ")
     return text.split(", at /")[0].strip()
