@@ -87,7 +87,7 @@ def _cmd_view(a: argparse.Namespace) -> int:
     from artforms_ros.studies.view import view_data, write_view
 
     cfg = load_config(config_file(a.config))
-    names = [n.strip() for n in a.joint_names.split(",")] if a.joint_names else None
+    names = names_list(a.joint_names)
     data = view_data(a.bag, cfg, joint_names=names, namespace=a.namespace, joint_states_topic=a.joint_states_topic)
     window = None
     if a.segments:
@@ -236,6 +236,11 @@ def parse_settings(items: Sequence[str] | None) -> dict:
             raise ArtformsError(f"--set takes KEY=VALUE (a configuration key, `artforms params`), got {item!r}")
         out[key.strip()] = yaml.safe_load(value)
     return out
+
+
+def names_list(text: str | None) -> list[str] | None:
+    """``--joint-names a,b,c`` -> ['a', 'b', 'c'] (blanks dropped); None when not given."""
+    return [n.strip() for n in text.split(",") if n.strip()] if text else None
 
 
 def positive_int(text: str) -> int:

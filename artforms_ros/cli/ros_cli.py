@@ -34,12 +34,13 @@ from artforms_ros.core.paths import DEFAULT_CONFIG
 
 
 def _cmd_run(a: argparse.Namespace) -> int:
+    from artforms_ros.cli.main import names_list
     from artforms_ros.core.metrics import summary_lines
     from artforms_ros.run.launcher import run_hierarchy
 
     record = False if a.no_record else (a.record or None)
     try:
-        names = [n.strip() for n in a.joint_names.split(",") if n.strip()] if a.joint_names else None
+        names = names_list(a.joint_names)
         res = run_hierarchy(a.config, segments=a.segments, record=record, out_dir=a.out, domain_id=a.domain_id,
                             timeout_s=a.timeout, resume=a.resume, force=a.force, autosave_period=a.autosave_period,
                             namespace=a.namespace, joint_names=names, driver=a.driver, params_file=a.params_file,
@@ -67,10 +68,11 @@ def _cmd_run(a: argparse.Namespace) -> int:
 def _cmd_playback(a: argparse.Namespace) -> int:
     from artforms_ros.core.config import load_config
     from artforms_ros.core.paths import config_file
+    from artforms_ros.cli.main import names_list
     from artforms_ros.studies.playback import train_from_bag
 
     cfg = load_config(config_file(a.config))
-    names = [n.strip() for n in a.joint_names.split(",")] if a.joint_names else None
+    names = names_list(a.joint_names)
     res = train_from_bag(a.bag, cfg, memory=a.memory, out=a.out, joint_names=names,
                          joint_states_topic=a.joint_states_topic, hand_topic=a.hand_topic or None,
                          namespace=a.namespace, overwrite=a.force)
