@@ -351,17 +351,47 @@ def test_obstacles_bounded_by_the_arm_in_prim_and_servo(ros):
     assert prim.obstacles == [(-4.7, 1.7, 1.0)] and servo._obstacles == [(-4.7, 1.7, 1.0)]
 
 
-def _run_with_forger(ros, task, forgeries=5):
-    """Spin until TASK is done, publishing ``forgeries`` in-range joint_commands from the test's
-    own node (not a command source) 0.1 s apart while a segment is being reached."""
+def _run_with_forger(ros, prim, servo, task, forgeries=5):
+    """Spin until TASK is done, sending ``forgeries`` in-range joint_commands from the test's own
+    node (not a command source) while a planning step of PRIM's is in flight, 0.1 s apart.
+
+    Each forgery is delivered deterministically: SERVO alone is spun (on an executor of its own)
+    until it has handled the forged message, so the arm ends where the forger sent it before PRIM
+    sees the outcome of its step. Left to one shared executor, the forged command may land
+    between two steps instead (then PRIM's next step simply starts from there), and whether any
+    lands inside a step would depend on the machine's speed."""
     import time
 
+    from rclpy.executors import SingleThreadedExecutor
+
+    from artforms_ros.core.stepper import PendingKind
+
+    handled: list = []      # what SERVO did with each joint_command: ("taken", positions) or ("refused", None)
+    take, refuse = servo.commands.take, servo.commands.refuse
+    servo.commands.take = lambda m: (handled.append(("taken", list(m.position))), take(m))
+    servo.commands.refuse = lambda v: (handled.append(("refused", None)), refuse(v))
     forged = 0
     deadline = time.monotonic() + 60
     next_forge = time.monotonic() + 0.1
     while not task.done and time.monotonic() < deadline:
-        if time.monotonic() >= next_forge and forged < forgeries and task.state == "reaching":
-            ros.pub_cmd.publish(js(["joint_1", "joint_2", "joint_3"], np.radians([60.0, 150.0, 100.0 + 10 * forged])))
+        pend = prim.stepper.pending
+        if (time.monotonic() >= next_forge and forged < forgeries and task.state == "reaching"
+                and pend is not None and pend.kind is PendingKind.STEP):
+            msg = js(["joint_1", "joint_2", "joint_3"], np.radians([60.0, 150.0, 100.0 + 10 * forged]))
+            ros.executor.remove_node(servo)
+            alone = SingleThreadedExecutor(context=ros.ctx)
+            alone.add_node(servo)
+            try:
+                n0 = len(handled)
+                ros.pub_cmd.publish(msg)
+                until = time.monotonic() + 5.0
+                while time.monotonic() < until and not any(h == ("taken", list(msg.position)) or h[0] == "refused"
+                                                           for h in handled[n0:]):
+                    alone.spin_once(timeout_sec=0.01)
+            finally:
+                alone.remove_node(servo)
+                alone.shutdown(timeout_sec=1.0)
+                ros.executor.add_node(servo)
             forged += 1
             next_forge = time.monotonic() + 0.1
         ros.executor.spin_once(timeout_sec=0.002)
@@ -376,7 +406,7 @@ def test_forged_joint_commands_are_not_trained_on(ros):
     prim = ros.prim()
     servo = ros.servo(command_sources=["*"])
     task = ros.task(segments=20)
-    forged = _run_with_forger(ros, task)
+    forged = _run_with_forger(ros, prim, servo, task)
     assert task.done and forged == 5, (task.state, task.results)
     assert prim.counts["untrained_moves"] >= 1, prim.counts
     assert prim.counts["steps"] == prim.planner.total_steps         # every trained step was PRIM's own
@@ -391,7 +421,7 @@ def test_forged_joint_commands_are_refused_by_default(ros):
     prim = ros.prim()
     servo = ros.servo()
     task = ros.task(segments=20)
-    forged = _run_with_forger(ros, task)
+    forged = _run_with_forger(ros, prim, servo, task)
     assert task.done and forged == 5, (task.state, task.results)
     assert ros.spin_until(lambda: servo.counts["refused_source"] == 5, 2.0), servo.counts
     assert prim.counts["untrained_moves"] == 0, prim.counts
