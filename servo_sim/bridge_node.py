@@ -59,7 +59,7 @@ class JointCommandBridge(Node):
 
         from artforms_ros.core.contract import DIAGNOSTICS_TOPIC
         from artforms_ros.ros.ros_contract import health_timer, qos, qos_profile
-        from artforms_ros.ros.command_sources import DISCOVERY_HOLD_S, HOLD_POLL_S, HeldMessages
+        from artforms_ros.ros.command_sources import DISCOVERY_HOLD_S, HeldMessages
         from artforms_ros.ros.ros_sources import ControlGuard, command_gate
         from artforms_ros.ros.ros_params import load_node_config
         from artforms_ros.ros.inputs import JointStateFilter, Throttle
@@ -99,7 +99,7 @@ class JointCommandBridge(Node):
         # a command whose publisher discovery has not named yet (its first ones, typically) waits
         # for the name a bounded time, counted, instead of being refused with a WARN
         self.commands = HeldMessages(self.sources, self._take_command, self._refuse_source, hold_s=DISCOVERY_HOLD_S)
-        self.create_timer(HOLD_POLL_S, lambda: self.commands.poll() if len(self.commands) else None)
+        self.commands.poll_with_timer(self)
         self.create_subscription(JointState, "joint_command", self._on_command, qos("joint_command", 100))
         self.health_timer = health_timer(self, self.pub_diag)
         self.get_logger().info(f"joint_command -> {self.pub.topic_name} "

@@ -243,7 +243,7 @@ class ServoNode(Node):
 
         from artforms_ros.core.contract import DIAGNOSTICS_TOPIC
         from artforms_ros.ros.ros_contract import publisher_qos, qos, qos_profile
-        from artforms_ros.ros.command_sources import DISCOVERY_HOLD_S, HOLD_POLL_S, HeldMessages
+        from artforms_ros.ros.command_sources import DISCOVERY_HOLD_S, HeldMessages
         from artforms_ros.ros.ros_sources import ControlGuard, command_gate
 
         p = self.p
@@ -262,7 +262,7 @@ class ServoNode(Node):
         # a command whose publisher discovery has not named yet waits for the name a bounded time,
         # counted (held_for_discovery), instead of being refused with a WARN
         self.commands = HeldMessages(self.sources, self._take_command, self._refuse_source, hold_s=DISCOVERY_HOLD_S)
-        self.create_timer(HOLD_POLL_S, lambda: self.commands.poll() if len(self.commands) else None)
+        self.commands.poll_with_timer(self)
         self.create_subscription(JointState, "joint_command", self._on_command, qos("joint_command", 100))
         # obstacles are latched by TASK: ask for their history (a volatile publisher still matches)
         self.control = ControlGuard(self, p["control_sources"], self.counts)

@@ -62,6 +62,10 @@ from artforms_ros.core.sequencer import RESTART_HOME, RESTART_SEGMENT, Sequencer
 from .task_params import NODE_NAME, PARAMS
 
 
+#: TASK's timer (s): timeouts, start-up, diagnostics
+TICK_PERIOD = 0.05
+
+
 class TaskState(str, enum.Enum):
     WAITING = "waiting"          # for SERVO, PRIM (and the recorder)
     RESTARTING = "restarting"    # go_home / go_segment_start in progress
@@ -145,7 +149,11 @@ class TaskNode(Node):
         self._acked = False
         self._t_issue = 0.0
         self._t_diag = 0.0
-        self.create_timer(0.01, self._on_tick)
+        # timeouts, start-up and diagnostics; what ends a segment, a restart or a pause is an
+        # event of its own (hand_position, the service's answer, a one-shot timer), not a poll: a
+        # 100 Hz tick cost a wake of this process's executor every ~3 planning steps
+        self.create_timer(TICK_PERIOD, self._on_tick)
+        self._pause_timer = None
         self.get_logger().info(
             f"{segments} segments over {len(cfg['targets']) - len(self.sequencer.skipped)} targets "
             f"({'chained' if cfg['restart_mode'] == 1 else 'radial'}, practices {cfg['practices']}, "
@@ -224,11 +232,7 @@ class TaskNode(Node):
         elif self.state is TaskState.RESTARTING:
             fut = self._restart_future
             if fut is not None and fut.done():
-                res = fut.result()
-                if res is None or not res.success:
-                    self.get_logger().warning(f"restart before segment {self.plan.segment} failed: "
-                                              f"{getattr(res, 'message', 'no answer')}; issuing the target anyway")
-                self._issue(now)
+                self._restart_done(fut)
             elif now - self.t_state > self.p["restart_timeout"]:
                 self.get_logger().warning(f"restart before segment {self.plan.segment}: no answer within "
                                           f"{self.p['restart_timeout']} s; issuing the target anyway")
@@ -236,6 +240,25 @@ class TaskNode(Node):
         elif self.state is TaskState.PAUSE:
             if now - self.t_state >= self.p["settle_delay"]:
                 self._next(now)
+
+    def _restart_done(self, fut) -> None:
+        """PRIM answered the restart ``fut`` (called from the future's done callback; the tick
+        only covers a callback that did not run): the target is issued, also after a failure."""
+        if self.state is not TaskState.RESTARTING or fut is not self._restart_future:
+            return   # late: the restart timed out and the segment went on already
+        res = fut.result()
+        if res is None or not res.success:
+            self.get_logger().warning(f"restart before segment {self.plan.segment} failed: "
+                                      f"{getattr(res, 'message', 'no answer')}; issuing the target anyway")
+        self._issue(time.monotonic())
+
+    def _pause_over(self) -> None:
+        if self._pause_timer is not None:
+            self._pause_timer.cancel()
+            self.destroy_timer(self._pause_timer)
+            self._pause_timer = None
+        if self.state is TaskState.PAUSE:
+            self._next(time.monotonic())
 
     def _others_up(self) -> bool:
         """The nodes of ``wait_for_nodes`` subscribe to target, and every subscriber of target and
@@ -264,6 +287,7 @@ class TaskNode(Node):
             cli = self.cli_home if home else self.cli_start
             self._restart_future = cli.call_async(self._Trigger.Request())
             self._set_state(TaskState.RESTARTING, now)
+            self._restart_future.add_done_callback(self._restart_done)
             return
         self._issue(now)
 
@@ -310,6 +334,8 @@ class TaskNode(Node):
         self._progress(now, log=k % int(self.p["progress_every"]) == 0 or k == self.segments)
         if self.p["settle_delay"] > 0:
             self._set_state(TaskState.PAUSE, now)
+            if self._pause_timer is None:
+                self._pause_timer = self.create_timer(float(self.p["settle_delay"]), self._pause_over)
         else:
             self._next(now)
 

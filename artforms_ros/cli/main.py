@@ -1,7 +1,7 @@
 """The `artforms` command.
 
     artforms experiment --config FILE [--segments N] [--out DIR] [--seed S] [--cmac-seed S] [--window W]
-    artforms bench [--json] [--quick]
+    artforms bench [--json] [--quick] [--repeats N] [--dds-only | --no-dds]
     artforms params
     artforms config --links L1 L2 ... [--min-deg ...] [--max-deg ...] [--home-deg ...] [--targets K] --out FILE
     artforms reproduce [--out DIR] [--quick]
@@ -163,7 +163,18 @@ def _cmd_stability(a: argparse.Namespace) -> int:
 def _cmd_bench(a: argparse.Namespace) -> int:
     from artforms_ros.studies.bench import run_bench
 
-    res = run_bench(quick=a.quick, hierarchy=not a.no_dds)
+    if a.profile:
+        from artforms_ros.studies.bench import profile_hierarchy
+
+        summary = profile_hierarchy(a.profile, plant=a.plant, record=not a.no_recorder)
+        print(json.dumps(summary, indent=2, sort_keys=True) if a.json else
+              "\n".join(f"{k}  {v:.3f}" if isinstance(v, float) else f"{k}  {v}" for k, v in summary.items()))
+        print(f"wrote {a.profile}/profile.md and one .pstats (and .txt) per node process", file=sys.stderr)
+        return 0
+    if a.no_dds and a.dds_only:
+        raise SystemExit("artforms bench: --no-dds and --dds-only exclude each other")
+    res = run_bench(quick=a.quick, hierarchy=not a.no_dds, repeats=a.repeats, in_process=not a.dds_only,
+                    progress=lambda m: print(f"[bench] {m}", file=sys.stderr, flush=True))
     if a.json:
         print(json.dumps(res, indent=2, sort_keys=True))
     else:
@@ -372,6 +383,15 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--json", action="store_true")
     b.add_argument("--quick", action="store_true", help="shorter training before timing")
     b.add_argument("--no-dds", action="store_true", help="skip the hierarchy-over-DDS measurement")
+    b.add_argument("--dds-only", action="store_true", help="only the hierarchy over DDS (and its ping-pong)")
+    b.add_argument("--repeats", type=positive_int, default=None,
+                   help="rounds of the DDS figures (each round: a ping-pong, then the four cases; default 3, "
+                        "--quick 1); the figures are medians over the rounds")
+    b.add_argument("--profile", metavar="DIR", default=None,
+                   help="instead: one hierarchy run with every node process under cProfile; writes DIR/profile.md "
+                        "(where each process spends its time per planning step) and the .pstats files")
+    b.add_argument("--plant", choices=("dynamic", "kinematic"), default="dynamic", help="the arm of --profile")
+    b.add_argument("--no-recorder", action="store_true", help="--profile without the bag recorder")
     b.set_defaults(fn=_cmd_bench)
 
     pa = sub.add_parser("params", help="document every configuration parameter")

@@ -314,6 +314,19 @@ class HeldMessages:
         self.hold_s = float(hold_s)
         self.max_held = int(max_held)
         self._held: deque[_Held] = deque()
+        self._timer: Any = None
+
+    def poll_with_timer(self, node: Any, period: float = HOLD_POLL_S) -> None:
+        """Poll from a timer of ``node`` that runs only while something is held (a timer that
+        ran all the time would wake the node's executor ``1 / period`` times a second for
+        nothing: each wake costs a wait-set round on the step path)."""
+        self._timer = node.create_timer(period, self.poll)
+        self._timer.cancel()
+
+    def _hold(self, h: _Held) -> None:
+        self._held.append(h)
+        if self._timer is not None and self._timer.is_canceled():
+            self._timer.reset()
 
     def __len__(self) -> int:
         return len(self._held)
@@ -324,14 +337,14 @@ class HeldMessages:
                 self.refuse(SourceVerdict(False, "a publisher the ROS graph does not name (yet)", gid,
                                           f"{self.max_held} messages already wait for their publishers to be named"))
                 return
-            self._held.append(_Held(b"" if gid is None else bytes(gid), self.gate.clock(), message))
+            self._hold(_Held(b"" if gid is None else bytes(gid), self.gate.clock(), message))
             self.poll()
             return
         v = self.gate.check(gid)
         if v.allowed:
             self.take(message)
         elif v.pending:
-            self._held.append(_Held(bytes(gid), self.gate.clock(), message))
+            self._hold(_Held(bytes(gid), self.gate.clock(), message))
         else:
             self.refuse(v)
 
@@ -347,3 +360,5 @@ class HeldMessages:
                 self.take(h.message)
             else:
                 self.refuse(v)
+        if self._timer is not None and not self._held:
+            self._timer.cancel()

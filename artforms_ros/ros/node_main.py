@@ -13,6 +13,7 @@ from __future__ import annotations
 import os
 import sys
 import threading
+from pathlib import Path
 from typing import Any, Callable, Sequence
 
 from artforms_ros.core.errors import ArtformsError, ConfigError
@@ -65,6 +66,35 @@ def ros_args_error(e: BaseException) -> str:
     return text.split(", at /")[0].strip()
 
 
+#: a directory in this variable: every node process profiles its spin (cProfile) and writes
+#: ``<dir>/<node>_<pid>.pstats`` when it ends (``artforms bench --profile`` sets it); the node's
+#: construction is inside the profile (``__init__`` in its cumulative column)
+PROFILE_ENV = "ARTFORMS_PROFILE"
+
+
+def _start_profile():
+    """A running cProfile.Profile when PROFILE_ENV names a directory, else None."""
+    if not os.environ.get(PROFILE_ENV):
+        return None
+    import cProfile
+
+    prof = cProfile.Profile()
+    prof.enable()
+    return prof
+
+
+def _dump_profile(prof, name: str) -> None:
+    if prof is None:
+        return
+    prof.disable()
+    d = Path(os.environ[PROFILE_ENV])
+    try:
+        d.mkdir(parents=True, exist_ok=True)
+        prof.dump_stats(str(d / f"{name.strip('/').replace('/', '_')}_{os.getpid()}.pstats"))
+    except OSError as e:
+        print(f"[{name}] note: the profile could not be written to {d}: {e}", file=sys.stderr, flush=True)
+
+
 def run_node(make: Callable[[], Any], args: list[str] | None = None, name: str = "node") -> int:
     """main() of a node: see the module docstring. ``make()`` builds the node (after init); a
     node with a ``finished`` Future ends the process when it completes (``exit_code`` is the
@@ -111,6 +141,7 @@ def run_node(make: Callable[[], Any], args: list[str] | None = None, name: str =
         return EXIT_CONFIG
     node = None
     executor = None
+    prof = None
     rc = 0
     try:
         # the executor first: built on a context that a Ctrl-C has just shut down, rclpy's
@@ -118,6 +149,7 @@ def run_node(make: Callable[[], Any], args: list[str] | None = None, name: str =
         executor = SingleThreadedExecutor()
         if stop_requested():        # Ctrl-C before rclpy's handler existed: build nothing
             return 0
+        prof = _start_profile()     # the node's construction too: its share is small, shown apart
         node = make()
         executor.add_node(node)
         finished = getattr(node, "finished", None)
@@ -143,6 +175,7 @@ def run_node(make: Callable[[], Any], args: list[str] | None = None, name: str =
         # raises RCLError / RuntimeError): that is the requested stop, not a failure
         rc = 0
     finally:
+        _dump_profile(prof, name)
         if node is not None:
             try:
                 hook = getattr(node, "on_shutdown", None)

@@ -159,27 +159,133 @@ def bench_hierarchy(config: str | os.PathLike = DEFAULT_CONFIG, segments: int = 
             shutil.rmtree(tmp, ignore_errors=True)
 
 
-def bench_dds(quick: bool = False) -> dict[str, Any]:
+DDS_CASES = (("kinematic", False), ("kinematic", True), ("dynamic", False), ("dynamic", True))
+
+
+def _spread(values: list[float]) -> dict[str, float]:
+    return {"median": statistics.median(values), "min": min(values), "max": max(values)}
+
+
+def bench_dds(quick: bool = False, repeats: int | None = None, progress: Callable[[str], None] | None = None) -> dict[str, Any]:
     """Planning steps per second of the full hierarchy (three processes over DDS on this
     machine), on the kinematic and the dynamic arm, without and with the recorder; 200 segments
-    from an empty memory."""
+    from an empty memory, each case ``repeats`` times (3; quick: 1).
+
+    The runs go in rounds, each round a ping-pong (:mod:`artforms_ros.ros.pingpong`, the
+    transport's own limit: one JointState each way per exchange) and then the four cases, so
+    every case meets the load of the machine as often as the others. Each figure is reported as
+    the median over the rounds with its spread (``_min``, ``_max``), and as a fraction of the
+    same round's ping-pong (``_of_pingpong``, the median of the per-round fractions): a planning
+    step needs at least one exchange, so 1.0 is the transport's limit, and the fraction holds
+    where the machine's load moves the absolute figure."""
     try:
         import rclpy  # noqa: F401
     except ImportError as e:  # no rclpy on this machine
         return {"dds_error": f"rclpy unavailable: {e}"}
-    out: dict[str, Any] = {}
-    for plant, record in (("kinematic", False), ("kinematic", True), ("dynamic", False), ("dynamic", True)):
-        r = bench_hierarchy(segments=60 if quick else 200, record=record, plant=plant)
-        tag = f"{plant}_" + ("with_recorder" if record else "no_recorder")
-        out[f"dds_{tag}_steps_per_second"] = r["dds_steps_per_second"]
-        out[f"dds_{tag}_end_to_end_steps_per_second"] = r["dds_end_to_end_steps_per_second"]
-        out[f"dds_{tag}_completed_segments"] = f"{r['dds_completed_segments']}/{r['dds_segments']}"
+    from artforms_ros.run.transport_limit import measure_pingpong
+
+    rounds = max(1, int(repeats if repeats is not None else (1 if quick else 3)))
+    say = progress or (lambda _m: None)
+    ping: list[float] = []
+    rtt: list[float] = []
+    per_case: dict[str, dict[str, list]] = {}
+    for r in range(rounds):
+        pp = measure_pingpong(1000 if quick else 3000)
+        ping.append(pp["pingpong_exchanges_per_second"])
+        rtt.append(pp["pingpong_round_trip_median_us"])
+        say(f"round {r + 1}/{rounds}: ping-pong {ping[-1]:.0f} exchanges/s")
+        for plant, record in DDS_CASES:
+            res = bench_hierarchy(segments=60 if quick else 200, record=record, plant=plant)
+            tag = f"{plant}_" + ("with_recorder" if record else "no_recorder")
+            c = per_case.setdefault(tag, {"rate": [], "e2e": [], "frac": [], "done": []})
+            c["rate"].append(res["dds_steps_per_second"])
+            c["e2e"].append(res["dds_end_to_end_steps_per_second"])
+            c["frac"].append(res["dds_steps_per_second"] / ping[-1])
+            c["done"].append(f"{res['dds_completed_segments']}/{res['dds_segments']}")
+            say(f"round {r + 1}/{rounds}: {tag} {c['rate'][-1]:.0f} steps/s ({c['frac'][-1]:.2f} of the ping-pong)")
+    sp = _spread(ping)
+    out: dict[str, Any] = {"dds_rounds": rounds,
+                           "dds_pingpong_exchanges_per_second": sp["median"],
+                           "dds_pingpong_exchanges_per_second_min": sp["min"],
+                           "dds_pingpong_exchanges_per_second_max": sp["max"],
+                           "dds_pingpong_round_trip_median_us": statistics.median(rtt)}
+    for tag, c in per_case.items():
+        sp = _spread(c["rate"])
+        out[f"dds_{tag}_steps_per_second"] = sp["median"]
+        out[f"dds_{tag}_steps_per_second_min"] = sp["min"]
+        out[f"dds_{tag}_steps_per_second_max"] = sp["max"]
+        out[f"dds_{tag}_of_pingpong"] = statistics.median(c["frac"])
+        out[f"dds_{tag}_end_to_end_steps_per_second"] = statistics.median(c["e2e"])
+        out[f"dds_{tag}_completed_segments"] = " ".join(c["done"])
     return out
 
 
-def run_bench(quick: bool = False, hierarchy: bool = True) -> dict[str, Any]:
+def profile_hierarchy(out: str | os.PathLike, plant: str = "dynamic", record: bool = True, segments: int = 200,
+                      top: int = 25) -> dict[str, Any]:
+    """One hierarchy run with every node process under cProfile (``node_main.PROFILE_ENV``):
+    ``out/<node>_<pid>.pstats`` per process, and ``out/profile.md``: per process its profiled
+    time and the functions with the most own time (cProfile slows Python code more than C, so
+    the shares say where the time goes, the steps/s of this run are not the bench's)."""
+    import io
+    import pstats
+
+    from artforms_ros.core.paths import write_text_atomic
+    from artforms_ros.ros.node_main import PROFILE_ENV
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    for old in out.glob("*.pstats"):
+        old.unlink()
+    before = os.environ.get(PROFILE_ENV)
+    os.environ[PROFILE_ENV] = str(out.resolve())
+    try:
+        res = bench_hierarchy(segments=segments, record=record, plant=plant)
+    finally:
+        if before is None:
+            del os.environ[PROFILE_ENV]
+        else:
+            os.environ[PROFILE_ENV] = before
+    lines = [f"# Profile: the hierarchy over DDS, {plant} arm, {'with' if record else 'without'} the recorder, "
+             f"{segments} segments", "",
+             f"`artforms bench --profile {out}`: {res['dds_total_steps']} planning steps, "
+             f"{res['dds_steps_per_second']:.0f} steps/s under the profiler.", ""]
+    summary: dict[str, Any] = {"profile_steps": res["dds_total_steps"],
+                               "profile_steps_per_second": res["dds_steps_per_second"]}
+    for f in sorted(out.glob("*.pstats")):
+        st = pstats.Stats(str(f))
+        total = st.total_tt
+        proc = f.stem.rsplit("_", 1)[0]
+        summary[f"profile_{proc}_s"] = total
+        summary[f"profile_{proc}_us_per_step"] = total / max(1, res["dds_total_steps"]) * 1e6
+        rows = sorted(st.stats.items(), key=lambda kv: kv[1][2], reverse=True)[:top]   # (cc, nc, tt, ct, callers)
+        lines += [f"## {proc} ({total:.2f} s profiled, {total / max(1, res['dds_total_steps']) * 1e6:.0f} us per "
+                  "planning step)", "", "| own time (s) | share | calls | cumulative (s) | function |", "|---|---|---|---|---|"]
+        for (file, line, fn), (_cc, nc, tt, ct, _callers) in rows:
+            where = f"{Path(file).name}:{line}" if line else file
+            lines.append(f"| {tt:.3f} | {tt / total:.1%} | {nc} | {ct:.3f} | `{fn}` ({where}) |")
+        lines.append("")
+        buf = io.StringIO()
+        pstats.Stats(str(f), stream=buf).sort_stats("cumulative").print_stats(40)
+        write_text_atomic(f.with_suffix(".txt"), buf.getvalue())
+    write_text_atomic(out / "profile.md", "\n".join(lines) + "\n")
+    return summary
+
+
+def run_bench(quick: bool = False, hierarchy: bool = True, *, repeats: int | None = None, in_process: bool = True,
+              progress: Callable[[str], None] | None = None) -> dict[str, Any]:
+    """Every figure: the in-process kernels and planner (unless ``in_process`` is False) and the
+    hierarchy over DDS (unless ``hierarchy`` is False; ``repeats`` rounds, see :func:`bench_dds`)."""
     res: dict[str, Any] = {"machine": f"{platform.machine()} {platform.processor() or ''}".strip(),
-                           "python": platform.python_version()}
+                           "python": platform.python_version(), "cpus": os.cpu_count() or 0}
+    if in_process:
+        res.update(_bench_in_process(quick))
+    if hierarchy:
+        res.update(bench_dds(quick, repeats, progress))
+    return res
+
+
+def _bench_in_process(quick: bool) -> dict[str, Any]:
+    res: dict[str, Any] = {}
     res.update(bench_cmac("rectangular"))
     res.update(bench_cmac("tapered"))
     p3 = _trained_planner(None, str(config_file("seed_3joint_chained.yaml")), 200 if quick else 400)
@@ -207,6 +313,4 @@ def run_bench(quick: bool = False, hierarchy: bool = True) -> dict[str, Any]:
 
     sp = measure_speed(9, sim_seconds=10.0 if quick else 20.0)
     res["servo_9joint_1khz_realtime_factor"] = sp["speed_factor"]
-    if hierarchy:
-        res.update(bench_dds(quick))
     return res

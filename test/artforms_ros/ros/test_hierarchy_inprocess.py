@@ -188,6 +188,23 @@ def test_restarts_through_prim_services(ros, restart_mode, practices, restarts, 
         assert not np.allclose(starts[2], starts[0])
 
 
+def test_settle_delay_pauses_between_segments_and_the_run_goes_on(ros):
+    """settle_delay: after each segment TASK waits that long (a one-shot timer) before the next
+    target; every segment is still reached and issued once."""
+    import time
+
+    ros.prim()
+    ros.servo()
+    task = ros.task(segments=3, settle_delay=0.4)
+    issued = []
+    orig = task._publish_target
+    task._publish_target = lambda now: (issued.append(time.monotonic()), orig(now))
+    assert ros.spin_until(lambda: task.done, 60.0), (task.state, task.results)
+    assert [r["reached"] for r in task.results] == [True, True, True], task.results
+    assert len(issued) == 3 and task.counts["reissued_targets"] == 0
+    assert all(b - a >= 0.4 for a, b in zip(issued, issued[1:])), issued
+
+
 def test_memory_services_and_go_home(ros):
     from std_srvs.srv import Trigger
 
