@@ -23,11 +23,12 @@ from artforms_ros.core.config import SCHEMA_BY_NAME, make_config
 from artforms_ros.core.constraints import line_points
 from artforms_ros.core.errors import ConfigError
 from artforms_ros.core.paths import write_text_atomic
+from artforms_ros.core.planner import ltm_gain_bound
 
 
 SEED_REACH = 36.0    # lu: the shipped arms' reach, at which the seed's unit step and 1-lu target radius apply
 LOOKAHEAD_STEPS = 3.0  # the rule's line_lookahead, in hand steps
-NULL_RATIO = 1.0       # the rule's postural_null_ratio: posture-only motion at most the hand-moving motion
+NULL_RATIO = 2.0       # the rule's postural_null_ratio, at most: posture-only motion twice the hand-moving motion
 STALL_STEPS = 10       # the rule's stall_steps: steps without progress before the planner detours
 GUARD_STEPS = 2.0      # the rule's line_guard, in hand steps: farther off the line than this, the step detours back
 DETOUR_DAMPING = 0.1   # the rule's detour_damping: the detour is the posture-optimal step
@@ -35,6 +36,17 @@ RANGE_GAIN = 2.5       # the rule's agc_max_gain_range: a trusted recall of 0.4 
 #: the rule's keys that rank the posture under the hand (docs/learning.md, "The primary task first")
 PRIMARY_TASK_KEYS = ("postural_projection", "line_lookahead", "postural_null_ratio", "stall_steps", "line_guard",
                      "detour_damping", "agc_max_gain_range")
+
+
+def null_ratio(n: int) -> float:
+    """The rule's ``postural_null_ratio`` for n joints: the LTM gain bound
+    (``planner.ltm_gain_bound``, max(1.5, 1 + 6 / (n - 1))) capped at NULL_RATIO: 2 up to 7
+    joints, 1.75 at 9, 1.5 from 13 on. The null-space part of a stored move is trained back with
+    it, as an amplified recall's is, and a chain of more joints has more null-space directions to
+    wobble in: on the user family (seed 7) a ratio of 2 took the posture back after a line that
+    forced it off within the next lines on 3- to 10-joint arms where 1 did not, and raised the
+    slew rate of 14-joint arms above its bound, where 1.5 did not (docs/learning.md, change 14)."""
+    return round(min(NULL_RATIO, ltm_gain_bound(n)), 4)
 
 
 def derived_config(n: int, reach: float | None = None) -> dict[str, Any]:
@@ -49,7 +61,7 @@ def derived_config(n: int, reach: float | None = None) -> dict[str, Any]:
     target radius 1 lu). The primary task first: the postural training step projected into the
     hand's null space (``postural_projection: nullspace``) and each step aimed back onto the line
     LOOKAHEAD_STEPS steps ahead (``line_lookahead``), the posture-only part of a stored move at most
-    NULL_RATIO times its hand-moving part (``postural_null_ratio``), a detour by the comparator's
+    :func:`null_ratio` times its hand-moving part (``postural_null_ratio``), a detour by the comparator's
     step after STALL_STEPS steps without progress (``stall_steps``), and a hand farther than
     GUARD_STEPS hand steps off the line brought back by the posture-optimal step with damping
     DETOUR_DAMPING where that step can finish the segment (``line_guard``, ``detour_damping``), and
@@ -65,7 +77,7 @@ def derived_config(n: int, reach: float | None = None) -> dict[str, Any]:
                            "quantization_hand": 0.04 if n <= 4 else 0.03, "quantization_joint_deg": 0.8,
                            "kv": [1.0] * (n - 1), "constraints": 5, "restart_mode": 1,
                            "postural_projection": "nullspace", "line_lookahead": round(LOOKAHEAD_STEPS * step, 4),
-                           "postural_null_ratio": NULL_RATIO, "stall_steps": STALL_STEPS,
+                           "postural_null_ratio": null_ratio(n), "stall_steps": STALL_STEPS,
                            "line_guard": round(GUARD_STEPS * step, 4), "detour_damping": DETOUR_DAMPING,
                            "agc_max_gain_range": RANGE_GAIN}
     if reach is not None:

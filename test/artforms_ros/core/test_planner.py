@@ -622,7 +622,8 @@ def test_a_line_past_the_base_is_followed_with_the_line_guard():
     joint ends on a stop and the segment fails on every pass; with it the hand is brought back by
     the posture-optimal step wherever that step can finish the segment, the LTM learns the route,
     and over the last 300 segments every segment completes with no heuristic step and the hand on
-    its lines (path deviation <= 0.05)."""
+    its lines (path deviation <= 0.05). (With the rule's faster posture corrections, change 14,
+    the LTM follows that line unguarded too.)"""
     from artforms_ros.core.arm_config import derived_config
     from artforms_ros.studies.experiment import run_experiment
 
@@ -636,8 +637,16 @@ def test_a_line_past_the_base_is_followed_with_the_line_guard():
     assert all(r.completed for r in guarded)
     assert sum(r.heuristic_steps for r in guarded) == 0
     assert np.mean([r.path_deviation for r in guarded]) <= 0.05
-    unguarded = last(line_guard=0.0)   # the stall detour and the reconfiguration get there, every pass
+    # with posture corrections at the rate of the hand (postural_null_ratio 1, the rule before
+    # change 14) the guard is what follows the line: without it the stall detour and the
+    # reconfiguration get there, every pass ...
+    unguarded = last(line_guard=0.0, postural_null_ratio=1.0)
     assert all(r.heuristic_steps > 0 or not r.completed for r in unguarded if r.target_index == 5)
+    # ... while with the rule's ratio (2 on 5 joints) the posture comes back fast enough after the
+    # lines before that the LTM follows this one without the guard as well
+    assert derived_config(5)["postural_null_ratio"] == 2.0
+    free = last(line_guard=0.0)
+    assert all(r.completed for r in free) and sum(r.heuristic_steps for r in free if r.target_index == 5) == 0
 
 
 def test_a_segment_whose_detour_stalls_too_completes_by_reconfiguring():
