@@ -43,11 +43,13 @@ setup(
         "rosbags>=0.10",
         "mcap>=1.1",
         "dask[distributed]>=2024.1",   # artforms sweep: an embedded LocalCluster or an existing scheduler
+        "foxglove-sdk>=0.30",          # artforms run --foxglove: the run live in Foxglove (ros/foxglove_node.py)
     ],
     extras_require={
         "ros": ROS_WHEELS,
         # mcap_ros2 is only the tests' second opinion on the bags this package writes
-        "test": ["pytest>=7", "mcap-ros2-support>=0.5"],
+        # websockets: the tests' Foxglove WebSocket client
+        "test": ["pytest>=7", "mcap-ros2-support>=0.5", "websockets>=12"],
     },
     zip_safe=True,
     maintainer="ARTFORMS-ROS developers",
@@ -63,6 +65,7 @@ setup(
             "joint_command_bridge = servo_sim.bridge_node:main",
             "artforms_record = artforms_ros.ros.recorder_node:main",
             "hand_fk = artforms_ros.ros.hand_fk_node:main",
+            "artforms_foxglove = artforms_ros.ros.foxglove_node:main",
         ],
     },
 )

@@ -3,7 +3,7 @@
     artforms run [--config FILE] [--segments N] [--record DIR | --no-record] [--domain-id D]
                  [--out DIR [--resume | --force]] [--autosave-period S] [--timeout S] [--json]
                  [--namespace NS] [--joint-names a,b,c] [--driver sim|external [--bridge] [--hand-fk]
-                 [--joint-states-topic T] [--hand-type K]] [--params-file FILE]
+                 [--joint-states-topic T] [--hand-type K]] [--params-file FILE] [--foxglove [PORT]]
         The three nodes as separate processes over DDS on this machine (launcher.run_hierarchy),
         plus a recorder; a progress bar with ETA on a terminal; prints the learning summary (a
         short table; the keys of summary.json with --json) and where the bag and memory went. An
@@ -31,6 +31,7 @@ import json
 import sys
 
 from artforms_ros.core.paths import DEFAULT_CONFIG
+from artforms_ros.ros.foxglove_params import DEFAULT_PORT as FOXGLOVE_PORT
 
 
 def _cmd_run(a: argparse.Namespace) -> int:
@@ -45,7 +46,7 @@ def _cmd_run(a: argparse.Namespace) -> int:
                             timeout_s=a.timeout, resume=a.resume, force=a.force, autosave_period=a.autosave_period,
                             namespace=a.namespace, joint_names=names, driver=a.driver, params_file=a.params_file,
                             hand_fk=a.hand_fk, bridge=a.bridge, joint_states_topic=a.joint_states_topic,
-                            hand_type=a.hand_type)
+                            hand_type=a.hand_type, foxglove=a.foxglove)
     except KeyboardInterrupt:
         print("artforms run: interrupted; every node was stopped", file=sys.stderr)
         return 130
@@ -134,6 +135,9 @@ def register(sub) -> None:
                    "(/joint_states for a ros2_control joint_state_broadcaster)")
     r.add_argument("--hand-type", default=None, choices=("point", "point_stamped", "pose_stamped"),
                    help="the hand's message type (default: the nodes' own default, point)")
+    r.add_argument("--foxglove", type=int, nargs="?", const=FOXGLOVE_PORT, default=None, metavar="PORT",
+                   help=f"relay the run's topics live to a Foxglove WebSocket server on PORT (default {FOXGLOVE_PORT}): "
+                        "in Foxglove, Open connection -> Foxglove WebSocket -> ws://localhost:PORT")
     r.add_argument("--json", action="store_true", help="print the whole summary (summary.json) instead of the "
                    "short table")
     r.set_defaults(fn=_cmd_run)

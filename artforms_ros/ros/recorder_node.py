@@ -41,30 +41,22 @@ Run::
 
 from __future__ import annotations
 
-import importlib
 import sys
 import time
-from dataclasses import replace
 from typing import Any, Sequence
 
 from rclpy.node import Node
 
 from artforms_ros.bags import BagWriter
-from artforms_ros.core.contract import ContractError, recorded_topics, topic
+from artforms_ros.core.contract import ContractError, recorded_topics
 from artforms_ros.core.errors import BagError
-from artforms_ros.ros.hand import HAND_TYPES
 from artforms_ros.ros.recorder_params import NODE_NAME, PARAMS
-from artforms_ros.ros.ros_contract import offered_qos_profiles, qos_profile
+from artforms_ros.ros.ros_contract import contract_topics, message_class, offered_qos_profiles, qos_profile
 
 __all__ = ["BagRecorder", "qos_profile", "main", "METADATA_PERIOD_S"]
 
 #: the recorder rewrites metadata.yaml at most this often (s) between topics appearing
 METADATA_PERIOD_S = 1.0
-
-
-def _msg_class(msgtype: str):
-    pkg, sub, name = msgtype.split("/")
-    return getattr(importlib.import_module(f"{pkg}.{sub}"), name)
 
 
 class BagRecorder(Node):
@@ -81,19 +73,13 @@ class BagRecorder(Node):
         out, names = str(p["output"]), [str(x) for x in p["topics"]]
         depth, flush_period = int(p["queue_depth"]), float(p["flush_period"])
         try:
-            specs = {name: topic(name) for name in names}
+            specs = contract_topics(self, names, str(p["hand_type"]))
         except ContractError as exc:
             raise BagError(f"recorder parameter 'topics': {exc}") from None
         self.counts: dict[str, int] = {}
         bag_topics: dict[str, tuple[str, str]] = {}
-        resolved: dict[str, str] = {}
         optional = []
-        if "hand_position" in specs:   # the hand's type is the run's (hand_type), not always Point
-            specs["hand_position"] = replace(specs["hand_position"], msgtype=HAND_TYPES[str(p["hand_type"])])
-        for name, spec in specs.items():
-            full = self.resolve_topic_name(name if name.startswith("/") or not spec.name.startswith("/")
-                                           else spec.name)
-            resolved[name] = full
+        for full, spec in specs.items():
             bag_topics[full] = (spec.msgtype, spec.publisher_qos)
             self.counts[full] = 0
             if spec.optional:
@@ -107,11 +93,10 @@ class BagRecorder(Node):
         self.output = self.writer.path
         self._subs = []
         try:
-            for name, full in resolved.items():
-                spec = specs[name]
+            for full, spec in specs.items():
                 qos = qos_profile(spec.subscriber_qos, depth=max(depth, 1))
                 self._subs.append(self.create_subscription(
-                    _msg_class(spec.msgtype), full, self._make_callback(full), qos, raw=True))
+                    message_class(spec.msgtype), full, self._make_callback(full), qos, raw=True))
             self._flush_timer = self.create_timer(flush_period, self._flush) if flush_period > 0 else None
             self._announce_ready([str(x) for x in p["ready_topics"]])
         except BaseException:

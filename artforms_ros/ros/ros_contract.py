@@ -5,14 +5,42 @@ objects; nodes, the recorder, check_driver and the tests build their profiles he
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Sequence
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from artforms_ros.core.contract import DIAGNOSTICS_TOPIC, QosSpec, StatusKind, qos_spec, status_name, topic
 
 __all__ = ["qos_profile", "publisher_qos", "subscription_qos", "qos", "rosbag2_qos", "offered_qos_profiles",
-           "hardware_id", "publish_health", "health_timer", "safe_publish", "DIAGNOSTICS_TOPIC"]
+           "hardware_id", "publish_health", "health_timer", "safe_publish", "message_class", "contract_topics",
+           "DIAGNOSTICS_TOPIC"]
+
+
+def message_class(msgtype: str) -> Any:
+    """The rclpy message class of ``pkg/msg/Name``."""
+    import importlib
+
+    pkg, sub, name = msgtype.split("/")
+    return getattr(importlib.import_module(f"{pkg}.{sub}"), name)
+
+
+def contract_topics(node: Any, names: Sequence[str], hand_type: str) -> dict[str, Any]:
+    """The contract's TopicSpec of each of ``names``, keyed by the name ``node`` resolves it to
+    (relative names in its namespace; the contract's global ones as the contract has them), with
+    ``hand_position`` of the run's ``hand_type``. Raises ContractError for a name the contract
+    does not have."""
+    from dataclasses import replace
+
+    from artforms_ros.ros.hand import HAND_TYPES
+
+    out: dict[str, Any] = {}
+    for name in names:
+        spec = topic(name)
+        if spec.name == "hand_position":   # the hand's type is the run's (hand_type), not always Point
+            spec = replace(spec, msgtype=HAND_TYPES[str(hand_type)])
+        full = node.resolve_topic_name(name if name.startswith("/") or not spec.name.startswith("/") else spec.name)
+        out[full] = spec
+    return out
 
 
 def safe_publish(pub: Any, msg: Any, counter: dict | None = None, key: str = "publish_errors") -> bool:

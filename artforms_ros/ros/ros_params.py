@@ -80,14 +80,16 @@ NODE_TABLES: dict[str, str] = {
     "hand_fk": "artforms_ros.ros.hand_fk_params",
     "task_sim": "task_sim.task_params",
 }
-#: the recorder declares no configuration, only its own ``PARAMS``
+#: the recorder and the Foxglove relay declare no configuration, only their own ``PARAMS``
 RECORDER_TABLE = ("artforms_record", "artforms_ros.ros.recorder_params")
-_ALL_TABLES: dict[str, str] = {**NODE_TABLES, RECORDER_TABLE[0]: RECORDER_TABLE[1]}
+FOXGLOVE_TABLE = ("artforms_foxglove", "artforms_ros.ros.foxglove_params")
+_ALL_TABLES: dict[str, str] = {**NODE_TABLES, RECORDER_TABLE[0]: RECORDER_TABLE[1], FOXGLOVE_TABLE[0]: FOXGLOVE_TABLE[1]}
 
 
 @functools.cache
 def node_tables() -> dict[str, tuple[ParamSpec, ...]]:
-    """Every node's own table by node (console script) name, the recorder's last."""
+    """Every node's own table by node (console script) name, the recorder's and the Foxglove
+    relay's last."""
     import importlib
 
     return {name: tuple(importlib.import_module(mod).PARAMS) for name, mod in _ALL_TABLES.items()}

@@ -54,6 +54,7 @@ from artforms_ros.core.errors import HierarchyError
 from artforms_ros.ros.node_main import in_main_thread
 from artforms_ros.core.paths import DEFAULT_CONFIG, config_file
 from artforms_ros.run.processes import NodeProcess, exit_text, node_env
+from artforms_ros.ros.foxglove_params import NODE_NAME as FOXGLOVE_NODE_NAME
 from artforms_ros.ros.recorder_params import NODE_NAME as RECORDER_NODE_NAME
 from artforms_ros.run.run_monitor import ProgressDisplay, RunMonitor
 from artforms_ros.core.run_dir import missing_dirs, prepare_out_dir, remove_empty
@@ -68,6 +69,7 @@ MODULES = {
     "recorder": "artforms_ros.ros.recorder_node",
     "joint_command_bridge": "servo_sim.bridge_node",
     "hand_fk": "artforms_ros.ros.hand_fk_node",
+    "foxglove": "artforms_ros.ros.foxglove_node",
 }
 #: what ``driver`` may be: the simulated arm, or a driver that is already running (a real arm)
 DRIVERS = ("sim", "external")
@@ -78,7 +80,7 @@ EXTERNAL_WAIT_TOPICS = ("joint_states", "hand_position", "joint_command", "marke
 RECORDER_WAIT_TOPICS = ("joint_states", "hand_position", "contact", "joint_command", "markers")
 
 
-NODE_NAMES = {"recorder": RECORDER_NODE_NAME}
+NODE_NAMES = {"recorder": RECORDER_NODE_NAME, "foxglove": FOXGLOVE_NODE_NAME}
 #: off a terminal, a progress line this often (s of the run)
 PROGRESS_EVERY_S = 10.0
 
@@ -115,7 +117,7 @@ def run_hierarchy(config: str | os.PathLike = DEFAULT_CONFIG, *, segments: int |
                   namespace: str | None = None, joint_names: Sequence[str] | None = None,
                   driver: str = "sim", params_file: str | os.PathLike | None = None, hand_fk: bool = False,
                   bridge: bool = False, joint_states_topic: str | None = None, hand_type: str | None = None,
-                  check_timeout: float = 10.0) -> RunResult:
+                  check_timeout: float = 10.0, foxglove: int | None = None) -> RunResult:
     """Run the hierarchy until TASK finishes (see the module docstring).
 
     ``record``: a bag directory, None for ``bags/run_<timestamp>``, False for no recording.
@@ -137,9 +139,15 @@ def run_hierarchy(config: str | os.PathLike = DEFAULT_CONFIG, *, segments: int |
     bridge's ``controller_joints`` and ``output``, say; the launcher's own ``-p`` values win);
     ``joint_states_topic`` where the driver publishes (``/joint_states`` for a ros2_control
     joint_state_broadcaster: PRIM, hand_fk, the recorder and the check are pointed there);
-    ``hand_type`` the hand's message type (point, point_stamped, pose_stamped)."""
+    ``hand_type`` the hand's message type (point, point_stamped, pose_stamped).
+
+    ``foxglove``: a TCP port; the run's topics are relayed live to a Foxglove WebSocket server
+    there (``ros/foxglove_node.py``), started first; a relay that cannot start (the port taken,
+    foxglove-sdk missing) stops the run at start-up with its log."""
     if driver not in DRIVERS:
         raise HierarchyError(f"driver must be one of {DRIVERS}, got {driver!r}")
+    if foxglove is not None and not 1 <= int(foxglove) <= 65535:
+        raise HierarchyError(f"the Foxglove port must be 1..65535, got {foxglove}")
     stream = stream or sys.stderr
     cfg_path = config_file(config).resolve()
     from artforms_ros.core.config import load_config
@@ -164,7 +172,8 @@ def run_hierarchy(config: str | os.PathLike = DEFAULT_CONFIG, *, segments: int |
     params = _node_params(cfg_path, out, bag, extra, segments=segments, resume=resume,
                           autosave_period=autosave_period, recorder_flush_s=recorder_flush_s,
                           namespace=namespace, joint_names=joint_names, params_file=params_file,
-                          joint_states_topic=joint_states_topic, hand_type=hand_type, external=driver == "external")
+                          joint_states_topic=joint_states_topic, hand_type=hand_type, external=driver == "external",
+                          foxglove=foxglove)
     procs: dict[str, NodeProcess] = {}
     t0 = time.monotonic()
 
@@ -198,6 +207,8 @@ def run_hierarchy(config: str | os.PathLike = DEFAULT_CONFIG, *, segments: int |
 
             def start_arm() -> None:
                 _external_arm(procs, params, out, env, bridge=bridge, hand_fk=hand_fk, check=check, say=say)
+        if foxglove is not None:
+            _start_foxglove(procs, params, out, env, int(foxglove), say)
         _start_nodes(procs, monitor, params, out, env, recording=bag is not None, start_arm=start_arm)
         if on_started is not None:
             on_started(procs)
@@ -233,7 +244,7 @@ def _node_params(cfg_path: Path, out: Path, bag: Path | None, extra: Mapping[str
                  recorder_flush_s: float | None, namespace: str | None = None,
                  joint_names: Sequence[str] | None = None, params_file: str | os.PathLike | None = None,
                  joint_states_topic: str | None = None, hand_type: str | None = None,
-                 external: bool = False) -> dict[str, dict[str, Any]]:
+                 external: bool = False, foxglove: int | None = None) -> dict[str, dict[str, Any]]:
     """The ROS parameters of each node of a run (``extra``: the caller's, per node, win)."""
     ns = {"__ns": "/" + namespace.strip("/")} if namespace and namespace.strip("/") else {}
     if params_file:
@@ -262,7 +273,36 @@ def _node_params(cfg_path: Path, out: Path, bag: Path | None, extra: Mapping[str
         "joint_command_bridge": {**common, **names, **extra.get("joint_command_bridge", {})},
         "hand_fk": {**common, **names, **hand, **({"joint_states_topic": joint_states_topic} if joint_states_topic else {}),
                     **extra.get("hand_fk", {})},
+        "foxglove": {**ns, **js, **hand, **({"port": int(foxglove)} if foxglove is not None else {}),
+                     **extra.get("foxglove", {})},
     }
+
+
+def _start_foxglove(procs: dict[str, NodeProcess], params: Mapping[str, Mapping[str, Any]], out: Path,
+                    env: Mapping[str, str], port: int, say: Callable[[str], None], timeout: float = 30.0) -> None:
+    """The Foxglove relay, ready once its port accepts a connection; HierarchyError with its log
+    when it ends first (the port taken, foxglove-sdk missing) or does not listen in time."""
+    import socket
+
+    try:
+        with socket.create_connection(("127.0.0.1", port), timeout=0.2):
+            raise HierarchyError(f"port {port} is taken already (another Foxglove relay or server?): choose another "
+                                 "with --foxglove PORT")
+    except OSError:
+        pass   # nothing listens there: the relay can have it
+    p = procs["foxglove"] = start_node("foxglove", params["foxglove"], out, env)
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if not p.alive():
+            raise HierarchyError(f"the Foxglove relay {p.ended()} at start-up (port {port}; another one there? "
+                                 f"--foxglove PORT takes another):\n{p.log_tail()}")
+        try:
+            with socket.create_connection(("127.0.0.1", port), timeout=0.2):
+                say(f"Foxglove: open ws://localhost:{port} (Open connection -> Foxglove WebSocket)")
+                return
+        except OSError:
+            time.sleep(0.1)
+    raise HierarchyError(f"the Foxglove relay did not listen on port {port} within {timeout:.0f} s:\n{p.log_tail()}")
 
 
 def _start_nodes(procs: dict[str, NodeProcess], monitor: RunMonitor, params: Mapping[str, Mapping[str, Any]],
@@ -393,7 +433,7 @@ def _wait_for_status(monitor: RunMonitor, p: NodeProcess, states: tuple[str, ...
 def _stop_all(procs: dict[str, NodeProcess], grace_s: float) -> dict[str, int]:
     """Stop in order: TASK (if still running), PRIM, SERVO, recorder. Never raises."""
     codes: dict[str, int] = {}
-    for name in ("task_sim", "artforms_prim", "servo_sim", "joint_command_bridge", "hand_fk", "recorder"):
+    for name in ("task_sim", "artforms_prim", "servo_sim", "joint_command_bridge", "hand_fk", "recorder", "foxglove"):
         p = procs.get(name)
         if p is None:
             continue

@@ -46,6 +46,10 @@ def _make(kind: str, ctx, tmp_path):
         from artforms_ros.ros.recorder_node import BagRecorder
 
         return BagRecorder(str(tmp_path / "bag"), context=ctx)
+    if kind == "artforms_foxglove":
+        from artforms_ros.ros.foxglove_node import FoxgloveRelay
+
+        return FoxgloveRelay(context=ctx, parameter_overrides=[Parameter("port", value=0)])
     raise AssertionError(kind)
 
 
@@ -94,7 +98,7 @@ NODES = list(node_tables())
 @pytest.mark.parametrize("kind", NODES)
 def test_a_node_declares_its_specs_and_takes_or_refuses_each_as_its_flag_says(kind, ros_context, tmp_path):
     own = node_tables()[kind]
-    configured = kind != "artforms_record"
+    configured = kind not in ("artforms_record", "artforms_foxglove")
     specs = {p.name: p for p in ((*COMMON_PARAMS, *SCHEMA, *own) if configured else own)}
     h = NodeHarness(ros_context, tmp_path)
     node = h.add(_make(kind, ros_context, tmp_path))
