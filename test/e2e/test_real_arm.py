@@ -278,3 +278,59 @@ def test_one_artforms_run_command_against_a_driver_that_is_already_up(tmp_path, 
     finally:
         _stop([driver])
         log.close()
+
+
+def test_ctrl_c_stops_an_external_driver_run_cleanly_and_leaves_the_driver_up(tmp_path, monkeypatch, ros_domain):
+    """`artforms run --driver external` interrupted by Ctrl-C while it steps: exit 130 (the
+    interrupted run, as the README says), every process it started stopped (the bridge, hand_fk,
+    the recorder, PRIM, TASK), the memory saved and the bag openable; the driver it did not start
+    is still running."""
+    import signal
+    import time
+
+    from artforms_ros import bags
+    from artforms_ros.core.cmac import CMAC
+
+    cfg = tmp_path / "urdf_arm.yaml"
+    cfg.write_text(URDF_CFG)
+    env = node_env(ros_domain)
+    params = tmp_path / "arm_params.yaml"
+    params.write_text("/**:\n  ros__parameters:\n    output: forward\n    controller_joints: "
+                      + "[" + ", ".join(f"'{n}'" for n in CTRL_ORDER) + "]\n")
+    log = open(tmp_path / "driver.log", "wb")
+    driver = _spawn([sys.executable, str(ROOT / "test" / "urdf_arm_driver.py"), "--ns", "/arm", "--names",
+                     ",".join(NAMES), "--order", ",".join(JS_ORDER), "--controller", ",".join(CTRL_ORDER), "--home",
+                     "90,-60,-60", "--lower", "10,-170,-170", "--upper", "210,30,30"], env, log)
+    out, bag = tmp_path / "run", tmp_path / "bag"
+    run_log = open(tmp_path / "run.log", "wb")
+    run = _spawn([sys.executable, "-m", "artforms_ros.cli.main", "run", "--config", str(cfg), "--segments", "200",
+                  "--driver", "external", "--namespace", "/arm", "--joint-names", ",".join(NAMES), "--bridge",
+                  "--hand-fk", "--joint-states-topic", "/joint_states", "--hand-type", "point_stamped",
+                  "--params-file", str(params), "--domain-id", str(ros_domain), "--out", str(out),
+                  "--record", str(bag)], env, run_log)
+    try:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and run.poll() is None:
+            m = out / "metrics.csv"
+            if m.is_file() and len(m.read_text().splitlines()) > 3:   # a header and three segments
+                break
+            time.sleep(0.2)
+        assert run.poll() is None, (tmp_path / "run.log").read_text()[-3000:]
+        os.killpg(run.pid, signal.SIGINT)
+        rc = run.wait(timeout=60)
+        text = (tmp_path / "run.log").read_text(errors="replace")
+        assert rc == 130, text[-3000:]
+        assert "interrupted; every node was stopped" in text and "Traceback" not in text, text[-3000:]
+        left = [int(x) for x in subprocess.run(["pgrep", "-f", str(tmp_path)], capture_output=True,
+                                               text=True).stdout.split() if int(x) != driver.pid]
+        assert not left, left                                  # nothing it started outlives it
+        assert driver.poll() is None                           # the driver is not the run's to stop
+        assert CMAC.load(out / "memory.npz").memory_vectors() > 0
+        assert bags.bag_info(bag).topics["/arm/joint_command"].count > 0
+    finally:
+        if run.poll() is None:
+            os.killpg(run.pid, 9)
+            run.wait()
+        run_log.close()
+        _stop([driver])
+        log.close()
