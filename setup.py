@@ -50,6 +50,8 @@ setup(
         # mcap_ros2 is only the tests' second opinion on the bags this package writes
         # websockets: the tests' Foxglove WebSocket client
         "test": ["pytest>=7", "mcap-ros2-support>=0.5", "websockets>=12"],
+        # artforms view --out NAME.mp4 where no ffmpeg is on the PATH (its own ffmpeg binary)
+        "video": ["imageio-ffmpeg>=0.4"],
     },
     zip_safe=True,
     maintainer="ARTFORMS-ROS developers",

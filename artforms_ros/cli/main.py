@@ -292,7 +292,7 @@ def _add_view(sub) -> None:
     v.add_argument("bag", help="rosbag2 directory (MCAP or sqlite3) or .mcap file of the contract's topics")
     v.add_argument("--config", default="seed_3joint_chained.yaml", help="the arm's configuration (links, joint "
                    "mapping)")
-    v.add_argument("--out", default="view.gif", help="the GIF to write")
+    v.add_argument("--out", default="view.gif", help="the animation to write: a .gif, or an .mp4 (H.264)")
     v.add_argument("--metrics", default=None, help="a run's metrics.csv: its learning curves beside the arm")
     v.add_argument("--frames", type=positive_int, default=200, help="frames, spread over the recorded motion")
     v.add_argument("--fps", type=positive_int, default=20, help="frames per second of the GIF")

@@ -1,4 +1,4 @@
-"""``artforms view BAG``: an animation (GIF) of the arm from any bag of the contract: the postures of
+"""``artforms view BAG``: an animation (GIF or MP4) of the arm from any bag of the contract: the postures of
 its ``joint_states`` (mapped to the planner's convention by the configuration), the hand's path
 against the straight line to each target, the targets and, with a run's ``metrics.csv``, the
 learning curves beside it with the segment being shown marked.
@@ -74,9 +74,30 @@ def view_data(bag: str | os.PathLike, cfg, *, joint_names: Sequence[str] | None 
                     np.array([z - 1 if z else k for k, z in enumerate(seq)], dtype=np.int64))
 
 
+def _mp4_writer(fps: int):
+    """matplotlib's ffmpeg writer for an H.264 MP4 that browsers and players open (yuv420p)."""
+    import shutil
+
+    import matplotlib
+    from matplotlib.animation import FFMpegWriter
+
+    exe = shutil.which("ffmpeg")
+    if exe is None:
+        try:
+            import imageio_ffmpeg
+        except ImportError:
+            raise ConfigError("an MP4 needs ffmpeg: none on the PATH and imageio-ffmpeg is not installed "
+                              "(pip install imageio-ffmpeg, or write a .gif)") from None
+        exe = imageio_ffmpeg.get_ffmpeg_exe()
+    matplotlib.rcParams["animation.ffmpeg_path"] = exe
+    return FFMpegWriter(fps=fps, codec="libx264", extra_args=["-pix_fmt", "yuv420p"])
+
+
 def write_view(data: ViewData, out: str | os.PathLike, *, metrics: str | os.PathLike | None = None, frames: int = 200,
                fps: int = 20, trail: int = 2, segments: tuple[int, int] | None = None, title: str = "") -> Path:
-    """The animation as a GIF (matplotlib's Pillow writer); returns its path. The hand path shows
+    """The animation as a GIF (matplotlib's Pillow writer) or, for a name ending in .mp4, an H.264
+    MP4 (matplotlib's ffmpeg writer: the ``ffmpeg`` on the PATH, else imageio-ffmpeg's own
+    binary); returns its path. The hand path shows
     the current segment and the ``trail - 1`` before it; ``segments`` (first, last) limits the
     animation to those segments (TASK's numbering from 0)."""
     import matplotlib
@@ -86,8 +107,11 @@ def write_view(data: ViewData, out: str | os.PathLike, *, metrics: str | os.Path
     from matplotlib.animation import FuncAnimation, PillowWriter
 
     out = Path(out)
-    if out.suffix.lower() != ".gif":
-        raise ConfigError(f"--out {out}: the animation is written as a GIF (give a name ending in .gif)")
+    kind = out.suffix.lower()
+    if kind not in (".gif", ".mp4"):
+        raise ConfigError(f"--out {out}: the animation is written as a GIF or an MP4 (give a name ending in .gif "
+                          "or .mp4)")
+    writer = PillowWriter(fps=fps) if kind == ".gif" else _mp4_writer(fps)
     if frames < 2:
         raise ConfigError(f"frames must be >= 2, got {frames}")
     n_samples = len(data.t_s)
@@ -163,7 +187,7 @@ def write_view(data: ViewData, out: str | os.PathLike, *, metrics: str | os.Path
     fig.tight_layout()
     anim = FuncAnimation(fig, draw, frames=len(idx), blit=False)
     out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(f".{out.name}.tmp.gif")
+    tmp = out.with_name(f".{out.name}.tmp{kind}")
     shown = [-1]
 
     def progress(i: int, n: int) -> None:   # about 0.2 s a frame: say how far it is
@@ -172,7 +196,7 @@ def write_view(data: ViewData, out: str | os.PathLike, *, metrics: str | os.Path
             sys.stderr.write(f"\rartforms view: frame {i + 1}/{n}" + ("\n" if i + 1 == n else ""))
             sys.stderr.flush()
 
-    anim.save(tmp, writer=PillowWriter(fps=fps), progress_callback=progress)
+    anim.save(tmp, writer=writer, progress_callback=progress)
     plt.close(fig)
     tmp.replace(out)
     return out

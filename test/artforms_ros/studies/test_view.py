@@ -1,4 +1,4 @@
-"""studies.view / `artforms view`: the arm, its hand path and the targets of a bag as a GIF."""
+"""studies.view / `artforms view`: the arm, its hand path and the targets of a bag as a GIF or an MP4."""
 
 from pathlib import Path
 
@@ -58,9 +58,25 @@ def test_the_gif_has_the_frames_asked_for_and_takes_the_learning_curves(tmp_path
     only = write_view(d, tmp_path / "second.gif", frames=50, segments=(1, 1))
     with Image.open(only) as im:
         assert 2 <= im.n_frames <= 32                                    # the samples after the second target
-    for kw, said in (({"out": tmp_path / "x.mp4"}, "GIF"), ({"segments": (5, 7)}, "segments 5:7"),
+    for kw, said in (({"out": tmp_path / "x.avi"}, "GIF or an MP4"), ({"segments": (5, 7)}, "segments 5:7"),
                      ({"frames": 1}, "frames")):
         args = {"out": tmp_path / "y.gif", **kw}
         with pytest.raises(ConfigError, match=said):
             write_view(d, args.pop("out"), **args)
     assert not any(p.name.startswith(".") for p in tmp_path.rglob("*.gif"))   # no temporary file left
+
+
+def test_an_mp4_has_the_frames_asked_for():
+    """--out NAME.mp4: an H.264 MP4 (ffmpeg from the PATH or imageio-ffmpeg) with one video frame
+    per animation frame; no temporary file left."""
+    imageio_ffmpeg = pytest.importorskip("imageio_ffmpeg")
+    import tempfile
+
+    cfg = load_config(config_file("seed_3joint_chained.yaml"))
+    with tempfile.TemporaryDirectory() as d:
+        tmp = Path(d)
+        out = write_view(view_data(_bag(tmp / "b"), cfg), tmp / "arm.mp4", frames=8, fps=8)
+        assert out.read_bytes()[4:8] == b"ftyp"
+        frames, _ = imageio_ffmpeg.count_frames_and_secs(str(out))
+        assert frames == 8
+        assert not any(p.name.startswith(".") for p in tmp.rglob("*.mp4"))
