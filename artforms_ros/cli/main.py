@@ -107,7 +107,7 @@ def _cmd_robustness(a: argparse.Namespace) -> int:
     out = a.out or ("runs/robustness" if a.family == "curvate" else f"runs/robustness_{a.family}")
     s = run_suite(Path(out), seed=a.seed, segments=a.segments, joints=a.joints, arms_per_n=a.arms_per_n,
                   seeds_per_arm=a.seeds_per_arm, workers=a.workers, family=a.family,
-                  overrides=parse_settings(a.set))
+                  overrides=parse_settings(a.set), scheduler=a.scheduler)
     print(f"{s['family']} family, {s['runs']} runs on {s['arms']} arms: converged {s['fraction_converged']:.1%}, "
           f"converged and stable {s['fraction_stable']:.1%}, median segments to converge "
           f"{s['median_segments_to_converge']}")
@@ -348,7 +348,11 @@ def build_parser() -> argparse.ArgumentParser:
     rb.add_argument("--arms-per-n", type=positive_int, default=None, help="generated arms per joint count "
                     "(default 3; user family 7)")
     rb.add_argument("--seeds-per-arm", type=positive_int, default=2, help="run seeds per arm and task")
-    rb.add_argument("--workers", type=positive_int, default=None, help="worker processes (default: CPU cores)")
+    rb.add_argument("--workers", type=positive_int, default=None, help="worker processes of the embedded Dask "
+                    "cluster (default: CPU cores)")
+    rb.add_argument("--scheduler", default=None, metavar="ADDRESS", help="an existing Dask scheduler "
+                    "(tcp://host:8786; `dask scheduler`, then `dask worker ADDRESS` on each machine) instead of the "
+                    "embedded cluster; its workers write the cells into --out, so they must see that directory")
     rb.add_argument("--set", action="append", metavar="KEY=VALUE", help="a configuration key over every run "
                     "(repeatable), e.g. --set postural_projection=nullspace: a variant on the same arms and tasks")
     rb.set_defaults(fn=_cmd_robustness)

@@ -26,7 +26,6 @@ import math
 import os
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Sequence
@@ -330,9 +329,11 @@ FAMILY_DEFAULTS: dict[str, tuple[tuple[int, ...], int, tuple[str, ...]]] = {
 def run_suite(out: Path, *, seed: int = 0, segments: int = 3000, joints: Sequence[int] | None = None,
               arms_per_n: int | None = None, seeds_per_arm: int = 2, tasks: Sequence[str] | None = None,
               workers: int | None = None, family: str = "curvate", overrides: dict[str, Any] | None = None,
-              stream=None) -> dict[str, Any]:
+              stream=None, scheduler: str | None = None) -> dict[str, Any]:
     """Generate the suite of ``family`` from ``seed``, run every cell not already finished in
-    ``out`` and write the results, plot and report. Returns the summary. ``overrides``
+    ``out`` and write the results, plot and report. Returns the summary. The cells run on a Dask
+    cluster (``studies.cluster``): an embedded one of ``workers`` processes, or the scheduler at
+    ``scheduler`` (its workers write into ``out``, so they must see that directory). ``overrides``
     (configuration keys) are applied over every cell's configuration: a planner variant measured
     on the same arms and tasks."""
     if family not in FAMILIES:
@@ -382,16 +383,15 @@ def run_suite(out: Path, *, seed: int = 0, segments: int = 3000, joints: Sequenc
     t0 = time.perf_counter()
     workers = max(1, workers or os.cpu_count() or 1)
     if todo:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
-            futs = {pool.submit(run_cell, cid, values, str(out), meta, floors): cid
-                    for cid, values, meta, floors in todo}
-            for k, fut in enumerate(as_completed(futs), 1):
-                r = fut.result()
-                rows[r["cell"]] = r
-                state = ("stable" if r["stable"] else "converged, unstable" if r["converged"] else "not converged")
-                stream.write(f"[robustness] {len(rows)}/{total} ({time.perf_counter() - t0:.0f}s) {r['cell']}: "
-                             f"{state}" + (f" at {r['segments_to_converge']}" if r["converged"] else "") + "\n")
-                stream.flush()
+        from artforms_ros.studies.cluster import run_on_dask
+
+        jobs = [(cid, (cid, values, str(out.resolve()), meta, floors)) for cid, values, meta, floors in todo]
+        for _, r in run_on_dask(jobs, run_cell, workers=workers, scheduler=scheduler, key_prefix="artforms-robustness"):
+            rows[r["cell"]] = r
+            state = ("stable" if r["stable"] else "converged, unstable" if r["converged"] else "not converged")
+            stream.write(f"[robustness] {len(rows)}/{total} ({time.perf_counter() - t0:.0f}s) {r['cell']}: "
+                         f"{state}" + (f" at {r['segments_to_converge']}" if r["converged"] else "") + "\n")
+            stream.flush()
     ordered = [rows[cid] for cid, _, _, _ in cells]
     return write_outputs(out, ordered, seed=seed, segments=segments, family=family)
 

@@ -178,29 +178,10 @@ def _config_path(config: str) -> Path:
 def _execute(todo: Sequence[Cell], config: str, segments: int, workers: int | None, scheduler: str | None,
              submit_cell: Callable[..., dict[str, Any]]) -> Iterable[tuple[Cell, dict[str, Any]]]:
     """(cell, row) as each run finishes, on the embedded or the given Dask cluster."""
-    import logging
+    from artforms_ros.studies.cluster import run_on_dask
 
-    from dask.distributed import Client, LocalCluster, as_completed
-
-    for name in ("distributed", "dask"):   # its INFO lines (workers, nanny, scheduler) drown the progress
-        logging.getLogger(name).setLevel(logging.WARNING)
-    cluster = None
-    if scheduler:
-        client = Client(scheduler)
-    else:
-        n = max(1, int(workers or 1))
-        # one process per worker, one thread each: the runs are numba-compiled and hold the GIL
-        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None)
-        client = Client(cluster)
-    try:
-        futures = {client.submit(submit_cell, str(_config_path(config)), c.overrides(), segments,
-                                 key=f"artforms-sweep-{c.cell_id}", pure=False): c for c in todo}
-        for fut in as_completed(futures):
-            yield futures[fut], fut.result()
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
+    jobs = [(c, (str(_config_path(config)), c.overrides(), segments)) for c in todo]
+    yield from run_on_dask(jobs, submit_cell, workers=workers, scheduler=scheduler, key_prefix="artforms-sweep")
 
 
 def _heatmaps(out: Path, grid: Mapping[str, Sequence[Any]], rows: Sequence[Mapping[str, str]]) -> list[Path]:

@@ -110,6 +110,28 @@ def test_run_suite_writes_outputs_and_resumes(tmp_path):
     assert "1 already done" in log3.getvalue() and "1 to run" in log3.getvalue()
 
 
+def test_robustness_cells_run_on_a_scheduler_and_workers_started_separately(tmp_path, capsys):
+    """`artforms robustness --scheduler ADDRESS`: the cells go to a Dask scheduler started apart
+    (`dask scheduler` + `dask worker`), the results are the same files as on the embedded cluster,
+    and a rerun there finds them done."""
+    from dask_testing import dask_scheduler
+
+    from artforms_ros.cli.main import main
+
+    out = tmp_path / "out"
+    args = ["robustness", "--out", str(out), "--seed", "1", "--segments", "40", "--joints", "3", "--arms-per-n", "1",
+            "--seeds-per-arm", "1"]
+    with dask_scheduler(tmp_path, workers=2) as address:
+        assert main([*args, "--scheduler", address]) == 0
+        with open(out / "results.csv") as f:
+            table = list(csv.DictReader(f))
+        assert [r["task"] for r in table] == ["chained8", "wander40"] and all(r["segments"] == "40" for r in table)
+        assert all(len((out / "cells" / r["cell"] / "metrics.csv").read_text().splitlines()) == 41 for r in table)
+    log = io.StringIO()
+    run_suite(out, seed=1, segments=40, joints=(3,), arms_per_n=1, seeds_per_arm=1, workers=1, stream=log)
+    assert "2 already done" in log.getvalue() and "0 to run" in log.getvalue()
+
+
 def test_cli_stability_reads_a_run(tmp_path, capsys):
     assert main(["experiment", "--segments", "30", "--out", str(tmp_path), "--quiet", "--window", "10"]) == 0
     assert (tmp_path / "stability.md").read_text().count("\n| 0-9 |") == 1

@@ -1,10 +1,6 @@
 """studies.sweep / `artforms sweep`: the grid, the cells, a resumable 4-cell sweep on an embedded
 Dask cluster of 2 workers, and the same through a scheduler and a worker started separately."""
 
-import os
-import subprocess
-import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -62,30 +58,9 @@ def test_a_four_cell_sweep_on_two_workers_is_resumable_and_draws_its_heat_maps(t
 
 
 def test_a_sweep_runs_on_a_scheduler_and_worker_started_separately(tmp_path):
-    env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
-    sched_file = tmp_path / "scheduler.json"
-    procs = [subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler", "--scheduler-file",
-                               str(sched_file), "--port", "0", "--host", "127.0.0.1", "--no-dashboard"],
-                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env, cwd=tmp_path)]
-    try:
-        deadline = time.monotonic() + 60
-        while not sched_file.is_file() and time.monotonic() < deadline:
-            time.sleep(0.2)
-        assert sched_file.is_file(), "the scheduler did not start"
-        procs.append(subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", "--scheduler-file",
-                                       str(sched_file), "--nworkers", "1", "--nthreads", "1", "--no-dashboard"],
-                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env, cwd=tmp_path))
-        import json
+    from dask_testing import dask_scheduler
 
-        address = json.loads(sched_file.read_text())["address"]
+    with dask_scheduler(tmp_path) as address:
         res = run_sweep(tmp_path / "out", parse_grid(["general=32,64"]), config="seed_3joint_chained.yaml",
                         seeds=[0], segments=SEGMENTS, scheduler=address)
-        assert res["ran"] == 2 and len(res["rows"]) == 2 and res["plots"] == []      # one key: no heat map
-    finally:
-        for p in reversed(procs):
-            p.terminate()
-        for p in procs:
-            try:
-                p.wait(timeout=20)
-            except subprocess.TimeoutExpired:
-                p.kill()
+    assert res["ran"] == 2 and len(res["rows"]) == 2 and res["plots"] == []      # one key: no heat map
