@@ -90,7 +90,7 @@ def test_every_schema_default_passes_its_own_check_and_the_docs_show_the_flag():
 def test_the_spec_modules_need_no_ros():
     code = ("import sys; import artforms_ros.core.params, artforms_ros.core.config, artforms_ros.ros.hand, artforms_ros.core.joint_map; "
             "from artforms_ros.ros.ros_params import node_tables, node_parameters_markdown; "
-            "assert len(node_tables()) == 6 and list(node_parameters_markdown()); "
+            "assert len(node_tables()) == 7 and list(node_parameters_markdown()); "
             "bad = [m for m in sys.modules if m.startswith(('rclpy', 'rcl_interfaces'))]; "
             "assert not bad, bad; print('ok')")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
@@ -104,14 +104,14 @@ def test_every_node_executable_has_its_table_in_the_docs():
     import re
     from pathlib import Path
 
-    from artforms_ros.ros.ros_params import NODE_TABLES, RECORDER_TABLE
+    from artforms_ros.ros.ros_params import FOXGLOVE_TABLE, NODE_TABLES, RECORDER_TABLE
 
     setup = (Path(__file__).resolve().parents[3] / "setup.py").read_text()
     scripts = dict(re.findall(r'"(\w+) = ([\w.]+):main"', setup))
     scripts.pop("artforms")   # the command line tool, not a node
-    tables = {**NODE_TABLES, RECORDER_TABLE[0]: RECORDER_TABLE[1]}
+    tables = {**NODE_TABLES, RECORDER_TABLE[0]: RECORDER_TABLE[1], FOXGLOVE_TABLE[0]: FOXGLOVE_TABLE[1]}
     assert {k: v.removesuffix("_node") + "_params" for k, v in scripts.items()} == tables
     for console, mod in tables.items():
         table = importlib.import_module(mod)
         assert all(isinstance(p, ParamSpec) for p in table.PARAMS)
-        assert table.NODE_NAME == console or console == RECORDER_TABLE[0]
+        assert table.NODE_NAME == console or console in (RECORDER_TABLE[0], FOXGLOVE_TABLE[0])
