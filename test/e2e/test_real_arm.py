@@ -235,6 +235,22 @@ def test_prim_and_task_complete_every_segment_on_the_zero_is_straight_robot(urdf
           f"{summary.get('hand_fallbacks', 0)} hand fallbacks, {doc['elapsed_s']:.1f} s")
 
 
+def _driver_alone(tmp_path, env):
+    """The zero-is-straight configuration, a ROS parameter file for the bridge (its controller's
+    joint order, Float64MultiArray out) and the stand-in driver started alone in /arm:
+    (config, parameter file, the driver's log file, the driver's process)."""
+    cfg = tmp_path / "urdf_arm.yaml"
+    cfg.write_text(URDF_CFG)
+    params = tmp_path / "arm_params.yaml"
+    params.write_text("/**:\n  ros__parameters:\n    output: forward\n    controller_joints: "
+                      + "[" + ", ".join(f"'{n}'" for n in CTRL_ORDER) + "]\n")
+    log = open(tmp_path / "driver.log", "wb")
+    driver = _spawn([sys.executable, str(ROOT / "test" / "urdf_arm_driver.py"), "--ns", "/arm", "--names",
+                     ",".join(NAMES), "--order", ",".join(JS_ORDER), "--controller", ",".join(CTRL_ORDER), "--home",
+                     "90,-60,-60", "--lower", "10,-170,-170", "--upper", "210,30,30"], env, log)
+    return cfg, params, log, driver
+
+
 def test_one_artforms_run_command_against_a_driver_that_is_already_up(tmp_path, monkeypatch, ros_domain):
     """Only the stand-in driver is started by hand; one `artforms run --driver external` then
     starts the bridge, hand_fk, the recorder, check-driver (which passes), PRIM and TASK in
@@ -244,18 +260,10 @@ def test_one_artforms_run_command_against_a_driver_that_is_already_up(tmp_path, 
     from artforms_ros import bags
     from artforms_ros.run.launcher import run_hierarchy
 
-    cfg = tmp_path / "urdf_arm.yaml"
-    cfg.write_text(URDF_CFG)
     env = node_env(ros_domain)
     for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE"):
         monkeypatch.setenv(k, env[k])
-    params = tmp_path / "arm_params.yaml"
-    params.write_text("/**:\n  ros__parameters:\n    output: forward\n    controller_joints: "
-                      + "[" + ", ".join(f"'{n}'" for n in CTRL_ORDER) + "]\n")
-    log = open(tmp_path / "driver.log", "wb")
-    driver = _spawn([sys.executable, str(ROOT / "test" / "urdf_arm_driver.py"), "--ns", "/arm", "--names",
-                     ",".join(NAMES), "--order", ",".join(JS_ORDER), "--controller", ",".join(CTRL_ORDER), "--home",
-                     "90,-60,-60", "--lower", "10,-170,-170", "--upper", "210,30,30"], env, log)
+    cfg, params, log, driver = _driver_alone(tmp_path, env)
     common = dict(domain_id=ros_domain, progress=False, timeout_s=300, driver="external", namespace="/arm",
                   joint_names=NAMES, bridge=True, hand_fk=True, joint_states_topic="/joint_states",
                   hand_type="point_stamped", params_file=params, check_timeout=15.0)
@@ -291,16 +299,8 @@ def test_ctrl_c_stops_an_external_driver_run_cleanly_and_leaves_the_driver_up(tm
     from artforms_ros import bags
     from artforms_ros.core.cmac import CMAC
 
-    cfg = tmp_path / "urdf_arm.yaml"
-    cfg.write_text(URDF_CFG)
     env = node_env(ros_domain)
-    params = tmp_path / "arm_params.yaml"
-    params.write_text("/**:\n  ros__parameters:\n    output: forward\n    controller_joints: "
-                      + "[" + ", ".join(f"'{n}'" for n in CTRL_ORDER) + "]\n")
-    log = open(tmp_path / "driver.log", "wb")
-    driver = _spawn([sys.executable, str(ROOT / "test" / "urdf_arm_driver.py"), "--ns", "/arm", "--names",
-                     ",".join(NAMES), "--order", ",".join(JS_ORDER), "--controller", ",".join(CTRL_ORDER), "--home",
-                     "90,-60,-60", "--lower", "10,-170,-170", "--upper", "210,30,30"], env, log)
+    cfg, params, log, driver = _driver_alone(tmp_path, env)
     out, bag = tmp_path / "run", tmp_path / "bag"
     run_log = open(tmp_path / "run.log", "wb")
     run = _spawn([sys.executable, "-m", "artforms_ros.cli.main", "run", "--config", str(cfg), "--segments", "200",
