@@ -230,20 +230,14 @@ class TaskNode(Node):
             elif not self._acked and now - self._t_issue > self.p["ack_timeout"]:
                 self._reissue(now)
         elif self.state is TaskState.RESTARTING:
-            fut = self._restart_future
-            if fut is not None and fut.done():
-                self._restart_done(fut)
-            elif now - self.t_state > self.p["restart_timeout"]:
+            if now - self.t_state > self.p["restart_timeout"]:   # the answer ends it (_restart_done)
                 self.get_logger().warning(f"restart before segment {self.plan.segment}: no answer within "
                                           f"{self.p['restart_timeout']} s; issuing the target anyway")
                 self._issue(now)
-        elif self.state is TaskState.PAUSE:
-            if now - self.t_state >= self.p["settle_delay"]:
-                self._next(now)
 
     def _restart_done(self, fut) -> None:
-        """PRIM answered the restart ``fut`` (called from the future's done callback; the tick
-        only covers a callback that did not run): the target is issued, also after a failure."""
+        """PRIM answered the restart ``fut`` (the future's done callback): the target is issued,
+        also after a failure."""
         if self.state is not TaskState.RESTARTING or fut is not self._restart_future:
             return   # late: the restart timed out and the segment went on already
         res = fut.result()

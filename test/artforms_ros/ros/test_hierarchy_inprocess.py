@@ -189,20 +189,35 @@ def test_restarts_through_prim_services(ros, restart_mode, practices, restarts, 
 
 
 def test_settle_delay_pauses_between_segments_and_the_run_goes_on(ros):
-    """settle_delay: after each segment TASK waits that long (a one-shot timer) before the next
-    target; every segment is still reached and issued once."""
-    import time
-
+    """settle_delay: after each segment TASK pauses on a one-shot timer of that period before the
+    next target (no elapsed time is asserted: the timer's period and where each target is issued
+    from are); every segment is still reached and issued once."""
     ros.prim()
     ros.servo()
     task = ros.task(segments=3, settle_delay=0.4)
-    issued = []
-    orig = task._publish_target
-    task._publish_target = lambda now: (issued.append(time.monotonic()), orig(now))
+    periods, issued_from_pause, in_pause = [], [], [False]
+    make_timer, pause_over, publish = task.create_timer, task._pause_over, task._publish_target
+
+    def timer(period, cb, *a, **kw):
+        if cb == task._pause_over:
+            periods.append(period)
+        return make_timer(period, cb, *a, **kw)
+
+    def over():
+        in_pause[0] = True
+        try:
+            pause_over()
+        finally:
+            in_pause[0] = False
+
+    task.create_timer = timer
+    task._pause_over = over
+    task._publish_target = lambda now: (issued_from_pause.append(in_pause[0]), publish(now))
     assert ros.spin_until(lambda: task.done, 60.0), (task.state, task.results)
     assert [r["reached"] for r in task.results] == [True, True, True], task.results
-    assert len(issued) == 3 and task.counts["reissued_targets"] == 0
-    assert all(b - a >= 0.4 for a, b in zip(issued, issued[1:])), issued
+    assert task.counts["reissued_targets"] == 0
+    assert issued_from_pause == [False, True, True]          # the first at the start, the others after a pause
+    assert periods == [0.4, 0.4, 0.4]                          # after each segment, the last one too
 
 
 def test_memory_services_and_go_home(ros):
