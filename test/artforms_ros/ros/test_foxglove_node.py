@@ -125,3 +125,14 @@ def test_a_run_with_foxglove_streams_the_arm_and_refuses_a_taken_port(tmp_path, 
     assert res.returncodes.get("foxglove") == 0, res.returncodes
     assert seen["got"]["/joint_states"] and seen["got"]["/markers"], {k: len(v) for k, v in seen["got"].items()}
     assert "/hand_position" in seen["channels"]
+
+
+@pytest.mark.parametrize("port", [0, -1, 70000])
+def test_a_foxglove_port_outside_1_65535_is_refused_before_anything_starts(tmp_path, port):
+    from artforms_ros.core.errors import HierarchyError
+    from artforms_ros.run.launcher import run_hierarchy
+
+    with pytest.raises(HierarchyError, match="Foxglove port must be 1..65535"):
+        run_hierarchy("seed_3joint_chained", segments=2, record=False, out_dir=tmp_path / "run", progress=False,
+                      foxglove=port)
+    assert not (tmp_path / "run").exists()

@@ -80,3 +80,15 @@ def test_an_mp4_has_the_frames_asked_for():
         frames, _ = imageio_ffmpeg.count_frames_and_secs(str(out))
         assert frames == 8
         assert not any(p.name.startswith(".") for p in tmp.rglob("*.mp4"))
+
+
+def test_an_mp4_without_any_ffmpeg_says_how_to_get_one(tmp_path, monkeypatch):
+    import shutil
+    import sys
+
+    monkeypatch.setattr(shutil, "which", lambda name: None)
+    monkeypatch.setitem(sys.modules, "imageio_ffmpeg", None)      # not installed
+    cfg = load_config(config_file("seed_3joint_chained.yaml"))
+    with pytest.raises(ConfigError, match="pip install imageio-ffmpeg, or write a .gif"):
+        write_view(view_data(_bag(tmp_path / "b"), cfg), tmp_path / "arm.mp4", frames=4)
+    assert not list(tmp_path.glob("*.mp4")) and not list(tmp_path.glob(".*.mp4"))
