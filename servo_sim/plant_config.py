@@ -1,7 +1,8 @@
 """The servo plant built from the configuration and servo_sim's parameters, beside plant.py:
 the dynamic arm's rigid-body and controller configurations (defaults that scale with the arm),
 its simulator, and :func:`build_plant`, which picks the kinematic or the dynamic plant and
-loads a saved feedforward. ROS-free: the node hands it its validated parameters."""
+loads a saved feedforward, and :func:`warm_up_plant`, which loads the plant's numba kernels
+before the node reports it is up. ROS-free: the node hands it its validated parameters."""
 
 from __future__ import annotations
 
@@ -15,7 +16,8 @@ from artforms_ros.core.arm import PlanarArm
 from artforms_ros.core.errors import ConfigError, MemoryFileError
 from servo_sim.plant import DynamicPlant, KinematicPlant, Plant
 
-__all__ = ["FRICTION_RATE", "TORQUE_ACCEL", "dynamics_config", "controller_config", "make_simulator", "build_plant"]
+__all__ = ["FRICTION_RATE", "TORQUE_ACCEL", "dynamics_config", "controller_config", "make_simulator", "build_plant",
+           "warm_up_plant"]
 
 FRICTION_RATE = 0.5           # /s: default viscous friction = this x M_jj(home)
 TORQUE_ACCEL = 300.0          # rad/s^2: default torque limit = this x M_jj(home) + gravity torque
@@ -122,3 +124,26 @@ def build_plant(cfg: Mapping[str, Any], p: Mapping[str, Any], arm: PlanarArm) ->
             raise MemoryFileError(f"feedforward_file {path} cannot be used: {e}. Move it away (or set "
                                   f"feedforward_file:='') to start with an empty feedforward") from None
     return plant, path
+
+
+def warm_up_plant(cfg: Mapping[str, Any], p: Mapping[str, Any], arm: PlanarArm) -> None:
+    """Run one short command on a throw-away plant of the configured kind (no feedforward file,
+    nothing saved) so its numba kernels are loaded -- compiled, or read from their cache -- before
+    the node publishes its first joint_states. Without it the first joint_command of a fresh
+    install waits for the compilation (tens of seconds for the dynamic arm on a loaded machine)
+    and a driver check or PRIM's step timeout sees a driver that does not answer."""
+    plant, _ = build_plant(cfg, {**p, "feedforward_file": ""}, arm)
+    q0 = np.array(plant.q, dtype=np.float64)
+    lo, hi = np.asarray(arm.min_joints, dtype=np.float64), np.asarray(arm.max_joints, dtype=np.float64)
+    step = math.radians(1.0)
+    target = np.where(q0 + step <= hi, q0 + step, q0 - step)
+    far = float(np.sum(np.asarray(cfg["linkages"], dtype=np.float64)))
+    plant.set_obstacles([(3.0 * far, 3.0 * far, 0.1 * far)])   # the contact path, nowhere near the arm
+    plant.command(np.clip(target, lo, hi))
+    plant.run_until_settled(math.radians(float(p["settle_tolerance_deg"])), float(p["settle_velocity"]),
+                            min(0.05, float(plant.last_duration)), math.radians(float(p["rest_tolerance_deg"])),
+                            float(p["rest_time"]))
+    plant.advance(0.002)
+    plant.hold()
+    plant.state()
+    plant.contacts(float(p["link_radius"]))

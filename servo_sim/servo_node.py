@@ -110,7 +110,7 @@ from rclpy.node import Node
 from artforms_ros.core.arm import PlanarArm
 from artforms_ros.core.errors import ConfigError
 from servo_sim.plant import DynamicPlant, Plant
-from servo_sim.plant_config import build_plant
+from servo_sim.plant_config import build_plant, warm_up_plant
 from servo_sim.servo_params import NODE_NAME, PARAMS
 
 SIM_TIMER_PERIOD = 0.005      # s of wall time between simulation updates when running against the clock
@@ -193,6 +193,13 @@ class ServoNode(Node):
                                        f"{self.plant.sim.cmac.memory_vectors()} vectors")
         if not isinstance(self.plant, Plant):
             raise ConfigError(f"plant {type(self.plant).__name__} does not implement servo_sim.plant.Plant")
+        if plant is None:
+            t0 = time.monotonic()
+            warm_up_plant(cfg, p, self.arm)
+            took = time.monotonic() - t0
+            if took > 2.0:
+                self.get_logger().info(f"the {self.plant.kind} arm's kernels compiled in {took:.1f} s (cached for "
+                                       f"the next start)")
         self.kind = str(self.plant.kind)
         rtf = float(p["real_time_factor"])
         dynamic = isinstance(self.plant, DynamicPlant)

@@ -42,6 +42,13 @@ def test_check_driver_passes_against_servo_sim_processes(tmp_path, ros_domains):
             procs.append((plant, subprocess.Popen(
                 [sys.executable, "-m", "servo_sim.servo_node", "--ros-args", "-r", "__ns:=/arm1", "-p",
                  f"plant:={plant}"], env=env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True), log))
+        # a servo is up once it says what it is (after its kernels are loaded: on a fresh install
+        # the dynamic arm's compile alone takes longer than the check's timeout)
+        deadline = time.monotonic() + 120.0
+        while not all(f"{plant} arm of 3 joints" in (tmp_path / f"servo_{plant}.log").read_text() for plant, _, _ in procs):
+            assert time.monotonic() < deadline and all(p.poll() is None for _, p, _ in procs), \
+                [(tmp_path / f"servo_{plant}.log").read_text() for plant, _, _ in procs]
+            time.sleep(0.2)
         checks = [subprocess.Popen([sys.executable, "-m", "artforms_ros.cli.main", "check-driver", "--namespace", "/arm1",
                                     "--json", "--timeout", "15"], env=node_env(doms[k]), stdout=subprocess.PIPE,
                                    stderr=subprocess.PIPE, text=True, start_new_session=True)
