@@ -15,7 +15,7 @@ stops and the ratchet for Python callers.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Mapping, Sequence
+from typing import Any, Mapping, NamedTuple, Sequence
 
 import numpy as np
 from numba import njit
@@ -32,7 +32,7 @@ def check_joints(q: object, n: int, what: str = "posture") -> np.ndarray:
     arr = np.asarray(q, dtype=np.float64).reshape(-1)
     if arr.shape[0] != n:
         raise JointStateError(f"{what} has {arr.shape[0]} joints, the arm has {n}")
-    if not np.all(np.isfinite(arr)):
+    if not np.isfinite(arr).all():
         raise JointStateError(f"{what} is not finite: {arr}")
     return arr
 
@@ -192,6 +192,14 @@ def ratchet_update(theta, lo, hi, engaged):
     return True
 
 
+class ArmArrays(NamedTuple):
+    """The arm as the kernels take it (:attr:`PlanarArm.arrays`: the same arrays, not copies)."""
+
+    links: np.ndarray    # float64[n]: link lengths (lu)
+    lo: np.ndarray       # float64[n]: lower joint stops (rad); the ratchet tightens them in place
+    hi: np.ndarray       # float64[n]: upper joint stops (rad)
+
+
 @dataclass
 class PlanarArm:
     """A planar chain with joint stops and optional ratcheting. Angles in radians."""
@@ -252,6 +260,15 @@ class PlanarArm:
         out = np.zeros(self.num_joints)
         clamp_joints(np.asarray(theta, dtype=np.float64), self.min_joints, self.max_joints, out)
         return out
+
+    @property
+    def arrays(self) -> ArmArrays:
+        """Links and stops as one record for the kernels (kept while the three arrays are the
+        arm's: built once, as the planner passes it at every step)."""
+        rec = self.__dict__.get("_arrays")
+        if rec is None or rec.links is not self.links or rec.lo is not self.min_joints or rec.hi is not self.max_joints:
+            rec = self.__dict__["_arrays"] = ArmArrays(self.links, self.min_joints, self.max_joints)
+        return rec
 
     def update_ratchet(self, theta: Sequence[float]) -> bool:
         if self.ratchet:

@@ -286,6 +286,19 @@ def _lookup_batch(weights, bitmap, tables, xs, addr, act, out):
 
 
 @njit(cache=True)
+def _used_rows(W):
+    """How many rows of ``W`` (float64[M, m]) hold a non-zero (or NaN) weight; the memory's U,
+    counted without the M x m temporary a numpy expression makes (it is asked once a segment)."""
+    used = 0
+    for r in range(W.shape[0]):
+        for j in range(W.shape[1]):
+            if W[r, j] != 0.0:
+                used += 1
+                break
+    return used
+
+
+@njit(cache=True)
 def _virtual_keys(x, tables, keys):
     """Full 64-bit key of each layer's virtual cell (before the modulus), for collision stats."""
     inv_q = tables.inv_q
@@ -348,8 +361,12 @@ class CMAC:
     # -- compiled single-sample path -------------------------------------------------------
     @property
     def arrays(self) -> CMACArrays:
-        """The memory as one record for the kernels (the same arrays, not copies)."""
-        return CMACArrays(self.weights, self.bitmap, self.counts, self._tables)
+        """The memory as one record for the kernels (the same arrays, not copies; kept while they
+        are the memory's)."""
+        rec = self.__dict__.get("_arrays")
+        if rec is None or rec.weights is not self.weights or rec.bitmap is not self.bitmap or rec.counts is not self.counts:
+            rec = self.__dict__["_arrays"] = CMACArrays(self.weights, self.bitmap, self.counts, self._tables)
+        return rec
 
     @property
     def tables(self) -> CMACTables:
@@ -451,7 +468,7 @@ class CMAC:
     # -- statistics ------------------------------------------------------------------------
     def memory_vectors(self) -> int:
         """U: physical vectors with any non-zero weight (§4.8.2.7)."""
-        return int(np.count_nonzero(np.any(self.weights != 0.0, axis=1)))
+        return int(_used_rows(self.weights))
 
     def memory_fraction(self) -> float:
         """u = U / M."""

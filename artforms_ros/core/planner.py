@@ -42,7 +42,7 @@ from numba import njit
 
 from artforms_ros.core.arm import (PlanarArm, check_joints, clamp_joints, descend, fk, jacobian, project_null, project_null_stops,
                   ratchet_update, reach_starts, to_target)
-from artforms_ros.studies.baseline import dls_move
+from artforms_ros.core.resolved_rate import DLSScratch, dls_move
 from artforms_ros.core.cmac import CMAC, CMACConfig, cmac_addresses, cmac_learn_addr, cmac_lookup, cmac_lookup_addr
 from artforms_ros.core.config import Config
 from artforms_ros.core.constraints import (MAX_OBSTACLES, N_OBS_FP, N_OBS_STATE, OBS_ACTIVE, OBS_COUNT, OFP_K_GAIN, OFP_THRESHOLD,
@@ -236,15 +236,19 @@ class Workspace(NamedTuple):
     goal: np.ndarray     # float64[n]: the posture on the target a reconfiguring segment moves to (rad)
     starts: np.ndarray   # float64[RECONFIGURE_STARTS, n]: start postures of its search (the stop box's
                          # centre and a Halton sequence in it, arm.reach_starts; set by the planner)
+    inv_q: np.ndarray    # float64[n+2]: 1 / the LTM's quantization (the slew rate; set by the planner)
+    dls: DLSScratch      # the stall detour's DLS move: pts, jac, frozen, ddj above and orig as its proj
+                         # (the same arrays), dth its own
 
     @classmethod
     def allocate(cls, n: int, C: int) -> "Workspace":
+        pts, jac, ddj, orig, frozen = np.zeros((n + 1, 2)), np.zeros((2, n)), np.zeros(n), np.zeros(n), np.zeros(n, dtype=np.bool_)
         return cls(xd=np.zeros(n + 2), xt=np.zeros(n + 2), addr=np.zeros(C, dtype=np.int64), act=np.zeros(C),
-                   y=np.zeros(n), trial=np.zeros(n), pts=np.zeros((n + 1, 2)), jac=np.zeros((2, n)),
-                   work=np.zeros(n), dth=np.zeros(n), ddj=np.zeros(n), prev_x=np.zeros(n + 2),
-                   kloc=np.zeros(n - 1), orig=np.zeros(n), frozen=np.zeros(n, dtype=np.bool_),
+                   y=np.zeros(n), trial=np.zeros(n), pts=pts, jac=jac, work=np.zeros(n), dth=np.zeros(n), ddj=ddj,
+                   prev_x=np.zeros(n + 2), kloc=np.zeros(n - 1), orig=orig, frozen=frozen,
                    prog=np.array([np.inf, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]), kkt=np.zeros((n + 2, n + 2)), rhs=np.zeros(n + 2),
-                   goal=np.zeros(n), starts=np.zeros((RECONFIGURE_STARTS, n)))
+                   goal=np.zeros(n), starts=np.zeros((RECONFIGURE_STARTS, n)), inv_q=np.ones(n + 2),
+                   dls=DLSScratch(pts=pts, jac=jac, frozen=frozen, ddj=ddj, proj=orig, dth=np.zeros(n)))
 
 
 @njit(cache=True)
@@ -298,13 +302,14 @@ def stalled(prog, stall):
 
 
 @njit(cache=True)
-def reconfigure_step(theta, tx, ty, links, lo, hi, fp, ws, y):
+def reconfigure_step(theta, tx, ty, arm, fp, ws, y):
     """A step of a reconfiguring segment into ``y``: on its first call (``ws.prog[6]`` = 0) the
     posture nearest ``theta`` (in joint space) found to put the hand on the target (tx, ty) within
     a tenth of acura, by projected descent from ``theta`` and from ``ws.starts``, goes to
     ``ws.goal`` and ``ws.prog[6]`` to 1; then each call moves straight toward it by at most
     RECONFIGURE_MAX_JOINT rad per joint and about one hand step. Returns False when no such
     posture was found or the goal is reached (the caller goes on as without)."""
+    links, lo, hi = arm.links, arm.lo, arm.hi
     n = theta.shape[0]
     step = fp[F_STEP]
     if ws.prog[6] == 0.0:
@@ -347,35 +352,36 @@ def reconfigure_step(theta, tx, ty, links, lo, hi, fp, ws, y):
 
 
 @njit(cache=True)
-def detour_move(theta, links, lo, hi, ex, ey, kv, fp, ws, y):
+def detour_move(theta, arm, ex, ey, kv, fp, ws, y):
     """The stall detour's joint move for the hand step (ex, ey) lu at ``theta``, into ``y``: the
-    comparator's (baseline.dls_move, its null-space pulls bounded as a stored move's are)."""
+    comparator's (resolved_rate.dls_move, its null-space pulls bounded as a stored move's are)."""
     step = fp[F_STEP]
-    dls_move(theta, links, lo, hi, ex, ey, 0.25 * step * step, kv, fp[F_GAIN], DETOUR_LIMIT_GAIN, ws.pts, ws.jac,
-             ws.frozen, ws.ddj, ws.orig, y)
+    dls_move(theta, arm, ex, ey, 0.25 * step * step, kv, fp[F_GAIN], DETOUR_LIMIT_GAIN, ws.dls, y)
     if fp[F_NULL_RATIO] > 0.0:
-        bound_null_motion(theta, links, y, fp[F_NULL_RATIO], ws)
+        bound_null_motion(theta, arm.links, y, fp[F_NULL_RATIO], ws)
 
 
 @njit(cache=True)
-def guard_move(theta, links, lo, hi, ex, ey, kv, fp, ws, y):
+def guard_move(theta, arm, ex, ey, kv, fp, ws, y):
     """The line guard's joint move for the hand step (ex, ey) lu at ``theta``, into ``y``: the
     posture-optimal step (constraints.posture_optimal_step) with detour_damping > 0, else the stall
     detour's move."""
+    links, lo, hi = arm.links, arm.lo, arm.hi
     if fp[F_DETOUR_MU] > 0.0:
         jacobian(theta, links, ws.pts, ws.jac)
         posture_optimal_step(theta, ws.jac, lo, hi, ex, ey, kv, fp[F_DETOUR_MU], ws.kkt, ws.rhs, ws.frozen, y)
     else:
-        detour_move(theta, links, lo, hi, ex, ey, kv, fp, ws, y)
+        detour_move(theta, arm, ex, ey, kv, fp, ws, y)
 
 
 @njit(cache=True)
-def route_holds(theta, links, lo, hi, sx, sy, tx, ty, kv, fp, stall, ws):
+def route_holds(theta, arm, sx, sy, tx, ty, kv, fp, stall, ws):
     """Whether the line guard's own move (the posture-optimal step toward the aim point on the
     line (sx, sy) -> (tx, ty), detour_damping) would, repeated from ``theta``, bring the hand to the
     target: simulated on the arm's model, at most 4 times as many steps as the line and the way
     back to it are long, giving up after ``stall`` steps without coming nearer the target (by a
     tenth of a step). ``ws.kkt``, ``ws.rhs``, ``ws.frozen`` are scratch."""
+    links, lo, hi = arm.links, arm.lo, arm.hi
     n = theta.shape[0]
     th = theta.copy()
     d = np.empty(n)
@@ -402,7 +408,7 @@ def route_holds(theta, links, lo, hi, sx, sy, tx, ty, kv, fp, stall, ws):
         if e <= 1e-12:
             return False
         s = min(step, e) / e
-        guard_move(th, links, lo, hi, s * ex, s * ey, kv, fp, ws, d)
+        guard_move(th, arm, s * ex, s * ey, kv, fp, ws, d)
         for i in range(n):
             th[i] = min(max(th[i] + d[i], lo[i]), hi[i])
         hx, hy = fk(th, links)
@@ -410,7 +416,7 @@ def route_holds(theta, links, lo, hi, sx, sy, tx, ty, kv, fp, stall, ws):
 
 
 @njit(cache=True)
-def guard_line(prog, theta, links, lo, hi, sx, sy, tx, ty, hx, hy, kv, fp, stall, ws):
+def guard_line(prog, theta, arm, sx, sy, tx, ty, hx, hy, kv, fp, stall, ws):
     """Set ``prog[2]`` to 1 (this step detours back toward the line) when line_guard > 0 and the
     hand (hx, hy) at ``theta`` is farther than line_guard lu from the straight line
     (sx, sy) -> (tx, ty), else to 0. The guard takes over only where its own move can finish the
@@ -438,7 +444,7 @@ def guard_line(prog, theta, links, lo, hi, sx, sy, tx, ty, hx, hy, kv, fp, stall
         return
     if prog[2] == 0.0:
         prog[5] += 1.0     # a new excursion
-        if prog[5] > GUARD_EXCURSIONS or not route_holds(theta, links, lo, hi, sx, sy, tx, ty, kv, fp, stall, ws):
+        if prog[5] > GUARD_EXCURSIONS or not route_holds(theta, arm, sx, sy, tx, ty, kv, fp, stall, ws):
             prog[2] = -1.0
             return
         prog[3] = off
@@ -454,13 +460,14 @@ def guard_line(prog, theta, links, lo, hi, sx, sy, tx, ty, hx, hy, kv, fp, stall
 
 
 @njit(cache=True)
-def range_agc(theta, hx, hy, links, lo, hi, step, fp, ip, ws, y, trial):
+def range_agc(theta, hx, hy, arm, step, fp, ip, ws, y, trial):
     """The AGC of a trusted recall (``ws.work``, as recalled) that the bound refuses, on its
     hand-moving part alone: null + g * range (range = J+ J recall at ``theta``, null the rest), g
     rescaled to a unit hand step, at most agc_max_gain_range (critics.agc_part; its first try is
     the recall itself). The bound is there because a gain amplifies the null-space content that is
     trained back with the move; scaling the range part leaves that content as recalled. Writes
     ``trial`` (``y`` = the scaled range part, ``ws.ddj`` = the null part); returns agc's (status, sx, sy)."""
+    links, lo, hi = arm.links, arm.lo, arm.hi
     n = theta.shape[0]
     for i in range(n):
         ws.ddj[i] = ws.work[i]
@@ -473,10 +480,12 @@ def range_agc(theta, hx, hy, links, lo, hi, step, fp, ip, ws, y, trial):
 
 
 @njit(cache=True)
-def ltm_step(theta, hx, hy, dx, dy, links, lo, hi, W, bitmap, counts, tables, fp, ip, rng, ws, cmd, acc):
+def ltm_step(theta, hx, hy, dx, dy, arm, mem, fp, ip, rng, ws, cmd, acc):
     """The LTM's move for hand direction (dx, dy) at ``theta`` (plan_step's arguments): the recall
     at context ``ws.xd``, scaled by the AGC to a unit hand step and judged by the training
     critic. Writes ``cmd`` and returns STATUS_OK, or counts why not and returns STATUS_NO_MOVE."""
+    links, lo, hi = arm.links, arm.lo, arm.hi
+    W, bitmap, counts, tables = mem.weights, mem.bitmap, mem.counts, mem.tables
     y, trial = ws.y, ws.trial
     n = theta.shape[0]
     step = fp[F_STEP]
@@ -514,7 +523,7 @@ def ltm_step(theta, hx, hy, dx, dy, links, lo, hi, W, bitmap, counts, tables, fp
                 st, sx, sy = agc(theta, hx, hy, y, links, lo, hi, step, fp[F_AGC_LO], fp[F_AGC_HI], ip[I_AGC_IT],
                                  min(gmax * share, fp[F_AGC_MAX]), trial)
         if st == AGC_NO_FIT and bounded and fp[F_AGC_RANGE] > gmax:
-            st, sx, sy = range_agc(theta, hx, hy, links, lo, hi, step, fp, ip, ws, y, trial)
+            st, sx, sy = range_agc(theta, hx, hy, arm, step, fp, ip, ws, y, trial)
         if st == AGC_OK:
             if ip[I_TRAIN_CRITIC] == 0 or cone_critic(dx, dy, sx, sy, fp[F_COS0], fp[F_COS90], fp[F_NOISE], rng):
                 for i in range(n):
@@ -529,7 +538,7 @@ def ltm_step(theta, hx, hy, dx, dy, links, lo, hi, W, bitmap, counts, tables, fp
 
 
 @njit(cache=True)
-def plan_step(theta, hx, hy, tx, ty, links, lo, hi, W, bitmap, counts, tables, fp, ip, kv, rng, ws, cmd, acc):
+def plan_step(theta, hx, hy, tx, ty, arm, mem, fp, ip, kv, rng, ws, cmd, acc):
     """Choose the next move. Writes the commanded posture to ``cmd``; returns (status, source):
     STATUS_OK or STATUS_NO_MOVE, SOURCE_LTM or SOURCE_HEURISTIC. ``ws.xd`` holds the desired
     context afterwards; each failure on the way is counted in ``acc`` (metrics.CODE_*).
@@ -537,9 +546,8 @@ def plan_step(theta, hx, hy, tx, ty, links, lo, hi, W, bitmap, counts, tables, f
     theta           float64[n]     posture (rad)
     hx, hy          float          hand position at theta (lu)
     tx, ty          float          target (lu)
-    links           float64[n]     link lengths (lu)
-    lo, hi          float64[n]     joint stops (rad)
-    W, bitmap, counts, tables      the LTM: float64[M, n], uint8[M], uint32[M], CMACTables
+    arm             ArmArrays      link lengths (lu) and joint stops (rad)
+    mem             CMACArrays     the LTM (weights float64[M, n], bitmap, counts, tables)
     fp, ip          float64[N_FP], int64[N_IP]  parameters (index table above)
     kv              float64[n-1]   the K vector of eq. 4.7
     rng             uint64[1]      generator state, advanced
@@ -547,6 +555,7 @@ def plan_step(theta, hx, hy, tx, ty, links, lo, hi, W, bitmap, counts, tables, f
     cmd             float64[n]     out: the commanded posture (rad)
     acc             float64[ACC_SIZE]  the segment's metrics accumulator
     """
+    links, lo, hi = arm.links, arm.lo, arm.hi
     xd, y, trial = ws.xd, ws.y, ws.trial
     n = theta.shape[0]
     dx = tx - hx
@@ -572,15 +581,15 @@ def plan_step(theta, hx, hy, tx, ty, links, lo, hi, W, bitmap, counts, tables, f
         if ws.prog[6] > 0.0 or (ip[I_STALL] > 0 and ws.prog[1] >= RECONFIGURE_AFTER * ip[I_STALL]):
             # the detour stalled as long again: straight in joint space to a posture on the target
             # (the stop box is convex, so that way stays inside it); held for the rest of the segment
-            if reconfigure_step(theta, tx, ty, links, lo, hi, fp, ws, y):
+            if reconfigure_step(theta, tx, ty, arm, fp, ws, y):
                 for i in range(n):
                     cmd[i] = min(max(theta[i] + y[i], lo[i]), hi[i])
                 count_code(acc, CODE_RECONFIGURE)
                 return STATUS_OK, SOURCE_HEURISTIC
         if stalled(ws.prog, ip[I_STALL]):
-            detour_move(theta, links, lo, hi, s * dx, s * dy, kv, fp, ws, y)
+            detour_move(theta, arm, s * dx, s * dy, kv, fp, ws, y)
         else:
-            guard_move(theta, links, lo, hi, s * dx, s * dy, kv, fp, ws, y)
+            guard_move(theta, arm, s * dx, s * dy, kv, fp, ws, y)
         for i in range(n):
             y[i] += theta[i]
         clamp_joints(y, lo, hi, trial)
@@ -591,8 +600,7 @@ def plan_step(theta, hx, hy, tx, ty, links, lo, hi, W, bitmap, counts, tables, f
             count_code(acc, CODE_DETOUR)
             return STATUS_OK, SOURCE_HEURISTIC
     else:
-        if ltm_step(theta, hx, hy, dx, dy, links, lo, hi, W, bitmap, counts, tables, fp, ip, rng, ws, cmd,
-                    acc) == STATUS_OK:
+        if ltm_step(theta, hx, hy, dx, dy, arm, mem, fp, ip, rng, ws, cmd, acc) == STATUS_OK:
             return STATUS_OK, SOURCE_LTM
     for t in range(ip[I_HTRIES]):
         mode = ip[I_HMODE] if t == 0 else ip[I_FALLBACK]
@@ -670,8 +678,10 @@ def bound_null_motion(theta0, links, y, ratio, ws):
 
 
 @njit(cache=True)
-def _train_at(x, theta0, dth, W, bitmap, counts, tables, fp, ip, kv, ws, obs, constrain, links, lo, hi):
+def _train_at(x, theta0, dth, mem, fp, ip, kv, ws, obs, constrain, arm):
     """Learn the move ``dth`` at context ``x`` and, if ``constrain``, the postural step after it."""
+    links, lo, hi = arm.links, arm.lo, arm.hi
+    W, bitmap, counts, tables = mem.weights, mem.bitmap, mem.counts, mem.tables
     addr, act, y = ws.addr, ws.act, ws.y
     ss = cmac_addresses(x, tables, addr, act)
     for k in range(addr.shape[0]):
@@ -721,8 +731,7 @@ def _train_at(x, theta0, dth, W, bitmap, counts, tables, fp, ip, kv, ws, obs, co
 
 
 @njit(cache=True)
-def train_step(theta0, h0x, h0y, theta1, h1x, h1y, dx, dy, tx, ty, W, bitmap, counts, tables, fp, ip, kv, ws, obs,
-               links, lo, hi):
+def train_step(theta0, h0x, h0y, theta1, h1x, h1y, dx, dy, tx, ty, mem, fp, ip, kv, ws, obs, arm):
     """Learn what the plant did. Returns (code, k_adjustments): code CODE_OK (trained),
     CODE_NO_JOINT_MOTION or CODE_NO_HAND_MOTION; k_adjustments = elbows the retina found near an
     obstacle.
@@ -734,14 +743,15 @@ def train_step(theta0, h0x, h0y, theta1, h1x, h1y, dx, dy, tx, ty, W, bitmap, co
     dx, dy          float       desired unit hand direction of the step (the desired context)
     tx, ty          float       target (lu): no postural step within acura of it; NO_TARGET (inf):
                                 none, every step is constrained (playback has no CloseEnough())
-    W, bitmap, counts, tables   the LTM: float64[M, n], uint8[M], uint32[M], CMACTables (trained)
+    mem             CMACArrays  the LTM (trained)
     fp, ip          float64[N_FP], int64[N_IP]  parameters (index table above)
     kv              float64[n-1]  the K vector of eq. 4.7
     ws              Workspace
     obs             ObstacleLayer (its K-CMAC is trained near obstacles)
-    links           float64[n]  link lengths (lu)
-    lo, hi          float64[n]  joint stops (rad): the postural step's null-space projection holds them
+    arm             ArmArrays   link lengths (lu) and joint stops (rad): the postural step's null-space
+                                projection holds the stops
     """
+    links = arm.links
     xt = ws.xt
     dth = ws.dth
     n = theta0.shape[0]
@@ -773,36 +783,96 @@ def train_step(theta0, h0x, h0y, theta1, h1x, h1y, dx, dy, tx, ty, W, bitmap, co
             xt[2 + i] = theta0[i]
         if obs.state[OBS_ACTIVE] != 0 and constrain and nadj == 0:
             nadj = obstacle_step(theta1, links, ws.pts, xt, obs, fp[F_ETA])
-        _train_at(xt, theta0, dth, W, bitmap, counts, tables, fp, ip, kv, ws, obs, constrain, links, lo, hi)
+        _train_at(xt, theta0, dth, mem, fp, ip, kv, ws, obs, constrain, arm)
     return CODE_OK, nadj
 
 
 @njit(cache=True)
-def kinematic_segment(theta, sx, sy, tx, ty, max_steps, links, lo, hi, ratchet, engaged, W, bitmap, counts, tables,
-                      fp, ip, kv, rng, ws, obs, acc, inv_q, C):
-    """Run one path segment on a kinematic plant (joint stops, ratchet). ``theta`` is updated in
-    place. Returns (completed, steps_taken).
+def propose_step(theta, hx, hy, tx, ty, sx, sy, on_line, arm, mem, fp, ip, kv, rng, ws, cmd, acc):
+    """One step's choice, the same on both paths (kinematic_segment; ArtformsPlanner.propose around
+    an external plant): the segment's progress noted, the aim point on the line (the target once
+    stalled), the line guard, then plan_step. Returns plan_step's (status, source); a step with no
+    move is counted in ``acc``.
+
+    theta           float64[n]  posture (rad)
+    hx, hy          float       hand at theta (lu)
+    tx, ty          float       target (lu)
+    sx, sy          float       where the segment's straight line starts (lu)
+    on_line         bool        the step belongs to a segment begun on that line (else it aims at
+                                the target, unguarded)
+    arm, mem, fp, ip, kv, rng, ws, cmd, acc   as plan_step
+    """
+    dist = np.sqrt((tx - hx) * (tx - hx) + (ty - hy) * (ty - hy))
+    if note_progress(ws.prog, dist, fp[F_STEP], ip[I_STALL]) or not on_line:
+        ax, ay = tx, ty
+    else:
+        ax, ay = aim_point(sx, sy, tx, ty, hx, hy, fp[F_LOOK])
+    if on_line:
+        guard_line(ws.prog, theta, arm, sx, sy, tx, ty, hx, hy, kv, fp, ip[I_STALL], ws)
+    status, src = plan_step(theta, hx, hy, ax, ay, arm, mem, fp, ip, kv, rng, ws, cmd, acc)
+    if status != STATUS_OK:
+        acc[A_NOMOVE] += 1.0
+    return status, src
+
+
+@njit(cache=True)
+def learn_step(theta0, h0x, h0y, theta1, h1x, h1y, tx, ty, heuristic, arm, mem, fp, ip, kv, ws, obs, acc):
+    """What a step did, learned and measured, the same on both paths: train_step with the
+    direction to the target from the hand before the step (``ws.xd``'s when the hand is on it),
+    the step's code, clearance and metrics into ``acc`` against the desired context ``ws.xd``
+    (propose_step's). Returns train_step's code.
+
+    theta0, h0x, h0y    float64[n], float, float  posture and hand before the step (rad, lu)
+    theta1, h1x, h1y    float64[n], float, float  posture and hand after it
+    tx, ty              float       target (lu)
+    heuristic           bool        the move came from a heuristic (metrics)
+    arm, mem, fp, ip, kv, ws, obs   as train_step; ``ws.inv_q`` and the LTM's generalization
+                                    (``ws.addr``'s length) weigh the slew rate
+    acc                 float64[ACC_SIZE]  the segment's metrics accumulator
+    """
+    n = theta0.shape[0]
+    rx = tx - h0x
+    ry = ty - h0y
+    dist = np.sqrt(rx * rx + ry * ry)
+    if dist > 0.0:
+        dx = rx / dist
+        dy = ry / dist
+    else:
+        dx = ws.xd[0]
+        dy = ws.xd[1]
+    code, nadj = train_step(theta0, h0x, h0y, theta1, h1x, h1y, dx, dy, tx, ty, mem, fp, ip, kv, ws, obs, arm)
+    count_code(acc, code)
+    if obs.state[OBS_COUNT] > 0:
+        accumulate_obstacles(acc, clearance(theta1, arm.links, ws.pts, obs), nadj)
+    for i in range(n):
+        ws.dth[i] = theta1[i] - theta0[i]
+    accumulate_step(acc, theta1, ws.dth, h1x - h0x, h1y - h0y, dx, dy, heuristic, kv, ws.xd, ws.prev_x, ws.inv_q,
+                    ws.addr.shape[0])
+    return code
+
+
+@njit(cache=True)
+def kinematic_segment(theta, sx, sy, tx, ty, max_steps, arm, ratchet, engaged, mem, fp, ip, kv, rng, ws, obs, acc):
+    """Run one path segment on a kinematic plant (joint stops, ratchet): propose_step, the move
+    clamped to the stops, learn_step. ``theta`` is updated in place. Returns (completed,
+    steps_taken).
 
     theta           float64[n]  posture (rad), updated
     sx, sy          float       where the segment's straight line starts (lu; the aim point's line)
     tx, ty          float       target (lu)
     max_steps       int         steps at most
-    links           float64[n]  link lengths (lu)
-    lo, hi          float64[n]  joint stops (rad); the ratchet tightens them
+    arm             ArmArrays   link lengths (lu) and joint stops (rad); the ratchet tightens the stops
     ratchet         bool        the seed's ratchet is on
     engaged         bool[1]     the ratchet's state, updated
-    W, bitmap, counts, tables   the LTM: float64[M, n], uint8[M], uint32[M], CMACTables
+    mem             CMACArrays  the LTM (trained)
     fp, ip          float64[N_FP], int64[N_IP]  parameters (index table above)
     kv              float64[n-1]  the K vector of eq. 4.7
     rng             uint64[1]   generator state, advanced
     ws              Workspace
     obs             ObstacleLayer
     acc             float64[ACC_SIZE]  the segment's metrics accumulator
-    inv_q           float64[n+2]  1 / the LTM's quantization (slew rate)
-    C               int         the LTM's generalization (slew rate)
     """
-    pts = ws.pts
-    dth = ws.dth
+    links, lo, hi = arm.links, arm.lo, arm.hi
     n = theta.shape[0]
     cmd = np.empty(n)
     theta1 = np.empty(n)
@@ -813,27 +883,12 @@ def kinematic_segment(theta, sx, sy, tx, ty, max_steps, links, lo, hi, ratchet, 
         if dist <= acura:
             return True, steps
         steps += 1
-        if note_progress(ws.prog, dist, fp[F_STEP], ip[I_STALL]):
-            ax, ay = tx, ty
-        else:
-            ax, ay = aim_point(sx, sy, tx, ty, hx, hy, fp[F_LOOK])
-        guard_line(ws.prog, theta, links, lo, hi, sx, sy, tx, ty, hx, hy, kv, fp, ip[I_STALL], ws)
-        status, src = plan_step(theta, hx, hy, ax, ay, links, lo, hi, W, bitmap, counts, tables, fp, ip, kv, rng, ws, cmd,
-                                acc)
+        status, src = propose_step(theta, hx, hy, tx, ty, sx, sy, True, arm, mem, fp, ip, kv, rng, ws, cmd, acc)
         if status != STATUS_OK:
-            acc[A_NOMOVE] += 1.0
             continue
         clamp_joints(cmd, lo, hi, theta1)
         h1x, h1y = fk(theta1, links)
-        code, nadj = train_step(theta, hx, hy, theta1, h1x, h1y, rx / dist, ry / dist, tx, ty, W, bitmap, counts,
-                                tables, fp, ip, kv, ws, obs, links, lo, hi)
-        count_code(acc, code)
-        if obs.state[OBS_COUNT] > 0:
-            accumulate_obstacles(acc, clearance(theta1, links, pts, obs), nadj)
-        for i in range(n):
-            dth[i] = theta1[i] - theta[i]
-        accumulate_step(acc, theta1, dth, h1x - hx, h1y - hy, rx / dist, ry / dist, src == SOURCE_HEURISTIC, kv,
-                        ws.xd, ws.prev_x, inv_q, C)
+        learn_step(theta, hx, hy, theta1, h1x, h1y, tx, ty, src == SOURCE_HEURISTIC, arm, mem, fp, ip, kv, ws, obs, acc)
         for i in range(n):
             theta[i] = theta1[i]
         if ratchet:
@@ -868,7 +923,7 @@ class ArtformsPlanner:
         lo, hi = self.arm.reach_limits()
         self.ws.starts[:] = reach_starts(lo, hi, RECONFIGURE_STARTS)
         self.acc = new_accumulator()
-        self._inv_q = 1.0 / np.asarray(self.ltm.config.quantization)
+        self.ws.inv_q[:] = 1.0 / np.asarray(self.ltm.config.quantization)
         self._engaged = np.zeros(1, dtype=np.bool_)
         self._cmd = np.zeros(n)
         self.home = np.radians(np.asarray(cfg["home_posture_deg"], dtype=np.float64))
@@ -976,14 +1031,16 @@ class ArtformsPlanner:
         if self.segment_start is None or self.segment_target is None:
             raise RuntimeError("end_segment() without begin_segment()")
         pathlength = float(np.hypot(*(self.segment_target - self.segment_start)))
+        used = self.ltm.memory_vectors()
         return SegmentMetrics.from_accumulator(
             self.acc, segment=segment, target_index=target_index, target=self.segment_target, completed=completed,
-            pathlength=pathlength, memory_vectors=self.ltm.memory_vectors(),
-            memory_fraction=self.ltm.memory_fraction(), wall_time_s=wall_time_s)
+            pathlength=pathlength, memory_vectors=used, memory_fraction=used / self.ltm.config.memory_size,
+            wall_time_s=wall_time_s)
 
     def reached(self, hand: object) -> bool:
         tgt = self._target(None)
-        return float(np.hypot(*(np.asarray(hand)[:2] - tgt))) <= self.cfg["acura"]
+        h = np.asarray(hand, dtype=np.float64)
+        return math.hypot(float(h[0]) - float(tgt[0]), float(h[1]) - float(tgt[1])) <= self.cfg["acura"]
 
     def _target(self, target: object | None) -> np.ndarray:
         """``target`` checked, or the segment's; TargetError when there is neither."""
@@ -999,22 +1056,11 @@ class ArtformsPlanner:
         h = np.asarray(hand, dtype=np.float64).reshape(-1)[:2]
         if not np.all(np.isfinite(h)):
             raise JointStateError(f"hand position is not finite: {h}")
-        ax, ay = float(tgt[0]), float(tgt[1])
-        detour = note_progress(self.ws.prog, float(np.hypot(ax - h[0], ay - h[1])), self.fp[F_STEP],
-                               int(self.ip[I_STALL]))
-        if self.fp[F_LOOK] > 0.0 and self.segment_start is not None and target is None and not detour:
-            ax, ay = aim_point(float(self.segment_start[0]), float(self.segment_start[1]), ax, ay, float(h[0]),
-                               float(h[1]), self.fp[F_LOOK])
-        if self.fp[F_GUARD] > 0.0 and self.segment_start is not None and target is None:
-            guard_line(self.ws.prog, th, self.arm.links, self.arm.min_joints, self.arm.max_joints,
-                       float(self.segment_start[0]), float(self.segment_start[1]), float(tgt[0]), float(tgt[1]),
-                       float(h[0]), float(h[1]), self.kv, self.fp, int(self.ip[I_STALL]), self.ws)
-        status, src = plan_step(th, float(h[0]), float(h[1]), ax, ay, self.arm.links,
-                                self.arm.min_joints, self.arm.max_joints, self.ltm.weights, self.ltm.bitmap,
-                                self.ltm.counts, self.ltm.tables, self.fp, self.ip, self.kv, self.rng, self.ws, self._cmd,
-                                self.acc)
-        if status != STATUS_OK:
-            self.acc[A_NOMOVE] += 1.0
+        on_line = self.segment_start is not None and target is None
+        start = self.segment_start if on_line else tgt
+        status, src = propose_step(th, float(h[0]), float(h[1]), float(tgt[0]), float(tgt[1]), float(start[0]),
+                                   float(start[1]), on_line, self.arm.arrays, self.ltm.arrays, self.fp, self.ip, self.kv,
+                                   self.rng, self.ws, self._cmd, self.acc)
         return Proposal(command=self._cmd.copy() if status == STATUS_OK else th.copy(), ok=status == STATUS_OK,
                         heuristic=src == SOURCE_HEURISTIC, direction=self.ws.xd[:2].copy())
 
@@ -1026,21 +1072,14 @@ class ArtformsPlanner:
         h0 = np.asarray(hand0, dtype=np.float64)[:2]
         h1 = np.asarray(hand1, dtype=np.float64)[:2]
         tgt = self._target(target)
-        # the desired context is the step's aim (the proposal's direction); the direction the step's
-        # training and hand effort are reckoned against is the target's from the hand, as in the fused
-        # loop (kinematic_segment), so both paths learn and measure the same with line_lookahead
-        xd = np.concatenate([proposal.direction, t0])
-        rx, ry = float(tgt[0] - h0[0]), float(tgt[1] - h0[1])
-        dist = math.sqrt(rx * rx + ry * ry)
-        d = np.array([rx / dist, ry / dist]) if dist > 0.0 else proposal.direction
-        code, nadj = train_step(t0, h0[0], h0[1], t1, h1[0], h1[1], d[0], d[1], tgt[0], tgt[1], self.ltm.weights,
-                                self.ltm.bitmap, self.ltm.counts, self.ltm.tables, self.fp, self.ip, self.kv, self.ws,
-                                self._obs, self.arm.links, self.arm.min_joints, self.arm.max_joints)
-        count_code(self.acc, code)
-        if self._obs_state[OBS_COUNT] > 0:
-            accumulate_obstacles(self.acc, clearance(t1, self.arm.links, self.ws.pts, self._obs), nadj)
-        accumulate_step(self.acc, t1, t1 - t0, h1[0] - h0[0], h1[1] - h0[1], d[0], d[1], proposal.heuristic, self.kv,
-                        xd, self.ws.prev_x, self._inv_q, self.cfg["general"])
+        # the desired context is the step's aim (the proposal's direction) at the posture before it;
+        # learn_step reckons the training and the hand effort against the target's direction from
+        # the hand, as the fused loop (kinematic_segment) does: both paths learn and measure the same
+        self.ws.xd[:2] = proposal.direction
+        self.ws.xd[2:] = t0
+        code = learn_step(t0, float(h0[0]), float(h0[1]), t1, float(h1[0]), float(h1[1]), float(tgt[0]), float(tgt[1]),
+                          bool(proposal.heuristic), self.arm.arrays, self.ltm.arrays, self.fp, self.ip, self.kv, self.ws,
+                          self._obs, self.acc)
         self.arm.update_ratchet(t1)
         self.total_steps += 1
         return int(code)
@@ -1049,9 +1088,7 @@ class ArtformsPlanner:
         """Playback training (§4.8.10.1): direct inverse + postural step from a recorded move."""
         code, _ = train_step(np.asarray(theta0, dtype=np.float64), hand0[0], hand0[1],
                              np.asarray(theta1, dtype=np.float64), hand1[0], hand1[1], 0.0, 0.0, NO_TARGET, NO_TARGET,
-                             self.ltm.weights, self.ltm.bitmap, self.ltm.counts, self.ltm.tables, self.fp,
-                             self._playback_ip(), self.kv, self.ws, self._obs, self.arm.links, self.arm.min_joints,
-                             self.arm.max_joints)
+                             self.ltm.arrays, self.fp, self._playback_ip(), self.kv, self.ws, self._obs, self.arm.arrays)
         return int(code)
 
     def _playback_ip(self) -> np.ndarray:
@@ -1072,11 +1109,9 @@ class ArtformsPlanner:
         if not begun:
             reset_progress(self.ws.prog)
         done, steps = kinematic_segment(theta, float(start[0]), float(start[1]), float(tgt[0]), float(tgt[1]),
-                                        int(max_steps or self.cfg["max_steps_per_segment"]), self.arm.links,
-                                        self.arm.min_joints, self.arm.max_joints, bool(self.cfg["ratchet"]),
-                                        self._engaged, self.ltm.weights, self.ltm.bitmap, self.ltm.counts,
-                                        self.ltm.tables, self.fp, self.ip, self.kv, self.rng, self.ws, self._obs,
-                                        self.acc, self._inv_q, self.cfg["general"])
+                                        int(max_steps or self.cfg["max_steps_per_segment"]), self.arm.arrays,
+                                        bool(self.cfg["ratchet"]), self._engaged, self.ltm.arrays, self.fp, self.ip,
+                                        self.kv, self.rng, self.ws, self._obs, self.acc)
         self.arm.ratchet_engaged = bool(self._engaged[0])
         self.total_steps += int(steps)
         return bool(done), int(steps)

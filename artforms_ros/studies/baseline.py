@@ -4,105 +4,17 @@ Unlike the planner it needs the kinematic model (the Jacobian). Each step moves 
 step length toward the target: dtheta = J^T (J J^T + mu^2 I)^-1 dx over the joints not held
 at a stop, plus a null-space term pulling toward the curvate posture (the same objective as
 eq. 4.7) and away from the joint stops, with the planner's clamping and ratchet, so the two can
-be compared on the same targets, starts and metrics (``artforms compare``).
+be compared on the same targets, starts and metrics (``artforms compare``). The kernels live in
+``core/resolved_rate.py`` (the planner's stall detour borrows their move).
 """
 
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
-from artforms_ros.core.arm import clamp_joints, fk, jacobian, ratchet_update, stop_aware_dls, to_target
-from artforms_ros.core.constraints import postural_step
+from artforms_ros.core.arm import ArmArrays
 from artforms_ros.core.errors import ConfigError
-
-
-@njit(cache=True)
-def dls_step(theta, links, dx, dy, mu, pts, jac, out):
-    """out = J^T (J J^T + mu^2 I)^-1 (dx, dy) for the 2 x n hand Jacobian."""
-    jacobian(theta, links, pts, jac)
-    n = theta.shape[0]
-    a = mu * mu
-    b = 0.0
-    d = mu * mu
-    for j in range(n):
-        a += jac[0, j] * jac[0, j]
-        b += jac[0, j] * jac[1, j]
-        d += jac[1, j] * jac[1, j]
-    det = a * d - b * b
-    u = (d * dx - b * dy) / det
-    v = (-b * dx + a * dy) / det
-    for j in range(n):
-        out[j] = jac[0, j] * u + jac[1, j] * v
-
-
-@njit(cache=True)
-def dls_move(theta, links, lo, hi, ex, ey, mu2, kv, null_gain, limit_gain, pts, jac, frozen, ddj, proj, dth):
-    """The comparator's joint move for the hand step (ex, ey) lu at ``theta``, into ``dth``: the
-    active-set DLS step over the joints the stops leave free (``stop_aware_dls``, damping
-    ``mu2`` lu^2), plus, projected into the null space of the free joints' Jacobian, null_gain
-    times the postural step of eq. 4.7 and limit_gain times the pull toward the middle of each
-    joint's range, (mid - theta) / half-range (rad). ``pts``, ``jac``, ``frozen``, ``ddj`` and
-    ``proj`` are scratch (see :func:`dls_segment`)."""
-    n = theta.shape[0]
-    jacobian(theta, links, pts, jac)
-    stop_aware_dls(theta, lo, hi, jac, ex, ey, mu2, frozen, dth)
-    if null_gain > 0.0 or limit_gain > 0.0:
-        if null_gain > 0.0:
-            postural_step(theta, kv, null_gain, ddj)
-        else:
-            for j in range(n):
-                ddj[j] = 0.0
-        if limit_gain > 0.0:
-            for j in range(n):
-                half = 0.5 * (hi[j] - lo[j])
-                ddj[j] += limit_gain * (0.5 * (hi[j] + lo[j]) - theta[j]) / half
-        # (I - J_f^+ J_f) ddj over the free joints
-        jx = 0.0
-        jy = 0.0
-        for j in range(n):
-            if frozen[j]:
-                ddj[j] = 0.0
-            jx += jac[0, j] * ddj[j]
-            jy += jac[1, j] * ddj[j]
-        stop_aware_dls(theta, lo, hi, jac, jx, jy, 1e-12, frozen, proj)
-        for j in range(n):
-            if not frozen[j]:
-                dth[j] += ddj[j] - proj[j]
-
-
-@njit(cache=True)
-def dls_segment(theta, tx, ty, links, lo, hi, step, acura, mu, kv, null_gain, limit_gain, ratchet, engaged, max_steps,
-                pts, jac, dth, ddj, frozen):
-    """Run a straight-line segment with DLS; returns (completed, steps). theta updated in place;
-    lo/hi are tightened in place when the ratchet engages (engaged[0]).
-
-    Stop handling, as the planner's arm has it and more: the task step is the active-set DLS step
-    (stop_aware_dls: joints at a stop that would be pushed further out are frozen and the step is
-    re-solved on the others), the result is clamped to the stops, and the ratchet (section
-    4.4.1.1) engages as in the planner. The null-space term is null_gain times the postural step
-    of eq. 4.7 plus limit_gain times a joint-limit-avoidance pull toward the middle of each joint's
-    range, (mid - theta) / half-range (radians per step at a stop), both projected into the null
-    space of the free joints' Jacobian."""
-    n = theta.shape[0]
-    trial = np.empty(n)
-    proj = np.empty(n)
-    steps = 0
-    while steps < max_steps:
-        hx, hy, rx, ry, dist = to_target(theta, links, tx, ty)
-        if dist <= acura:
-            return True, steps
-        s = min(step, dist)
-        dls_move(theta, links, lo, hi, s * rx / dist, s * ry / dist, mu * mu, kv, null_gain, limit_gain, pts, jac,
-                 frozen, ddj, proj, dth)
-        for j in range(n):
-            trial[j] = theta[j] + dth[j]
-        clamp_joints(trial, lo, hi, theta)
-        if ratchet:
-            engaged[0] = ratchet_update(theta, lo, hi, engaged[0])
-        steps += 1
-    hx, hy = fk(theta, links)
-    return np.sqrt((tx - hx) ** 2 + (ty - hy) ** 2) <= acura, steps
+from artforms_ros.core.resolved_rate import DLSScratch, dls_segment, dls_step
 
 
 class DLSController:
@@ -116,20 +28,18 @@ class DLSController:
         self.null_gain, self.limit_gain, self.ratchet = float(null_gain), float(limit_gain), bool(ratchet)
         self.kv = np.ones(n - 1) if kv is None else np.asarray(kv, float)
         self.engaged = np.zeros(1, dtype=np.bool_)
-        self._pts = np.zeros((n + 1, 2))
-        self._jac = np.zeros((2, n))
-        self._dth = np.zeros(n)
-        self._ddj = np.zeros(n)
-        self._frozen = np.zeros(n, dtype=np.bool_)
+        self._arm = ArmArrays(self.links, self.lo, self.hi)
+        self._sc = DLSScratch.allocate(n)
 
     def step_once(self, theta: np.ndarray, direction: np.ndarray) -> np.ndarray:
-        dls_step(theta, self.links, float(direction[0]), float(direction[1]), self.mu, self._pts, self._jac, self._dth)
-        return self._dth.copy()
+        sc = self._sc
+        dls_step(theta, self.links, float(direction[0]), float(direction[1]), self.mu, sc.pts, sc.jac, sc.dth)
+        return sc.dth.copy()
 
     def segment(self, theta: np.ndarray, target: np.ndarray, max_steps: int = 1000) -> tuple[bool, int]:
-        done, steps = dls_segment(theta, float(target[0]), float(target[1]), self.links, self.lo, self.hi, self.step,
-                                  self.acura, self.mu, self.kv, self.null_gain, self.limit_gain, self.ratchet,
-                                  self.engaged, max_steps, self._pts, self._jac, self._dth, self._ddj, self._frozen)
+        done, steps = dls_segment(theta, float(target[0]), float(target[1]), self._arm, self.step, self.acura, self.mu,
+                                  self.kv, self.null_gain, self.limit_gain, self.ratchet, self.engaged, max_steps,
+                                  self._sc)
         return bool(done), int(steps)
 
 

@@ -17,7 +17,7 @@ from typing import Any, Callable
 import numpy as np
 from numba import njit
 
-from artforms_ros.studies.baseline import dls_step
+from artforms_ros.core.resolved_rate import dls_step
 from artforms_ros.core.cmac import CMAC, CMACConfig, cmac_lookup, cmac_lookup_learn
 from artforms_ros.core.config import load_config, make_config
 from artforms_ros.studies.experiment import run_experiment

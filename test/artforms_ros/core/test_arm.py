@@ -106,3 +106,15 @@ def test_null_space_projection_leaves_the_hand_still_and_holds_the_stops(seed):
     assert not np.allclose(out, 0.0)
     for j in range(n):
         assert not (theta[j] >= arm.max_joints[j] and out[j] > 0) and not (theta[j] <= arm.min_joints[j] and out[j] < 0)
+
+
+def test_the_kernel_record_holds_the_arms_own_arrays_so_the_ratchet_tightens_both():
+    from artforms_ros.core.arm import PlanarArm
+
+    arm = PlanarArm(np.full(4, 4.0), np.radians([10.0] * 4), np.radians([210.0] * 4), ratchet=True)
+    rec = arm.arrays
+    assert rec.links is arm.links and rec.lo is arm.min_joints and rec.hi is arm.max_joints and arm.arrays is rec
+    arm.update_ratchet(np.radians([90.0, 150.0, 150.0, 150.0]))
+    assert np.degrees(rec.lo[1]) == pytest.approx(90.0) and np.degrees(rec.hi[1]) == pytest.approx(180.0)
+    arm.max_joints = np.radians([200.0] * 4)
+    assert arm.arrays.hi is arm.max_joints

@@ -308,3 +308,27 @@ def test_a_version_1_memory_still_loads():
         np.testing.assert_array_equal(d2.weights, c.weights)
         d2.save(p)
         assert CMAC.read_header(p)["version"] == 2
+
+
+def test_memory_vectors_counts_the_rows_with_any_weight_as_the_numpy_expression_does():
+    from artforms_ros.core.cmac import CMAC, CMACConfig
+
+    m = CMAC(CMACConfig(input_dims=2, output_dims=3, quantization=(0.1, 0.1), generalization=4, memory_size=500))
+    assert m.memory_vectors() == 0
+    rng = np.random.default_rng(3)
+    rows = rng.choice(500, 40, replace=False)
+    m.weights[rows, rng.integers(0, 3, 40)] = rng.normal(size=40)
+    m.weights[rows[0], :] = 0.0                 # written and back to zero: not in use
+    m.weights[rows[1], 2] = np.nan              # a NaN counts as a weight (the old expression's "!= 0")
+    assert m.memory_vectors() == int(np.count_nonzero(np.any(m.weights != 0.0, axis=1))) == 39
+    assert m.memory_fraction() == pytest.approx(39 / 500)
+
+
+def test_the_kernel_record_is_the_memory_itself_and_follows_a_replaced_array():
+    from artforms_ros.core.cmac import CMAC, CMACConfig
+
+    m = CMAC(CMACConfig(input_dims=2, output_dims=1, quantization=(0.1, 0.1), generalization=4, memory_size=64))
+    rec = m.arrays
+    assert rec.weights is m.weights and rec.bitmap is m.bitmap and rec.counts is m.counts and m.arrays is rec
+    m.weights = m.weights.copy()
+    assert m.arrays.weights is m.weights
