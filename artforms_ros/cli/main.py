@@ -72,7 +72,7 @@ def _cmd_sweep(a: argparse.Namespace) -> int:
 
     grid = parse_grid(a.grid)
     res = run_sweep(Path(a.out), grid, config=a.config, seeds=a.seeds, segments=a.segments,
-                    workers=a.workers or os.cpu_count(), scheduler=a.scheduler)
+                    fixed=parse_settings(a.set), workers=a.workers or os.cpu_count(), scheduler=a.scheduler)
     rows = res["rows"]
     stable = sum(r["stable"] == "True" for r in rows)
     print(f"sweep: {len(rows)} runs in {res['results']} ({res['ran']} run now), {stable} converged and stable")
@@ -314,6 +314,8 @@ def _add_sweep(sub) -> None:
     sw.add_argument("--grid", action="append", required=True, metavar="KEY=v1,v2",
                     help="a configuration key and its values (repeatable): --grid general=32,64 "
                     "--grid quantization_hand=0.02,0.04")
+    sw.add_argument("--set", action="append", metavar="KEY=VALUE", help="a configuration key over every cell "
+                    "(repeatable), e.g. --set hashing=unh: the grid over a variant of the base configuration")
     sw.add_argument("--seeds", type=int, nargs="+", default=[0], help="run seeds of every cell (default 0)")
     sw.add_argument("--segments", type=positive_int, default=1000, help="path segments per run")
     sw.add_argument("--out", default="runs/sweep", help="output directory (finished cells are not rerun)")

@@ -125,6 +125,40 @@ def bench_planner(planner: ArtformsPlanner, passes: int = 20) -> dict[str, float
             "trained_steps": clean_steps, "all_steps_per_second": steps / wall, "heuristic_steps": heur}
 
 
+def bench_split_step(planner: ArtformsPlanner, steps: int = 2000, blocks: int = 5) -> float:
+    """Microseconds per step of the split path PRIM runs around an external plant (propose, the
+    command clamped on the arm model, observe; begin_segment / end_segment per segment, so the
+    per-segment costs are in), a trained planner, chained round its targets: the median over
+    ``blocks`` blocks of ``steps`` steps after one warm-up block. PRIM's own cost per planning
+    step without DDS, messages or the node."""
+    cfg = planner.cfg
+    arm = planner.arm
+    targets = [t for t in cfg["targets"] if arm.reachable(t)]
+    theta = arm.clamp(planner.home)
+    k = 0
+    per_step = []
+    for b in range(blocks + 1):
+        n = 0
+        t0 = time.perf_counter()
+        while n < steps:
+            tg = targets[k % len(targets)]
+            k += 1
+            planner.begin_segment(arm.hand(theta), tg)
+            for _ in range(int(cfg["max_steps_per_segment"])):
+                h = arm.hand(theta)
+                if planner.reached(h):
+                    break
+                prop = planner.propose(theta, h)
+                new = arm.clamp(prop.command)
+                planner.observe(theta, h, new, arm.hand(new), prop)
+                theta = new
+                n += 1
+            planner.end_segment(planner.reached(arm.hand(theta)), segment=k, target_index=0, wall_time_s=0.0)
+        if b > 0:
+            per_step.append((time.perf_counter() - t0) / max(n, 1) * 1e6)
+    return float(np.median(per_step))
+
+
 def bench_dls(n: int) -> dict[str, float]:
     links = np.full(n, 37.0 / n)
     theta = np.radians(np.r_[90.0, np.full(n - 1, 150.0)])
@@ -303,12 +337,14 @@ def _bench_in_process(quick: bool) -> dict[str, Any]:
     res["planner_3joint_trained_steps_per_second"] = r3["steps_per_second"]
     res["planner_3joint_heuristic_steps_during_bench"] = r3["heuristic_steps"]
     res["planner_3joint_trained_steps_timed"] = r3["trained_steps"]
+    res["planner_3joint_split_step_us"] = bench_split_step(p3, steps=500 if quick else 2000)
     p9 = _trained_planner(None, str(config_file("seed_9joint_uncurl.yaml")), 200 if quick else 300)
     r9 = bench_planner(p9, passes=5 if quick else 20)
     res["planner_9joint_trained_steps_per_second"] = r9["steps_per_second"]
     res["planner_9joint_heuristic_steps_during_bench"] = r9["heuristic_steps"]
     res["planner_9joint_trained_steps_timed"] = r9["trained_steps"]
     res["planner_9joint_all_steps_per_second"] = r9["all_steps_per_second"]
+    res["planner_9joint_split_step_us"] = bench_split_step(p9, steps=500 if quick else 2000)
     # the same arm under the configuration rule's primary-task keys (arm_config.derived_config):
     # the postural step projected into the hand's null space, steps aimed back onto the line,
     # posture corrections at the rate of the hand, the detour

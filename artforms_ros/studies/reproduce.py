@@ -2,7 +2,9 @@
 
 Runs the experiments behind Figs. 4.2-4.5 (postural drift and memory use), Appendix C
 (generalization slew rate vs C and q_h), Figs. 4.21/4.22 (9-joint uncurling), Tables 4.1 and 5.1,
-section 4.8.12 (critic noise), section 5.5 (obstacles), long runs of the shipped configurations and
+section 4.8 (the gross parameterization P1-P4, P_u, P_o and the memory-size series, through
+`artforms sweep` on Dask), section 4.8.12 (critic noise), section 5.5 (obstacles), long runs of the
+shipped configurations and
 the generated robustness suite, and writes
 ``report.md`` with the measured figures next to each run's metrics.csv / summary.json / PNGs.
 """
@@ -208,6 +210,97 @@ def scale_50(out: Path, segments: int, window: int) -> list[str]:
     return lines + windowed_markdown(windowed_table(r.rows, window)) + [""]
 
 
+#: the seed's gross parameterizations P = (C, q_h x 100, q_j x 10, M) (§4.8.5, §4.8.6): C the
+#: generalization, q_h the hand direction's quantization, q_j the joints' (deg), M the memory size
+SEED_PARAMETERIZATIONS = {"P1": (32, 4, 8), "P2": (32, 8, 8), "P3": (64, 4, 4), "P4": (64, 4, 8)}
+SEED_EXTREMES = {"P_u": ((32, 2, 2, 20000), "19817 vectors (99.1 % of M), slew rate > 500 %, worse than table lookup"),
+                 "P_o": ((32, 16, 16, 5000), "699 vectors, twice the best hand effort and postural error (mean and "
+                                             "variance), the least slew rate of all")}
+#: the memory sizes of the seed's §4.8.9 series, P = (32, 4, 8, M)
+ANOMALY_SIZES = tuple(range(23990, 24011))
+
+
+def _p_keys(c: int, qh: int, qj: int) -> dict[str, float]:
+    return {"general": c, "quantization_hand": qh / 100.0, "quantization_joint_deg": qj / 10.0}
+
+
+def _p_of(row: dict) -> tuple[int, int, int]:
+    return (int(row["general"]), int(round(float(row["quantization_hand"]) * 100)),
+            int(round(float(row["quantization_joint_deg"]) * 10)))
+
+
+def _sweep_row_text(label: str, p: str, row: dict, seed_says: str) -> str:
+    return (f"| {label} | {p} | {row['memory_vectors']} ({100 * float(row['memory_fraction']):.1f} %) | "
+            f"{float(row['heuristic_density_last_100']):.4f} | {float(row['postural_error_last_100']):.3f} | "
+            f"{float(row['hand_effort_last_100']):.4f} | {float(row['slew_rate_last_100']):.1f} | "
+            f"{row['completed_segments']}/{row['segments']} | {seed_says} |")
+
+
+def parameter_study(out: Path, quick: bool = False, workers: int = 2) -> list[str]:
+    """Seed §4.8 through `artforms sweep` (the embedded Dask cluster): the grid that holds the
+    seed's winners P1-P4 (C 32/64 x q_h 0.04/0.08 x q_j 0.4/0.8 deg at M 20000), the under- and
+    over-generalizing P_u and P_o, and the §4.8.9 series over M = 23990 ... 24010 at P1 with the
+    seed's additive hashing beside the default mixed hashing. The 3-joint chained, constrained
+    task (`seed_3joint_chained`), additive (`unh`) hashing as the seed's CMAC had, one run seed."""
+    from artforms_ros.studies.sweep import run_sweep
+
+    segments = 300 if quick else 1000
+    base = "seed_3joint_chained.yaml"
+    root = out / "sec4_8"
+    print(f"[reproduce] sec4_8: the parameter study on Dask ({workers} workers), {segments} segments per run",
+          flush=True)
+    grid = run_sweep(root / "grid", {"general": [32, 64], "quantization_hand": [0.04, 0.08],
+                                     "quantization_joint_deg": [0.4, 0.8]},
+                     config=base, seeds=[0], segments=segments, fixed={"memsize": 20000, "hashing": "unh"},
+                     workers=workers)
+    by_p = {_p_of(r): r for r in grid["rows"]}
+    lines = [f"## Seed §4.8: the gross parameterization, through `artforms sweep` (3 joints chained, constrained, "
+             f"additive hashing, {segments} segments, last 100 judged)", "",
+             "P = (C, q_h x 100, q_j x 10, M): C the generalization, q_h the hand direction's quantization, q_j the "
+             "joints' (deg), M the memory size.", "",
+             "| | P | memory vectors U (u) | heuristic density | postural error | hand effort | slew rate % | completed "
+             "| the seed |", "|---|---|---|---|---|---|---|---|---|"]
+    winners = set(SEED_PARAMETERIZATIONS.values())
+    for name, p in SEED_PARAMETERIZATIONS.items():
+        lines.append(_sweep_row_text(name, f"({p[0]}, {p[1]}, {p[2]}, 20000)", by_p[p], "one of the four winners"))
+    for p in sorted(set(by_p) - winners):
+        lines.append(_sweep_row_text("", f"({p[0]}, {p[1]}, {p[2]}, 20000)", by_p[p], "not among the winners"))
+    extremes = {}
+    for name, ((c, qh, qj, m), says) in SEED_EXTREMES.items():
+        r = run_sweep(root / name, {"memsize": [m]}, config=base, seeds=[0], segments=segments,
+                      fixed={**_p_keys(c, qh, qj), "hashing": "unh"}, workers=workers)["rows"][0]
+        extremes[name] = r
+        lines.append(_sweep_row_text(name, f"({c}, {qh}, {qj}, {m})", r, says))
+    sizes = ANOMALY_SIZES[8:15] if quick else ANOMALY_SIZES
+    series = run_sweep(root / "memsize", {"hashing": ["unh", "mixed"], "memsize": list(sizes)}, config=base,
+                       seeds=[0], segments=segments, fixed=_p_keys(32, 4, 8), workers=workers)["rows"]
+    lines += ["", f"The results are in `sec4_8/grid/results.csv`, `sec4_8/P_u`, `sec4_8/P_o` "
+              f"(`artforms sweep --grid general=32,64 --grid quantization_hand=0.04,0.08 --grid "
+              f"quantization_joint_deg=0.4,0.8 --set memsize=20000 --set hashing=unh --segments {segments}` "
+              f"gives the grid), heat maps beside them.", "",
+              f"### §4.8.9: performance against the memory size, M = {sizes[0]} ... {sizes[-1]} at P1", "",
+              "| hashing | postural error min / median / max | its M at the max | hand effort min / median / max "
+              "| memory vectors min / max | heuristic steps (last 100), max |", "|---|---|---|---|---|---|"]
+    curves = {}
+    for h in ("unh", "mixed"):
+        rows = sorted((r for r in series if r["hashing"] == h), key=lambda r: int(r["memsize"]))
+        pe = np.array([float(r["postural_error_last_100"]) for r in rows])
+        he = np.array([float(r["hand_effort_last_100"]) for r in rows])
+        u = [int(r["memory_vectors"]) for r in rows]
+        worst = int(rows[int(np.argmax(pe))]["memsize"])
+        lines.append(f"| {h} | {pe.min():.3f} / {np.median(pe):.3f} / {pe.max():.3f} | {worst} | {he.min():.4f} / "
+                     f"{np.median(he):.4f} / {he.max():.4f} | {min(u)} / {max(u)} | "
+                     f"{max(int(r['heuristic_steps_last_100']) for r in rows)} |")
+        curves[f"postural error ({h})"] = pe.tolist()
+        curves[f"hand effort x 100 ({h})"] = (100 * he).tolist()
+    plot_curves(list(sizes), curves, root / "memsize" / "memsize_series.png", "memory size M (vectors)",
+                "last-100 mean", f"P1 = (32, 4, 8, M): performance against M")
+    lines += ["", "The seed (§4.8.9, Figs. 4.13/4.14): a low but measurable change of the trajectories with M at a "
+              "granularity of one vector, traced to the additive hash's modulus folding the virtual space; M = 24002 "
+              "showed a constraint violation on one line. Plot: `sec4_8/memsize/memsize_series.png`.", ""]
+    return lines
+
+
 def robustness_lines(summary: dict, family: str, sub: str) -> list[str]:
     """The report's section on one robustness suite (``summary`` of ``robustness.run_suite``,
     written under ``sub``)."""
@@ -313,6 +406,7 @@ def reproduce(out: Path, quick: bool = False) -> Path:
     # --- Long runs ------------------------------------------------------------------------------------
     lines += long_runs(out, 1000 if quick else 5000, 250 if quick else 500)
     lines += scale_50(out, 200 if quick else 1000, 50 if quick else 100)
+    lines += parameter_study(out, quick)
     # --- Section 5.5: obstacle avoidance -----------------------------------------------------------
     ro = _run("sec5_5_4joint_obstacle", "seed_4joint_obstacle.yaml", out, 500)
     on = ro.planner.cfg["obstacle_onset"]

@@ -88,14 +88,19 @@ def parse_grid(items: Sequence[str]) -> dict[str, list[Any]]:
     return grid
 
 
-def make_cells(grid: Mapping[str, Sequence[Any]], seeds: Sequence[int], *, base: str, segments: int) -> list[Cell]:
-    """Every combination of the grid's values for every seed (seeds innermost)."""
+def make_cells(grid: Mapping[str, Sequence[Any]], seeds: Sequence[int], *, base: str, segments: int,
+               fixed: Mapping[str, Any] | None = None) -> list[Cell]:
+    """Every combination of the grid's values for every seed (seeds innermost). ``fixed`` keys
+    (the same in every cell, ``--set``) are part of each cell's id, so a resumed directory never
+    mixes two variants."""
     keys = list(grid)
     cells = []
+    extra = {"fixed": dict(sorted(fixed.items()))} if fixed else {}
     for combo in itertools.product(*(grid[k] for k in keys)):
         params = tuple(zip(keys, combo))
         for seed in seeds:
-            doc = json.dumps({"base": base, "segments": segments, "params": params, "seed": seed}, sort_keys=True)
+            doc = json.dumps({"base": base, "segments": segments, "params": params, "seed": seed, **extra},
+                             sort_keys=True)
             cells.append(Cell(hashlib.sha256(doc.encode()).hexdigest()[:12], params, int(seed)))
     return cells
 
@@ -128,15 +133,20 @@ def read_results(path: Path) -> list[dict[str, str]]:
 
 
 def run_sweep(out: Path, grid: Mapping[str, Sequence[Any]], *, config: str, seeds: Sequence[int], segments: int,
-              workers: int | None = None, scheduler: str | None = None, stream=None,
-              submit_cell: Callable[..., dict[str, Any]] = run_cell) -> dict[str, Any]:
-    """Run every cell not yet in ``out/results.csv`` on Dask (see the module docstring); returns
+              fixed: Mapping[str, Any] | None = None, workers: int | None = None, scheduler: str | None = None,
+              stream=None, submit_cell: Callable[..., dict[str, Any]] = run_cell) -> dict[str, Any]:
+    """Run every cell not yet in ``out/results.csv`` on Dask (see the module docstring); ``fixed``
+    keys go over every cell (``--set``: a grid over a variant of the base configuration). Returns
     {cells, ran, rows (all, as read back), results (the CSV path), plots}."""
+    fixed = dict(fixed or {})
+    both = sorted(set(fixed) & set(grid))
+    if both:
+        raise ConfigError(f"{', '.join(both)}: both a grid key and a fixed (--set) key; give it one way")
     stream = stream or sys.stderr
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    load_config(_config_path(config), {k: v[0] for k, v in grid.items()})      # a bad base or value: now, not in a worker
-    cells = make_cells(grid, seeds, base=str(config), segments=segments)
+    load_config(_config_path(config), {**fixed, **{k: v[0] for k, v in grid.items()}})  # a bad value: now, not in a worker
+    cells = make_cells(grid, seeds, base=str(config), segments=segments, fixed=fixed)
     path = out / "results.csv"
     old = read_results(path)
     done = {r["cell"] for r in old}
@@ -145,7 +155,8 @@ def run_sweep(out: Path, grid: Mapping[str, Sequence[Any]], *, config: str, seed
     if old and list(old[0].keys()) != columns:
         raise ConfigError(f"{path} holds a sweep over other columns ({', '.join(old[0].keys())}); give another --out")
     (out / "sweep.json").write_text(json.dumps({"config": str(config), "segments": segments, "seeds": list(seeds),
-                                                "grid": {k: list(v) for k, v in grid.items()}}, indent=1) + "\n")
+                                                "fixed": fixed, "grid": {k: list(v) for k, v in grid.items()}},
+                                               indent=1) + "\n")
     print(f"[sweep] {len(cells)} runs ({len(cells) // max(len(seeds), 1)} cells x {len(seeds)} seeds), "
           f"{segments} segments each; {len(cells) - len(todo)} already in {path}, {len(todo)} to run", file=stream,
           flush=True)
@@ -156,7 +167,7 @@ def run_sweep(out: Path, grid: Mapping[str, Sequence[Any]], *, config: str, seed
             if new:
                 w.writeheader()
                 f.flush()
-            for k, (cell, row) in enumerate(_execute(todo, config, segments, workers, scheduler, submit_cell), 1):
+            for k, (cell, row) in enumerate(_execute(todo, config, segments, fixed, workers, scheduler, submit_cell), 1):
                 w.writerow({"cell": cell.cell_id, **{p: _value_text(v) for p, v in cell.params},
                             "seed": cell.seed, **row})
                 f.flush()
@@ -175,12 +186,12 @@ def _config_path(config: str) -> Path:
     return config_file(config)
 
 
-def _execute(todo: Sequence[Cell], config: str, segments: int, workers: int | None, scheduler: str | None,
-             submit_cell: Callable[..., dict[str, Any]]) -> Iterable[tuple[Cell, dict[str, Any]]]:
+def _execute(todo: Sequence[Cell], config: str, segments: int, fixed: Mapping[str, Any], workers: int | None,
+             scheduler: str | None, submit_cell: Callable[..., dict[str, Any]]) -> Iterable[tuple[Cell, dict[str, Any]]]:
     """(cell, row) as each run finishes, on the embedded or the given Dask cluster."""
     from artforms_ros.studies.cluster import run_on_dask
 
-    jobs = [(c, (str(_config_path(config)), c.overrides(), segments)) for c in todo]
+    jobs = [(c, (str(_config_path(config)), {**fixed, **c.overrides()}, segments)) for c in todo]
     yield from run_on_dask(jobs, submit_cell, workers=workers, scheduler=scheduler, key_prefix="artforms-sweep")
 
 

@@ -64,3 +64,24 @@ def test_a_sweep_runs_on_a_scheduler_and_worker_started_separately(tmp_path):
         res = run_sweep(tmp_path / "out", parse_grid(["general=32,64"]), config="seed_3joint_chained.yaml",
                         seeds=[0], segments=SEGMENTS, scheduler=address)
     assert res["ran"] == 2 and len(res["rows"]) == 2 and res["plots"] == []      # one key: no heat map
+
+
+def test_fixed_keys_go_over_every_cell_and_into_its_id(tmp_path):
+    """--set memsize=5000 over a one-key grid: every run has the fixed memory size (u = U / 5000), the
+    cells are other cells than the same grid without it, and a key both fixed and in the grid is
+    refused before anything runs."""
+    g = {"general": [32, 64]}
+    plain = make_cells(g, [0], base="seed_3joint_chained.yaml", segments=SEGMENTS)
+    fixed = make_cells(g, [0], base="seed_3joint_chained.yaml", segments=SEGMENTS, fixed={"memsize": 5000})
+    assert {c.cell_id for c in plain}.isdisjoint(c.cell_id for c in fixed)
+    res = run_sweep(tmp_path, g, config="seed_3joint_chained.yaml", seeds=[0], segments=SEGMENTS, workers=1,
+                    fixed={"memsize": 5000})
+    assert res["ran"] == 2
+    for r in res["rows"]:
+        assert float(r["memory_fraction"]) == pytest.approx(int(r["memory_vectors"]) / 5000, abs=1e-6)
+    with pytest.raises(ConfigError, match="both a grid key and a fixed"):
+        run_sweep(tmp_path / "x", g, config="seed_3joint_chained.yaml", seeds=[0], segments=SEGMENTS,
+                  fixed={"general": 32})
+    with pytest.raises(ConfigError):
+        run_sweep(tmp_path / "y", g, config="seed_3joint_chained.yaml", seeds=[0], segments=SEGMENTS,
+                  fixed={"memsize": -1})
