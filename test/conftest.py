@@ -21,7 +21,7 @@ try:
 except ImportError:
     HAVE_RCLPY = False
 #: a test file that needs rclpy mentions one of these
-_ROS_MARKERS = ("rclpy", "ros_testing", "ros_context", "ros_domain")
+_ROS_MARKERS = ("rclpy", "ros_testing", "hierarchy_testing", "ros_context", "ros_domain")
 
 
 def pytest_configure(config):

@@ -157,6 +157,47 @@ def test_the_test_tree_mirrors_the_packages():
         assert (ROOT / Path(*rel.parts[:-1])).is_dir(), f"{rel} mirrors no package folder"
 
 
+#: modules that only declare (exception types, records, parameter tables): no test file of their own;
+#: what uses them is tested. A module is allowed here only while it defines no function beyond
+#: dunder methods and properties (checked below), so logic added to one needs its test file.
+DECLARATIONS = ("artforms_ros/core/errors.py", "artforms_ros/bags/errors.py", "artforms_ros/bags/records.py")
+
+
+def _declares_only(path: Path) -> bool:
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+            dunder = node.name.startswith("__") and node.name.endswith("__")
+            prop = any(isinstance(d, ast.Name) and d.id == "property" for d in node.decorator_list)
+            if not (dunder or prop):
+                return False
+    return True
+
+
+def test_every_module_with_logic_has_a_test_file_of_its_own_in_the_mirrored_folder():
+    """test/<package path>/test_<module>.py (or test_<module>_<aspect>.py) for every module of the
+    three packages; a node's parameter table (*_params.py declaring only) and DECLARATIONS are
+    exempt, the latter only while they declare only."""
+    tests = list((ROOT / "test").rglob("test_*.py"))
+    missing, not_declaring = [], []
+    for pkg in PACKAGES:
+        for f in sorted((ROOT / pkg).rglob("*.py")):
+            rel = f.relative_to(ROOT)
+            if f.name.startswith("__"):
+                continue
+            if str(rel) in DECLARATIONS:
+                if not _declares_only(f):
+                    not_declaring.append(str(rel))
+                continue
+            if f.name.endswith("_params.py") and _declares_only(f):     # a node's parameter table
+                continue
+            folder = ROOT / "test" / rel.parent
+            if not any(t.parent == folder and (t.name == f"test_{f.stem}.py" or t.name.startswith(f"test_{f.stem}_"))
+                       for t in tests):
+                missing.append(str(rel))
+    assert not missing, f"modules without a test file of their own (test/<their folder>/test_<module>.py): {missing}"
+    assert not not_declaring, f"exempt modules that define functions now (give them a test file): {not_declaring}"
+
+
 def test_the_import_resolver_sees_what_a_module_imports(tmp_path):
     # the checks above are only as good as this: a relative, an absolute and a guarded import
     found = module_imports(ROOT / "artforms_ros" / "run" / "processes.py")

@@ -119,6 +119,11 @@ def arm_configuration(links: Sequence[float], min_deg: Sequence[float] | None = 
     n = len(ln)
     if n < 2:
         raise ConfigError(f"an arm needs at least 2 links, got {n}")
+    bad_links = [i for i, v in enumerate(ln) if not (math.isfinite(v) and v > 0.0)]
+    if bad_links:
+        # before anything is derived from the reach (a NaN link would surface as a derived key's error)
+        raise ConfigError(f"link length(s) {bad_links} (0 = base) must be finite and > 0 lu, got "
+                          f"{[ln[i] for i in bad_links]}")
     lo = _vector("min_joints_deg", min_deg, n, 10.0)
     hi = _vector("max_joints_deg", max_deg, n, 210.0)
     bad = [i for i in range(n) if lo[i] >= hi[i]]

@@ -79,3 +79,18 @@ def test_summary_lines_are_a_short_table_of_the_summary():
     assert len({l.index(l.split("  ")[-1].strip()) for l in lines}) == 1      # one column of values
     empty = summary_lines(summarize([], memory_vectors=0, memory_fraction=0.0, wall_time_s=0.0, total_steps=0))
     assert empty[-1].endswith("0 at - steps/s")
+
+
+def test_metrics_writer_resume_drops_a_row_cut_short(tmp_path):
+    from artforms_ros.core.metrics import MetricsWriter, SegmentMetrics, read_metric_rows
+
+    p = tmp_path / "metrics.csv"
+    row = _row(SegmentMetrics, 2)
+    with MetricsWriter(p) as w:
+        w.write(row)
+    with open(p, "a") as f:
+        f.write("1,1,1.0,1.0,Tr")                 # SIGKILL mid-row
+    with MetricsWriter(p, append=True) as w:
+        assert len(w.rows) == 1
+        w.write(row)
+    assert len(read_metric_rows(p)) == 2 and p.read_text().count("\n") == 3

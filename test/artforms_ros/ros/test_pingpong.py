@@ -3,7 +3,6 @@ this machine, and the profile every node process writes when ``ARTFORMS_PROFILE`
 
 from __future__ import annotations
 
-import os
 import pstats
 import signal
 import subprocess
@@ -12,20 +11,6 @@ import time
 
 from artforms_ros.ros.node_main import PROFILE_ENV
 from artforms_ros.run.processes import node_env
-from artforms_ros.run.transport_limit import measure_pingpong
-
-
-def test_pingpong_counts_every_exchange_and_stops_its_echo_process(tmp_path):
-    res = measure_pingpong(300, joints=3, blocks=3, log_dir=tmp_path)
-    assert res["pingpong_exchanges"] == 300 and res["pingpong_joints"] == 3
-    assert 0 < res["pingpong_exchanges_per_second_min"] <= res["pingpong_exchanges_per_second"] \
-        <= res["pingpong_exchanges_per_second_max"]
-    assert 0 < res["pingpong_round_trip_median_us"] <= res["pingpong_round_trip_p90_us"]
-    log = (tmp_path / "pingpong_echo.log").read_text()
-    assert "echoing artforms_ping on artforms_pong" in log, log
-    # stopped with the measurement: no echo process of this test is left
-    left = subprocess.run(["pgrep", "-f", f"pingpong.*{tmp_path.name}"], capture_output=True, text=True).stdout
-    assert not left.strip()
 
 
 def test_a_node_process_writes_its_profile_when_asked(tmp_path):

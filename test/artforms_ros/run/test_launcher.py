@@ -26,18 +26,6 @@ def test_launch_file_is_valid_python():
         assert f'executable="{exe}"' in src
 
 
-def test_cli_registers_run_and_playback():
-    from artforms_ros.cli.main import build_parser
-
-    p = build_parser()
-    a = p.parse_args(["run", "--segments", "5", "--no-record", "--domain-id", "7"])
-    assert a.segments == 5 and a.no_record and a.domain_id == 7
-    with pytest.raises(SystemExit):
-        p.parse_args(["run", "--record", "x", "--no-record"])
-    a = p.parse_args(["playback", "b", "--out", "o.npz"])
-    assert a.bag == "b" and a.memory is None
-
-
 def test_node_dying_at_startup_is_reported_and_cleaned_up(tmp_path, ros_domain):
     from artforms_ros.core.errors import HierarchyError
     from artforms_ros.run.launcher import run_hierarchy
@@ -53,62 +41,11 @@ def test_node_dying_at_startup_is_reported_and_cleaned_up(tmp_path, ros_domain):
     assert left == [], f"processes left behind: {left}"
 
 
-def test_a_node_killed_while_starting_is_reported_with_its_signal_and_its_log(tmp_path):
-    """A node SIGKILLed before it wrote anything: the report says it was killed, by what, and that
-    its log is empty (the launcher's own first line names what was started); a node that wrote
-    lines before dying shows them."""
-    import signal
-    import sys
-
-    from artforms_ros.run.processes import NodeProcess, exit_text
-
-    import os
-    import time
-
-    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
-    script = tmp_path / "slow.py"
-    script.write_text("import time, sys\ntime.sleep(30)\n")
-    q = NodeProcess("slow", "slow", {}, tmp_path / "slow.log", {**env, "PYTHONPATH": str(tmp_path)},
-                    python=sys.executable)
-    q.kill()
-    assert q.ended() == "was killed by SIGKILL (signal 9)" and exit_text(-signal.SIGTERM).startswith("was killed by SIGTERM")
-    tail = q.log_tail()
-    assert "wrote nothing" in tail and str(q.log_path) in tail, tail
-    assert q.log_path.read_text().startswith("[launcher] slow: ")
-    talk = tmp_path / "talk.py"
-    talk.write_text("import time\nprint('loading the memory', flush=True)\ntime.sleep(30)\n")
-    r = NodeProcess("talk", "talk", {}, tmp_path / "talk.log", {**env, "PYTHONPATH": str(tmp_path)},
-                    python=sys.executable)
-    deadline = time.monotonic() + 20
-    while "loading the memory" not in r.log_path.read_text() and time.monotonic() < deadline:
-        time.sleep(0.05)
-    r.kill()
-    assert "loading the memory" in r.log_tail() and "wrote nothing" not in r.log_tail()
-    assert exit_text(2) == "exited with code 2" and exit_text(None) == "is still running"
-    for proc in (q, r):
-        proc.stop(grace_s=0.1, term_s=0.1)
-
-
 def _row(cls, v=0):
     from dataclasses import fields
 
     return cls(**{f.name: True if f.name == "completed" else "" if f.name == "failure_codes" else v
                   for f in fields(cls)})
-
-
-def test_metrics_writer_resume_drops_a_row_cut_short(tmp_path):
-    from artforms_ros.core.metrics import MetricsWriter, SegmentMetrics, read_metric_rows
-
-    p = tmp_path / "metrics.csv"
-    row = _row(SegmentMetrics, 2)
-    with MetricsWriter(p) as w:
-        w.write(row)
-    with open(p, "a") as f:
-        f.write("1,1,1.0,1.0,Tr")                 # SIGKILL mid-row
-    with MetricsWriter(p, append=True) as w:
-        assert len(w.rows) == 1
-        w.write(row)
-    assert len(read_metric_rows(p)) == 2 and p.read_text().count("\n") == 3
 
 
 def test_a_domain_running_this_packages_nodes_is_refused(ros_context, ros_domain):
@@ -183,69 +120,6 @@ def test_a_run_refused_for_its_targets_starts_nothing_and_writes_nothing(tmp_pat
         run_hierarchy(cfg, segments=2, record=bag, out_dir=out, progress=False, timeout_s=30)
     assert not out.exists() and not (tmp_path / "runs").exists() and not bag.exists()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["far.yaml"]
-
-
-def test_progress_lines_off_a_terminal_come_by_time_in_order_and_end_with_the_true_count():
-    """Off a terminal: a line every every_s seconds of the run (TASK's elapsed_s), in order, also
-    when statuses in between never arrive; the last line says the true count, at the end of the
-    run and when it is stopped early (it once said 0/300 after an interrupt)."""
-    import io
-
-    from artforms_ros.run.run_monitor import ProgressDisplay
-
-    for missing in (set(), {10, 20, 150, 299}):
-        buf = io.StringIO()
-        d = ProgressDisplay(buf, every_s=10.0, bar=False)
-        for k in range(1, 301):
-            if k not in missing:
-                d.update({"segments": k, "of": 300, "reached": k, "failed": 0, "elapsed_s": k * 0.1})
-        d.close()
-        lines = [ln for ln in buf.getvalue().splitlines() if "progress:" in ln]
-        counts = [int(ln.split("progress: ")[1].split("/")[0]) for ln in lines]
-        assert counts == sorted(counts) and counts[-1] == 300
-        assert 3 <= len(lines) <= 4, lines                    # 30 s of run: ~10 s apart, not one per 10 segments
-    buf = io.StringIO()
-    d = ProgressDisplay(buf, every_s=10.0, bar=False)
-    for k in range(1, 124):
-        d.update({"segments": k, "of": 300, "reached": k, "failed": 0, "elapsed_s": k * 0.01})
-    d.close()                                                 # stopped at 123 of 300 after 1.2 s
-    assert buf.getvalue().splitlines()[-1].startswith("  progress: 123/300 segments")
-
-def test_the_run_monitor_relays_every_progress_status_in_order(ros_context, ros_domain):
-    """300 progress statuses of TASK published 2 ms apart (TASK sends one a segment; a segment
-    takes tens of ms at the least): the monitor's drain gives all of them, in the order they were
-    sent. (A burst beyond the topic's history depth, 200, is not held by DDS's keep-last history;
-    the display's line at every multiple crossed covers a status lost so.)"""
-    import time
-
-    from diagnostic_msgs.msg import DiagnosticArray
-    from rclpy.node import Node
-
-    from artforms_ros.core.contract import DIAGNOSTICS_TOPIC, StatusKind, status_name
-    from artforms_ros.run.run_monitor import RunMonitor
-    from artforms_ros.ros.diagnostics import diag_array, diag_status
-    from artforms_ros.ros.ros_contract import qos
-
-    mon = RunMonitor(ros_domain)
-    node = Node("task_sim", context=ros_context)
-    try:
-        pub = node.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, qos(DIAGNOSTICS_TOPIC, 200))
-        deadline = time.monotonic() + 20
-        while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
-            time.sleep(0.05)
-        got = []
-        for k in range(1, 301):
-            vals = {"segments": k, "of": 300, "reached": k, "failed": 0, "elapsed_s": 0.01 * k, "last_reason": ""}
-            pub.publish(diag_array(node, [diag_status(status_name("task_sim", StatusKind.PROGRESS), vals)]))
-            time.sleep(0.002)
-            got += [int(p["segments"]) for p, _ in mon.drain()]
-        while len(got) < 300 and time.monotonic() < deadline:
-            got += [int(p["segments"]) for p, _ in mon.drain()]
-            time.sleep(0.05)
-        assert got == list(range(1, 301))
-    finally:
-        node.destroy_node()
-        mon.close()
 
 
 def _sockets(pid: int) -> list[tuple[str, str, int]]:

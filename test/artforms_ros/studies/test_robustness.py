@@ -1,4 +1,5 @@
-"""The converged / stable criteria, the windowed table, and the generated robustness suite."""
+"""studies.robustness: the generated suites (curvate and user families), their runs, resumption and
+reports, `artforms robustness` / `stability` / `config` (the criteria themselves: test_criteria.py)."""
 
 import csv
 import io
@@ -10,54 +11,9 @@ import pytest
 from artforms_ros.cli.main import main
 from artforms_ros.core.config import make_config
 from artforms_ros.core.constraints import line_floor
-from artforms_ros.studies.criteria import (CONVERGE_WINDOW, judge, postural_bound, windowed_markdown,
-                                   windowed_table)
+from artforms_ros.studies.criteria import postural_bound
 from artforms_ros.core.planner import ArtformsPlanner
 from artforms_ros.studies.robustness import FLOOR_FRACTION, LINK_RATIO, REACH, cell_config, derived_config, generate_suite, run_suite
-
-
-def rows(m, **cols):
-    base = {"completed": 1.0, "heuristic_steps": 0.0, "heuristic_density": 0.0, "postural_error": 1.0,
-            "slew_rate": 15.0, "hand_effort": 0.02, "path_deviation": 0.02, "memory_vectors": 1000.0}
-    out = [dict(base, segment=float(i)) for i in range(m)]
-    for k, spans in cols.items():
-        for (a, b, v) in spans:
-            for i in range(a, b):
-                out[i][k] = v
-    return out
-
-
-def test_a_clean_run_converges_after_one_window_and_is_stable():
-    v = judge(rows(600), 3)
-    assert (v.converged, v.stable, v.segments_to_converge) == (True, True, CONVERGE_WINDOW)
-
-
-def test_convergence_waits_for_a_window_free_of_heuristic_steps_and_bounds():
-    assert judge(rows(800, heuristic_steps=[(0, 300, 1.0)]), 3).segments_to_converge == 500
-    assert judge(rows(800, postural_error=[(0, 800, postural_bound(3) + 0.1)]), 3).converged is False
-    assert judge(rows(800, postural_error=[(0, 800, postural_bound(3) + 0.1)]), 9).converged is True
-    v = judge(rows(800, slew_rate=[(0, 800, 31.0)]), 3)
-    assert not v.converged and "slew 31.0% > 30%" in v.reason
-    v = judge(rows(800, path_deviation=[(0, 800, 0.06)], completed=[(700, 701, 0.0)]), 3)
-    assert not v.converged and "path deviation" in v.reason and "1 failed" in v.reason
-    assert judge(rows(800, hand_effort=[(0, 800, 0.2)]), 3).converged      # a zig-zag along the line is not judged
-    assert not judge(rows(150), 3).converged
-
-
-def test_stability_breaks_on_a_late_heuristic_or_slew_window_only():
-    late = rows(1500, heuristic_density=[(1000, 1100, 0.02)], heuristic_steps=[(1000, 1100, 1.0)])
-    v = judge(late, 4)
-    assert v.converged and not v.stable and 901 <= v.first_unstable_segment <= 1000
-    assert judge(rows(1500, slew_rate=[(1000, 1060, 80.0)]), 4).stable is False   # window mean 0.6*80+0.4*15 = 54
-    assert judge(rows(1500, slew_rate=[(1000, 1040, 80.0)]), 4).stable is True    # window mean 0.4*80+0.6*15 = 41
-    assert postural_bound(3) == pytest.approx(3.0) and postural_bound(11) == pytest.approx(9.0)
-
-
-def test_windowed_table_sums_and_means():
-    t = windowed_table(rows(1200, heuristic_steps=[(0, 10, 2.0)], memory_vectors=[(1000, 1200, 1500.0)]), 500)
-    assert [(w["first"], w["last"]) for w in t] == [(0, 499), (500, 999), (1000, 1199)]
-    assert t[0]["heuristic_steps"] == 20 and t[1]["heuristic_steps"] == 0 and t[2]["memory_vectors"] == 1500
-    assert len(windowed_markdown(t)) == 2 + 3
 
 
 def test_generated_suite_is_deterministic_untuned_and_reachable():
@@ -155,22 +111,6 @@ def test_the_generator_refuses_a_line_along_which_the_stops_forbid_the_posture()
     assert _line_ok(stopped, t0, a, b) is None
 
 
-def test_floors_judge_the_posture_against_what_the_line_allows():
-    """A run whose postural error on one target sits at that line's attainable floor (far above
-    the fixed bound) converges when judged with the floors, not without them; above the floor by
-    more than the bound it does not."""
-    rr = rows(900)
-    for i, r in enumerate(rr):
-        r["target_index"] = float(i % 3)
-        if i % 3 == 1:
-            r["postural_error"] = 25.0
-    assert judge(rr, 4).converged is False
-    v = judge(rr, 4, floors={0: 0.0, 1: 24.0, 2: 0.0})
-    assert v.converged and v.stable
-    worse = judge(rr, 4, floors={0: 0.0, 1: 5.0, 2: 0.0})
-    assert not worse.converged and "above the attainable" in worse.reason
-
-
 def test_the_user_family_draws_every_line_reachable_and_its_floors():
     from artforms_ros.core.arm import PlanarArm
     from artforms_ros.core.constraints import line_points
@@ -203,27 +143,6 @@ def test_run_suite_user_family_reports_both_judgements(tmp_path):
     cfg = json.loads(next((tmp_path / "cells").iterdir()).joinpath("config.json").read_text())
     assert cfg["artforms"]["postural_projection"] == "nullspace"
     assert "user family" in (tmp_path / "report.md").read_text()
-
-
-def test_artforms_config_writes_a_file_experiment_takes_unchanged(tmp_path, capsys):
-    from artforms_ros.core.config import load_config
-    from artforms_ros.studies.experiment import run_experiment
-
-    out = tmp_path / "arm.yaml"
-    assert main(["config", "--links", "4", "1.2", "6", "5", "--min-deg", "-10", "30", "40", "35",
-                 "--max-deg", "200", "220", "230", "240", "--targets", "5", "--joint-names", "a", "b", "c", "d",
-                 "--out", str(out)]) == 0
-    cfg = load_config(out)
-    assert cfg.n == 4 and cfg["linkages"] == [4.0, 1.2, 6.0, 5.0] and len(cfg["targets"]) == 5
-    assert cfg["general"] == derived_config(4)["general"] and "# receptive field shape" in out.read_text()
-    assert "joint_names" in (tmp_path / "arm_ros_params.yaml").read_text()
-    res = run_experiment(cfg, segments=5, plots=False, progress=False)
-    assert len(res.rows) == 5
-    assert main(["config", "--links", "4", "1.2", "--out", str(out)]) == 2          # exists, no --force
-    assert main(["config", "--links", "4", "1.2", "--home-deg", "300", "100", "--out", str(tmp_path / "b.yaml")]) == 2
-    assert "outside the stops" in capsys.readouterr().err
-    assert main(["config", "--links", "4", "1.2", "3", "--joint-names", "a", "a", "b",
-                 "--out", str(tmp_path / "c.yaml")]) == 2
 
 
 def test_robustness_set_refuses_a_malformed_or_unknown_key_before_any_run(tmp_path, capsys):

@@ -194,53 +194,6 @@ artforms_prim:
     assert rc == 2 and "unknown parameter(s) ['step_timeuot']" in out, out
 
 
-def test_help_starts_nothing(tmp_path):
-    for name, mod in MODULES.items():
-        p = subprocess.run([sys.executable, "-m", mod, "--help"], cwd=tmp_path, capture_output=True, text=True,
-                           timeout=60, env=_env())
-        assert p.returncode == 0, p.stderr
-        assert p.stdout.startswith(f"usage: {name}") and "config_file" in p.stdout
-        assert "ready" not in p.stdout + p.stderr and list(tmp_path.iterdir()) == []   # no runs/ directory
-
-
-def test_wrong_ros_args_give_one_line_and_exit_2(tmp_path):
-    """A malformed or unknown --ros-args gave rclpy's traceback; now one FATAL line naming it."""
-    for args, said in ((["--ros-args", "-p"], "trailing -p flag"), (["--ros-args", "--bogus"], "['--bogus']")):
-        p = subprocess.run([sys.executable, "-m", MODULES["servo_sim"], *args], cwd=tmp_path, capture_output=True,
-                           text=True, timeout=60, env=_env())
-        assert p.returncode == 2, p.stderr
-        assert "Traceback" not in p.stderr and "[FATAL] servo_sim: the command line's ROS arguments are not valid" \
-            in p.stderr and said in p.stderr, p.stderr
-
-
-def test_sigint_while_stepping_always_exits_zero(tmp_path, ros_domain):
-    """rclpy's shutdown race (a KeyboardInterrupt raised inside a take turned into RuntimeError
-    by pybind) made about one Ctrl-C in five exit 1; every one must exit 0."""
-    from artforms_ros.run.launcher import start_node
-    from artforms_ros.run.processes import node_env
-
-    env = node_env(ros_domain)
-    codes = []
-    for k in range(6):
-        out = tmp_path / f"r{k}"
-        procs = {"servo_sim": start_node("servo_sim", {}, out, env),
-                 "artforms_prim": start_node("artforms_prim", {"output_dir": str(out)}, out, env),
-                 "task_sim": start_node("task_sim", {"output_dir": str(out), "segments": 5000}, out, env)}
-        try:
-            deadline = time.monotonic() + 60
-            while not ((out / "metrics.csv").is_file() and len((out / "metrics.csv").read_text().splitlines()) > 2):
-                assert time.monotonic() < deadline and all(p.alive() for p in procs.values())
-                time.sleep(0.02)
-            time.sleep(0.05 * k)
-            for p in procs.values():
-                p.signal(2)
-            codes.append({n: p.proc.wait(timeout=30) for n, p in procs.items()})
-        finally:
-            for p in procs.values():
-                p.stop(grace_s=1)
-    assert all(c == {"servo_sim": 0, "artforms_prim": 0, "task_sim": 0} for c in codes), codes
-
-
 def test_every_node_parameter_is_documented(ctx, tmp_path):
     """docs/parameters.md holds the node tables as generated, and they are what the nodes declare:
     the schema nodes declare from NODE_PARAMS; the recorder's own declarations match its table."""

@@ -1,0 +1,30 @@
+"""studies.bench: `artforms bench --quick --no-dds` reports every in-process figure, and the split
+step (PRIM's own cost per planning step) is measured on a trained planner."""
+
+import json
+import math
+
+from artforms_ros.cli.main import main
+
+def test_bench_quick_reports_every_figure(capsys):
+    assert main(["bench", "--quick", "--json", "--no-dds"]) == 0
+    res = json.loads(capsys.readouterr().out)
+    for k in ("cmac_rectangular_compiled_lookup_us", "cmac_rectangular_compiled_in_loop_lookup_learn_us",
+              "cmac_tapered_numpy_lookup_learn_us", "planner_3joint_trained_steps_per_second",
+              "planner_9joint_trained_steps_per_second", "dls_step_3joint_us", "servo_9joint_1khz_realtime_factor",
+              "planner_3joint_split_step_us", "planner_9joint_split_step_us"):
+        assert res[k] > 0, k
+
+
+def test_the_split_step_is_timed_on_a_trained_planner_round_its_targets():
+    from artforms_ros.core.config import load_config
+    from artforms_ros.core.paths import config_file
+    from artforms_ros.studies.bench import bench_split_step
+    from artforms_ros.studies.experiment import run_experiment
+
+    pl = run_experiment(load_config(config_file("seed_3joint_chained")), segments=40, plots=False,
+                        progress=False).planner
+    before = pl.total_steps
+    us = bench_split_step(pl, steps=50, blocks=2)
+    assert math.isfinite(us) and us > 0
+    assert pl.total_steps - before >= 3 * 50              # the warm-up block and two timed blocks ran
