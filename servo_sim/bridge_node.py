@@ -109,10 +109,7 @@ class JointCommandBridge(Node):
 
     def _on_command(self, msg, info) -> None:
         """A joint_command with its MessageInfo (two arguments: rclpy then passes the info)."""
-        from artforms_ros.core.joint_map import degrees_text, limit_command
         from artforms_ros.ros.ros_sources import message_gid
-        from artforms_ros.ros.inputs import planner_posture
-        from artforms_ros.ros.ros_contract import safe_publish
 
         held = len(self.commands)
         self.commands.offer(message_gid(info), msg)

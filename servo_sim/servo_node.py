@@ -194,12 +194,10 @@ class ServoNode(Node):
         if not isinstance(self.plant, Plant):
             raise ConfigError(f"plant {type(self.plant).__name__} does not implement servo_sim.plant.Plant")
         if plant is None:
-            t0 = time.monotonic()
-            warm_up_plant(cfg, p, self.arm)
-            took = time.monotonic() - t0
-            if took > 2.0:
-                self.get_logger().info(f"the {self.plant.kind} arm's kernels compiled in {took:.1f} s (cached for "
-                                       f"the next start)")
+            from artforms_ros.ros.node_main import warming_up
+
+            with warming_up(self.get_logger(), f"the {self.plant.kind} arm"):
+                warm_up_plant(cfg, p, self.arm)
         self.kind = str(self.plant.kind)
         rtf = float(p["real_time_factor"])
         dynamic = isinstance(self.plant, DynamicPlant)
@@ -314,9 +312,7 @@ class ServoNode(Node):
 
     def _on_command(self, msg, info) -> None:
         """A joint_command with its MessageInfo (two arguments: rclpy then passes the info)."""
-        from artforms_ros.core.joint_map import degrees_text, limit_command
         from artforms_ros.ros.ros_sources import message_gid
-        from artforms_ros.ros.inputs import planner_posture
 
         held = len(self.commands)
         self.commands.offer(message_gid(info), msg)

@@ -18,7 +18,7 @@ from typing import Any, Callable, Sequence
 
 from artforms_ros.core.errors import ArtformsError, ConfigError
 
-__all__ = ["run_node", "node_help", "in_main_thread", "EXIT_CONFIG"]
+__all__ = ["run_node", "node_help", "in_main_thread", "warming_up", "EXIT_CONFIG"]
 
 EXIT_CONFIG = 2
 #: s: once the node's own shutdown (saving, closing bags) is done, the DDS teardown that follows
@@ -200,6 +200,38 @@ def run_node(make: Callable[[], Any], args: list[str] | None = None, name: str =
         if node is not None:
             watchdog.cancel()
     return rc
+
+
+class warming_up:
+    """``with warming_up(logger, "PRIM's planner"):`` around a node's warm-up (its numba kernels
+    loaded before it publishes anything): when it takes longer than ``after`` s -- a first start
+    after an install or an edit compiles them -- one INFO line says so while it runs, and one
+    when it is over with the time it took; a warm start says nothing."""
+
+    def __init__(self, logger: Any, what: str, after: float = 2.0):
+        import time
+
+        self._time = time.monotonic
+        self.logger, self.what, self.after = logger, what, float(after)
+        self.announced = False
+        self._timer = threading.Timer(self.after, self._announce)
+        self._timer.daemon = True
+
+    def _announce(self) -> None:
+        self.announced = True
+        self.logger.info(f"compiling {self.what}'s kernels (a first start after an install or an edit; cached "
+                         "for the next start): this takes up to a minute")
+
+    def __enter__(self) -> "warming_up":
+        self.t0 = self._time()
+        self._timer.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._timer.cancel()
+        self.took = self._time() - self.t0
+        if self.announced and exc[0] is None:
+            self.logger.info(f"{self.what}'s kernels ready after {self.took:.1f} s")
 
 
 def _teardown_watchdog(name: str, rc: int) -> threading.Timer:

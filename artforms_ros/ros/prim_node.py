@@ -139,7 +139,10 @@ class PrimNode(Node):
             self.planner = ArtformsPlanner.from_memory(self.cfg, self.memory_path)
         else:
             self.planner = ArtformsPlanner(self.cfg)
-        warm_up(self.cfg)
+        from artforms_ros.ros.node_main import warming_up
+
+        with warming_up(self.get_logger(), "PRIM's planner"):
+            warm_up(self.cfg)
         self.metrics = MetricsWriter(self.out_dir / "metrics.csv", append=bool(self.p["resume"]))
         # the filter sees the wire (robot convention): the stops are mapped to it
         lo, hi = self.jmap.limits_to_robot(self.planner.arm.min_joints, self.planner.arm.max_joints)

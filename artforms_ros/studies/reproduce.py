@@ -294,7 +294,7 @@ def parameter_study(out: Path, quick: bool = False, workers: int = 2) -> list[st
         curves[f"postural error ({h})"] = pe.tolist()
         curves[f"hand effort x 100 ({h})"] = (100 * he).tolist()
     plot_curves(list(sizes), curves, root / "memsize" / "memsize_series.png", "memory size M (vectors)",
-                "last-100 mean", f"P1 = (32, 4, 8, M): performance against M")
+                "last-100 mean", "P1 = (32, 4, 8, M): performance against M")
     lines += ["", "The seed (§4.8.9, Figs. 4.13/4.14): a low but measurable change of the trajectories with M at a "
               "granularity of one vector, traced to the additive hash's modulus folding the virtual space; M = 24002 "
               "showed a constraint violation on one line. Plot: `sec4_8/memsize/memsize_series.png`.", ""]

@@ -85,7 +85,7 @@ def test_metrics_writer_resume_drops_a_row_cut_short(tmp_path):
     from artforms_ros.core.metrics import MetricsWriter, SegmentMetrics, read_metric_rows
 
     p = tmp_path / "metrics.csv"
-    row = _row(SegmentMetrics, 2)
+    row = _uniform_row(SegmentMetrics, 2)
     with MetricsWriter(p) as w:
         w.write(row)
     with open(p, "a") as f:
@@ -94,3 +94,11 @@ def test_metrics_writer_resume_drops_a_row_cut_short(tmp_path):
         assert len(w.rows) == 1
         w.write(row)
     assert len(read_metric_rows(p)) == 2 and p.read_text().count("\n") == 3
+
+
+def _uniform_row(cls, v=0):
+    """A row of ``cls`` with every numeric field ``v`` (completed, no failure codes)."""
+    from dataclasses import fields
+
+    return cls(**{f.name: True if f.name == "completed" else "" if f.name == "failure_codes" else v
+                  for f in fields(cls)})

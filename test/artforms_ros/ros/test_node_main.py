@@ -64,3 +64,27 @@ def test_sigint_while_stepping_always_exits_zero(tmp_path, ros_domain):
             for p in procs.values():
                 p.stop(grace_s=1)
     assert all(c == {"servo_sim": 0, "artforms_prim": 0, "task_sim": 0} for c in codes), codes
+
+
+class _Log:
+    def __init__(self):
+        self.lines: list[str] = []
+
+    def info(self, text: str) -> None:
+        self.lines.append(text)
+
+
+def test_a_slow_warm_up_says_it_is_compiling_and_when_it_is_ready_a_quick_one_nothing():
+    from artforms_ros.ros.node_main import warming_up
+
+    quick = _Log()
+    with warming_up(quick, "PRIM's planner", after=5.0):
+        pass
+    assert quick.lines == []
+    slow = _Log()
+    with warming_up(slow, "the dynamic arm", after=0.05) as w:
+        deadline = time.monotonic() + 5.0
+        while not slow.lines and time.monotonic() < deadline:   # the announcement comes from its timer
+            time.sleep(0.01)
+    assert len(slow.lines) == 2 and slow.lines[0].startswith("compiling the dynamic arm's kernels")
+    assert slow.lines[1] == f"the dynamic arm's kernels ready after {w.took:.1f} s"

@@ -41,13 +41,6 @@ def test_node_dying_at_startup_is_reported_and_cleaned_up(tmp_path, ros_domain):
     assert left == [], f"processes left behind: {left}"
 
 
-def _row(cls, v=0):
-    from dataclasses import fields
-
-    return cls(**{f.name: True if f.name == "completed" else "" if f.name == "failure_codes" else v
-                  for f in fields(cls)})
-
-
 def test_a_domain_running_this_packages_nodes_is_refused(ros_context, ros_domain):
     from rclpy.node import Node
 
