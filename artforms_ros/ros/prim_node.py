@@ -141,7 +141,7 @@ class PrimNode(Node):
             self.planner = ArtformsPlanner(self.cfg)
         from artforms_ros.ros.node_main import warming_up
 
-        with warming_up(self.get_logger(), "PRIM's planner"):
+        with warming_up(self.get_logger(), "PRIM"):
             warm_up(self.cfg)
         self.metrics = MetricsWriter(self.out_dir / "metrics.csv", append=bool(self.p["resume"]))
         # the filter sees the wire (robot convention): the stops are mapped to it

@@ -78,7 +78,7 @@ def test_a_slow_warm_up_says_it_is_compiling_and_when_it_is_ready_a_quick_one_no
     from artforms_ros.ros.node_main import warming_up
 
     quick = _Log()
-    with warming_up(quick, "PRIM's planner", after=5.0):
+    with warming_up(quick, "PRIM", after=5.0):
         pass
     assert quick.lines == []
     slow = _Log()
