@@ -223,7 +223,13 @@ def quintic_coefficients(p0, v0, a0, p1, T: float, v1=0.0, a1=0.0) -> np.ndarray
 
 @njit(cache=True)
 def quintic_eval(coef, s, T, p, v, a):
-    """Evaluate the segment at time s (clamped to [0, T]) into p, v, a."""
+    """Evaluate the segment at time s (clamped to [0, T]) into p, v, a.
+
+    coef            float64[6, n]  the segment's quintic coefficients
+    s               float          time into the segment (s)
+    T               float          the segment's duration (s)
+    p, v, a         float64[n]     out: position, velocity, acceleration
+    """
     if s > T:
         s = T
     if s < 0.0:
@@ -260,7 +266,19 @@ def control_torque(qdes, vdes, ades, q, qd, kp, kd, tau_max, ff_on, weights, bit
     desired state, only more slowly. Clipping joint by joint turns the torque vector, and through
     the strongly coupled M^-1 of a long light chain the resulting acceleration can point away from
     it: measured on the 9-joint configuration, a 46-deg command saturated the torques and the arm
-    flailed between its stops (150-190 deg errors, 2 of 12 segments reached; scaled: 12/12)."""
+    flailed between its stops (150-190 deg errors, 2 of 12 segments reached; scaled: 12/12).
+
+    qdes, vdes, ades  float64[n]   the desired position, velocity and acceleration
+    q, qd           float64[n]     joint angles (rad) and rates (rad/s)
+    kp, kd          float64[n, n]  the PD gain matrices
+    tau_max         float64[n]     torque limits
+    ff_on           bool           the feedforward is applied
+    weights, bitmap, tables   the feedforward CMAC (as cmac_lookup)
+    xin             float64[3n]    scratch: the CMAC's input
+    addr, act       scratch: the CMAC's addresses and activations
+    ff, fb          float64[n]     out: the feedforward and the feedback torques
+    tau             float64[n]     out: the torque applied
+    """
     n = q.shape[0]
     if ff_on:
         for i in range(n):

@@ -189,7 +189,17 @@ def dyn_params(cfg: ArmDynamicsConfig) -> DynParams:
 @njit(cache=True)
 def mass_bias(q, qd, K, inertia, grav, fric, M, h, cs):
     """Fill M (n, n) with M(q) and h (n,) with Coriolis/centrifugal + gravity + friction.
-    ``cs`` is (4, n) scratch."""
+    ``cs`` is (4, n) scratch.
+
+    q, qd           float64[n]     joint angles (rad) and rates (rad/s)
+    K               float64[n, n]  the mass-matrix coefficients s_a s_b sum_i m_i L_ia L_ib (DynParams.K)
+    inertia         float64[n]     each link's inertia about its centre of mass
+    grav            float64[n]     the gravity torque coefficients g s_a sum_i m_i L_ia
+    fric            float64[n]     viscous friction per joint
+    M               float64[n, n]  out: M(q)
+    h               float64[n]     out: the bias torques
+    cs              float64[4, n]  scratch
+    """
     n = q.shape[0]
     phi = 0.0
     phid = 0.0
@@ -243,7 +253,12 @@ def cholesky_inplace(M):
 
 @njit(cache=True)
 def cholesky_solve(Lf, b, x):
-    """Solve (L L^T) x = b with the factor from cholesky_inplace (x may alias b)."""
+    """Solve (L L^T) x = b with the factor from cholesky_inplace (x may alias b).
+
+    Lf              float64[n, n]  the factor (its lower triangle)
+    b               float64[n]     the right-hand side
+    x               float64[n]     out: the solution
+    """
     n = Lf.shape[0]
     for i in range(n):
         s = b[i]
@@ -259,7 +274,18 @@ def cholesky_solve(Lf, b, x):
 
 @njit(cache=True)
 def forward_dynamics(q, qd, tau, K, inertia, grav, fric, qdd, M, h, cs):
-    """qdd = M(q)^-1 (tau - h(q, qd)); M is left holding the Cholesky factor."""
+    """qdd = M(q)^-1 (tau - h(q, qd)); M is left holding the Cholesky factor.
+
+    q, qd           float64[n]     joint angles (rad) and rates (rad/s)
+    tau             float64[n]     joint torques
+    K               float64[n, n]  the mass-matrix coefficients s_a s_b sum_i m_i L_ia L_ib (DynParams.K)
+    inertia         float64[n]     each link's inertia about its centre of mass
+    grav            float64[n]     the gravity torque coefficients g s_a sum_i m_i L_ia
+    fric            float64[n]     viscous friction per joint
+    qdd             float64[n]     out: the accelerations
+    M, h            float64[n, n], float64[n]  scratch: the mass matrix and the bias torques
+    cs              float64[4, n]  scratch
+    """
     mass_bias(q, qd, K, inertia, grav, fric, M, h, cs)
     for i in range(q.shape[0]):
         h[i] = tau[i] - h[i]
@@ -269,7 +295,19 @@ def forward_dynamics(q, qd, tau, K, inertia, grav, fric, qdd, M, h, cs):
 
 @njit(cache=True)
 def rk4_step(q, qd, tau, dt, K, inertia, grav, fric, M, h, cs, wk):
-    """One RK4 step of (q, qd) in place under constant tau. ``wk`` is (10, n) scratch."""
+    """One RK4 step of (q, qd) in place under constant tau. ``wk`` is (10, n) scratch.
+
+    q, qd           float64[n]     joint angles (rad) and rates (rad/s), updated
+    tau             float64[n]     joint torques (constant over the step)
+    dt              float          the step (s)
+    K               float64[n, n]  the mass-matrix coefficients s_a s_b sum_i m_i L_ia L_ib (DynParams.K)
+    inertia         float64[n]     each link's inertia about its centre of mass
+    grav            float64[n]     the gravity torque coefficients g s_a sum_i m_i L_ia
+    fric            float64[n]     viscous friction per joint
+    M, h            float64[n, n], float64[n]  scratch: the mass matrix and the bias torques
+    cs              float64[4, n]  scratch
+    wk              float64[10, n] scratch
+    """
     n = q.shape[0]
     q1 = wk[0]
     v1 = wk[1]
@@ -305,7 +343,18 @@ def apply_joint_stops(q, qd, lo, hi, K, inertia, grav, fric, M, h, cs, wk):
     """Hard stops: clamp q to [lo, hi]; then resolve the joints on a stop as unilateral
     constraints with plastic impulses (projected Gauss-Seidel on the impulse LCP: impulse
     lambda_j >= 0 pushes joint j away from its stop along M^-1 e_j, until no joint on a stop
-    moves into it). Any residue into a stop is zeroed. Returns True if a joint is on a stop."""
+    moves into it). Any residue into a stop is zeroed. Returns True if a joint is on a stop.
+
+    q, qd           float64[n]     joint angles (rad) and rates (rad/s), updated
+    lo, hi          float64[n]     joint stops (rad)
+    K               float64[n, n]  the mass-matrix coefficients s_a s_b sum_i m_i L_ia L_ib (DynParams.K)
+    inertia         float64[n]     each link's inertia about its centre of mass
+    grav            float64[n]     the gravity torque coefficients g s_a sum_i m_i L_ia
+    fric            float64[n]     viscous friction per joint
+    M, h            float64[n, n], float64[n]  scratch: the mass matrix and the bias torques
+    cs              float64[4, n]  scratch
+    wk              float64[10, n] scratch
+    """
     n = q.shape[0]
     hit = False
     for i in range(n):
@@ -367,7 +416,15 @@ def apply_joint_stops(q, qd, lo, hi, K, inertia, grav, fric, M, h, cs, wk):
 
 @njit(cache=True)
 def energy_kernel(q, qd, K, inertia, mlev, gravity, M, h, cs):
-    """(kinetic, potential) energy; potential = sum_i m_i g y_ci."""
+    """(kinetic, potential) energy; potential = sum_i m_i g y_ci.
+
+    q, qd           float64[n]     joint angles (rad) and rates (rad/s)
+    K, inertia      as mass_bias
+    mlev            float64[n]     the gravity levers without g (DynParams.mlev)
+    gravity         float          the gravitational acceleration
+    M, h            float64[n, n], float64[n]  scratch: the mass matrix and the bias torques
+    cs              float64[4, n]  scratch
+    """
     n = q.shape[0]
     zero = np.zeros(n)
     mass_bias(q, qd, K, inertia, zero, zero, M, h, cs)
@@ -385,7 +442,22 @@ def energy_kernel(q, qd, K, inertia, mlev, gravity, M, h, cs):
 
 @njit(cache=True)
 def simulate_kernel(q, qd, tau, dt, steps, K, inertia, grav, fric, lo, hi, M, h, cs, wk, log_q, log_qd):
-    """Open-loop simulation under constant torque; logs every step into log_q/log_qd (steps, n)."""
+    """Open-loop simulation under constant torque; logs every step into log_q/log_qd (steps, n).
+
+    q, qd           float64[n]     joint angles (rad) and rates (rad/s), updated
+    tau             float64[n]     joint torques
+    dt              float          the step (s)
+    steps           int            steps to run
+    K               float64[n, n]  the mass-matrix coefficients s_a s_b sum_i m_i L_ia L_ib (DynParams.K)
+    inertia         float64[n]     each link's inertia about its centre of mass
+    grav            float64[n]     the gravity torque coefficients g s_a sum_i m_i L_ia
+    fric            float64[n]     viscous friction per joint
+    lo, hi          float64[n]     joint stops (rad)
+    M, h            float64[n, n], float64[n]  scratch: the mass matrix and the bias torques
+    cs              float64[4, n]  scratch
+    wk              float64[10, n] scratch
+    log_q, log_qd   float64[steps, n]  out: every step's state
+    """
     for k in range(steps):
         rk4_step(q, qd, tau, dt, K, inertia, grav, fric, M, h, cs, wk)
         apply_joint_stops(q, qd, lo, hi, K, inertia, grav, fric, M, h, cs, wk)
@@ -397,7 +469,14 @@ def simulate_kernel(q, qd, tau, dt, steps, K, inertia, grav, fric, lo, hi, M, h,
 @njit(cache=True)
 def contacts_kernel(pts, centres, radii, link_radius, out):
     """Segments pts[i]->pts[i+1] against circles; fill out[k] = (link, obstacle, x, y, depth)
-    with the closest point on the link; return the number of contacts (at most out.shape[0])."""
+    with the closest point on the link; return the number of contacts (at most out.shape[0]).
+
+    pts             float64[n+1, 2]  the base, the joints and the hand (lu)
+    centres         float64[k, 2]  the obstacles' centres (lu)
+    radii           float64[k]     their radii (lu)
+    link_radius     float          the links' thickness (lu)
+    out             float64[c, 5]  out: the contacts
+    """
     nlinks = pts.shape[0] - 1
     cnt = 0
     for i in range(nlinks):

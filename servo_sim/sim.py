@@ -235,7 +235,14 @@ def servo_loop_until_settled(max_ticks, min_ticks, tol, vel_tol, dt, S, sc, coef
     """Run ticks (one servo_loop tick at a time, compiled: no per-tick call overhead) until the
     current segment has ended and every joint is within ``tol`` (rad) of the target and slower
     than ``vel_tol`` (rad/s) -- but at least ``min_ticks`` and at most ``max_ticks``. Returns the
-    ticks run. The other arguments are servo_loop's; ``nolog`` a TickLog of zero rows."""
+    ticks run. The other arguments are servo_loop's; ``nolog`` a TickLog of zero rows.
+
+    max_ticks, min_ticks  int      ticks at most, at least
+    tol             float          position tolerance (rad)
+    vel_tol         float          velocity tolerance (rad/s)
+    dt, S, sc, coef, dyn, gains, mem, ws   as servo_loop
+    nolog           TickLog        of zero rows
+    """
     n = S.shape[1]
     k = 0
     while k < max_ticks:

@@ -198,6 +198,26 @@ def test_every_module_with_logic_has_a_test_file_of_its_own_in_the_mirrored_fold
     assert not not_declaring, f"exempt modules that define functions now (give them a test file): {not_declaring}"
 
 
+def _kernels():
+    for pkg in PACKAGES:
+        for f in sorted((ROOT / pkg).rglob("*.py")):
+            for node in ast.parse(f.read_text()).body:
+                if isinstance(node, ast.FunctionDef) and any("jit" in ast.unparse(d) for d in node.decorator_list):
+                    yield f.relative_to(ROOT), node
+
+
+def test_every_kernel_documents_each_of_its_parameters():
+    """A compiled kernel's docstring names every parameter it takes (the records' fields are
+    documented where the records are defined)."""
+    missing = {}
+    for rel, node in _kernels():
+        doc = ast.get_docstring(node) or ""
+        names = [a.arg for a in node.args.args if not re.search(rf"\b{re.escape(a.arg)}\b", doc)]
+        if names:
+            missing[f"{rel}:{node.name}"] = names
+    assert not missing, f"kernel parameters no docstring names: {missing}"
+
+
 def test_the_import_resolver_sees_what_a_module_imports(tmp_path):
     # the checks above are only as good as this: a relative, an absolute and a guarded import
     found = module_imports(ROOT / "artforms_ros" / "run" / "processes.py")

@@ -39,7 +39,11 @@ def check_joints(q: object, n: int, what: str = "posture") -> np.ndarray:
 
 @njit(cache=True)
 def fk(theta, links):
-    """Hand position (x, y) of the chain."""
+    """Hand position (x, y) of the chain.
+
+    theta           float64[n]     posture (rad)
+    links           float64[n]     link lengths (lu)
+    """
     x = 0.0
     y = 0.0
     phi = 0.0
@@ -54,7 +58,12 @@ def fk(theta, links):
 @njit(cache=True)
 def to_target(theta, links, tx, ty):
     """The hand (hx, hy) at posture ``theta``, the vector to target (tx, ty) from it and its
-    length: (hx, hy, rx, ry, dist), all in lu."""
+    length: (hx, hy, rx, ry, dist), all in lu.
+
+    theta           float64[n]     posture (rad)
+    links           float64[n]     link lengths (lu)
+    tx, ty          float          target (lu)
+    """
     hx, hy = fk(theta, links)
     rx = tx - hx
     ry = ty - hy
@@ -63,7 +72,12 @@ def to_target(theta, links, tx, ty):
 
 @njit(cache=True)
 def joint_positions(theta, links, out):
-    """Fill out[(n+1), 2] with the base, each joint (elbow) and the hand."""
+    """Fill out[(n+1), 2] with the base, each joint (elbow) and the hand.
+
+    theta           float64[n]     posture (rad)
+    links           float64[n]     link lengths (lu)
+    out             float64[n+1, 2]  out: the points (lu)
+    """
     out[0, 0] = 0.0
     out[0, 1] = 0.0
     phi = 0.0
@@ -76,7 +90,11 @@ def joint_positions(theta, links, out):
 
 @njit(cache=True)
 def closest_on_segment(ax, ay, bx, by, cx, cy):
-    """Closest point (px, py) on segment a-b to point c, and its distance to c."""
+    """Closest point (px, py) on segment a-b to point c, and its distance to c.
+
+    ax, ay, bx, by  float          the segment's ends (lu)
+    cx, cy          float          the point (lu)
+    """
     dx = bx - ax
     dy = by - ay
     L2 = dx * dx + dy * dy
@@ -89,7 +107,13 @@ def closest_on_segment(ax, ay, bx, by, cx, cy):
 
 @njit(cache=True)
 def jacobian(theta, links, pts, jac):
-    """Hand Jacobian d(x, y)/d(theta) into jac[2, n]; pts is (n+1, 2) scratch."""
+    """Hand Jacobian d(x, y)/d(theta) into jac[2, n]; pts is (n+1, 2) scratch.
+
+    theta           float64[n]     posture (rad)
+    links           float64[n]     link lengths (lu)
+    pts             float64[n+1, 2]  scratch: the joint positions
+    jac             float64[2, n]  out: the Jacobian (lu / rad)
+    """
     joint_positions(theta, links, pts)
     n = theta.shape[0]
     hx = pts[n, 0]
@@ -102,7 +126,11 @@ def jacobian(theta, links, pts, jac):
 @njit(cache=True)
 def project_null(jac, v):
     """v -= J^T (J J^T)^-1 J v in place: the part of joint change v that leaves the hand still (to
-    first order). Near a singularity (det(J J^T) ~ 0) v is zeroed."""
+    first order). Near a singularity (det(J J^T) ~ 0) v is zeroed.
+
+    jac             float64[2, n]  the hand Jacobian at the posture
+    v               float64[n]     the joint change (rad), projected in place
+    """
     n = v.shape[0]
     a = 0.0
     b = 0.0
@@ -134,7 +162,15 @@ def project_null_stops(theta, lo, hi, jac, v, orig, frozen):
     Jacobian of the free joints (:func:`project_null`), the active set grown until no free joint
     pushes past its stop. ``orig`` (float64[n]) is scratch, ``frozen`` (bool[n]) is filled. The
     secondary task of a null-space method ranked under the hand's primary one: where the stops
-    leave no null space, v is 0."""
+    leave no null space, v is 0.
+
+    theta           float64[n]     posture (rad) the change starts from
+    lo, hi          float64[n]     joint stops (rad)
+    jac             float64[2, n]  the hand Jacobian at theta (free joints' columns kept)
+    v               float64[n]     the joint change (rad), projected in place
+    orig            float64[n]     scratch
+    frozen          bool[n]        out: the joints held at a stop
+    """
     n = v.shape[0]
     for j in range(n):
         orig[j] = v[j]
@@ -161,7 +197,12 @@ def project_null_stops(theta, lo, hi, jac, v, orig, frozen):
 
 @njit(cache=True)
 def clamp_joints(theta, lo, hi, out):
-    """out = clip(theta, lo, hi); returns True when any joint hit a stop."""
+    """out = clip(theta, lo, hi); returns True when any joint hit a stop.
+
+    theta           float64[n]     posture (rad)
+    lo, hi          float64[n]     joint stops (rad)
+    out             float64[n]     out: the clipped posture
+    """
     hit = False
     for i in range(theta.shape[0]):
         v = theta[i]
@@ -178,7 +219,12 @@ def clamp_joints(theta, lo, hi, out):
 @njit(cache=True)
 def ratchet_update(theta, lo, hi, engaged):
     """Engage the ratchet once every non-base joint lies in [90, 180] deg (§4.4.1.1):
-    from then on 90 and 180 deg are hard stops (tightening, never loosening, the limits)."""
+    from then on 90 and 180 deg are hard stops (tightening, never loosening, the limits).
+
+    theta           float64[n]     posture (rad)
+    lo, hi          float64[n]     joint stops (rad), tightened in place when it engages
+    engaged         bool           the ratchet's state before; returned after
+    """
     if engaged:
         return True
     for i in range(1, theta.shape[0]):
@@ -385,7 +431,16 @@ def stop_aware_dls(theta, lo, hi, jac, ex, ey, mu2, frozen, step):
     """step = J_f^T (J_f J_f^T + mu2 I)^-1 (ex, ey) over the free joints, where a joint is frozen
     (``frozen``, filled here) when it sits at a stop and the step would push it further out:
     the active-set damped-least-squares step that respects the stops instead of being clipped
-    by them. The one home of this step (reachability search, DLS comparator)."""
+    by them. The one home of this step (reachability search, DLS comparator).
+
+    theta           float64[n]     posture (rad)
+    lo, hi          float64[n]     joint stops (rad)
+    jac             float64[2, n]  the hand Jacobian at theta
+    ex, ey          float          the hand step (lu)
+    mu2             float          damping (lu^2)
+    frozen          bool[n]        out: the joints held at a stop
+    step            float64[n]     out: the joint step (rad)
+    """
     n = theta.shape[0]
     for j in range(n):
         frozen[j] = False
@@ -417,7 +472,17 @@ def stop_aware_dls(theta, lo, hi, jac, ex, ey, mu2, frozen, step):
 
 @njit(cache=True)
 def descend(theta, px, py, links, lo, hi, iters, tol, pts, jac, frozen):
-    """Projected LM descent from theta (in place) toward (px, py); returns the final distance."""
+    """Projected LM descent from theta (in place) toward (px, py); returns the final distance.
+
+    theta           float64[n]     start posture (rad), updated to the end posture
+    px, py          float          the point (lu)
+    links           float64[n]     link lengths (lu)
+    lo, hi          float64[n]     joint stops (rad)
+    iters           int            iterations at most
+    tol             float          stop when the hand is this near (lu)
+    pts, jac        float64[n+1, 2], float64[2, n]  scratch
+    frozen          bool[n]        scratch (the active set)
+    """
     n = theta.shape[0]
     mu2 = 1e-2 * (links.sum() ** 2)
     hx, hy = fk(theta, links)
@@ -456,7 +521,15 @@ def _arc_start(theta, px, py, links, lo, hi, sign, part):
     half, 2 the proximal half; the others straight) bent by the same angle (``sign`` says which
     way; pi is straight in the seed's convention), the bend found by bisection so that the hand's
     distance from the base matches the point's, then turned toward the point; every joint within
-    the stops."""
+    the stops.
+
+    theta           float64[n]     out: the start posture (rad)
+    px, py          float          the point (lu)
+    links           float64[n]     link lengths (lu)
+    lo, hi          float64[n]     joint stops (rad)
+    sign            float          +1 or -1: the way the joints bend
+    part            int            0 all, 1 the distal half, 2 the proximal half
+    """
     n = theta.shape[0]
     r = np.sqrt(px * px + py * py)
     j0 = 1 if part != 1 else max(1, n // 2)
@@ -490,7 +563,16 @@ def _arc_start(theta, px, py, links, lo, hi, sign, part):
 @njit(cache=True)
 def reach_search(points, links, lo, hi, starts, iters, tol, best):
     """Smallest hand-to-point distance found within the stops for every row of ``points``; the
-    posture achieving it goes to ``best`` (rows). See the comment above REACH_REL_TOL."""
+    posture achieving it goes to ``best`` (rows). See the comment above REACH_REL_TOL.
+
+    points          float64[k, 2]  the points (lu)
+    links           float64[n]     link lengths (lu)
+    lo, hi          float64[n]     joint stops (rad)
+    starts          float64[s, n]  start postures (rad)
+    iters           int            descent iterations per start
+    tol             float          a point is reached this near (lu)
+    best            float64[k, n]  out: the best posture per point (rad)
+    """
     n = links.shape[0]
     m = points.shape[0]
     out = np.empty(m)

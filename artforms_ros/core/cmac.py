@@ -209,7 +209,16 @@ def cmac_lookup_addr(weights, addr, act, out):
 
 @njit(cache=True)
 def cmac_learn_addr(weights, counts, addr, act, ss, target, eta, work):
-    """One delta-rule step at pre-computed addresses; ``work`` (float64[m]) is scratch."""
+    """One delta-rule step at pre-computed addresses; ``work`` (float64[m]) is scratch.
+
+    weights         float64[M, m]  the memory, updated
+    counts          uint32[M]      per-cell update counts, incremented (saturating)
+    addr, act       int64[C], float64[C]  the addresses and activations (cmac_addresses)
+    ss              float          the activations' sum of squares (cmac_addresses' return)
+    target          float64[m]     the desired response
+    eta             float          learning rate in (0, 1]
+    work            float64[m]     scratch
+    """
     cmac_lookup_addr(weights, addr, act, work)
     m = weights.shape[1]
     for j in range(m):
@@ -265,7 +274,19 @@ def cmac_learn(weights, bitmap, counts, tables, x, target, eta, addr, act, work)
 @njit(cache=True)
 def cmac_lookup_learn(weights, bitmap, counts, tables, x, target, eta, addr, act, out, work):
     """Recall at x into ``out`` (the response before learning), then learn ``target`` there;
-    the addresses are computed once (the seed's rembr() + learn() on the same inp_vec)."""
+    the addresses are computed once (the seed's rembr() + learn() on the same inp_vec).
+
+    weights         float64[M, m]  the memory, updated
+    bitmap          uint8[M]       access marks
+    counts          uint32[M]      per-cell update counts
+    tables          CMACTables
+    x               float64[d]     the input (physical units)
+    target          float64[m]     the desired response
+    eta             float          learning rate in (0, 1]
+    addr, act       int64[C], float64[C]  scratch
+    out             float64[m]     out: the response before learning
+    work            float64[m]     scratch
+    """
     ss = cmac_addresses(x, tables, addr, act)
     for k in range(addr.shape[0]):
         bitmap[addr[k]] = 1
@@ -275,12 +296,27 @@ def cmac_lookup_learn(weights, bitmap, counts, tables, x, target, eta, addr, act
 
 @njit(cache=True)
 def _learn_batch(weights, bitmap, counts, tables, xs, targets, eta, addr, act, work):
+    """cmac_learn for every row of ``xs`` (the batch path of the CMAC class).
+
+    weights, bitmap, counts, tables   the memory (as cmac_learn)
+    xs              float64[k, d]  the inputs
+    targets         float64[k, m]  the desired responses
+    eta             float          learning rate
+    addr, act, work  scratch (as cmac_learn)
+    """
     for s in range(xs.shape[0]):
         cmac_learn(weights, bitmap, counts, tables, xs[s], targets[s], eta, addr, act, work)
 
 
 @njit(cache=True)
 def _lookup_batch(weights, bitmap, tables, xs, addr, act, out):
+    """cmac_lookup for every row of ``xs`` into the rows of ``out``.
+
+    weights, bitmap, tables   the memory (as cmac_lookup)
+    xs              float64[k, d]  the inputs
+    addr, act       scratch
+    out             float64[k, m]  out: the responses
+    """
     for s in range(xs.shape[0]):
         cmac_lookup(weights, bitmap, tables, xs[s], addr, act, out[s])
 
@@ -300,7 +336,12 @@ def _used_rows(W):
 
 @njit(cache=True)
 def _virtual_keys(x, tables, keys):
-    """Full 64-bit key of each layer's virtual cell (before the modulus), for collision stats."""
+    """Full 64-bit key of each layer's virtual cell (before the modulus), for collision stats.
+
+    x               float64[d]     the input (physical units)
+    tables          CMACTables
+    keys            uint64[C]      out: the keys
+    """
     inv_q = tables.inv_q
     off = tables.offsets
     C = tables.ipar[TP_LAYERS]

@@ -29,13 +29,22 @@ from artforms_ros.core.cmac import CMACTables, cmac_addresses, cmac_learn_addr, 
 
 @njit(cache=True)
 def residual(theta, kv, i):
-    """f_i for 1 <= i <= n-2."""
+    """f_i for 1 <= i <= n-2.
+
+    theta           float64[n]     posture (rad)
+    kv              float64[n-1]   the K vector of eq. 4.7
+    i               int            the row
+    """
     return kv[i - 1] * theta[i] - kv[i] * theta[i + 1]
 
 
 @njit(cache=True)
 def residual_sq_sum(theta, kv):
-    """sum_i f_i^2 (in the squared unit of theta)."""
+    """sum_i f_i^2 (in the squared unit of theta).
+
+    theta           float64[n]     posture (rad)
+    kv              float64[n-1]   the K vector of eq. 4.7
+    """
     n = theta.shape[0]
     s = 0.0
     for i in range(1, n - 1):

@@ -100,6 +100,10 @@ def agc_part(theta, hx, hy, keep, dth, links, lo, hi, step, agc_low, agc_high, i
 
     keep        float64[n] or float64[0]  the part of the move that is not scaled (rad)
     (the other arguments as :func:`agc`; ``trial`` = theta + keep + dth within the stops)
+
+    theta, hx, hy, links, lo, hi, step, agc_low, agc_high, iterations, max_gain   as :func:`agc`
+    dth             float64[n]     the part that is scaled (rad), in place
+    trial           float64[n]     out: theta + keep + dth within the stops (rad)
     """
     n = theta.shape[0]
     sx = 0.0

@@ -30,6 +30,14 @@ BERKINBLITT = 6
 
 @njit(cache=True)
 def _berkinblitt(theta, links, dx, dy, pts, jac, out):
+    """The Berkinblitt synergy's suggestion for the hand direction (dx, dy) at ``theta`` into ``out``.
+
+    theta           float64[n]     posture (rad)
+    links           float64[n]     link lengths (lu)
+    dx, dy          float          the desired unit hand direction
+    pts, jac        float64[n+1, 2], float64[2, n]  scratch
+    out             float64[n]     out: the suggested joint move (rad)
+    """
     jacobian(theta, links, pts, jac)
     for j in range(theta.shape[0]):
         out[j] = jac[0, j] * dx + jac[1, j] * dy

@@ -84,6 +84,10 @@ def new_accumulator() -> np.ndarray:
 
 @njit(cache=True)
 def reset_accumulator(acc):
+    """A new segment: every accumulated figure back to zero.
+
+    acc             float64[ACC_SIZE]  the segment's accumulator
+    """
     for i in range(acc.shape[0]):
         acc[i] = 0.0
     acc[A_CLEAR] = np.inf
@@ -98,6 +102,12 @@ def set_segment_line(acc: np.ndarray, start: Sequence[float], target: Sequence[f
 
 @njit(cache=True)
 def accumulate_obstacles(acc, clear, adjustments):
+    """A step's obstacle figures: the least clearance so far and the elbows the retina moved.
+
+    acc             float64[ACC_SIZE]  the segment's accumulator
+    clear           float          this step's clearance (lu)
+    adjustments     int            K adjustments of this step
+    """
     if clear < acc[A_CLEAR]:
         acc[A_CLEAR] = clear
     if clear < 0.0:

@@ -256,7 +256,13 @@ def aim_point(sx, sy, tx, ty, hx, hy, look):
     """Where a step aims: with ``look`` > 0 the point ``look`` lu ahead of the hand's foot on the
     straight line from the segment's start (sx, sy) to the target (tx, ty), the target itself once
     that is nearer (pure pursuit: a hand off the line is steered back onto it); with ``look`` <= 0
-    the target (the seed). Returns (x, y) in lu."""
+    the target (the seed). Returns (x, y) in lu.
+
+    sx, sy          float          the segment's line starts here (lu)
+    tx, ty          float          target (lu)
+    hx, hy          float          the hand (lu)
+    look            float          line_lookahead (lu)
+    """
     if look <= 0.0:
         return tx, ty
     ux = tx - sx
@@ -275,7 +281,10 @@ def aim_point(sx, sy, tx, ty, hx, hy, look):
 
 @njit(cache=True)
 def reset_progress(prog):
-    """A new segment: no distance seen yet."""
+    """A new segment: no distance seen yet.
+
+    prog            float64[7]     the segment's progress (Workspace.prog)
+    """
     for i in range(prog.shape[0]):
         prog[i] = 0.0
     prog[0] = np.inf
@@ -286,7 +295,13 @@ def note_progress(prog, dist, step, stall):
     """Count a step that starts ``dist`` lu from the target; returns True when the segment is
     stalled: ``stall`` > 0 steps have passed since the distance last fell below its least value
     by a tenth of ``step``. A stalled segment stays so until the hand is nearer than ever before
-    in the segment (by that tenth of a step); then the LTM leads again."""
+    in the segment (by that tenth of a step); then the LTM leads again.
+
+    prog            float64[7]     the segment's progress (Workspace.prog), updated
+    dist            float          the hand's distance from the target at this step (lu)
+    step            float          the unit hand step (lu)
+    stall           int            stall_steps (0: never stalled)
+    """
     if dist < prog[0] - 0.1 * step or not np.isfinite(prog[0]):
         prog[0] = dist
         prog[1] = 0.0
@@ -308,7 +323,15 @@ def reconfigure_step(theta, tx, ty, arm, fp, ws, y):
     a tenth of acura, by projected descent from ``theta`` and from ``ws.starts``, goes to
     ``ws.goal`` and ``ws.prog[6]`` to 1; then each call moves straight toward it by at most
     RECONFIGURE_MAX_JOINT rad per joint and about one hand step. Returns False when no such
-    posture was found or the goal is reached (the caller goes on as without)."""
+    posture was found or the goal is reached (the caller goes on as without).
+
+    theta           float64[n]     posture (rad)
+    tx, ty          float          target (lu)
+    arm             ArmArrays      link lengths (lu) and joint stops (rad)
+    fp              float64[N_FP]  parameters (index table above)
+    ws              Workspace      its goal, starts, prog[6] and scratch
+    y               float64[n]     out: the step (rad)
+    """
     links, lo, hi = arm.links, arm.lo, arm.hi
     n = theta.shape[0]
     step = fp[F_STEP]
@@ -354,7 +377,16 @@ def reconfigure_step(theta, tx, ty, arm, fp, ws, y):
 @njit(cache=True)
 def detour_move(theta, arm, ex, ey, kv, fp, ws, y):
     """The stall detour's joint move for the hand step (ex, ey) lu at ``theta``, into ``y``: the
-    comparator's (resolved_rate.dls_move, its null-space pulls bounded as a stored move's are)."""
+    comparator's (resolved_rate.dls_move, its null-space pulls bounded as a stored move's are).
+
+    theta           float64[n]     posture (rad)
+    arm             ArmArrays      link lengths (lu) and joint stops (rad)
+    ex, ey          float          the hand step (lu)
+    kv              float64[n-1]   the K vector of eq. 4.7
+    fp              float64[N_FP]  parameters (index table above)
+    ws              Workspace      scratch (its DLSScratch)
+    y               float64[n]     out: the joint move (rad)
+    """
     step = fp[F_STEP]
     dls_move(theta, arm, ex, ey, 0.25 * step * step, kv, fp[F_GAIN], DETOUR_LIMIT_GAIN, ws.dls, y)
     if fp[F_NULL_RATIO] > 0.0:
@@ -365,7 +397,16 @@ def detour_move(theta, arm, ex, ey, kv, fp, ws, y):
 def guard_move(theta, arm, ex, ey, kv, fp, ws, y):
     """The line guard's joint move for the hand step (ex, ey) lu at ``theta``, into ``y``: the
     posture-optimal step (constraints.posture_optimal_step) with detour_damping > 0, else the stall
-    detour's move."""
+    detour's move.
+
+    theta           float64[n]     posture (rad)
+    arm             ArmArrays      link lengths (lu) and joint stops (rad)
+    ex, ey          float          the hand step (lu)
+    kv              float64[n-1]   the K vector of eq. 4.7
+    fp              float64[N_FP]  parameters (index table above)
+    ws              Workspace      scratch
+    y               float64[n]     out: the joint move (rad)
+    """
     links, lo, hi = arm.links, arm.lo, arm.hi
     if fp[F_DETOUR_MU] > 0.0:
         jacobian(theta, links, ws.pts, ws.jac)
@@ -380,7 +421,17 @@ def route_holds(theta, arm, sx, sy, tx, ty, kv, fp, stall, ws):
     line (sx, sy) -> (tx, ty), detour_damping) would, repeated from ``theta``, bring the hand to the
     target: simulated on the arm's model, at most 4 times as many steps as the line and the way
     back to it are long, giving up after ``stall`` steps without coming nearer the target (by a
-    tenth of a step). ``ws.kkt``, ``ws.rhs``, ``ws.frozen`` are scratch."""
+    tenth of a step). ``ws.kkt``, ``ws.rhs``, ``ws.frozen`` are scratch.
+
+    theta           float64[n]     posture (rad)
+    arm             ArmArrays      link lengths (lu) and joint stops (rad)
+    sx, sy          float          the line starts here (lu)
+    tx, ty          float          target (lu)
+    kv              float64[n-1]   the K vector of eq. 4.7
+    fp              float64[N_FP]  parameters (index table above)
+    stall           int            stall_steps
+    ws              Workspace      scratch
+    """
     links, lo, hi = arm.links, arm.lo, arm.hi
     n = theta.shape[0]
     th = theta.copy()
@@ -424,7 +475,19 @@ def guard_line(prog, theta, arm, sx, sy, tx, ty, hx, hy, kv, fp, stall, ws):
     the rest of the segment (``prog[2]`` = -1) when it cannot, when the segment stalled
     (note_progress), after GUARD_EXCURSIONS excursions, or after ``stall`` > 0 guarded steps
     without bringing the hand nearer the line (by a tenth of a step): the LTM and the stall detour
-    then go on as without the guard."""
+    then go on as without the guard.
+
+    prog            float64[7]     the segment's progress (Workspace.prog), updated
+    theta           float64[n]     posture (rad)
+    arm             ArmArrays      link lengths (lu) and joint stops (rad)
+    sx, sy          float          the line starts here (lu)
+    tx, ty          float          target (lu)
+    hx, hy          float          the hand at theta (lu)
+    kv              float64[n-1]   the K vector of eq. 4.7
+    fp              float64[N_FP]  parameters (index table above)
+    stall           int            stall_steps
+    ws              Workspace      scratch
+    """
     guard = fp[F_GUARD]
     step = fp[F_STEP]
     if guard <= 0.0 or prog[2] < 0.0:
@@ -466,7 +529,18 @@ def range_agc(theta, hx, hy, arm, step, fp, ip, ws, y, trial):
     rescaled to a unit hand step, at most agc_max_gain_range (critics.agc_part; its first try is
     the recall itself). The bound is there because a gain amplifies the null-space content that is
     trained back with the move; scaling the range part leaves that content as recalled. Writes
-    ``trial`` (``y`` = the scaled range part, ``ws.ddj`` = the null part); returns agc's (status, sx, sy)."""
+    ``trial`` (``y`` = the scaled range part, ``ws.ddj`` = the null part); returns agc's (status, sx, sy).
+
+    theta           float64[n]     posture (rad)
+    hx, hy          float          the hand at theta (lu)
+    arm             ArmArrays      link lengths (lu) and joint stops (rad)
+    step            float          the unit hand step (lu)
+    fp              float64[N_FP]  parameters (index table above)
+    ip              int64[N_IP]    parameters (index table above)
+    ws              Workspace      ``ws.work``: the recall; scratch
+    y               float64[n]     out: the scaled range part (rad)
+    trial           float64[n]     out: the predicted posture (rad)
+    """
     links, lo, hi = arm.links, arm.lo, arm.hi
     n = theta.shape[0]
     for i in range(n):
@@ -483,7 +557,20 @@ def range_agc(theta, hx, hy, arm, step, fp, ip, ws, y, trial):
 def ltm_step(theta, hx, hy, dx, dy, arm, mem, fp, ip, rng, ws, cmd, acc):
     """The LTM's move for hand direction (dx, dy) at ``theta`` (plan_step's arguments): the recall
     at context ``ws.xd``, scaled by the AGC to a unit hand step and judged by the training
-    critic. Writes ``cmd`` and returns STATUS_OK, or counts why not and returns STATUS_NO_MOVE."""
+    critic. Writes ``cmd`` and returns STATUS_OK, or counts why not and returns STATUS_NO_MOVE.
+
+    theta           float64[n]     posture (rad)
+    hx, hy          float          the hand at theta (lu)
+    dx, dy          float          the desired unit hand direction
+    arm             ArmArrays      link lengths (lu) and joint stops (rad)
+    mem             CMACArrays     the LTM
+    fp              float64[N_FP]  parameters (index table above)
+    ip              int64[N_IP]    parameters (index table above)
+    rng             uint64[1]      generator state, advanced
+    ws              Workspace      ``ws.xd``: the desired context; scratch
+    cmd             float64[n]     out: the commanded posture (rad)
+    acc             float64[ACC_SIZE]  the segment's metrics accumulator (failure codes)
+    """
     links, lo, hi = arm.links, arm.lo, arm.hi
     W, bitmap, counts, tables = mem.weights, mem.bitmap, mem.counts, mem.tables
     y, trial = ws.y, ws.trial
@@ -657,7 +744,14 @@ def bound_null_motion(theta0, links, y, ratio, ws):
     at most ``ratio`` times the rest (the minimum-norm joint motion of the same hand step), in
     place; ``ws.ddj`` is scratch. The stored move then carries a posture correction proportional
     to its hand step, as a null-space controller's gain does, however far the posture is from
-    the constraint."""
+    the constraint.
+
+    theta0          float64[n]     the posture the move starts from (rad)
+    links           float64[n]     link lengths (lu)
+    y               float64[n]     the move (rad), bounded in place
+    ratio           float          postural_null_ratio
+    ws              Workspace      scratch
+    """
     n = y.shape[0]
     for i in range(n):
         ws.ddj[i] = y[i]
@@ -679,7 +773,20 @@ def bound_null_motion(theta0, links, y, ratio, ws):
 
 @njit(cache=True)
 def _train_at(x, theta0, dth, mem, fp, ip, kv, ws, obs, constrain, arm):
-    """Learn the move ``dth`` at context ``x`` and, if ``constrain``, the postural step after it."""
+    """Learn the move ``dth`` at context ``x`` and, if ``constrain``, the postural step after it.
+
+    x               float64[n+2]   the training context (direction, posture)
+    theta0          float64[n]     the posture before the move (rad)
+    dth             float64[n]     the move (rad)
+    mem             CMACArrays     the LTM, trained
+    fp              float64[N_FP]  parameters (index table above)
+    ip              int64[N_IP]    parameters (index table above)
+    kv              float64[n-1]   the K vector of eq. 4.7
+    ws              Workspace      scratch
+    obs             ObstacleLayer  its K field near obstacles
+    constrain       bool           the postural step is trained too
+    arm             ArmArrays      link lengths (lu) and joint stops (rad)
+    """
     links, lo, hi = arm.links, arm.lo, arm.hi
     W, bitmap, counts, tables = mem.weights, mem.bitmap, mem.counts, mem.tables
     addr, act, y = ws.addr, ws.act, ws.y

@@ -37,7 +37,15 @@ class DLSScratch(NamedTuple):
 
 @njit(cache=True)
 def dls_step(theta, links, dx, dy, mu, pts, jac, out):
-    """out = J^T (J J^T + mu^2 I)^-1 (dx, dy) for the 2 x n hand Jacobian."""
+    """out = J^T (J J^T + mu^2 I)^-1 (dx, dy) for the 2 x n hand Jacobian.
+
+    theta           float64[n]     posture (rad)
+    links           float64[n]     link lengths (lu)
+    dx, dy          float          the hand step (lu)
+    mu              float          damping (lu)
+    pts, jac        float64[n+1, 2], float64[2, n]  scratch
+    out             float64[n]     out: the joint step (rad)
+    """
     jacobian(theta, links, pts, jac)
     n = theta.shape[0]
     a = mu * mu

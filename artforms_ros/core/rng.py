@@ -16,7 +16,10 @@ _M2 = np.uint64(0x94D049BB133111EB)
 
 @njit(cache=True, inline="always")
 def mix64(z):
-    """splitmix64's finaliser of one uint64."""
+    """splitmix64's finaliser of one uint64.
+
+    z               uint64         the value to mix
+    """
     z = (z ^ (z >> np.uint64(30))) * _M1
     z = (z ^ (z >> np.uint64(27))) * _M2
     return z ^ (z >> np.uint64(31))
@@ -35,16 +38,27 @@ def make_state(seed: int) -> np.ndarray:
 
 @njit(cache=True)
 def next_u64(state):
+    """splitmix64's next uint64.
+
+    state           uint64[1]      the generator's state, advanced
+    """
     state[0] += GOLDEN
     return mix64(state[0])
 
 
 @njit(cache=True)
 def uniform(state):
-    """Uniform in [0, 1)."""
+    """Uniform in [0, 1).
+
+    state           uint64[1]      the generator's state, advanced
+    """
     return np.float64(next_u64(state) >> np.uint64(11)) * (1.0 / 9007199254740992.0)
 
 
 @njit(cache=True)
 def sign(state):
+    """+1 or -1 with equal odds.
+
+    state           uint64[1]      the generator's state, advanced
+    """
     return 1.0 if uniform(state) < 0.5 else -1.0

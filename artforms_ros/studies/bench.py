@@ -39,12 +39,28 @@ def _median_per_call(fn: Callable[[], None], calls: int = 2000, repeats: int = 1
 
 @njit(cache=True)
 def _kernel_loop_lookup(weights, bitmap, tables, xs, addr, act, out):
+    """cmac_lookup over every row of ``xs`` inside one compiled loop (the per-lookup cost without Python).
+
+    weights, bitmap, tables   the memory (as cmac_lookup)
+    xs              float64[k, d]  the inputs
+    addr, act       scratch
+    out             float64[m]     out: the last response
+    """
     for s in range(xs.shape[0]):
         cmac_lookup(weights, bitmap, tables, xs[s], addr, act, out)
 
 
 @njit(cache=True)
 def _kernel_loop_learn(weights, bitmap, counts, tables, xs, ts, eta, addr, act, work, out):
+    """cmac_lookup_learn over every row of ``xs`` inside one compiled loop.
+
+    weights, bitmap, counts, tables   the memory (as cmac_lookup_learn)
+    xs              float64[k, d]  the inputs
+    ts              float64[k, m]  the targets
+    eta             float          learning rate
+    addr, act, work  scratch
+    out             float64[m]     out: the last response
+    """
     for s in range(xs.shape[0]):
         cmac_lookup_learn(weights, bitmap, counts, tables, xs[s], ts[s], eta, addr, act, out, work)
 
