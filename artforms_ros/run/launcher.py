@@ -83,6 +83,12 @@ RECORDER_WAIT_TOPICS = ("joint_states", "hand_position", "contact", "joint_comma
 NODE_NAMES = {"recorder": RECORDER_NODE_NAME, "foxglove": FOXGLOVE_NODE_NAME}
 #: off a terminal, a progress line this often (s of the run)
 PROGRESS_EVERY_S = 10.0
+#: how long the nodes may take to come up: a first start after an install compiles PRIM's and
+#: SERVO's kernels (~40 s on the 2-core development machine, longer on a slower one); a node that
+#: dies ends the wait at once, so the bound only has to catch a node that hangs
+START_TIMEOUT_S = 600.0
+#: when the nodes take longer than this to come up, the run says why it waits
+START_NOTE_AFTER_S = 10.0
 
 
 @dataclass
@@ -209,7 +215,7 @@ def run_hierarchy(config: str | os.PathLike = DEFAULT_CONFIG, *, segments: int |
                 _external_arm(procs, params, out, env, bridge=bridge, hand_fk=hand_fk, check=check, say=say)
         if foxglove is not None:
             _start_foxglove(procs, params, out, env, int(foxglove), say)
-        _start_nodes(procs, monitor, params, out, env, recording=bag is not None, start_arm=start_arm)
+        _start_nodes(procs, monitor, params, out, env, recording=bag is not None, start_arm=start_arm, say=say)
         if on_started is not None:
             on_started(procs)
         _follow_task(procs, monitor, display if progress else None, timeout_s, t0)
@@ -261,7 +267,8 @@ def _node_params(cfg_path: Path, out: Path, bag: Path | None, extra: Mapping[str
                       **extra.get("servo_sim", {})},
         "artforms_prim": {**common, **names, **js, **hand, "output_dir": str(out), **prim_extra,
                           **extra.get("artforms_prim", {})},
-        "task_sim": {**common, **hand, "output_dir": str(out), "resume": bool(resume),
+        # TASK waits for SERVO and PRIM as long as the launcher does (it watches them: a dead one ends the run)
+        "task_sim": {**common, **hand, "output_dir": str(out), "resume": bool(resume), "startup_timeout": START_TIMEOUT_S,
                      **({"segments": int(segments)} if segments else {}),
                      **({"wait_for_nodes": [NODE_NAMES["recorder"]]} if bag else {}),
                      **extra.get("task_sim", {})},
@@ -307,11 +314,11 @@ def _start_foxglove(procs: dict[str, NodeProcess], params: Mapping[str, Mapping[
 
 def _start_nodes(procs: dict[str, NodeProcess], monitor: RunMonitor, params: Mapping[str, Mapping[str, Any]],
                  out: Path, env: Mapping[str, str], *, recording: bool,
-                 start_arm: Callable[[], None] | None = None) -> None:
+                 start_arm: Callable[[], None] | None = None, say: Callable[[str], None] = lambda _: None) -> None:
     """Start order: the recorder (and its ``recording``), the arm's side (SERVO, or what
     ``start_arm`` starts and checks in front of an external driver), PRIM, the recorder
-    ``matched`` to their publishers, TASK. ``procs`` is filled as they start (the caller stops
-    them)."""
+    ``matched`` to their publishers (up to START_TIMEOUT_S; after START_NOTE_AFTER_S ``say`` tells
+    why), TASK. ``procs`` is filled as they start (the caller stops them)."""
     if recording:
         procs["recorder"] = start_node("recorder", params["recorder"], out, env)
         _wait_for_status(monitor, procs["recorder"], ("recording", "matched"), 20.0)
@@ -321,7 +328,8 @@ def _start_nodes(procs: dict[str, NodeProcess], monitor: RunMonitor, params: Map
         start_arm()
     procs["artforms_prim"] = start_node("artforms_prim", params["artforms_prim"], out, env)
     if recording:
-        _wait_for_status(monitor, procs["recorder"], ("matched",), 60.0, also=procs.values())
+        _wait_for_status(monitor, procs["recorder"], ("matched",), START_TIMEOUT_S, also=procs.values(),
+                         note=(START_NOTE_AFTER_S, lambda: say(WAITING_NOTE)))
     procs["task_sim"] = start_node("task_sim", params["task_sim"], out, env)
 
 
@@ -418,9 +426,23 @@ def _outcome(out: Path, procs: Mapping[str, NodeProcess], codes: Mapping[str, in
     return summary, task
 
 
-def _wait_for_status(monitor: RunMonitor, p: NodeProcess, states: tuple[str, ...], timeout: float, also=()) -> None:
-    deadline = time.monotonic() + timeout
+#: what a run says while its nodes take long to come up
+WAITING_NOTE = ("  waiting for PRIM and SERVO to come up (a first start after an install compiles their kernels: "
+                "a minute or more; the next start is quick)")
+
+
+def _wait_for_status(monitor: RunMonitor, p: NodeProcess, states: tuple[str, ...], timeout: float, also=(),
+                     note: tuple[float, Callable[[], None]] | None = None) -> None:
+    """Until ``p`` reports one of ``states`` on diagnostics: HierarchyError when it or one of
+    ``also`` dies first or ``timeout`` s pass; ``note = (after_s, fn)`` calls fn once when it
+    takes longer than after_s."""
+    t0 = time.monotonic()
+    deadline = t0 + timeout
+    noted = note is None
     while time.monotonic() < deadline:
+        if not noted and time.monotonic() - t0 >= note[0]:
+            noted = True
+            note[1]()
         for q in [p, *also]:
             if not q.alive():
                 raise HierarchyError(f"{q.name} {q.ended()} at start-up:\n{q.log_tail()}")

@@ -4,6 +4,7 @@ failure handling (a node that dies at start-up is reported, nothing is left runn
 from __future__ import annotations
 
 import os
+import time
 from pathlib import Path
 
 import pytest
@@ -193,3 +194,52 @@ def test_a_hung_dds_teardown_does_not_keep_a_saved_node_alive():
             "time.sleep(1.0)\n")
     p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=50)
     assert p.returncode == 0 and "did not return" not in p.stderr
+
+
+def test_the_start_up_wait_says_why_when_it_takes_long_and_ends_when_a_node_dies():
+    """The wait for the recorder's 'matched' notes once after its note time (a first start
+    compiles the kernels), returns when the status comes, and ends at once with the dead node's
+    name and log when one dies, however long its bound."""
+    from artforms_ros.core.errors import HierarchyError
+    from artforms_ros.run.launcher import _wait_for_status
+
+    class Monitor:
+        def __init__(self, after):
+            self.t_ready = time.monotonic() + after
+
+        def snapshot(self):
+            return (None, None, "matched" if time.monotonic() >= self.t_ready else "recording")
+
+    class Proc:
+        def __init__(self, name, dies_after=None):
+            self.name, self.t_dead = name, None if dies_after is None else time.monotonic() + dies_after
+
+        def alive(self):
+            return self.t_dead is None or time.monotonic() < self.t_dead
+
+        def ended(self):
+            return "exited with code 1"
+
+        def log_tail(self):
+            return f"<{self.name}'s log>"
+
+    notes = []
+    _wait_for_status(Monitor(0.3), Proc("recorder"), ("matched",), 60.0, note=(0.1, lambda: notes.append(1)))
+    assert notes == [1]
+    _wait_for_status(Monitor(0.0), Proc("recorder"), ("matched",), 60.0, note=(5.0, lambda: notes.append(2)))
+    assert notes == [1]                                   # quick: nothing said
+    t0 = time.monotonic()
+    with pytest.raises(HierarchyError, match=r"artforms_prim exited with code 1 at start-up:\n<artforms_prim's log>"):
+        _wait_for_status(Monitor(1e9), Proc("recorder"), ("matched",), 600.0, also=[Proc("artforms_prim", 0.2)])
+    assert time.monotonic() - t0 < 30.0
+
+
+def test_task_waits_for_the_nodes_as_long_as_the_launcher_does():
+    from artforms_ros.run.launcher import START_TIMEOUT_S, _node_params
+
+    p = _node_params(Path("arm.yaml"), Path("out"), None, {}, segments=5, resume=False, autosave_period=None,
+                     recorder_flush_s=None)
+    assert p["task_sim"]["startup_timeout"] == START_TIMEOUT_S
+    mine = _node_params(Path("arm.yaml"), Path("out"), None, {"task_sim": {"startup_timeout": 30.0}}, segments=5,
+                        resume=False, autosave_period=None, recorder_flush_s=None)
+    assert mine["task_sim"]["startup_timeout"] == 30.0       # the caller's own value wins
