@@ -278,10 +278,7 @@ def forward_dynamics(q, qd, tau, K, inertia, grav, fric, qdd, M, h, cs):
 
     q, qd           float64[n]     joint angles (rad) and rates (rad/s)
     tau             float64[n]     joint torques
-    K               float64[n, n]  the mass-matrix coefficients s_a s_b sum_i m_i L_ia L_ib (DynParams.K)
-    inertia         float64[n]     each link's inertia about its centre of mass
-    grav            float64[n]     the gravity torque coefficients g s_a sum_i m_i L_ia
-    fric            float64[n]     viscous friction per joint
+    K, inertia, grav, fric         the arm's dynamics, as :func:`mass_bias`
     qdd             float64[n]     out: the accelerations
     M, h            float64[n, n], float64[n]  scratch: the mass matrix and the bias torques
     cs              float64[4, n]  scratch
@@ -300,10 +297,7 @@ def rk4_step(q, qd, tau, dt, K, inertia, grav, fric, M, h, cs, wk):
     q, qd           float64[n]     joint angles (rad) and rates (rad/s), updated
     tau             float64[n]     joint torques (constant over the step)
     dt              float          the step (s)
-    K               float64[n, n]  the mass-matrix coefficients s_a s_b sum_i m_i L_ia L_ib (DynParams.K)
-    inertia         float64[n]     each link's inertia about its centre of mass
-    grav            float64[n]     the gravity torque coefficients g s_a sum_i m_i L_ia
-    fric            float64[n]     viscous friction per joint
+    K, inertia, grav, fric         the arm's dynamics, as :func:`mass_bias`
     M, h            float64[n, n], float64[n]  scratch: the mass matrix and the bias torques
     cs              float64[4, n]  scratch
     wk              float64[10, n] scratch
@@ -347,10 +341,7 @@ def apply_joint_stops(q, qd, lo, hi, K, inertia, grav, fric, M, h, cs, wk):
 
     q, qd           float64[n]     joint angles (rad) and rates (rad/s), updated
     lo, hi          float64[n]     joint stops (rad)
-    K               float64[n, n]  the mass-matrix coefficients s_a s_b sum_i m_i L_ia L_ib (DynParams.K)
-    inertia         float64[n]     each link's inertia about its centre of mass
-    grav            float64[n]     the gravity torque coefficients g s_a sum_i m_i L_ia
-    fric            float64[n]     viscous friction per joint
+    K, inertia, grav, fric         the arm's dynamics, as :func:`mass_bias`
     M, h            float64[n, n], float64[n]  scratch: the mass matrix and the bias torques
     cs              float64[4, n]  scratch
     wk              float64[10, n] scratch
@@ -448,10 +439,7 @@ def simulate_kernel(q, qd, tau, dt, steps, K, inertia, grav, fric, lo, hi, M, h,
     tau             float64[n]     joint torques
     dt              float          the step (s)
     steps           int            steps to run
-    K               float64[n, n]  the mass-matrix coefficients s_a s_b sum_i m_i L_ia L_ib (DynParams.K)
-    inertia         float64[n]     each link's inertia about its centre of mass
-    grav            float64[n]     the gravity torque coefficients g s_a sum_i m_i L_ia
-    fric            float64[n]     viscous friction per joint
+    K, inertia, grav, fric         the arm's dynamics, as :func:`mass_bias`
     lo, hi          float64[n]     joint stops (rad)
     M, h            float64[n, n], float64[n]  scratch: the mass matrix and the bias torques
     cs              float64[4, n]  scratch
