@@ -853,7 +853,7 @@ def train_step(theta0, h0x, h0y, theta1, h1x, h1y, dx, dy, tx, ty, mem, fp, ip, 
     mem             CMACArrays  the LTM (trained)
     fp, ip          float64[N_FP], int64[N_IP]  parameters (index table above)
     kv              float64[n-1]  the K vector of eq. 4.7
-    ws              Workspace
+    ws              Workspace (left holding the step's joint change theta1 - theta0 in ``ws.dth``)
     obs             ObstacleLayer (its K-CMAC is trained near obstacles)
     arm             ArmArrays   link lengths (lu) and joint stops (rad): the postural step's null-space
                                 projection holds the stops
@@ -937,7 +937,6 @@ def learn_step(theta0, h0x, h0y, theta1, h1x, h1y, tx, ty, heuristic, arm, mem, 
                                     (``ws.addr``'s length) weigh the slew rate
     acc                 float64[ACC_SIZE]  the segment's metrics accumulator
     """
-    n = theta0.shape[0]
     rx = tx - h0x
     ry = ty - h0y
     dist = np.sqrt(rx * rx + ry * ry)
@@ -951,8 +950,7 @@ def learn_step(theta0, h0x, h0y, theta1, h1x, h1y, tx, ty, heuristic, arm, mem, 
     count_code(acc, code)
     if obs.state[OBS_COUNT] > 0:
         accumulate_obstacles(acc, clearance(theta1, arm.links, ws.pts, obs), nadj)
-    for i in range(n):
-        ws.dth[i] = theta1[i] - theta0[i]
+    # ws.dth: the step's joint change, which train_step leaves there
     accumulate_step(acc, theta1, ws.dth, h1x - h0x, h1y - h0y, dx, dy, heuristic, kv, ws.xd, ws.prev_x, ws.inv_q,
                     ws.addr.shape[0])
     return code

@@ -13,6 +13,7 @@ from __future__ import annotations
 import os
 import sys
 import threading
+import time
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
@@ -203,15 +204,12 @@ def run_node(make: Callable[[], Any], args: list[str] | None = None, name: str =
 
 
 class warming_up:
-    """``with warming_up(logger, "PRIM's planner"):`` around a node's warm-up (its numba kernels
+    """``with warming_up(logger, "PRIM"):`` around a node's warm-up (its numba kernels
     loaded before it publishes anything): when it takes longer than ``after`` s -- a first start
     after an install or an edit compiles them -- one INFO line says so while it runs, and one
     when it is over with the time it took; a warm start says nothing."""
 
     def __init__(self, logger: Any, what: str, after: float = 2.0):
-        import time
-
-        self._time = time.monotonic
         self.logger, self.what, self.after = logger, what, float(after)
         self.announced = False
         self._timer = threading.Timer(self.after, self._announce)
@@ -223,13 +221,13 @@ class warming_up:
                          "for the next start): this takes up to a minute")
 
     def __enter__(self) -> "warming_up":
-        self.t0 = self._time()
+        self.t0 = time.monotonic()
         self._timer.start()
         return self
 
     def __exit__(self, *exc: object) -> None:
         self._timer.cancel()
-        self.took = self._time() - self.t0
+        self.took = time.monotonic() - self.t0
         if self.announced and exc[0] is None:
             self.logger.info(f"{self.what}'s kernels ready after {self.took:.1f} s")
 

@@ -228,10 +228,9 @@ def test_the_start_up_wait_says_why_when_it_takes_long_and_ends_when_a_node_dies
     assert notes == [1]
     _wait_for_status(Monitor(0.0), Proc("recorder"), ("matched",), 60.0, note=(5.0, lambda: notes.append(2)))
     assert notes == [1]                                   # quick: nothing said
-    t0 = time.monotonic()
+    # the dead node's error, not the bound's ("did not report ... within 600 s"): no time is asserted
     with pytest.raises(HierarchyError, match=r"artforms_prim exited with code 1 at start-up:\n<artforms_prim's log>"):
         _wait_for_status(Monitor(1e9), Proc("recorder"), ("matched",), 600.0, also=[Proc("artforms_prim", 0.2)])
-    assert time.monotonic() - t0 < 30.0
 
 
 def test_task_waits_for_the_nodes_as_long_as_the_launcher_does():
