@@ -35,7 +35,7 @@ DETOUR_DAMPING = 0.1   # the rule's detour_damping: the detour is the posture-op
 RANGE_GAIN = 2.5       # the rule's agc_max_gain_range: a trusted recall of 0.4 of a unit hand step is still a move
 #: the rule's keys that rank the posture under the hand (docs/learning.md, "The primary task first")
 PRIMARY_TASK_KEYS = ("postural_projection", "line_lookahead", "postural_null_ratio", "stall_steps", "line_guard",
-                     "detour_damping", "agc_max_gain_range")
+                     "detour_damping", "agc_max_gain_range", "arrival_goals")
 
 
 def null_ratio(n: int) -> float:
@@ -79,7 +79,7 @@ def derived_config(n: int, reach: float | None = None) -> dict[str, Any]:
                            "postural_projection": "nullspace", "line_lookahead": round(LOOKAHEAD_STEPS * step, 4),
                            "postural_null_ratio": null_ratio(n), "stall_steps": STALL_STEPS,
                            "line_guard": round(GUARD_STEPS * step, 4), "detour_damping": DETOUR_DAMPING,
-                           "agc_max_gain_range": RANGE_GAIN}
+                           "agc_max_gain_range": RANGE_GAIN, "arrival_goals": True}
     if reach is not None:
         out["step_length"] = out["acura"] = step
     return out

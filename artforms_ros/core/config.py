@@ -109,6 +109,14 @@ SCHEMA: tuple[ParamSpec, ...] = spec_table((
       "finishes the segment; released for the rest of a segment that stalls or that the guard cannot bring "
       "nearer the line (docs/learning.md, 'The primary task first', change 11); 0 = never, as the seed", "lu",
       0.0, 1e6, change=Change.RUNTIME),
+    P("arrival_goals", False, "bool", "at a segment's start the line is followed on the arm's model from the "
+      "posture at hand and from other postures on its start (a check using the arm's model, as the line guard's); "
+      "where another start posture follows it with a clearly smaller postural error (the stops may leave the line "
+      "no other way on) that posture becomes the start's arrival goal, and the postural training of the segments "
+      "that end there heads for it, the more the nearer the hand is to their target (learned, not executed: the "
+      "LTM's own moves come to arrive in it); a goal is kept only if the arrivals reach it and the segments to and "
+      "from its point cost less with it than with it suspended (core/arrivals.py; docs/learning.md, change 15); "
+      "off = as the seed", "", change=Change.RUNTIME),
     P("detour_damping", 0.0, "float", "the line guard's move: > 0 = the posture-optimal hand step "
       "(constraints.posture_optimal_step: the posture held as well as the stops allow, this damping on the "
       "joint motion), 0 = the stall detour's (the DLS comparator's) move", "", 0.0, 1e6, change=Change.RUNTIME),
@@ -259,7 +267,8 @@ SEED_RULES: dict[str, Any] = {"postural_target": "start", "agc_max_gain_ltm": 1.
                               "heuristic_posture": False, "escape_phi_90_deg": 0.0, "home_after_failure": False,
                               "postural_projection": "none", "line_lookahead": 0.0,
                               "postural_null_ratio": 0.0, "stall_steps": 0, "line_guard": 0.0,
-                              "detour_damping": 0.0, "agc_max_gain_range": 0.0}
+                              "detour_damping": 0.0, "agc_max_gain_range": 0.0,
+                              "arrival_goals": False}
 
 
 #: the planner's CMAC arrays may take at most this many bytes (and at most half the RAM)

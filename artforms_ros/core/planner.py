@@ -42,11 +42,13 @@ from numba import njit
 
 from artforms_ros.core.arm import (PlanarArm, check_joints, clamp_joints, descend, fk, jacobian, project_null, project_null_stops,
                   ratchet_update, reach_starts, to_target)
+from artforms_ros.core.arrivals import METADATA_KEY as ARRIVAL_KEY, ArrivalGoals, segment_cost
 from artforms_ros.core.resolved_rate import DLSScratch, dls_move
 from artforms_ros.core.cmac import CMAC, CMACConfig, cmac_addresses, cmac_learn_addr, cmac_lookup, cmac_lookup_addr
 from artforms_ros.core.config import Config
 from artforms_ros.core.constraints import (MAX_OBSTACLES, N_OBS_FP, N_OBS_STATE, OBS_ACTIVE, OBS_COUNT, OFP_K_GAIN, OFP_THRESHOLD,
-                          ObstacleLayer, clearance, local_k, obstacle_step, postural_step, posture_optimal_step)
+                          ObstacleLayer, clearance, local_k, obstacle_step, postural_step, posture_optimal_step,
+                          residual_sq_sum)
 from artforms_ros.core.critics import AGC_NO_FIT, AGC_OK, AGC_ZERO, agc, agc_part, cone_critic, stop_share
 from artforms_ros.core.errors import JointStateError, MemoryFileError, TargetError
 from artforms_ros.core.heuristics import suggest
@@ -139,6 +141,9 @@ SOURCE_HEURISTIC = 1
 RECONFIGURE_MAX_JOINT = 0.35  # rad: a reconfiguring step turns no joint further (20 deg)
 RECONFIGURE_AFTER = 2     # stall_steps times: steps without progress before a segment reconfigures
 RECONFIGURE_STARTS = 16   # start postures of the reconfiguring search for a posture on the target
+ARRIVAL_RAMP = 1.0        # the postural training heads for an arrival goal over this share of a segment's line
+ARRIVAL_GAIN = 0.5        # share of the way to the arrival posture a postural step asks for (_train_at)
+ARRIVAL_SETTLE = 20      # posture-optimal steps of no hand motion on a candidate start posture (arrival_search)
 GUARD_EXCURSIONS = 2      # the line guard brings the hand back this often per segment at most (guard_line)
 DETOUR_LIMIT_GAIN = 1.0   # the detour's pull toward mid-range (rad per step at a stop; baseline.dls_move)
 STATUS_OK = 0
@@ -234,6 +239,9 @@ class Workspace(NamedTuple):
     kkt: np.ndarray      # float64[n+2, n+2]: posture_optimal_step's system
     rhs: np.ndarray      # float64[n+2]: its right-hand side
     goal: np.ndarray     # float64[n]: the posture on the target a reconfiguring segment moves to (rad)
+    arrive: np.ndarray   # float64[n+1]: the segment's arrival posture (rad) in [1:], set by the planner at
+                         # the segment's start; [0] the distance from the target (lu) at which the
+                         # postural training starts to head for it, 0: none (train_step)
     starts: np.ndarray   # float64[RECONFIGURE_STARTS, n]: start postures of its search (the stop box's
                          # centre and a Halton sequence in it, arm.reach_starts; set by the planner)
     inv_q: np.ndarray    # float64[n+2]: 1 / the LTM's quantization (the slew rate; set by the planner)
@@ -247,7 +255,7 @@ class Workspace(NamedTuple):
                    y=np.zeros(n), trial=np.zeros(n), pts=pts, jac=jac, work=np.zeros(n), dth=np.zeros(n), ddj=ddj,
                    prev_x=np.zeros(n + 2), kloc=np.zeros(n - 1), orig=orig, frozen=frozen,
                    prog=np.array([np.inf, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]), kkt=np.zeros((n + 2, n + 2)), rhs=np.zeros(n + 2),
-                   goal=np.zeros(n), starts=np.zeros((RECONFIGURE_STARTS, n)), inv_q=np.ones(n + 2),
+                   goal=np.zeros(n), arrive=np.zeros(n + 1), starts=np.zeros((RECONFIGURE_STARTS, n)), inv_q=np.ones(n + 2),
                    dls=DLSScratch(pts=pts, jac=jac, frozen=frozen, ddj=ddj, proj=orig, dth=np.zeros(n)))
 
 
@@ -416,12 +424,14 @@ def guard_move(theta, arm, ex, ey, kv, fp, ws, y):
 
 
 @njit(cache=True)
-def route_holds(theta, arm, sx, sy, tx, ty, kv, fp, stall, ws):
-    """Whether the line guard's own move (the posture-optimal step toward the aim point on the
-    line (sx, sy) -> (tx, ty), detour_damping) would, repeated from ``theta``, bring the hand to the
-    target: simulated on the arm's model, at most 4 times as many steps as the line and the way
-    back to it are long, giving up after ``stall`` steps without coming nearer the target (by a
-    tenth of a step). ``ws.kkt``, ``ws.rhs``, ``ws.frozen`` are scratch.
+def route_cost(theta, arm, sx, sy, tx, ty, kv, fp, stall, ws):
+    """The line guard's own move (the posture-optimal step toward the aim point on the line
+    (sx, sy) -> (tx, ty), detour_damping) repeated from ``theta`` on the arm's model: returns
+    (held, density): held is True when it brings the hand to the target, at most 4 times as many
+    steps as the line and the way back to it are long, giving up after ``stall`` steps without
+    coming nearer the target (by a tenth of a step); density is the postural error density of
+    the postures it passed (RMS of sqrt(sum f_i^2) over its steps, rad; inf when not held).
+    ``ws.kkt``, ``ws.rhs``, ``ws.frozen`` are scratch.
 
     theta           float64[n]     posture (rad)
     arm             ArmArrays      link lengths (lu) and joint stops (rad)
@@ -441,29 +451,96 @@ def route_holds(theta, arm, sx, sy, tx, ty, kv, fp, stall, ws):
     best = np.sqrt((tx - hx) ** 2 + (ty - hy) ** 2)
     limit = int(4.0 * (best + np.sqrt((sx - hx) ** 2 + (sy - hy) ** 2)) / step) + 10
     idle = 0
+    acc = 0.0
+    taken = 0
     for _ in range(limit):
         dist = np.sqrt((tx - hx) ** 2 + (ty - hy) ** 2)
         if dist <= fp[F_ACURA]:
-            return True
+            return True, np.sqrt(acc / taken) if taken > 0 else np.sqrt(residual_sq_sum(th, kv))
         if dist < best - 0.1 * step:
             best = dist
             idle = 0
         else:
             idle += 1
             if stall > 0 and idle >= stall:
-                return False
+                return False, np.inf
         ax, ay = aim_point(sx, sy, tx, ty, hx, hy, max(fp[F_LOOK], step))
         ex = ax - hx
         ey = ay - hy
         e = np.sqrt(ex * ex + ey * ey)
         if e <= 1e-12:
-            return False
+            return False, np.inf
         s = min(step, e) / e
         guard_move(th, arm, s * ex, s * ey, kv, fp, ws, d)
         for i in range(n):
             th[i] = min(max(th[i] + d[i], lo[i]), hi[i])
         hx, hy = fk(th, links)
-    return False
+        acc += residual_sq_sum(th, kv)
+        taken += 1
+    return False, np.inf
+
+
+@njit(cache=True)
+def arrival_search(theta, arm, sx, sy, tx, ty, kv, fp, stall, margin, ws, out):
+    """How well the line (sx, sy) -> (tx, ty) can be followed from ``theta`` (its start) and from
+    the other postures that put the hand on its start: route_cost from ``theta`` as it is, and
+    from each of ``ws.starts`` brought onto (sx, sy) (projected descent, within a tenth of acura)
+    and then, the hand held there, ARRIVAL_SETTLE posture-optimal steps of no hand motion (the
+    self-motion a null-space controller makes at rest). Of those whose density is below the one
+    from ``theta`` by more than ``margin``, the nearest to ``theta`` (joint space) goes to ``out``
+    (unchanged when there is none). Returns (the density from ``theta``, that posture's; inf when
+    none).
+
+    theta           float64[n]     the posture at the line's start (rad)
+    arm             ArmArrays      link lengths (lu) and joint stops (rad)
+    sx, sy          float          the line starts here (lu)
+    tx, ty          float          target (lu)
+    kv              float64[n-1]   the K vector of eq. 4.7
+    fp              float64[N_FP]  parameters (index table above)
+    stall           int            stall_steps
+    margin          float          a start posture counts only if its density is below ``theta``'s by
+                                   more than this (rad)
+    ws              Workspace      its starts; scratch
+    out             float64[n]     out: the start posture found (rad)
+    """
+    links, lo, hi = arm.links, arm.lo, arm.hi
+    n = theta.shape[0]
+    held, here = route_cost(theta, arm, sx, sy, tx, ty, kv, fp, stall, ws)
+    if not held:
+        here = np.inf
+    tol = 0.1 * fp[F_ACURA]
+    mu = max(fp[F_DETOUR_MU], 1e-3)
+    th = np.empty(n)
+    d = np.empty(n)
+    best = np.inf
+    near = np.inf
+    for k in range(ws.starts.shape[0]):
+        for i in range(n):
+            th[i] = min(max(ws.starts[k, i], lo[i]), hi[i])
+        if descend(th, sx, sy, links, lo, hi, 200, tol, ws.pts, ws.jac, ws.frozen) > tol:
+            continue
+        for _ in range(ARRIVAL_SETTLE):
+            hx, hy = fk(th, links)
+            jacobian(th, links, ws.pts, ws.jac)
+            if not posture_optimal_step(th, ws.jac, lo, hi, sx - hx, sy - hy, kv, mu, ws.kkt, ws.rhs, ws.frozen, d):
+                break
+            for i in range(n):
+                th[i] = min(max(th[i] + d[i], lo[i]), hi[i])
+        hx, hy = fk(th, links)
+        if np.sqrt((sx - hx) ** 2 + (sy - hy) ** 2) > fp[F_ACURA]:
+            continue
+        ok, c = route_cost(th, arm, sx, sy, tx, ty, kv, fp, stall, ws)
+        if not ok or c + margin >= here:
+            continue
+        dj = 0.0
+        for i in range(n):
+            dj += (th[i] - theta[i]) ** 2
+        if dj < near:
+            near = dj
+            best = c
+            for i in range(n):
+                out[i] = th[i]
+    return here, best
 
 
 @njit(cache=True)
@@ -471,7 +548,7 @@ def guard_line(prog, theta, arm, sx, sy, tx, ty, hx, hy, kv, fp, stall, ws):
     """Set ``prog[2]`` to 1 (this step detours back toward the line) when line_guard > 0 and the
     hand (hx, hy) at ``theta`` is farther than line_guard lu from the straight line
     (sx, sy) -> (tx, ty), else to 0. The guard takes over only where its own move can finish the
-    segment from there (route_holds, checked once per excursion off the line); it is released for
+    segment from there (route_cost, checked once per excursion off the line); it is released for
     the rest of the segment (``prog[2]`` = -1) when it cannot, when the segment stalled
     (note_progress), after GUARD_EXCURSIONS excursions, or after ``stall`` > 0 guarded steps
     without bringing the hand nearer the line (by a tenth of a step): the LTM and the stall detour
@@ -507,7 +584,7 @@ def guard_line(prog, theta, arm, sx, sy, tx, ty, hx, hy, kv, fp, stall, ws):
         return
     if prog[2] == 0.0:
         prog[5] += 1.0     # a new excursion
-        if prog[5] > GUARD_EXCURSIONS or not route_holds(theta, arm, sx, sy, tx, ty, kv, fp, stall, ws):
+        if prog[5] > GUARD_EXCURSIONS or not route_cost(theta, arm, sx, sy, tx, ty, kv, fp, stall, ws)[0]:
             prog[2] = -1.0
             return
         prog[3] = off
@@ -772,8 +849,9 @@ def bound_null_motion(theta0, links, y, ratio, ws):
 
 
 @njit(cache=True)
-def _train_at(x, theta0, dth, mem, fp, ip, kv, ws, obs, constrain, arm):
-    """Learn the move ``dth`` at context ``x`` and, if ``constrain``, the postural step after it.
+def _train_at(x, theta0, dth, mem, fp, ip, kv, ws, obs, constrain, arm, pull):
+    """Learn the move ``dth`` at context ``x`` and, if ``constrain``, the postural step after it
+    (a share ``pull`` of it toward the segment's arrival posture ``ws.arrive[1:]`` instead).
 
     x               float64[n+2]   the training context (direction, posture)
     theta0          float64[n]     the posture before the move (rad)
@@ -786,6 +864,8 @@ def _train_at(x, theta0, dth, mem, fp, ip, kv, ws, obs, constrain, arm):
     obs             ObstacleLayer  its K field near obstacles
     constrain       bool           the postural step is trained too
     arm             ArmArrays      link lengths (lu) and joint stops (rad)
+    pull            float          0..1: the share of the postural step that moves toward the arrival
+                                   posture (train_step: it grows as the hand nears the target)
     """
     links, lo, hi = arm.links, arm.lo, arm.hi
     W, bitmap, counts, tables = mem.weights, mem.bitmap, mem.counts, mem.tables
@@ -810,6 +890,11 @@ def _train_at(x, theta0, dth, mem, fp, ip, kv, ws, obs, constrain, arm):
             postural_step(ws.trial, ws.kloc, fp[F_GAIN], ws.ddj)
         else:
             postural_step(ws.trial, kv, fp[F_GAIN], ws.ddj)
+        if pull > 0.0:
+            # near a target whose following line the stops forbid from the posture eq. 4.7 leads
+            # to, the step heads for the arrival posture that line was found to need (arrival_search)
+            for i in range(y.shape[0]):
+                ws.ddj[i] = (1.0 - pull) * ws.ddj[i] + pull * ARRIVAL_GAIN * (ws.arrive[1 + i] - ws.trial[i])
         if ip[I_PNULL] != 0:
             # the primary task first: only the part of the postural step that leaves the hand
             # still and that the stops let happen (at the posture the move leads to) is added, so
@@ -853,7 +938,8 @@ def train_step(theta0, h0x, h0y, theta1, h1x, h1y, dx, dy, tx, ty, mem, fp, ip, 
     mem             CMACArrays  the LTM (trained)
     fp, ip          float64[N_FP], int64[N_IP]  parameters (index table above)
     kv              float64[n-1]  the K vector of eq. 4.7
-    ws              Workspace (left holding the step's joint change theta1 - theta0 in ``ws.dth``)
+    ws              Workspace (left holding the step's joint change theta1 - theta0 in ``ws.dth``;
+                                ``ws.arrive``: the segment's arrival posture, if any)
     obs             ObstacleLayer (its K-CMAC is trained near obstacles)
     arm             ArmArrays   link lengths (lu) and joint stops (rad): the postural step's null-space
                                 projection holds the stops
@@ -876,7 +962,9 @@ def train_step(theta0, h0x, h0y, theta1, h1x, h1y, dx, dy, tx, ty, mem, fp, ip, 
         return CODE_NO_HAND_MOTION, 0
     rx = tx - h1x
     ry = ty - h1y
-    constrain = ip[I_CONSTRAINTS] != 0 and np.sqrt(rx * rx + ry * ry) > fp[F_ACURA]
+    d1 = np.sqrt(rx * rx + ry * ry)
+    constrain = ip[I_CONSTRAINTS] != 0 and d1 > fp[F_ACURA]
+    pull = max(0.0, 1.0 - d1 / ws.arrive[0]) if ws.arrive[0] > 0.0 else 0.0
     teacher = ip[I_TEACHER]
     nadj = 0
     for pass_ in range(2):
@@ -890,7 +978,7 @@ def train_step(theta0, h0x, h0y, theta1, h1x, h1y, dx, dy, tx, ty, mem, fp, ip, 
             xt[2 + i] = theta0[i]
         if obs.state[OBS_ACTIVE] != 0 and constrain and nadj == 0:
             nadj = obstacle_step(theta1, links, ws.pts, xt, obs, fp[F_ETA])
-        _train_at(xt, theta0, dth, mem, fp, ip, kv, ws, obs, constrain, arm)
+        _train_at(xt, theta0, dth, mem, fp, ip, kv, ws, obs, constrain, arm, pull)
     return CODE_OK, nadj
 
 
@@ -1035,6 +1123,10 @@ class ArtformsPlanner:
         self.segment_start: np.ndarray | None = None
         self.segment_target: np.ndarray | None = None
         self.total_steps = 0
+        # arrival goals (begin_segment, end_segment; core/arrivals.py)
+        self.arrivals = ArrivalGoals(n, cfg["acura"])
+        self._found = np.zeros(n)
+        self._tracked = False   # the segment was begun with its posture: its cost goes to the arrivals
         self._init_obstacle_layer(cfg)
 
     # -- obstacle layer (section 5.3) ---------------------------------------------------------
@@ -1125,22 +1217,51 @@ class ArtformsPlanner:
         return t
 
     # -- segments -------------------------------------------------------------------------
-    def begin_segment(self, hand: object, target: object) -> None:
+    def begin_segment(self, hand: object, target: object, theta: object | None = None) -> None:
+        """Start a segment from ``hand`` to ``target``. With the posture ``theta`` at its start and
+        ``arrival_goals`` on, the arrival there is judged against the start's goal, the line checked
+        on the arm's model while the start has none and no goal is on trial (:meth:`_check_arrival`),
+        and the segment's training heads for the arrival goal of its target, if it has one; its
+        cost goes to the goal on trial at its end (core/arrivals.py)."""
         self.segment_target = self.check_target(target)
         self.segment_start = np.asarray(hand, dtype=np.float64).reshape(-1)[:2].copy()
         reset_accumulator(self.acc)
         reset_progress(self.ws.prog)
         set_segment_line(self.acc, self.segment_start, self.segment_target)
+        self.ws.arrive[0] = 0.0
+        self._tracked = bool(self.cfg["arrival_goals"]) and theta is not None
+        if self._tracked:
+            th = self.check_posture(theta)
+            if self.arrivals.begin(self.segment_start, th):
+                self.arrivals.checked(self.segment_start, self._check_arrival(th, self.segment_start, self.segment_target))
+            goal = self.arrivals.goal(self.segment_target)
+            if goal is not None:
+                self.ws.arrive[0] = ARRIVAL_RAMP * float(np.hypot(*(self.segment_target - self.segment_start)))
+                self.ws.arrive[1:] = goal
+
+    def _check_arrival(self, theta: np.ndarray, start: np.ndarray, target: np.ndarray) -> np.ndarray | None:
+        """The line from ``start`` to ``target`` followed on the arm's model from ``theta`` and from
+        the other postures on ``start`` (arrival_search): the nearest to ``theta`` of those that
+        follow it with a postural error density lower by more than the postural bound (3 deg per
+        constraint row in quadrature), None when there is none."""
+        margin = math.radians(3.0 * math.sqrt(max(self.num_joints - 2, 1)))
+        here, best = arrival_search(theta, self.arm.arrays, float(start[0]), float(start[1]), float(target[0]),
+                                    float(target[1]), self.kv, self.fp, int(self.ip[I_STALL]), margin, self.ws,
+                                    self._found)
+        return self._found.copy() if best + margin < here else None
 
     def end_segment(self, completed: bool, *, segment: int, target_index: int, wall_time_s: float) -> SegmentMetrics:
         if self.segment_start is None or self.segment_target is None:
             raise RuntimeError("end_segment() without begin_segment()")
         pathlength = float(np.hypot(*(self.segment_target - self.segment_start)))
         used = self.ltm.memory_vectors()
-        return SegmentMetrics.from_accumulator(
+        m = SegmentMetrics.from_accumulator(
             self.acc, segment=segment, target_index=target_index, target=self.segment_target, completed=completed,
             pathlength=pathlength, memory_vectors=used, memory_fraction=used / self.ltm.config.memory_size,
             wall_time_s=wall_time_s)
+        if self._tracked:
+            self.arrivals.end(segment_cost(m.postural_error, m.heuristic_steps, completed))
+        return m
 
     def reached(self, hand: object) -> bool:
         tgt = self._target(None)
@@ -1229,9 +1350,13 @@ class ArtformsPlanner:
         return p.with_name(p.stem + ".kfield" + p.suffix)
 
     def save_memory(self, path: str | Path, metadata: dict | None = None) -> Path:
-        """Atomically save the LTM to ``path`` and, once obstacles have shaped it, the K-CMAC
-        beside it (``k_field_path``); the retina is a short-term memory and is not saved."""
-        out = self.ltm.save(path, metadata=metadata)
+        """Atomically save the LTM to ``path`` (the arrival goals in its metadata) and, once
+        obstacles have shaped it, the K-CMAC beside it (``k_field_path``); the retina is a
+        short-term memory and is not saved."""
+        meta = dict(metadata or {})
+        if len(self.arrivals):
+            meta[ARRIVAL_KEY] = self.arrivals.to_metadata()
+        out = self.ltm.save(path, metadata=meta)
         if self.kcmac.memory_vectors() > 0:
             self.kcmac.save(self.k_field_path(path), metadata=metadata)
         return out
@@ -1241,6 +1366,9 @@ class ArtformsPlanner:
         """A planner whose LTM (and K field, if saved) come from ``path``; MemoryFileError when a
         file is corrupt or was made for another configuration."""
         planner = cls(cfg, ltm=CMAC.load(path, expect=ltm_config(cfg)))
+        saved = CMAC.read_header(path).get("metadata", {}).get(ARRIVAL_KEY)
+        if saved is not None:
+            planner.arrivals.restore(saved, *planner.arm.reach_limits(), path)
         kpath = cls.k_field_path(path)
         if kpath.is_file():
             k = CMAC.load(kpath, expect=planner.kcmac.config)

@@ -325,7 +325,7 @@ class Stepper:
         cfg = self.planner.cfg
         if cfg["kv_schedule"]:   # the K-field schedule of the configuration, by segment number
             self.planner.kv[:] = np.asarray(kv_for_segment(cfg, self.seg_index), dtype=np.float64)
-        self.planner.begin_segment(hand, target)
+        self.planner.begin_segment(hand, target, self.theta)
         self.target = target
         self.target_index = index
         self.target_tag = tag

@@ -89,10 +89,9 @@ def run_experiment(cfg: Config, *, segments: int | None = None, out_dir: str | P
     if resume and out is None:
         raise ConfigError("resume needs the output directory of the run to continue (out_dir)")
     if resume and ltm is None and (out / "memory.npz").is_file():
-        from artforms_ros.core.planner import ltm_config
-
-        ltm = CMAC.load(out / "memory.npz", expect=ltm_config(cfg))
-    planner = ArtformsPlanner(cfg, ltm=ltm)
+        planner = ArtformsPlanner.from_memory(cfg, out / "memory.npz")   # its K field and arrival goals too
+    else:
+        planner = ArtformsPlanner(cfg, ltm=ltm)
     seq = make_sequencer(cfg, planner, segments)
     for s in seq.skipped:
         log.warning("target %d at (%.2f, %.2f) skipped: %s", s.target_index, *s.target, s.reason)
@@ -120,7 +119,7 @@ def run_experiment(cfg: Config, *, segments: int | None = None, out_dir: str | P
                 theta = seg_start_theta.copy()
             seg_start_theta = theta.copy()
             hand0 = planner.arm.hand(theta)
-            planner.begin_segment(hand0, plan.target)
+            planner.begin_segment(hand0, plan.target, theta)
             t0 = time.perf_counter()
             trace_first = plan.pass_index == 0 and plan.practice == 0
             if trace_first:
@@ -155,8 +154,8 @@ def run_experiment(cfg: Config, *, segments: int | None = None, out_dir: str | P
                                total_steps=planner.total_steps)
     if out:
         write_summary(out / "summary.json", result.summary)
-        planner.ltm.save(out / "memory.npz", metadata={"source": "artforms experiment",
-                                                       "segments": len(earlier) + len(rows)})
+        planner.save_memory(out / "memory.npz", metadata={"source": "artforms experiment",
+                                                          "segments": len(earlier) + len(rows)})
         if plots:
             from artforms_ros.studies.plots import plot_metrics, plot_postures
             plot_metrics(earlier + rows, out / "metrics.png", title=f"{cfg.n}-joint ARTFORMS run")

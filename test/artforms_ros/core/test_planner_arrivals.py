@@ -1,0 +1,115 @@
+"""Arrival goals in the planner (docs/learning.md, change 15): the model check at a segment's
+start, the goal's pull in the postural training, its persistence, and what it does on a user's
+arm where the postural step alone leaves the arm in a branch that holds the constraint badly."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from artforms_ros.core.arm_config import arm_configuration
+from artforms_ros.core.arrivals import KEPT, METADATA_KEY, PENDING
+from artforms_ros.core.cmac import CMAC
+from artforms_ros.core.config import make_config
+from artforms_ros.core.errors import MemoryFileError
+from artforms_ros.core.planner import ArtformsPlanner, arrival_search, route_cost
+from artforms_ros.studies.experiment import run_experiment
+
+# a 5-joint arm of the user family (seed 7, u05_a1): its base stop (52.5 deg) holds the arm that
+# arrives at target 2 curled, and from there the line to target 3 cannot be followed in the stops
+ARM5 = dict(links=[4.4347, 6.0675, 2.7163, 6.0624, 6.4206], min_deg=[52.534, 42.64, 26.204, 40.523, 39.48],
+            max_deg=[127.604, 269.71, 242.334, 233.618, 232.869], home_deg=[60.67, 255.631, 161.045, 102.717, 89.698])
+TARGETS5 = [[-7.0121, 16.032], [-6.2199, 5.8569], [12.8699, 1.7656], [13.3721, 17.8277], [12.3553, -9.4238],
+            [5.4374, 21.5934]]
+CURLED = [53.0, 84.0, 57.0, 56.0, 89.0]   # deg: the planner's arrival at target 2 without arrival goals
+# a 10-joint arm of the same family (u10_a5): short links at the base; without arrival goals the
+# base settles on its stop and the posture stays ~16 deg (density) off a constraint the lines allow
+ARM10 = dict(links=[0.3598, 4.9689, 0.3587, 2.9655, 3.765, 5.249, 3.9441, 3.0006, 0.4955, 5.7022],
+             min_deg=[18.927, 44.833, 80.348, 78.671, 34.369, 48.947, 41.179, 48.375, 53.018, 24.852],
+             max_deg=[178.332, 246.905, 203.507, 227.625, 196.321, 238.121, 198.232, 185.978, 209.654, 191.883],
+             home_deg=[85.661, 242.802, 175.672, 102.711, 73.409, 60.692, 78.616, 149.106, 191.637, 123.226])
+TARGETS10 = [[7.2558, -3.7962], [-1.8189, -10.0188], [5.3891, -6.7819], [8.1739, 0.4731], [-8.2101, 4.3985],
+             [11.9653, 5.4323]]
+
+
+def _cfg(arm, targets, seed=1, **over):
+    v = arm_configuration(arm["links"], arm["min_deg"], arm["max_deg"], arm["home_deg"])
+    v.update(targets=targets, seed=seed, draw_at_target=False, **over)
+    return make_config(v)
+
+
+def test_the_rule_turns_arrival_goals_on_and_the_seed_rules_off():
+    assert _cfg(ARM5, TARGETS5)["arrival_goals"] is True
+    assert make_config({})["arrival_goals"] is False
+
+
+def test_the_model_check_finds_a_start_posture_from_which_a_line_the_arrival_forbids_can_be_followed():
+    pl = ArtformsPlanner(_cfg(ARM5, TARGETS5))
+    s, t = np.asarray(TARGETS5[2]), np.asarray(TARGETS5[3])
+    th = np.radians(CURLED)
+    held, _ = route_cost(th, pl.arm.arrays, s[0], s[1], t[0], t[1], pl.kv, pl.fp, 10, pl.ws)
+    assert not held
+    out = np.zeros(5)
+    margin = math.radians(3.0 * math.sqrt(3))
+    here, best = arrival_search(th, pl.arm.arrays, s[0], s[1], t[0], t[1], pl.kv, pl.fp, 10, margin, pl.ws, out)
+    assert here == np.inf and np.isfinite(best)
+    assert np.hypot(*(pl.arm.hand(out) - s)) <= pl.cfg["acura"]
+    assert np.all(out >= pl.arm.min_joints - 1e-9) and np.all(out <= pl.arm.max_joints + 1e-9)
+    held, dens = route_cost(out, pl.arm.arrays, s[0], s[1], t[0], t[1], pl.kv, pl.fp, 10, pl.ws)
+    assert held and dens == pytest.approx(best)
+
+
+def test_a_segment_begun_there_learns_the_goal_and_the_segment_ending_there_heads_for_it():
+    pl = ArtformsPlanner(_cfg(ARM5, TARGETS5))
+    th = np.radians(CURLED)
+    s = pl.arm.hand(th)
+    pl.begin_segment(s, TARGETS5[3], th)
+    assert len(pl.arrivals) == 1 and pl.arrivals.phases == [PENDING]
+    assert pl.ws.arrive[0] == 0.0                   # target 3 has no goal
+    start = pl.arm.hand(np.radians([90.0, 150.0, 150.0, 150.0, 150.0]))
+    pl.begin_segment(start, TARGETS5[2], np.radians([90.0, 150.0, 150.0, 150.0, 150.0]))
+    assert pl.ws.arrive[0] == pytest.approx(float(np.hypot(*(np.asarray(TARGETS5[2]) - start))))
+    np.testing.assert_array_equal(pl.ws.arrive[1:], pl.arrivals.goal(s))
+    # without the posture (a caller that does not give it) nothing is checked, nor with the rule off
+    pl2 = ArtformsPlanner(_cfg(ARM5, TARGETS5))
+    pl2.begin_segment(s, TARGETS5[3])
+    off = ArtformsPlanner(_cfg(ARM5, TARGETS5, arrival_goals=False))
+    off.begin_segment(s, TARGETS5[3], th)
+    assert len(pl2.arrivals) == 0 and len(off.arrivals) == 0
+
+
+def test_the_goals_are_saved_with_the_memory_and_a_corrupt_table_is_refused(tmp_path):
+    cfg = _cfg(ARM5, TARGETS5)
+    pl = ArtformsPlanner(cfg)
+    th = np.radians(CURLED)
+    pl.begin_segment(pl.arm.hand(th), TARGETS5[3], th)
+    path = pl.save_memory(tmp_path / "m.npz", metadata={"source": "test"})
+    back = ArtformsPlanner.from_memory(cfg, path)
+    assert back.arrivals.phases == [PENDING]
+    np.testing.assert_array_equal(back.arrivals.goal(pl.arm.hand(th)), pl.arrivals.goal(pl.arm.hand(th)))
+    head = CMAC.read_header(path)
+    assert head["metadata"]["source"] == "test" and METADATA_KEY in head["metadata"]
+    meta = dict(head["metadata"])
+    meta[METADATA_KEY] = {"points": [[0.0, 0.0]], "postures": [[9.0] * 5], "phases": [PENDING], "baselines": [1.0]}
+    pl.ltm.save(tmp_path / "bad.npz", metadata=meta)
+    with pytest.raises(MemoryFileError, match="bad.npz.*arrival goals"):
+        ArtformsPlanner.from_memory(cfg, tmp_path / "bad.npz")
+    assert json.dumps(pl.arrivals.to_metadata())   # JSON, as the header is
+
+
+def test_arrival_goals_bring_a_user_arm_off_its_base_stop_to_the_posture_its_lines_allow():
+    """Without arrival goals the 10-joint arm's base settles on its stop and its postural error
+    stays ~16 deg although every line allows < 4; with them the arrivals move into the branch the
+    model check found, a goal is kept on what the segments cost with it and with it suspended, and
+    the error falls below half (measured 7.5 vs 16.4 over the last 120 of 1500 segments)."""
+    pe = {}
+    for on in (False, True):
+        res = run_experiment(_cfg(ARM10, TARGETS10, seed=1255746926, arrival_goals=on), segments=1500, plots=False,
+                             progress=False)
+        tail = res.rows[-120:]
+        assert all(r.completed for r in tail)
+        pe[on] = float(np.mean([r.postural_error for r in tail]))
+        if on:
+            assert KEPT in res.planner.arrivals.phases
+    assert pe[True] < 0.6 * pe[False]
