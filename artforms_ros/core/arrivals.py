@@ -3,14 +3,15 @@
 Nothing the LTM recalls looks one segment ahead: where the posture eq. 4.7 leads the arm into at
 a target leaves the next line no way on within the stops (or only a much worse one), every pass
 of that line stalls, detours and reconfigures again, or holds the posture far off what the line
-allows. At each segment's start, until the point it starts from has a goal, the planner follows
-the line on the arm's model from the posture at hand and from other postures on its start
-(``planner.arrival_search``); when another start posture does clearly better, the nearest such
-one becomes the point's **arrival goal**, and the postural training of the segments that end
+allows. At a segment's start, on the first ``CHECKS`` visits of the point it starts from that
+find no goal on trial (a goal is found in the first passes or not at all: one looked for after
+the arrivals settled was not reached), the planner follows the line on the arm's model from the
+posture at hand and from other postures on its start (``planner.arrival_search``); when another
+start posture does clearly better, the nearest such one becomes the point's **arrival goal**, and the postural training of the segments that end
 there heads for it (``planner._train_at``): the LTM's own moves come to arrive in it. A goal is
 kept only if it works, judged on what the arm did, not on the model, one goal at a time (a
-new one is looked for only when no other is on trial): the arrivals must come within
-``REACHED_DEG`` (RMS per joint) of it within ``TRIES`` passes; then every segment is costed
+new one is looked for only when no other is on trial): the arrivals at its point must come within
+``REACHED_DEG`` (RMS per joint) of it within ``TRIES`` segments; then every segment is costed
 (:func:`segment_cost`) over ``WINDOW`` segments with the goal, the goal is suspended for
 ``SUSPEND`` passes from its point (the arrivals drift back) and the segments costed over
 ``WINDOW`` more without it: it is kept if they cost less with it, else refused and the point gets
@@ -31,7 +32,8 @@ from artforms_ros.core.errors import MemoryFileError
 
 GOALS_MAX = 256      # points kept (the oldest go first)
 REACHED_DEG = 10.0   # an arrival within this RMS per joint of its goal (deg) reached it
-TRIES = 20           # passes a new goal has to be reached in, else it is refused
+TRIES = 120          # segments a new goal has to be reached in (20 passes of 6 targets), else it is refused
+CHECKS = 8           # visits of a point on which its line is checked (those with no goal on trial)
 WINDOW = 60          # segments whose costs are compared, with the goal and without it
 SUSPEND = 30         # passes a goal on trial is suspended before the costs without it are gathered
 RADIUS = 2.0         # a point's entry holds the points within this many acura of it
@@ -40,11 +42,12 @@ METADATA_KEY = "arrival_goals"   # where a memory file's metadata keeps the tabl
 # phases of an entry
 OBSERVE = 0    # no goal yet: each segment from the point checks its line
 PENDING = 2    # a goal, not yet reached
+CHECKED = 1    # checked CHECKS times, no goal found
 TRIAL = 3      # reached: the costs with it are gathered
 SUSPENDED = 4  # the goal off for SUSPEND passes, then the costs without it gathered
 KEPT = 6       # it lowered the costs: kept
 REFUSED = 7    # not reached in TRIES passes, or no lower cost: no goal at this point
-PHASES = (OBSERVE, PENDING, TRIAL, SUSPENDED, KEPT, REFUSED)
+PHASES = (OBSERVE, CHECKED, PENDING, TRIAL, SUSPENDED, KEPT, REFUSED)
 HEADING = (PENDING, TRIAL, KEPT)   # the phases in which the training heads for the goal
 
 
@@ -61,7 +64,7 @@ class _Entry:
         self.point = np.array(point[:2], dtype=np.float64)
         self.posture = np.zeros(n)
         self.phase = OBSERVE
-        self.count = 0            # tries (PENDING), passes suspended (SUSPENDED)
+        self.count = 0            # checks (OBSERVE), segments tried (PENDING), passes suspended (SUSPENDED)
         self.baseline = math.inf  # the mean segment cost with the goal (TRIAL's)
 
 
@@ -76,7 +79,7 @@ class ArrivalGoals:
         self.costs: deque[float] = deque(maxlen=WINDOW)   # the latest segments' costs
 
     def __len__(self) -> int:
-        """The goals held (in any phase but OBSERVE)."""
+        """The goals held (PENDING and after)."""
         return sum(e.phase >= PENDING for e in self.entries)
 
     @property
@@ -96,9 +99,10 @@ class ArrivalGoals:
         return e.posture if e is not None and e.phase in HEADING else None
 
     def begin(self, point: np.ndarray, theta: np.ndarray) -> bool:
-        """A segment starts at ``point`` in posture ``theta``: judge the goal there, if any
-        (reached, or refused after TRIES passes; a suspension counted). Returns True when the
-        point's line is to be checked (it has no goal yet and no other goal is on trial)."""
+        """A segment starts at ``point`` in posture ``theta``: judge the goal on trial (reached at
+        its point; refused TRIES segments after it was made; a suspension counted). Returns True
+        when the point's line is to be checked: no goal is on trial and the point has had fewer
+        than CHECKS checks."""
         e = self._at(point)
         if e is None:
             if len(self.entries) >= GOALS_MAX:
@@ -107,20 +111,25 @@ class ArrivalGoals:
                 del self.entries[0]
             e = _Entry(point, self.n)
             self.entries.append(e)
-        if e.phase == PENDING:
-            rms = math.degrees(float(np.sqrt(np.mean((np.asarray(theta) - e.posture) ** 2))))
-            if rms <= REACHED_DEG:
-                e.phase, e.count = TRIAL, 0
+        t = self.trial
+        if t is not None and t.phase == PENDING:
+            if t is e and math.degrees(float(np.sqrt(np.mean((np.asarray(theta) - e.posture) ** 2)))) <= REACHED_DEG:
+                t.phase, t.count = TRIAL, 0
                 self.costs.clear()
             else:
-                e.count += 1
-                if e.count >= TRIES:
-                    self._decide(e, REFUSED)
-        elif e.phase == SUSPENDED:
+                t.count += 1
+                if t.count >= TRIES:
+                    self._decide(t, REFUSED)
+        elif t is e and e.phase == SUSPENDED:
             e.count += 1
             if e.count == SUSPEND:
                 self.costs.clear()
-        return e.phase == OBSERVE and self.trial is None
+        if e.phase != OBSERVE or self.trial is not None:
+            return False
+        e.count += 1
+        if e.count >= CHECKS:
+            e.phase = CHECKED
+        return True
 
     def _decide(self, e: _Entry, phase: int) -> None:
         e.phase = phase
@@ -153,8 +162,8 @@ class ArrivalGoals:
             self._decide(e, KEPT if e.baseline < float(np.mean(self.costs)) else REFUSED)
 
     def to_metadata(self) -> dict:
-        """The goals (every phase but OBSERVE) as JSON-able lists; the costs are not kept."""
-        held = [e for e in self.entries if e.phase != OBSERVE]
+        """The goals (PENDING and after) as JSON-able lists; the costs are not kept."""
+        held = [e for e in self.entries if e.phase >= PENDING]
         return {"points": [[float(v) for v in e.point] for e in held],
                 "postures": [[float(v) for v in e.posture] for e in held],
                 "phases": [e.phase for e in held], "baselines": [float(min(e.baseline, 1e300)) for e in held]}
@@ -174,10 +183,10 @@ class ArrivalGoals:
                                   f"postures, phases and baselines ({e}); delete the file or save it again") from e
         if (not (len(pts) == len(th) == len(ph) == len(base)) or not np.all(np.isfinite(pts))
                 or not np.all(np.isfinite(th)) or np.any(th < lo - 1e-9) or np.any(th > hi + 1e-9)
-                or any(p not in PHASES or p == OBSERVE for p in ph)):
+                or any(p not in PHASES or p < PENDING for p in ph)):
             raise MemoryFileError(f"memory file {path}: its arrival goals ({len(pts)} points, {len(th)} postures, "
                                   f"{len(ph)} phases, {len(base)} baselines) do not fit this arm (finite, within "
-                                  f"its stops, phases {PHASES[1:]}); delete the file or save it again")
+                                  f"its stops, phases {PHASES[2:]}); delete the file or save it again")
         self.entries, self.trial = [], None
         self.costs.clear()
         for p, t, f, b in list(zip(pts, th, ph, base))[-GOALS_MAX:]:

@@ -508,6 +508,8 @@ def arrival_search(theta, arm, sx, sy, tx, ty, kv, fp, stall, margin, ws, out):
     held, here = route_cost(theta, arm, sx, sy, tx, ty, kv, fp, stall, ws)
     if not held:
         here = np.inf
+    if here <= margin:
+        return here, np.inf     # no density is below 0: none can do better by more than margin
     tol = 0.1 * fp[F_ACURA]
     mu = max(fp[F_DETOUR_MU], 1e-3)
     th = np.empty(n)
@@ -1220,7 +1222,7 @@ class ArtformsPlanner:
     def begin_segment(self, hand: object, target: object, theta: object | None = None) -> None:
         """Start a segment from ``hand`` to ``target``. With the posture ``theta`` at its start and
         ``arrival_goals`` on, the arrival there is judged against the start's goal, the line checked
-        on the arm's model while the start has none and no goal is on trial (:meth:`_check_arrival`),
+        on the arm's model on the start's first visits with no goal on trial (:meth:`_check_arrival`),
         and the segment's training heads for the arrival goal of its target, if it has one; its
         cost goes to the goal on trial at its end (core/arrivals.py)."""
         self.segment_target = self.check_target(target)

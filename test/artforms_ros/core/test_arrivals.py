@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from artforms_ros.core.arrivals import (GOALS_MAX, KEPT, OBSERVE, PENDING, REACHED_DEG, REFUSED, SUSPEND, SUSPENDED,
+from artforms_ros.core.arrivals import (CHECKED, CHECKS, GOALS_MAX, KEPT, OBSERVE, PENDING, REACHED_DEG, REFUSED, SUSPEND, SUSPENDED,
                                         TRIAL, TRIES, WINDOW, ArrivalGoals, segment_cost)
 from artforms_ros.core.errors import MemoryFileError
 
@@ -41,26 +41,39 @@ def test_a_goal_belongs_to_the_points_within_two_acura_of_it():
     assert t.goal(Q) is None and t.goal(np.array([10.0, 0.0])) is None
 
 
-def test_a_point_is_checked_until_it_has_a_goal_and_only_while_no_other_goal_is_on_trial():
+def test_a_point_is_checked_on_its_first_visits_and_only_while_no_other_goal_is_on_trial():
     t = ArrivalGoals(4, acura=0.5)
-    assert t.begin(Q, np.zeros(4))          # no goal at Q: checked
-    t.checked(Q, None)
-    assert t.begin(Q, np.zeros(4))          # ... again
+    for _ in range(CHECKS):
+        assert t.begin(Q, np.zeros(4))       # no goal at Q: checked
+        t.checked(Q, None)
+    assert t.phases == [CHECKED]
+    assert not t.begin(Q, np.zeros(4))       # ... CHECKS times at most
     t = _table()
     assert not t.begin(P, GOAL + 1.0)       # a goal at P: not checked
-    assert not t.begin(Q, np.zeros(4))      # P's goal is on trial: Q waits
+    assert not t.begin(Q, np.zeros(4))      # P's goal is on trial: Q waits, its checks not counted
     t.checked(Q, GOAL)
-    assert t.goal(Q) is None
+    assert t.goal(Q) is None and t.entries[2].count == 1     # its one check in _table()
 
 
 def test_a_goal_not_reached_in_its_tries_is_refused_and_its_point_is_checked_no_more():
     t = _table()
     far = GOAL + math.radians(5 * REACHED_DEG)
-    _passes(t, TRIES - 1, far, 10.0)
+    _passes(t, TRIES // 3 - 1, far, 10.0)     # three segments a pass; every segment counts
     assert t.phases[1] == PENDING
     _passes(t, 1, far, 10.0)
     assert t.phases[1] == REFUSED and t.goal(P) is None
     assert not t.begin(P, GOAL)
+    assert t.begin(O, np.zeros(4))            # decided: other points are checked again
+
+
+def test_a_goal_whose_point_no_segment_starts_from_again_is_refused_in_time():
+    t = _table()                              # P's goal; the task goes on elsewhere (O <-> Q)
+    for _ in range(TRIES // 2):
+        t.begin(O, np.zeros(4))
+        t.end(1.0)
+        t.begin(Q, np.zeros(4))
+        t.end(1.0)
+    assert t.phases[1] == REFUSED and t.trial is None
 
 
 @pytest.mark.parametrize("with_goal, without, kept", [(5.0, 20.0, True), (20.0, 5.0, False), (10.0, 10.0, False)])
@@ -92,7 +105,8 @@ def test_the_table_keeps_the_newest_points_up_to_its_size():
     for k in range(1, GOALS_MAX + 5):
         t.begin(np.array([float(k), 0.0]), np.zeros(3))
     assert len(t.entries) == GOALS_MAX
-    assert t.goal(np.array([0.0, 0.0])) is None and t.trial is None   # the oldest went, its trial with it
+    assert t.goal(np.array([0.0, 0.0])) is None          # the oldest went (or its goal timed out)
+    assert t.trial is None
     assert t.begin(np.array([float(GOALS_MAX + 4), 0.0]), np.zeros(3))
 
 
