@@ -58,10 +58,11 @@ def segment_cost(postural_error: float, heuristic_steps: int, completed: bool) -
 
 
 class _Entry:
-    __slots__ = ("point", "posture", "phase", "count", "baseline")
+    __slots__ = ("point", "x", "y", "posture", "phase", "count", "baseline")
 
     def __init__(self, point: np.ndarray, n: int):
         self.point = np.array(point[:2], dtype=np.float64)
+        self.x, self.y = float(self.point[0]), float(self.point[1])   # for the lookup
         self.posture = np.zeros(n)
         self.phase = OBSERVE
         self.count = 0            # checks (OBSERVE), segments tried (PENDING), passes suspended (SUSPENDED)
@@ -87,11 +88,15 @@ class ArrivalGoals:
         return [e.phase for e in self.entries]
 
     def _at(self, point: np.ndarray) -> _Entry | None:
-        if not self.entries:
-            return None
-        d = np.hypot(*(np.asarray([e.point for e in self.entries]) - np.asarray(point)[:2]).T)
-        k = int(np.argmin(d))
-        return self.entries[k] if d[k] <= self.radius else None
+        """The entry of the point nearest ``point`` within the radius (once per segment start and
+        target: a plain loop, the table is small and numpy's call overhead is not)."""
+        px, py = float(point[0]), float(point[1])
+        best, found = self.radius * self.radius, None
+        for e in self.entries:
+            d = (e.x - px) ** 2 + (e.y - py) ** 2
+            if d < best or (found is None and d == best):
+                best, found = d, e
+        return found
 
     def goal(self, point: np.ndarray) -> np.ndarray | None:
         """The goal posture for segments ending at ``point``, None when it has none."""
