@@ -33,7 +33,7 @@ from artforms_ros.core.errors import MemoryFileError
 GOALS_MAX = 256      # points kept (the oldest go first)
 REACHED_DEG = 10.0   # an arrival within this RMS per joint of its goal (deg) reached it
 TRIES = 120          # segments a new goal has to be reached in (20 passes of 6 targets), else it is refused
-CHECKS = 8           # visits of a point on which its line is checked (those with no goal on trial)
+CHECKS = 7           # visits of a point on which its line is checked (those with no goal on trial)
 WINDOW = 60          # segments whose costs are compared, with the goal and without it
 SUSPEND = 30         # passes a goal on trial is suspended before the costs without it are gathered
 RADIUS = 2.0         # a point's entry holds the points within this many acura of it
@@ -132,8 +132,6 @@ class ArrivalGoals:
         if e.phase != OBSERVE or self.trial is not None:
             return False
         e.count += 1
-        if e.count >= CHECKS:
-            e.phase = CHECKED
         return True
 
     def _decide(self, e: _Entry, phase: int) -> None:
@@ -145,7 +143,11 @@ class ArrivalGoals:
         """The outcome of the check :meth:`begin` asked for: a goal (``posture``, on trial from
         now) or none yet."""
         e = self._at(point)
-        if e is None or e.phase != OBSERVE or posture is None or self.trial is not None:
+        if e is None or e.phase != OBSERVE or self.trial is not None:
+            return
+        if posture is None:
+            if e.count >= CHECKS:
+                e.phase = CHECKED
             return
         e.posture = np.array(posture, dtype=np.float64)
         e.phase, e.count = PENDING, 0

@@ -113,3 +113,14 @@ def test_arrival_goals_bring_a_user_arm_off_its_base_stop_to_the_posture_its_lin
         if on:
             assert KEPT in res.planner.arrivals.phases
     assert pe[True] < 0.6 * pe[False]
+
+
+def test_a_posture_that_is_not_one_is_refused_at_the_segment_start_and_the_table_is_untouched():
+    from artforms_ros.core.errors import JointStateError
+
+    pl = ArtformsPlanner(_cfg(ARM5, TARGETS5))
+    th = np.radians(CURLED)
+    for bad in ([float("nan")] * 5, [1.0, 1.0, 1.0]):
+        with pytest.raises(JointStateError):
+            pl.begin_segment(pl.arm.hand(th), TARGETS5[3], bad)
+    assert len(pl.arrivals.entries) == 0 and pl.ws.arrive[0] == 0.0
