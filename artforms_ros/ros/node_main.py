@@ -5,7 +5,9 @@
   (and so any error raised inside rclpy once a signal has shut the context down: the Ctrl-C
   race never exits non-zero), ``-h``/``--help`` prints the node's parameters and starts nothing, a clear
   FATAL line and exit code 2 for a configuration error, and in ``finally``: the node's
-  ``on_shutdown()`` (save state), ``destroy_node()``, ``rclpy.try_shutdown()``.
+  ``on_shutdown()`` (save state), ``destroy_node()``, ``rclpy.try_shutdown()``. A crash in
+  native code (SIGSEGV, SIGABRT, ...) writes every thread's Python stack to stderr first
+  (``faulthandler``), so the node's log names the call it died in.
 """
 
 from __future__ import annotations
@@ -124,6 +126,11 @@ def run_node(make: Callable[[], Any], args: list[str] | None = None, name: str =
 
     from artforms_ros.ros.dds import apply_fastdds_env
 
+    # a crash inside rclpy or the middleware (SIGSEGV, SIGABRT, SIGBUS, SIGFPE, SIGILL) writes every
+    # thread's Python stack to stderr (the node's log under `artforms run`) before the process dies:
+    # the log then says which call it was in
+    if not faulthandler.is_enabled():
+        faulthandler.enable(all_threads=True)
     if in_main_thread():
         # a stop that hangs can be looked at: SIGUSR1 writes every thread's Python stack to stderr
         faulthandler.register(signal.SIGUSR1, all_threads=True, chain=False)

@@ -28,7 +28,11 @@ terminal, a line every PROGRESS_EVERY_S seconds otherwise and a last one with th
 When TASK exits, PRIM (which then writes summary.json and saves its memory), SERVO and the recorder (last, so it records to the
 end) are stopped, each with SIGINT, then SIGTERM after ``grace_s``, then SIGKILL; the same
 happens in ``finally`` on Ctrl-C/SIGTERM/SIGHUP of the launcher or when a node dies. A node
-that dies early raises :class:`HierarchyError` with the tail of its log.
+that dies early raises :class:`HierarchyError` with the tail of its log, except one crash: a
+node killed by SIGSEGV, SIGBUS, SIGABRT, SIGFPE or SIGILL (native code: rclpy, the middleware)
+while the run starts, before TASK, is started again once (:class:`StartupRevival`; its log is kept
+as ``logs/<node>.crash.log`` with the Python stack the crash wrote, a recorder's bag of the
+seconds before the run moved to ``<bag>.crash``); a second crash, or any other death, stops the run.
 
 Output directory: a new one by default. An existing one that holds a run (metrics.csv,
 memory.npz, task.json) is refused unless ``resume`` (PRIM and TASK continue it; the launcher
@@ -60,7 +64,7 @@ from artforms_ros.run.run_monitor import ProgressDisplay, RunMonitor
 from artforms_ros.core.run_dir import missing_dirs, prepare_out_dir, remove_empty
 from artforms_ros.run.run_policy import check_run_config, choose_domain
 
-__all__ = ["RunResult", "run_hierarchy", "start_node", "MODULES", "RECORDER_WAIT_TOPICS"]
+__all__ = ["RunResult", "run_hierarchy", "start_node", "StartupRevival", "CRASH_SIGNALS", "MODULES", "RECORDER_WAIT_TOPICS"]
 
 MODULES = {
     "servo_sim": "servo_sim.servo_node",
@@ -207,15 +211,18 @@ def run_hierarchy(config: str | os.PathLike = DEFAULT_CONFIG, *, segments: int |
     display = ProgressDisplay(stream, PROGRESS_EVERY_S, progress_bar)
     try:
         monitor = RunMonitor(domain)
+        revival = StartupRevival(procs, params, out, env, monitor, bag, say)
         start_arm = None
         if driver == "external":
             check = _check_args(cfg_path, namespace, joint_names, joint_states_topic, hand_type, check_timeout)
 
             def start_arm() -> None:
-                _external_arm(procs, params, out, env, bridge=bridge, hand_fk=hand_fk, check=check, say=say)
+                _external_arm(procs, params, out, env, bridge=bridge, hand_fk=hand_fk, check=check, say=say,
+                              revival=revival)
         if foxglove is not None:
             _start_foxglove(procs, params, out, env, int(foxglove), say)
-        _start_nodes(procs, monitor, params, out, env, recording=bag is not None, start_arm=start_arm, say=say)
+        _start_nodes(procs, monitor, params, out, env, recording=bag is not None, start_arm=start_arm, say=say,
+                     revival=revival)
         if on_started is not None:
             on_started(procs)
         _follow_task(procs, monitor, display if progress else None, timeout_s, t0)
@@ -314,14 +321,16 @@ def _start_foxglove(procs: dict[str, NodeProcess], params: Mapping[str, Mapping[
 
 def _start_nodes(procs: dict[str, NodeProcess], monitor: RunMonitor, params: Mapping[str, Mapping[str, Any]],
                  out: Path, env: Mapping[str, str], *, recording: bool,
-                 start_arm: Callable[[], None] | None = None, say: Callable[[str], None] = lambda _: None) -> None:
+                 start_arm: Callable[[], None] | None = None, say: Callable[[str], None] = lambda _: None,
+                 revival: StartupRevival | None = None) -> None:
     """Start order: the recorder (and its ``recording``), the arm's side (SERVO, or what
     ``start_arm`` starts and checks in front of an external driver), PRIM, the recorder
     ``matched`` to their publishers (up to START_TIMEOUT_S; after START_NOTE_AFTER_S ``say`` tells
-    why), TASK. ``procs`` is filled as they start (the caller stops them)."""
+    why), TASK. ``procs`` is filled as they start (the caller stops them); ``revival`` starts a
+    node that crashed on the way again once."""
     if recording:
         procs["recorder"] = start_node("recorder", params["recorder"], out, env)
-        _wait_for_status(monitor, procs["recorder"], ("recording", "matched"), 20.0)
+        _wait_for_status(monitor, procs["recorder"], ("recording", "matched"), 20.0, revival=revival)
     if start_arm is None:
         procs["servo_sim"] = start_node("servo_sim", params["servo_sim"], out, env)
     else:
@@ -329,7 +338,7 @@ def _start_nodes(procs: dict[str, NodeProcess], monitor: RunMonitor, params: Map
     procs["artforms_prim"] = start_node("artforms_prim", params["artforms_prim"], out, env)
     if recording:
         _wait_for_status(monitor, procs["recorder"], ("matched",), START_TIMEOUT_S, also=procs.values(),
-                         note=(START_NOTE_AFTER_S, lambda: say(WAITING_NOTE)))
+                         note=(START_NOTE_AFTER_S, lambda: say(WAITING_NOTE)), revival=revival)
     procs["task_sim"] = start_node("task_sim", params["task_sim"], out, env)
 
 
@@ -351,21 +360,28 @@ def _check_args(cfg_path: Path, namespace: str | None, joint_names: Sequence[str
 
 def _external_arm(procs: dict[str, NodeProcess], params: Mapping[str, Mapping[str, Any]], out: Path,
                   env: Mapping[str, str], *, bridge: bool, hand_fk: bool, check: list[str],
-                  say: Callable[[str], None]) -> None:
+                  say: Callable[[str], None], revival: StartupRevival | None = None) -> None:
     """The arm's side in front of a running driver: the bridge and hand_fk as asked, then
     check-driver; HierarchyError with the failing rules unless every rule passes (PRIM and TASK
-    are then never started)."""
+    are then never started). A node that crashed during the check and is revived (``revival``)
+    is in place afterwards; when it was the bridge or hand_fk, the check is run again."""
     import subprocess
 
     for name, wanted in (("joint_command_bridge", bridge), ("hand_fk", hand_fk)):
         if wanted:
             procs[name] = start_node(name, params[name], out, env)
-    say("checking the driver (artforms check-driver) ...")
-    with open(out / "logs" / "check_driver.log", "wb") as log:
-        done = subprocess.run(check, stdout=subprocess.PIPE, stderr=log, env=dict(env), timeout=600)
-    for name, p in procs.items():
-        if not p.alive():
-            raise HierarchyError(f"{name} {p.ended()} while the driver was checked:\n{p.log_tail()}")
+    while True:
+        say("checking the driver (artforms check-driver) ...")
+        with open(out / "logs" / "check_driver.log", "wb") as log:
+            done = subprocess.run(check, stdout=subprocess.PIPE, stderr=log, env=dict(env), timeout=600)
+        again = False
+        for name, p in list(procs.items()):
+            if not p.alive():
+                if (revival.revive(p) if revival is not None else None) is None:
+                    raise HierarchyError(f"{name} {p.ended()} while the driver was checked:\n{p.log_tail()}")
+                again = again or name in ("joint_command_bridge", "hand_fk")
+        if not again:    # (each node is revived once: this ends)
+            break
     try:
         report = json.loads(done.stdout.decode())
     except ValueError:
@@ -431,11 +447,67 @@ WAITING_NOTE = ("  waiting for PRIM and SERVO to come up (a first start after an
                 "a minute or more; the next start is quick)")
 
 
+#: the signals of a crash in native code (rclpy, the middleware), not of a stop or a kill
+CRASH_SIGNALS = frozenset({signal.SIGSEGV, signal.SIGBUS, signal.SIGABRT, signal.SIGFPE, signal.SIGILL})
+
+
+class StartupRevival:
+    """While a run starts (before TASK): a node process killed by a crash signal
+    (:data:`CRASH_SIGNALS`) is started again, once per node, with the same parameters, as ROS 2
+    launch's ``respawn`` would; nothing of the run has happened yet, so nothing is lost. Its log is
+    kept as ``logs/<node>.crash.log`` (the Python stack ``faulthandler`` wrote when it crashed), a
+    recorder's bag (the seconds before the run) moved to ``<bag>.crash``, the monitor told to
+    forget the dead recorder's status, and ``say`` says so. Any other death, or a second crash,
+    is not revived: the caller stops the run with the log."""
+
+    def __init__(self, procs: dict[str, NodeProcess], params: Mapping[str, Mapping[str, Any]], out: Path,
+                 env: Mapping[str, str], monitor: RunMonitor | None, bag: Path | None,
+                 say: Callable[[str], None] = lambda _: None, start: Callable[..., NodeProcess] | None = None):
+        self.procs, self.params, self.out, self.env = procs, params, out, env
+        self.monitor, self.bag, self.say = monitor, bag, say
+        self.start = start or start_node
+        #: the nodes started again (name -> how the first one ended)
+        self.revived: dict[str, str] = {}
+
+    def revive(self, q: NodeProcess) -> NodeProcess | None:
+        """``q`` (dead) started again and put in ``procs``, or None when it is not to be revived."""
+        code = q.poll()
+        if code is None or -code not in CRASH_SIGNALS or q.name in self.revived:
+            return None
+        ended = q.ended()
+        self.revived[q.name] = ended
+        q.stop()                                   # closes its log file
+        crash_log = q.log_path.with_name(q.log_path.stem + ".crash.log")
+        os.replace(q.log_path, crash_log)
+        where = f"its log: {crash_log}"
+        if q.name == "recorder":
+            if self.monitor is not None:
+                self.monitor.forget_recorder()
+            if self.bag is not None and self.bag.exists():
+                aside = _unused(self.bag.with_name(self.bag.name + ".crash"))
+                os.replace(self.bag, aside)
+                where += f"; the bag of the seconds before the run: {aside}"
+        self.say(f"warning: {q.name} {ended} while the run started; starting it again ({where})")
+        new = self.procs[q.name] = self.start(q.name, self.params[q.name], self.out, self.env)
+        return new
+
+
+def _unused(path: Path) -> Path:
+    """``path``, or ``path.1``, ``path.2``, ... : the first that does not exist."""
+    k = 0
+    cand = path
+    while cand.exists():
+        k += 1
+        cand = path.with_name(f"{path.name}.{k}")
+    return cand
+
+
 def _wait_for_status(monitor: RunMonitor, p: NodeProcess, states: tuple[str, ...], timeout: float, also=(),
-                     note: tuple[float, Callable[[], None]] | None = None) -> None:
+                     note: tuple[float, Callable[[], None]] | None = None,
+                     revival: StartupRevival | None = None) -> None:
     """Until ``p`` reports one of ``states`` on diagnostics: HierarchyError when it or one of
-    ``also`` dies first or ``timeout`` s pass; ``note = (after_s, fn)`` calls fn once when it
-    takes longer than after_s."""
+    ``also`` dies first (and ``revival`` does not start it again) or ``timeout`` s pass;
+    ``note = (after_s, fn)`` calls fn once when it takes longer than after_s."""
     t0 = time.monotonic()
     deadline = t0 + timeout
     noted = note is None
@@ -443,9 +515,14 @@ def _wait_for_status(monitor: RunMonitor, p: NodeProcess, states: tuple[str, ...
         if not noted and time.monotonic() - t0 >= note[0]:
             noted = True
             note[1]()
-        for q in [p, *also]:
-            if not q.alive():
-                raise HierarchyError(f"{q.name} {q.ended()} at start-up:\n{q.log_tail()}")
+        dead = next((q for q in [p, *also] if not q.alive()), None)
+        if dead is not None:
+            new = revival.revive(dead) if revival is not None else None
+            if new is None:
+                raise HierarchyError(f"{dead.name} {dead.ended()} at start-up:\n{dead.log_tail()}")
+            if dead is p:
+                p = new
+            continue        # ``also`` (the caller's procs) holds the new one now
         if monitor.snapshot()[2] in states:
             return
         time.sleep(0.05)

@@ -74,6 +74,11 @@ class RunMonitor:
             self._queue.clear()
         return out
 
+    def forget_recorder(self) -> None:
+        """The recorder's status back to none (its process was replaced: the new one reports anew)."""
+        with self._lock:
+            self.recorder_state = ""
+
     def snapshot(self) -> tuple[dict[str, float], str, str]:
         with self._lock:
             return dict(self.progress), self.last_reason, self.recorder_state

@@ -215,3 +215,40 @@ def test_artforms_run_in_a_namespace_with_its_own_joint_names(tmp_path, ros_doma
     assert "/joint_states" not in topics and topics["/diagnostics"].count > 0
     first = next(iter(bags.read_messages(bag, topics=["/arm1/joint_states"])))
     assert list(first.message.name) == names
+
+
+CRASH_ONCE_RECORDER = '''"""The recorder, except that its first start crashes (SIGSEGV) once it is recording."""
+import os, signal, sys, threading
+from pathlib import Path
+
+MARK = Path({mark!r})
+if not MARK.exists():
+    MARK.write_text("crashed once")
+    threading.Timer(1.5, lambda: os.kill(os.getpid(), signal.SIGSEGV)).start()
+from artforms_ros.ros.recorder_node import main
+sys.exit(main())
+'''
+
+
+def test_a_recorder_that_crashes_while_the_run_starts_is_started_again_and_records_the_run(tmp_path, ros_domain,
+                                                                                           monkeypatch):
+    """`artforms run` with a recorder that dies by SIGSEGV as the run starts (a crash in native
+    code): the launcher starts it again once, says so, keeps the crash log and the first bag aside,
+    and the run completes with the whole run in the bag."""
+    import io
+
+    from artforms_ros.run import launcher
+
+    mods = tmp_path / "mods"
+    mods.mkdir()
+    (mods / "crash_once_recorder.py").write_text(CRASH_ONCE_RECORDER.format(mark=str(tmp_path / "mark")))
+    monkeypatch.setenv("PYTHONPATH", str(mods))
+    monkeypatch.setitem(launcher.MODULES, "recorder", "crash_once_recorder")
+    bag, out, said = tmp_path / "bag", tmp_path / "out", io.StringIO()
+    res = run_hierarchy(e2e_config(tmp_path), segments=6, record=bag, out_dir=out, domain_id=ros_domain,
+                        progress=True, stream=said, timeout_s=180)
+    assert res.task["reached"] == 6 and res.task["failed"] == 0, res.task
+    assert "recorder was killed by SIGSEGV (signal 11) while the run started; starting it again" in said.getvalue()
+    assert (out / "logs" / "recorder.crash.log").is_file() and (tmp_path / "bag.crash").is_dir()
+    counts = {k: v.count for k, v in bags.bag_info(bag).topics.items()}
+    assert counts["/target"] == 6 and counts["/joint_command"] == res.summary["joint_commands"], counts

@@ -242,3 +242,160 @@ def test_task_waits_for_the_nodes_as_long_as_the_launcher_does():
     mine = _node_params(Path("arm.yaml"), Path("out"), None, {"task_sim": {"startup_timeout": 30.0}}, segments=5,
                         resume=False, autosave_period=None, recorder_flush_s=None)
     assert mine["task_sim"]["startup_timeout"] == 30.0       # the caller's own value wins
+
+
+CRASHER = '''"""A node whose construction crashes in native code ({how})."""
+import ctypes, os, signal, sys, time
+from artforms_ros.ros.node_main import run_node
+
+
+def build_the_node():
+    how = "{how}"
+    if how == "segv":
+        ctypes.string_at(0)              # a read of address 0: SIGSEGV inside a C call
+    if how == "exit":
+        raise SystemExit(1)
+    time.sleep(60)
+
+
+sys.exit(run_node(build_the_node, sys.argv, "crasher"))
+'''
+
+
+def _module(tmp_path, name, how):
+    (tmp_path / f"{name}.py").write_text(CRASHER.replace("{how}", how))
+    return name
+
+
+def test_a_native_crash_leaves_the_python_stack_in_the_nodes_log(tmp_path, ros_domain):
+    """run_node turns faulthandler on: a node killed by SIGSEGV inside a C call has the Python
+    stack of the crash (the function it died in) in its log."""
+    import signal
+
+    from artforms_ros.run.processes import NodeProcess, node_env
+
+    env = node_env(ros_domain)
+    env["PYTHONPATH"] = f"{tmp_path}{os.pathsep}{env['PYTHONPATH']}"
+    p = NodeProcess("crasher", _module(tmp_path, "crash_segv", "segv"), {}, tmp_path / "logs" / "crasher.log", env)
+    p.proc.wait(timeout=60)
+    assert p.poll() == -signal.SIGSEGV, p.log_tail()
+    p.stop()
+    log = (tmp_path / "logs" / "crasher.log").read_text()
+    assert "Segmentation fault" in log and "build_the_node" in log, log
+
+
+class _FakeProc:
+    """A node process as the launcher sees it; ``code`` None while it runs."""
+
+    def __init__(self, name, log_path, code=None):
+        self.name, self.log_path, self.code = name, Path(log_path), code
+        self.log_path.parent.mkdir(parents=True, exist_ok=True)
+        self.log_path.write_text(f"[launcher] {name}\nFatal Python error: Segmentation fault\n")
+        self.stopped = False
+
+    def poll(self):
+        return self.code
+
+    def alive(self):
+        return self.code is None
+
+    def stop(self, grace_s=5.0):
+        self.stopped = True
+        return self.code
+
+    def ended(self):
+        from artforms_ros.run.processes import exit_text
+
+        return exit_text(self.code)
+
+    def log_tail(self):
+        return f"<{self.name}'s log>"
+
+
+def test_a_node_that_crashes_while_the_run_starts_is_started_again_once(tmp_path):
+    """StartupRevival: a crash signal (SIGSEGV, SIGABRT, ...) is revived once per node, with the
+    node's parameters, the crash log kept beside the new log, a recorder's bag moved aside and
+    its status forgotten; a second crash, an exit code, SIGKILL or SIGTERM are not revived."""
+    import signal
+
+    from artforms_ros.run.launcher import StartupRevival
+
+    class Monitor:
+        forgotten = 0
+
+        def forget_recorder(self):
+            self.forgotten += 1
+
+    started, said = [], []
+
+    def start(name, params, out, env):
+        started.append((name, dict(params)))
+        return _FakeProc(name, out / "logs" / f"{name}.log")
+
+    out, bag = tmp_path / "run", tmp_path / "bag"
+    bag.mkdir()
+    (bag / "bag_0.mcap").write_bytes(b"x")
+    procs = {"recorder": _FakeProc("recorder", out / "logs" / "recorder.log", -signal.SIGSEGV),
+             "artforms_prim": _FakeProc("artforms_prim", out / "logs" / "artforms_prim.log", -signal.SIGABRT),
+             "servo_sim": _FakeProc("servo_sim", out / "logs" / "servo_sim.log", 1)}
+    params = {"recorder": {"output": str(bag)}, "artforms_prim": {"a": 1}, "servo_sim": {}}
+    monitor = Monitor()
+    rev = StartupRevival(procs, params, out, {}, monitor, bag, said.append, start=start)
+    old = procs["recorder"]
+    new = rev.revive(old)
+    assert new is procs["recorder"] and new is not old and old.stopped
+    assert started == [("recorder", {"output": str(bag)})]
+    assert "Segmentation fault" in (out / "logs" / "recorder.crash.log").read_text()
+    assert (tmp_path / "bag.crash" / "bag_0.mcap").is_file() and not bag.exists()
+    assert monitor.forgotten == 1
+    assert "recorder was killed by SIGSEGV (signal 11) while the run started" in said[0]
+    assert str(out / "logs" / "recorder.crash.log") in said[0] and "bag.crash" in said[0]
+    # the same node crashing again, an exit code: not revived
+    new.code = -signal.SIGSEGV
+    assert rev.revive(new) is None
+    assert rev.revive(procs["servo_sim"]) is None
+    for sig in (signal.SIGKILL, signal.SIGTERM, signal.SIGINT):
+        assert rev.revive(_FakeProc("hand_fk", out / "logs" / "hand_fk.log", -sig)) is None
+    assert rev.revive(procs["artforms_prim"]) is procs["artforms_prim"]
+    assert [s[0] for s in started] == ["recorder", "artforms_prim"] and set(rev.revived) == {"recorder", "artforms_prim"}
+
+
+def test_the_start_up_wait_goes_on_with_a_revived_node_and_stops_on_its_second_crash(tmp_path):
+    """_wait_for_status with a revival: the recorder crashing while it is waited for is replaced
+    and the wait ends when the new one reports; a node of ``also`` likewise; a second crash of the
+    same node ends the run with its log."""
+    import signal
+
+    from artforms_ros.core.errors import HierarchyError
+    from artforms_ros.run.launcher import StartupRevival, _wait_for_status
+
+    class Monitor:
+        state = "recording"
+
+        def forget_recorder(self):
+            self.state = ""
+
+        def snapshot(self):
+            return None, None, self.state
+
+    monitor = Monitor()
+    crash_next = []
+
+    def start(name, params, out, env):
+        p = _FakeProc(name, out / "logs" / f"{name}.log", -signal.SIGSEGV if crash_next else None)
+        if not crash_next and name == "recorder":
+            monitor.state = "matched"        # the new recorder reports
+        return p
+
+    out = tmp_path / "run"
+    procs = {"recorder": _FakeProc("recorder", out / "logs" / "recorder.log", -signal.SIGSEGV),
+             "artforms_prim": _FakeProc("artforms_prim", out / "logs" / "artforms_prim.log")}
+    rev = StartupRevival(procs, {"recorder": {}, "artforms_prim": {}}, out, {}, monitor, None, start=start)
+    _wait_for_status(monitor, procs["recorder"], ("matched",), 30.0, also=procs.values(), revival=rev)
+    assert set(rev.revived) == {"recorder"} and procs["recorder"].alive()
+    crash_next.append(1)                     # PRIM crashes, and so does the one started again
+    procs["artforms_prim"].code = -signal.SIGSEGV
+    monitor.state = "recording"
+    with pytest.raises(HierarchyError, match=r"artforms_prim was killed by SIGSEGV \(signal 11\) at start-up"):
+        _wait_for_status(monitor, procs["recorder"], ("matched",), 30.0, also=procs.values(), revival=rev)
+    assert set(rev.revived) == {"recorder", "artforms_prim"}
