@@ -45,6 +45,8 @@ Outputs: ``<out>/metrics.csv``, ``summary.json``, ``memory.npz`` (or the config'
 
 from __future__ import annotations
 
+import contextlib
+import functools
 import json
 import os
 import signal
@@ -52,7 +54,7 @@ import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Mapping, Sequence, TextIO
+from typing import Any, Callable, Iterator, Mapping, Sequence, TextIO
 
 from artforms_ros.core.errors import HierarchyError
 from artforms_ros.ros.node_main import in_main_thread
@@ -159,24 +161,9 @@ def run_hierarchy(config: str | os.PathLike = DEFAULT_CONFIG, *, segments: int |
     if foxglove is not None and not 1 <= int(foxglove) <= 65535:
         raise HierarchyError(f"the Foxglove port must be 1..65535, got {foxglove}")
     stream = stream or sys.stderr
-    cfg_path = config_file(config).resolve()
-    from artforms_ros.core.config import load_config
-
-    check_run_config(load_config(cfg_path))  # refuse a bad configuration or task before starting anything
-    stamp = _timestamp()
-    out = Path(out_dir) if out_dir else Path("runs") / f"run_{stamp}"
-    made = missing_dirs(out)
-    out.mkdir(parents=True, exist_ok=True)
-    out = out.resolve()
-    try:
-        resumed = prepare_out_dir(out, resume=resume, force=force)
-        bag = _bag_dir(record, stamp)
-        if driver == "external" and domain_id is None:   # the driver's domain, not one of the run's own
-            domain_id = int(os.environ.get("ROS_DOMAIN_ID", "0") or 0)
-        domain, lease = choose_domain(domain_id)
-    except BaseException:
-        remove_empty(made)      # a refused run leaves the file system as it found it
-        raise
+    if driver == "external" and domain_id is None:   # the driver's domain, not one of the run's own
+        domain_id = int(os.environ.get("ROS_DOMAIN_ID", "0") or 0)
+    cfg_path, out, bag, resumed, domain, lease = _prepare_run(config, out_dir, record, resume, force, domain_id)
     env = node_env(domain)
     extra = {k: dict(v) for k, v in (node_params or {}).items()}
     params = _node_params(cfg_path, out, bag, extra, segments=segments, resume=resume,
@@ -197,49 +184,85 @@ def run_hierarchy(config: str | os.PathLike = DEFAULT_CONFIG, *, segments: int |
     if resumed:
         say(f"resuming {out}: {resumed}")
 
-    def on_term(signum, frame):  # SIGTERM / SIGHUP of the launcher: stop the nodes like Ctrl-C
-        raise KeyboardInterrupt
-
-    in_main = in_main_thread()
-    old = {sig: signal.getsignal(sig) for sig in (signal.SIGTERM, signal.SIGINT, signal.SIGHUP)}
-    if in_main:
-        signal.signal(signal.SIGTERM, on_term)
-        signal.signal(signal.SIGHUP, on_term)
-        # Ctrl-C must stop the run even when SIGINT was inherited as ignored (a background job)
-        signal.signal(signal.SIGINT, signal.default_int_handler)
     monitor = None
     display = ProgressDisplay(stream, PROGRESS_EVERY_S, progress_bar)
-    try:
-        monitor = RunMonitor(domain)
-        revival = StartupRevival(procs, params, out, env, monitor, bag, say)
-        start_arm = None
-        if driver == "external":
-            check = _check_args(cfg_path, namespace, joint_names, joint_states_topic, hand_type, check_timeout)
-
-            def start_arm() -> None:
-                _external_arm(procs, params, out, env, bridge=bridge, hand_fk=hand_fk, check=check, say=say,
-                              revival=revival)
-        if foxglove is not None:
-            _start_foxglove(procs, params, out, env, int(foxglove), say)
-        _start_nodes(procs, monitor, params, out, env, recording=bag is not None, start_arm=start_arm, say=say,
-                     revival=revival)
-        if on_started is not None:
-            on_started(procs)
-        _follow_task(procs, monitor, display if progress else None, timeout_s, t0)
-    finally:
-        display.close()
-        codes = _stop_all(procs, grace_s)
-        if monitor is not None:
-            monitor.close()
-        if lease is not None:
-            lease.release()
-        if in_main:
-            for sig, handler in old.items():
-                signal.signal(sig, handler)
+    with _stop_signals():
+        try:
+            monitor = RunMonitor(domain)
+            revival = StartupRevival(procs, params, out, env, monitor, bag, say)
+            start_arm = None
+            if driver == "external":
+                check = _check_args(cfg_path, namespace, joint_names, joint_states_topic, hand_type, check_timeout)
+                start_arm = functools.partial(_external_arm, procs, params, out, env, bridge=bridge, hand_fk=hand_fk,
+                                              check=check, say=say, revival=revival)
+            if foxglove is not None:
+                _start_foxglove(procs, params, out, env, int(foxglove), say)
+            _start_nodes(procs, monitor, params, out, env, recording=bag is not None, start_arm=start_arm, say=say,
+                         revival=revival)
+            if on_started is not None:
+                on_started(procs)
+            _follow_task(procs, monitor, display if progress else None, timeout_s, t0)
+        finally:
+            display.close()
+            codes = _stop_all(procs, grace_s)
+            if monitor is not None:
+                monitor.close()
+            if lease is not None:
+                lease.release()
     summary, task = _outcome(out, procs, codes, say)
     return RunResult(summary=summary, out_dir=out, bag=bag, memory_file=Path(summary.get("memory_file", out / "memory.npz")),
                      task=task, returncodes=codes, domain_id=domain, wall_time_s=time.monotonic() - t0,
                      resumed=resumed)
+
+
+def _prepare_run(config: str | os.PathLike, out_dir: str | os.PathLike | None,
+                 record: str | os.PathLike | bool | None, resume: bool, force: bool,
+                 domain_id: int | None) -> tuple[Path, Path, Path | None, str, int, Any]:
+    """Before anything starts: the configuration checked (a bad one or its task refused), the
+    output directory made or continued (``prepare_out_dir``), the bag directory, the domain
+    chosen and leased. Returns (config path, output directory, bag or None, what is resumed,
+    domain, lease or None); a refused run leaves the file system as it found it."""
+    from artforms_ros.core.config import load_config
+
+    cfg_path = config_file(config).resolve()
+    check_run_config(load_config(cfg_path))
+    stamp = _timestamp()
+    out = Path(out_dir) if out_dir else Path("runs") / f"run_{stamp}"
+    made = missing_dirs(out)
+    out.mkdir(parents=True, exist_ok=True)
+    out = out.resolve()
+    try:
+        resumed = prepare_out_dir(out, resume=resume, force=force)
+        bag = _bag_dir(record, stamp)
+        domain, lease = choose_domain(domain_id)
+    except BaseException:
+        remove_empty(made)
+        raise
+    return cfg_path, out, bag, resumed, domain, lease
+
+
+@contextlib.contextmanager
+def _stop_signals() -> Iterator[None]:
+    """While a run goes: SIGTERM and SIGHUP of the launcher stop it as Ctrl-C does (a
+    KeyboardInterrupt, so the nodes are stopped in order), and Ctrl-C stops it even when SIGINT
+    was inherited as ignored (a background job); the handlers before are restored after. Outside
+    the main thread (where Python takes no handlers) nothing changes."""
+    if not in_main_thread():
+        yield
+        return
+
+    def on_term(signum, frame):
+        raise KeyboardInterrupt
+
+    old = {sig: signal.getsignal(sig) for sig in (signal.SIGTERM, signal.SIGINT, signal.SIGHUP)}
+    signal.signal(signal.SIGTERM, on_term)
+    signal.signal(signal.SIGHUP, on_term)
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        yield
+    finally:
+        for sig, handler in old.items():
+            signal.signal(sig, handler)
 
 
 def _bag_dir(record: str | os.PathLike | bool | None, stamp: str) -> Path | None:
