@@ -205,6 +205,28 @@ def _cmd_reproduce(a: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_lines(a: argparse.Namespace) -> int:
+    from dataclasses import asdict
+
+    from artforms_ros.core.config import load_config
+    from artforms_ros.core.paths import config_file
+    from artforms_ros.studies.lines import START_POSTURES, line_reports, report_table, write_line_reports
+
+    path = config_file(a.config)
+    cfg = load_config(path)
+    starts = a.starts or START_POSTURES
+    reports = line_reports(cfg, starts=starts)
+    out = Path(a.out) if a.out else Path("runs") / f"lines_{Path(path).stem}"
+    files = write_line_reports(reports, out, cfg)
+    if a.json:
+        print(json.dumps([asdict(r) for r in reports], indent=2, default=str))
+    else:
+        print(f"{cfg.n}-joint arm, {path}: {len(reports)} lines, points {cfg['step_length']:g} lu apart")
+        print("\n".join(report_table(reports, cfg.n, starts)))
+        print(f"wrote {', '.join(str(f) for f in files)}")
+    return 0
+
+
 def _cmd_compare(a: argparse.Namespace) -> int:
     import numpy as np
 
@@ -378,6 +400,16 @@ def build_parser() -> argparse.ArgumentParser:
     cf.add_argument("--out", default="my_arm.yaml", help="the configuration file to write")
     cf.add_argument("--force", action="store_true", help="replace an existing file")
     cf.set_defaults(fn=_cmd_config)
+
+    ln = sub.add_parser("lines", help="what the arm's stops allow along each line of its task, before anything "
+                        "is learned: reachable, followed by one route of postures, the least postural error on it; "
+                        "writes lines.csv, lines.json and lines.png")
+    ln.add_argument("--config", default="seed_3joint_chained.yaml", help="YAML file or shipped config name")
+    ln.add_argument("--starts", type=positive_int, default=None, help="start postures tried per line (default 16, "
+                    "as the robustness suites)")
+    ln.add_argument("--out", default=None, help="directory for lines.csv / .json / .png (default: runs/lines_<config>)")
+    ln.add_argument("--json", action="store_true", help="print the reports as JSON instead of the table")
+    ln.set_defaults(fn=_cmd_lines)
 
     st = sub.add_parser("stability", help="windowed stability table of a run (metrics.csv), and the verdict")
     st.add_argument("run", help="run directory (holding metrics.csv) or a metrics.csv")

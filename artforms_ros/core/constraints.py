@@ -316,6 +316,9 @@ class Floor(NamedTuple):
 
     density: float      # the least postural error density of the routes (deg; inf: a point no posture found holds)
     continuous: bool    # some route held the hand on every point from the start without a restart
+    route: float = math.inf   # the least density of one route that did (deg; inf: none did): a posture
+                              # path a planner could follow, where ``density`` takes each point's best route
+    held: float = 0.0   # the largest share of the line's points one route held from the start on
 
 
 def attainable_floor(arm: PlanarArm, a: np.ndarray, b: np.ndarray, kv: np.ndarray, spacing: float = 1.0,
@@ -331,7 +334,11 @@ def attainable_floor(arm: PlanarArm, a: np.ndarray, b: np.ndarray, kv: np.ndarra
     the constraint often cannot be held (docs/robustness.md). ``inf`` only when no posture found
     holds the hand on some point. ``continuous`` is False when every route lost the line somewhere
     (a restart was needed): no route found follows the line without leaving it, a line that a
-    planner moving the hand straight may be unable to follow (a local search: not a proof)."""
+    planner moving the hand straight may be unable to follow (a local search: not a proof).
+    ``route`` is the density of the best route that held the whole line on its own (each point's
+    best may belong to different routes, so ``density`` <= ``route``), ``held`` the largest share
+    of the points a route held from the start before it first lost the line (1.0: a route followed
+    it all)."""
     from artforms_ros.core.arm import reach_starts
 
     lo, hi = arm.reach_limits()
@@ -350,25 +357,41 @@ def attainable_floor(arm: PlanarArm, a: np.ndarray, b: np.ndarray, kv: np.ndarra
         routes = _reseed(arm, a, F, H, lo, hi, 3 * newton)
         if not routes:
             return Floor(math.inf, False)
+    # per route: whether its path runs from ``a`` without a restart (a copy of another route
+    # taken where that one was is such a path), and the residuals summed along it
+    own = [continuous] * len(routes)
+    own_acc = [0.0] * len(routes)
     acc = 0.0
     pts = line_points(a, b, spacing)[1:]
+    reached = 0     # points held by a route of its own from the start
     for p in pts:
-        held = []
-        for th in routes:
+        held, held_own, held_acc = [], [], []
+        for th, o, oa in zip(routes, own, own_acc):
             th, ok = _hold(arm, th, p, F, H, lo, hi, newton)
             if ok:
                 held.append(th)
+                held_own.append(o)
+                held_acc.append(oa + residual_sq_sum(th, kv) if o else 0.0)
         if not held:
             # every route lost the line (a fold of the workspace, tiny links): start afresh
             continuous = False
             held = _reseed(arm, p, F, H, lo, hi, 3 * newton)
             if not held:
-                return Floor(math.inf, False)
+                return Floor(math.inf, False, math.inf, reached / len(pts))
+            held_own, held_acc = [False] * len(held), [0.0] * len(held)
+        if any(held_own):
+            reached += 1
         res = [residual_sq_sum(th, kv) for th in held]
-        best = held[int(np.argmin(res))]
-        acc += min(res)
-        routes = held + [best] * (len(routes) - len(held))
-    return Floor(math.degrees(math.sqrt(acc / len(pts))), continuous)
+        k = int(np.argmin(res))
+        acc += res[k]
+        extra = len(routes) - len(held)
+        # a lost route goes on from the best one's posture: a copy of it, its history included
+        routes = held + [held[k]] * extra
+        own = held_own + [held_own[k]] * extra
+        own_acc = held_acc + [held_acc[k]] * extra
+    own_best = min((x for x, o in zip(own_acc, own) if o), default=math.inf)
+    route = math.degrees(math.sqrt(own_best / len(pts))) if math.isfinite(own_best) else math.inf
+    return Floor(math.degrees(math.sqrt(acc / len(pts))), continuous, route, reached / len(pts))
 
 
 # ---------------------------------------------------------------------------------------------

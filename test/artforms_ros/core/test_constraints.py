@@ -115,6 +115,26 @@ def test_attainable_floor_matches_a_brute_force_search_on_a_three_joint_arm():
     assert f.density < 0.5 and f.continuous
 
 
+def test_attainable_floor_tells_a_line_one_route_follows_from_one_no_route_follows():
+    """A 4-joint arm of the user family (seed 7, u04_a4): the line from target 2 to target 3 is
+    followed by none of the routes (each loses it part-way: ``held`` < 1, no single route's
+    density), the line from target 3 to target 4 by one, whose own density is the floor's; a
+    route's density is never below the floor (each point's best route)."""
+    from artforms_ros.core.arm import PlanarArm
+    from artforms_ros.core.constraints import attainable_floor
+
+    arm = PlanarArm(np.array([4.6415, 8.0304, 7.5927, 7.1188]), np.radians([-11.856, 22.904, 76.5, 61.143]),
+                    np.radians([204.934, 233.995, 265.75, 268.854]), ratchet=False)
+    t2, t3, t4 = np.array([-8.0369, -13.8531]), np.array([-3.4033, 17.7814]), np.array([24.0715, 1.0141])
+    lost = attainable_floor(arm, t2, t3, np.ones(3))
+    assert not lost.continuous and lost.route == np.inf and 0.5 < lost.held < 1.0
+    assert np.isfinite(lost.density)         # every point is held by some posture
+    kept = attainable_floor(arm, t3, t4, np.ones(3))
+    assert kept.continuous and kept.held == 1.0 and kept.route >= kept.density - 1e-12
+    bent = attainable_floor(arm, np.array([7.4889, -16.7087]), np.array([-9.2767, 8.4042]), np.ones(3))
+    assert bent.continuous and bent.route >= bent.density > 20.0
+
+
 def _optimal_step(n, theta, links, lo, hi, e, mu):
     from artforms_ros.core.constraints import posture_optimal_step
 
