@@ -311,6 +311,19 @@ def _reseed(arm: PlanarArm, p: np.ndarray, F: np.ndarray, H: np.ndarray, lo: np.
     return [th if ok else found]
 
 
+def floor_density(rms_deg: float, step: float) -> float:
+    """A floor of :func:`attainable_floor` or :func:`line_floor` (the RMS over the line's points of
+    sqrt(sum f_i^2), deg) as eq. 4.8's postural error density of a planner that takes hand steps
+    of ``step`` lu along the line: the density sums the squared residuals over the steps and
+    divides by the path length, so L / step steps at that residual give RMS^2 / step. At the
+    seed's unit step (1 lu) the two are the same; a run whose hand step is a 36th of a 22-lu
+    reach (0.61 lu) has densities 1.28 times the RMS, and its posture is judged against the floor
+    in its own units (robustness.run_cell, `artforms lines`)."""
+    if not step > 0.0:
+        raise ValueError(f"the hand step must be > 0 lu, got {step}")
+    return rms_deg / math.sqrt(step)
+
+
 class Floor(NamedTuple):
     """What :func:`attainable_floor` found along a line."""
 

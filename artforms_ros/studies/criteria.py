@@ -76,8 +76,9 @@ class Verdict:
 
 def postural_excess(cols: Mapping[str, np.ndarray], floors: Mapping[int, float] | None = None) -> np.ndarray:
     """Each segment's postural error density above what can be attained along its line: minus
-    ``floors[target_index]`` (deg, e.g. ``constraints.attainable_floor`` of the line to that
-    target), never below 0; the postural error itself without floors. A floor that is not
+    ``floors[target_index]`` (deg, in the units of the run's postural error: e.g.
+    ``constraints.attainable_floor`` of the line to that target as ``constraints.floor_density``
+    at the run's hand step), never below 0; the postural error itself without floors. A floor that is not
     finite leaves that segment's posture unjudged (excess 0)."""
     pe = cols["postural_error"]
     if not floors:

@@ -7,9 +7,10 @@ at points a hand step apart (``step_length``): the share of the points some post
 stops reaches (``PlanarArm.reachable_many``), whether one route of postures follows the whole
 line without leaving it (``constraints.attainable_floor``: start postures spread over the stop
 box, each brought onto the line's start and carried along it), the largest share of the line a
-route held from the start, the least postural error density (eq. 4.8) with which the hand can be
-held on the line (each point's best route: the floor the robustness suites judge the posture
-against) and that of the best single route. A line that no route follows is one a planner that
+route held from the start, the least postural error density (eq. 4.8, at the configuration's hand
+step: the units of a run's `postural_error`, ``constraints.floor_density``) with which the hand
+can be held on the line (each point's best route: the floor the robustness suites judge the
+posture against) and that of the best single route. A line that no route follows is one a planner that
 keeps its hand on the line may be unable to follow: the planner completes it by a detour or a
 reconfiguration (heuristic steps, the hand off the line) on every pass (docs/robustness.md,
 "What the hard-segment failures are"); a line whose floor is above the postural bound of
@@ -31,7 +32,7 @@ import numpy as np
 
 from artforms_ros.core.arm import PlanarArm
 from artforms_ros.core.config import Config
-from artforms_ros.core.constraints import attainable_floor, line_points
+from artforms_ros.core.constraints import attainable_floor, floor_density, line_points
 from artforms_ros.core.errors import TargetError
 from artforms_ros.studies.criteria import postural_bound
 
@@ -52,7 +53,8 @@ class LineReport:
     reachable: float            # share of its points some posture within the stops reaches
     followed: bool              # one route of the ones tried follows the whole line
     held: float                 # the largest share of the line one route held from its start
-    floor_deg: float            # least postural error density holding the hand on it (each point's best route)
+    floor_deg: float            # least postural error density holding the hand on it (each point's best route;
+                                # eq. 4.8's density at the configuration's hand step, as a run's postural error)
     route_deg: float            # that of the best route that follows it all (inf: none does)
 
 
@@ -90,9 +92,13 @@ def line_reports(cfg: Config, starts: int = START_POSTURES) -> list[LineReport]:
                               length=float(np.hypot(*(b - a))), reachable=reach,
                               followed=bool(fl is not None and fl.continuous and math.isfinite(fl.route)),
                               held=float(fl.held) if fl is not None else 0.0,
-                              floor_deg=float(fl.density) if fl is not None else math.inf,
-                              route_deg=float(fl.route) if fl is not None else math.inf))
+                              floor_deg=_density(fl.density, spacing) if fl is not None else math.inf,
+                              route_deg=_density(fl.route, spacing) if fl is not None else math.inf))
     return out
+
+
+def _density(rms: float, step: float) -> float:
+    return floor_density(float(rms), step) if math.isfinite(rms) else math.inf
 
 
 def report_table(reports: Sequence[LineReport], n: int, starts: int = START_POSTURES) -> list[str]:

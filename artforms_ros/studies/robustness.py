@@ -35,7 +35,7 @@ import numpy as np
 from artforms_ros.core.arm import PlanarArm
 from artforms_ros.core.arm_config import MIN_HOP, derived_config, draw_targets
 from artforms_ros.core.config import make_config
-from artforms_ros.core.constraints import attainable_floor, line_floor
+from artforms_ros.core.constraints import attainable_floor, floor_density, line_floor
 from artforms_ros.studies.criteria import postural_bound
 from artforms_ros.core.paths import write_text_atomic
 
@@ -266,7 +266,9 @@ def run_cell(cell_id: str, values: dict[str, Any], out_dir: str, meta: dict[str,
     with MetricsWriter(d / "metrics.csv") as w:
         for m in res.rows:
             w.write(m)
-    fl = {i: float(f) for i, f in enumerate(floors)} if floors else None
+    # the floors (RMS residuals along each line) in the units of the run's postural error: eq.
+    # 4.8's density at the run's hand step (constraints.floor_density)
+    fl = {i: floor_density(float(f), cfg["step_length"]) for i, f in enumerate(floors)} if floors else None
     v = judge(res.rows, cfg.n, floors=fl)
     s = res.summary
     last = res.rows[-LAST:]
@@ -283,7 +285,7 @@ def run_cell(cell_id: str, values: dict[str, Any], out_dir: str, meta: dict[str,
         extra.update(converged_fixed_bound=fixed.converged, stable_fixed_bound=fixed.stable,
                      converged_vs_comparator=vs.converged, stable_vs_comparator=vs.stable,
                      dls_postural_by_target=" ".join(f"{dls_pe[t]:.3g}" for t in sorted(dls_pe)),
-                     floors=" ".join(f"{f:g}" for f in floors),
+                     floors=" ".join(f"{fl[t]:.4g}" for t in sorted(fl)),
                      dls_completed=round(sum(bool(r.completed) for r in dls) / len(dls), 4),
                      dls_postural_error=round(float(np.mean([r.postural_error for r in dls])), 3))
     row = dict(meta, cell=cell_id, converged=v.converged, stable=v.stable,

@@ -135,6 +135,33 @@ def test_attainable_floor_tells_a_line_one_route_follows_from_one_no_route_follo
     assert bent.continuous and bent.route >= bent.density > 20.0
 
 
+def test_a_floor_in_the_units_of_a_runs_postural_error_follows_the_hand_step():
+    """eq. 4.8 (metrics) sums the squared residual over a segment's steps and divides by its
+    length: a hand that steps s lu at a time along a 12-lu line with the same residual at every
+    step has the density floor_density(residual, s), 1.28x the residual at s = 0.608 (a 36th of
+    a 22-lu reach), the residual itself at the seed's 1 lu."""
+    from artforms_ros.core.constraints import floor_density
+    from artforms_ros.core.metrics import SegmentMetrics, accumulate_step, new_accumulator, set_segment_line
+
+    theta = np.radians([90.0, 140.0, 160.0])          # one row of eq. 4.7: theta_1 - theta_2 = -20 deg
+    for s in (0.608, 1.0, 1.3785):
+        acc = new_accumulator()
+        L = 12.0
+        set_segment_line(acc, (0.0, 0.0), (L, 0.0))
+        prev = np.zeros(5)
+        for _ in range(int(round(L / s))):
+            accumulate_step(acc, theta, np.zeros(3), s, 0.0, 1.0, 0.0, False, np.ones(2), np.zeros(5), prev,
+                            np.ones(5), 64)
+        m = SegmentMetrics.from_accumulator(acc, segment=0, target_index=0, target=(L, 0.0), completed=True,
+                                            pathlength=L, memory_vectors=0, memory_fraction=0.0, wall_time_s=0.0)
+        steps = int(round(L / s))
+        assert m.postural_error == pytest.approx(floor_density(20.0, s) * np.sqrt(steps * s / L), rel=1e-9)
+        assert m.postural_error == pytest.approx(floor_density(20.0, s), rel=0.06)
+    assert floor_density(20.0, 1.0) == 20.0 and floor_density(20.0, 0.608) == pytest.approx(25.65, abs=0.01)
+    with pytest.raises(ValueError, match="hand step"):
+        floor_density(1.0, 0.0)
+
+
 def _optimal_step(n, theta, links, lo, hi, e, mu):
     from artforms_ros.core.constraints import posture_optimal_step
 

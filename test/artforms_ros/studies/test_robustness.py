@@ -138,6 +138,14 @@ def test_run_suite_user_family_reports_both_judgements(tmp_path):
     assert s["family"] == "user" and s["runs"] == 1 and "comparator_completes" in s
     row = next(csv.DictReader(open(tmp_path / "results.csv")))
     assert row["floors"] and row["dls_completed"] != "" and row["stable_fixed_bound"] in ("True", "False")
+    # the floors judged (and reported) in the units of the run's postural error: at its hand step
+    from artforms_ros.studies.robustness import USER_TASK, generate_user_suite
+
+    arm = generate_user_suite(2, (3,), 1)[0]
+    step = json.loads(next((tmp_path / "cells").iterdir()).joinpath("config.json").read_text())["artforms"]["step_length"]
+    assert step != 1.0
+    np.testing.assert_allclose([float(x) for x in row["floors"].split()],
+                               np.asarray(arm.floors[USER_TASK]) / np.sqrt(step), rtol=1e-3, atol=1e-3)
     assert row["stable_vs_comparator"] in ("True", "False") and len(row["dls_postural_by_target"].split()) == 6
     assert "fraction_stable_vs_comparator" in s and "against the larger of the floor" in (tmp_path / "report.md").read_text()
     cfg = json.loads(next((tmp_path / "cells").iterdir()).joinpath("config.json").read_text())
