@@ -378,23 +378,25 @@ def attainable_floor(arm: PlanarArm, a: np.ndarray, b: np.ndarray, kv: np.ndarra
     pts = line_points(a, b, spacing)[1:]
     reached = 0     # points held by a route of its own from the start
     for p in pts:
-        held, held_own, held_acc = [], [], []
+        held, res, held_own, held_acc = [], [], [], []
         for th, o, oa in zip(routes, own, own_acc):
             th, ok = _hold(arm, th, p, F, H, lo, hi, newton)
             if ok:
+                r = residual_sq_sum(th, kv)
                 held.append(th)
+                res.append(r)
                 held_own.append(o)
-                held_acc.append(oa + residual_sq_sum(th, kv) if o else 0.0)
+                held_acc.append(oa + r if o else 0.0)
         if not held:
             # every route lost the line (a fold of the workspace, tiny links): start afresh
             continuous = False
             held = _reseed(arm, p, F, H, lo, hi, 3 * newton)
             if not held:
                 return Floor(math.inf, False, math.inf, reached / len(pts))
+            res = [residual_sq_sum(th, kv) for th in held]
             held_own, held_acc = [False] * len(held), [0.0] * len(held)
         if any(held_own):
             reached += 1
-        res = [residual_sq_sum(th, kv) for th in held]
         k = int(np.argmin(res))
         acc += res[k]
         extra = len(routes) - len(held)

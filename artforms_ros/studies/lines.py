@@ -21,6 +21,7 @@ A local search, not a proof: a better route may exist. ROS-free.
 from __future__ import annotations
 
 import csv
+import io
 import json
 import math
 import os
@@ -34,6 +35,7 @@ from artforms_ros.core.arm import PlanarArm
 from artforms_ros.core.config import Config
 from artforms_ros.core.constraints import attainable_floor, floor_density, line_points
 from artforms_ros.core.errors import TargetError
+from artforms_ros.core.paths import write_text_atomic
 from artforms_ros.studies.criteria import postural_bound
 
 __all__ = ["LineReport", "task_lines", "line_reports", "write_line_reports", "report_table", "START_POSTURES"]
@@ -90,15 +92,11 @@ def line_reports(cfg: Config, starts: int = START_POSTURES) -> list[LineReport]:
             fl = attainable_floor(arm, a, b, kv, spacing=spacing, branches=starts)
         out.append(LineReport(line=label, start=(float(a[0]), float(a[1])), target=(float(b[0]), float(b[1])),
                               length=float(np.hypot(*(b - a))), reachable=reach,
-                              followed=bool(fl is not None and fl.continuous and math.isfinite(fl.route)),
+                              followed=bool(fl is not None and math.isfinite(fl.route)),
                               held=float(fl.held) if fl is not None else 0.0,
-                              floor_deg=_density(fl.density, spacing) if fl is not None else math.inf,
-                              route_deg=_density(fl.route, spacing) if fl is not None else math.inf))
+                              floor_deg=floor_density(fl.density, spacing) if fl is not None else math.inf,
+                              route_deg=floor_density(fl.route, spacing) if fl is not None else math.inf))
     return out
-
-
-def _density(rms: float, step: float) -> float:
-    return floor_density(float(rms), step) if math.isfinite(rms) else math.inf
 
 
 def report_table(reports: Sequence[LineReport], n: int, starts: int = START_POSTURES) -> list[str]:
@@ -138,17 +136,14 @@ def write_line_reports(reports: Sequence[LineReport], out_dir: str | os.PathLike
     out.mkdir(parents=True, exist_ok=True)
     rows = [asdict(r) for r in reports]
     csv_path, json_path, png_path = out / "lines.csv", out / "lines.json", out / "lines.png"
-    tmp = csv_path.with_suffix(".csv.tmp")
-    with open(tmp, "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(rows[0]))
-        w.writeheader()
-        for row in rows:
-            w.writerow({k: (" ".join(f"{x:g}" for x in v) if isinstance(v, tuple) else v) for k, v in row.items()})
-    os.replace(tmp, csv_path)
-    tmp = json_path.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps([{k: (None if isinstance(v, float) and not math.isfinite(v) else v)
-                                for k, v in row.items()} for row in rows], indent=2) + "\n")
-    os.replace(tmp, json_path)
+    text = io.StringIO()
+    w = csv.DictWriter(text, fieldnames=list(rows[0]), lineterminator="\n")
+    w.writeheader()
+    for row in rows:
+        w.writerow({k: (" ".join(f"{x:g}" for x in v) if isinstance(v, tuple) else v) for k, v in row.items()})
+    write_text_atomic(csv_path, text.getvalue())
+    write_text_atomic(json_path, json.dumps([{k: (None if isinstance(v, float) and not math.isfinite(v) else v)
+                                              for k, v in row.items()} for row in rows], indent=2) + "\n")
     _plot(reports, cfg, png_path)
     return [csv_path, json_path, png_path]
 

@@ -74,3 +74,18 @@ def test_the_files_hold_every_line_and_the_cli_prints_the_table(tmp_path, capsys
     assert (tmp_path / "out" / "lines.png").read_bytes()[:4] == b"\x89PNG"
     files = write_line_reports(line_reports(make_config(U04)), tmp_path / "again", make_config(U04))
     assert [f.name for f in files] == ["lines.csv", "lines.json", "lines.png"]
+
+
+def test_a_configuration_without_targets_is_refused_with_what_to_give(tmp_path, capsys):
+    """`targets: []` (or NaN coordinates) stop `artforms lines` with the configuration's own error
+    (exit 2) before anything is searched or written."""
+    import yaml
+
+    from artforms_ros.cli.main import main
+
+    for bad, say in (([], "non-empty list"), ([[float("nan"), 1.0]], "targets")):
+        path = tmp_path / "bad.yaml"
+        path.write_text(yaml.safe_dump({"artforms": {**U04, "targets": bad}}))
+        assert main(["lines", "--config", str(path), "--out", str(tmp_path / "out")]) == 2
+        assert say in capsys.readouterr().err
+        assert not (tmp_path / "out").exists()
