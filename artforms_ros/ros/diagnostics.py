@@ -1,6 +1,7 @@
 """The typed side of ``/diagnostics``: a DiagnosticArray as :class:`Status` records (node, kind,
 state, values; :func:`read_statuses`, ROS-free) so TASK and the launcher act on named fields,
-never on log text; the message builders :func:`diag_status` and :func:`diag_array`."""
+never on log text; the message builders :func:`diag_status` and :func:`diag_array`; the ``ready``
+status of a node that must hear the run from its first step (:func:`announce_ready`)."""
 
 from __future__ import annotations
 
@@ -10,7 +11,10 @@ from typing import Any, Mapping, Sequence
 
 from artforms_ros.core.contract import KEY_SEQ, KEY_STATE, split_status_name
 
-__all__ = ["Status", "read_statuses", "diag_status", "diag_array"]
+__all__ = ["Status", "read_statuses", "diag_status", "diag_array", "announce_ready", "MATCHED"]
+
+#: the ``ready`` state of a node whose every ``ready_topics`` subscription has a matched publisher
+MATCHED = "matched"
 
 
 def diag_status(name: str, values: Mapping[str, Any], level: int = 0, message: str = "", hardware_id: str = ""):
@@ -40,6 +44,44 @@ def diag_array(node, statuses: Sequence[Any]):
     a.header.stamp = node.get_clock().now().to_msg()
     a.status = list(statuses)
     return a
+
+
+def announce_ready(node, subscriptions: Sequence[Any], topics: Sequence[str], waiting: str) -> None:
+    """A ``ready`` status of ``node`` on ``/diagnostics`` every 0.5 s: state ``waiting`` until each
+    of its ``subscriptions`` on ``topics`` (relative names resolve in its namespace) has a matched
+    publisher, then ``matched`` (:data:`MATCHED`, said once in the log too). ``artforms run``
+    waits for it before TASK starts (the recorder, the Foxglove relay). ``topics`` empty: no
+    status. ValueError naming the subscribed topics when one of ``topics`` is not among them."""
+    import time
+
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    from artforms_ros.core.contract import DIAGNOSTICS_TOPIC, StatusKind, status_name
+    from artforms_ros.ros.ros_contract import hardware_id, qos, safe_publish
+
+    if not topics:
+        return
+    want = {node.resolve_topic_name(t) for t in topics}
+    have = {s.topic_name for s in subscriptions}
+    if want - have:
+        raise ValueError(f"'ready_topics': {sorted(want - have)} are not subscribed (topics: {sorted(have)})")
+    subs = [s for s in subscriptions if s.topic_name in want]
+    pub = node.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, qos(DIAGNOSTICS_TOPIC))
+    state = {"matched": False, "next": 0.0}
+
+    def check() -> None:
+        now = time.monotonic()
+        if not state["matched"] and all(s.get_publisher_count() > 0 for s in subs):
+            state["matched"] = True
+            state["next"] = 0.0
+            node.get_logger().info(f"matched publishers on {sorted(want)}")
+        if now >= state["next"]:
+            state["next"] = now + 0.5
+            st = diag_status(status_name(node.get_name(), StatusKind.READY),
+                             {KEY_STATE: MATCHED if state["matched"] else waiting}, hardware_id=hardware_id(node))
+            safe_publish(pub, diag_array(node, [st]))
+
+    node._ready_timer = node.create_timer(0.05, check)
 
 
 @dataclass(frozen=True)

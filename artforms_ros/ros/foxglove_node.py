@@ -9,7 +9,9 @@ MarkerArray and DiagnosticArray as it does from a bag. In Foxglove: *Open connec
 targets, the hand path) and the plot panels ``joint_states`` and ``hand_position``. Nothing is
 sent back: Foxglove clients cannot publish, call services or set parameters through it.
 
-``artforms run --foxglove [PORT]`` starts it beside the hierarchy. Messages are logged with the
+``artforms run --foxglove [PORT]`` starts it beside the hierarchy and starts TASK only once the
+relay is matched to the run's publishers (``ready_topics``: a ``ready`` status, ``relaying`` then
+``matched``, as the recorder's), so Foxglove sees the run from its first target. Messages are logged with the
 node's ROS time (simulated time under ``use_sim_time``). Ctrl-C stops the server and exits 0.
 """
 
@@ -40,6 +42,7 @@ class FoxgloveRelay(Node):
                                       "(scripts/setup.sh installs it)") from None
         from artforms_ros.bags.messages import typestore
         from artforms_ros.core.contract import ContractError, recorded_topics
+        from artforms_ros.ros.diagnostics import announce_ready
         from artforms_ros.ros.ros_contract import contract_topics, message_class, qos_profile
         from artforms_ros.ros.ros_params import declare, guard_parameters, runtime_checks
         from artforms_ros.ros.ros_sources import ControlGuard
@@ -64,6 +67,10 @@ class FoxgloveRelay(Node):
                 self._subs.append(self.create_subscription(
                     message_class(spec.msgtype), full, self._relay(full, ch),
                     qos_profile(spec.subscriber_qos, depth=int(p["queue_depth"])), raw=True))
+            try:
+                announce_ready(self, self._subs, [str(t) for t in p["ready_topics"]], "relaying")
+            except ValueError as exc:
+                raise ArtformsError(f"foxglove_relay parameter {exc}") from None
         except BaseException:
             self.server.stop()
             raise
@@ -75,16 +82,28 @@ class FoxgloveRelay(Node):
                                f"{sorted(specs)} (Foxglove: Open connection -> Foxglove WebSocket)")
 
     def _relay(self, full: str, ch: Any):
-        clock, counts = self.get_clock(), self.counts
+        clock, counts, log = self.get_clock(), self.counts, self.get_logger()
 
         def callback(data: bytes) -> None:
             ch.log(data, log_time=clock.now().nanoseconds)
             counts[full] += 1
+            if counts[full] == 1:   # a topic that never says this is one whose publisher never matched
+                log.info(f"relaying {full}: its first message")
 
         return callback
 
+    def counts_text(self) -> str:
+        """``relayed N messages (/a 12, /b 3, /c 0)``: every topic, the silent ones too."""
+        return (f"relayed {sum(self.counts.values())} messages ("
+                + ", ".join(f"{t} {n}" for t, n in sorted(self.counts.items())) + ")")
+
     def on_shutdown(self) -> None:
         self.server.stop()
+        text = f"server stopped; {self.counts_text()}"
+        if self.context.ok():
+            self.get_logger().info(text)
+        else:  # after shutdown the rosout publisher is gone
+            print(f"[{NODE_NAME}] {text}", file=sys.stderr, flush=True)
 
 
 def main(args: list[str] | None = None) -> int:

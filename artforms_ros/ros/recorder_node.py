@@ -111,38 +111,13 @@ class BagRecorder(Node):
         self.get_logger().info(f"recording {sorted(bag_topics)} to {self.output}")
 
     def _announce_ready(self, topics: list[str]) -> None:
-        """The ``ready`` status (see the module docstring), and the same as one log line."""
-        if not topics:
-            return
-        from diagnostic_msgs.msg import DiagnosticArray
+        """The ``ready`` status (see the module docstring): ``recording``, then ``matched``."""
+        from artforms_ros.ros.diagnostics import announce_ready
 
-        from artforms_ros.core.contract import DIAGNOSTICS_TOPIC, KEY_STATE, StatusKind, status_name
-        from artforms_ros.ros.ros_contract import hardware_id, qos, safe_publish
-        from artforms_ros.ros.diagnostics import diag_array, diag_status
-
-        want = {self.resolve_topic_name(t) for t in topics}
-        unknown = sorted(want - {s.topic_name for s in self._subs})
-        if unknown:
-            raise BagError(f"recorder parameter 'ready_topics': {unknown} are not recorded (topics: "
-                           f"{sorted(s.topic_name for s in self._subs)})")
-        subs = [s for s in self._subs if s.topic_name in want]
-        pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, qos(DIAGNOSTICS_TOPIC))
-        state = {"matched": False, "next": 0.0}
-
-        def check() -> None:
-            now = time.monotonic()
-            if not state["matched"] and all(s.get_publisher_count() > 0 for s in subs):
-                state["matched"] = True
-                state["next"] = 0.0
-                self.get_logger().info(f"recorder matched publishers on {sorted(want)}")
-            if now >= state["next"]:
-                state["next"] = now + 0.5
-                st = diag_status(status_name(self.get_name(), StatusKind.READY),
-                                 {KEY_STATE: "matched" if state["matched"] else "recording"},
-                                 hardware_id=hardware_id(self))
-                safe_publish(pub, diag_array(self, [st]))
-
-        self._ready_timer = self.create_timer(0.05, check)
+        try:
+            announce_ready(self, self._subs, topics, "recording")
+        except ValueError as exc:
+            raise BagError(f"recorder parameter {exc}") from None
 
     def _make_callback(self, topic: str):
         writer = self.writer

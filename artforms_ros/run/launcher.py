@@ -23,7 +23,8 @@ of its own, :class:`RunMonitor`), never from log text: TASK is started once the 
 ``ready`` status says it is matched to the publishers of SERVO and PRIM
 (the recorder's ``ready_topics``), and TASK itself waits (``wait_for_nodes``) until the recorder is
 matched to its ``target`` and ``obstacle`` publishers, so the bag holds the run from its first
-step. Progress comes from TASK's ``progress`` status: a one-line bar with an ETA on a
+step. The Foxglove relay (``foxglove``) is started before all of them and waited for the same
+way, so a viewer sees every target. Progress comes from TASK's ``progress`` status: a one-line bar with an ETA on a
 terminal, a line every PROGRESS_EVERY_S seconds otherwise and a last one with the true count.
 When TASK exits, PRIM (which then writes summary.json and saves its memory), SERVO and the recorder (last, so it records to the
 end) are stopped, each with SIGINT, then SIGTERM after ``grace_s``, then SIGKILL; the same
@@ -60,6 +61,7 @@ from artforms_ros.core.errors import HierarchyError
 from artforms_ros.ros.node_main import in_main_thread
 from artforms_ros.core.paths import DEFAULT_CONFIG, config_file
 from artforms_ros.run.processes import NodeProcess, exit_text, node_env
+from artforms_ros.ros.diagnostics import MATCHED
 from artforms_ros.ros.foxglove_params import NODE_NAME as FOXGLOVE_NODE_NAME
 from artforms_ros.ros.recorder_params import NODE_NAME as RECORDER_NODE_NAME
 from artforms_ros.run.run_monitor import ProgressDisplay, RunMonitor
@@ -291,6 +293,11 @@ def _node_params(cfg_path: Path, out: Path, bag: Path | None, extra: Mapping[str
     hand = {"hand_type": hand_type} if hand_type else {}
     prim_extra = {"resume": bool(resume), **({"autosave_period": float(autosave_period)}
                                              if autosave_period is not None else {})}
+    # the recorder and the Foxglove relay hear the run from its first step: the launcher waits
+    # until they are matched to SERVO's and PRIM's publishers, TASK until they are to its own
+    ready_topics = [joint_states_topic if t == "joint_states" and joint_states_topic else t
+                    for t in (EXTERNAL_WAIT_TOPICS if external else RECORDER_WAIT_TOPICS)]
+    listeners = [NODE_NAMES[k] for k, on in (("recorder", bag), ("foxglove", foxglove is not None)) if on]
     return {
         # the dynamic arm's learned feedforward persists next to PRIM's memory
         "servo_sim": {**common, **names, "feedforward_file": str(out / "servo_feedforward.npz"),
@@ -300,17 +307,17 @@ def _node_params(cfg_path: Path, out: Path, bag: Path | None, extra: Mapping[str
         # TASK waits for SERVO and PRIM as long as the launcher does (it watches them: a dead one ends the run)
         "task_sim": {**common, **hand, "output_dir": str(out), "resume": bool(resume), "startup_timeout": START_TIMEOUT_S,
                      **({"segments": int(segments)} if segments else {}),
-                     **({"wait_for_nodes": [NODE_NAMES["recorder"]]} if bag else {}),
+                     **({"wait_for_nodes": listeners} if listeners else {}),
                      **extra.get("task_sim", {})},
         "recorder": {**ns, **js, **hand, "output": str(bag) if bag else "", "queue_depth": 1000,
-                     "ready_topics": [joint_states_topic if t == "joint_states" and joint_states_topic else t
-                                      for t in (EXTERNAL_WAIT_TOPICS if external else RECORDER_WAIT_TOPICS)],
+                     "ready_topics": ready_topics,
                      **({"flush_period": float(recorder_flush_s)} if recorder_flush_s is not None else {}),
                      **extra.get("recorder", {})},
         "joint_command_bridge": {**common, **names, **extra.get("joint_command_bridge", {})},
         "hand_fk": {**common, **names, **hand, **({"joint_states_topic": joint_states_topic} if joint_states_topic else {}),
                     **extra.get("hand_fk", {})},
-        "foxglove": {**ns, **js, **hand, **({"port": int(foxglove)} if foxglove is not None else {}),
+        "foxglove": {**ns, **js, **hand, "ready_topics": ready_topics,
+                     **({"port": int(foxglove)} if foxglove is not None else {}),
                      **extra.get("foxglove", {})},
     }
 
@@ -347,10 +354,10 @@ def _start_nodes(procs: dict[str, NodeProcess], monitor: RunMonitor, params: Map
                  start_arm: Callable[[], None] | None = None, say: Callable[[str], None] = lambda _: None,
                  revival: StartupRevival | None = None) -> None:
     """Start order: the recorder (and its ``recording``), the arm's side (SERVO, or what
-    ``start_arm`` starts and checks in front of an external driver), PRIM, the recorder
-    ``matched`` to their publishers (up to START_TIMEOUT_S; after START_NOTE_AFTER_S ``say`` tells
-    why), TASK. ``procs`` is filled as they start (the caller stops them); ``revival`` starts a
-    node that crashed on the way again once."""
+    ``start_arm`` starts and checks in front of an external driver), PRIM, the recorder and the
+    Foxglove relay (when ``procs`` has one) ``matched`` to their publishers (up to
+    START_TIMEOUT_S; after START_NOTE_AFTER_S ``say`` tells why), TASK. ``procs`` is filled as
+    they start (the caller stops them); ``revival`` starts a node that crashed on the way again once."""
     if recording:
         procs["recorder"] = start_node("recorder", params["recorder"], out, env)
         _wait_for_status(monitor, procs["recorder"], ("recording", "matched"), 20.0, revival=revival)
@@ -359,9 +366,16 @@ def _start_nodes(procs: dict[str, NodeProcess], monitor: RunMonitor, params: Map
     else:
         start_arm()
     procs["artforms_prim"] = start_node("artforms_prim", params["artforms_prim"], out, env)
-    if recording:
-        _wait_for_status(monitor, procs["recorder"], ("matched",), START_TIMEOUT_S, also=procs.values(),
-                         note=(START_NOTE_AFTER_S, lambda: say(WAITING_NOTE)), revival=revival)
+    noted = [False]
+
+    def note() -> None:     # said once, however many listeners are waited for
+        if not noted[0]:
+            noted[0] = True
+            say(WAITING_NOTE)
+
+    for name in (("recorder",) if recording else ()) + (("foxglove",) if "foxglove" in procs else ()):
+        _wait_for_status(monitor, procs[name], (MATCHED,), START_TIMEOUT_S, also=procs.values(),
+                         note=(START_NOTE_AFTER_S, note), revival=revival)
     procs["task_sim"] = start_node("task_sim", params["task_sim"], out, env)
 
 
@@ -503,9 +517,9 @@ class StartupRevival:
         crash_log = q.log_path.with_name(q.log_path.stem + ".crash.log")
         os.replace(q.log_path, crash_log)
         where = f"its log: {crash_log}"
+        if self.monitor is not None:
+            self.monitor.forget(q.node_name)
         if q.name == "recorder":
-            if self.monitor is not None:
-                self.monitor.forget_recorder()
             if self.bag is not None and self.bag.exists():
                 aside = _unused(self.bag.with_name(self.bag.name + ".crash"))
                 os.replace(self.bag, aside)
@@ -546,7 +560,7 @@ def _wait_for_status(monitor: RunMonitor, p: NodeProcess, states: tuple[str, ...
             if dead is p:
                 p = new
             continue        # ``also`` (the caller's procs) holds the new one now
-        if monitor.snapshot()[2] in states:
+        if monitor.ready_state(p.node_name) in states:
             return
         time.sleep(0.05)
     raise HierarchyError(f"{p.name} did not report {' or '.join(states)} within {timeout} s:\n{p.log_tail()}")

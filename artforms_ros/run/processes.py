@@ -75,6 +75,8 @@ class NodeProcess:
     def __init__(self, name: str, module: str, params: Mapping[str, Any], log_path: Path, env: Mapping[str, str],
                  python: str | None = None, node_name: str | None = None):
         self.name = name
+        #: the ROS node's name (what its statuses on /diagnostics carry)
+        self.node_name = node_name or name
         self.log_path = Path(log_path)
         self.log_path.parent.mkdir(parents=True, exist_ok=True)
         self.argv = [python or sys.executable, "-m", module, *ros_args_for({"__node": node_name or name, **params})]

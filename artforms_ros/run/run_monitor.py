@@ -1,6 +1,6 @@
 """What ``artforms run`` hears and shows while a run is up: :class:`RunMonitor` (the launcher's
-own node on the run's domain, keeping TASK's progress statuses in order and the recorder's ready
-state) and :class:`ProgressDisplay` (a bar with an ETA on a terminal, lines otherwise)."""
+own node on the run's domain, keeping TASK's progress statuses in order and the ready states of
+the nodes that report one: the recorder, the Foxglove relay) and :class:`ProgressDisplay` (a bar with an ETA on a terminal, lines otherwise)."""
 
 from __future__ import annotations
 
@@ -10,14 +10,13 @@ import threading
 from typing import Mapping, TextIO
 
 from artforms_ros.core.contract import TASK_NODE_NAME
-from artforms_ros.ros.recorder_params import NODE_NAME as RECORDER_NODE_NAME
 
 __all__ = ["RunMonitor", "ProgressDisplay"]
 
 
 class RunMonitor:
     """The launcher's own node on the run's domain: keeps the latest typed statuses of TASK
-    (``progress``) and the recorder (``ready``) from ``/diagnostics``, spun in a thread, and
+    (``progress``) and of every node's ``ready`` status from ``/diagnostics``, spun in a thread, and
     every progress status in the order it came (:meth:`drain`), so that none is skipped however
     fast segments end."""
 
@@ -36,7 +35,8 @@ class RunMonitor:
         self.progress: dict[str, float] = {}
         self._queue: collections.deque[tuple[dict[str, float], str]] = collections.deque()
         self.last_reason = ""
-        self.recorder_state = ""
+        #: the latest ``ready`` state by node name (``recording``/``relaying``, then ``matched``)
+        self.ready: dict[str, str] = {}
         self._lock = threading.Lock()
         self.node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, self._on_diag, qos(DIAGNOSTICS_TOPIC, 200))
         self.executor = SingleThreadedExecutor(context=self.ctx)
@@ -55,8 +55,8 @@ class RunMonitor:
                     self.progress = {k: st.number(k) for k in ("segments", "of", "reached", "failed", "elapsed_s")}
                     self.last_reason = st.values.get("last_reason", "")
                     self._queue.append((dict(self.progress), self.last_reason))
-                elif st.node == RECORDER_NODE_NAME and st.kind == StatusKind.READY.value:
-                    self.recorder_state = st.state
+                elif st.kind == StatusKind.READY.value:
+                    self.ready[st.node] = st.state
 
     def _spin(self) -> None:
         while not self._stop.is_set():
@@ -74,14 +74,15 @@ class RunMonitor:
             self._queue.clear()
         return out
 
-    def forget_recorder(self) -> None:
-        """The recorder's status back to none (its process was replaced: the new one reports anew)."""
+    def forget(self, node: str) -> None:
+        """``node``'s ready state back to none (its process was replaced: the new one reports anew)."""
         with self._lock:
-            self.recorder_state = ""
+            self.ready.pop(node, None)
 
-    def snapshot(self) -> tuple[dict[str, float], str, str]:
+    def ready_state(self, node: str) -> str:
+        """The latest ``ready`` state ``node`` reported ('' before its first)."""
         with self._lock:
-            return dict(self.progress), self.last_reason, self.recorder_state
+            return self.ready.get(node, "")
 
     def close(self) -> None:
         import rclpy

@@ -5,6 +5,7 @@ by a WebSocket client as Foxglove would."""
 from __future__ import annotations
 
 import json
+import re
 import struct
 import threading
 import time
@@ -99,9 +100,49 @@ def test_the_relay_advertises_the_contract_and_relays_each_message_unchanged(ros
         probe.destroy_node()
 
 
+def test_the_relays_ready_status_says_matched_once_its_ready_topics_have_publishers(ros_context):
+    """ready_topics (what artforms run waits for before TASK starts, as for the recorder):
+    'relaying' while a named topic has no publisher, then 'matched'; a topic it does not relay is
+    refused with the relayed ones named."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from sensor_msgs.msg import JointState
+
+    from artforms_ros.core.contract import DIAGNOSTICS_TOPIC
+    from artforms_ros.core.errors import ArtformsError
+    from artforms_ros.ros.foxglove_node import FoxgloveRelay
+    from artforms_ros.ros.ros_contract import publisher_qos, qos
+
+    with pytest.raises(ArtformsError, match=r"foxglove_relay parameter 'ready_topics': \['/markers'\] are not "
+                                            r"subscribed \(topics: \['/joint_states'\]\)"):
+        FoxgloveRelay(context=ros_context, node_name="relay_bad", parameter_overrides=[
+            Parameter("port", value=0), Parameter("topics", value=["joint_states"]),
+            Parameter("ready_topics", value=["markers"])])
+    relay = FoxgloveRelay(context=ros_context, node_name="relay_ready", parameter_overrides=[
+        Parameter("port", value=0), Parameter("ready_topics", value=["joint_states"])])
+    probe = Node("ready_probe", context=ros_context)
+    states: list[str] = []
+    probe.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, lambda m: states.extend(
+        kv.value for st in m.status if st.name == "relay_ready: ready" for kv in st.values if kv.key == "state"),
+        qos(DIAGNOSTICS_TOPIC, 100))
+    ex = SingleThreadedExecutor(context=ros_context)
+    ex.add_node(relay)
+    ex.add_node(probe)
+    try:
+        assert spin_until(ex, lambda: "relaying" in states, 10.0), states
+        assert "matched" not in states
+        probe.create_publisher(JointState, "joint_states", publisher_qos("joint_states"))
+        assert spin_until(ex, lambda: "matched" in states, 10.0), states
+    finally:
+        relay.on_shutdown()
+        ex.shutdown(timeout_sec=1.0)
+        relay.destroy_node()
+        probe.destroy_node()
+
+
 def test_a_run_with_foxglove_streams_the_arm_and_refuses_a_taken_port(tmp_path, ros_domain):
-    """`artforms run --foxglove PORT`: while the hierarchy runs, a client on ws://localhost:PORT
-    receives the arm's joint_states and the markers; a second run asking for the same port is
+    """`artforms run --foxglove PORT`: the relay is matched before TASK starts, so every target of
+    the run reaches it; while the hierarchy runs, a client on ws://localhost:PORT receives the
+    arm's joint_states and the markers; the relay's log says what it relayed per topic; a second run asking for the same port is
     refused at once, naming the port."""
     import socket
 
@@ -123,7 +164,17 @@ def test_a_run_with_foxglove_streams_the_arm_and_refuses_a_taken_port(tmp_path, 
                         domain_id=ros_domain, foxglove=port, on_started=watch, timeout_s=120)
     assert res.summary["completed_segments"] >= 1
     assert res.returncodes.get("foxglove") == 0, res.returncodes
-    assert seen["got"]["/joint_states"] and seen["got"]["/markers"], {k: len(v) for k, v in seen["got"].items()}
+    log = (tmp_path / "run" / "logs" / "foxglove.log").read_text()
+    # the relay's own account: which topics reached it (a topic whose publisher never matched stays 0)
+    stopped = re.search(r"server stopped; relayed \d+ messages \((.*)\)", log)
+    assert stopped, log
+    relayed = dict((t, int(n)) for t, n in (item.rsplit(" ", 1) for item in stopped.group(1).split(", ")))
+    assert relayed["/joint_states"] > 0 and relayed["/markers"] > 0, log
+    # TASK waited for the relay: every target of the run reached it (before, the first ones did not)
+    assert relayed["/target"] >= res.summary["completed_segments"], log
+    assert "relaying /joint_states: its first message" in log
+    got = {k: len(v) for k, v in seen["got"].items()}
+    assert seen["got"]["/joint_states"] and seen["got"]["/markers"], (got, log)
     assert "/hand_position" in seen["channels"]
 
 

@@ -207,12 +207,14 @@ def test_the_start_up_wait_says_why_when_it_takes_long_and_ends_when_a_node_dies
         def __init__(self, after):
             self.t_ready = time.monotonic() + after
 
-        def snapshot(self):
-            return (None, None, "matched" if time.monotonic() >= self.t_ready else "recording")
+        def ready_state(self, node):
+            assert node == "bag_recorder"
+            return "matched" if time.monotonic() >= self.t_ready else "recording"
 
     class Proc:
         def __init__(self, name, dies_after=None):
             self.name, self.t_dead = name, None if dies_after is None else time.monotonic() + dies_after
+            self.node_name = "bag_recorder" if name == "recorder" else name
 
         def alive(self):
             return self.t_dead is None or time.monotonic() < self.t_dead
@@ -289,6 +291,7 @@ class _FakeProc:
 
     def __init__(self, name, log_path, code=None):
         self.name, self.log_path, self.code = name, Path(log_path), code
+        self.node_name = "bag_recorder" if name == "recorder" else name
         self.log_path.parent.mkdir(parents=True, exist_ok=True)
         self.log_path.write_text(f"[launcher] {name}\nFatal Python error: Segmentation fault\n")
         self.stopped = False
@@ -321,10 +324,11 @@ def test_a_node_that_crashes_while_the_run_starts_is_started_again_once(tmp_path
     from artforms_ros.run.launcher import StartupRevival
 
     class Monitor:
-        forgotten = 0
+        def __init__(self):
+            self.forgotten = []
 
-        def forget_recorder(self):
-            self.forgotten += 1
+        def forget(self, node):
+            self.forgotten.append(node)
 
     started, said = [], []
 
@@ -347,7 +351,7 @@ def test_a_node_that_crashes_while_the_run_starts_is_started_again_once(tmp_path
     assert started == [("recorder", {"output": str(bag)})]
     assert "Segmentation fault" in (out / "logs" / "recorder.crash.log").read_text()
     assert (tmp_path / "bag.crash" / "bag_0.mcap").is_file() and not bag.exists()
-    assert monitor.forgotten == 1
+    assert monitor.forgotten == ["bag_recorder"]
     assert "recorder was killed by SIGSEGV (signal 11) while the run started" in said[0]
     assert str(out / "logs" / "recorder.crash.log") in said[0] and "bag.crash" in said[0]
     # the same node crashing again, an exit code: not revived
@@ -372,11 +376,12 @@ def test_the_start_up_wait_goes_on_with_a_revived_node_and_stops_on_its_second_c
     class Monitor:
         state = "recording"
 
-        def forget_recorder(self):
-            self.state = ""
+        def forget(self, node):
+            if node == "bag_recorder":
+                self.state = ""
 
-        def snapshot(self):
-            return None, None, self.state
+        def ready_state(self, node):
+            return self.state if node == "bag_recorder" else ""
 
     monitor = Monitor()
     crash_next = []
