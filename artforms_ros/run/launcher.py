@@ -65,7 +65,7 @@ from artforms_ros.ros.diagnostics import MATCHED
 from artforms_ros.ros.foxglove_params import NODE_NAME as FOXGLOVE_NODE_NAME
 from artforms_ros.ros.recorder_params import NODE_NAME as RECORDER_NODE_NAME
 from artforms_ros.run.run_monitor import ProgressDisplay, RunMonitor
-from artforms_ros.core.run_dir import missing_dirs, prepare_out_dir, remove_empty
+from artforms_ros.core.run_dir import describe_run, missing_dirs, prepare_out_dir, remove_empty
 from artforms_ros.run.run_policy import check_run_config, choose_domain
 
 __all__ = ["RunResult", "run_hierarchy", "start_node", "StartupRevival", "CRASH_SIGNALS", "MODULES", "RECORDER_WAIT_TOPICS"]
@@ -188,6 +188,7 @@ def run_hierarchy(config: str | os.PathLike = DEFAULT_CONFIG, *, segments: int |
 
     monitor = None
     display = ProgressDisplay(stream, PROGRESS_EVERY_S, progress_bar)
+    interrupted = False
     with _stop_signals():
         try:
             monitor = RunMonitor(domain)
@@ -204,13 +205,24 @@ def run_hierarchy(config: str | os.PathLike = DEFAULT_CONFIG, *, segments: int |
             if on_started is not None:
                 on_started(procs)
             _follow_task(procs, monitor, display if progress else None, timeout_s, t0)
+        except KeyboardInterrupt:
+            interrupted = True
+            raise
         finally:
-            display.close()
-            codes = _stop_all(procs, grace_s)
-            if monitor is not None:
-                monitor.close()
-            if lease is not None:
-                lease.release()
+            with _deferred_interrupts(say) as late:
+                codes = _stop_all(procs, grace_s)
+                if monitor is not None:
+                    if progress:   # TASK's last statuses, sent on its way out
+                        for p, reason in monitor.drain():
+                            display.update(p, reason)
+                    monitor.close()
+                display.close()
+                if lease is not None:
+                    lease.release()
+            if interrupted or late:
+                say(f"interrupted: {describe_run(out)} (continue with --resume)")
+                if not interrupted:
+                    raise KeyboardInterrupt
     summary, task = _outcome(out, procs, codes, say)
     return RunResult(summary=summary, out_dir=out, bag=bag, memory_file=Path(summary.get("memory_file", out / "memory.npz")),
                      task=task, returncodes=codes, domain_id=domain, wall_time_s=time.monotonic() - t0,
@@ -262,6 +274,32 @@ def _stop_signals() -> Iterator[None]:
     signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
         yield
+    finally:
+        for sig, handler in old.items():
+            signal.signal(sig, handler)
+
+
+@contextlib.contextmanager
+def _deferred_interrupts(say: Callable[[str], None]) -> Iterator[list[int]]:
+    """While the nodes are stopped: Ctrl-C, SIGTERM and SIGHUP do not cut the stopping short (that
+    would leave nodes running, the domain leased and rclpy aborting at exit); each is noted (the
+    list yielded) and said once, and the caller ends the run as interrupted when everything is
+    stopped. Outside the main thread nothing changes."""
+    got: list[int] = []
+    if not in_main_thread():
+        yield got
+        return
+
+    def note(signum, frame):
+        if not got:
+            say("  stopping the nodes already; the run ends as interrupted once they are stopped")
+        got.append(signum)
+
+    old = {sig: signal.getsignal(sig) for sig in (signal.SIGTERM, signal.SIGINT, signal.SIGHUP)}
+    for sig in old:
+        signal.signal(sig, note)
+    try:
+        yield got
     finally:
         for sig, handler in old.items():
             signal.signal(sig, handler)

@@ -86,3 +86,37 @@ def test_a_ctrl_c_during_start_up_stops_the_node_with_exit_0(where, ros_domain, 
         raise AssertionError(f"the node outlived its Ctrl-C ({where}): {e.stdout!r} {e.stderr!r}") from None
     assert p.returncode == 0 and "Traceback" not in p.stderr, (p.returncode, p.stdout, p.stderr)
     assert ("on_shutdown ran" in p.stdout) == (where == "while_building"), p.stdout
+
+
+def test_a_ctrl_c_while_the_nodes_are_stopped_lets_the_stopping_finish(tmp_path, ros_domain, monkeypatch):
+    """A Ctrl-C that lands while ``artforms run`` stops its nodes (TASK has finished) does not cut
+    the stopping short (before: the KeyboardInterrupt left the monitor's rclpy context and the
+    domain lease behind, and the process aborted at exit, code 134): every node is stopped, the
+    run says what it holds and ends as interrupted (KeyboardInterrupt: exit 130)."""
+    import io
+    import os
+    import signal
+
+    import artforms_ros.run.launcher as launcher
+
+    stop_all = launcher._stop_all
+    seen: dict = {}
+
+    def ctrl_c_then_stop(procs, grace_s):
+        os.kill(os.getpid(), signal.SIGINT)      # delivered at once, in this (the main) thread
+        seen["codes"] = stop_all(procs, grace_s)
+        seen["alive"] = [n for n, p in procs.items() if p.alive()]
+        return seen["codes"]
+
+    monkeypatch.setattr(launcher, "_stop_all", ctrl_c_then_stop)
+    out = io.StringIO()
+    with pytest.raises(KeyboardInterrupt):
+        launcher.run_hierarchy("seed_3joint_chained", segments=3, record=False, out_dir=tmp_path / "run",
+                               domain_id=ros_domain, stream=out, progress_bar=False, timeout_s=120)
+    text = out.getvalue()
+    assert seen["alive"] == [] and set(seen["codes"]) == {"task_sim", "artforms_prim", "servo_sim"}, seen
+    assert seen["codes"]["artforms_prim"] in (0, -signal.SIGINT), seen
+    assert "stopping the nodes already" in text, text
+    assert "interrupted: 3 segments in metrics.csv" in text, text
+    assert (tmp_path / "run" / "summary.json").is_file() and (tmp_path / "run" / "memory.npz").is_file()
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler   # the handlers are restored
