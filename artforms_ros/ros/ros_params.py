@@ -47,6 +47,7 @@ from __future__ import annotations
 
 import functools
 import math
+import os
 from dataclasses import dataclass
 from typing import Any, Callable, Iterable, Mapping
 
@@ -281,11 +282,50 @@ class NodeSetup:
     config_path: str
 
 
+def params_file_sections(path: str | os.PathLike) -> list[tuple[str, dict[str, Any]]]:
+    """(section key, its ``ros__parameters``) of each section of a ROS 2 parameter file, in file
+    order. ConfigError naming the file when it cannot be read or is not a parameter file."""
+    import yaml
+
+    try:
+        with open(path, "rb") as f:
+            doc = yaml.safe_load(f) or {}
+    except (OSError, yaml.YAMLError, UnicodeDecodeError) as e:
+        raise ConfigError(f"parameter file {path}: {e}") from None
+    if not isinstance(doc, dict):
+        raise ConfigError(f"parameter file {path}: not a mapping of node names to ros__parameters")
+    out = []
+    for key, sec in doc.items():
+        params = sec.get("ros__parameters", {}) if isinstance(sec, dict) else {}
+        if isinstance(params, dict):
+            out.append((str(key), params))
+    return out
+
+
+def _section_is_for(key: str, node_name: str, fq_name: str) -> bool:
+    return key.strip("/") in (node_name, fq_name.strip("/"))
+
+
+def params_file_value(path: str | os.PathLike, name: str, node_name: str, namespace: str = "") -> Any:
+    """The value parameter ``name`` of node ``node_name`` in ``namespace`` gets from a parameter
+    file: its own section (its fully qualified name, ``/ns/node``; ``node`` alone is ``/node``)
+    over a wildcard one (a key with ``*``, e.g. ``/**``); None when the file does not give it. ConfigError as
+    :func:`params_file_sections`."""
+    fq = "/" + "/".join(x for x in (namespace.strip("/"), node_name) if x)
+    wild = mine = None
+    for key, params in params_file_sections(path):
+        if name not in params:
+            continue
+        if "*" in key:
+            wild = params[name]
+        elif "/" + key.strip("/") == fq:   # as rcl reads a section's name: fully qualified
+            mine = params[name]
+    return mine if mine is not None else wild
+
+
 def wildcard_only_names(argv: Iterable[str], node_name: str, fq_name: str) -> set[str]:
     """Parameter names that ``argv``'s ``--params-file`` files give only in wildcard sections
     (a key with ``*``, e.g. ``/**``), not in a section for this node nor by ``-p``."""
-    import yaml
-
     args = list(argv)
     wild: set[str] = set()
     mine: set[str] = set()
@@ -295,20 +335,13 @@ def wildcard_only_names(argv: Iterable[str], node_name: str, fq_name: str) -> se
             mine.add(name.rsplit(":", 1)[-1])
         elif a == "--params-file" and i + 1 < len(args):
             try:
-                with open(args[i + 1], "rb") as f:
-                    doc = yaml.safe_load(f) or {}
-            except (OSError, yaml.YAMLError, UnicodeDecodeError):
+                sections = params_file_sections(args[i + 1])
+            except ConfigError:
                 continue   # rcl has read it already; its own error would have stopped the node
-            if not isinstance(doc, dict):
-                continue
-            for key, sec in doc.items():
-                params = sec.get("ros__parameters", {}) if isinstance(sec, dict) else {}
-                if not isinstance(params, dict):
-                    continue
-                k = str(key)
-                if "*" in k:
+            for key, params in sections:
+                if "*" in key:
                     wild.update(params)
-                elif k.strip("/") in (node_name, fq_name.strip("/")):
+                elif _section_is_for(key, node_name, fq_name):
                     mine.update(params)
     return wild - mine
 

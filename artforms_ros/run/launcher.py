@@ -165,6 +165,9 @@ def run_hierarchy(config: str | os.PathLike = DEFAULT_CONFIG, *, segments: int |
     stream = stream or sys.stderr
     if driver == "external" and domain_id is None:   # the driver's domain, not one of the run's own
         domain_id = int(os.environ.get("ROS_DOMAIN_ID", "0") or 0)
+    if params_file is not None:   # what the file gives, the check and the launcher's own wiring use too
+        joint_names, joint_states_topic, hand_type = _from_params_file(params_file, namespace, joint_names,
+                                                                       joint_states_topic, hand_type)
     cfg_path, out, bag, resumed, domain, lease = _prepare_run(config, out_dir, record, resume, force, domain_id)
     env = node_env(domain)
     extra = {k: dict(v) for k, v in (node_params or {}).items()}
@@ -277,6 +280,35 @@ def _stop_signals() -> Iterator[None]:
     finally:
         for sig, handler in old.items():
             signal.signal(sig, handler)
+
+
+def _from_params_file(path: str | os.PathLike, namespace: str | None, joint_names: Sequence[str] | None,
+                      joint_states_topic: str | None, hand_type: str | None
+                      ) -> tuple[Sequence[str] | None, str | None, str | None]:
+    """The run's joint names, joint-states topic and hand type where the arguments leave them
+    open, from the ROS parameter file every node gets: ``joint_names`` and ``hand_type`` as PRIM
+    reads them (its section over ``/**``), ``joint_states_topic`` as hand_fk reads it. So the
+    file is written once: check-driver, the recorder's and relay's readiness and PRIM's
+    ``joint_states`` remapping follow it. HierarchyError naming the file on a value of the wrong type."""
+    from artforms_ros.core.errors import ConfigError
+    from artforms_ros.core.contract import PRIM_NODE_NAME
+    from artforms_ros.ros.hand_fk_params import NODE_NAME as HAND_FK_NODE_NAME
+    from artforms_ros.ros.ros_params import params_file_value
+
+    ns = namespace or ""
+    try:
+        names = params_file_value(path, "joint_names", PRIM_NODE_NAME, ns) if joint_names is None else joint_names
+        topic = (params_file_value(path, "joint_states_topic", HAND_FK_NODE_NAME, ns)
+                 if joint_states_topic is None else joint_states_topic)
+        hand = params_file_value(path, "hand_type", PRIM_NODE_NAME, ns) if hand_type is None else hand_type
+    except ConfigError as e:
+        raise HierarchyError(str(e)) from None
+    if names is not None and (not isinstance(names, list) or not all(isinstance(x, str) and x for x in names)):
+        raise HierarchyError(f"parameter file {path}: joint_names must be a list of names, got {names!r}")
+    for what, v in (("joint_states_topic", topic), ("hand_type", hand)):
+        if v is not None and (not isinstance(v, str) or not v):
+            raise HierarchyError(f"parameter file {path}: {what} must be a name, got {v!r}")
+    return names, topic, hand
 
 
 @contextlib.contextmanager

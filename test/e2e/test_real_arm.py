@@ -235,15 +235,20 @@ def test_prim_and_task_complete_every_segment_on_the_zero_is_straight_robot(urdf
           f"{summary.get('hand_fallbacks', 0)} hand fallbacks, {doc['elapsed_s']:.1f} s")
 
 
-def _driver_alone(tmp_path, env):
+def _driver_alone(tmp_path, env, settings: bool = False):
     """The zero-is-straight configuration, a ROS parameter file for the bridge (its controller's
-    joint order, Float64MultiArray out) and the stand-in driver started alone in /arm:
-    (config, parameter file, the driver's log file, the driver's process)."""
+    joint order, Float64MultiArray out; with ``settings`` the shipped config/ros_params_real_arm.yaml,
+    which also gives the arm's joint names, its hand type and, in hand_fk's own section, where the
+    driver publishes its joint states) and the stand-in
+    driver started alone in /arm: (config, parameter file, the driver's log file, the driver's process)."""
     cfg = tmp_path / "urdf_arm.yaml"
     cfg.write_text(URDF_CFG)
-    params = tmp_path / "arm_params.yaml"
-    params.write_text("/**:\n  ros__parameters:\n    output: forward\n    controller_joints: "
-                      + "[" + ", ".join(f"'{n}'" for n in CTRL_ORDER) + "]\n")
+    if settings:    # the shipped example is written for this robot
+        params = ROOT / "config" / "ros_params_real_arm.yaml"
+    else:
+        params = tmp_path / "arm_params.yaml"
+        params.write_text("/**:\n  ros__parameters:\n    output: forward\n    controller_joints: "
+                          + "[" + ", ".join(f"'{n}'" for n in CTRL_ORDER) + "]\n")
     log = open(tmp_path / "driver.log", "wb")
     driver = _spawn([sys.executable, str(ROOT / "test" / "urdf_arm_driver.py"), "--ns", "/arm", "--names",
                      ",".join(NAMES), "--order", ",".join(JS_ORDER), "--controller", ",".join(CTRL_ORDER), "--home",
@@ -254,8 +259,10 @@ def _driver_alone(tmp_path, env):
 def test_one_artforms_run_command_against_a_driver_that_is_already_up(tmp_path, monkeypatch, ros_domain):
     """Only the stand-in driver is started by hand; one `artforms run --driver external` then
     starts the bridge, hand_fk, the recorder, check-driver (which passes), PRIM and TASK in
-    /arm, reaches every segment and records the bag; a driver that fails the check stops the
-    run with the report and starts nothing against it."""
+    /arm, reaches every segment and records the bag; the arm's joint names, hand type and
+    joint-states topic are given once, in the parameter file every node gets (before, the check
+    and the launcher did not read them there: "no joint_states on /arm/joint_states"); a driver
+    that fails the check stops the run with the report and starts nothing against it."""
     from artforms_ros.core.errors import HierarchyError
     from artforms_ros import bags
     from artforms_ros.run.launcher import run_hierarchy
@@ -263,10 +270,9 @@ def test_one_artforms_run_command_against_a_driver_that_is_already_up(tmp_path, 
     env = node_env(ros_domain)
     for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE"):
         monkeypatch.setenv(k, env[k])
-    cfg, params, log, driver = _driver_alone(tmp_path, env)
+    cfg, params, log, driver = _driver_alone(tmp_path, env, settings=True)
     common = dict(domain_id=ros_domain, progress=False, timeout_s=300, driver="external", namespace="/arm",
-                  joint_names=NAMES, bridge=True, hand_fk=True, joint_states_topic="/joint_states",
-                  hand_type="point_stamped", params_file=params, check_timeout=15.0)
+                  bridge=True, hand_fk=True, params_file=params, check_timeout=15.0)
     try:
         res = run_hierarchy(cfg, segments=8, record=tmp_path / "bag", out_dir=tmp_path / "run", **common)
         assert res.task["reached"] == 8 and res.task["failed"] == 0, res.task

@@ -9,7 +9,7 @@ from artforms_ros.core.errors import ConfigError
 
 def test_shipped_configs_load(config_dir):
     for p in sorted(config_dir.glob("*.yaml")):
-        if p.name == "ros_params_example.yaml":   # a ROS parameter file for the nodes (test_node_processes_params.py)
+        if p.name.startswith("ros_params_"):   # ROS parameter files for the nodes (test_ros_params.py, test_real_arm.py)
             continue
         cfg = load_config(p)
         assert len(cfg["linkages"]) == cfg.n

@@ -265,3 +265,26 @@ def test_shipped_ros_parameter_file_runs_the_hierarchy(tmp_path, ros_domain):
     prim_log = outs["artforms_prim"][1]
     assert "ignoring ['segments']" not in prim_log        # segments is in task_sim's own section
     assert "ARTFORMS planner ready" in prim_log
+
+
+def test_a_parameter_files_value_for_a_node_is_its_own_sections_over_a_wildcards(tmp_path):
+    """params_file_value: what a node in a namespace gets from a ROS parameter file (its section,
+    by its fully qualified name, over ``/**``); None when not given;
+    a file that is not a parameter file is a ConfigError naming it."""
+    from artforms_ros.core.errors import ConfigError
+    from artforms_ros.ros.ros_params import params_file_value
+
+    f = tmp_path / "p.yaml"
+    f.write_text("/**:\n  ros__parameters:\n    hand_type: point\n    joint_names: [a, b]\n"
+                 "/arm/artforms_prim:\n  ros__parameters:\n    hand_type: pose_stamped\n"
+                 "hand_fk:\n  ros__parameters:\n    joint_states_topic: /joint_states\n")
+    assert params_file_value(f, "hand_type", "artforms_prim", "/arm") == "pose_stamped"
+    assert params_file_value(f, "hand_type", "artforms_prim", "") == "point"       # not its namespace
+    assert params_file_value(f, "joint_names", "artforms_prim", "/arm") == ["a", "b"]
+    assert params_file_value(f, "joint_states_topic", "hand_fk", "") == "/joint_states"
+    assert params_file_value(f, "joint_states_topic", "artforms_prim", "") is None
+    assert params_file_value(f, "joint_states_topic", "hand_fk", "/arm") is None    # "hand_fk" is /hand_fk
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("- just a list\n")
+    with pytest.raises(ConfigError, match="bad.yaml"):
+        params_file_value(bad, "hand_type", "artforms_prim")
