@@ -84,11 +84,13 @@ def _cmd_sweep(a: argparse.Namespace) -> int:
 def _cmd_view(a: argparse.Namespace) -> int:
     from artforms_ros.core.config import load_config
     from artforms_ros.core.paths import config_file
-    from artforms_ros.studies.view import view_data, write_view
+    from artforms_ros.studies.view import view_data, view_source, write_view
 
-    cfg = load_config(config_file(a.config))
-    names = names_list(a.joint_names)
-    data = view_data(a.bag, cfg, joint_names=names, namespace=a.namespace, joint_states_topic=a.joint_states_topic)
+    src = view_source(a.bag, config=a.config, namespace=a.namespace, joint_names=names_list(a.joint_names),
+                      joint_states_topic=a.joint_states_topic, metrics=a.metrics)
+    cfg = load_config(config_file(src.config))
+    data = view_data(src.bag, cfg, joint_names=src.joint_names, namespace=src.namespace,
+                     joint_states_topic=src.joint_states_topic)
     window = None
     if a.segments:
         first, sep, last = a.segments.partition(":")
@@ -96,8 +98,9 @@ def _cmd_view(a: argparse.Namespace) -> int:
             window = (int(first), int(last) if sep else int(first))
         except ValueError:
             raise ArtformsError(f"--segments takes FIRST:LAST (segment numbers from 0), got {a.segments!r}") from None
-    out = write_view(data, a.out, metrics=a.metrics, frames=a.frames, fps=a.fps, segments=window, title=a.title)
-    print(f"wrote {out} from {data.t_s[-1]:.1f} s of motion and {len(data.targets)} targets in {a.bag}")
+    out = write_view(data, a.out, metrics=src.metrics, frames=a.frames, fps=a.fps, segments=window, title=a.title)
+    print(f"wrote {out} from {data.t_s[-1]:.1f} s of motion, {len(data.targets)} targets and "
+          f"{len(data.obstacles)} obstacles in {src.bag}" + (f" (the run in {src.run_dir})" if src.run_dir else ""))
     return 0
 
 
@@ -309,18 +312,21 @@ def _add_experiment(sub) -> None:
 
 def _add_view(sub) -> None:
     """`artforms view`."""
-    v = sub.add_parser("view", help="an animation (GIF) of the arm from a bag: postures, the hand path against the "
-                       "straight line, targets, and the learning curves beside it")
-    v.add_argument("bag", help="rosbag2 directory (MCAP or sqlite3) or .mcap file of the contract's topics")
-    v.add_argument("--config", default="seed_3joint_chained.yaml", help="the arm's configuration (links, joint "
-                   "mapping)")
+    v = sub.add_parser("view", help="an animation (GIF) of the arm from a bag or a run: postures, the hand path "
+                       "against the straight line, targets, obstacles, and the learning curves beside it")
+    v.add_argument("bag", metavar="RUN_OR_BAG", help="rosbag2 directory (MCAP or sqlite3) or .mcap file of the "
+                   "contract's topics, or an artforms run output directory (its bag, configuration and metrics.csv)")
+    v.add_argument("--config", default=None, help="the arm's configuration (links, joint mapping; default: the "
+                   "run's, or seed_3joint_chained.yaml for a bag)")
     v.add_argument("--out", default="view.gif", help="the animation to write: a .gif, or an .mp4 (H.264)")
-    v.add_argument("--metrics", default=None, help="a run's metrics.csv: its learning curves beside the arm")
+    v.add_argument("--metrics", default=None, help="a run's metrics.csv: its learning curves beside the arm "
+                   "(default: the run directory's)")
     v.add_argument("--frames", type=positive_int, default=200, help="frames, spread over the recorded motion")
     v.add_argument("--fps", type=positive_int, default=20, help="frames per second of the GIF")
     v.add_argument("--namespace", default=None, help="the arm's namespace in a bag holding several")
     v.add_argument("--joint-names", default=None, help="the bag's joint names, base to hand (default joint_1..n)")
-    v.add_argument("--joint-states-topic", default="joint_states", help="sensor_msgs/JointState topic")
+    v.add_argument("--joint-states-topic", default=None, help="sensor_msgs/JointState topic (default: the run's, "
+                   "or joint_states)")
     v.add_argument("--segments", default=None, metavar="FIRST:LAST", help="only these segments (from 0), e.g. "
                    "0:40 for the first passes")
     v.add_argument("--title", default="", help="title of the arm panel")

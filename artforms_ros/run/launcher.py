@@ -41,7 +41,8 @@ says what it resumes) or ``force`` (the old run's files are removed first).
 
 Outputs: ``<out>/metrics.csv``, ``summary.json``, ``memory.npz`` (or the config's
 ``memory_file``), ``servo_feedforward.npz`` (the dynamic servo's learned CMAC feedforward),
-``task.json``, ``logs/``; the bag in ``record`` (default ``bags/run_<timestamp>``).
+``task.json``, ``run.json`` (the run's settings and every bag recorded into the directory:
+``core.run_dir.record_run``), ``logs/``; the bag in ``record`` (default ``bags/run_<timestamp>``).
 """
 
 from __future__ import annotations
@@ -65,7 +66,7 @@ from artforms_ros.ros.diagnostics import MATCHED
 from artforms_ros.ros.foxglove_params import NODE_NAME as FOXGLOVE_NODE_NAME
 from artforms_ros.ros.recorder_params import NODE_NAME as RECORDER_NODE_NAME
 from artforms_ros.run.run_monitor import ProgressDisplay, RunMonitor
-from artforms_ros.core.run_dir import describe_run, missing_dirs, prepare_out_dir, remove_empty
+from artforms_ros.core.run_dir import describe_run, missing_dirs, prepare_out_dir, record_run, remove_empty
 from artforms_ros.run.run_policy import check_run_config, choose_domain
 
 __all__ = ["RunResult", "run_hierarchy", "start_node", "StartupRevival", "CRASH_SIGNALS", "MODULES", "RECORDER_WAIT_TOPICS"]
@@ -169,6 +170,8 @@ def run_hierarchy(config: str | os.PathLike = DEFAULT_CONFIG, *, segments: int |
         joint_names, joint_states_topic, hand_type = _from_params_file(params_file, namespace, joint_names,
                                                                        joint_states_topic, hand_type)
     cfg_path, out, bag, resumed, domain, lease = _prepare_run(config, out_dir, record, resume, force, domain_id)
+    record_run(out, {"config": str(cfg_path), "namespace": namespace or "", "joint_names": list(joint_names or []) or None,
+                     "joint_states_topic": joint_states_topic, "hand_type": hand_type, "driver": driver}, bag)
     env = node_env(domain)
     extra = {k: dict(v) for k, v in (node_params or {}).items()}
     params = _node_params(cfg_path, out, bag, extra, segments=segments, resume=resume,

@@ -1,7 +1,10 @@
 """``artforms view BAG``: an animation (GIF or MP4) of the arm from any bag of the contract: the postures of
 its ``joint_states`` (mapped to the planner's convention by the configuration), the hand's path
-against the straight line to each target, the targets and, with a run's ``metrics.csv``, the
-learning curves beside it with the segment being shown marked.
+against the straight line to each target, the targets, the obstacles (from the time each is
+presented) and, with a run's ``metrics.csv``, the learning curves beside it with the segment being
+shown marked. ``artforms view RUN_DIR`` takes an ``artforms run`` output directory instead: its
+``run.json`` names the bag, the configuration, the namespace and the joint names, and its
+``metrics.csv`` gives the curves.
 
 What is drawn comes from the bag alone (plus the configuration's links, for the arm's shape):
 the arm of a real robot's bag is drawn as well as the simulator's. Frames are spread evenly over
@@ -12,7 +15,7 @@ from __future__ import annotations
 import math
 import os
 import sys
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Sequence
 
@@ -20,7 +23,49 @@ import numpy as np
 
 from artforms_ros.core.errors import BagError, ConfigError
 
-__all__ = ["ViewData", "view_data", "write_view"]
+__all__ = ["ViewData", "ViewSource", "view_source", "view_data", "write_view"]
+
+
+@dataclass(frozen=True)
+class ViewSource:
+    """What ``artforms view PATH`` draws from: the bag and how to read it."""
+
+    bag: Path
+    config: str                      # a configuration path or shipped name
+    namespace: str | None
+    joint_names: list[str] | None
+    joint_states_topic: str
+    metrics: Path | None
+    run_dir: Path | None             # when PATH was a run's output directory
+
+
+def view_source(path: str | os.PathLike, *, config: str | None = None, namespace: str | None = None,
+                joint_names: Sequence[str] | None = None, joint_states_topic: str | None = None,
+                metrics: str | os.PathLike | None = None) -> ViewSource:
+    """``path`` as a bag, or as an ``artforms run`` output directory (it holds ``run.json``): its
+    last recorded bag, its configuration, namespace, joint names and joint-states topic, and its
+    ``metrics.csv``; what the caller gives wins over the directory's. OutputDirError for a
+    directory that holds a run's files but no manifest (``artforms experiment`` records no bag) or
+    whose runs recorded none."""
+    from artforms_ros.core.errors import OutputDirError
+    from artforms_ros.core.paths import DEFAULT_CONFIG
+    from artforms_ros.core.run_dir import RUN_FILES, RUN_MANIFEST, read_run_manifest
+
+    p = Path(path)
+    run = p.is_dir() and ((p / RUN_MANIFEST).is_file() or any((p / f).is_file() for f in RUN_FILES))
+    if not run:
+        return ViewSource(p, config or DEFAULT_CONFIG, namespace, list(joint_names) if joint_names else None,
+                          joint_states_topic or "joint_states", Path(metrics) if metrics else None, None)
+    m = read_run_manifest(p)
+    bags = [b for b in m["bags"] if b]
+    if not bags:
+        raise OutputDirError(f"the run in {p} recorded no bag (it ran with --no-record); nothing to draw")
+    own = p / "metrics.csv"
+    return ViewSource(Path(bags[-1]), config or str(m.get("config") or DEFAULT_CONFIG),
+                      namespace if namespace is not None else (m.get("namespace") or None),
+                      list(joint_names) if joint_names else (m.get("joint_names") or None),
+                      joint_states_topic or m.get("joint_states_topic") or "joint_states",
+                      Path(metrics) if metrics else (own if own.is_file() else None), p)
 
 
 @dataclass
@@ -34,11 +79,16 @@ class ViewData:
     targets: np.ndarray      # [K, 2]
     reach: float
     segments: np.ndarray     # [K] the segment each target starts (TASK's sequence number - 1)
+    obstacles_t_s: np.ndarray = field(default_factory=lambda: np.zeros(0))   # [M] when each was presented (s)
+    obstacles: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # [M, 3] x, y, radius (lu)
 
 
 def view_data(bag: str | os.PathLike, cfg, *, joint_names: Sequence[str] | None = None, namespace: str | None = None,
-              joint_states_topic: str = "joint_states", target_topic: str = "target") -> ViewData:
-    """The postures, elbows and targets of a bag (BagError when it holds no motion of this arm)."""
+              joint_states_topic: str = "joint_states", target_topic: str = "target",
+              obstacle_topic: str = "obstacle") -> ViewData:
+    """The postures, elbows, targets and obstacles of a bag (BagError when it holds no motion of
+    this arm). An obstacle's radius is its Point's z when positive, else the configuration's
+    ``obstacle_radius`` (as PRIM and SERVO read it); a non-finite one is left out."""
     from artforms_ros.bags import bag_info, find_topic, read_messages
     from artforms_ros.core.arm import PlanarArm
     from artforms_ros.core.joint_map import default_joint_names, joint_map_from_config
@@ -68,10 +118,23 @@ def view_data(bag: str | os.PathLike, cfg, *, joint_names: Sequence[str] | None 
             tt.append(m.timestamp_ns)
             tp.append((p.x, p.y))
             seq.append(z)
+    ot, ob = [], []
+    otopic = find_topic(bag_info(bag).topics, obstacle_topic, namespace)
+    if otopic is not None:
+        for m in read_messages(bag, topics=[otopic]):
+            p = m.message
+            if not all(math.isfinite(v) for v in (p.x, p.y, p.z)):
+                continue
+            o = (p.x, p.y, p.z if p.z > 0 else float(cfg["obstacle_radius"]))
+            if o not in ob:     # TASK latches its set: a late joiner hears it again
+                ot.append(m.timestamp_ns)
+                ob.append(o)
     t0 = int(t_ns[0])
     return ViewData((t_ns - t0) * 1e-9, theta, joints, (np.array(tt, dtype=np.int64) - t0) * 1e-9 if tt else np.zeros(0),
                     np.array(tp, dtype=np.float64).reshape(-1, 2), float(arm.reach),
-                    np.array([z - 1 if z else k for k, z in enumerate(seq)], dtype=np.int64))
+                    np.array([z - 1 if z else k for k, z in enumerate(seq)], dtype=np.int64),
+                    np.maximum((np.array(ot, dtype=np.int64) - t0) * 1e-9, 0.0) if ot else np.zeros(0),
+                    np.array(ob, dtype=np.float64).reshape(-1, 3))
 
 
 def _mp4_writer(fps: int):
@@ -148,6 +211,14 @@ def write_view(data: ViewData, out: str | os.PathLike, *, metrics: str | os.Path
     (path_line,) = ax.plot([], [], "-", color="tab:orange", lw=1.2, label="hand path")
     (goal_line,) = ax.plot([], [], "--", color="tab:green", lw=1.0, label="straight line")
     (target_dot,) = ax.plot([], [], "*", color="tab:red", ms=12)
+    from matplotlib.patches import Circle
+
+    discs = []
+    for k, (ox, oy, orad) in enumerate(data.obstacles):
+        d = Circle((ox, oy), orad, facecolor="0.45", edgecolor="0.2", alpha=0.6, visible=False,
+                   label="obstacles" if k == 0 else None)
+        ax.add_patch(d)
+        discs.append(d)
     ax.legend(loc="lower left", fontsize=7)
     hand = data.joints[:, -1, :]
     marker = None
@@ -182,20 +253,29 @@ def write_view(data: ViewData, out: str | os.PathLike, *, metrics: str | os.Path
             target_dot.set_data([goal[0]], [goal[1]])
             if marker is not None:
                 marker.set_xdata([data.segments[j], data.segments[j]])
+        for d, t_on in zip(discs, data.obstacles_t_s):
+            d.set_visible(bool(t >= t_on))
         return arm_line, path_line, goal_line, target_dot
 
     fig.tight_layout()
     anim = FuncAnimation(fig, draw, frames=len(idx), blit=False)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(f".{out.name}.tmp{kind}")
-    shown = [-1]
+
+    tty = bool(getattr(sys.stderr, "isatty", lambda: False)())
+    steps = 10 if tty else 4     # a terminal's line is rewritten; a log gets a line a quarter
+    shown = [-1 if tty else 0]
 
     def progress(i: int, n: int) -> None:   # about 0.2 s a frame: say how far it is
-        if (i + 1) * 10 // n > shown[0]:
-            shown[0] = (i + 1) * 10 // n
-            sys.stderr.write(f"\rartforms view: frame {i + 1}/{n}" + ("\n" if i + 1 == n else ""))
+        if (i + 1) * steps // n > shown[0]:
+            shown[0] = (i + 1) * steps // n
+            text = f"artforms view: frame {i + 1}/{n}"
+            sys.stderr.write((f"\r{text}" + ("\n" if i + 1 == n else "")) if tty else text + "\n")
             sys.stderr.flush()
 
+    import logging
+
+    logging.getLogger("matplotlib.animation").setLevel(logging.WARNING)   # not its "using PillowWriter" line
     anim.save(tmp, writer=writer, progress_callback=progress)
     plt.close(fig)
     tmp.replace(out)

@@ -55,6 +55,11 @@ def test_artforms_run_over_dds_records_every_topic(tmp_path, ros_domain):
     assert res.summary["memory_vectors"] > 0 and res.summary["steps_per_second"] > 0   # a rate belongs in artforms bench
     assert CMAC.load(res.memory_file).memory_vectors() == res.summary["memory_vectors"]
     assert all(code in (0, -2) for code in res.returncodes.values()), res.returncodes
+    # the run's directory leads to its bag and configuration (artforms view RUN_DIR)
+    from artforms_ros.core.run_dir import read_run_manifest
+
+    manifest = read_run_manifest(tmp_path / "out")
+    assert manifest["bags"] == [str(bag.resolve())] and manifest["config"] == str(Path(cfg).resolve()), manifest
     # the bag: every contract topic has messages
     info = bags.bag_info(bag)
     counts = {k: v.count for k, v in info.topics.items()}

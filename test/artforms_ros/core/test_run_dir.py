@@ -46,3 +46,24 @@ def test_missing_dirs_are_removed_again_when_still_empty(tmp_path):
     (tmp_path / "a" / "keep.txt").write_text("x")
     remove_empty(made)
     assert not (tmp_path / "a" / "b").exists() and (tmp_path / "a" / "keep.txt").is_file()
+
+
+def test_run_json_keeps_every_bag_of_the_directory_and_goes_with_force(tmp_path):
+    """record_run: a fresh run starts the list of bags, a resumed one appends its own (None when
+    not recorded), an unreadable manifest is replaced; run.json alone is not a run (a run that
+    stopped at start-up leaves it and the next may take the directory); --force removes it."""
+    from artforms_ros.core.run_dir import RUN_MANIFEST, prepare_out_dir, read_run_manifest, record_run
+
+    out = tmp_path / "run"
+    record_run(out, {"config": "a.yaml"}, tmp_path / "b1")
+    assert prepare_out_dir(out, resume=False, force=False) == ""          # only run.json: a fresh directory
+    record_run(out, {"config": "a.yaml"}, None)
+    assert read_run_manifest(out) == {"config": "a.yaml", "bags": [str(tmp_path / "b1"), None]}
+    (out / RUN_MANIFEST).write_text("{not json")
+    with pytest.raises(OutputDirError, match="does not read"):
+        read_run_manifest(out)
+    record_run(out, {"config": "b.yaml"}, tmp_path / "b3")
+    assert read_run_manifest(out)["bags"] == [str(tmp_path / "b3")]
+    (out / "metrics.csv").write_text("segment\n")
+    prepare_out_dir(out, resume=False, force=True)
+    assert not (out / RUN_MANIFEST).exists() and not (out / "metrics.csv").exists()
