@@ -45,10 +45,12 @@ foreign client present refuses every request until it leaves: safe, but it lets 
 client block the service; a foreign client that sends and is gone before the request is handled
 is not seen (a race of a few milliseconds, which DDS-Security closes).
 
-Topics whose messages the graph cannot attribute yet (a publisher not yet named) are refused for
-``joint_command`` (PRIM commands again) but *held* for control topics (:class:`HeldMessages`):
-a latched obstacle is sent once, so it waits until the graph names its publisher (at most
-``hold_s``) and is then taken or refused, in order.
+Messages the graph cannot attribute yet (a publisher not yet named: one that arrives before
+discovery has finished) are *held* (:class:`HeldMessages`), ``joint_command`` at SERVO and the
+bridge and the control topics alike, silently and counted (``held_for_discovery``): each waits
+until the graph names its publisher (at most ``hold_s``) and is then taken or refused, in order;
+only a message whose publisher is still unnamed after the wait, or is named and not a source, is
+refused with a warning.
 
 What this does not do: a process may take a command source's node name (``-r
 __node:=artforms_prim``) and is then a command source. Authentication needs DDS-Security
@@ -358,6 +360,10 @@ class HeldMessages:
             self._held.popleft()
             if v.allowed:
                 self.take(h.message)
+            elif v.pending:    # waited hold_s for a name that never came: say so, not "(yet)"
+                self.refuse(SourceVerdict(False, f"a publisher the ROS graph still did not name after "
+                                          f"{self.hold_s:g} s", v.gid, "so it cannot be a source (one that "
+                                          "published and left at once, or discovery slower than the wait)"))
             else:
                 self.refuse(v)
         if self._timer is not None and not self._held:

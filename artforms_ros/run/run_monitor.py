@@ -115,11 +115,11 @@ class ProgressDisplay:
 
     def update(self, p: Mapping[str, float], reason: str = "") -> None:
         k = int(p.get("segments", 0) or 0)
-        if k == self.shown:
-            return
+        elapsed = float(p.get("elapsed_s", 0.0) or 0.0)
+        if k == self.shown and (self.bar or elapsed - self.lined_s < self.every_s):
+            return      # off a terminal a slow segment still gets its line every every_s (TASK's periodic status)
         of = int(p.get("of", 0) or 0)
         failed = int(p.get("failed", 0) or 0)
-        elapsed = float(p.get("elapsed_s", 0.0) or 0.0)
         if failed > self.failed:
             self._line(f"  segment {k - 1} failed: {reason or 'see task.json'}")
         self.failed = failed

@@ -204,4 +204,5 @@ def test_a_command_that_comes_before_its_publisher_is_discovered_waits_for_the_n
         ghost.publish(js(ROBOT, q))
         assert h.spin_until(lambda: bridge.counts["refused_source"] == 1, timeout=DISCOVERY_HOLD_S + 2.0)
         assert len(got) == 1 and bridge.counts["held_for_discovery"] == 2
-        assert "does not name (yet)" in capfd.readouterr().err
+        err = capfd.readouterr().err
+        assert f"still did not name after {DISCOVERY_HOLD_S:g} s" in err and "(yet)" not in err, err

@@ -259,6 +259,37 @@ def test_only_command_sources_move_the_arm(ros, capfd):
     assert servo.sources.graph_queries <= 3
 
 
+def test_a_command_before_its_publisher_is_named_waits_for_the_name_at_servo_too(ros, capfd):
+    """SERVO, like the bridge: a joint_command whose publisher the graph does not name yet is held
+    (held_for_discovery), silently, and executed once the name comes; one still unnamed after
+    DISCOVERY_HOLD_S is refused with a WARN that says it waited, not that it is an attack."""
+    from artforms_ros.ros.command_sources import DISCOVERY_HOLD_S
+
+    servo, nodes, pubs = _sources_setup(ros)
+    capfd.readouterr()
+    graph = servo.sources.lookup
+    servo.sources.lookup = lambda: []                    # discovery has not named PRIM yet
+    q = HOME + np.radians([1.0, -1.0, 1.0])
+    pubs["prim"].publish(_cmd(q))
+    assert ros.spin_until(lambda: servo.counts["held_for_discovery"] == 1)
+    ros.spin_for(0.1)
+    assert servo.counts["commands"] == 0 and np.allclose(servo.plant.q, HOME)
+    servo.sources.lookup = graph                         # now it does
+    assert ros.spin_until(lambda: servo.counts["commands"] == 1, DISCOVERY_HOLD_S)
+    assert np.allclose(servo.plant.q, q) and servo.counts.get("refused_source", 0) == 0
+    assert "joint_command refused" not in capfd.readouterr().err
+    from rclpy.node import Node
+
+    ghost = ros.add(Node("ghost", context=ros.ctx)).create_publisher(JointState, "/joint_command", qos("joint_command"))
+    assert ros.spin_until(lambda: ghost.get_subscription_count() > 0)
+    servo.sources.lookup = lambda: []                    # a publisher the graph never names
+    ghost.publish(_cmd(HOME))
+    assert ros.spin_until(lambda: servo.counts.get("refused_source", 0) == 1, DISCOVERY_HOLD_S + 2.0)
+    assert np.allclose(servo.plant.q, q) and servo.counts["held_for_discovery"] == 2
+    err = capfd.readouterr().err
+    assert f"still did not name after {DISCOVERY_HOLD_S:g} s" in err and "(yet)" not in err, err
+
+
 def test_without_publisher_gids_commands_run_only_while_every_publisher_is_a_source(ros, monkeypatch):
     """An rclpy without MessageInfo.publisher_gid (Jazzy): a command cannot be attributed, so it
     is executed only while no foreign publisher is on joint_command; with a forger present even

@@ -28,6 +28,23 @@ def test_progress_lines_off_a_terminal_come_by_time_in_order_and_end_with_the_tr
     assert buf.getvalue().splitlines()[-1].startswith("  progress: 123/300 segments")
 
 
+def test_a_slow_segment_still_gets_a_progress_line_every_every_s_off_a_terminal():
+    """TASK's periodic status (the same segment count, the run's time on): off a terminal a line
+    every every_s seconds while one segment takes long (before, nothing until it ended); on a
+    terminal the bar is not redrawn for it."""
+    import io
+
+    from artforms_ros.run.run_monitor import ProgressDisplay
+
+    for bar, want in ((False, 4), (True, 1)):
+        buf = io.StringIO()
+        d = ProgressDisplay(buf, every_s=10.0, bar=bar)
+        for t in range(0, 41):          # segment 2 of 5 running for 40 s, a status a second
+            d.update({"segments": 2, "of": 5, "reached": 2, "failed": 0, "elapsed_s": 1.0 + t})
+        text = buf.getvalue()
+        assert text.count("2/5 segments") == want, text
+
+
 def test_the_run_monitor_relays_every_progress_status_in_order(ros_context, ros_domain):
     """300 progress statuses of TASK published 2 ms apart (TASK sends one a segment; a segment
     takes tens of ms at the least): the monitor's drain gives all of them, in the order they were
