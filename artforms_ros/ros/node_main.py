@@ -69,6 +69,38 @@ def ros_args_error(e: BaseException) -> str:
     return text.split(", at /")[0].strip()
 
 
+def _init_without_rcl_parse_errors(rclpy, argv: list[str]) -> None:
+    """``rclpy.init(args=argv)`` with what it writes to stderr held until it returns: rcl logs its
+    own ``[ERROR] ... [rcl]: Failed to parse ...`` line before it raises on a bad ``--ros-args``,
+    and the raise becomes our one FATAL line, so that line is dropped; everything else it wrote
+    is written after, as it came (a crash in between still reaches the log: faulthandler writes
+    to the held file, which the process leaves on disk only until it exits)."""
+    import tempfile
+
+    sys.stderr.flush()
+    saved = os.dup(2)
+    held = tempfile.TemporaryFile()
+    failed = False
+    try:
+        os.dup2(held.fileno(), 2)
+        try:
+            rclpy.init(args=argv)
+        except Exception:
+            failed = True
+            raise
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+        held.seek(0)
+        text = held.read().decode("utf-8", "replace")
+        held.close()
+        if failed:
+            text = "".join(ln for ln in text.splitlines(keepends=True) if "[rcl]: Failed to parse" not in ln)
+        if text:
+            sys.stderr.write(text)
+            sys.stderr.flush()
+
+
 #: a directory in this variable: every node process profiles its spin (cProfile) and writes
 #: ``<dir>/<node>_<pid>.pstats`` when it ends (``artforms bench --profile`` sets it); the node's
 #: construction is inside the profile (``__init__`` in its cumulative column)
@@ -141,7 +173,7 @@ def run_node(make: Callable[[], Any], args: list[str] | None = None, name: str =
 
     apply_fastdds_env()   # one machine unless the environment says otherwise (dds.py)
     try:
-        rclpy.init(args=argv)
+        _init_without_rcl_parse_errors(rclpy, argv)
     except Exception as e:   # rcl's argument parser: one line that says what, not a traceback
         print(f"[FATAL] {name}: the command line's ROS arguments are not valid: {ros_args_error(e)} "
               f"(`--ros-args -p name:=value -r from:=to --params-file FILE`; `{name} --help` lists the parameters)",

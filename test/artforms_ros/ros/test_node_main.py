@@ -29,13 +29,16 @@ def test_help_starts_nothing(tmp_path):
 
 
 def test_wrong_ros_args_give_one_line_and_exit_2(tmp_path):
-    """A malformed or unknown --ros-args gave rclpy's traceback; now one FATAL line naming it."""
-    for args, said in ((["--ros-args", "-p"], "trailing -p flag"), (["--ros-args", "--bogus"], "['--bogus']")):
+    """A malformed or unknown --ros-args gave rclpy's traceback; now one FATAL line naming it, and
+    nothing else (rcl's own "[ERROR] ... Failed to parse" line before it is dropped)."""
+    for args, said in ((["--ros-args", "-p"], "trailing -p flag"), (["--ros-args", "--bogus"], "['--bogus']"),
+                       (["--ros-args", "--params-file", str(tmp_path / "none.yaml")], "none.yaml")):
         p = subprocess.run([sys.executable, "-m", MODULES["servo_sim"], *args], cwd=tmp_path, capture_output=True,
                            text=True, timeout=60, env=_env())
         assert p.returncode == 2, p.stderr
         assert "Traceback" not in p.stderr and "[FATAL] servo_sim: the command line's ROS arguments are not valid" \
             in p.stderr and said in p.stderr, p.stderr
+        assert len(p.stderr.strip().splitlines()) == 1, p.stderr
 
 
 def test_sigint_while_stepping_always_exits_zero(tmp_path, ros_domain):
