@@ -215,20 +215,7 @@ def run_hierarchy(config: str | os.PathLike = DEFAULT_CONFIG, *, segments: int |
             interrupted = True
             raise
         finally:
-            with _deferred_interrupts(say) as late:
-                codes = _stop_all(procs, grace_s)
-                if monitor is not None:
-                    if progress:   # TASK's last statuses, sent on its way out
-                        for p, reason in monitor.drain():
-                            display.update(p, reason)
-                    monitor.close()
-                display.close()
-                if lease is not None:
-                    lease.release()
-            if interrupted or late:
-                say(f"interrupted: {describe_run(out)} (continue with --resume)")
-                if not interrupted:
-                    raise KeyboardInterrupt
+            codes = _stop_run(procs, monitor, display if progress else None, lease, grace_s, out, say, interrupted)
     summary, task = _outcome(out, procs, codes, say)
     return RunResult(summary=summary, out_dir=out, bag=bag, memory_file=Path(summary.get("memory_file", out / "memory.npz")),
                      task=task, returncodes=codes, domain_id=domain, wall_time_s=time.monotonic() - t0,
@@ -283,6 +270,31 @@ def _stop_signals() -> Iterator[None]:
     finally:
         for sig, handler in old.items():
             signal.signal(sig, handler)
+
+
+def _stop_run(procs: dict[str, NodeProcess], monitor: RunMonitor | None, display: ProgressDisplay | None,
+              lease: Any, grace_s: float, out: Path, say: Callable[[str], None], interrupted: bool) -> dict[str, int]:
+    """The end of every run, however it ends: the nodes stopped in order (a stop signal meanwhile
+    only noted: :func:`_deferred_interrupts`), TASK's last statuses shown and the display's last
+    line, the monitor closed, the domain lease released; an interrupted run (``interrupted``, or
+    a stop signal while stopping: then KeyboardInterrupt is raised here) says what its directory
+    holds. Returns the nodes' exit codes."""
+    with _deferred_interrupts(say) as late:
+        codes = _stop_all(procs, grace_s)
+        if monitor is not None:
+            if display is not None:   # TASK's last statuses, sent on its way out
+                for p, reason in monitor.drain():
+                    display.update(p, reason)
+            monitor.close()
+        if display is not None:
+            display.close()
+        if lease is not None:
+            lease.release()
+    if interrupted or late:
+        say(f"interrupted: {describe_run(out)} (continue with --resume)")
+        if not interrupted:
+            raise KeyboardInterrupt
+    return codes
 
 
 def _from_params_file(path: str | os.PathLike, namespace: str | None, joint_names: Sequence[str] | None,
