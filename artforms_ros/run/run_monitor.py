@@ -79,6 +79,11 @@ class RunMonitor:
         with self._lock:
             self.ready.pop(node, None)
 
+    def snapshot(self) -> tuple[dict[str, float], str]:
+        """TASK's latest progress values and the last failure reason."""
+        with self._lock:
+            return dict(self.progress), self.last_reason
+
     def ready_state(self, node: str) -> str:
         """The latest ``ready`` state ``node`` reported ('' before its first)."""
         with self._lock:
