@@ -52,6 +52,8 @@ setup(
         "test": ["pytest>=7", "mcap-ros2-support>=0.5", "websockets>=12"],
         # artforms view --out NAME.mp4 where no ffmpeg is on the PATH (its own ffmpeg binary)
         "video": ["imageio-ffmpeg>=0.4"],
+        # artforms bench: an off-the-shelf IK library beside the planner and DLS (studies/ik_compare.py)
+        "compare": ["ikpy>=3.3"],
     },
     zip_safe=True,
     maintainer="ARTFORMS-ROS developers",

@@ -10,7 +10,7 @@ if [ ! -x "$VENV/bin/python" ]; then
   "$PY" -m venv "$VENV"
 fi
 "$VENV/bin/python" -m pip install --quiet --upgrade pip 2>&1 | grep -v "is ignored" || true
-"$VENV/bin/python" -m pip install --quiet -e ".[ros,test,video]" 2>&1 | grep -v -e "is ignored" -e "^$" || true
+"$VENV/bin/python" -m pip install --quiet -e ".[ros,test,video,compare]" 2>&1 | grep -v -e "is ignored" -e "^$" || true
 # numba's cache indexes name the modules of the types they were compiled with: after a module has
 # moved (a pull that reorganised the package) an old index fails to load with ModuleNotFoundError
 # instead of recompiling. They are kept only while the package's module list is the one they were

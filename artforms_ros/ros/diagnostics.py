@@ -46,12 +46,13 @@ def diag_array(node, statuses: Sequence[Any]):
     return a
 
 
-def announce_ready(node, subscriptions: Sequence[Any], topics: Sequence[str], waiting: str) -> None:
+def announce_ready(node, subscriptions: Sequence[Any], topics: Sequence[str], waiting: str) -> Any:
     """A ``ready`` status of ``node`` on ``/diagnostics`` every 0.5 s: state ``waiting`` until each
     of its ``subscriptions`` on ``topics`` (relative names resolve in its namespace) has a matched
     publisher, then ``matched`` (:data:`MATCHED`, said once in the log too). ``artforms run``
-    waits for it before TASK starts (the recorder, the Foxglove relay). ``topics`` empty: no
-    status. ValueError naming the subscribed topics when one of ``topics`` is not among them."""
+    waits for it before TASK starts (the recorder, the Foxglove relay). Returns the node's timer
+    that does it (None for ``topics`` empty: no status). ValueError naming the subscribed topics
+    when one of ``topics`` is not among them."""
     import time
 
     from diagnostic_msgs.msg import DiagnosticArray
@@ -60,7 +61,7 @@ def announce_ready(node, subscriptions: Sequence[Any], topics: Sequence[str], wa
     from artforms_ros.ros.ros_contract import hardware_id, qos, safe_publish
 
     if not topics:
-        return
+        return None
     want = {node.resolve_topic_name(t) for t in topics}
     have = {s.topic_name for s in subscriptions}
     if want - have:
@@ -81,7 +82,7 @@ def announce_ready(node, subscriptions: Sequence[Any], topics: Sequence[str], wa
                              {KEY_STATE: MATCHED if state["matched"] else waiting}, hardware_id=hardware_id(node))
             safe_publish(pub, diag_array(node, [st]))
 
-    node._ready_timer = node.create_timer(0.05, check)
+    return node.create_timer(0.05, check)
 
 
 @dataclass(frozen=True)

@@ -68,7 +68,7 @@ class FoxgloveRelay(Node):
                     message_class(spec.msgtype), full, self._relay(full, ch),
                     qos_profile(spec.subscriber_qos, depth=int(p["queue_depth"])), raw=True))
             try:
-                announce_ready(self, self._subs, [str(t) for t in p["ready_topics"]], "relaying")
+                self._ready_timer = announce_ready(self, self._subs, [str(t) for t in p["ready_topics"]], "relaying")
             except ValueError as exc:
                 raise ArtformsError(f"foxglove_relay parameter {exc}") from None
         except BaseException:

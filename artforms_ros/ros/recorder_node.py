@@ -115,7 +115,7 @@ class BagRecorder(Node):
         from artforms_ros.ros.diagnostics import announce_ready
 
         try:
-            announce_ready(self, self._subs, topics, "recording")
+            self._ready_timer = announce_ready(self, self._subs, topics, "recording")
         except ValueError as exc:
             raise BagError(f"recorder parameter {exc}") from None
 

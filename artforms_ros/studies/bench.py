@@ -183,6 +183,31 @@ def bench_dls(n: int) -> dict[str, float]:
     return {f"dls_step_{n}joint_us": us}
 
 
+def bench_ikpy(res: dict[str, Any] | None = None) -> dict[str, Any]:
+    """ikpy (an IK library from PyPI) on the 3- and 9-joint task (``studies/ik_compare.py``): ms per
+    target, us per hand step along the line, targets reached, the largest joint change between
+    steps; with ``res`` holding this run's DLS step and trained planner figures, the ratio of ikpy's
+    step to each (how many of theirs one of its costs). ``{"ikpy": IKPY_MISSING}`` without ikpy."""
+    from artforms_ros.studies.ik_compare import IKPY_MISSING, ikpy_on_task
+
+    try:
+        import ikpy  # noqa: F401
+    except ImportError:
+        return {"ikpy": IKPY_MISSING}
+    res = res or {}
+    out: dict[str, Any] = {}
+    for n, name in ((3, "seed_3joint_chained.yaml"), (9, "seed_9joint_uncurl.yaml")):
+        r = ikpy_on_task(load_config(config_file(name)))
+        out["ikpy_version"] = r.pop("version")
+        out.update({f"ikpy_{n}joint_{k}": v for k, v in r.items()})
+        if f"dls_step_{n}joint_us" in res:
+            out[f"ikpy_{n}joint_step_vs_dls_step"] = r["step_us"] / res[f"dls_step_{n}joint_us"]
+        rate = res.get(f"planner_{n}joint_trained_steps_per_second", 0.0)
+        if rate > 0:
+            out[f"ikpy_{n}joint_step_vs_planner_step"] = r["step_us"] * rate / 1e6
+    return out
+
+
 def bench_hierarchy(config: str | os.PathLike = DEFAULT_CONFIG, segments: int = 80, *, record: bool = False,
                     domain_id: int | None = None, out_dir: str | os.PathLike | None = None,
                     plant: str = "dynamic") -> dict[str, Any]:
@@ -375,6 +400,7 @@ def _bench_in_process(quick: bool) -> dict[str, Any]:
     res["planner_9joint_rule_trained_steps_timed"] = r9r["trained_steps"]
     res.update(bench_dls(3))
     res.update(bench_dls(9))
+    res.update(bench_ikpy(res))
     from servo_sim.tracking_bench import measure_speed
 
     sp = measure_speed(9, sim_seconds=10.0 if quick else 20.0)
