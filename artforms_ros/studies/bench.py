@@ -183,6 +183,40 @@ def bench_dls(n: int) -> dict[str, float]:
     return {f"dls_step_{n}joint_us": us}
 
 
+def _scaling_config(n: int):
+    """The n-joint arm of the scaling rows: 20 joints by the configuration rule (links of 37 / 20
+    lu, stops [10, 210] deg, the rule's home) on the 3-joint task's eight targets; 50 joints the
+    shipped arm_50joint_chained (the same targets)."""
+    if n == 50:
+        return load_config(config_file("arm_50joint_chained.yaml"))
+    from artforms_ros.core.arm_config import arm_configuration
+
+    values = arm_configuration([37.0 / n] * n)
+    values["targets"] = [list(t) for t in load_config(config_file("seed_3joint_chained.yaml"))["targets"]]
+    return make_config(values, source=f"the {n}-joint scaling arm")
+
+
+def bench_scaling(trained: dict[int, ArtformsPlanner] | None = None, quick: bool = False) -> dict[str, Any]:
+    """How the cost grows with the arm: for 3, 9, 20 and 50 joints, the memory a trained planner
+    holds (vectors used, MB allocated for the LTM's weights, bitmap and counts) and, for 20 and 50
+    joints (3 and 9 have their own rows), trained steps per second in-process and the DLS step.
+    ``trained``: planners already trained for some n (the 3- and 9-joint rows')."""
+    out: dict[str, Any] = {}
+    planners = dict(trained or {})
+    for n in (3, 9, 20, 50):
+        p = planners.get(n)
+        if p is None:
+            p = run_experiment(_scaling_config(n), segments=150 if quick else 300, progress=False, plots=False).planner
+            r = bench_planner(p, passes=3 if quick else 10)
+            out[f"planner_{n}joint_trained_steps_per_second"] = r["steps_per_second"]
+            out[f"planner_{n}joint_heuristic_steps_during_bench"] = r["heuristic_steps"]
+            out.update(bench_dls(n))
+        ltm = p.ltm
+        out[f"planner_{n}joint_memory_vectors"] = ltm.memory_vectors()
+        out[f"planner_{n}joint_memory_mb"] = (ltm.weights.nbytes + ltm.bitmap.nbytes + ltm.counts.nbytes) / 1e6
+    return out
+
+
 def bench_ikpy(res: dict[str, Any] | None = None) -> dict[str, Any]:
     """ikpy (an IK library from PyPI) on the 3- and 9-joint task (``studies/ik_compare.py``): ms per
     target, us per hand step along the line, targets reached, the largest joint change between
@@ -400,6 +434,7 @@ def _bench_in_process(quick: bool) -> dict[str, Any]:
     res["planner_9joint_rule_trained_steps_timed"] = r9r["trained_steps"]
     res.update(bench_dls(3))
     res.update(bench_dls(9))
+    res.update(bench_scaling({3: p3, 9: p9}, quick))
     res.update(bench_ikpy(res))
     from servo_sim.tracking_bench import measure_speed
 

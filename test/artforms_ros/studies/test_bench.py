@@ -12,8 +12,14 @@ def test_bench_quick_reports_every_figure(capsys):
     for k in ("cmac_rectangular_compiled_lookup_us", "cmac_rectangular_compiled_in_loop_lookup_learn_us",
               "cmac_tapered_numpy_lookup_learn_us", "planner_3joint_trained_steps_per_second",
               "planner_9joint_trained_steps_per_second", "dls_step_3joint_us", "servo_9joint_1khz_realtime_factor",
-              "planner_3joint_split_step_us", "planner_9joint_split_step_us"):
+              "planner_3joint_split_step_us", "planner_9joint_split_step_us",
+              # how the cost grows with the arm, and ikpy beside the planner (the compare extra)
+              "planner_20joint_trained_steps_per_second", "planner_50joint_trained_steps_per_second",
+              "dls_step_50joint_us", "ikpy_3joint_step_us", "ikpy_9joint_target_ms", "ikpy_3joint_step_vs_planner_step"):
         assert res[k] > 0, k
+    vectors = [res[f"planner_{n}joint_memory_vectors"] for n in (3, 9, 20, 50)]
+    mb = [res[f"planner_{n}joint_memory_mb"] for n in (3, 9, 20, 50)]
+    assert all(v > 0 for v in vectors) and all(m > 0 for m in mb), (vectors, mb)
 
 
 def test_the_split_step_is_timed_on_a_trained_planner_round_its_targets():
