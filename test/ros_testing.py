@@ -84,3 +84,20 @@ class NodeHarness:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def watch_ready(ctx, node_name: str):
+    """A probe node on ``ctx`` that collects the ``state`` of ``node_name``'s ``ready`` statuses on
+    /diagnostics (the recorder's and the Foxglove relay's): (the probe, the states as they come)."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.node import Node
+
+    from artforms_ros.core.contract import DIAGNOSTICS_TOPIC
+    from artforms_ros.ros.ros_contract import qos
+
+    probe = Node("ready_probe", context=ctx)
+    states: list[str] = []
+    probe.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, lambda m: states.extend(
+        kv.value for st in m.status if st.name == f"{node_name}: ready" for kv in st.values if kv.key == "state"),
+        qos(DIAGNOSTICS_TOPIC, 100))
+    return probe, states

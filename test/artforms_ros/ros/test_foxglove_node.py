@@ -16,7 +16,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from ros_testing import spin_until
+from ros_testing import spin_until, watch_ready
 
 websockets_sync = pytest.importorskip("websockets.sync.client")
 
@@ -104,13 +104,11 @@ def test_the_relays_ready_status_says_matched_once_its_ready_topics_have_publish
     """ready_topics (what artforms run waits for before TASK starts, as for the recorder):
     'relaying' while a named topic has no publisher, then 'matched'; a topic it does not relay is
     refused with the relayed ones named."""
-    from diagnostic_msgs.msg import DiagnosticArray
     from sensor_msgs.msg import JointState
 
-    from artforms_ros.core.contract import DIAGNOSTICS_TOPIC
     from artforms_ros.core.errors import ArtformsError
     from artforms_ros.ros.foxglove_node import FoxgloveRelay
-    from artforms_ros.ros.ros_contract import publisher_qos, qos
+    from artforms_ros.ros.ros_contract import publisher_qos
 
     with pytest.raises(ArtformsError, match=r"foxglove_relay parameter 'ready_topics': \['/markers'\] are not "
                                             r"subscribed \(topics: \['/joint_states'\]\)"):
@@ -119,11 +117,7 @@ def test_the_relays_ready_status_says_matched_once_its_ready_topics_have_publish
             Parameter("ready_topics", value=["markers"])])
     relay = FoxgloveRelay(context=ros_context, node_name="relay_ready", parameter_overrides=[
         Parameter("port", value=0), Parameter("ready_topics", value=["joint_states"])])
-    probe = Node("ready_probe", context=ros_context)
-    states: list[str] = []
-    probe.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, lambda m: states.extend(
-        kv.value for st in m.status if st.name == "relay_ready: ready" for kv in st.values if kv.key == "state"),
-        qos(DIAGNOSTICS_TOPIC, 100))
+    probe, states = watch_ready(ros_context, "relay_ready")
     ex = SingleThreadedExecutor(context=ros_context)
     ex.add_node(relay)
     ex.add_node(probe)

@@ -330,12 +330,11 @@ def test_bag_records_the_qos_the_publishers_offer_not_the_contracts(ctx, tmp_pat
 def test_the_ready_status_says_matched_once_the_ready_topics_have_publishers(ctx, tmp_path: Path):
     """ready_topics: 'recording' while a named topic has no publisher, then 'matched' (the status
     artforms run waits for before it starts TASK); a topic that is not recorded is refused."""
-    from diagnostic_msgs.msg import DiagnosticArray
     from rclpy.parameter import Parameter
     from sensor_msgs.msg import JointState
 
-    from artforms_ros.core.contract import DIAGNOSTICS_TOPIC
-    from artforms_ros.ros.ros_contract import publisher_qos, qos
+    from artforms_ros.ros.ros_contract import publisher_qos
+    from ros_testing import watch_ready
 
     from artforms_ros.core.errors import BagError
     from artforms_ros.ros.recorder_node import BagRecorder
@@ -345,11 +344,7 @@ def test_the_ready_status_says_matched_once_the_ready_topics_have_publishers(ctx
                     parameter_overrides=[Parameter("ready_topics", value=["markers"])])
     rec = BagRecorder(str(tmp_path / "ok"), ["joint_states", "markers"], context=ctx, node_name="rec_ready",
                       parameter_overrides=[Parameter("ready_topics", value=["joint_states"])])
-    probe = Node("ready_probe", context=ctx)
-    states: list[str] = []
-    probe.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, lambda m: states.extend(
-        kv.value for st in m.status if st.name == "rec_ready: ready" for kv in st.values if kv.key == "state"),
-        qos(DIAGNOSTICS_TOPIC, 100))
+    probe, states = watch_ready(ctx, "rec_ready")
     executor = SingleThreadedExecutor(context=ctx)
     for n in (rec, probe):
         executor.add_node(n)
