@@ -69,19 +69,24 @@ def ros_args_error(e: BaseException) -> str:
     return text.split(", at /")[0].strip()
 
 
-def _init_without_rcl_parse_errors(rclpy, argv: list[str]) -> None:
+def _init_without_rcl_parse_errors(rclpy, argv: list[str], crash_stacks_on_fd2: bool) -> None:
     """``rclpy.init(args=argv)`` with what it writes to stderr held until it returns: rcl logs its
     own ``[ERROR] ... [rcl]: Failed to parse ...`` line before it raises on a bad ``--ros-args``,
     and the raise becomes our one FATAL line, so that line is dropped; everything else it wrote
-    is written after, as it came (a crash in between still reaches the log: faulthandler writes
-    to the held file, which the process leaves on disk only until it exits)."""
+    is written after, as it came. ``crash_stacks_on_fd2``: faulthandler writes to fd 2 (run_node
+    turned it on): for the while it is pointed at the real stderr, so a crash in native code
+    meanwhile still leaves its stack in the log."""
+    import faulthandler
     import tempfile
 
     sys.stderr.flush()
     saved = os.dup(2)
     held = tempfile.TemporaryFile()
     failed = False
+    crash_stacks = crash_stacks_on_fd2 and faulthandler.is_enabled()
     try:
+        if crash_stacks:
+            faulthandler.enable(file=saved, all_threads=True)
         os.dup2(held.fileno(), 2)
         try:
             rclpy.init(args=argv)
@@ -90,6 +95,8 @@ def _init_without_rcl_parse_errors(rclpy, argv: list[str]) -> None:
             raise
     finally:
         os.dup2(saved, 2)
+        if crash_stacks:
+            faulthandler.enable(file=sys.stderr, all_threads=True)
         os.close(saved)
         held.seek(0)
         text = held.read().decode("utf-8", "replace")
@@ -161,7 +168,8 @@ def run_node(make: Callable[[], Any], args: list[str] | None = None, name: str =
     # a crash inside rclpy or the middleware (SIGSEGV, SIGABRT, SIGBUS, SIGFPE, SIGILL) writes every
     # thread's Python stack to stderr (the node's log under `artforms run`) before the process dies:
     # the log then says which call it was in
-    if not faulthandler.is_enabled():
+    own_faulthandler = not faulthandler.is_enabled()   # (under pytest it is on already, on a file of its own)
+    if own_faulthandler:
         faulthandler.enable(all_threads=True)
     if in_main_thread():
         # a stop that hangs can be looked at: SIGUSR1 writes every thread's Python stack to stderr
@@ -173,7 +181,7 @@ def run_node(make: Callable[[], Any], args: list[str] | None = None, name: str =
 
     apply_fastdds_env()   # one machine unless the environment says otherwise (dds.py)
     try:
-        _init_without_rcl_parse_errors(rclpy, argv)
+        _init_without_rcl_parse_errors(rclpy, argv, own_faulthandler)
     except Exception as e:   # rcl's argument parser: one line that says what, not a traceback
         print(f"[FATAL] {name}: the command line's ROS arguments are not valid: {ros_args_error(e)} "
               f"(`--ros-args -p name:=value -r from:=to --params-file FILE`; `{name} --help` lists the parameters)",
