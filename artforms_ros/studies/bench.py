@@ -281,14 +281,27 @@ def bench_hierarchy(config: str | os.PathLike = DEFAULT_CONFIG, segments: int = 
 DDS_CASES = (("kinematic", False), ("kinematic", True), ("dynamic", False), ("dynamic", True))
 
 
+def bench_two_arms(segments: int = 200, plant: str = "kinematic") -> list[dict[str, Any]]:
+    """Two hierarchies at once on this machine (each its own three processes on a domain of its
+    own, no recorder): :func:`bench_hierarchy`'s figures of each, started together. How the
+    figure of one arm holds when a second shares the machine."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(max_workers=2, thread_name_prefix="artforms-bench-arm") as pool:
+        runs = [pool.submit(bench_hierarchy, segments=segments, record=False, plant=plant) for _ in range(2)]
+        return [f.result() for f in runs]
+
+
 def _spread(values: list[float]) -> dict[str, float]:
     return {"median": statistics.median(values), "min": min(values), "max": max(values)}
 
 
 def bench_dds(quick: bool = False, repeats: int | None = None, progress: Callable[[str], None] | None = None) -> dict[str, Any]:
     """Planning steps per second of the full hierarchy (three processes over DDS on this
-    machine), on the kinematic and the dynamic arm, without and with the recorder; 200 segments
-    from an empty memory, each case ``repeats`` times (3; quick: 1).
+    machine), on the kinematic and the dynamic arm, without and with the recorder, and two
+    kinematic arms at once (``kinematic_two_arms``: the median arm's figure, and ``_total``, both
+    together; :func:`bench_two_arms`); 200 segments from an empty memory, each case ``repeats``
+    times (3; quick: 1).
 
     The runs go in rounds, each round a ping-pong (:mod:`artforms_ros.ros.pingpong`, the
     transport's own limit: one JointState each way per exchange) and then the four cases, so
@@ -322,6 +335,15 @@ def bench_dds(quick: bool = False, repeats: int | None = None, progress: Callabl
             c["frac"].append(res["dds_steps_per_second"] / ping[-1])
             c["done"].append(f"{res['dds_completed_segments']}/{res['dds_segments']}")
             say(f"round {r + 1}/{rounds}: {tag} {c['rate'][-1]:.0f} steps/s ({c['frac'][-1]:.2f} of the ping-pong)")
+        arms = bench_two_arms(segments=60 if quick else 200)      # two kinematic arms at once, no recorder
+        c = per_case.setdefault("kinematic_two_arms", {"rate": [], "e2e": [], "frac": [], "done": [], "total": []})
+        rates = [a["dds_steps_per_second"] for a in arms]
+        c["rate"].append(statistics.median(rates))
+        c["total"].append(sum(rates))
+        c["e2e"].append(statistics.median(a["dds_end_to_end_steps_per_second"] for a in arms))
+        c["frac"].append(c["rate"][-1] / ping[-1])
+        c["done"].append(",".join(f"{a['dds_completed_segments']}/{a['dds_segments']}" for a in arms))
+        say(f"round {r + 1}/{rounds}: two kinematic arms at once {rates[0]:.0f} and {rates[1]:.0f} steps/s")
     sp = _spread(ping)
     out: dict[str, Any] = {"dds_rounds": rounds,
                            "dds_pingpong_exchanges_per_second": sp["median"],
@@ -336,6 +358,8 @@ def bench_dds(quick: bool = False, repeats: int | None = None, progress: Callabl
         out[f"dds_{tag}_of_pingpong"] = statistics.median(c["frac"])
         out[f"dds_{tag}_end_to_end_steps_per_second"] = statistics.median(c["e2e"])
         out[f"dds_{tag}_completed_segments"] = " ".join(c["done"])
+        if "total" in c:     # the two arms' steps per second together
+            out[f"dds_{tag}_total_steps_per_second"] = statistics.median(c["total"])
     return out
 
 

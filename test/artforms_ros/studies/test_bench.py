@@ -34,3 +34,15 @@ def test_the_split_step_is_timed_on_a_trained_planner_round_its_targets():
     us = bench_split_step(pl, steps=50, blocks=2)
     assert math.isfinite(us) and us > 0
     assert pl.total_steps - before >= 3 * 50              # the warm-up block and two timed blocks ran
+
+
+def test_two_arms_run_at_once_each_on_a_domain_of_its_own():
+    """bench_two_arms: two hierarchies started together (threads, each run_hierarchy on a leased
+    domain of its own) both finish every segment and report their own figures."""
+    from artforms_ros.studies.bench import bench_two_arms
+
+    arms = bench_two_arms(segments=8)
+    assert len(arms) == 2
+    for a in arms:
+        assert a["dds_completed_segments"] == 8 and a["dds_segments"] == 8, a
+        assert a["dds_total_steps"] > 8 and a["dds_steps_per_second"] > 0
