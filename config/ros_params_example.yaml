@@ -11,7 +11,8 @@
 # not declare, with one log line. The per-node sections (by node name; add the namespace,
 # /arm_left/artforms_prim, for several arms) hold each node's own parameters; a misspelt name in
 # them stops that node with an error naming it. This file is not a configuration file
-# (config_file takes those, e.g. seed_3joint_chained.yaml).
+# (config_file takes those, e.g. seed_3joint_chained.yaml). For a run against a real arm
+# (`artforms run --driver external`), see ros_params_real_arm.yaml.
 /**:
   ros__parameters:
     config_file: seed_3joint_chained.yaml   # the base configuration; the values below override it

@@ -169,9 +169,10 @@ def run_hierarchy(config: str | os.PathLike = DEFAULT_CONFIG, *, segments: int |
     if params_file is not None:   # what the file gives, the check and the launcher's own wiring use too
         joint_names, joint_states_topic, hand_type = _from_params_file(params_file, namespace, joint_names,
                                                                        joint_states_topic, hand_type)
-    cfg_path, out, bag, resumed, domain, lease = _prepare_run(config, out_dir, record, resume, force, domain_id)
-    record_run(out, {"config": str(cfg_path), "namespace": namespace or "", "joint_names": list(joint_names or []) or None,
-                     "joint_states_topic": joint_states_topic, "hand_type": hand_type, "driver": driver}, bag)
+    cfg_path, out, bag, resumed, domain, lease = _prepare_run(
+        config, out_dir, record, resume, force, domain_id,
+        {"namespace": namespace or "", "joint_names": list(joint_names or []) or None,
+         "joint_states_topic": joint_states_topic, "hand_type": hand_type, "driver": driver})
     env = node_env(domain)
     extra = {k: dict(v) for k, v in (node_params or {}).items()}
     params = _node_params(cfg_path, out, bag, extra, segments=segments, resume=resume,
@@ -224,11 +225,12 @@ def run_hierarchy(config: str | os.PathLike = DEFAULT_CONFIG, *, segments: int |
 
 def _prepare_run(config: str | os.PathLike, out_dir: str | os.PathLike | None,
                  record: str | os.PathLike | bool | None, resume: bool, force: bool,
-                 domain_id: int | None) -> tuple[Path, Path, Path | None, str, int, Any]:
+                 domain_id: int | None, settings: Mapping[str, Any]) -> tuple[Path, Path, Path | None, str, int, Any]:
     """Before anything starts: the configuration checked (a bad one or its task refused), the
     output directory made or continued (``prepare_out_dir``), the bag directory, the domain
-    chosen and leased. Returns (config path, output directory, bag or None, what is resumed,
-    domain, lease or None); a refused run leaves the file system as it found it."""
+    chosen and leased, the run written down in ``run.json`` (``settings`` and the configuration
+    path: ``record_run``). Returns (config path, output directory, bag or None, what is resumed,
+    domain, lease or None); a refused run leaves the file system as it found it and its domain free."""
     from artforms_ros.core.config import load_config
 
     cfg_path = config_file(config).resolve()
@@ -244,6 +246,12 @@ def _prepare_run(config: str | os.PathLike, out_dir: str | os.PathLike | None,
         domain, lease = choose_domain(domain_id)
     except BaseException:
         remove_empty(made)
+        raise
+    try:
+        record_run(out, {"config": str(cfg_path), **settings}, bag)
+    except BaseException:
+        if lease is not None:
+            lease.release()
         raise
     return cfg_path, out, bag, resumed, domain, lease
 

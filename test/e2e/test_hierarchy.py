@@ -222,14 +222,25 @@ def test_artforms_run_in_a_namespace_with_its_own_joint_names(tmp_path, ros_doma
     assert list(first.message.name) == names
 
 
-CRASH_ONCE_RECORDER = '''"""The recorder, except that its first start crashes (SIGSEGV) once it is recording."""
-import os, signal, sys, threading
+CRASH_ONCE_RECORDER = '''"""The recorder, except that its first start crashes (SIGSEGV) once it is recording (its
+bag's first file written: a fixed delay once fired while a loaded machine was still importing)."""
+import os, signal, sys, threading, time
 from pathlib import Path
 
 MARK = Path({mark!r})
+
+
+def crash_once_recording():
+    out = Path(next(a.split(":=", 1)[1].strip('"') for a in sys.argv if a.startswith("output:=")))
+    while not any(out.glob("*.mcap")):
+        time.sleep(0.02)
+    time.sleep(0.3)
+    os.kill(os.getpid(), signal.SIGSEGV)
+
+
 if not MARK.exists():
     MARK.write_text("crashed once")
-    threading.Timer(1.5, lambda: os.kill(os.getpid(), signal.SIGSEGV)).start()
+    threading.Thread(target=crash_once_recording, daemon=True).start()
 from artforms_ros.ros.recorder_node import main
 sys.exit(main())
 '''
