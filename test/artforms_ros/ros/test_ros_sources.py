@@ -91,9 +91,19 @@ def test_control_inputs_are_taken_only_from_control_sources(ros, capfd):
 
     vectors = prim.planner.ltm.memory_vectors()
     assert vectors > 0
+    # what the memory holds right after each clear that is executed (the run goes on learning
+    # meanwhile: by the time the reply is read a step may have trained again)
+    cleared: list[int] = []
+    ltm_clear = prim.planner.ltm.clear
+
+    def spied_clear() -> None:
+        ltm_clear()
+        cleared.append(prim.planner.ltm.memory_vectors())
+
+    prim.planner.ltm.clear = spied_clear
     r, cli = call(forger, "clear_memory")
     assert not r.success and "/forger" in r.message and "control_sources" in r.message, r.message
-    assert prim.planner.ltm.memory_vectors() >= vectors                    # not cleared
+    assert prim.planner.ltm.memory_vectors() >= vectors and cleared == []  # not cleared
     pc = AsyncParameterClient(forger, "artforms_prim")
     assert ros.spin_until(pc.services_are_ready, 5.0)
     fut = pc.set_parameters([Parameter("step_timeout", value=0.3)])
@@ -113,7 +123,7 @@ def test_control_inputs_are_taken_only_from_control_sources(ros, capfd):
         if fut.result().success:
             break
         ros.spin_for(0.2)
-    assert fut.result().success and prim.planner.ltm.memory_vectors() == 0, fut.result().message
+    assert fut.result().success and cleared == [0], (fut.result().message, cleared)
     tpc = AsyncParameterClient(tool, "artforms_prim")
     assert ros.spin_until(tpc.services_are_ready, 5.0)
     fut = tpc.set_parameters([Parameter("step_timeout", value=0.3)])
