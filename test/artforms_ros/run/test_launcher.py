@@ -404,3 +404,23 @@ def test_the_start_up_wait_goes_on_with_a_revived_node_and_stops_on_its_second_c
     with pytest.raises(HierarchyError, match=r"artforms_prim was killed by SIGSEGV \(signal 11\) at start-up"):
         _wait_for_status(monitor, procs["recorder"], ("matched",), 30.0, also=procs.values(), revival=rev)
     assert set(rev.revived) == {"recorder", "artforms_prim"}
+
+
+def test_settings_of_the_wrong_type_in_the_parameter_file_stop_the_run_naming_the_file(tmp_path):
+    """_from_params_file: joint_names that is not a list of names, an empty hand_type, a file that
+    is not a parameter file: HierarchyError naming the file, before anything starts; what the
+    arguments give wins over the file."""
+    from artforms_ros.core.errors import HierarchyError
+    from artforms_ros.run.launcher import _from_params_file
+
+    f = tmp_path / "p.yaml"
+    f.write_text("/**:\n  ros__parameters:\n    joint_names: shoulder\n    hand_type: point\n")
+    with pytest.raises(HierarchyError, match=r"p\.yaml: joint_names must be a list of names"):
+        _from_params_file(f, None, None, None, None)
+    assert _from_params_file(f, None, ["a", "b"], "/js", None) == (["a", "b"], "/js", "point")
+    f.write_text("/**:\n  ros__parameters:\n    hand_type: ''\n")
+    with pytest.raises(HierarchyError, match="hand_type must be a name"):
+        _from_params_file(f, None, None, None, None)
+    f.write_text("- not a parameter file\n")
+    with pytest.raises(HierarchyError, match=r"p\.yaml"):
+        _from_params_file(f, None, None, None, None)
