@@ -33,9 +33,10 @@ STALL_STEPS = 10       # the rule's stall_steps: steps without progress before t
 GUARD_STEPS = 2.0      # the rule's line_guard, in hand steps: farther off the line than this, the step detours back
 DETOUR_DAMPING = 0.1   # the rule's detour_damping: the detour is the posture-optimal step
 RANGE_GAIN = 2.5       # the rule's agc_max_gain_range: a trusted recall of 0.4 of a unit hand step is still a move
+SETTLE_STEPS = 200     # the rule's arrival_settle: self-motion steps into a start's unreached arrival goal, at most
 #: the rule's keys that rank the posture under the hand (docs/learning.md, "The primary task first")
 PRIMARY_TASK_KEYS = ("postural_projection", "line_lookahead", "postural_null_ratio", "stall_steps", "line_guard",
-                     "detour_damping", "agc_max_gain_range", "arrival_goals")
+                     "detour_damping", "agc_max_gain_range", "arrival_goals", "arrival_settle")
 
 
 def null_ratio(n: int) -> float:
@@ -66,7 +67,10 @@ def derived_config(n: int, reach: float | None = None) -> dict[str, Any]:
     GUARD_STEPS hand steps off the line brought back by the posture-optimal step with damping
     DETOUR_DAMPING where that step can finish the segment (``line_guard``, ``detour_damping``), and
     a trusted recall that the LTM gain bound refuses scaled on its hand-moving part alone
-    up to RANGE_GAIN (``agc_max_gain_range``; docs/learning.md, "The primary task first").
+    up to RANGE_GAIN (``agc_max_gain_range``), arrival goals for the start postures a line needs
+    (``arrival_goals``), into which a segment first settles by self-motion, at most SETTLE_STEPS
+    steps, while its arrivals have not reached them (``arrival_settle``; docs/learning.md, "The
+    primary task first").
     Given the arm's ``reach`` the hand step, the target radius, the lookahead and the guard scale with it
     (``step_length`` = ``acura`` = reach / SEED_REACH: 1 lu on the seed's 36-lu arms), so an arm of
     another size or drawn in other units takes the same number of steps along a line."""
@@ -79,7 +83,8 @@ def derived_config(n: int, reach: float | None = None) -> dict[str, Any]:
                            "postural_projection": "nullspace", "line_lookahead": round(LOOKAHEAD_STEPS * step, 4),
                            "postural_null_ratio": null_ratio(n), "stall_steps": STALL_STEPS,
                            "line_guard": round(GUARD_STEPS * step, 4), "detour_damping": DETOUR_DAMPING,
-                           "agc_max_gain_range": RANGE_GAIN, "arrival_goals": True}
+                           "agc_max_gain_range": RANGE_GAIN, "arrival_goals": True,
+                           "arrival_settle": SETTLE_STEPS}
     if reach is not None:
         out["step_length"] = out["acura"] = step
     return out

@@ -18,6 +18,12 @@ new one is looked for only when no other is on trial): the arrivals at its point
 none. Every segment counts, not only those to and from the point: a changed arrival changes the
 postures the rest of a chained task starts from. docs/learning.md, change 15.
 
+With ``arrival_settle`` a segment from a point whose goal is on trial and not reached yet first
+moves into it by self-motion, the hand held on the point (``planner.settle_move``), on the first
+``SETTLES`` segments from the point (:meth:`ArrivalGoals.settle_goal`): where the arrivals come
+from across the point's self-motion, the training that heads for the goal does not bring them
+there, and one settling takes the chained task into the goal's branch. docs/learning.md, change 16.
+
 Plain Python and numpy: the table is consulted once per segment.
 """
 
@@ -37,6 +43,7 @@ CHECKS = 7           # visits of a point on which its line is checked (those wit
 WINDOW = 60          # segments whose costs are compared, with the goal and without it
 SUSPEND = 30         # passes a goal on trial is suspended before the costs without it are gathered
 RADIUS = 2.0         # a point's entry holds the points within this many acura of it
+SETTLES = 2          # segments that settle into a goal not reached yet, at most (settle_goal)
 METADATA_KEY = "arrival_goals"   # where a memory file's metadata keeps the table
 
 # phases of an entry
@@ -58,7 +65,7 @@ def segment_cost(postural_error: float, heuristic_steps: int, completed: bool) -
 
 
 class _Entry:
-    __slots__ = ("point", "x", "y", "posture", "phase", "count", "baseline")
+    __slots__ = ("point", "x", "y", "posture", "phase", "count", "baseline", "settles")
 
     def __init__(self, point: np.ndarray, n: int):
         self.point = np.array(point[:2], dtype=np.float64)
@@ -67,6 +74,7 @@ class _Entry:
         self.phase = OBSERVE
         self.count = 0            # checks (OBSERVE), segments tried (PENDING), passes suspended (SUSPENDED)
         self.baseline = math.inf  # the mean segment cost with the goal (TRIAL's)
+        self.settles = 0          # segments that settled into the goal (settle_goal)
 
 
 class ArrivalGoals:
@@ -102,6 +110,19 @@ class ArrivalGoals:
         """The goal posture for segments ending at ``point``, None when it has none."""
         e = self._at(point)
         return e.posture if e is not None and e.phase in HEADING else None
+
+    def settle_goal(self, point: np.ndarray) -> np.ndarray | None:
+        """The goal a segment starting at ``point`` settles into first (``arrival_settle``): the
+        point's goal while it is on trial and the arrivals have not reached it (PENDING), on the
+        first SETTLES segments from the point that ask; else None. One settling either takes the
+        chained task into the branch the goal lies in, and the arrivals come to the goal from then
+        on, or it does not, and settling on every pass would only add model steps to each
+        (docs/learning.md, change 16)."""
+        e = self._at(point)
+        if e is None or e.phase != PENDING or e.settles >= SETTLES:
+            return None
+        e.settles += 1
+        return e.posture
 
     def begin(self, point: np.ndarray, theta: np.ndarray) -> bool:
         """A segment starts at ``point`` in posture ``theta``: judge the goal on trial (reached at

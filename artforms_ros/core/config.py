@@ -117,6 +117,12 @@ SCHEMA: tuple[ParamSpec, ...] = spec_table((
       "LTM's own moves come to arrive in it); a goal is kept only if the arrivals reach it and the segments to and "
       "from its point cost less with it than with it suspended (core/arrivals.py; docs/learning.md, change 15); "
       "off = as the seed", "", change=Change.RUNTIME),
+    P("arrival_settle", 0, "int", "with arrival_goals: a segment that starts at a point whose goal the "
+      "arrivals have not reached yet first moves into it by self-motion, the hand held on the start (steps "
+      "using the arm's model, code 16, counted as heuristic steps, measured and not trained, not counted "
+      "against max_steps_per_segment), at most this many steps, only while they come nearer the goal, and on "
+      "the first two segments from the point at most; the LTM's own arrivals are taught to arrive there as before (docs/learning.md, change 16); 0 = never, as the "
+      "seed", "steps", 0, 100000, change=Change.RUNTIME),
     P("detour_damping", 0.0, "float", "the line guard's move: > 0 = the posture-optimal hand step "
       "(constraints.posture_optimal_step: the posture held as well as the stops allow, this damping on the "
       "joint motion), 0 = the stall detour's (the DLS comparator's) move", "", 0.0, 1e6, change=Change.RUNTIME),
@@ -268,7 +274,7 @@ SEED_RULES: dict[str, Any] = {"postural_target": "start", "agc_max_gain_ltm": 1.
                               "postural_projection": "none", "line_lookahead": 0.0,
                               "postural_null_ratio": 0.0, "stall_steps": 0, "line_guard": 0.0,
                               "detour_damping": 0.0, "agc_max_gain_range": 0.0,
-                              "arrival_goals": False}
+                              "arrival_goals": False, "arrival_settle": 0}
 
 
 #: the planner's CMAC arrays may take at most this many bytes (and at most half the RAM)

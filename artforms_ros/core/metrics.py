@@ -51,7 +51,9 @@ CODE_DETOUR = 14             # a stop-aware resolved-rate step toward the target
                              # progress (not in the seed)
 CODE_RECONFIGURE = 15        # a joint-space step toward a posture on the target after the detour stalled too
                              # (not in the seed)
-N_CODES = CODE_RECONFIGURE + 1
+CODE_SETTLE = 16             # a step of self-motion toward the start's arrival goal, the hand held on the start
+                             # (arrival_settle; not in the seed)
+N_CODES = CODE_SETTLE + 1
 
 # accumulator slots (float64 array)
 A_STEPS = 0

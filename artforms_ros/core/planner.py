@@ -41,7 +41,7 @@ import numpy as np
 from numba import njit
 
 from artforms_ros.core.arm import (PlanarArm, check_joints, clamp_joints, descend, fk, jacobian, project_null, project_null_stops,
-                  ratchet_update, reach_starts, to_target)
+                  ratchet_update, reach_starts, stop_aware_dls, to_target)
 from artforms_ros.core.arrivals import METADATA_KEY as ARRIVAL_KEY, ArrivalGoals, segment_cost
 from artforms_ros.core.resolved_rate import DLSScratch, dls_move
 from artforms_ros.core.cmac import CMAC, CMACConfig, cmac_addresses, cmac_learn_addr, cmac_lookup, cmac_lookup_addr
@@ -54,7 +54,7 @@ from artforms_ros.core.errors import JointStateError, MemoryFileError, TargetErr
 from artforms_ros.core.heuristics import suggest
 from artforms_ros.core.metrics import (A_NOMOVE, CODE_DETOUR, CODE_ESCAPE, CODE_HEURISTICS_FAILED, CODE_LTM_AGC_FAILED, CODE_LTM_CRITIC,
                       CODE_NO_DATA, CODE_NO_HAND_MOTION, CODE_NO_JOINT_MOTION, CODE_NO_UNIT_STEP, CODE_OK,
-                      CODE_OUTSIDE_CONE, CODE_RECONFIGURE, CODE_ZERO_SUGGESTION, SegmentMetrics, accumulate_obstacles, accumulate_step,
+                      CODE_OUTSIDE_CONE, CODE_RECONFIGURE, CODE_SETTLE, CODE_ZERO_SUGGESTION, SegmentMetrics, accumulate_obstacles, accumulate_step,
                       count_code, new_accumulator, reset_accumulator, set_segment_line)
 from artforms_ros.core.rng import make_state
 
@@ -144,6 +144,11 @@ RECONFIGURE_STARTS = 16   # start postures of the reconfiguring search for a pos
 ARRIVAL_RAMP = 1.0        # the postural training heads for an arrival goal over this share of a segment's line
 ARRIVAL_GAIN = 0.5        # share of the way to the arrival posture a postural step asks for (_train_at)
 ARRIVAL_SETTLE = 20      # posture-optimal steps of no hand motion on a candidate start posture (arrival_search)
+SETTLE_MAX_JOINT = 0.035  # rad: a settling step (settle_move) turns no joint further (2 deg)
+SETTLE_CORRECTIONS = 3    # least-squares corrections holding the hand on its point after a settling step
+SETTLE_DAMPING = 1e-6     # their damping, in units of the arm's reach squared
+SETTLE_REACHED = 0.0175   # rad RMS per joint: a settling segment is in its goal within this (1 deg)
+SETTLE_PROGRESS = 1e-5    # rad RMS: a settling step that comes no nearer the goal than this ends the settling
 GUARD_EXCURSIONS = 2      # the line guard brings the hand back this often per segment at most (guard_line)
 DETOUR_LIMIT_GAIN = 1.0   # the detour's pull toward mid-range (rad per step at a stop; baseline.dls_move)
 STATUS_OK = 0
@@ -543,6 +548,49 @@ def arrival_search(theta, arm, sx, sy, tx, ty, kv, fp, stall, margin, ws, out):
             for i in range(n):
                 out[i] = th[i]
     return here, best
+
+
+@njit(cache=True)
+def settle_move(theta, goal, px, py, arm, ws, cmd):
+    """One step of self-motion toward the posture ``goal`` with the hand held on (px, py): the
+    way to the goal projected into the null space of the hand Jacobian over the joints the stops
+    leave free (project_null_stops), no joint turned further than SETTLE_MAX_JOINT, then
+    SETTLE_CORRECTIONS stop-aware least-squares corrections putting the hand back on the point
+    (the drift of the first-order projection). The commanded posture goes to ``cmd``; returns
+    its RMS distance from the goal (rad). ``ws.ddj``, ``ws.orig``, ``ws.frozen``, ``ws.pts``,
+    ``ws.jac``, ``ws.y`` are scratch.
+
+    theta           float64[n]     posture (rad)
+    goal            float64[n]     the posture to move to (rad)
+    px, py          float          where the hand is held (lu)
+    arm             ArmArrays      link lengths (lu) and joint stops (rad)
+    ws              Workspace      scratch
+    cmd             float64[n]     out: the commanded posture (rad), within the stops
+    """
+    links, lo, hi = arm.links, arm.lo, arm.hi
+    n = theta.shape[0]
+    v = ws.ddj
+    for i in range(n):
+        v[i] = goal[i] - theta[i]
+    jacobian(theta, links, ws.pts, ws.jac)
+    project_null_stops(theta, lo, hi, ws.jac, v, ws.orig, ws.frozen)
+    big = 0.0
+    for i in range(n):
+        big = max(big, abs(v[i]))
+    f = 1.0 if big <= SETTLE_MAX_JOINT else SETTLE_MAX_JOINT / big
+    for i in range(n):
+        cmd[i] = min(max(theta[i] + f * v[i], lo[i]), hi[i])
+    mu2 = SETTLE_DAMPING * links.sum() ** 2
+    for _ in range(SETTLE_CORRECTIONS):
+        hx, hy = fk(cmd, links)
+        jacobian(cmd, links, ws.pts, ws.jac)
+        stop_aware_dls(cmd, lo, hi, ws.jac, px - hx, py - hy, mu2, ws.frozen, ws.y)
+        for i in range(n):
+            cmd[i] = min(max(cmd[i] + ws.y[i], lo[i]), hi[i])
+    d = 0.0
+    for i in range(n):
+        d += (cmd[i] - goal[i]) ** 2
+    return np.sqrt(d / n)
 
 
 @njit(cache=True)
@@ -1047,6 +1095,39 @@ def learn_step(theta0, h0x, h0y, theta1, h1x, h1y, tx, ty, heuristic, arm, mem, 
 
 
 @njit(cache=True)
+def settle_metrics(theta0, h0x, h0y, theta1, h1x, h1y, tx, ty, arm, kv, ws, obs, acc):
+    """A settling step (settle_move) measured as every executed step is, not trained (it moves
+    no hand, and the LTM maps hand steps): code CODE_SETTLE, a heuristic step (it uses the arm's
+    model), the clearance and the step's metrics into ``acc`` against the direction to the target.
+
+    theta0, h0x, h0y    float64[n], float, float  posture and hand before the step (rad, lu)
+    theta1, h1x, h1y    float64[n], float, float  posture and hand after it
+    tx, ty              float       target (lu)
+    arm                 ArmArrays   link lengths (lu) and joint stops (rad)
+    kv                  float64[n-1]  the K vector of eq. 4.7
+    ws                  Workspace   ``ws.xd`` and ``ws.dth`` are set (the step's context and joint change)
+    obs                 ObstacleLayer
+    acc                 float64[ACC_SIZE]  the segment's metrics accumulator
+    """
+    n = theta0.shape[0]
+    rx = tx - h0x
+    ry = ty - h0y
+    dist = np.sqrt(rx * rx + ry * ry)
+    dx = rx / dist if dist > 0.0 else 0.0
+    dy = ry / dist if dist > 0.0 else 0.0
+    ws.xd[0] = dx
+    ws.xd[1] = dy
+    for i in range(n):
+        ws.xd[2 + i] = theta0[i]
+        ws.dth[i] = theta1[i] - theta0[i]
+    count_code(acc, CODE_SETTLE)
+    if obs.state[OBS_COUNT] > 0:
+        accumulate_obstacles(acc, clearance(theta1, arm.links, ws.pts, obs), 0)
+    accumulate_step(acc, theta1, ws.dth, h1x - h0x, h1y - h0y, dx, dy, True, kv, ws.xd, ws.prev_x, ws.inv_q,
+                    ws.addr.shape[0])
+
+
+@njit(cache=True)
 def kinematic_segment(theta, sx, sy, tx, ty, max_steps, arm, ratchet, engaged, mem, fp, ip, kv, rng, ws, obs, acc):
     """Run one path segment on a kinematic plant (joint stops, ratchet): propose_step, the move
     clamped to the stops, learn_step. ``theta`` is updated in place. Returns (completed,
@@ -1098,6 +1179,8 @@ class Proposal:
     ok: bool              # False: no acceptable move was found (hold posture)
     heuristic: bool       # the move came from a heuristic, not from the LTM
     direction: np.ndarray  # desired unit hand direction of this step
+    settle: bool = False  # a settling step (self-motion into the start's arrival goal): measured, not trained,
+                          # and not one of the segment's max_steps_per_segment
 
 
 class ArtformsPlanner:
@@ -1129,6 +1212,8 @@ class ArtformsPlanner:
         self.arrivals = ArrivalGoals(n, cfg["acura"])
         self._found = np.zeros(n)
         self._tracked = False   # the segment was begun with its posture: its cost goes to the arrivals
+        self._settle: np.ndarray | None = None   # the goal this segment settles into before it starts (arrival_settle)
+        self._settle_left = 0
         self._init_obstacle_layer(cfg)
 
     # -- obstacle layer (section 5.3) ---------------------------------------------------------
@@ -1224,13 +1309,16 @@ class ArtformsPlanner:
         ``arrival_goals`` on, the arrival there is judged against the start's goal, the line checked
         on the arm's model on the start's first visits with no goal on trial (:meth:`_check_arrival`),
         and the segment's training heads for the arrival goal of its target, if it has one; its
-        cost goes to the goal on trial at its end (core/arrivals.py)."""
+        cost goes to the goal on trial at its end (core/arrivals.py). With ``arrival_settle`` the
+        segment first settles into its start's goal while the arrivals have not reached it
+        (:meth:`_settle_command`)."""
         self.segment_target = self.check_target(target)
         self.segment_start = np.asarray(hand, dtype=np.float64).reshape(-1)[:2].copy()
         reset_accumulator(self.acc)
         reset_progress(self.ws.prog)
         set_segment_line(self.acc, self.segment_start, self.segment_target)
         self.ws.arrive[0] = 0.0
+        self._settle = None
         self._tracked = bool(self.cfg["arrival_goals"]) and theta is not None
         if self._tracked:
             th = self.check_posture(theta)
@@ -1240,6 +1328,46 @@ class ArtformsPlanner:
             if goal is not None:
                 self.ws.arrive[0] = ARRIVAL_RAMP * float(np.hypot(*(self.segment_target - self.segment_start)))
                 self.ws.arrive[1:] = goal
+            settle = self.arrivals.settle_goal(self.segment_start) if self.cfg["arrival_settle"] > 0 else None
+            if settle is not None:
+                self._settle, self._settle_left = settle.copy(), int(self.cfg["arrival_settle"])
+
+    @property
+    def settling(self) -> bool:
+        """The segment begun last settles into its start's arrival goal before it starts (or is still at it)."""
+        return self._settle is not None
+
+    def _settle_command(self, theta: np.ndarray) -> np.ndarray | None:
+        """The next settling step of the segment from ``theta`` (settle_move: self-motion toward the
+        start's arrival goal, the hand held on the start), or None once it is settled: in the goal
+        (SETTLE_REACHED), no step comes nearer it (SETTLE_PROGRESS: the stops or the other branch of
+        a short arm's self-motion hold it off), or ``arrival_settle`` steps were taken. The LTM's
+        arrivals are taught to arrive in the goal over many passes (``_train_at``); where the goal
+        lies across the self-motion of the point from where they arrive, that teaching alone does
+        not get there (docs/learning.md, change 16)."""
+        goal = self._settle
+        if goal is None:
+            return None
+        here = float(np.sqrt(np.mean((theta - goal) ** 2)))
+        if self._settle_left <= 0 or here <= SETTLE_REACHED:
+            self._settle = None
+            return None
+        start = self.segment_start
+        assert start is not None   # _settle is set by begin_segment only
+        d = settle_move(theta, goal, float(start[0]), float(start[1]), self.arm.arrays, self.ws, self._cmd)
+        if d > here - SETTLE_PROGRESS:
+            self._settle = None
+            return None
+        self._settle_left -= 1
+        return self._cmd.copy()
+
+    def _settle_measured(self, theta0: np.ndarray, hand0: np.ndarray, theta1: np.ndarray, hand1: np.ndarray) -> None:
+        tgt = self.segment_target
+        assert tgt is not None
+        settle_metrics(theta0, float(hand0[0]), float(hand0[1]), theta1, float(hand1[0]), float(hand1[1]), float(tgt[0]),
+                       float(tgt[1]), self.arm.arrays, self.kv, self.ws, self._obs, self.acc)
+        self.arm.update_ratchet(theta1)
+        self.total_steps += 1
 
     def _check_arrival(self, theta: np.ndarray, start: np.ndarray, target: np.ndarray) -> np.ndarray | None:
         """The line from ``start`` to ``target`` followed on the arm's model from ``theta`` and from
@@ -1285,6 +1413,11 @@ class ArtformsPlanner:
         if not np.all(np.isfinite(h)):
             raise JointStateError(f"hand position is not finite: {h}")
         on_line = self.segment_start is not None and target is None
+        settle = self._settle_command(th) if on_line else None
+        if settle is not None:
+            r = tgt - h
+            return Proposal(command=settle, ok=True, heuristic=True, direction=r / max(float(np.hypot(*r)), 1e-300),
+                            settle=True)
         start = self.segment_start if on_line else tgt
         status, src = propose_step(th, float(h[0]), float(h[1]), float(tgt[0]), float(tgt[1]), float(start[0]),
                                    float(start[1]), on_line, self.arm.arrays, self.ltm.arrays, self.fp, self.ip, self.kv,
@@ -1300,6 +1433,9 @@ class ArtformsPlanner:
         h0 = np.asarray(hand0, dtype=np.float64)[:2]
         h1 = np.asarray(hand1, dtype=np.float64)[:2]
         tgt = self._target(target)
+        if proposal.settle:
+            self._settle_measured(t0, h0, t1, h1)
+            return CODE_SETTLE
         # the desired context is the step's aim (the proposal's direction) at the posture before it;
         # learn_step reckons the training and the hand effort against the target's direction from
         # the hand, as the fused loop (kinematic_segment) does: both paths learn and measure the same
@@ -1328,7 +1464,6 @@ class ArtformsPlanner:
     def run_kinematic_segment(self, theta: np.ndarray, target: object, max_steps: int | None = None) -> tuple[bool, int]:
         """Run a whole segment on the built-in kinematic plant; ``theta`` is updated in place."""
         tgt = self._target(target)
-        self._engaged[0] = self.arm.ratchet_engaged
         # the line runs from where begin_segment() put its start for this target, also when the
         # segment is run a step at a time (a traced first pass, a recorded pass); else from the hand
         begun = (self.segment_start is not None and self.segment_target is not None
@@ -1336,13 +1471,25 @@ class ArtformsPlanner:
         start = self.segment_start if begun else self.arm.hand(theta)
         if not begun:
             reset_progress(self.ws.prog)
+        settled = 0   # settling steps first (arrival_settle): not counted against max_steps_per_segment
+        while begun and self._settle is not None:
+            cmd = self._settle_command(theta)
+            if cmd is None:
+                break
+            h0 = self.arm.hand(theta)
+            self._settle_measured(theta, h0, cmd, self.arm.hand(cmd))
+            theta[:] = cmd
+            settled += 1
+            if max_steps is not None and settled >= max_steps:   # a segment run a step at a time
+                return bool(self.reached(self.arm.hand(theta))), settled
+        self._engaged[0] = self.arm.ratchet_engaged
         done, steps = kinematic_segment(theta, float(start[0]), float(start[1]), float(tgt[0]), float(tgt[1]),
                                         int(max_steps or self.cfg["max_steps_per_segment"]), self.arm.arrays,
                                         bool(self.cfg["ratchet"]), self._engaged, self.ltm.arrays, self.fp, self.ip,
                                         self.kv, self.rng, self.ws, self._obs, self.acc)
         self.arm.ratchet_engaged = bool(self._engaged[0])
         self.total_steps += int(steps)
-        return bool(done), int(steps)
+        return bool(done), int(steps) + settled
 
     # -- persistence ---------------------------------------------------------------------------
     @staticmethod

@@ -300,6 +300,8 @@ class Stepper:
         for _ in range(3):
             self.seg_steps += 1
             prop = self.planner.propose(self.theta, hand1)
+            if prop.settle:
+                self.seg_steps -= 1   # settling into the start's arrival goal: not one of max_steps_per_segment
             if prop.ok:
                 break
         if prop is None or not prop.ok:

@@ -169,7 +169,8 @@ def _traced_segment(planner: ArtformsPlanner, theta: np.ndarray, target, path: l
     """Run a segment one step at a time so the hand path can be drawn (first pass only)."""
     done = False
     steps = 0
-    max_steps = planner.cfg["max_steps_per_segment"]
+    # settling steps (arrival_settle) come first and are not the segment's max_steps_per_segment
+    max_steps = planner.cfg["max_steps_per_segment"] + (planner.cfg["arrival_settle"] if planner.settling else 0)
     while steps < max_steps:
         steps_before = planner.total_steps
         d, s = planner.run_kinematic_segment(theta, target, max_steps=1)

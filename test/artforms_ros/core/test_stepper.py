@@ -202,3 +202,50 @@ def test_a_segment_cut_short_without_the_hand_near_the_target_is_not_completed(r
     execute()
     (m, completed), = sink.ended[:1]
     assert not completed and not m.completed
+
+
+def test_settling_steps_through_a_plant_are_measured_and_not_counted_against_max_steps():
+    """A segment that settles into its start's arrival goal (arrival_settle) first does so through
+    the plant, the hand held on the start; those steps are the segment's steps (code 16, heuristic)
+    but not its max_steps_per_segment: a budget the settling alone would use up still leaves the
+    segment its steps toward the target."""
+    from artforms_ros.core.arm_config import arm_configuration
+    from artforms_ros.core.config import make_config
+
+    links, lo, hi = [4.4347, 6.0675, 2.7163, 6.0624, 6.4206], [52.534, 42.64, 26.204, 40.523, 39.48], \
+        [127.604, 269.71, 242.334, 233.618, 232.869]
+    v = arm_configuration(links, lo, hi, [60.67, 255.631, 161.045, 102.717, 89.698])
+    target = [13.3721, 17.8277]
+    v.update(targets=[target], seed=1, max_steps_per_segment=4)
+    pl = ArtformsPlanner(make_config(v))
+    sink = Sink()
+    st = Stepper(pl, sink, StepperSettings(step_timeout=1.0))
+    t = {"now": 0.0}
+    curled = np.radians([53.0, 84.0, 57.0, 56.0, 89.0])   # from here the line to the target needs another start
+    start = pl.arm.hand(curled)
+
+    def measure(theta):
+        t["now"] += 0.01
+        st.on_hand(pl.arm.hand(theta), t["now"])
+        st.on_joint_states(np.array(theta), np.zeros(5), t["now"])
+
+    measure(curled)
+    st.on_target(np.array(target), 0, t["now"])
+    assert pl.settling
+    held = []
+    for _ in range(400):
+        if st.pending is None:
+            break
+        if pl.settling:
+            held.append(float(np.hypot(*(pl.arm.hand(st.pending.cmd) - start))))
+        measure(pl.arm.clamp(st.pending.cmd))
+    assert len(held) > 4 and max(held) < 0.05 * pl.cfg["acura"]
+    st.on_target(np.array(TARGET_AWAY), 1, t["now"] + 1.0)
+    (m, _), = sink.ended
+    codes = dict(kv.split(":") for kv in m.failure_codes.split())
+    settled = int(codes["16"])
+    assert settled >= 4 and m.heuristic_steps >= settled
+    assert m.steps - settled >= 1 and sink.abandoned and sink.abandoned[0][1] == 4   # 4 steps toward the target
+
+
+TARGET_AWAY = [-7.0121, 16.032]
