@@ -44,6 +44,7 @@ WINDOW = 60          # segments whose costs are compared, with the goal and with
 SUSPEND = 30         # passes a goal on trial is suspended before the costs without it are gathered
 RADIUS = 2.0         # a point's entry holds the points within this many acura of it
 SETTLES = 2          # segments that settle into a goal not reached yet, at most (settle_goal)
+SETTLE_VISITS = CHECKS   # a point's goal is settled into on the point's first this many visits only
 METADATA_KEY = "arrival_goals"   # where a memory file's metadata keeps the table
 
 # phases of an entry
@@ -65,7 +66,7 @@ def segment_cost(postural_error: float, heuristic_steps: int, completed: bool) -
 
 
 class _Entry:
-    __slots__ = ("point", "x", "y", "posture", "phase", "count", "baseline", "settles")
+    __slots__ = ("point", "x", "y", "posture", "phase", "count", "baseline", "settles", "visits")
 
     def __init__(self, point: np.ndarray, n: int):
         self.point = np.array(point[:2], dtype=np.float64)
@@ -75,6 +76,7 @@ class _Entry:
         self.count = 0            # checks (OBSERVE), segments tried (PENDING), passes suspended (SUSPENDED)
         self.baseline = math.inf  # the mean segment cost with the goal (TRIAL's)
         self.settles = 0          # segments that settled into the goal (settle_goal)
+        self.visits = 0           # segments begun at the point (begin)
 
 
 class ArrivalGoals:
@@ -114,12 +116,15 @@ class ArrivalGoals:
     def settle_goal(self, point: np.ndarray) -> np.ndarray | None:
         """The goal a segment starting at ``point`` settles into first (``arrival_settle``): the
         point's goal while it is on trial and the arrivals have not reached it (PENDING), on the
-        first SETTLES segments from the point that ask; else None. One settling either takes the
-        chained task into the branch the goal lies in, and the arrivals come to the goal from then
-        on, or it does not, and settling on every pass would only add model steps to each
+        first SETTLES segments from the point that ask, and within the point's first SETTLE_VISITS
+        visits; else None. One settling either takes the chained task into the branch the goal
+        lies in, and the arrivals come to the goal from then on, or it does not, and settling on
+        every pass would only add model steps to each; a goal found later (the point's checks
+        wait while other goals are on trial) is left to the training alone: a settling then moves
+        an arm whose moves have settled, and its model steps come after the run converged
         (docs/learning.md, change 16)."""
         e = self._at(point)
-        if e is None or e.phase != PENDING or e.settles >= SETTLES:
+        if e is None or e.phase != PENDING or e.settles >= SETTLES or e.visits > SETTLE_VISITS:
             return None
         e.settles += 1
         return e.posture
@@ -137,6 +142,7 @@ class ArrivalGoals:
                 del self.entries[0]
             e = _Entry(point, self.n)
             self.entries.append(e)
+        e.visits += 1
         t = self.trial
         if t is not None and t.phase == PENDING:
             if t is e and math.degrees(float(np.sqrt(np.mean((np.asarray(theta) - e.posture) ** 2)))) <= REACHED_DEG:
