@@ -120,8 +120,8 @@ SCHEMA: tuple[ParamSpec, ...] = spec_table((
     P("arrival_settle", 0, "int", "with arrival_goals: a segment that starts at a point whose goal the "
       "arrivals have not reached yet first moves into it by self-motion, the hand held on the start (steps "
       "using the arm's model, code 16, counted as heuristic steps, measured and not trained, not counted "
-      "against max_steps_per_segment), at most this many steps, only while they come nearer the goal, and on "
-      "the first two segments from the point at most; the LTM's own arrivals are taught to arrive there as before (docs/learning.md, change 16); 0 = never, as the "
+      "against max_steps_per_segment), at most this many steps, only while they come nearer the goal, on "
+      "the first two segments from the point at most and within the point's first 7 visits; the LTM's own arrivals are taught to arrive there as before (docs/learning.md, change 16); 0 = never, as the "
       "seed", "steps", 0, 100000, change=Change.RUNTIME),
     P("detour_damping", 0.0, "float", "the line guard's move: > 0 = the posture-optimal hand step "
       "(constraints.posture_optimal_step: the posture held as well as the stops allow, this damping on the "
