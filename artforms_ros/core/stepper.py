@@ -298,10 +298,9 @@ class Stepper:
             return
         prop = None
         for _ in range(3):
-            self.seg_steps += 1
             prop = self.planner.propose(self.theta, hand1)
-            if prop.settle:
-                self.seg_steps -= 1   # settling into the start's arrival goal: not one of max_steps_per_segment
+            if not prop.settle:   # settling into the start's arrival goal: not one of max_steps_per_segment
+                self.seg_steps += 1
             if prop.ok:
                 break
         if prop is None or not prop.ok:
