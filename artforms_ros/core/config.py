@@ -216,6 +216,29 @@ SCHEMA: tuple[ParamSpec, ...] = spec_table((
     P("retina_threshold", 0.5, "float", "R-CMAC response above which an elbow is near an obstacle", "", 0.0, 1.0),
     P("k_gain", 0.1, "float", "K change per unit retina response, applied as (+1, -1, +1) around the joint "
       "(AdjustKVector: 10 in units of 1/100)", "", 0.0, 10.0),
+    # --- ARTFORMS-1 (sections 3.3-3.4, Fig. 3.2; docs/artforms1.md) ------------------------
+    P("dontinhibit", True, "bool", "true = don't build ARTFORMS-1's distributed plasticity CMAC (the inhibitor, "
+      "section 3.3.1.1), as the seed's ARM.INI ships; false = the inhibitor is trained at every trained step's "
+      "input toward 1.0 at inhibitor_eta and toward 0.0 at rate 1.0 when SLAP (a link inside a presented "
+      "obstacle) is active, and the LTM learns at rate 1 - its output there instead of eta (habituation)", "",
+      arm_ini="dontinhibit", change=Change.READ_ONLY),
+    P("inhibitor_general", 32, "int", "the inhibitor's generalization C_inh (cells per receptive field); the seed "
+      "argues for C_inh < C (section 3.3.1.2: regions visited only through the LTM's generalization stay "
+      "plastic longer) and gives no value: half the seed's C = 64", "cells", 1, 4096, change=Change.READ_ONLY),
+    P("inhibitor_eta", 0.05, "float", "the inhibitor's learning rate toward 1.0 outside SLAP: the larger, the "
+      "sooner trajectories habituate (freeze); the seed: 'small' (section 3.3.1.1), no value", "", 1e-6, 1.0,
+      change=Change.RUNTIME),
+    P("dontrepel", True, "bool", "true = don't build ARTFORMS-1's reinforcement CMAC (the repeller STM, "
+      "section 3.4), as the seed's ARM.INI ships; false = on SLAP the step's move, negated, is trained into the "
+      "repeller at its input at rate 1.0, at every other trained step it decays toward zero at repeller_decay, "
+      "and its output is added to the LTM's recall and to the LTM's training exemplar", "",
+      arm_ini="dontrepel", change=Change.READ_ONLY),
+    P("repeller_general", 64, "int", "the repeller's generalization C_stm (the seed: it sets how far a SLAP "
+      "deflects trajectories, section 3.4.7; same as the seed's C = 64)", "cells", 1, 4096,
+      change=Change.READ_ONLY),
+    P("repeller_decay", 0.1, "float", "the repeller's learning rate toward the zero vector at every trained step "
+      "outside SLAP (the STM's decay; the seed's example: 'about 0.1', section 3.4.4)", "", 0.0, 1.0,
+      change=Change.RUNTIME),
     P("seed", 0, "int", "the run's one random seed: the planner's random heuristics and critic noise, the "
       "wandering of targets, and the CMAC hash tables unless cmac_seed is given; equal seeds give bit-identical "
       "in-process runs", "", 0, 2**63 - 1),
@@ -232,7 +255,6 @@ NOT_APPLICABLE: dict[str, str] = {
     "dontask, dont_show, pause_arm, sounds, scale_factor, script_file": "DOS console/screen options",
     "real_robot, smooth": "SCORBOT serial link; a real arm replaces the servo_sim node instead",
     "record, playback": "runs are recorded to MCAP by `artforms run`; `artforms playback` trains from bags",
-    "dontinhibit, dontrepel": "ARTFORMS-1 inhibitor/repeller layers are not built yet (always off)",
     "dontnormalize": "endpoint control (seed section 6.3.2, future work) is not built; steps are unit",
     "nodot, dontretrain": "the joint-space dot-product retraining heuristic is off, as in the seed runs",
 }
@@ -291,11 +313,13 @@ def _physical_memory() -> int | None:
 
 
 def planner_memory_bytes(cfg: Mapping[str, Any]) -> int:
-    """Bytes of the planner's CMAC arrays (LTM, K-CMAC, retina: float64 weights per output,
-    uint32 counts, uint8 bitmap per vector) for a configuration."""
+    """Bytes of the planner's CMAC arrays (LTM, K-CMAC, retina and, when built, ARTFORMS-1's inhibitor
+    and repeller: float64 weights per output, uint32 counts, uint8 bitmap per vector) for a
+    configuration."""
     n = int(cfg["num_joints"])
     per = lambda outputs: 8 * outputs + 4 + 1   # noqa: E731
-    return int(cfg["memsize"]) * (per(n) + per(n - 1)) + int(cfg["retina_memsize"]) * per(1)
+    a1 = (0 if cfg["dontinhibit"] else per(1)) + (0 if cfg["dontrepel"] else per(n))   # ARTFORMS-1's layers
+    return int(cfg["memsize"]) * (per(n) + per(n - 1) + a1) + int(cfg["retina_memsize"]) * per(1)
 
 
 def make_config(values: Mapping[str, Any] | None = None, *, source: str = "configuration") -> Config:

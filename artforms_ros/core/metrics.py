@@ -32,7 +32,7 @@ from numba import njit
 
 # Failure codes: the one home of the numbers the kernels report and count (module-level ints, so
 # numba compiles them as constants). 1-12 are the return codes of the seed's Appendix F part VII
-# ("heuristic errors"); 13 and 14 are ours.
+# ("heuristic errors"); 13 to 17 are ours.
 CODE_OK = 0                  # trained / accepted
 CODE_NO_JOINT_MOTION = 1     # sum of delta joint angles = 0
 CODE_NO_HAND_MOTION = 2      # sum of delta hand moves = 0 (also: the hand already on the target)
@@ -53,7 +53,9 @@ CODE_RECONFIGURE = 15        # a joint-space step toward a posture on the target
                              # (not in the seed)
 CODE_SETTLE = 16             # a step of self-motion toward the start's arrival goal, the hand held on the start
                              # (arrival_settle; not in the seed)
-N_CODES = CODE_SETTLE + 1
+CODE_SLAP = 17               # SLAP: a trained step that put a link inside a presented obstacle, with ARTFORMS-1's
+                             # inhibitor or repeller on (dontinhibit / dontrepel false; the seed's signal, not a code)
+N_CODES = CODE_SLAP + 1
 
 # accumulator slots (float64 array)
 A_STEPS = 0

@@ -26,6 +26,12 @@ Then the plant executes the move and ``train_step`` learns what it actually did:
     on the step that reaches the target: the seed's CloseEnough()).
 docs/learning.md says why steps 3, 5 and 7 differ from the seed: long runs and untuned arms.
 
+ARTFORMS-1's layers (core/artforms1.py, docs/artforms1.md; off unless ``dontinhibit`` /
+``dontrepel`` is false): the repeller's output is added to the recall of step 2; in step 6 the
+inhibitor and the repeller learn first at each training context (SLAP, a link inside a presented
+obstacle after the step, trains the inhibitor to 0 and the negated move into the repeller), then
+the LTM learns at rate 1 - the inhibitor's output the move plus the repeller's output.
+
 Both are numba kernels; ``kinematic_segment`` fuses them with a kinematic plant for in-process
 experiments, and the ROS node calls ``propose``/``observe`` around the real plant.
 """
@@ -43,6 +49,8 @@ from numba import njit
 from artforms_ros.core.arm import (PlanarArm, check_joints, clamp_joints, descend, fk, jacobian, project_null, project_null_stops,
                   ratchet_update, reach_starts, stop_aware_dls, to_target)
 from artforms_ros.core.arrivals import METADATA_KEY as ARRIVAL_KEY, ArrivalGoals, segment_cost
+from artforms_ros.core.artforms1 import (Artforms1Layers, inhibit, inhibitor_config, layers_record, repel, repel_recall,
+                                        repeller_config)
 from artforms_ros.core.resolved_rate import DLSScratch, dls_move
 from artforms_ros.core.cmac import CMAC, CMACConfig, cmac_addresses, cmac_learn_addr, cmac_lookup, cmac_lookup_addr
 from artforms_ros.core.config import Config
@@ -54,7 +62,7 @@ from artforms_ros.core.errors import JointStateError, MemoryFileError, TargetErr
 from artforms_ros.core.heuristics import suggest
 from artforms_ros.core.metrics import (A_NOMOVE, CODE_DETOUR, CODE_ESCAPE, CODE_HEURISTICS_FAILED, CODE_LTM_AGC_FAILED, CODE_LTM_CRITIC,
                       CODE_NO_DATA, CODE_NO_HAND_MOTION, CODE_NO_JOINT_MOTION, CODE_NO_UNIT_STEP, CODE_OK,
-                      CODE_OUTSIDE_CONE, CODE_RECONFIGURE, CODE_SETTLE, CODE_ZERO_SUGGESTION, SegmentMetrics, accumulate_obstacles, accumulate_step,
+                      CODE_OUTSIDE_CONE, CODE_RECONFIGURE, CODE_SETTLE, CODE_SLAP, CODE_ZERO_SUGGESTION, SegmentMetrics, accumulate_obstacles, accumulate_step,
                       count_code, new_accumulator, reset_accumulator, set_segment_line)
 from artforms_ros.core.rng import make_state
 
@@ -85,6 +93,8 @@ from artforms_ros.core.rng import make_state
 # | F_DETOUR_MU    | detour_damping                                 | 1           |
 # | F_GUARD        | line_guard (0: no guard)                       | lu          |
 # | F_AGC_RANGE    | agc_max_gain_range (0: off)                    | 1           |
+# | F_INH_ETA      | inhibitor_eta (ARTFORMS-1's inhibitor, toward 1) | 1           |
+# | F_REP_DECAY    | repeller_decay (ARTFORMS-1's repeller, toward 0) | 1           |
 F_AGC_THR = 0
 F_AGC_LO = 1
 F_AGC_HI = 2
@@ -106,7 +116,9 @@ F_NULL_RATIO = 17
 F_DETOUR_MU = 18
 F_GUARD = 19
 F_AGC_RANGE = 20
-N_FP = 21
+F_INH_ETA = 21
+F_REP_DECAY = 22
+N_FP = 23
 #
 # ip: int64[N_IP]
 # | index           | from the configuration                              |
@@ -122,6 +134,8 @@ N_FP = 21
 # | I_HPOSTURE      | heuristic_posture (0/1)                             |
 # | I_PNULL         | postural_projection: 0 none, 1 nullspace, 2 graded   |
 # | I_STALL         | stall_steps (0: never detour)                       |
+# | I_INHIBIT       | 0 if dontinhibit else 1 (ARTFORMS-1's inhibitor)    |
+# | I_REPEL         | 0 if dontrepel else 1 (ARTFORMS-1's repeller)       |
 I_HMODE = 0
 I_FALLBACK = 1
 I_HTRIES = 2
@@ -133,7 +147,9 @@ I_PTARGET = 7
 I_HPOSTURE = 8
 I_PNULL = 9
 I_STALL = 10
-N_IP = 11
+I_INHIBIT = 11
+I_REPEL = 12
+N_IP = 13
 
 NO_TARGET = math.inf   # train_step's target when there is none (playback): never within acura
 SOURCE_LTM = 0
@@ -202,6 +218,8 @@ def parameter_arrays(cfg: Config) -> tuple[np.ndarray, np.ndarray]:
     fp[F_GAIN] = cfg["lambda"] / cfg["joint_scale"]
     fp[F_ACURA] = cfg["acura"]
     fp[F_STEP] = cfg["step_length"]
+    fp[F_INH_ETA] = cfg["inhibitor_eta"]
+    fp[F_REP_DECAY] = cfg["repeller_decay"]
     ip = np.zeros(N_IP, dtype=np.int64)
     ip[I_HMODE] = cfg["heuristic_mode"]
     ip[I_FALLBACK] = cfg["fallback_heuristic_mode"]
@@ -214,6 +232,8 @@ def parameter_arrays(cfg: Config) -> tuple[np.ndarray, np.ndarray]:
     ip[I_HPOSTURE] = 1 if cfg["heuristic_posture"] else 0
     ip[I_PNULL] = {"none": 0, "nullspace": 1, "graded": 2}[cfg["postural_projection"]]
     ip[I_STALL] = cfg["stall_steps"]
+    ip[I_INHIBIT] = 0 if cfg["dontinhibit"] else 1
+    ip[I_REPEL] = 0 if cfg["dontrepel"] else 1
     return fp, ip
 
 
@@ -250,6 +270,10 @@ class Workspace(NamedTuple):
     starts: np.ndarray   # float64[RECONFIGURE_STARTS, n]: start postures of its search (the stop box's
                          # centre and a Halton sequence in it, arm.reach_starts; set by the planner)
     inv_q: np.ndarray    # float64[n+2]: 1 / the LTM's quantization (the slew rate; set by the planner)
+    stm: np.ndarray      # float64[n]: the repeller's output at the step's desired context (rad; plan_step sets it
+                         # with the repeller on, ltm_step adds it to the LTM's recall)
+    exemplar: np.ndarray  # float64[n]: the LTM's training exemplar of a step (train_step: the move, plus the
+                          # repeller's output with the repeller on)
     dls: DLSScratch      # the stall detour's DLS move: pts, jac, frozen, ddj above and orig as its proj
                          # (the same arrays), dth its own
 
@@ -261,6 +285,7 @@ class Workspace(NamedTuple):
                    prev_x=np.zeros(n + 2), kloc=np.zeros(n - 1), orig=orig, frozen=frozen,
                    prog=np.array([np.inf, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]), kkt=np.zeros((n + 2, n + 2)), rhs=np.zeros(n + 2),
                    goal=np.zeros(n), arrive=np.zeros(n + 1), starts=np.zeros((RECONFIGURE_STARTS, n)), inv_q=np.ones(n + 2),
+                   stm=np.zeros(n), exemplar=np.zeros(n),
                    dls=DLSScratch(pts=pts, jac=jac, frozen=frozen, ddj=ddj, proj=orig, dth=np.zeros(n)))
 
 
@@ -683,8 +708,9 @@ def range_agc(theta, hx, hy, arm, step, fp, ip, ws, y, trial):
 @njit(cache=True)
 def ltm_step(theta, hx, hy, dx, dy, arm, mem, fp, ip, rng, ws, cmd, acc):
     """The LTM's move for hand direction (dx, dy) at ``theta`` (plan_step's arguments): the recall
-    at context ``ws.xd``, scaled by the AGC to a unit hand step and judged by the training
-    critic. Writes ``cmd`` and returns STATUS_OK, or counts why not and returns STATUS_NO_MOVE.
+    at context ``ws.xd`` (plus the repeller's output ``ws.stm`` with ARTFORMS-1's repeller on,
+    ``ip[I_REPEL]``), scaled by the AGC to a unit hand step and judged by the training critic.
+    Writes ``cmd`` and returns STATUS_OK, or counts why not and returns STATUS_NO_MOVE.
 
     theta           float64[n]     posture (rad)
     hx, hy          float          the hand at theta (lu)
@@ -694,7 +720,8 @@ def ltm_step(theta, hx, hy, dx, dy, arm, mem, fp, ip, rng, ws, cmd, acc):
     fp              float64[N_FP]  parameters (index table above)
     ip              int64[N_IP]    parameters (index table above)
     rng             uint64[1]      generator state, advanced
-    ws              Workspace      ``ws.xd``: the desired context; scratch
+    ws              Workspace      ``ws.xd``: the desired context; ``ws.stm``: the repeller's output there
+                                   (read with the repeller on); scratch
     cmd             float64[n]     out: the commanded posture (rad)
     acc             float64[ACC_SIZE]  the segment's metrics accumulator (failure codes)
     """
@@ -704,6 +731,10 @@ def ltm_step(theta, hx, hy, dx, dy, arm, mem, fp, ip, rng, ws, cmd, acc):
     n = theta.shape[0]
     step = fp[F_STEP]
     cmac_lookup(W, bitmap, tables, ws.xd, ws.addr, ws.act, y)
+    if ip[I_REPEL] != 0:
+        # the STM's output is summed into the LTM's forward activation (section 3.3, Fig. 3.2)
+        for i in range(n):
+            y[i] += ws.stm[i]
     s = 0.0
     for i in range(n):
         s += abs(y[i])
@@ -752,7 +783,7 @@ def ltm_step(theta, hx, hy, dx, dy, arm, mem, fp, ip, rng, ws, cmd, acc):
 
 
 @njit(cache=True)
-def plan_step(theta, hx, hy, tx, ty, arm, mem, fp, ip, kv, rng, ws, cmd, acc):
+def plan_step(theta, hx, hy, tx, ty, arm, mem, a1, fp, ip, kv, rng, ws, cmd, acc):
     """Choose the next move. Writes the commanded posture to ``cmd``; returns (status, source):
     STATUS_OK or STATUS_NO_MOVE, SOURCE_LTM or SOURCE_HEURISTIC. ``ws.xd`` holds the desired
     context afterwards; each failure on the way is counted in ``acc`` (metrics.CODE_*).
@@ -762,6 +793,8 @@ def plan_step(theta, hx, hy, tx, ty, arm, mem, fp, ip, kv, rng, ws, cmd, acc):
     tx, ty          float          target (lu)
     arm             ArmArrays      link lengths (lu) and joint stops (rad)
     mem             CMACArrays     the LTM (weights float64[M, n], bitmap, counts, tables)
+    a1              Artforms1Layers  ARTFORMS-1's inhibitor and repeller (the repeller is read at ``ws.xd``
+                                   into ``ws.stm`` when ``ip[I_REPEL]``)
     fp, ip          float64[N_FP], int64[N_IP]  parameters (index table above)
     kv              float64[n-1]   the K vector of eq. 4.7
     rng             uint64[1]      generator state, advanced
@@ -814,6 +847,8 @@ def plan_step(theta, hx, hy, tx, ty, arm, mem, fp, ip, kv, rng, ws, cmd, acc):
             count_code(acc, CODE_DETOUR)
             return STATUS_OK, SOURCE_HEURISTIC
     else:
+        if ip[I_REPEL] != 0:
+            repel_recall(a1, xd, ws.stm)
         if ltm_step(theta, hx, hy, dx, dy, arm, mem, fp, ip, rng, ws, cmd, acc) == STATUS_OK:
             return STATUS_OK, SOURCE_LTM
     for t in range(ip[I_HTRIES]):
@@ -899,14 +934,16 @@ def bound_null_motion(theta0, links, y, ratio, ws):
 
 
 @njit(cache=True)
-def _train_at(x, theta0, dth, mem, fp, ip, kv, ws, obs, constrain, arm, pull):
+def _train_at(x, theta0, dth, mem, eta, fp, ip, kv, ws, obs, constrain, arm, pull):
     """Learn the move ``dth`` at context ``x`` and, if ``constrain``, the postural step after it
-    (a share ``pull`` of it toward the segment's arrival posture ``ws.arrive[1:]`` instead).
+    (a share ``pull`` of it toward the segment's arrival posture ``ws.arrive[1:]`` instead), both
+    at the learning rate ``eta``.
 
     x               float64[n+2]   the training context (direction, posture)
     theta0          float64[n]     the posture before the move (rad)
-    dth             float64[n]     the move (rad)
+    dth             float64[n]     the exemplar: the move (rad; plus the repeller's output with it on)
     mem             CMACArrays     the LTM, trained
+    eta             float          the LTM's learning rate (eta; 1 - the inhibitor's output with it on)
     fp              float64[N_FP]  parameters (index table above)
     ip              int64[N_IP]    parameters (index table above)
     kv              float64[n-1]   the K vector of eq. 4.7
@@ -923,7 +960,7 @@ def _train_at(x, theta0, dth, mem, fp, ip, kv, ws, obs, constrain, arm, pull):
     ss = cmac_addresses(x, tables, addr, act)
     for k in range(addr.shape[0]):
         bitmap[addr[k]] = 1
-    cmac_learn_addr(W, counts, addr, act, ss, dth, fp[F_ETA], ws.work)
+    cmac_learn_addr(W, counts, addr, act, ss, dth, eta, ws.work)
     if constrain:
         cmac_lookup_addr(W, addr, act, y)
         # eq. 4.7's gradient at the context posture (the seed) or at the posture the recalled
@@ -969,14 +1006,16 @@ def _train_at(x, theta0, dth, mem, fp, ip, kv, ws, obs, constrain, arm, pull):
             y[i] += min(max(ws.ddj[i], -pmax), pmax)
         if fp[F_NULL_RATIO] > 0.0:
             bound_null_motion(theta0, links, y, fp[F_NULL_RATIO], ws)
-        cmac_learn_addr(W, counts, addr, act, ss, y, fp[F_ETA], ws.work)
+        cmac_learn_addr(W, counts, addr, act, ss, y, eta, ws.work)
 
 
 @njit(cache=True)
-def train_step(theta0, h0x, h0y, theta1, h1x, h1y, dx, dy, tx, ty, mem, fp, ip, kv, ws, obs, arm):
+def train_step(theta0, h0x, h0y, theta1, h1x, h1y, dx, dy, tx, ty, mem, a1, fp, ip, kv, ws, obs, arm, slap):
     """Learn what the plant did. Returns (code, k_adjustments): code CODE_OK (trained),
     CODE_NO_JOINT_MOTION or CODE_NO_HAND_MOTION; k_adjustments = elbows the retina found near an
-    obstacle.
+    obstacle. At each training context ARTFORMS-1's layers learn first (artforms1.inhibit,
+    artforms1.repel, when on); the LTM then learns at rate 1 - the inhibitor's output there (else
+    eta) the move plus the repeller's output there (else the move).
 
     theta0          float64[n]  posture before the step (rad)
     h0x, h0y        float       hand before the step (lu)
@@ -986,6 +1025,8 @@ def train_step(theta0, h0x, h0y, theta1, h1x, h1y, dx, dy, tx, ty, mem, fp, ip, 
     tx, ty          float       target (lu): no postural step within acura of it; NO_TARGET (inf):
                                 none, every step is constrained (playback has no CloseEnough())
     mem             CMACArrays  the LTM (trained)
+    a1              Artforms1Layers  ARTFORMS-1's inhibitor and repeller (trained when ``ip[I_INHIBIT]``,
+                                ``ip[I_REPEL]``)
     fp, ip          float64[N_FP], int64[N_IP]  parameters (index table above)
     kv              float64[n-1]  the K vector of eq. 4.7
     ws              Workspace (left holding the step's joint change theta1 - theta0 in ``ws.dth``;
@@ -993,6 +1034,7 @@ def train_step(theta0, h0x, h0y, theta1, h1x, h1y, dx, dy, tx, ty, mem, fp, ip, 
     obs             ObstacleLayer (its K-CMAC is trained near obstacles)
     arm             ArmArrays   link lengths (lu) and joint stops (rad): the postural step's null-space
                                 projection holds the stops
+    slap            bool        SLAP: the step put a link inside a presented obstacle (learn_step)
     """
     links = arm.links
     xt = ws.xt
@@ -1028,12 +1070,22 @@ def train_step(theta0, h0x, h0y, theta1, h1x, h1y, dx, dy, tx, ty, mem, fp, ip, 
             xt[2 + i] = theta0[i]
         if obs.state[OBS_ACTIVE] != 0 and constrain and nadj == 0:
             nadj = obstacle_step(theta1, links, ws.pts, xt, obs, fp[F_ETA])
-        _train_at(xt, theta0, dth, mem, fp, ip, kv, ws, obs, constrain, arm, pull)
+        eta = fp[F_ETA]
+        if ip[I_INHIBIT] != 0:
+            eta = inhibit(a1, xt, slap, fp[F_INH_ETA])
+        ex = ws.exemplar
+        for i in range(n):
+            ex[i] = dth[i]
+        if ip[I_REPEL] != 0:
+            repel(a1, xt, dth, slap, fp[F_REP_DECAY])
+            for i in range(n):
+                ex[i] += a1.rep_out[i]
+        _train_at(xt, theta0, ex, mem, eta, fp, ip, kv, ws, obs, constrain, arm, pull)
     return CODE_OK, nadj
 
 
 @njit(cache=True)
-def propose_step(theta, hx, hy, tx, ty, sx, sy, on_line, arm, mem, fp, ip, kv, rng, ws, cmd, acc):
+def propose_step(theta, hx, hy, tx, ty, sx, sy, on_line, arm, mem, a1, fp, ip, kv, rng, ws, cmd, acc):
     """One step's choice, the same on both paths (kinematic_segment; ArtformsPlanner.propose around
     an external plant): the segment's progress noted, the aim point on the line (the target once
     stalled), the line guard, then plan_step. Returns plan_step's (status, source); a step with no
@@ -1045,7 +1097,7 @@ def propose_step(theta, hx, hy, tx, ty, sx, sy, on_line, arm, mem, fp, ip, kv, r
     sx, sy          float       where the segment's straight line starts (lu)
     on_line         bool        the step belongs to a segment begun on that line (else it aims at
                                 the target, unguarded)
-    arm, mem, fp, ip, kv, rng, ws, cmd, acc   as plan_step
+    arm, mem, a1, fp, ip, kv, rng, ws, cmd, acc   as plan_step
     """
     dist = np.sqrt((tx - hx) * (tx - hx) + (ty - hy) * (ty - hy))
     if note_progress(ws.prog, dist, fp[F_STEP], ip[I_STALL]) or not on_line:
@@ -1054,24 +1106,26 @@ def propose_step(theta, hx, hy, tx, ty, sx, sy, on_line, arm, mem, fp, ip, kv, r
         ax, ay = aim_point(sx, sy, tx, ty, hx, hy, fp[F_LOOK])
     if on_line:
         guard_line(ws.prog, theta, arm, sx, sy, tx, ty, hx, hy, kv, fp, ip[I_STALL], ws)
-    status, src = plan_step(theta, hx, hy, ax, ay, arm, mem, fp, ip, kv, rng, ws, cmd, acc)
+    status, src = plan_step(theta, hx, hy, ax, ay, arm, mem, a1, fp, ip, kv, rng, ws, cmd, acc)
     if status != STATUS_OK:
         acc[A_NOMOVE] += 1.0
     return status, src
 
 
 @njit(cache=True)
-def learn_step(theta0, h0x, h0y, theta1, h1x, h1y, tx, ty, heuristic, arm, mem, fp, ip, kv, ws, obs, acc):
+def learn_step(theta0, h0x, h0y, theta1, h1x, h1y, tx, ty, heuristic, arm, mem, a1, fp, ip, kv, ws, obs, acc):
     """What a step did, learned and measured, the same on both paths: train_step with the
     direction to the target from the hand before the step (``ws.xd``'s when the hand is on it),
     the step's code, clearance and metrics into ``acc`` against the desired context ``ws.xd``
-    (propose_step's). Returns train_step's code.
+    (propose_step's). With ARTFORMS-1's inhibitor or repeller on, SLAP is the step's putting a
+    link inside a presented obstacle (clearance < 0 with the retina holding obstacles); a trained
+    SLAP step is counted as CODE_SLAP. Returns train_step's code.
 
     theta0, h0x, h0y    float64[n], float, float  posture and hand before the step (rad, lu)
     theta1, h1x, h1y    float64[n], float, float  posture and hand after it
     tx, ty              float       target (lu)
     heuristic           bool        the move came from a heuristic (metrics)
-    arm, mem, fp, ip, kv, ws, obs   as train_step; ``ws.inv_q`` and the LTM's generalization
+    arm, mem, a1, fp, ip, kv, ws, obs   as train_step; ``ws.inv_q`` and the LTM's generalization
                                     (``ws.addr``'s length) weigh the slew rate
     acc                 float64[ACC_SIZE]  the segment's metrics accumulator
     """
@@ -1084,10 +1138,14 @@ def learn_step(theta0, h0x, h0y, theta1, h1x, h1y, tx, ty, heuristic, arm, mem, 
     else:
         dx = ws.xd[0]
         dy = ws.xd[1]
-    code, nadj = train_step(theta0, h0x, h0y, theta1, h1x, h1y, dx, dy, tx, ty, mem, fp, ip, kv, ws, obs, arm)
+    clear = clearance(theta1, arm.links, ws.pts, obs) if obs.state[OBS_COUNT] > 0 else np.inf
+    slap = (ip[I_INHIBIT] != 0 or ip[I_REPEL] != 0) and obs.state[OBS_ACTIVE] != 0 and clear < 0.0
+    code, nadj = train_step(theta0, h0x, h0y, theta1, h1x, h1y, dx, dy, tx, ty, mem, a1, fp, ip, kv, ws, obs, arm, slap)
     count_code(acc, code)
+    if slap and code == CODE_OK:
+        count_code(acc, CODE_SLAP)
     if obs.state[OBS_COUNT] > 0:
-        accumulate_obstacles(acc, clearance(theta1, arm.links, ws.pts, obs), nadj)
+        accumulate_obstacles(acc, clear, nadj)
     # ws.dth: the step's joint change, which train_step leaves there
     accumulate_step(acc, theta1, ws.dth, h1x - h0x, h1y - h0y, dx, dy, heuristic, kv, ws.xd, ws.prev_x, ws.inv_q,
                     ws.addr.shape[0])
@@ -1128,7 +1186,7 @@ def settle_metrics(theta0, h0x, h0y, theta1, h1x, h1y, tx, ty, arm, kv, ws, obs,
 
 
 @njit(cache=True)
-def kinematic_segment(theta, sx, sy, tx, ty, max_steps, arm, ratchet, engaged, mem, fp, ip, kv, rng, ws, obs, acc):
+def kinematic_segment(theta, sx, sy, tx, ty, max_steps, arm, ratchet, engaged, mem, a1, fp, ip, kv, rng, ws, obs, acc):
     """Run one path segment on a kinematic plant (joint stops, ratchet): propose_step, the move
     clamped to the stops, learn_step. ``theta`` is updated in place. Returns (completed,
     steps_taken).
@@ -1141,6 +1199,7 @@ def kinematic_segment(theta, sx, sy, tx, ty, max_steps, arm, ratchet, engaged, m
     ratchet         bool        the seed's ratchet is on
     engaged         bool[1]     the ratchet's state, updated
     mem             CMACArrays  the LTM (trained)
+    a1              Artforms1Layers  ARTFORMS-1's inhibitor and repeller (used and trained when on)
     fp, ip          float64[N_FP], int64[N_IP]  parameters (index table above)
     kv              float64[n-1]  the K vector of eq. 4.7
     rng             uint64[1]   generator state, advanced
@@ -1159,12 +1218,13 @@ def kinematic_segment(theta, sx, sy, tx, ty, max_steps, arm, ratchet, engaged, m
         if dist <= acura:
             return True, steps
         steps += 1
-        status, src = propose_step(theta, hx, hy, tx, ty, sx, sy, True, arm, mem, fp, ip, kv, rng, ws, cmd, acc)
+        status, src = propose_step(theta, hx, hy, tx, ty, sx, sy, True, arm, mem, a1, fp, ip, kv, rng, ws, cmd, acc)
         if status != STATUS_OK:
             continue
         clamp_joints(cmd, lo, hi, theta1)
         h1x, h1y = fk(theta1, links)
-        learn_step(theta, hx, hy, theta1, h1x, h1y, tx, ty, src == SOURCE_HEURISTIC, arm, mem, fp, ip, kv, ws, obs, acc)
+        learn_step(theta, hx, hy, theta1, h1x, h1y, tx, ty, src == SOURCE_HEURISTIC, arm, mem, a1, fp, ip, kv, ws, obs,
+                   acc)
         for i in range(n):
             theta[i] = theta1[i]
         if ratchet:
@@ -1215,6 +1275,10 @@ class ArtformsPlanner:
         self._settle: np.ndarray | None = None   # the goal this segment settles into before it starts (arrival_settle)
         self._settle_left = 0
         self._init_obstacle_layer(cfg)
+        # ARTFORMS-1's layers (core/artforms1.py): None unless dontinhibit / dontrepel is false
+        self.inhibitor: CMAC | None = None if cfg["dontinhibit"] else CMAC(inhibitor_config(cfg))
+        self.repeller: CMAC | None = None if cfg["dontrepel"] else CMAC(repeller_config(cfg))
+        self._a1: Artforms1Layers = layers_record(cfg, self.inhibitor, self.repeller)
 
     # -- obstacle layer (section 5.3) ---------------------------------------------------------
     def _init_obstacle_layer(self, cfg: Config) -> None:
@@ -1420,8 +1484,8 @@ class ArtformsPlanner:
                             settle=True)
         start = self.segment_start if on_line else tgt
         status, src = propose_step(th, float(h[0]), float(h[1]), float(tgt[0]), float(tgt[1]), float(start[0]),
-                                   float(start[1]), on_line, self.arm.arrays, self.ltm.arrays, self.fp, self.ip, self.kv,
-                                   self.rng, self.ws, self._cmd, self.acc)
+                                   float(start[1]), on_line, self.arm.arrays, self.ltm.arrays, self._a1, self.fp, self.ip,
+                                   self.kv, self.rng, self.ws, self._cmd, self.acc)
         return Proposal(command=self._cmd.copy() if status == STATUS_OK else th.copy(), ok=status == STATUS_OK,
                         heuristic=src == SOURCE_HEURISTIC, direction=self.ws.xd[:2].copy())
 
@@ -1442,8 +1506,8 @@ class ArtformsPlanner:
         self.ws.xd[:2] = proposal.direction
         self.ws.xd[2:] = t0
         code = learn_step(t0, float(h0[0]), float(h0[1]), t1, float(h1[0]), float(h1[1]), float(tgt[0]), float(tgt[1]),
-                          bool(proposal.heuristic), self.arm.arrays, self.ltm.arrays, self.fp, self.ip, self.kv, self.ws,
-                          self._obs, self.acc)
+                          bool(proposal.heuristic), self.arm.arrays, self.ltm.arrays, self._a1, self.fp, self.ip, self.kv,
+                          self.ws, self._obs, self.acc)
         self.arm.update_ratchet(t1)
         self.total_steps += 1
         return int(code)
@@ -1452,7 +1516,8 @@ class ArtformsPlanner:
         """Playback training (§4.8.10.1): direct inverse + postural step from a recorded move."""
         code, _ = train_step(np.asarray(theta0, dtype=np.float64), hand0[0], hand0[1],
                              np.asarray(theta1, dtype=np.float64), hand1[0], hand1[1], 0.0, 0.0, NO_TARGET, NO_TARGET,
-                             self.ltm.arrays, self.fp, self._playback_ip(), self.kv, self.ws, self._obs, self.arm.arrays)
+                             self.ltm.arrays, self._a1, self.fp, self._playback_ip(), self.kv, self.ws, self._obs,
+                             self.arm.arrays, False)
         return int(code)
 
     def _playback_ip(self) -> np.ndarray:
@@ -1485,8 +1550,8 @@ class ArtformsPlanner:
         self._engaged[0] = self.arm.ratchet_engaged
         done, steps = kinematic_segment(theta, float(start[0]), float(start[1]), float(tgt[0]), float(tgt[1]),
                                         int(max_steps or self.cfg["max_steps_per_segment"]), self.arm.arrays,
-                                        bool(self.cfg["ratchet"]), self._engaged, self.ltm.arrays, self.fp, self.ip,
-                                        self.kv, self.rng, self.ws, self._obs, self.acc)
+                                        bool(self.cfg["ratchet"]), self._engaged, self.ltm.arrays, self._a1, self.fp,
+                                        self.ip, self.kv, self.rng, self.ws, self._obs, self.acc)
         self.arm.ratchet_engaged = bool(self._engaged[0])
         self.total_steps += int(steps)
         return bool(done), int(steps) + settled
@@ -1498,22 +1563,48 @@ class ArtformsPlanner:
         p = Path(memory_path)
         return p.with_name(p.stem + ".kfield" + p.suffix)
 
+    @staticmethod
+    def inhibitor_path(memory_path: str | Path) -> Path:
+        """Where ARTFORMS-1's inhibitor is kept beside an LTM file (the seed's cmac_name.* files)."""
+        p = Path(memory_path)
+        return p.with_name(p.stem + ".inhibitor" + p.suffix)
+
+    @staticmethod
+    def repeller_path(memory_path: str | Path) -> Path:
+        """Where ARTFORMS-1's repeller is kept beside an LTM file (the seed's EXAMPLE.REP)."""
+        p = Path(memory_path)
+        return p.with_name(p.stem + ".repeller" + p.suffix)
+
     def save_memory(self, path: str | Path, metadata: dict | None = None) -> Path:
-        """Atomically save the LTM to ``path`` (the arrival goals in its metadata) and, once
-        obstacles have shaped it, the K-CMAC beside it (``k_field_path``); the retina is a
-        short-term memory and is not saved."""
+        """Atomically save the LTM to ``path`` (the arrival goals in its metadata), once obstacles
+        have shaped it the K-CMAC beside it (``k_field_path``), and ARTFORMS-1's inhibitor and
+        repeller beside it when they are built (``inhibitor_path``, ``repeller_path``); the retina
+        is a short-term memory and is not saved."""
         meta = dict(metadata or {})
         if len(self.arrivals):
             meta[ARRIVAL_KEY] = self.arrivals.to_metadata()
         out = self.ltm.save(path, metadata=meta)
         if self.kcmac.memory_vectors() > 0:
             self.kcmac.save(self.k_field_path(path), metadata=metadata)
+        if self.inhibitor is not None:
+            self.inhibitor.save(self.inhibitor_path(path), metadata=metadata)
+        if self.repeller is not None:
+            self.repeller.save(self.repeller_path(path), metadata=metadata)
         return out
+
+    def clear_memory(self) -> None:
+        """Forget what the LTM learned, and ARTFORMS-1's inhibitor and repeller with it (an
+        inhibitor left habituated would keep a new LTM from learning); the K field stays."""
+        self.ltm.clear()
+        for layer in (self.inhibitor, self.repeller):
+            if layer is not None:
+                layer.clear()
 
     @classmethod
     def from_memory(cls, cfg: Config, path: str | Path) -> "ArtformsPlanner":
-        """A planner whose LTM (and K field, if saved) come from ``path``; MemoryFileError when a
-        file is corrupt or was made for another configuration."""
+        """A planner whose LTM (and K field, and ARTFORMS-1's inhibitor and repeller when the
+        configuration builds them, if saved) come from ``path``; MemoryFileError when a file is
+        corrupt or was made for another configuration."""
         planner = cls(cfg, ltm=CMAC.load(path, expect=ltm_config(cfg)))
         saved = CMAC.read_header(path).get("metadata", {}).get(ARRIVAL_KEY)
         if saved is not None:
@@ -1522,6 +1613,10 @@ class ArtformsPlanner:
         if kpath.is_file():
             k = CMAC.load(kpath, expect=planner.kcmac.config)
             planner.kcmac.weights[:], planner.kcmac.counts[:] = k.weights, k.counts
+        for layer, lpath in ((planner.inhibitor, cls.inhibitor_path(path)), (planner.repeller, cls.repeller_path(path))):
+            if layer is not None and lpath.is_file():
+                saved_layer = CMAC.load(lpath, expect=layer.config)
+                layer.weights[:], layer.counts[:], layer.bitmap[:] = saved_layer.weights, saved_layer.counts, saved_layer.bitmap
         return planner
 
     def local_experience(self, theta: np.ndarray, direction: np.ndarray) -> float:
