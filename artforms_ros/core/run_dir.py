@@ -18,8 +18,8 @@ __all__ = ["RUN_FILES", "RUN_MANIFEST", "describe_run", "missing_dirs", "prepare
 
 
 #: what a run leaves in its output directory (what --force removes)
-RUN_FILES = ("metrics.csv", "summary.json", "memory.npz", "memory.kfield.npz", "task.json",
-             "servo_feedforward.npz")
+RUN_FILES = ("metrics.csv", "summary.json", "memory.npz", "memory.kfield.npz", "memory.inhibitor.npz",
+             "memory.repeller.npz", "task.json", "servo_feedforward.npz")
 #: what artforms run ran in the directory (not a sign of a run by itself: a run that stopped at
 #: start-up leaves it, and the next one may take the directory); --force removes it too
 RUN_MANIFEST = "run.json"

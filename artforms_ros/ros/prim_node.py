@@ -415,7 +415,7 @@ class PrimNode(Node):
 
     def _srv_clear(self, request, response):
         before = self.planner.ltm.memory_vectors()
-        self.planner.ltm.clear()
+        self.planner.clear_memory()   # ARTFORMS-1's inhibitor and repeller with it
         self._memory_edits += 1
         response.success = True
         response.message = f"memory cleared ({before} vectors before; {self.memory_path} keeps the old memory until " \
