@@ -178,8 +178,28 @@ SCHEMA: tuple[ParamSpec, ...] = spec_table((
       "such an escape move is taken); <= phi_90 turns the escape off (the seed has none)", "deg", 0.0, 180.0),
     P("noise", 0.0, "float", "variance of the uniform white noise added to the critics' dot product, as a "
       "fraction of cos(phi_0) - cos(phi_90) (section 4.8.12)", "", 0.0, 10.0, arm_ini="noise", change=Change.RUNTIME),
-    P("no_adaptive_critic", False, "bool", "disable the training critic on LTM moves", "",
+    P("no_adaptive_critic", False, "bool", "disable the training critic on LTM moves (ARM.INI's 'no_adaptive "
+      "critic'; which forward model the critics use is adaptive_critic's choice)", "",
       arm_ini="no_adaptive critic", change=Change.RUNTIME),
+    # --- the adaptive critic (section 6.3.1, Fig. 6.1; docs/adaptive_critic.md) ------------------
+    P("adaptive_critic", False, "bool", "false = the critics and the AGC predict a move's hand step with the "
+      "analytic forward model (the link lengths), as the seed's experiments did; true = with a learned forward "
+      "model CMAC (posture -> hand Jacobian, trained after every executed step on what the arm did) whose cone is "
+      "widened by a confidence CMAC, phi_90adj = 180 - sigma * 180 + sigma * phi_90 (section 6.3.1); the planner "
+      "then reads no link lengths, and the keys that need them (stall_steps, line_guard, arrival_goals, "
+      "arrival_settle, postural_projection, postural_null_ratio, agc_max_gain_range, obstacles) are refused. "
+      "Independent of no_adaptive_critic, which turns the training critic off", "", change=Change.READ_ONLY),
+    P("critic_general", 64, "int", "the adaptive critic's generalization (cells per receptive field) of its "
+      "forward model and confidence CMACs, over the posture with the LTM's joint quantization", "cells", 1, 4096,
+      change=Change.READ_ONLY),
+    P("critic_eta", 0.5, "float", "the adaptive critic's forward model learning rate (toward the Jacobian that "
+      "predicts the executed step exactly)", "", 1e-6, 1.0, change=Change.RUNTIME),
+    P("confidence_eta", 0.1, "float", "the adaptive critic's confidence learning rate (toward max(0, 1 - |prediction "
+      "error| / |hand step|); the seed leaves the measure open)", "", 1e-6, 1.0, change=Change.RUNTIME),
+    P("critic_max_gain", 4.0, "float", "with adaptive_critic: a move the AGC would scale by more than this on the "
+      "learned forward model is taken at this gain instead of refused (a young model underestimates hand steps; "
+      "refusing them, the arm would execute nothing and the model never learn); measured 2, 4, 10 on the shipped "
+      "arms, docs/adaptive_critic.md", "", 1.0, 1e9, change=Change.RUNTIME),
     P("teacher", 0, "int", "training context: 0 = observed (direct inverse), 1 = desired, 2 = both", "",
       choices=(0, 1, 2), arm_ini="teacher", change=Change.RUNTIME),
     # --- task / experiment ---------------------------------------------------------------
@@ -319,7 +339,8 @@ def planner_memory_bytes(cfg: Mapping[str, Any]) -> int:
     n = int(cfg["num_joints"])
     per = lambda outputs: 8 * outputs + 4 + 1   # noqa: E731
     a1 = (0 if cfg["dontinhibit"] else per(1)) + (0 if cfg["dontrepel"] else per(n))   # ARTFORMS-1's layers
-    return int(cfg["memsize"]) * (per(n) + per(n - 1) + a1) + int(cfg["retina_memsize"]) * per(1)
+    ac = per(2 * n) + per(1) if cfg.get("adaptive_critic") else 0   # the adaptive critic's two CMACs
+    return int(cfg["memsize"]) * (per(n) + per(n - 1) + a1 + ac) + int(cfg["retina_memsize"]) * per(1)
 
 
 def make_config(values: Mapping[str, Any] | None = None, *, source: str = "configuration") -> Config:
@@ -373,7 +394,35 @@ def make_config(values: Mapping[str, Any] | None = None, *, source: str = "confi
     if "cmac_seed" not in values:
         cfg["cmac_seed"] = cfg["seed"] % 2**31
     _check_kv_schedule(cfg)
+    _check_adaptive_critic(cfg)
     return Config(cfg)
+
+
+#: the keys whose planner parts use the arm's model (the link lengths) outside the critics and the
+#: AGC, which the adaptive critic does not replace: each with its off value and what needs the links
+MODEL_KEYS: tuple[tuple[str, Any, str], ...] = (
+    ("stall_steps", 0, "the stall detour (a resolved-rate step) and the reconfiguration (a posture search) use the "
+     "Jacobian and forward kinematics"),
+    ("line_guard", 0.0, "the line guard follows the line on the arm's model before it takes over"),
+    ("arrival_goals", False, "the arrival check follows each line on the arm's model"),
+    ("arrival_settle", 0, "settling holds the hand by least-squares corrections on the arm's model"),
+    ("postural_projection", "none", "the postural training step is projected with the Jacobian"),
+    ("postural_null_ratio", 0.0, "the null-space bound of a stored move uses the Jacobian"),
+    ("agc_max_gain_range", 0.0, "the range AGC splits a recall with the Jacobian"),
+    ("obstacles", [], "the retina and the clearance need the elbows' positions"),
+)
+
+
+def _check_adaptive_critic(cfg: dict[str, Any]) -> None:
+    """With adaptive_critic the planner reads no link lengths: refuse the keys that need them."""
+    if not cfg["adaptive_critic"]:
+        return
+    on = [(k, off, why) for k, off, why in MODEL_KEYS if cfg[k] != off]
+    if on:
+        k, off, why = on[0]
+        raise ConfigError(f"adaptive_critic: true replaces the link lengths with a learned forward model, but "
+                          f"{k} = {cfg[k]!r} needs them ({why}); set {k}: {off!r} or adaptive_critic: false"
+                          + (f" (also to turn off: {', '.join(o[0] for o in on[1:])})" if len(on) > 1 else ""))
 
 
 def _check_kv_schedule(cfg: dict[str, Any]) -> None:

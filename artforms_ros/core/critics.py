@@ -7,7 +7,8 @@ zero-mean uniform noise is added to that dot product (section 4.8.12: variance s
 (cos(phi_0) - cos(phi_90)), ARM.INI's "heating value"), the noisy reading clipped to [-1, 1].
 The AGC scales a joint move until the
 predicted hand step is within [agc_low, agc_high] step lengths, assuming local linearity
-(Appendix C).
+(Appendix C). With the adaptive critic (core/adaptive_critic.py) the hand step is predicted by
+its learned forward model instead (:func:`model_step`, ``use_jac``).
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from artforms_ros.core.adaptive_critic import widened_cos90
 from artforms_ros.core.arm import fk
 from artforms_ros.core.rng import uniform
 
@@ -44,6 +46,24 @@ def cone_critic(dx, dy, sx, sy, cos_phi0, cos_phi90, noise_amp, rng):
         c += noise_amp * (2.0 * uniform(rng) - 1.0)
         c = min(max(c, -1.0), 1.0)
     return cos_phi90 - 1e-12 <= c <= cos_phi0 + 1e-12
+
+
+@njit(cache=True)
+def critic_accepts(dx, dy, sx, sy, cos_phi0, cos_phi90, noise_amp, rng, adaptive, sigma):
+    """The critic's verdict on the predicted hand step (sx, sy): :func:`cone_critic`, or with
+    ``adaptive`` (the adaptive critic, core/adaptive_critic.py) the cone widened by the confidence
+    ``sigma``, phi_90adj = 180 - sigma * 180 + sigma * phi_90; a naive critic (sigma = 0) lets any
+    move pass, also one whose step its forward model cannot predict (seed §6.3.1).
+
+    dx, dy, sx, sy, cos_phi0, cos_phi90, noise_amp, rng   as :func:`cone_critic`
+    adaptive        bool           the adaptive critic judges
+    sigma           float          its confidence at the posture, in [0, 1] (read with ``adaptive``)
+    """
+    if adaptive:
+        if sigma <= 0.0:
+            return True
+        cos_phi90 = widened_cos90(cos_phi90, sigma)
+    return cone_critic(dx, dy, sx, sy, cos_phi0, cos_phi90, noise_amp, rng)
 
 
 @njit(cache=True)
@@ -105,30 +125,96 @@ def agc_part(theta, hx, hy, keep, dth, links, lo, hi, step, agc_low, agc_high, i
     dth             float64[n]     the part that is scaled (rad), in place
     trial           float64[n]     out: theta + keep + dth within the stops (rad)
     """
+    return agc_model(theta, hx, hy, keep, dth, links, np.zeros((2, 0)), False, lo, hi, step, agc_low, agc_high,
+                     iterations, max_gain, np.inf, trial)
+
+
+@njit(cache=True)
+def model_step(theta, trial, hx, hy, links, jac, use_jac):
+    """The hand step (sx, sy) lu the model predicts for moving from ``theta`` (hand at (hx, hy)) to
+    ``trial``: the analytic forward model fk(trial) - hand, or with ``use_jac`` the adaptive
+    critic's forward model, jac (trial - theta) (core/adaptive_critic.py).
+
+    theta, trial    float64[n]     the posture and the predicted posture after the move (rad)
+    hx, hy          float          the hand at theta (lu)
+    links           float64[n]     link lengths (lu; not read with ``use_jac``)
+    jac             float64[2, n]  the forward model's Jacobian at theta (lu / rad; read with ``use_jac``)
+    use_jac         bool           predict with ``jac`` instead of the links
+    """
+    if use_jac:
+        sx = 0.0
+        sy = 0.0
+        for i in range(theta.shape[0]):
+            d = trial[i] - theta[i]
+            sx += jac[0, i] * d
+            sy += jac[1, i] * d
+        return sx, sy
+    x, y = fk(trial, links)
+    return x - hx, y - hy
+
+
+@njit(cache=True)
+def model_empty(jac):
+    """True when the forward model's Jacobian ``jac`` (float64[2, n]) is zero: it has no data there."""
+    for j in range(jac.shape[1]):
+        if jac[0, j] != 0.0 or jac[1, j] != 0.0:
+            return False
+    return True
+
+
+@njit(cache=True)
+def agc_model(theta, hx, hy, keep, dth, links, jac, use_jac, lo, hi, step, agc_low, agc_high, iterations, max_gain,
+              cap, trial):
+    """:func:`agc_part` with the hand step predicted by :func:`model_step`: the analytic forward
+    model, or with ``use_jac`` the adaptive critic's. A forward model with no data at ``theta``
+    (:func:`model_empty`) cannot scale: the move is taken as it is (AGC_OK, predicted step (0, 0);
+    the adaptive critic's naive cone lets it pass, docs/adaptive_critic.md). A move that needs a
+    total gain above ``cap`` (but within ``max_gain``) is taken at the gain ``cap`` (AGC_OK, its
+    predicted step returned): a young forward model that underestimates the hand step would
+    otherwise refuse every move, and the arm, executing none, would teach it nothing.
+
+    theta, hx, hy, keep, dth, links, lo, hi, step, agc_low, agc_high, iterations, max_gain, trial
+                    as :func:`agc_part` (``links`` not read with ``use_jac``)
+    jac             float64[2, n] or float64[2, 0]  the forward model's Jacobian at theta (lu / rad)
+    use_jac         bool           predict with ``jac``
+    cap             float          critic_max_gain with the adaptive critic; inf: no cap (the analytic AGC)
+    """
     n = theta.shape[0]
     sx = 0.0
     sy = 0.0
     gain = 1.0
     part = keep.shape[0] > 0
-    for _ in range(iterations):
+    for it in range(iterations):
         if part:
             for i in range(n):
                 trial[i] = keep[i] + dth[i]
             predict_posture(theta, trial, lo, hi, trial)
         else:
             predict_posture(theta, dth, lo, hi, trial)
-        x, y = fk(trial, links)
-        sx = x - hx
-        sy = y - hy
+        if use_jac and it == 0 and model_empty(jac):
+            return AGC_OK, 0.0, 0.0
+        sx, sy = model_step(theta, trial, hx, hy, links, jac, use_jac)
         L = np.sqrt(sx * sx + sy * sy)
         if L < 1e-9 * step:
             return AGC_ZERO, sx, sy
         if agc_low * step <= L <= agc_high * step:
             return AGC_OK, sx, sy
         f = step / L
-        gain *= f
-        if gain > max_gain:
+        if gain * f > max_gain:
             return AGC_NO_FIT, sx, sy
+        if gain * f > cap:
+            f = cap / gain
+            for i in range(n):
+                dth[i] *= f
+            if part:
+                for i in range(n):
+                    trial[i] = keep[i] + dth[i]
+                predict_posture(theta, trial, lo, hi, trial)
+            else:
+                predict_posture(theta, dth, lo, hi, trial)
+            sx, sy = model_step(theta, trial, hx, hy, links, jac, use_jac)
+            return AGC_OK, sx, sy
+        gain *= f
         for i in range(n):
             dth[i] *= f
     return AGC_NO_FIT, sx, sy
@@ -148,14 +234,26 @@ def stop_share(theta, hx, hy, dth, links, lo, hi, tmp):
     lo, hi      float64[n]  joint stops (rad); a joint already past one may stay there
     tmp         float64[n]  scratch
     """
+    return stop_share_model(theta, hx, hy, dth, links, np.zeros((2, 0)), False, lo, hi, tmp)
+
+
+@njit(cache=True)
+def stop_share_model(theta, hx, hy, dth, links, jac, use_jac, lo, hi, tmp):
+    """:func:`stop_share` with the hand steps predicted by :func:`model_step` (the analytic forward
+    model, or with ``use_jac`` the adaptive critic's).
+
+    theta, hx, hy, dth, links, lo, hi, tmp   as :func:`stop_share` (``links`` not read with ``use_jac``)
+    jac             float64[2, n] or float64[2, 0]  the forward model's Jacobian at theta (lu / rad)
+    use_jac         bool           predict with ``jac``
+    """
     if not predict_posture(theta, dth, lo, hi, tmp):
         return 1.0
-    x, y = fk(tmp, links)
-    stopped = np.sqrt((x - hx) ** 2 + (y - hy) ** 2)
+    x, y = model_step(theta, tmp, hx, hy, links, jac, use_jac)
+    stopped = np.sqrt(x * x + y * y)
     for i in range(theta.shape[0]):
         tmp[i] = theta[i] + dth[i]
-    x, y = fk(tmp, links)
-    free = np.sqrt((x - hx) ** 2 + (y - hy) ** 2)
+    x, y = model_step(theta, tmp, hx, hy, links, jac, use_jac)
+    free = np.sqrt(x * x + y * y)
     if stopped <= 1e-12 * max(free, 1e-300):
         return np.inf
     return max(free / stopped, 1.0)

@@ -29,37 +29,53 @@ BERKINBLITT = 6
 
 
 @njit(cache=True)
-def _berkinblitt(theta, links, dx, dy, pts, jac, out):
+def _berkinblitt(theta, links, jac_known, dx, dy, pts, jac, out):
     """The Berkinblitt synergy's suggestion for the hand direction (dx, dy) at ``theta`` into ``out``.
 
     theta           float64[n]     posture (rad)
-    links           float64[n]     link lengths (lu)
+    links           float64[n]     link lengths (lu; not read when ``jac_known``)
+    jac_known       bool           ``jac`` already holds the hand Jacobian at theta (the adaptive
+                                   critic's forward model); else it is computed from the links
     dx, dy          float          the desired unit hand direction
-    pts, jac        float64[n+1, 2], float64[2, n]  scratch
+    pts, jac        float64[n+1, 2], float64[2, n]  scratch (``jac`` read only when ``jac_known``)
     out             float64[n]     out: the suggested joint move (rad)
     """
-    jacobian(theta, links, pts, jac)
+    if not jac_known:
+        jacobian(theta, links, pts, jac)
     for j in range(theta.shape[0]):
         out[j] = jac[0, j] * dx + jac[1, j] * dy
 
 
 @njit(cache=True)
 def suggest(mode, theta, links, dx, dy, max_step, rng, pts, jac, out):
-    """Write the heuristic joint move of ``mode`` to ``out``; returns a failure code.
+    """Write the heuristic joint move of ``mode`` to ``out``; returns a failure code
+    (:func:`suggest_model` with the Jacobian computed from the links).
+
+    mode, theta, links, dx, dy, max_step, rng, pts, jac, out   as :func:`suggest_model`
+    """
+    return suggest_model(mode, theta, links, False, dx, dy, max_step, rng, pts, jac, out)
+
+
+@njit(cache=True)
+def suggest_model(mode, theta, links, jac_known, dx, dy, max_step, rng, pts, jac, out):
+    """Write the heuristic joint move of ``mode`` to ``out``; returns a failure code. Modes 4 and 6
+    use the hand Jacobian: from the links, or with ``jac_known`` the one ``jac`` holds (the
+    adaptive critic's forward model, core/adaptive_critic.py); the others use no model.
 
     mode     int          heuristic mode 0..6 (module docstring; BERKINBLITT = 6)
     theta    float64[n]   posture (rad)
-    links    float64[n]   link lengths (lu)
+    links    float64[n]   link lengths (lu; not read when ``jac_known``)
+    jac_known bool        ``jac`` holds the hand Jacobian at theta (modes 4, 6 read it)
     dx, dy   float        desired unit hand direction
     max_step float        largest joint change (rad)
     rng      uint64[1]  generator state (rng.make_state), advanced
     pts      float64[n+1, 2]  scratch: joint positions (lu)
-    jac      float64[2, n]    scratch: hand Jacobian (lu / rad)
+    jac      float64[2, n]    scratch: hand Jacobian (lu / rad); given when ``jac_known``
     out      float64[n]   the suggested move (rad)
     """
     n = theta.shape[0]
     if mode == BERKINBLITT:
-        _berkinblitt(theta, links, dx, dy, pts, jac, out)
+        _berkinblitt(theta, links, jac_known, dx, dy, pts, jac, out)
         m = 0.0
         for j in range(n):
             m = max(m, abs(out[j]))
@@ -93,7 +109,7 @@ def suggest(mode, theta, links, dx, dy, max_step, rng, pts, jac, out):
             rest[j] = base * uniform(rng)
         rest.sort()
         if mode == 4:
-            _berkinblitt(theta, links, dx, dy, pts, jac, out)  # only its base sign is used
+            _berkinblitt(theta, links, jac_known, dx, dy, pts, jac, out)  # only its base sign is used
             bs = 1.0 if out[0] >= 0.0 else -1.0
         else:
             bs = sign(rng)

@@ -57,9 +57,13 @@ from artforms_ros.core.config import Config
 from artforms_ros.core.constraints import (MAX_OBSTACLES, N_OBS_FP, N_OBS_STATE, OBS_ACTIVE, OBS_COUNT, OFP_K_GAIN, OFP_THRESHOLD,
                           ObstacleLayer, clearance, local_k, obstacle_step, postural_step, posture_optimal_step,
                           residual_sq_sum)
-from artforms_ros.core.critics import AGC_NO_FIT, AGC_OK, AGC_ZERO, agc, agc_part, cone_critic, stop_share
+from artforms_ros.core.adaptive_critic import (AdaptiveCritic, confidence_config, critic_record, fm_learn, fm_read,
+                                              forward_model_config)
+from artforms_ros.core.arm import ArmArrays
+from artforms_ros.core.critics import (AGC_NO_FIT, AGC_OK, AGC_ZERO, agc_model, cone_critic, critic_accepts,
+                                       stop_share_model)
 from artforms_ros.core.errors import JointStateError, MemoryFileError, TargetError
-from artforms_ros.core.heuristics import suggest
+from artforms_ros.core.heuristics import suggest_model
 from artforms_ros.core.metrics import (A_NOMOVE, CODE_DETOUR, CODE_ESCAPE, CODE_HEURISTICS_FAILED, CODE_LTM_AGC_FAILED, CODE_LTM_CRITIC,
                       CODE_NO_DATA, CODE_NO_HAND_MOTION, CODE_NO_JOINT_MOTION, CODE_NO_UNIT_STEP, CODE_OK,
                       CODE_OUTSIDE_CONE, CODE_RECONFIGURE, CODE_SETTLE, CODE_SLAP, CODE_ZERO_SUGGESTION, SegmentMetrics, accumulate_obstacles, accumulate_step,
@@ -95,6 +99,9 @@ from artforms_ros.core.rng import make_state
 # | F_AGC_RANGE    | agc_max_gain_range (0: off)                    | 1           |
 # | F_INH_ETA      | inhibitor_eta (ARTFORMS-1's inhibitor, toward 1) | 1           |
 # | F_REP_DECAY    | repeller_decay (ARTFORMS-1's repeller, toward 0) | 1           |
+# | F_AC_GAIN      | critic_max_gain with adaptive_critic, else inf  | 1           |
+# | F_AC_ETA       | critic_eta (the adaptive critic's forward model)  | 1           |
+# | F_CONF_ETA     | confidence_eta (the adaptive critic's confidence) | 1           |
 F_AGC_THR = 0
 F_AGC_LO = 1
 F_AGC_HI = 2
@@ -118,7 +125,10 @@ F_GUARD = 19
 F_AGC_RANGE = 20
 F_INH_ETA = 21
 F_REP_DECAY = 22
-N_FP = 23
+F_AC_GAIN = 23
+F_AC_ETA = 24
+F_CONF_ETA = 25
+N_FP = 26
 #
 # ip: int64[N_IP]
 # | index           | from the configuration                              |
@@ -136,6 +146,7 @@ N_FP = 23
 # | I_STALL         | stall_steps (0: never detour)                       |
 # | I_INHIBIT       | 0 if dontinhibit else 1 (ARTFORMS-1's inhibitor)    |
 # | I_REPEL         | 0 if dontrepel else 1 (ARTFORMS-1's repeller)       |
+# | I_ADAPTIVE      | 1 if adaptive_critic (core/adaptive_critic.py) else 0 |
 I_HMODE = 0
 I_FALLBACK = 1
 I_HTRIES = 2
@@ -149,7 +160,8 @@ I_PNULL = 9
 I_STALL = 10
 I_INHIBIT = 11
 I_REPEL = 12
-N_IP = 13
+I_ADAPTIVE = 13
+N_IP = 14
 
 NO_TARGET = math.inf   # train_step's target when there is none (playback): never within acura
 SOURCE_LTM = 0
@@ -220,6 +232,9 @@ def parameter_arrays(cfg: Config) -> tuple[np.ndarray, np.ndarray]:
     fp[F_STEP] = cfg["step_length"]
     fp[F_INH_ETA] = cfg["inhibitor_eta"]
     fp[F_REP_DECAY] = cfg["repeller_decay"]
+    fp[F_AC_GAIN] = cfg["critic_max_gain"] if cfg["adaptive_critic"] else math.inf
+    fp[F_AC_ETA] = cfg["critic_eta"]
+    fp[F_CONF_ETA] = cfg["confidence_eta"]
     ip = np.zeros(N_IP, dtype=np.int64)
     ip[I_HMODE] = cfg["heuristic_mode"]
     ip[I_FALLBACK] = cfg["fallback_heuristic_mode"]
@@ -234,6 +249,7 @@ def parameter_arrays(cfg: Config) -> tuple[np.ndarray, np.ndarray]:
     ip[I_STALL] = cfg["stall_steps"]
     ip[I_INHIBIT] = 0 if cfg["dontinhibit"] else 1
     ip[I_REPEL] = 0 if cfg["dontrepel"] else 1
+    ip[I_ADAPTIVE] = 1 if cfg["adaptive_critic"] else 0
     return fp, ip
 
 
@@ -701,15 +717,17 @@ def range_agc(theta, hx, hy, arm, step, fp, ip, ws, y, trial):
     project_null(ws.jac, ws.ddj)
     for i in range(n):
         y[i] = ws.work[i] - ws.ddj[i]
-    return agc_part(theta, hx, hy, ws.ddj, y, links, lo, hi, step, fp[F_AGC_LO], fp[F_AGC_HI], ip[I_AGC_IT] + 1,
-                    fp[F_AGC_RANGE], trial)
+    return agc_model(theta, hx, hy, ws.ddj, y, links, ws.jac, False, lo, hi, step, fp[F_AGC_LO], fp[F_AGC_HI],
+                     ip[I_AGC_IT] + 1, fp[F_AGC_RANGE], np.inf, trial)
 
 
 @njit(cache=True)
-def ltm_step(theta, hx, hy, dx, dy, arm, mem, fp, ip, rng, ws, cmd, acc):
+def ltm_step(theta, hx, hy, dx, dy, arm, mem, ac, fp, ip, rng, ws, cmd, acc):
     """The LTM's move for hand direction (dx, dy) at ``theta`` (plan_step's arguments): the recall
     at context ``ws.xd`` (plus the repeller's output ``ws.stm`` with ARTFORMS-1's repeller on,
-    ``ip[I_REPEL]``), scaled by the AGC to a unit hand step and judged by the training critic.
+    ``ip[I_REPEL]``), scaled by the AGC to a unit hand step and judged by the training critic
+    (both with the analytic forward model, or with ``ip[I_ADAPTIVE]`` the adaptive critic's, read
+    at ``theta`` beforehand by adaptive_critic.fm_read).
     Writes ``cmd`` and returns STATUS_OK, or counts why not and returns STATUS_NO_MOVE.
 
     theta           float64[n]     posture (rad)
@@ -717,6 +735,7 @@ def ltm_step(theta, hx, hy, dx, dy, arm, mem, fp, ip, rng, ws, cmd, acc):
     dx, dy          float          the desired unit hand direction
     arm             ArmArrays      link lengths (lu) and joint stops (rad)
     mem             CMACArrays     the LTM
+    ac              AdaptiveCritic  the adaptive critic: ``ac.jac`` and ``ac.sigma`` at theta (read with it on)
     fp              float64[N_FP]  parameters (index table above)
     ip              int64[N_IP]    parameters (index table above)
     rng             uint64[1]      generator state, advanced
@@ -730,6 +749,9 @@ def ltm_step(theta, hx, hy, dx, dy, arm, mem, fp, ip, rng, ws, cmd, acc):
     y, trial = ws.y, ws.trial
     n = theta.shape[0]
     step = fp[F_STEP]
+    adaptive = ip[I_ADAPTIVE] != 0
+    jac = ac.jac
+    cap = fp[F_AC_GAIN]   # inf with the analytic critic
     cmac_lookup(W, bitmap, tables, ws.xd, ws.addr, ws.act, y)
     if ip[I_REPEL] != 0:
         # the STM's output is summed into the LTM's forward activation (section 3.3, Fig. 3.2)
@@ -756,21 +778,23 @@ def ltm_step(theta, hx, hy, dx, dy, arm, mem, fp, ip, rng, ws, cmd, acc):
         if bounded:
             for i in range(n):
                 ws.work[i] = y[i]     # the recall as recalled, for a second try below
-        st, sx, sy = agc(theta, hx, hy, y, links, lo, hi, step, fp[F_AGC_LO], fp[F_AGC_HI], ip[I_AGC_IT], gmax, trial)
+        st, sx, sy = agc_model(theta, hx, hy, y[:0], y, links, jac, adaptive, lo, hi, step, fp[F_AGC_LO], fp[F_AGC_HI],
+                               ip[I_AGC_IT], gmax, cap, trial)
         if st == AGC_NO_FIT and bounded:
             # ... unless a joint stop is what makes it short: the bound is on the recall's own
             # shortfall; the share of the hand step a stop cuts off may be made up by the other
             # joints (docs/learning.md, change 2)
-            share = stop_share(theta, hx, hy, ws.work, links, lo, hi, trial)
+            share = stop_share_model(theta, hx, hy, ws.work, links, jac, adaptive, lo, hi, trial)
             if share > 1.0:
                 for i in range(n):
                     y[i] = ws.work[i]
-                st, sx, sy = agc(theta, hx, hy, y, links, lo, hi, step, fp[F_AGC_LO], fp[F_AGC_HI], ip[I_AGC_IT],
-                                 min(gmax * share, fp[F_AGC_MAX]), trial)
+                st, sx, sy = agc_model(theta, hx, hy, y[:0], y, links, jac, adaptive, lo, hi, step, fp[F_AGC_LO],
+                                       fp[F_AGC_HI], ip[I_AGC_IT], min(gmax * share, fp[F_AGC_MAX]), cap, trial)
         if st == AGC_NO_FIT and bounded and fp[F_AGC_RANGE] > gmax:
             st, sx, sy = range_agc(theta, hx, hy, arm, step, fp, ip, ws, y, trial)
         if st == AGC_OK:
-            if ip[I_TRAIN_CRITIC] == 0 or cone_critic(dx, dy, sx, sy, fp[F_COS0], fp[F_COS90], fp[F_NOISE], rng):
+            if ip[I_TRAIN_CRITIC] == 0 or critic_accepts(dx, dy, sx, sy, fp[F_COS0], fp[F_COS90], fp[F_NOISE], rng,
+                                                         adaptive, ac.sigma[0]):
                 for i in range(n):
                     cmd[i] = trial[i]
                 return STATUS_OK
@@ -783,7 +807,7 @@ def ltm_step(theta, hx, hy, dx, dy, arm, mem, fp, ip, rng, ws, cmd, acc):
 
 
 @njit(cache=True)
-def plan_step(theta, hx, hy, tx, ty, arm, mem, a1, fp, ip, kv, rng, ws, cmd, acc):
+def plan_step(theta, hx, hy, tx, ty, arm, mem, a1, ac, fp, ip, kv, rng, ws, cmd, acc):
     """Choose the next move. Writes the commanded posture to ``cmd``; returns (status, source):
     STATUS_OK or STATUS_NO_MOVE, SOURCE_LTM or SOURCE_HEURISTIC. ``ws.xd`` holds the desired
     context afterwards; each failure on the way is counted in ``acc`` (metrics.CODE_*).
@@ -795,6 +819,10 @@ def plan_step(theta, hx, hy, tx, ty, arm, mem, a1, fp, ip, kv, rng, ws, cmd, acc
     mem             CMACArrays     the LTM (weights float64[M, n], bitmap, counts, tables)
     a1              Artforms1Layers  ARTFORMS-1's inhibitor and repeller (the repeller is read at ``ws.xd``
                                    into ``ws.stm`` when ``ip[I_REPEL]``)
+    ac              AdaptiveCritic  with ``ip[I_ADAPTIVE]`` the forward model and confidence, read at theta:
+                                   they replace the links in the AGC, the critics, the Jacobian heuristics
+                                   and heuristic_posture's projection (the stall detour, line guard and
+                                   reconfiguration use the links; adaptive_critic refuses their keys)
     fp, ip          float64[N_FP], int64[N_IP]  parameters (index table above)
     kv              float64[n-1]   the K vector of eq. 4.7
     rng             uint64[1]      generator state, advanced
@@ -818,6 +846,9 @@ def plan_step(theta, hx, hy, tx, ty, arm, mem, a1, fp, ip, kv, rng, ws, cmd, acc
     for i in range(n):
         xd[2 + i] = theta[i]
     step = fp[F_STEP]
+    adaptive = ip[I_ADAPTIVE] != 0
+    sigma = fm_read(ac, theta) if adaptive else 0.0
+    cap = fp[F_AC_GAIN]   # inf with the analytic critic
     if stalled(ws.prog, ip[I_STALL]) or ws.prog[2] > 0.5:
         # stalled (the stops hold the hand off the way it was going): the comparator's move, the
         # stop-aware resolved-rate step toward (dx, dy) (the caller aims at the target itself)
@@ -849,11 +880,12 @@ def plan_step(theta, hx, hy, tx, ty, arm, mem, a1, fp, ip, kv, rng, ws, cmd, acc
     else:
         if ip[I_REPEL] != 0:
             repel_recall(a1, xd, ws.stm)
-        if ltm_step(theta, hx, hy, dx, dy, arm, mem, fp, ip, rng, ws, cmd, acc) == STATUS_OK:
+        if ltm_step(theta, hx, hy, dx, dy, arm, mem, ac, fp, ip, rng, ws, cmd, acc) == STATUS_OK:
             return STATUS_OK, SOURCE_LTM
     for t in range(ip[I_HTRIES]):
         mode = ip[I_HMODE] if t == 0 else ip[I_FALLBACK]
-        c = suggest(mode, theta, links, dx, dy, fp[F_MAX_STEP], rng, ws.pts, ws.jac, y)
+        c = suggest_model(mode, theta, links, adaptive, dx, dy, fp[F_MAX_STEP], rng, ws.pts,
+                          ac.jac if adaptive else ws.jac, y)
         if c != CODE_OK:
             count_code(acc, c)
             continue
@@ -863,19 +895,23 @@ def plan_step(theta, hx, hy, tx, ty, arm, mem, a1, fp, ip, kv, rng, ws, cmd, acc
             # the suggestion itself: heuristic moves then do not kink the arm onto its stops
             # (docs/learning.md)
             postural_step(theta, kv, fp[F_GAIN], ws.ddj)
-            jacobian(theta, links, ws.pts, ws.jac)
-            project_null(ws.jac, ws.ddj)
+            if adaptive:
+                project_null(ac.jac, ws.ddj)
+            else:
+                jacobian(theta, links, ws.pts, ws.jac)
+                project_null(ws.jac, ws.ddj)
             m = 0.0
             for i in range(n):
                 m = max(m, abs(ws.ddj[i]))
             f = 1.0 if m <= fp[F_MAX_STEP] else fp[F_MAX_STEP] / m
             for i in range(n):
                 y[i] += f * ws.ddj[i]
-        st, sx, sy = agc(theta, hx, hy, y, links, lo, hi, step, fp[F_AGC_LO], fp[F_AGC_HI], ip[I_AGC_IT], fp[F_AGC_MAX], trial)
+        st, sx, sy = agc_model(theta, hx, hy, y[:0], y, links, ac.jac, adaptive, lo, hi, step, fp[F_AGC_LO], fp[F_AGC_HI],
+                               ip[I_AGC_IT], fp[F_AGC_MAX], cap, trial)
         if st != AGC_OK:
             count_code(acc, CODE_ZERO_SUGGESTION if st == AGC_ZERO else CODE_NO_UNIT_STEP)
             continue
-        if cone_critic(dx, dy, sx, sy, fp[F_COS0], fp[F_COS90], fp[F_NOISE], rng):
+        if critic_accepts(dx, dy, sx, sy, fp[F_COS0], fp[F_COS90], fp[F_NOISE], rng, adaptive, sigma):
             for i in range(n):
                 cmd[i] = trial[i]
             return STATUS_OK, SOURCE_HEURISTIC
@@ -887,12 +923,14 @@ def plan_step(theta, hx, hy, tx, ty, arm, mem, a1, fp, ip, kv, rng, ws, cmd, acc
         # widened to escape_phi_90 (the seed's Lyapunov counter-example, section 4.9: a move
         # that first increases the distance to the target can be the only way on).
         for t in range(ip[I_HTRIES]):
-            c = suggest(ip[I_FALLBACK], theta, links, dx, dy, fp[F_MAX_STEP], rng, ws.pts, ws.jac, y)
+            c = suggest_model(ip[I_FALLBACK], theta, links, adaptive, dx, dy, fp[F_MAX_STEP], rng, ws.pts,
+                              ac.jac if adaptive else ws.jac, y)
             if c != CODE_OK:
                 continue
-            st, sx, sy = agc(theta, hx, hy, y, links, lo, hi, step, fp[F_AGC_LO], fp[F_AGC_HI], ip[I_AGC_IT],
-                             fp[F_AGC_MAX], trial)
-            if st == AGC_OK and cone_critic(dx, dy, sx, sy, fp[F_COS0], fp[F_COS_ESC], fp[F_NOISE], rng):
+            st, sx, sy = agc_model(theta, hx, hy, y[:0], y, links, ac.jac, adaptive, lo, hi, step, fp[F_AGC_LO],
+                                   fp[F_AGC_HI], ip[I_AGC_IT], fp[F_AGC_MAX], cap, trial)
+            if st == AGC_OK and critic_accepts(dx, dy, sx, sy, fp[F_COS0], fp[F_COS_ESC], fp[F_NOISE], rng, adaptive,
+                                               sigma):
                 for i in range(n):
                     cmd[i] = trial[i]
                 count_code(acc, CODE_ESCAPE)
@@ -1085,7 +1123,7 @@ def train_step(theta0, h0x, h0y, theta1, h1x, h1y, dx, dy, tx, ty, mem, a1, fp, 
 
 
 @njit(cache=True)
-def propose_step(theta, hx, hy, tx, ty, sx, sy, on_line, arm, mem, a1, fp, ip, kv, rng, ws, cmd, acc):
+def propose_step(theta, hx, hy, tx, ty, sx, sy, on_line, arm, mem, a1, ac, fp, ip, kv, rng, ws, cmd, acc):
     """One step's choice, the same on both paths (kinematic_segment; ArtformsPlanner.propose around
     an external plant): the segment's progress noted, the aim point on the line (the target once
     stalled), the line guard, then plan_step. Returns plan_step's (status, source); a step with no
@@ -1097,7 +1135,7 @@ def propose_step(theta, hx, hy, tx, ty, sx, sy, on_line, arm, mem, a1, fp, ip, k
     sx, sy          float       where the segment's straight line starts (lu)
     on_line         bool        the step belongs to a segment begun on that line (else it aims at
                                 the target, unguarded)
-    arm, mem, a1, fp, ip, kv, rng, ws, cmd, acc   as plan_step
+    arm, mem, a1, ac, fp, ip, kv, rng, ws, cmd, acc   as plan_step
     """
     dist = np.sqrt((tx - hx) * (tx - hx) + (ty - hy) * (ty - hy))
     if note_progress(ws.prog, dist, fp[F_STEP], ip[I_STALL]) or not on_line:
@@ -1106,20 +1144,22 @@ def propose_step(theta, hx, hy, tx, ty, sx, sy, on_line, arm, mem, a1, fp, ip, k
         ax, ay = aim_point(sx, sy, tx, ty, hx, hy, fp[F_LOOK])
     if on_line:
         guard_line(ws.prog, theta, arm, sx, sy, tx, ty, hx, hy, kv, fp, ip[I_STALL], ws)
-    status, src = plan_step(theta, hx, hy, ax, ay, arm, mem, a1, fp, ip, kv, rng, ws, cmd, acc)
+    status, src = plan_step(theta, hx, hy, ax, ay, arm, mem, a1, ac, fp, ip, kv, rng, ws, cmd, acc)
     if status != STATUS_OK:
         acc[A_NOMOVE] += 1.0
     return status, src
 
 
 @njit(cache=True)
-def learn_step(theta0, h0x, h0y, theta1, h1x, h1y, tx, ty, heuristic, arm, mem, a1, fp, ip, kv, ws, obs, acc):
+def learn_step(theta0, h0x, h0y, theta1, h1x, h1y, tx, ty, heuristic, arm, mem, a1, ac, fp, ip, kv, ws, obs, acc):
     """What a step did, learned and measured, the same on both paths: train_step with the
     direction to the target from the hand before the step (``ws.xd``'s when the hand is on it),
     the step's code, clearance and metrics into ``acc`` against the desired context ``ws.xd``
     (propose_step's). With ARTFORMS-1's inhibitor or repeller on, SLAP is the step's putting a
     link inside a presented obstacle (clearance < 0 with the retina holding obstacles); a trained
-    SLAP step is counted as CODE_SLAP. Returns train_step's code.
+    SLAP step is counted as CODE_SLAP. With ``ip[I_ADAPTIVE]`` the adaptive critic learns the step first
+    (adaptive_critic.fm_learn: what the arm did, the posture before, the joint and hand changes).
+    Returns train_step's code.
 
     theta0, h0x, h0y    float64[n], float, float  posture and hand before the step (rad, lu)
     theta1, h1x, h1y    float64[n], float, float  posture and hand after it
@@ -1127,8 +1167,13 @@ def learn_step(theta0, h0x, h0y, theta1, h1x, h1y, tx, ty, heuristic, arm, mem, 
     heuristic           bool        the move came from a heuristic (metrics)
     arm, mem, a1, fp, ip, kv, ws, obs   as train_step; ``ws.inv_q`` and the LTM's generalization
                                     (``ws.addr``'s length) weigh the slew rate
+    ac                  AdaptiveCritic  the forward model and confidence (trained with ``ip[I_ADAPTIVE]``)
     acc                 float64[ACC_SIZE]  the segment's metrics accumulator
     """
+    if ip[I_ADAPTIVE] != 0:
+        for i in range(theta0.shape[0]):
+            ws.dth[i] = theta1[i] - theta0[i]
+        fm_learn(ac, theta0, ws.dth, h1x - h0x, h1y - h0y, fp[F_AC_ETA], fp[F_CONF_ETA])
     rx = tx - h0x
     ry = ty - h0y
     dist = np.sqrt(rx * rx + ry * ry)
@@ -1186,20 +1231,25 @@ def settle_metrics(theta0, h0x, h0y, theta1, h1x, h1y, tx, ty, arm, kv, ws, obs,
 
 
 @njit(cache=True)
-def kinematic_segment(theta, sx, sy, tx, ty, max_steps, arm, ratchet, engaged, mem, a1, fp, ip, kv, rng, ws, obs, acc):
+def kinematic_segment(theta, sx, sy, tx, ty, max_steps, arm, plant, ratchet, engaged, mem, a1, ac, fp, ip, kv, rng, ws, obs,
+                      acc):
     """Run one path segment on a kinematic plant (joint stops, ratchet): propose_step, the move
     clamped to the stops, learn_step. ``theta`` is updated in place. Returns (completed,
-    steps_taken).
+    steps_taken). The plant (the world: where the hand is) has its own link lengths ``plant``; the
+    planner's model is ``arm`` (its links NaN with the adaptive critic, which reads none).
 
     theta           float64[n]  posture (rad), updated
     sx, sy          float       where the segment's straight line starts (lu; the aim point's line)
     tx, ty          float       target (lu)
     max_steps       int         steps at most
-    arm             ArmArrays   link lengths (lu) and joint stops (rad); the ratchet tightens the stops
+    arm             ArmArrays   the planner's model: link lengths (lu) and joint stops (rad); the ratchet
+                                tightens the stops
+    plant           float64[n]  the plant's link lengths (lu): the hand positions the planner is given
     ratchet         bool        the seed's ratchet is on
     engaged         bool[1]     the ratchet's state, updated
     mem             CMACArrays  the LTM (trained)
     a1              Artforms1Layers  ARTFORMS-1's inhibitor and repeller (used and trained when on)
+    ac              AdaptiveCritic  the adaptive critic's forward model and confidence (used and trained when on)
     fp, ip          float64[N_FP], int64[N_IP]  parameters (index table above)
     kv              float64[n-1]  the K vector of eq. 4.7
     rng             uint64[1]   generator state, advanced
@@ -1207,7 +1257,7 @@ def kinematic_segment(theta, sx, sy, tx, ty, max_steps, arm, ratchet, engaged, m
     obs             ObstacleLayer
     acc             float64[ACC_SIZE]  the segment's metrics accumulator
     """
-    links, lo, hi = arm.links, arm.lo, arm.hi
+    links, lo, hi = plant, arm.lo, arm.hi
     n = theta.shape[0]
     cmd = np.empty(n)
     theta1 = np.empty(n)
@@ -1218,13 +1268,13 @@ def kinematic_segment(theta, sx, sy, tx, ty, max_steps, arm, ratchet, engaged, m
         if dist <= acura:
             return True, steps
         steps += 1
-        status, src = propose_step(theta, hx, hy, tx, ty, sx, sy, True, arm, mem, a1, fp, ip, kv, rng, ws, cmd, acc)
+        status, src = propose_step(theta, hx, hy, tx, ty, sx, sy, True, arm, mem, a1, ac, fp, ip, kv, rng, ws, cmd, acc)
         if status != STATUS_OK:
             continue
         clamp_joints(cmd, lo, hi, theta1)
         h1x, h1y = fk(theta1, links)
-        learn_step(theta, hx, hy, theta1, h1x, h1y, tx, ty, src == SOURCE_HEURISTIC, arm, mem, a1, fp, ip, kv, ws, obs,
-                   acc)
+        learn_step(theta, hx, hy, theta1, h1x, h1y, tx, ty, src == SOURCE_HEURISTIC, arm, mem, a1, ac, fp, ip, kv, ws,
+                   obs, acc)
         for i in range(n):
             theta[i] = theta1[i]
         if ratchet:
@@ -1279,6 +1329,24 @@ class ArtformsPlanner:
         self.inhibitor: CMAC | None = None if cfg["dontinhibit"] else CMAC(inhibitor_config(cfg))
         self.repeller: CMAC | None = None if cfg["dontrepel"] else CMAC(repeller_config(cfg))
         self._a1: Artforms1Layers = layers_record(cfg, self.inhibitor, self.repeller)
+        # the adaptive critic (core/adaptive_critic.py): None unless adaptive_critic is on; then the
+        # kernels' model of the arm has no link lengths (NaN: any read of them would poison the run)
+        adaptive = bool(cfg["adaptive_critic"])
+        self.forward_model: CMAC | None = CMAC(forward_model_config(cfg)) if adaptive else None
+        self.confidence: CMAC | None = CMAC(confidence_config(cfg)) if adaptive else None
+        self._ac: AdaptiveCritic = critic_record(cfg, self.forward_model, self.confidence)
+        self._model_links = np.full(n, np.nan) if adaptive else self.arm.links
+
+    @property
+    def model(self) -> ArmArrays:
+        """The arm as the planning kernels know it: the plant's joint stops (the same arrays: the
+        ratchet tightens them) and its link lengths, or with ``adaptive_critic`` none (NaN). The
+        plant itself (:attr:`arm`, a :class:`PlanarArm`) is the in-process world of
+        :meth:`run_kinematic_segment`, whose hand positions the planner is given."""
+        rec = self.arm.arrays
+        if self._model_links is self.arm.links:
+            return rec
+        return ArmArrays(self._model_links, rec.lo, rec.hi)
 
     # -- obstacle layer (section 5.3) ---------------------------------------------------------
     def _init_obstacle_layer(self, cfg: Config) -> None:
@@ -1362,7 +1430,9 @@ class ArtformsPlanner:
         t = np.asarray(target, dtype=np.float64).reshape(-1)[:2]
         if t.shape[0] != 2 or not np.all(np.isfinite(t)):
             raise TargetError(f"target must be a finite (x, y), got {target!r}")
-        if not self.arm.reachable(t):
+        # with the adaptive critic the planner knows no link lengths, so not the reach either: a
+        # target out of reach is then a segment that does not complete
+        if self.forward_model is None and not self.arm.reachable(t):
             raise TargetError(f"target ({t[0]:.3f}, {t[1]:.3f}) is out of reach: no posture within the joint stops "
                               f"puts the hand there (PlanarArm.reachable)")
         return t
@@ -1418,7 +1488,7 @@ class ArtformsPlanner:
             return None
         start = self.segment_start
         assert start is not None   # _settle is set by begin_segment only
-        d = settle_move(theta, goal, float(start[0]), float(start[1]), self.arm.arrays, self.ws, self._cmd)
+        d = settle_move(theta, goal, float(start[0]), float(start[1]), self.model, self.ws, self._cmd)
         if d > here - SETTLE_PROGRESS:
             self._settle = None
             return None
@@ -1429,7 +1499,7 @@ class ArtformsPlanner:
         tgt = self.segment_target
         assert tgt is not None
         settle_metrics(theta0, float(hand0[0]), float(hand0[1]), theta1, float(hand1[0]), float(hand1[1]), float(tgt[0]),
-                       float(tgt[1]), self.arm.arrays, self.kv, self.ws, self._obs, self.acc)
+                       float(tgt[1]), self.model, self.kv, self.ws, self._obs, self.acc)
         self.arm.update_ratchet(theta1)
         self.total_steps += 1
 
@@ -1439,7 +1509,7 @@ class ArtformsPlanner:
         follow it with a postural error density lower by more than the postural bound (3 deg per
         constraint row in quadrature), None when there is none."""
         margin = math.radians(3.0 * math.sqrt(max(self.num_joints - 2, 1)))
-        here, best = arrival_search(theta, self.arm.arrays, float(start[0]), float(start[1]), float(target[0]),
+        here, best = arrival_search(theta, self.model, float(start[0]), float(start[1]), float(target[0]),
                                     float(target[1]), self.kv, self.fp, int(self.ip[I_STALL]), margin, self.ws,
                                     self._found)
         return self._found.copy() if best + margin < here else None
@@ -1484,8 +1554,8 @@ class ArtformsPlanner:
                             settle=True)
         start = self.segment_start if on_line else tgt
         status, src = propose_step(th, float(h[0]), float(h[1]), float(tgt[0]), float(tgt[1]), float(start[0]),
-                                   float(start[1]), on_line, self.arm.arrays, self.ltm.arrays, self._a1, self.fp, self.ip,
-                                   self.kv, self.rng, self.ws, self._cmd, self.acc)
+                                   float(start[1]), on_line, self.model, self.ltm.arrays, self._a1, self._ac, self.fp,
+                                   self.ip, self.kv, self.rng, self.ws, self._cmd, self.acc)
         return Proposal(command=self._cmd.copy() if status == STATUS_OK else th.copy(), ok=status == STATUS_OK,
                         heuristic=src == SOURCE_HEURISTIC, direction=self.ws.xd[:2].copy())
 
@@ -1506,8 +1576,8 @@ class ArtformsPlanner:
         self.ws.xd[:2] = proposal.direction
         self.ws.xd[2:] = t0
         code = learn_step(t0, float(h0[0]), float(h0[1]), t1, float(h1[0]), float(h1[1]), float(tgt[0]), float(tgt[1]),
-                          bool(proposal.heuristic), self.arm.arrays, self.ltm.arrays, self._a1, self.fp, self.ip, self.kv,
-                          self.ws, self._obs, self.acc)
+                          bool(proposal.heuristic), self.model, self.ltm.arrays, self._a1, self._ac, self.fp, self.ip,
+                          self.kv, self.ws, self._obs, self.acc)
         self.arm.update_ratchet(t1)
         self.total_steps += 1
         return int(code)
@@ -1517,7 +1587,7 @@ class ArtformsPlanner:
         code, _ = train_step(np.asarray(theta0, dtype=np.float64), hand0[0], hand0[1],
                              np.asarray(theta1, dtype=np.float64), hand1[0], hand1[1], 0.0, 0.0, NO_TARGET, NO_TARGET,
                              self.ltm.arrays, self._a1, self.fp, self._playback_ip(), self.kv, self.ws, self._obs,
-                             self.arm.arrays, False)
+                             self.model, False)
         return int(code)
 
     def _playback_ip(self) -> np.ndarray:
@@ -1549,9 +1619,9 @@ class ArtformsPlanner:
                 return bool(self.reached(self.arm.hand(theta))), settled
         self._engaged[0] = self.arm.ratchet_engaged
         done, steps = kinematic_segment(theta, float(start[0]), float(start[1]), float(tgt[0]), float(tgt[1]),
-                                        int(max_steps or self.cfg["max_steps_per_segment"]), self.arm.arrays,
-                                        bool(self.cfg["ratchet"]), self._engaged, self.ltm.arrays, self._a1, self.fp,
-                                        self.ip, self.kv, self.rng, self.ws, self._obs, self.acc)
+                                        int(max_steps or self.cfg["max_steps_per_segment"]), self.model, self.arm.links,
+                                        bool(self.cfg["ratchet"]), self._engaged, self.ltm.arrays, self._a1, self._ac,
+                                        self.fp, self.ip, self.kv, self.rng, self.ws, self._obs, self.acc)
         self.arm.ratchet_engaged = bool(self._engaged[0])
         self.total_steps += int(steps)
         return bool(done), int(steps) + settled
@@ -1575,11 +1645,24 @@ class ArtformsPlanner:
         p = Path(memory_path)
         return p.with_name(p.stem + ".repeller" + p.suffix)
 
+    @staticmethod
+    def forward_model_path(memory_path: str | Path) -> Path:
+        """Where the adaptive critic's forward model is kept beside an LTM file."""
+        p = Path(memory_path)
+        return p.with_name(p.stem + ".forward" + p.suffix)
+
+    @staticmethod
+    def confidence_path(memory_path: str | Path) -> Path:
+        """Where the adaptive critic's confidence is kept beside an LTM file."""
+        p = Path(memory_path)
+        return p.with_name(p.stem + ".confidence" + p.suffix)
+
     def save_memory(self, path: str | Path, metadata: dict | None = None) -> Path:
         """Atomically save the LTM to ``path`` (the arrival goals in its metadata), once obstacles
         have shaped it the K-CMAC beside it (``k_field_path``), and ARTFORMS-1's inhibitor and
-        repeller beside it when they are built (``inhibitor_path``, ``repeller_path``); the retina
-        is a short-term memory and is not saved."""
+        repeller beside it when they are built (``inhibitor_path``, ``repeller_path``), and so the
+        adaptive critic's forward model and confidence (``forward_model_path``, ``confidence_path``);
+        the retina is a short-term memory and is not saved."""
         meta = dict(metadata or {})
         if len(self.arrivals):
             meta[ARRIVAL_KEY] = self.arrivals.to_metadata()
@@ -1590,20 +1673,25 @@ class ArtformsPlanner:
             self.inhibitor.save(self.inhibitor_path(path), metadata=metadata)
         if self.repeller is not None:
             self.repeller.save(self.repeller_path(path), metadata=metadata)
+        if self.forward_model is not None and self.confidence is not None:
+            self.forward_model.save(self.forward_model_path(path), metadata=metadata)
+            self.confidence.save(self.confidence_path(path), metadata=metadata)
         return out
 
     def clear_memory(self) -> None:
         """Forget what the LTM learned, and ARTFORMS-1's inhibitor and repeller with it (an
-        inhibitor left habituated would keep a new LTM from learning); the K field stays."""
+        inhibitor left habituated would keep a new LTM from learning), and the adaptive critic's
+        forward model and confidence; the K field stays."""
         self.ltm.clear()
-        for layer in (self.inhibitor, self.repeller):
+        for layer in (self.inhibitor, self.repeller, self.forward_model, self.confidence):
             if layer is not None:
                 layer.clear()
 
     @classmethod
     def from_memory(cls, cfg: Config, path: str | Path) -> "ArtformsPlanner":
-        """A planner whose LTM (and K field, and ARTFORMS-1's inhibitor and repeller when the
-        configuration builds them, if saved) come from ``path``; MemoryFileError when a file is
+        """A planner whose LTM (and K field, and ARTFORMS-1's inhibitor and repeller and the adaptive
+        critic's forward model and confidence when the configuration builds them, if saved) come from
+        ``path``; MemoryFileError when a file is
         corrupt or was made for another configuration."""
         planner = cls(cfg, ltm=CMAC.load(path, expect=ltm_config(cfg)))
         saved = CMAC.read_header(path).get("metadata", {}).get(ARRIVAL_KEY)
@@ -1613,7 +1701,9 @@ class ArtformsPlanner:
         if kpath.is_file():
             k = CMAC.load(kpath, expect=planner.kcmac.config)
             planner.kcmac.weights[:], planner.kcmac.counts[:] = k.weights, k.counts
-        for layer, lpath in ((planner.inhibitor, cls.inhibitor_path(path)), (planner.repeller, cls.repeller_path(path))):
+        for layer, lpath in ((planner.inhibitor, cls.inhibitor_path(path)), (planner.repeller, cls.repeller_path(path)),
+                             (planner.forward_model, cls.forward_model_path(path)),
+                             (planner.confidence, cls.confidence_path(path))):
             if layer is not None and lpath.is_file():
                 saved_layer = CMAC.load(lpath, expect=layer.config)
                 layer.weights[:], layer.counts[:], layer.bitmap[:] = saved_layer.weights, saved_layer.counts, saved_layer.bitmap

@@ -517,7 +517,7 @@ def _trusted_short_recall(n, range_gain):
     cmd = np.zeros(n)
     acc = np.zeros(ACC_SIZE)
     hx, hy = p.arm.hand(th)
-    st = ltm_step(th, hx, hy, d[0], d[1], p.arm.arrays, p.ltm.arrays, p.fp, p.ip, p.rng, p.ws, cmd, acc)
+    st = ltm_step(th, hx, hy, d[0], d[1], p.arm.arrays, p.ltm.arrays, p._ac, p.fp, p.ip, p.rng, p.ws, cmd, acc)
     return p, th, p.ltm.lookup(x), J, st == STATUS_OK, cmd, acc
 
 
