@@ -1293,6 +1293,12 @@ class Proposal:
                           # and not one of the segment's max_steps_per_segment
 
 
+def _beside(memory_path: str | Path, tag: str) -> Path:
+    """The file of a memory kept beside the LTM file ``memory_path``: its stem, ``.tag``, its suffix."""
+    p = Path(memory_path)
+    return p.with_name(p.stem + "." + tag + p.suffix)
+
+
 class ArtformsPlanner:
     """The planner for one arm. The LTM is a :class:`CMAC`; metrics accumulate per segment."""
 
@@ -1630,32 +1636,27 @@ class ArtformsPlanner:
     @staticmethod
     def k_field_path(memory_path: str | Path) -> Path:
         """Where the K-CMAC (the learned constraint field) is kept beside an LTM file."""
-        p = Path(memory_path)
-        return p.with_name(p.stem + ".kfield" + p.suffix)
+        return _beside(memory_path, "kfield")
 
     @staticmethod
     def inhibitor_path(memory_path: str | Path) -> Path:
         """Where ARTFORMS-1's inhibitor is kept beside an LTM file (the seed's cmac_name.* files)."""
-        p = Path(memory_path)
-        return p.with_name(p.stem + ".inhibitor" + p.suffix)
+        return _beside(memory_path, "inhibitor")
 
     @staticmethod
     def repeller_path(memory_path: str | Path) -> Path:
         """Where ARTFORMS-1's repeller is kept beside an LTM file (the seed's EXAMPLE.REP)."""
-        p = Path(memory_path)
-        return p.with_name(p.stem + ".repeller" + p.suffix)
+        return _beside(memory_path, "repeller")
 
     @staticmethod
     def forward_model_path(memory_path: str | Path) -> Path:
         """Where the adaptive critic's forward model is kept beside an LTM file."""
-        p = Path(memory_path)
-        return p.with_name(p.stem + ".forward" + p.suffix)
+        return _beside(memory_path, "forward")
 
     @staticmethod
     def confidence_path(memory_path: str | Path) -> Path:
         """Where the adaptive critic's confidence is kept beside an LTM file."""
-        p = Path(memory_path)
-        return p.with_name(p.stem + ".confidence" + p.suffix)
+        return _beside(memory_path, "confidence")
 
     def save_memory(self, path: str | Path, metadata: dict | None = None) -> Path:
         """Atomically save the LTM to ``path`` (the arrival goals in its metadata), once obstacles
