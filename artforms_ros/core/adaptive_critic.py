@@ -39,7 +39,7 @@ from artforms_ros.core.cmac import CMAC, CMACArrays, CMACConfig, cmac_addresses,
 
 class AdaptiveCritic(NamedTuple):
     """The forward model and confidence CMACs as the kernels take them (``n`` joints; ``C`` their
-    generalization; one-vector placeholders when ``adaptive_critic`` is off, never read)."""
+    generalization). With ``adaptive_critic`` off the planner passes None instead."""
 
     fm: CMACArrays          # the forward model: weights float64[M, 2n], the hand Jacobian (lu / rad)
     conf: CMACArrays        # the confidence: weights float64[M, 1]
@@ -74,15 +74,13 @@ def confidence_config(cfg) -> CMACConfig:
                       seed=f.seed)
 
 
-def critic_record(cfg, forward: CMAC | None, confidence: CMAC | None) -> AdaptiveCritic:
-    """The kernels' record (placeholders of one vector and one layer when ``forward`` is None)."""
+def critic_record(cfg, forward: CMAC | None, confidence: CMAC | None) -> AdaptiveCritic | None:
+    """The kernels' record, or None with the critic off (``forward`` or ``confidence`` None): the
+    planning kernels prune their ``ac is None`` branches at compile time, so an off critic costs
+    no per-call typing of a record (docs/architecture.md)."""
     n = cfg.n
     if forward is None or confidence is None:
-        f, c = forward_model_config(cfg), confidence_config(cfg)
-        forward = CMAC(CMACConfig(input_dims=n, output_dims=2 * n, quantization=f.quantization, generalization=1,
-                                  memory_size=1))
-        confidence = CMAC(CMACConfig(input_dims=n, output_dims=1, quantization=c.quantization, generalization=1,
-                                     memory_size=1))
+        return None
     C = forward.config.generalization
     return AdaptiveCritic(fm=forward.arrays, conf=confidence.arrays, addr=np.zeros(C, dtype=np.int64), act=np.zeros(C),
                           out=np.zeros(2 * n), work=np.zeros(2 * n), target=np.zeros(2 * n), c_out=np.zeros(1),

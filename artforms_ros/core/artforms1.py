@@ -17,9 +17,10 @@ CMACs", §3.3.1.2), each with its own generalization.
 * SLAP: the step just executed put a link inside a presented obstacle (clearance < 0; the
   planner's ``learn_step``).
 
-The kernels take an :class:`Artforms1Layers` record; with a layer off the planner passes
-one-vector placeholders of the right types and the kernels are not called for it (the flags are
-``ip[I_INHIBIT]``, ``ip[I_REPEL]`` in the planner's parameter vector).
+The kernels take an :class:`Artforms1Layers` record; with one layer off it holds a one-vector
+placeholder for it and the kernels are not called for it (the flags are ``ip[I_INHIBIT]``,
+``ip[I_REPEL]`` in the planner's parameter vector); with both off the planner passes None, and
+the kernels' ``a1 is None`` branches are pruned when they are compiled.
 """
 
 from __future__ import annotations
@@ -84,8 +85,12 @@ def _placeholder(like: CMACConfig) -> CMAC:
                            generalization=1, memory_size=1))
 
 
-def layers_record(cfg, inhibitor: CMAC | None, repeller: CMAC | None) -> Artforms1Layers:
-    """The kernels' record of the two layers (placeholders for a layer that is None)."""
+def layers_record(cfg, inhibitor: CMAC | None, repeller: CMAC | None) -> Artforms1Layers | None:
+    """The kernels' record of the two layers (a placeholder for a layer that is None), or None when
+    both are: the planning kernels prune their ``a1 is None`` branches at compile time, so the
+    layers off cost no per-call typing of a record (docs/architecture.md)."""
+    if inhibitor is None and repeller is None:
+        return None
     inh = inhibitor if inhibitor is not None else _placeholder(inhibitor_config(cfg))
     rep = repeller if repeller is not None else _placeholder(repeller_config(cfg))
     Ci, Cr, n = inh.config.generalization, rep.config.generalization, rep.config.output_dims

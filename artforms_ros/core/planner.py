@@ -749,8 +749,16 @@ def ltm_step(theta, hx, hy, dx, dy, arm, mem, ac, fp, ip, rng, ws, cmd, acc):
     y, trial = ws.y, ws.trial
     n = theta.shape[0]
     step = fp[F_STEP]
-    adaptive = ip[I_ADAPTIVE] != 0
-    jac = ac.jac
+    # ``ac is None`` (the critic off) is pruned at compile time: numba types a record argument on
+    # every call, so an off feature is passed as None and costs nothing (docs/architecture.md)
+    if ac is None:
+        adaptive = False
+        jac = ws.jac
+        sigma = 0.0
+    else:
+        adaptive = ip[I_ADAPTIVE] != 0
+        jac = ac.jac
+        sigma = ac.sigma[0]
     cap = fp[F_AC_GAIN]   # inf with the analytic critic
     cmac_lookup(W, bitmap, tables, ws.xd, ws.addr, ws.act, y)
     if ip[I_REPEL] != 0:
@@ -794,7 +802,7 @@ def ltm_step(theta, hx, hy, dx, dy, arm, mem, ac, fp, ip, rng, ws, cmd, acc):
             st, sx, sy = range_agc(theta, hx, hy, arm, step, fp, ip, ws, y, trial)
         if st == AGC_OK:
             if ip[I_TRAIN_CRITIC] == 0 or critic_accepts(dx, dy, sx, sy, fp[F_COS0], fp[F_COS90], fp[F_NOISE], rng,
-                                                         adaptive, ac.sigma[0]):
+                                                         adaptive, sigma):
                 for i in range(n):
                     cmd[i] = trial[i]
                 return STATUS_OK
@@ -846,8 +854,14 @@ def plan_step(theta, hx, hy, tx, ty, arm, mem, a1, ac, fp, ip, kv, rng, ws, cmd,
     for i in range(n):
         xd[2 + i] = theta[i]
     step = fp[F_STEP]
-    adaptive = ip[I_ADAPTIVE] != 0
-    sigma = fm_read(ac, theta) if adaptive else 0.0
+    if ac is None:
+        adaptive = False
+        sigma = 0.0
+        jac = ws.jac
+    else:
+        adaptive = ip[I_ADAPTIVE] != 0
+        sigma = fm_read(ac, theta) if adaptive else 0.0
+        jac = ac.jac if adaptive else ws.jac
     cap = fp[F_AC_GAIN]   # inf with the analytic critic
     if stalled(ws.prog, ip[I_STALL]) or ws.prog[2] > 0.5:
         # stalled (the stops hold the hand off the way it was going): the comparator's move, the
@@ -878,14 +892,15 @@ def plan_step(theta, hx, hy, tx, ty, arm, mem, a1, ac, fp, ip, kv, rng, ws, cmd,
             count_code(acc, CODE_DETOUR)
             return STATUS_OK, SOURCE_HEURISTIC
     else:
-        if ip[I_REPEL] != 0:
-            repel_recall(a1, xd, ws.stm)
+        if a1 is not None:
+            if ip[I_REPEL] != 0:
+                repel_recall(a1, xd, ws.stm)
         if ltm_step(theta, hx, hy, dx, dy, arm, mem, ac, fp, ip, rng, ws, cmd, acc) == STATUS_OK:
             return STATUS_OK, SOURCE_LTM
     for t in range(ip[I_HTRIES]):
         mode = ip[I_HMODE] if t == 0 else ip[I_FALLBACK]
         c = suggest_model(mode, theta, links, adaptive, dx, dy, fp[F_MAX_STEP], rng, ws.pts,
-                          ac.jac if adaptive else ws.jac, y)
+                          jac, y)
         if c != CODE_OK:
             count_code(acc, c)
             continue
@@ -896,7 +911,7 @@ def plan_step(theta, hx, hy, tx, ty, arm, mem, a1, ac, fp, ip, kv, rng, ws, cmd,
             # (docs/learning.md)
             postural_step(theta, kv, fp[F_GAIN], ws.ddj)
             if adaptive:
-                project_null(ac.jac, ws.ddj)
+                project_null(jac, ws.ddj)
             else:
                 jacobian(theta, links, ws.pts, ws.jac)
                 project_null(ws.jac, ws.ddj)
@@ -906,7 +921,7 @@ def plan_step(theta, hx, hy, tx, ty, arm, mem, a1, ac, fp, ip, kv, rng, ws, cmd,
             f = 1.0 if m <= fp[F_MAX_STEP] else fp[F_MAX_STEP] / m
             for i in range(n):
                 y[i] += f * ws.ddj[i]
-        st, sx, sy = agc_model(theta, hx, hy, y[:0], y, links, ac.jac, adaptive, lo, hi, step, fp[F_AGC_LO], fp[F_AGC_HI],
+        st, sx, sy = agc_model(theta, hx, hy, y[:0], y, links, jac, adaptive, lo, hi, step, fp[F_AGC_LO], fp[F_AGC_HI],
                                ip[I_AGC_IT], fp[F_AGC_MAX], cap, trial)
         if st != AGC_OK:
             count_code(acc, CODE_ZERO_SUGGESTION if st == AGC_ZERO else CODE_NO_UNIT_STEP)
@@ -924,10 +939,10 @@ def plan_step(theta, hx, hy, tx, ty, arm, mem, a1, ac, fp, ip, kv, rng, ws, cmd,
         # that first increases the distance to the target can be the only way on).
         for t in range(ip[I_HTRIES]):
             c = suggest_model(ip[I_FALLBACK], theta, links, adaptive, dx, dy, fp[F_MAX_STEP], rng, ws.pts,
-                              ac.jac if adaptive else ws.jac, y)
+                              jac, y)
             if c != CODE_OK:
                 continue
-            st, sx, sy = agc_model(theta, hx, hy, y[:0], y, links, ac.jac, adaptive, lo, hi, step, fp[F_AGC_LO],
+            st, sx, sy = agc_model(theta, hx, hy, y[:0], y, links, jac, adaptive, lo, hi, step, fp[F_AGC_LO],
                                    fp[F_AGC_HI], ip[I_AGC_IT], fp[F_AGC_MAX], cap, trial)
             if st == AGC_OK and critic_accepts(dx, dy, sx, sy, fp[F_COS0], fp[F_COS_ESC], fp[F_NOISE], rng, adaptive,
                                                sigma):
@@ -1109,15 +1124,16 @@ def train_step(theta0, h0x, h0y, theta1, h1x, h1y, dx, dy, tx, ty, mem, a1, fp, 
         if obs.state[OBS_ACTIVE] != 0 and constrain and nadj == 0:
             nadj = obstacle_step(theta1, links, ws.pts, xt, obs, fp[F_ETA])
         eta = fp[F_ETA]
-        if ip[I_INHIBIT] != 0:
-            eta = inhibit(a1, xt, slap, fp[F_INH_ETA])
         ex = ws.exemplar
         for i in range(n):
             ex[i] = dth[i]
-        if ip[I_REPEL] != 0:
-            repel(a1, xt, dth, slap, fp[F_REP_DECAY])
-            for i in range(n):
-                ex[i] += a1.rep_out[i]
+        if a1 is not None:   # pruned at compile time with ARTFORMS-1's layers off (None)
+            if ip[I_INHIBIT] != 0:
+                eta = inhibit(a1, xt, slap, fp[F_INH_ETA])
+            if ip[I_REPEL] != 0:
+                repel(a1, xt, dth, slap, fp[F_REP_DECAY])
+                for i in range(n):
+                    ex[i] += a1.rep_out[i]
         _train_at(xt, theta0, ex, mem, eta, fp, ip, kv, ws, obs, constrain, arm, pull)
     return CODE_OK, nadj
 
@@ -1170,10 +1186,11 @@ def learn_step(theta0, h0x, h0y, theta1, h1x, h1y, tx, ty, heuristic, arm, mem, 
     ac                  AdaptiveCritic  the forward model and confidence (trained with ``ip[I_ADAPTIVE]``)
     acc                 float64[ACC_SIZE]  the segment's metrics accumulator
     """
-    if ip[I_ADAPTIVE] != 0:
-        for i in range(theta0.shape[0]):
-            ws.dth[i] = theta1[i] - theta0[i]
-        fm_learn(ac, theta0, ws.dth, h1x - h0x, h1y - h0y, fp[F_AC_ETA], fp[F_CONF_ETA])
+    if ac is not None:   # pruned at compile time with the adaptive critic off (None)
+        if ip[I_ADAPTIVE] != 0:
+            for i in range(theta0.shape[0]):
+                ws.dth[i] = theta1[i] - theta0[i]
+            fm_learn(ac, theta0, ws.dth, h1x - h0x, h1y - h0y, fp[F_AC_ETA], fp[F_CONF_ETA])
     rx = tx - h0x
     ry = ty - h0y
     dist = np.sqrt(rx * rx + ry * ry)
@@ -1334,13 +1351,13 @@ class ArtformsPlanner:
         # ARTFORMS-1's layers (core/artforms1.py): None unless dontinhibit / dontrepel is false
         self.inhibitor: CMAC | None = None if cfg["dontinhibit"] else CMAC(inhibitor_config(cfg))
         self.repeller: CMAC | None = None if cfg["dontrepel"] else CMAC(repeller_config(cfg))
-        self._a1: Artforms1Layers = layers_record(cfg, self.inhibitor, self.repeller)
+        self._a1: Artforms1Layers | None = layers_record(cfg, self.inhibitor, self.repeller)
         # the adaptive critic (core/adaptive_critic.py): None unless adaptive_critic is on; then the
         # kernels' model of the arm has no link lengths (NaN: any read of them would poison the run)
         adaptive = bool(cfg["adaptive_critic"])
         self.forward_model: CMAC | None = CMAC(forward_model_config(cfg)) if adaptive else None
         self.confidence: CMAC | None = CMAC(confidence_config(cfg)) if adaptive else None
-        self._ac: AdaptiveCritic = critic_record(cfg, self.forward_model, self.confidence)
+        self._ac: AdaptiveCritic | None = critic_record(cfg, self.forward_model, self.confidence)
         self._model_links = np.full(n, np.nan) if adaptive else self.arm.links
 
     @property

@@ -136,8 +136,7 @@ def test_the_flags_at_their_defaults_build_nothing_and_change_nothing(chained, c
     for cfg in (chained, explicit):
         res = run_experiment(cfg, segments=16, progress=False)
         assert res.planner.inhibitor is None and res.planner.repeller is None
-        assert res.planner._a1.inh.weights.shape == (1, 1) and res.planner._a1.rep.weights.shape == (1, 3)
-        assert not res.planner._a1.inh.weights.any() and not res.planner._a1.rep.weights.any()
+        assert res.planner._a1 is None   # the kernels get None: nothing to type on each call
         rows.append([(m.steps, m.postural_error, m.memory_vectors, m.failure_codes) for m in res.rows])
         weights.append(res.planner.ltm.weights.copy())
         path = res.planner.save_memory(tmp_path / "m.npz")
