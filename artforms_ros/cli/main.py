@@ -4,7 +4,7 @@
     artforms bench [--json] [--quick] [--repeats N] [--dds-only | --no-dds]
     artforms params
     artforms config --links L1 L2 ... [--min-deg ...] [--max-deg ...] [--home-deg ...] [--targets K] --out FILE
-    artforms reproduce [--out DIR] [--quick] [--only artforms1|adaptive_critic]
+    artforms reproduce [--out DIR] [--quick] [--only artforms1|adaptive_critic|training_modes]
     artforms compare [--config FILE] [--segments N] [--null-gain G] [--start curvate|folded|config]
     artforms robustness [--out DIR] [--seed S] [--segments N] [--workers W] ...
     artforms stability RUN_DIR|metrics.csv [--window 500] [--joints N]
@@ -448,7 +448,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--only", default=None, metavar="SECTION",
                    help="run one section alone (reproduce.ONLY_SECTIONS): artforms1 = ARTFORMS-1 vs ARTFORMS-2 "
                         "(docs/artforms1.md), adaptive_critic = the adaptive vs the analytic critic "
-                        "(docs/adaptive_critic.md)")
+                        "(docs/adaptive_critic.md), training_modes = endpoint control and the retraining rules "
+                        "(docs/learning.md)")
     r.set_defaults(fn=_cmd_reproduce)
 
     c = sub.add_parser("compare", help="the planner against damped-least-squares IK on the same targets and metrics")

@@ -200,8 +200,24 @@ SCHEMA: tuple[ParamSpec, ...] = spec_table((
       "learned forward model is taken at this gain instead of refused (a young model underestimates hand steps; "
       "refusing them, the arm would execute nothing and the model never learn); measured 2, 4, 10 on the shipped "
       "arms, docs/adaptive_critic.md", "", 1.0, 1e9, change=Change.RUNTIME),
-    P("teacher", 0, "int", "training context: 0 = observed (direct inverse), 1 = desired, 2 = both", "",
-      choices=(0, 1, 2), arm_ini="teacher", change=Change.RUNTIME),
+    P("teacher", 0, "int", "training context: 0 = observed (direct inverse), 1 = desired, 2 = both, 3 = the "
+      "observed hand displacement itself, not its direction (endpoint control: only with dontnormalize)", "",
+      choices=(0, 1, 2, 3), arm_ini="teacher", change=Change.RUNTIME),
+    P("dontnormalize", False, "bool", "true = endpoint control (Appendix F; the seed's section 6.3.2 calls it "
+      "future work): the hand part of every LTM context is the hand displacement (lu) instead of its direction, "
+      "the desired one toward the aim point and at most a hand step long (so the last step ends on the target), "
+      "and the LTM's recall is executed as recalled, not scaled to a hand step (the critics still judge its "
+      "direction; a recall predicted longer than agc_high hand steps is refused); needs teacher: 3 (its training "
+      "context), docs/learning.md", "", arm_ini="dontnormalize", change=Change.READ_ONLY),
+    P("dontretrain", False, "bool", "true = the LTM is not retrained: a step is learned only at a context where "
+      "the LTM has no data yet (its recall fails the AGC's no-data test), as if the inhibitor were 1 wherever "
+      "something was learned (the seed's F3 key); the postural training then stops where a path was first "
+      "learned. A step not learned for it counts as code 18", "", arm_ini="dontretrain", change=Change.RUNTIME),
+    P("nodot", True, "bool", "false = the joint-space dot-product retraining heuristic (the seed's "
+      "TryToLearn() test, code 3): at a context where the LTM has data, a step whose joint change points "
+      "against the stored move (dot product < 0) is not learned, so an exploring heuristic step does not "
+      "unlearn a stored move; true (the seed's ARM.INI) = every step is learned", "", arm_ini="nodot",
+      change=Change.RUNTIME),
     # --- task / experiment ---------------------------------------------------------------
     P("acura", 1.0, "float", "target radius: a segment ends when the hand is this close", "lu", 1e-6, 1e6,
       arm_ini="acura", change=Change.RUNTIME),
@@ -275,8 +291,6 @@ NOT_APPLICABLE: dict[str, str] = {
     "dontask, dont_show, pause_arm, sounds, scale_factor, script_file": "DOS console/screen options",
     "real_robot, smooth": "SCORBOT serial link; a real arm replaces the servo_sim node instead",
     "record, playback": "runs are recorded to MCAP by `artforms run`; `artforms playback` trains from bags",
-    "dontnormalize": "endpoint control (seed section 6.3.2, future work) is not built; steps are unit",
-    "nodot, dontretrain": "the joint-space dot-product retraining heuristic is off, as in the seed runs",
 }
 
 
@@ -395,6 +409,7 @@ def make_config(values: Mapping[str, Any] | None = None, *, source: str = "confi
         cfg["cmac_seed"] = cfg["seed"] % 2**31
     _check_kv_schedule(cfg)
     _check_adaptive_critic(cfg)
+    _check_endpoint(cfg)
     return Config(cfg)
 
 
@@ -411,6 +426,16 @@ MODEL_KEYS: tuple[tuple[str, Any, str], ...] = (
     ("agc_max_gain_range", 0.0, "the range AGC splits a recall with the Jacobian"),
     ("obstacles", [], "the retina and the clearance need the elbows' positions"),
 )
+
+
+def _check_endpoint(cfg: dict[str, Any]) -> None:
+    """Endpoint control is one mode: dontnormalize's contexts are learned at teacher 3's context."""
+    if cfg["dontnormalize"] and cfg["teacher"] != 3:
+        raise ConfigError(f"dontnormalize: true (endpoint control) learns at the observed hand displacement, "
+                          f"teacher 3, but teacher = {cfg['teacher']} learns at unit directions; set teacher: 3")
+    if cfg["teacher"] == 3 and not cfg["dontnormalize"]:
+        raise ConfigError("teacher: 3 learns at the hand displacement of endpoint control, but dontnormalize is "
+                          "false (the LTM is asked with unit directions); set dontnormalize: true, or teacher 0-2")
 
 
 def _check_adaptive_critic(cfg: dict[str, Any]) -> None:

@@ -32,11 +32,12 @@ from numba import njit
 
 # Failure codes: the one home of the numbers the kernels report and count (module-level ints, so
 # numba compiles them as constants). 1-12 are the return codes of the seed's Appendix F part VII
-# ("heuristic errors"); 13 to 17 are ours.
+# ("heuristic errors"); 13 to 18 are ours.
 CODE_OK = 0                  # trained / accepted
 CODE_NO_JOINT_MOTION = 1     # sum of delta joint angles = 0
 CODE_NO_HAND_MOTION = 2      # sum of delta hand moves = 0 (also: the hand already on the target)
-CODE_JOINT_DOT = 3           # joint-space dot product heuristic failed (the seed's TryToLearn(); unused)
+CODE_JOINT_DOT = 3           # joint-space dot product heuristic failed (the seed's TryToLearn()): with nodot false,
+                             # a step pointing against the stored move was not learned
 CODE_NOT_ASCENDING = 4       # heuristic mode 4 or 5 failed to have ascending magnitudes
 CODE_ZERO_SUGGESTION = 5     # a zero-length heuristic step was proposed
 CODE_OUTSIDE_CONE = 6        # the heuristic critic rejected the move (outside the allowed cone)
@@ -55,7 +56,8 @@ CODE_SETTLE = 16             # a step of self-motion toward the start's arrival 
                              # (arrival_settle; not in the seed)
 CODE_SLAP = 17               # SLAP: a trained step that put a link inside a presented obstacle, with ARTFORMS-1's
                              # inhibitor or repeller on (dontinhibit / dontrepel false; the seed's signal, not a code)
-N_CODES = CODE_SLAP + 1
+CODE_NO_RETRAIN = 18         # a step not learned because the LTM already had data at its context (dontretrain)
+N_CODES = CODE_NO_RETRAIN + 1
 
 # accumulator slots (float64 array)
 A_STEPS = 0

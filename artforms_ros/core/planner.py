@@ -61,12 +61,13 @@ from artforms_ros.core.adaptive_critic import (AdaptiveCritic, confidence_config
                                               forward_model_config)
 from artforms_ros.core.arm import ArmArrays
 from artforms_ros.core.critics import (AGC_NO_FIT, AGC_OK, AGC_ZERO, agc_model, cone_critic, critic_accepts,
-                                       stop_share_model)
+                                       model_step, stop_share_model)
 from artforms_ros.core.errors import JointStateError, MemoryFileError, TargetError
 from artforms_ros.core.heuristics import suggest_model
 from artforms_ros.core.metrics import (A_NOMOVE, CODE_DETOUR, CODE_ESCAPE, CODE_HEURISTICS_FAILED, CODE_LTM_AGC_FAILED, CODE_LTM_CRITIC,
                       CODE_NO_DATA, CODE_NO_HAND_MOTION, CODE_NO_JOINT_MOTION, CODE_NO_UNIT_STEP, CODE_OK,
-                      CODE_OUTSIDE_CONE, CODE_RECONFIGURE, CODE_SETTLE, CODE_SLAP, CODE_ZERO_SUGGESTION, SegmentMetrics, accumulate_obstacles, accumulate_step,
+                      CODE_JOINT_DOT, CODE_NO_RETRAIN, CODE_OUTSIDE_CONE, CODE_RECONFIGURE, CODE_SETTLE, CODE_SLAP,
+                      CODE_ZERO_SUGGESTION, SegmentMetrics, accumulate_obstacles, accumulate_step,
                       count_code, new_accumulator, reset_accumulator, set_segment_line)
 from artforms_ros.core.rng import make_state
 
@@ -137,7 +138,7 @@ N_FP = 26
 # | I_FALLBACK      | fallback_heuristic_mode (later suggestions, escape) |
 # | I_HTRIES        | heuristic_tries                                     |
 # | I_AGC_IT        | agc_iterations                                      |
-# | I_TEACHER       | teacher: 0 observed, 1 desired, 2 both contexts     |
+# | I_TEACHER       | teacher: 0 observed, 1 desired, 2 both, 3 endpoint  |
 # | I_CONSTRAINTS   | constraints (0: no postural step)                   |
 # | I_TRAIN_CRITIC  | 0 if no_adaptive_critic else 1                      |
 # | I_PTARGET       | postural_target: 1 end, 0 start                     |
@@ -147,6 +148,8 @@ N_FP = 26
 # | I_INHIBIT       | 0 if dontinhibit else 1 (ARTFORMS-1's inhibitor)    |
 # | I_REPEL         | 0 if dontrepel else 1 (ARTFORMS-1's repeller)       |
 # | I_ADAPTIVE      | 1 if adaptive_critic (core/adaptive_critic.py) else 0 |
+# | I_RETRAIN       | RETRAIN_ALWAYS; RETRAIN_DOT if not nodot; RETRAIN_NEVER if dontretrain |
+# | I_ENDPOINT      | 1 if dontnormalize (endpoint control) else 0        |
 I_HMODE = 0
 I_FALLBACK = 1
 I_HTRIES = 2
@@ -161,7 +164,12 @@ I_STALL = 10
 I_INHIBIT = 11
 I_REPEL = 12
 I_ADAPTIVE = 13
-N_IP = 14
+I_RETRAIN = 14
+I_ENDPOINT = 15
+N_IP = 16
+RETRAIN_ALWAYS = 0   # every step is learned (the seed's ARM.INI: dontretrain 0, nodot 1)
+RETRAIN_DOT = 1      # where the LTM has data, only a step whose joint change does not point against it
+RETRAIN_NEVER = 2    # only where the LTM has no data (dontretrain)
 
 NO_TARGET = math.inf   # train_step's target when there is none (playback): never within acura
 SOURCE_LTM = 0
@@ -250,6 +258,8 @@ def parameter_arrays(cfg: Config) -> tuple[np.ndarray, np.ndarray]:
     ip[I_INHIBIT] = 0 if cfg["dontinhibit"] else 1
     ip[I_REPEL] = 0 if cfg["dontrepel"] else 1
     ip[I_ADAPTIVE] = 1 if cfg["adaptive_critic"] else 0
+    ip[I_RETRAIN] = RETRAIN_NEVER if cfg["dontretrain"] else (RETRAIN_ALWAYS if cfg["nodot"] else RETRAIN_DOT)
+    ip[I_ENDPOINT] = 1 if cfg["dontnormalize"] else 0
     return fp, ip
 
 
@@ -722,6 +732,58 @@ def range_agc(theta, hx, hy, arm, step, fp, ip, ws, y, trial):
 
 
 @njit(cache=True)
+def recall_has_data(y, counts, addr, fp):
+    """Returns (has data, trusted): whether the LTM's recall ``y`` (at the cells ``addr``) is data
+    by the seed's test, its size |y|_1 at least n agc_threshold, or comes from an experienced
+    context (``trusted``: its cells trained agc_trust_count times on average, whatever the size:
+    a long chain of short links moves its hand a unit step with less than n * agc_threshold of
+    joint motion).
+
+    y               float64[n]     the recall (rad)
+    counts          int64[M]       the LTM's training counts per cell
+    addr            int64[C]       the recall's cells
+    fp              float64[N_FP]  parameters (F_AGC_THR, F_TRUST)
+    """
+    n = y.shape[0]
+    s = 0.0
+    for i in range(n):
+        s += abs(y[i])
+    if s <= 0.0:
+        return False, False
+    exp = 0.0
+    for k in range(addr.shape[0]):
+        exp += counts[addr[k]]
+    trusted = exp >= fp[F_TRUST] * addr.shape[0]
+    return s >= n * fp[F_AGC_THR] or trusted, trusted
+
+
+@njit(cache=True)
+def endpoint_step(theta, hx, hy, y, links, jac, use_jac, lo, hi, limit, trial):
+    """Endpoint control's move (dontnormalize): the recall ``y`` taken as recalled, clamped at the
+    stops into ``trial``; returns (AGC status, predicted hand step): AGC_ZERO when it moves no
+    joint, AGC_NO_FIT when the model predicts a hand step longer than ``limit`` (lu).
+
+    theta, hx, hy   float64[n], float, float  posture (rad) and hand (lu)
+    y               float64[n]     the recall (rad)
+    links, jac, use_jac            the arm's model, as critics.agc_model
+    lo, hi          float64[n]     joint stops (rad)
+    limit           float          the longest hand step taken (lu)
+    trial           float64[n]     out: the commanded posture (rad)
+    """
+    moved = False
+    for i in range(theta.shape[0]):
+        trial[i] = min(max(theta[i] + y[i], lo[i]), hi[i])
+        if trial[i] != theta[i]:
+            moved = True
+    if not moved:
+        return AGC_ZERO, 0.0, 0.0
+    sx, sy = model_step(theta, trial, hx, hy, links, jac, use_jac)
+    if sx * sx + sy * sy > limit * limit:
+        return AGC_NO_FIT, sx, sy
+    return AGC_OK, sx, sy
+
+
+@njit(cache=True)
 def ltm_step(theta, hx, hy, dx, dy, arm, mem, ac, fp, ip, rng, ws, cmd, acc):
     """The LTM's move for hand direction (dx, dy) at ``theta`` (plan_step's arguments): the recall
     at context ``ws.xd`` (plus the repeller's output ``ws.stm`` with ARTFORMS-1's repeller on,
@@ -765,19 +827,20 @@ def ltm_step(theta, hx, hy, dx, dy, arm, mem, ac, fp, ip, rng, ws, cmd, acc):
         # the STM's output is summed into the LTM's forward activation (section 3.3, Fig. 3.2)
         for i in range(n):
             y[i] += ws.stm[i]
-    s = 0.0
-    for i in range(n):
-        s += abs(y[i])
-    trusted = False
-    if s > 0.0:
-        exp = 0.0
-        for k in range(ws.addr.shape[0]):
-            exp += counts[ws.addr[k]]
-        trusted = exp >= fp[F_TRUST] * ws.addr.shape[0]
-    # the seed's "no data" test is the recall's size; an experienced context (its cells trained
-    # agc_trust_count times on average) has data whatever the size: a long chain of short links
-    # moves its hand a unit step with less than n * agc_threshold of joint motion
-    if s > 0.0 and (s >= n * fp[F_AGC_THR] or trusted):
+    data, trusted = recall_has_data(y, counts, ws.addr, fp)
+    if data and ip[I_ENDPOINT] != 0:
+        # endpoint control: the recall as recalled (the desired context asked for the displacement)
+        st, sx, sy = endpoint_step(theta, hx, hy, y, links, jac, adaptive, lo, hi, fp[F_AGC_HI] * step, trial)
+        if st == AGC_OK:
+            if ip[I_TRAIN_CRITIC] == 0 or critic_accepts(dx, dy, sx, sy, fp[F_COS0], fp[F_COS90], fp[F_NOISE], rng,
+                                                         adaptive, sigma):
+                for i in range(n):
+                    cmd[i] = trial[i]
+                return STATUS_OK
+            count_code(acc, CODE_LTM_CRITIC)
+        else:
+            count_code(acc, CODE_LTM_AGC_FAILED)
+    elif data:
         # an experienced context whose recall needs a large gain is inconsistent, not merely
         # faint: its gain is bounded by agc_max_gain_ltm, since every executed move is trained
         # back (docs/learning.md)
@@ -849,11 +912,17 @@ def plan_step(theta, hx, hy, tx, ty, arm, mem, a1, ac, fp, ip, kv, rng, ws, cmd,
         return STATUS_NO_MOVE, SOURCE_LTM
     dx /= dist
     dy /= dist
-    xd[0] = dx
-    xd[1] = dy
+    step = fp[F_STEP]
+    if ip[I_ENDPOINT] != 0:
+        # endpoint control: the desired hand displacement, toward the aim point and at most a step
+        m = min(dist, step)
+        xd[0] = dx * m
+        xd[1] = dy * m
+    else:
+        xd[0] = dx
+        xd[1] = dy
     for i in range(n):
         xd[2 + i] = theta[i]
-    step = fp[F_STEP]
     if ac is None:
         adaptive = False
         sigma = 0.0
@@ -990,7 +1059,9 @@ def bound_null_motion(theta0, links, y, ratio, ws):
 def _train_at(x, theta0, dth, mem, eta, fp, ip, kv, ws, obs, constrain, arm, pull):
     """Learn the move ``dth`` at context ``x`` and, if ``constrain``, the postural step after it
     (a share ``pull`` of it toward the segment's arrival posture ``ws.arrive[1:]`` instead), both
-    at the learning rate ``eta``.
+    at the learning rate ``eta``. Returns CODE_OK, or without learning anything CODE_NO_RETRAIN
+    (``ip[I_RETRAIN]`` RETRAIN_NEVER and the LTM has data at ``x``) or CODE_JOINT_DOT
+    (RETRAIN_DOT, the LTM has data at ``x`` and ``dth`` points against it in joint space).
 
     x               float64[n+2]   the training context (direction, posture)
     theta0          float64[n]     the posture before the move (rad)
@@ -1011,6 +1082,18 @@ def _train_at(x, theta0, dth, mem, eta, fp, ip, kv, ws, obs, constrain, arm, pul
     W, bitmap, counts, tables = mem.weights, mem.bitmap, mem.counts, mem.tables
     addr, act, y = ws.addr, ws.act, ws.y
     ss = cmac_addresses(x, tables, addr, act)
+    if ip[I_RETRAIN] != RETRAIN_ALWAYS:
+        # the retraining rules (dontretrain, nodot false) ask what the LTM holds here already
+        cmac_lookup_addr(W, addr, act, y)
+        data, _ = recall_has_data(y, counts, addr, fp)
+        if data:
+            if ip[I_RETRAIN] == RETRAIN_NEVER:
+                return CODE_NO_RETRAIN
+            dot = 0.0
+            for i in range(y.shape[0]):
+                dot += y[i] * dth[i]
+            if dot < 0.0:
+                return CODE_JOINT_DOT
     for k in range(addr.shape[0]):
         bitmap[addr[k]] = 1
     cmac_learn_addr(W, counts, addr, act, ss, dth, eta, ws.work)
@@ -1060,12 +1143,15 @@ def _train_at(x, theta0, dth, mem, eta, fp, ip, kv, ws, obs, constrain, arm, pul
         if fp[F_NULL_RATIO] > 0.0:
             bound_null_motion(theta0, links, y, fp[F_NULL_RATIO], ws)
         cmac_learn_addr(W, counts, addr, act, ss, y, eta, ws.work)
+    return CODE_OK
 
 
 @njit(cache=True)
 def train_step(theta0, h0x, h0y, theta1, h1x, h1y, dx, dy, tx, ty, mem, a1, fp, ip, kv, ws, obs, arm, slap):
     """Learn what the plant did. Returns (code, k_adjustments): code CODE_OK (trained),
-    CODE_NO_JOINT_MOTION or CODE_NO_HAND_MOTION; k_adjustments = elbows the retina found near an
+    CODE_NO_JOINT_MOTION or CODE_NO_HAND_MOTION, or the retraining rules' CODE_NO_RETRAIN /
+    CODE_JOINT_DOT (a context not learned: _train_at); the training context's hand part is the
+    unit direction, or with teacher 3 (endpoint control) the hand displacement itself; k_adjustments = elbows the retina found near an
     obstacle. At each training context ARTFORMS-1's layers learn first (artforms1.inhibit,
     artforms1.repel, when on); the LTM then learns at rate 1 - the inhibitor's output there (else
     eta) the move plus the repeller's output there (else the move).
@@ -1112,13 +1198,16 @@ def train_step(theta0, h0x, h0y, theta1, h1x, h1y, dx, dy, tx, ty, mem, a1, fp, 
     pull = max(0.0, 1.0 - d1 / ws.arrive[0]) if ws.arrive[0] > 0.0 else 0.0
     teacher = ip[I_TEACHER]
     nadj = 0
+    code = CODE_OK
     for pass_ in range(2):
-        if pass_ == 0 and not (teacher == 0 or teacher == 2):
+        if pass_ == 0 and not (teacher == 0 or teacher == 2 or teacher == 3):
             continue
         if pass_ == 1 and not (teacher == 1 or teacher == 2):
             continue
-        xt[0] = sx / L if pass_ == 0 else dx
-        xt[1] = sy / L if pass_ == 0 else dy
+        # teacher 3 (endpoint control): the observed hand displacement itself, not its direction
+        norm = 1.0 if teacher == 3 else L
+        xt[0] = sx / norm if pass_ == 0 else dx
+        xt[1] = sy / norm if pass_ == 0 else dy
         for i in range(n):
             xt[2 + i] = theta0[i]
         if obs.state[OBS_ACTIVE] != 0 and constrain and nadj == 0:
@@ -1134,8 +1223,10 @@ def train_step(theta0, h0x, h0y, theta1, h1x, h1y, dx, dy, tx, ty, mem, a1, fp, 
                 repel(a1, xt, dth, slap, fp[F_REP_DECAY])
                 for i in range(n):
                     ex[i] += a1.rep_out[i]
-        _train_at(xt, theta0, ex, mem, eta, fp, ip, kv, ws, obs, constrain, arm, pull)
-    return CODE_OK, nadj
+        c = _train_at(xt, theta0, ex, mem, eta, fp, ip, kv, ws, obs, constrain, arm, pull)
+        if c != CODE_OK:
+            code = c
+    return code, nadj
 
 
 @njit(cache=True)
@@ -1615,7 +1706,8 @@ class ArtformsPlanner:
 
     def _playback_ip(self) -> np.ndarray:
         ip = self.ip.copy()
-        ip[I_TEACHER] = 0
+        # the observed context (a recording has no desired one): endpoint control's displacement with it on
+        ip[I_TEACHER] = 3 if ip[I_ENDPOINT] else 0
         return ip
 
     # -- fused in-process segment on a kinematic plant -----------------------------------

@@ -12,15 +12,13 @@ segment); ``artforms reproduce --only adaptive_critic`` runs it as a section.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
+from artforms_ros.studies.experiment import ExperimentResult
+from artforms_ros.studies.variants import VariantRun, plot, run_variants
+from artforms_ros.studies.variants import table as variants_table
 
-from artforms_ros.core.config import load_config
-from artforms_ros.core.metrics import SegmentMetrics
-from artforms_ros.core.paths import config_file
-from artforms_ros.studies.experiment import ExperimentResult, run_experiment
+__all__ = ["TASKS", "CRITICS", "run_study", "table", "plot", "adaptive_critic_section", "run_adaptive_critic_study"]
 
 #: the shipped configurations compared
 TASKS: dict[str, str] = {
@@ -33,88 +31,20 @@ TASKS: dict[str, str] = {
 CRITICS: dict[str, dict] = {"analytic": {}, "adaptive": {"adaptive_critic": True}}
 
 
-@dataclass
-class CriticRun:
-    task: str
-    critic: str
-    result: ExperimentResult
-
-
-def run_study(out: Path, segments: int = 1000, tasks: dict[str, str] | None = None) -> list[CriticRun]:
+def run_study(out: Path, segments: int = 1000, tasks: dict[str, str] | None = None) -> list[VariantRun]:
     """Every task of ``tasks`` (default TASKS) with each critic for ``segments`` segments; each
     run's metrics.csv and summary in ``out/<config stem>_<critic>``."""
-    runs = []
-    for task, name in (tasks or TASKS).items():
-        for critic, over in CRITICS.items():
-            cfg = load_config(config_file(name), dict(over, max_passes=segments))
-            res = run_experiment(cfg, segments=segments, out_dir=out / f"{Path(name).stem}_{critic}", plots=False,
-                                 progress=False)
-            runs.append(CriticRun(task, critic, res))
-    return runs
+    return run_variants(out, tasks or TASKS, CRITICS, segments)
 
 
-def _mean(rows: list[SegmentMetrics], attr: str) -> float:
-    v = np.array([float(getattr(m, attr)) for m in rows], dtype=np.float64)
-    return float(np.nanmean(v)) if v.size else float("nan")
+def _forward_vectors(res: ExperimentResult) -> str:
+    fm = res.planner.forward_model
+    return str(fm.memory_vectors()) if fm is not None else "-"
 
 
-def table(runs: list[CriticRun]) -> list[str]:
-    """The markdown table: completion, postural error and heuristic density over the first tenth and
-    the last fifth of the run, the memory used at the end (LTM vectors; the forward model's too)."""
-    lines = ["| task | critic | segments | completed (all / last 20%) | postural error deg (first 10% / last 20%) "
-             "| heuristic density (first 10% / last 20%) | LTM vectors | forward model vectors | wall s |",
-             "|---|---|---|---|---|---|---|---|---|"]
-    for r in runs:
-        rows = r.result.rows
-        n = len(rows)
-        first, last = rows[: max(n // 10, 1)], rows[-max(n // 5, 1):]
-        fm = r.result.planner.forward_model
-        wall = sum(m.wall_time_s for m in rows)
-        lines.append(
-            f"| {r.task} | {r.critic} | {n} | {_mean(rows, 'completed'):.3f} / {_mean(last, 'completed'):.3f} | "
-            f"{_mean(first, 'postural_error'):.2f} / {_mean(last, 'postural_error'):.2f} | "
-            f"{_mean(first, 'heuristic_density'):.4f} / {_mean(last, 'heuristic_density'):.4f} | "
-            f"{rows[-1].memory_vectors} | {fm.memory_vectors() if fm is not None else '-'} | {wall:.1f} |")
-    return lines
-
-
-def _trailing(v: list[float], k: int = 20) -> np.ndarray:
-    a = np.asarray(v, dtype=np.float64)
-    c = np.cumsum(np.insert(np.nan_to_num(a), 0, 0.0))
-    idx = np.arange(1, a.size + 1)
-    lo = np.maximum(idx - k, 0)
-    return (c[idx] - c[lo]) / (idx - lo)
-
-
-def plot(runs: list[CriticRun], path: Path) -> Path:
-    """Completion, postural error, heuristic density (trailing means of 20 segments) and memory
-    used against the segment, one row per task, both critics in each panel."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    tasks = list(dict.fromkeys(r.task for r in runs))
-    cols = [("completed", "completed (trailing 20)", True), ("postural_error", "postural error (deg)", True),
-            ("heuristic_density", "heuristic density", True), ("memory_vectors", "LTM vectors used", False)]
-    fig, axes = plt.subplots(len(tasks), len(cols), figsize=(16, 3.0 * len(tasks)), squeeze=False)
-    for i, task in enumerate(tasks):
-        for j, (attr, label, smooth) in enumerate(cols):
-            ax = axes[i, j]
-            for r in (r for r in runs if r.task == task):
-                v = [float(getattr(m, attr)) for m in r.result.rows]
-                ax.plot([m.segment for m in r.result.rows], _trailing(v) if smooth else v, lw=0.9, label=r.critic)
-            ax.set_title(f"{task}: {label}", fontsize=9)
-            if attr in ("postural_error", "heuristic_density"):
-                ax.set_yscale("symlog", linthresh=0.01 if attr == "heuristic_density" else 1.0)
-            ax.tick_params(labelsize=7)
-            if i == 0 and j == 0:
-                ax.legend(fontsize=8)
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
-    return path
+def table(runs: list[VariantRun]) -> list[str]:
+    """The variants' table with the critic column and the forward model's memory used."""
+    return variants_table(runs, "critic", ("forward model vectors", _forward_vectors))
 
 
 def adaptive_critic_section(out: Path, segments: int = 1000) -> list[str]:
