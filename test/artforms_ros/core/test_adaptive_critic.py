@@ -12,8 +12,9 @@ from artforms_ros.core.arm import PlanarArm
 from artforms_ros.core.config import load_config
 from artforms_ros.core.critics import critic_accepts
 from artforms_ros.core.errors import ConfigError, MemoryFileError
-from artforms_ros.core.planner import ArtformsPlanner, Proposal
+from artforms_ros.core.planner import ArtformsPlanner
 from artforms_ros.core.rng import make_state
+from planner_testing import assert_same_cmacs, assert_split_equals_fused, assert_truncated_files_refused, split_segment
 
 AC = {"adaptive_critic": True}
 
@@ -111,36 +112,11 @@ def test_off_it_is_bit_identical_to_a_configuration_without_the_key(config_dir):
         np.testing.assert_array_equal(pa.ltm.counts, pb.ltm.counts)
 
 
-def _split_segment(p, theta, tgt, max_steps):
-    """A segment through propose/observe around a plant the test computes (its own arm)."""
-    plant = PlanarArm.from_config(p.cfg)
-    p.begin_segment(plant.hand(theta), tgt)
-    for _ in range(max_steps):
-        h = plant.hand(theta)
-        if p.reached(h):
-            break
-        prop: Proposal = p.propose(theta, h)
-        if not prop.ok:
-            continue
-        t1 = np.clip(prop.command, plant.min_joints, plant.max_joints)
-        p.observe(theta, h, t1, plant.hand(t1), prop)
-        theta = t1
-    return theta
-
-
 def test_propose_observe_equals_the_fused_loop_with_it_on(adaptive):
     a, b = ArtformsPlanner(adaptive), ArtformsPlanner(adaptive)
-    ta, tb = a.home.copy(), b.home.copy()
-    for k in range(12):
-        tgt = np.array(adaptive["targets"][k % 8])
-        a.begin_segment(a.arm.hand(ta), tgt)
-        a.run_kinematic_segment(ta, tgt)
-        tb = _split_segment(b, tb, tgt, adaptive["max_steps_per_segment"])
-        np.testing.assert_array_equal(ta, tb)
-        np.testing.assert_array_equal(a.acc, b.acc)
-    for x, y in ((a.ltm, b.ltm), (a.forward_model, b.forward_model), (a.confidence, b.confidence)):
-        np.testing.assert_array_equal(x.weights, y.weights)
-        np.testing.assert_array_equal(x.counts, y.counts)
+    # around a plant the test builds: the planner is given its hands, never its links
+    assert_split_equals_fused(a, b, 12, plant=PlanarArm.from_config(adaptive))
+    assert_same_cmacs([(a.forward_model, b.forward_model), (a.confidence, b.confidence)])
     assert a.forward_model.memory_vectors() > 0 and a.confidence.memory_vectors() > 0
 
 
@@ -152,21 +128,12 @@ def test_it_persists_beside_the_ltm_a_corrupt_file_is_refused_and_clear_memory_c
     fpath, cpath = ArtformsPlanner.forward_model_path(path), ArtformsPlanner.confidence_path(path)
     assert fpath.name == "m.forward.npz" and cpath.name == "m.confidence.npz" and fpath.is_file() and cpath.is_file()
     q = ArtformsPlanner.from_memory(adaptive, path)
-    for x, y in ((p.ltm, q.ltm), (p.forward_model, q.forward_model), (p.confidence, q.confidence)):
-        np.testing.assert_array_equal(x.weights, y.weights)
-        np.testing.assert_array_equal(x.counts, y.counts)
-        np.testing.assert_array_equal(x.bitmap, y.bitmap)
+    assert_same_cmacs([(p.ltm, q.ltm), (p.forward_model, q.forward_model), (p.confidence, q.confidence)])
     assert ArtformsPlanner.from_memory(chained, path).forward_model is None    # the analytic critic ignores them
     with pytest.raises(MemoryFileError, match="forward"):     # another forward model structure: refused
         ArtformsPlanner.from_memory(load_config(config_dir / "seed_3joint_chained.yaml", dict(AC, critic_general=16)),
                                     path)
-    for bad in (fpath, cpath):
-        good = bad.read_bytes()
-        bad.write_bytes(good[: len(good) // 2])
-        with pytest.raises(MemoryFileError, match=bad.name) as e:
-            ArtformsPlanner.from_memory(adaptive, path)
-        assert "restore it from a backup or delete it" in str(e.value)
-        bad.write_bytes(good)
+    assert_truncated_files_refused(adaptive, path, (fpath, cpath))
     q.clear_memory()
     assert q.ltm.memory_vectors() == q.forward_model.memory_vectors() == q.confidence.memory_vectors() == 0
 
@@ -183,7 +150,7 @@ def test_on_a_shipped_configuration_it_reads_no_link_lengths_and_completes_segme
     for layer in (p.ltm, p.forward_model, p.confidence):
         assert np.all(np.isfinite(layer.weights))  # a NaN link read anywhere would have spread here
     # propose/observe around a plant the test computes: the planner is given hands, never links
-    th = _split_segment(p, th, np.array(cfg["targets"][0]), cfg["max_steps_per_segment"])
+    th = split_segment(p, th, np.array(cfg["targets"][0]), cfg["max_steps_per_segment"], PlanarArm.from_config(cfg))
     assert p.reached(PlanarArm.from_config(cfg).hand(th))
 
 

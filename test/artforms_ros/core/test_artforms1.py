@@ -11,6 +11,7 @@ from artforms_ros.core.errors import MemoryFileError
 from artforms_ros.core.metrics import A_CODES, CODE_SLAP
 from artforms_ros.core.planner import ArtformsPlanner, Proposal
 from artforms_ros.studies.experiment import run_experiment
+from planner_testing import assert_same_cmacs, assert_split_equals_fused, assert_truncated_files_refused
 
 A1 = {"constraints": 0, "dontinhibit": False, "dontrepel": False}
 
@@ -145,40 +146,15 @@ def test_the_flags_at_their_defaults_build_nothing_and_change_nothing(chained, c
     np.testing.assert_array_equal(weights[0], weights[1])
 
 
-def _split_segment(planner, theta, target, max_steps):
-    planner.begin_segment(planner.arm.hand(theta), target)
-    for _ in range(max_steps):
-        h = planner.arm.hand(theta)
-        if planner.reached(h):
-            break
-        p = planner.propose(theta, h)
-        if not p.ok:
-            continue
-        t1 = planner.arm.clamp(p.command)
-        planner.observe(theta, h, t1, planner.arm.hand(t1), p)
-        theta = t1
-    return theta
-
-
 def test_propose_observe_equals_the_fused_loop_with_the_layers_on(a1):
     a, b = ArtformsPlanner(a1), ArtformsPlanner(a1)
     elbow = a.arm.positions(a.home)[2]
     for p in (a, b):
         p.add_obstacle(elbow + np.array([0.5, 0.0]), radius=1.0)   # where the arm starts: SLAP at once
-    ta, tb = a.home.copy(), b.home.copy()
-    slaps = 0
-    for k in range(10):
-        tgt = np.array(a1["targets"][k % 8])
-        a.begin_segment(a.arm.hand(ta), tgt)
-        a.run_kinematic_segment(ta, tgt)
-        tb = _split_segment(b, tb, tgt, a1["max_steps_per_segment"])
-        np.testing.assert_array_equal(ta, tb)
-        np.testing.assert_array_equal(a.acc, b.acc)
-        slaps += int(a.acc[A_CODES + CODE_SLAP])
-    assert slaps > 0
-    for x, y in ((a.ltm, b.ltm), (a.inhibitor, b.inhibitor), (a.repeller, b.repeller)):
-        np.testing.assert_array_equal(x.weights, y.weights)
-        np.testing.assert_array_equal(x.counts, y.counts)
+    slaps = []
+    assert_split_equals_fused(a, b, 10, each=lambda p: slaps.append(int(p.acc[A_CODES + CODE_SLAP])))
+    assert sum(slaps) > 0
+    assert_same_cmacs([(a.inhibitor, b.inhibitor), (a.repeller, b.repeller)])
     assert a.repeller.memory_vectors() > 0 and a.inhibitor.memory_vectors() > 0
 
 
@@ -195,10 +171,7 @@ def test_the_layers_persist_beside_the_ltm_and_a_corrupt_one_is_refused(a1, conf
     ipath, rpath = ArtformsPlanner.inhibitor_path(path), ArtformsPlanner.repeller_path(path)
     assert ipath.name == "m.inhibitor.npz" and rpath.name == "m.repeller.npz" and ipath.is_file() and rpath.is_file()
     q = ArtformsPlanner.from_memory(a1, path)
-    for x_, y_ in ((p.ltm, q.ltm), (p.inhibitor, q.inhibitor), (p.repeller, q.repeller)):
-        np.testing.assert_array_equal(x_.weights, y_.weights)
-        np.testing.assert_array_equal(x_.counts, y_.counts)
-        np.testing.assert_array_equal(x_.bitmap, y_.bitmap)
+    assert_same_cmacs([(p.ltm, q.ltm), (p.inhibitor, q.inhibitor), (p.repeller, q.repeller)])
     assert q.inhibitor.memory_vectors() > 0
     # an ARTFORMS-2 configuration reads the same LTM and leaves the layers' files alone
     assert ArtformsPlanner.from_memory(load_config(config_dir / "seed_3joint_chained.yaml", {"constraints": 0}),
@@ -207,13 +180,7 @@ def test_the_layers_persist_beside_the_ltm_and_a_corrupt_one_is_refused(a1, conf
     with pytest.raises(MemoryFileError, match="inhibitor"):
         ArtformsPlanner.from_memory(load_config(config_dir / "seed_3joint_chained.yaml", dict(A1, inhibitor_general=16)),
                                     path)
-    for bad in (ipath, rpath):
-        good = bad.read_bytes()
-        bad.write_bytes(good[: len(good) // 2])
-        with pytest.raises(MemoryFileError, match=bad.name) as e:
-            ArtformsPlanner.from_memory(a1, path)
-        assert "restore it from a backup or delete it" in str(e.value)
-        bad.write_bytes(good)
+    assert_truncated_files_refused(a1, path, (ipath, rpath))
     # clearing the memory clears the layers too (a habituated inhibitor would freeze an empty LTM)
     q.clear_memory()
     assert q.ltm.memory_vectors() == q.inhibitor.memory_vectors() == q.repeller.memory_vectors() == 0

@@ -7,6 +7,7 @@ from artforms_ros.core.config import load_config, make_config
 from artforms_ros.core.errors import JointStateError, MemoryFileError, TargetError
 from artforms_ros.studies.experiment import run_experiment
 from artforms_ros.core.planner import ArtformsPlanner, Proposal
+from planner_testing import assert_split_equals_fused, split_segment
 
 
 @pytest.fixture
@@ -27,35 +28,9 @@ def test_short_chained_run_converges(chained):
     assert 0 < res.summary["memory_vectors"] < 20000
 
 
-def _split_segment(planner, theta, target, max_steps):
-    """One segment the ROS way (begin_segment, then propose -> kinematic plant -> observe until the
-    target is reached or max_steps); returns the posture at its end."""
-    planner.begin_segment(planner.arm.hand(theta), target)
-    for _ in range(max_steps):
-        h = planner.arm.hand(theta)
-        if planner.reached(h):
-            break
-        p = planner.propose(theta, h)
-        if not p.ok:
-            continue
-        t1 = planner.arm.clamp(p.command)
-        planner.observe(theta, h, t1, planner.arm.hand(t1), p)
-        theta = t1
-    return theta
-
-
 def test_split_propose_observe_equals_fused_loop(chained):
     """The ROS path (propose -> plant -> observe) learns exactly what the fused loop learns."""
-    a, b = ArtformsPlanner(chained), ArtformsPlanner(chained)
-    ta, tb = a.home.copy(), b.home.copy()
-    for k in range(12):
-        tgt = np.array(chained["targets"][k % 8])
-        a.begin_segment(a.arm.hand(ta), tgt)
-        a.run_kinematic_segment(ta, tgt)
-        tb = _split_segment(b, tb, tgt, chained["max_steps_per_segment"])
-        np.testing.assert_array_equal(ta, tb)
-    np.testing.assert_array_equal(a.ltm.weights, b.ltm.weights)
-    np.testing.assert_array_equal(a.acc, b.acc)
+    assert_split_equals_fused(ArtformsPlanner(chained), ArtformsPlanner(chained), 12)
 
 
 def test_metrics_match_hand_computed_values_on_a_scripted_path():
@@ -711,7 +686,7 @@ def test_split_propose_observe_equals_fused_loop_with_the_rule():
         done, _ = a.run_kinematic_segment(ta, tgt)
         ma = a.end_segment(done, segment=k, target_index=k % 6, wall_time_s=0.0)
         heuristic += ma.heuristic_steps
-        tb = _split_segment(b, tb, tgt, cfg["max_steps_per_segment"])
+        tb = split_segment(b, tb, tgt, cfg["max_steps_per_segment"])
         mb = b.end_segment(b.reached(b.arm.hand(tb)), segment=k, target_index=k % 6, wall_time_s=0.0)
         np.testing.assert_array_equal(ta, tb)
         np.testing.assert_equal(asdict(ma), asdict(mb))   # every metric, hand effort and failure codes too

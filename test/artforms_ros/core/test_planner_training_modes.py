@@ -11,6 +11,7 @@ from artforms_ros.core.errors import ConfigError
 from artforms_ros.core.metrics import CODE_JOINT_DOT, CODE_NO_RETRAIN, CODE_OK
 from artforms_ros.core.planner import ArtformsPlanner, Proposal
 from artforms_ros.studies.experiment import run_experiment
+from planner_testing import assert_split_equals_fused
 
 ENDPOINT = {"dontnormalize": True, "teacher": 3}
 TH0 = np.radians([90.0, 120.0, 120.0])
@@ -74,27 +75,7 @@ def test_endpoint_control_completes_the_chained_task_and_both_paths_agree(config
         p.begin_segment(h, h + np.array([d, 0.0]))
         p.propose(p.home, h)
         assert np.linalg.norm(p.ws.xd[:2]) == pytest.approx(want, rel=1e-9)
-    a, b = ArtformsPlanner(cfg), ArtformsPlanner(cfg)
-    ta, tb = a.home.copy(), b.home.copy()
-    plant = PlanarArm.from_config(cfg)
-    for k in range(10):
-        tgt = np.array(cfg["targets"][k % len(cfg["targets"])])
-        a.begin_segment(a.arm.hand(ta), tgt)
-        a.run_kinematic_segment(ta, tgt)
-        b.begin_segment(plant.hand(tb), tgt)
-        for _ in range(cfg["max_steps_per_segment"]):
-            h = plant.hand(tb)
-            if b.reached(h):
-                break
-            prop = b.propose(tb, h)
-            if not prop.ok:
-                continue
-            t1 = np.clip(prop.command, plant.min_joints, plant.max_joints)
-            b.observe(tb, h, t1, plant.hand(t1), prop)
-            tb = t1
-        np.testing.assert_array_equal(ta, tb)
-        np.testing.assert_array_equal(a.acc, b.acc)
-    np.testing.assert_array_equal(a.ltm.weights, b.ltm.weights)
+    assert_split_equals_fused(ArtformsPlanner(cfg), ArtformsPlanner(cfg), 10, plant=PlanarArm.from_config(cfg))
 
 
 def test_dontretrain_learns_a_context_once_and_counts_the_refusals(chained, config_dir):
