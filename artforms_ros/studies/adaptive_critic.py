@@ -15,7 +15,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from artforms_ros.studies.experiment import ExperimentResult
-from artforms_ros.studies.variants import VariantRun, plot, run_variants
+from artforms_ros.studies.variants import VariantRun, plot, run_variants, section
 from artforms_ros.studies.variants import table as variants_table
 
 __all__ = ["TASKS", "CRITICS", "run_study", "table", "plot", "adaptive_critic_section", "run_adaptive_critic_study"]
@@ -49,15 +49,13 @@ def table(runs: list[VariantRun]) -> list[str]:
 
 def adaptive_critic_section(out: Path, segments: int = 1000) -> list[str]:
     """Run the study into ``out`` and return the report's section (table and curves)."""
-    runs = run_study(out, segments)
-    plot(runs, out / "adaptive_critic.png")
-    return (["## The adaptive critic against the analytic critic (seed 6.3.1)", "",
-             f"Each shipped configuration from an empty memory, {segments} segments, seed and targets as shipped; "
-             "`adaptive` = `adaptive_critic: true` (no link lengths in the planner). Completed: share of segments "
-             "that reached their target; postural error: the seed's per-segment metric (deg); heuristic density: "
-             "heuristic steps per unit path length.", ""]
-            + table(runs)
-            + ["", f"Curves: `adaptive_critic.png`; each run's metrics in `{out.name}/<config>_<critic>/`.", ""])
+    return section(run_study(out, segments), out, "adaptive_critic",
+                   "The adaptive critic against the analytic critic (seed 6.3.1)",
+                   f"Each shipped configuration from an empty memory, {segments} segments, seed and targets as "
+                   "shipped; `adaptive` = `adaptive_critic: true` (no link lengths in the planner). Completed: share "
+                   "of segments that reached their target; postural error: the seed's per-segment metric (deg); "
+                   "heuristic density: heuristic steps per unit path length.",
+                   "critic", ("forward model vectors", _forward_vectors))
 
 
 def run_adaptive_critic_study(out: Path, segments: int = 1000) -> Path:

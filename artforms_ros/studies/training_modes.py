@@ -17,7 +17,7 @@ from pathlib import Path
 
 from artforms_ros.core.metrics import CODE_JOINT_DOT, CODE_NO_RETRAIN
 from artforms_ros.studies.experiment import ExperimentResult
-from artforms_ros.studies.variants import VariantRun, plot, run_variants, table
+from artforms_ros.studies.variants import VariantRun, run_variants, section
 
 __all__ = ["TASKS", "MODES", "run_study", "training_modes_section"]
 
@@ -54,14 +54,12 @@ def _refused(res: ExperimentResult) -> str:
 
 def training_modes_section(out: Path, segments: int = 600) -> list[str]:
     """Run the study into ``out`` and return the report's section."""
-    runs = run_study(out, segments)
-    plot(runs, out / "training_modes.png")
-    return (["## Endpoint control and the retraining rules (Appendix F: dontnormalize, dontretrain, nodot)", "",
-             f"Each shipped chained configuration from an empty memory, {segments} segments, seed and targets as "
-             "shipped. `endpoint` = `dontnormalize: true, teacher: 3` (the LTM's context holds the hand "
-             "displacement, its recall is not scaled to a hand step); `dontretrain` = a context is learned only "
-             "while the LTM has no data there; `dot` = `nodot: false` (where the LTM has data a step pointing "
-             "against it in joint space is not learned). Not learned: the steps the retraining rules refused "
-             "over the run (code 18, dontretrain / code 3, the dot product).", ""]
-            + table(runs, "mode", ("not learned (18 / 3)", _refused))
-            + ["", f"Curves: `training_modes.png`; each run's metrics in `{out.name}/<config>_<mode>/`.", ""])
+    return section(run_study(out, segments), out, "training_modes",
+                   "Endpoint control and the retraining rules (Appendix F: dontnormalize, dontretrain, nodot)",
+                   f"Each shipped chained configuration from an empty memory, {segments} segments, seed and targets "
+                   "as shipped. `endpoint` = `dontnormalize: true, teacher: 3` (the LTM's context holds the hand "
+                   "displacement, its recall is not scaled to a hand step); `dontretrain` = a context is learned "
+                   "only while the LTM has no data there; `dot` = `nodot: false` (where the LTM has data a step "
+                   "pointing against it in joint space is not learned). Not learned: the steps the retraining "
+                   "rules refused over the run (code 18, dontretrain / code 3, the dot product).",
+                   "mode", ("not learned (18 / 3)", _refused))

@@ -111,3 +111,12 @@ def plot(runs: list[VariantRun], path: Path) -> Path:
     fig.savefig(path, dpi=90)
     plt.close(fig)
     return path
+
+
+def section(runs: list[VariantRun], out: Path, name: str, heading: str, intro: str, label: str = "variant",
+            extra: tuple[str, Callable[[ExperimentResult], str]] | None = None) -> list[str]:
+    """A report's section of ``runs``: ``heading``, ``intro``, the table (``label``, ``extra`` as
+    :func:`table`) and the curves, drawn to ``out/<name>.png``."""
+    plot(runs, out / f"{name}.png")
+    return ([f"## {heading}", "", intro, ""] + table(runs, label, extra)
+            + ["", f"Curves: `{name}.png`; each run's metrics in `{out.name}/<config>_<{label}>/`.", ""])

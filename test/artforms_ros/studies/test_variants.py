@@ -15,3 +15,13 @@ def test_every_task_runs_in_every_variant_and_the_table_and_curves_come_out(tmp_
     assert "| 3 joints | no constraints | 12 |" in lines[3] and "| 12 |" in lines[3]
     assert plot(runs, tmp_path / "v.png").stat().st_size > 0
     assert (tmp_path / "seed_3joint_chained_no constraints" / "metrics.csv").is_file()
+
+
+def test_a_section_has_its_heading_table_and_curves(tmp_path):
+    from artforms_ros.studies.variants import section
+
+    runs = run_variants(tmp_path, {"3 joints": "seed_3joint_chained.yaml"}, {"a": {}}, segments=4)
+    lines = section(runs, tmp_path, "cmp", "A against B", "What was run.", "mode")
+    assert lines[:3] == ["## A against B", "", "What was run."]
+    assert any(s.startswith("| task | mode |") for s in lines) and "`cmp.png`" in lines[-2]
+    assert (tmp_path / "cmp.png").stat().st_size > 0
