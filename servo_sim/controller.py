@@ -65,7 +65,7 @@ from typing import Sequence
 import numpy as np
 from numba import njit
 
-from artforms_ros.core.cmac import CMACConfig, cmac_lookup
+from artforms_ros.core.cmac import CMACConfig, _cmac_lookup
 from artforms_ros.core.errors import ConfigError
 
 FIELD_WIDTH_Q = 2.0         # rad, per receptive field
@@ -222,7 +222,7 @@ def quintic_coefficients(p0, v0, a0, p1, T: float, v1=0.0, a1=0.0) -> np.ndarray
 
 
 @njit(cache=True)
-def quintic_eval(coef, s, T, p, v, a):
+def _quintic_eval(coef, s, T, p, v, a):
     """Evaluate the segment at time s (clamped to [0, T]) into p, v, a.
 
     coef            float64[6, n]  the segment's quintic coefficients
@@ -247,7 +247,7 @@ def quintic_sample(coef: np.ndarray, T: float, s) -> tuple[np.ndarray, np.ndarra
     """Python-side evaluation (for tests/plots)."""
     n = coef.shape[1]
     p, v, a = np.zeros(n), np.zeros(n), np.zeros(n)
-    quintic_eval(np.ascontiguousarray(coef), float(s), float(T), p, v, a)
+    _quintic_eval(np.ascontiguousarray(coef), float(s), float(T), p, v, a)
     return p, v, a
 
 
@@ -257,7 +257,7 @@ def quintic_sample(coef: np.ndarray, T: float, s) -> tuple[np.ndarray, np.ndarra
 
 
 @njit(cache=True)
-def control_torque(qdes, vdes, ades, q, qd, kp, kd, tau_max, ff_on, weights, bitmap, tables,
+def _control_torque(qdes, vdes, ades, q, qd, kp, kd, tau_max, ff_on, weights, bitmap, tables,
                    xin, addr, act, ff, fb, tau):
     """tau = sat(ff + fb); ff = CMAC(qdes, vdes, ades) when ff_on else 0; fb = PD.
 
@@ -285,7 +285,7 @@ def control_torque(qdes, vdes, ades, q, qd, kp, kd, tau_max, ff_on, weights, bit
             xin[i] = qdes[i]
             xin[n + i] = vdes[i]
             xin[2 * n + i] = ades[i]
-        cmac_lookup(weights, bitmap, tables, xin, addr, act, ff)
+        _cmac_lookup(weights, bitmap, tables, xin, addr, act, ff)
     else:
         for i in range(n):
             ff[i] = 0.0
@@ -305,5 +305,5 @@ def control_torque(qdes, vdes, ades, q, qd, kp, kd, tau_max, ff_on, weights, bit
             tau[i] = tau[i] / ratio
 
 
-__all__ = ["ControllerConfig", "quintic_coefficients", "quintic_eval",
-           "quintic_sample", "control_torque", "effective_inertia"]
+__all__ = ["ControllerConfig", "quintic_coefficients", "_quintic_eval",
+           "quintic_sample", "_control_torque", "effective_inertia"]

@@ -56,7 +56,7 @@ from typing import NamedTuple, Sequence
 import numpy as np
 from numba import njit
 
-from artforms_ros.core.arm import closest_on_segment, joint_positions
+from artforms_ros.core.arm import _closest_on_segment, _joint_positions
 from artforms_ros.core.errors import ConfigError
 
 LINK_MODELS = ("rod", "point")
@@ -187,7 +187,7 @@ def dyn_params(cfg: ArmDynamicsConfig) -> DynParams:
 
 
 @njit(cache=True)
-def mass_bias(q, qd, K, inertia, grav, fric, M, h, cs):
+def _mass_bias(q, qd, K, inertia, grav, fric, M, h, cs):
     """Fill M (n, n) with M(q) and h (n,) with Coriolis/centrifugal + gravity + friction.
     ``cs`` is (4, n) scratch.
 
@@ -235,7 +235,7 @@ def mass_bias(q, qd, K, inertia, grav, fric, M, h, cs):
 
 
 @njit(cache=True)
-def cholesky_inplace(M):
+def _cholesky_inplace(M):
     """Lower Cholesky factor of the SPD matrix M, written into M's lower triangle."""
     n = M.shape[0]
     for j in range(n):
@@ -252,7 +252,7 @@ def cholesky_inplace(M):
 
 
 @njit(cache=True)
-def cholesky_solve(Lf, b, x):
+def _cholesky_solve(Lf, b, x):
     """Solve (L L^T) x = b with the factor from cholesky_inplace (x may alias b).
 
     Lf              float64[n, n]  the factor (its lower triangle)
@@ -273,31 +273,31 @@ def cholesky_solve(Lf, b, x):
 
 
 @njit(cache=True)
-def forward_dynamics(q, qd, tau, K, inertia, grav, fric, qdd, M, h, cs):
+def _forward_dynamics(q, qd, tau, K, inertia, grav, fric, qdd, M, h, cs):
     """qdd = M(q)^-1 (tau - h(q, qd)); M is left holding the Cholesky factor.
 
     q, qd           float64[n]     joint angles (rad) and rates (rad/s)
     tau             float64[n]     joint torques
-    K, inertia, grav, fric         the arm's dynamics, as :func:`mass_bias`
+    K, inertia, grav, fric         the arm's dynamics, as :func:`_mass_bias`
     qdd             float64[n]     out: the accelerations
     M, h            float64[n, n], float64[n]  scratch: the mass matrix and the bias torques
     cs              float64[4, n]  scratch
     """
-    mass_bias(q, qd, K, inertia, grav, fric, M, h, cs)
+    _mass_bias(q, qd, K, inertia, grav, fric, M, h, cs)
     for i in range(q.shape[0]):
         h[i] = tau[i] - h[i]
-    cholesky_inplace(M)
-    cholesky_solve(M, h, qdd)
+    _cholesky_inplace(M)
+    _cholesky_solve(M, h, qdd)
 
 
 @njit(cache=True)
-def rk4_step(q, qd, tau, dt, K, inertia, grav, fric, M, h, cs, wk):
+def _rk4_step(q, qd, tau, dt, K, inertia, grav, fric, M, h, cs, wk):
     """One RK4 step of (q, qd) in place under constant tau. ``wk`` is (10, n) scratch.
 
     q, qd           float64[n]     joint angles (rad) and rates (rad/s), updated
     tau             float64[n]     joint torques (constant over the step)
     dt              float          the step (s)
-    K, inertia, grav, fric         the arm's dynamics, as :func:`mass_bias`
+    K, inertia, grav, fric         the arm's dynamics, as :func:`_mass_bias`
     M, h            float64[n, n], float64[n]  scratch: the mass matrix and the bias torques
     cs              float64[4, n]  scratch
     wk              float64[10, n] scratch
@@ -309,7 +309,7 @@ def rk4_step(q, qd, tau, dt, K, inertia, grav, fric, M, h, cs, wk):
     kv = wk[3]   # sum of weighted v slopes
     a = wk[4]
     # stage 1
-    forward_dynamics(q, qd, tau, K, inertia, grav, fric, a, M, h, cs)
+    _forward_dynamics(q, qd, tau, K, inertia, grav, fric, a, M, h, cs)
     for i in range(n):
         kq[i] = qd[i]
         kv[i] = a[i]
@@ -317,14 +317,14 @@ def rk4_step(q, qd, tau, dt, K, inertia, grav, fric, M, h, cs, wk):
         v1[i] = qd[i] + 0.5 * dt * a[i]
     # stages 2 and 3: slopes weighted 2, each giving the next stage's point (at dt/2, then dt)
     for step in (0.5 * dt, dt):
-        forward_dynamics(q1, v1, tau, K, inertia, grav, fric, a, M, h, cs)
+        _forward_dynamics(q1, v1, tau, K, inertia, grav, fric, a, M, h, cs)
         for i in range(n):
             kq[i] += 2.0 * v1[i]
             kv[i] += 2.0 * a[i]
             q1[i] = q[i] + step * v1[i]
             v1[i] = qd[i] + step * a[i]
     # stage 4
-    forward_dynamics(q1, v1, tau, K, inertia, grav, fric, a, M, h, cs)
+    _forward_dynamics(q1, v1, tau, K, inertia, grav, fric, a, M, h, cs)
     for i in range(n):
         kq[i] += v1[i]
         kv[i] += a[i]
@@ -333,7 +333,7 @@ def rk4_step(q, qd, tau, dt, K, inertia, grav, fric, M, h, cs, wk):
 
 
 @njit(cache=True)
-def apply_joint_stops(q, qd, lo, hi, K, inertia, grav, fric, M, h, cs, wk):
+def _apply_joint_stops(q, qd, lo, hi, K, inertia, grav, fric, M, h, cs, wk):
     """Hard stops: clamp q to [lo, hi]; then resolve the joints on a stop as unilateral
     constraints with plastic impulses (projected Gauss-Seidel on the impulse LCP: impulse
     lambda_j >= 0 pushes joint j away from its stop along M^-1 e_j, until no joint on a stop
@@ -341,7 +341,7 @@ def apply_joint_stops(q, qd, lo, hi, K, inertia, grav, fric, M, h, cs, wk):
 
     q, qd           float64[n]     joint angles (rad) and rates (rad/s), updated
     lo, hi          float64[n]     joint stops (rad)
-    K, inertia, grav, fric         the arm's dynamics, as :func:`mass_bias`
+    K, inertia, grav, fric         the arm's dynamics, as :func:`_mass_bias`
     M, h            float64[n, n], float64[n]  scratch: the mass matrix and the bias torques
     cs              float64[4, n]  scratch
     wk              float64[10, n] scratch
@@ -363,8 +363,8 @@ def apply_joint_stops(q, qd, lo, hi, K, inertia, grav, fric, M, h, cs, wk):
             into = True
     if not into:
         return True
-    mass_bias(q, qd, K, inertia, grav, fric, M, h, cs)
-    cholesky_inplace(M)
+    _mass_bias(q, qd, K, inertia, grav, fric, M, h, cs)
+    _cholesky_inplace(M)
     e = wk[5]
     lam = wk[6]
     sgn = wk[7]
@@ -380,7 +380,7 @@ def apply_joint_stops(q, qd, lo, hi, K, inertia, grav, fric, M, h, cs, wk):
             for i in range(n):
                 e[i] = 0.0
             e[j] = 1.0
-            cholesky_solve(M, e, cols[j])
+            _cholesky_solve(M, e, cols[j])
     for _ in range(50):
         worst = 0.0
         for j in range(n):
@@ -406,7 +406,7 @@ def apply_joint_stops(q, qd, lo, hi, K, inertia, grav, fric, M, h, cs, wk):
 
 
 @njit(cache=True)
-def energy_kernel(q, qd, K, inertia, mlev, gravity, M, h, cs):
+def _energy_kernel(q, qd, K, inertia, mlev, gravity, M, h, cs):
     """(kinetic, potential) energy; potential = sum_i m_i g y_ci.
 
     q, qd           float64[n]     joint angles (rad) and rates (rad/s)
@@ -418,7 +418,7 @@ def energy_kernel(q, qd, K, inertia, mlev, gravity, M, h, cs):
     """
     n = q.shape[0]
     zero = np.zeros(n)
-    mass_bias(q, qd, K, inertia, zero, zero, M, h, cs)
+    _mass_bias(q, qd, K, inertia, zero, zero, M, h, cs)
     ke = 0.0
     for i in range(n):
         for j in range(n):
@@ -432,14 +432,14 @@ def energy_kernel(q, qd, K, inertia, mlev, gravity, M, h, cs):
 
 
 @njit(cache=True)
-def simulate_kernel(q, qd, tau, dt, steps, K, inertia, grav, fric, lo, hi, M, h, cs, wk, log_q, log_qd):
+def _simulate_kernel(q, qd, tau, dt, steps, K, inertia, grav, fric, lo, hi, M, h, cs, wk, log_q, log_qd):
     """Open-loop simulation under constant torque; logs every step into log_q/log_qd (steps, n).
 
     q, qd           float64[n]     joint angles (rad) and rates (rad/s), updated
     tau             float64[n]     joint torques
     dt              float          the step (s)
     steps           int            steps to run
-    K, inertia, grav, fric         the arm's dynamics, as :func:`mass_bias`
+    K, inertia, grav, fric         the arm's dynamics, as :func:`_mass_bias`
     lo, hi          float64[n]     joint stops (rad)
     M, h            float64[n, n], float64[n]  scratch: the mass matrix and the bias torques
     cs              float64[4, n]  scratch
@@ -447,15 +447,15 @@ def simulate_kernel(q, qd, tau, dt, steps, K, inertia, grav, fric, lo, hi, M, h,
     log_q, log_qd   float64[steps, n]  out: every step's state
     """
     for k in range(steps):
-        rk4_step(q, qd, tau, dt, K, inertia, grav, fric, M, h, cs, wk)
-        apply_joint_stops(q, qd, lo, hi, K, inertia, grav, fric, M, h, cs, wk)
+        _rk4_step(q, qd, tau, dt, K, inertia, grav, fric, M, h, cs, wk)
+        _apply_joint_stops(q, qd, lo, hi, K, inertia, grav, fric, M, h, cs, wk)
         for i in range(q.shape[0]):
             log_q[k, i] = q[i]
             log_qd[k, i] = qd[i]
 
 
 @njit(cache=True)
-def contacts_kernel(pts, centres, radii, link_radius, out):
+def _contacts_kernel(pts, centres, radii, link_radius, out):
     """Segments pts[i]->pts[i+1] against circles; fill out[k] = (link, obstacle, x, y, depth)
     with the closest point on the link; return the number of contacts (at most out.shape[0]).
 
@@ -469,7 +469,7 @@ def contacts_kernel(pts, centres, radii, link_radius, out):
     cnt = 0
     for i in range(nlinks):
         for o in range(centres.shape[0]):
-            px, py, d = closest_on_segment(pts[i, 0], pts[i, 1], pts[i + 1, 0], pts[i + 1, 1],
+            px, py, d = _closest_on_segment(pts[i, 0], pts[i, 1], pts[i + 1, 0], pts[i + 1, 1],
                                            centres[o, 0], centres[o, 1])
             depth = radii[o] + link_radius - d
             if depth >= 0.0 and cnt < out.shape[0]:
@@ -515,33 +515,33 @@ class ArmDynamics:
 
     def mass_matrix(self, q) -> np.ndarray:
         p = self.params
-        mass_bias(self._v(q), np.zeros(self.n), p.K, p.inertia, p.grav, p.friction, self._M, self._h, self._cs)
+        _mass_bias(self._v(q), np.zeros(self.n), p.K, p.inertia, p.grav, p.friction, self._M, self._h, self._cs)
         return self._M.copy()
 
     def bias(self, q, qd) -> np.ndarray:
         """h(q, qd) = Coriolis/centrifugal + gravity + viscous friction."""
         p = self.params
-        mass_bias(self._v(q), self._v(qd), p.K, p.inertia, p.grav, p.friction, self._M, self._h, self._cs)
+        _mass_bias(self._v(q), self._v(qd), p.K, p.inertia, p.grav, p.friction, self._M, self._h, self._cs)
         return self._h.copy()
 
     def inverse(self, q, qd, qdd) -> np.ndarray:
         """tau = M(q) qdd + h(q, qd) (ignores torque limits)."""
         p = self.params
-        mass_bias(self._v(q), self._v(qd), p.K, p.inertia, p.grav, p.friction, self._M, self._h, self._cs)
+        _mass_bias(self._v(q), self._v(qd), p.K, p.inertia, p.grav, p.friction, self._M, self._h, self._cs)
         return self._M @ self._v(qdd) + self._h
 
     def forward(self, q, qd, tau) -> np.ndarray:
         p = self.params
         qdd = np.zeros(self.n)
         tau = np.clip(self._v(tau), -p.torque_limits, p.torque_limits)
-        forward_dynamics(self._v(q), self._v(qd), tau, p.K, p.inertia, p.grav, p.friction, qdd,
+        _forward_dynamics(self._v(q), self._v(qd), tau, p.K, p.inertia, p.grav, p.friction, qdd,
                          self._M, self._h, self._cs)
         return qdd
 
     def energy(self, q, qd) -> tuple[float, float]:
         """(kinetic, potential) energy."""
         p = self.params
-        return energy_kernel(self._v(q), self._v(qd), p.K, p.inertia, p.mlev, p.gravity, self._M, self._h, self._cs)
+        return _energy_kernel(self._v(q), self._v(qd), p.K, p.inertia, p.mlev, p.gravity, self._M, self._h, self._cs)
 
     def simulate(self, q0, qd0, tau, duration: float, dt: float = 1e-3) -> tuple[np.ndarray, np.ndarray]:
         """Constant-torque simulation with joint stops; returns logs (steps, n) of q and qd."""
@@ -552,7 +552,7 @@ class ArmDynamics:
         steps = int(round(duration / dt))
         lq = np.zeros((steps, self.n))
         lqd = np.zeros((steps, self.n))
-        simulate_kernel(q, qd, tau, float(dt), steps, p.K, p.inertia, p.grav, p.friction, p.lo, p.hi,
+        _simulate_kernel(q, qd, tau, float(dt), steps, p.K, p.inertia, p.grav, p.friction, p.lo, p.hi,
                         self._M, self._h, self._cs, self._wk, lq, lqd)
         return lq, lqd
 
@@ -565,13 +565,13 @@ def link_contacts(q, links, obstacles, link_radius: float = 0.0, max_contacts: i
     if obs.shape[0] == 0:
         return []
     pts = np.zeros((q.shape[0] + 1, 2))
-    joint_positions(q, links, pts)
+    _joint_positions(q, links, pts)
     out = np.zeros((max_contacts, 5))
-    k = contacts_kernel(pts, np.ascontiguousarray(obs[:, :2]), np.ascontiguousarray(obs[:, 2]),
+    k = _contacts_kernel(pts, np.ascontiguousarray(obs[:, :2]), np.ascontiguousarray(obs[:, 2]),
                         float(link_radius), out)
     return [Contact(int(r[0]), int(r[1]), r[2:4].copy(), float(r[4])) for r in out[:k]]
 
 
 __all__ = ["ArmDynamicsConfig", "ArmDynamics", "DynParams", "dyn_params", "Contact", "link_contacts",
-           "mass_bias", "forward_dynamics", "rk4_step", "apply_joint_stops", "energy_kernel",
-           "contacts_kernel", "cholesky_inplace", "cholesky_solve"]
+           "_mass_bias", "_forward_dynamics", "_rk4_step", "_apply_joint_stops", "_energy_kernel",
+           "_contacts_kernel", "_cholesky_inplace", "_cholesky_solve"]

@@ -16,7 +16,7 @@ from typing import Protocol, Sequence, runtime_checkable
 
 import numpy as np
 
-from artforms_ros.core.arm import PlanarArm, fk
+from artforms_ros.core.arm import PlanarArm, _fk
 from servo_sim.dynamics import Contact, link_contacts
 
 __all__ = ["Plant", "KinematicPlant", "DynamicPlant"]
@@ -117,7 +117,7 @@ class KinematicPlant:
     def state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(position, velocity, effort, hand)."""
         n = self.q.shape[0]
-        return self.q, np.zeros(n), np.zeros(n), np.array(fk(self.q, self.arm.links))
+        return self.q, np.zeros(n), np.zeros(n), np.array(_fk(self.q, self.arm.links))
 
     def set_obstacles(self, obstacles: Sequence[Sequence[float]]) -> None:
         self.obstacles = np.asarray(obstacles, dtype=np.float64).reshape(-1, 3)
@@ -183,11 +183,11 @@ class DynamicPlant:
 
     def schedule_gains(self) -> None:
         """PD gains from the inertia at the measured posture (fixed while this command runs)."""
-        from servo_sim.dynamics import mass_bias
+        from servo_sim.dynamics import _mass_bias
 
         dp = self._dp
         q = self.sim.measured()[0]
-        mass_bias(q, np.zeros_like(q), dp.K, dp.inertia, dp.grav, dp.friction, self._M, self._h, self._cs)
+        _mass_bias(q, np.zeros_like(q), dp.K, dp.inertia, dp.grav, dp.friction, self._M, self._h, self._cs)
         self.sim.kp, self.sim.kd = self.sim.config.controller.gains(self._M.copy())
 
     def advance(self, sim_seconds: float) -> None:
@@ -220,7 +220,7 @@ class DynamicPlant:
         S = self.sim.S
         q, _, tau = self.sim.measured()
         v = (S[Q] - S[QP]) / self.sim.config.dt
-        return q, v, tau, np.array(fk(q, self.links))
+        return q, v, tau, np.array(_fk(q, self.links))
 
     def set_obstacles(self, obstacles: Sequence[Sequence[float]]) -> None:
         self.obstacles = np.asarray(obstacles, dtype=np.float64).reshape(-1, 3)

@@ -46,7 +46,7 @@ def dynamics_config(cfg: Mapping[str, Any], p: Mapping[str, Any]):
     x M_jj(home) plus the largest gravity torque the joint can see (g x sum over the links it
     carries of mass x farthest lever) -- about 30 x the peak acceleration of a planner step of a
     few degrees over ``step_time``."""
-    from servo_sim.dynamics import ArmDynamicsConfig, dyn_params, mass_bias
+    from servo_sim.dynamics import ArmDynamicsConfig, dyn_params, _mass_bias
 
     links = np.asarray(cfg["linkages"], dtype=np.float64)
     n = links.shape[0]
@@ -58,7 +58,7 @@ def dynamics_config(cfg: Mapping[str, Any], p: Mapping[str, Any]):
     home = np.clip(np.radians(cfg["home_posture_deg"]), lo, hi)
     dp = dyn_params(base)
     M, h, cs = np.zeros((n, n)), np.zeros(n), np.zeros((4, n))
-    mass_bias(home, np.zeros(n), dp.K, dp.inertia, dp.grav, dp.friction, M, h, cs)
+    _mass_bias(home, np.zeros(n), dp.K, dp.inertia, dp.grav, dp.friction, M, h, cs)
     mjj = np.diag(M).copy()
     r = links / 2.0 if p["link_model"] == "rod" else links
     grav_t = np.array([abs(g) * sum(masses[i] * (links[j:i].sum() + r[i]) for i in range(j, n)) for j in range(n)])

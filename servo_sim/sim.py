@@ -27,13 +27,13 @@ from typing import Any, NamedTuple, Sequence
 import numpy as np
 from numba import njit
 
-from artforms_ros.core.arm import check_joints, fk, joint_positions
-from artforms_ros.core.cmac import CMAC, CMACArrays, cmac_addresses, cmac_learn, cmac_learn_addr
+from artforms_ros.core.arm import check_joints, _fk, _joint_positions
+from artforms_ros.core.cmac import CMAC, CMACArrays, _cmac_addresses, _cmac_learn, _cmac_learn_addr
 from artforms_ros.core.errors import ConfigError
 
-from .controller import TRAINING_MODES, ControllerConfig, control_torque, quintic_coefficients, quintic_eval
-from .dynamics import (ArmDynamicsConfig, Contact, apply_joint_stops, dyn_params, energy_kernel,
-                       link_contacts, mass_bias, rk4_step)
+from .controller import TRAINING_MODES, ControllerConfig, _control_torque, quintic_coefficients, _quintic_eval
+from .dynamics import (ArmDynamicsConfig, Contact, _apply_joint_stops, dyn_params, _energy_kernel,
+                       link_contacts, _mass_bias, _rk4_step)
 
 # rows of the state matrix S (rows, n)
 Q, QD, TAU, QP, QDP, TAUP, QDES, VDES, ADES, FF, FB, TARGET = range(12)
@@ -141,7 +141,7 @@ class TickLog(NamedTuple):
 
 
 @njit(cache=True)
-def servo_loop(ticks, dt, S, sc, coef, dyn, gains, mem, ws, log):
+def _servo_loop(ticks, dt, S, sc, coef, dyn, gains, mem, ws, log):
     """Run ``ticks`` control ticks of dt: desired state, PD + FF, CMAC training, RK4, joint stops.
     train_mode 0 ('observed'): delta rule at the observed state of the previous tick toward the
     torque applied during it; 1 ('desired'): delta rule at the desired state (the lookup's
@@ -179,11 +179,11 @@ def servo_loop(ticks, dt, S, sc, coef, dyn, gains, mem, ws, log):
                 xl[i] = S[QP, i]
                 xl[n + i] = S[QDP, i]
                 xl[2 * n + i] = (qd[i] - S[QDP, i]) / dt
-            cmac_learn(weights, bitmap, counts, tables, xl, S[TAUP], eta, addr, act, work)
+            _cmac_learn(weights, bitmap, counts, tables, xl, S[TAUP], eta, addr, act, work)
         # 2. desired state on the current segment
-        quintic_eval(coef, sc[T_SEG], sc[T_LEN], S[QDES], S[VDES], S[ADES])
+        _quintic_eval(coef, sc[T_SEG], sc[T_LEN], S[QDES], S[VDES], S[ADES])
         # 3. control torque
-        control_torque(S[QDES], S[VDES], S[ADES], q, qd, kp, kd, tau_max, ff_on, weights, bitmap,
+        _control_torque(S[QDES], S[VDES], S[ADES], q, qd, kp, kd, tau_max, ff_on, weights, bitmap,
                        tables, xin, addr, act, S[FF], S[FB], S[TAU])
         # 3b. feedback-error learning at the desired state (the addresses of the lookup):
         #     target the applied torque, so the error is tau - ff = the PD torque (unsaturated)
@@ -197,12 +197,12 @@ def servo_loop(ticks, dt, S, sc, coef, dyn, gains, mem, ws, log):
                     xin[i] = S[QDES, i]
                     xin[n + i] = S[VDES, i]
                     xin[2 * n + i] = S[ADES, i]
-                cmac_addresses(xin, tables, addr, act)
+                _cmac_addresses(xin, tables, addr, act)
             ss = 0.0
             for kk in range(addr.shape[0]):
                 ss += act[kk] * act[kk]
                 bitmap[addr[kk]] = 1
-            cmac_learn_addr(weights, counts, addr, act, ss, S[TAU], eta, work)
+            _cmac_learn_addr(weights, counts, addr, act, ss, S[TAU], eta, work)
         err = 0.0
         for i in range(n):
             e = S[QDES, i] - q[i]
@@ -219,8 +219,8 @@ def servo_loop(ticks, dt, S, sc, coef, dyn, gains, mem, ws, log):
                 log_qdes[k, i] = S[QDES, i]
                 log_tau[k, i] = S[TAU, i]
         # 4. plant
-        rk4_step(q, qd, S[TAU], dt, K, inertia, grav, fric, M, h, cs, wk)
-        hit = apply_joint_stops(q, qd, lo, hi, K, inertia, grav, fric, M, h, cs, wk)
+        _rk4_step(q, qd, S[TAU], dt, K, inertia, grav, fric, M, h, cs, wk)
+        hit = _apply_joint_stops(q, qd, lo, hi, K, inertia, grav, fric, M, h, cs, wk)
         sc[STOPPED] = 1.0 if hit else 0.0
         if hit:
             sc[STOP_HITS] += 1.0
@@ -231,7 +231,7 @@ def servo_loop(ticks, dt, S, sc, coef, dyn, gains, mem, ws, log):
 
 
 @njit(cache=True)
-def servo_loop_until_settled(max_ticks, min_ticks, tol, vel_tol, dt, S, sc, coef, dyn, gains, mem, ws, nolog):
+def _servo_loop_until_settled(max_ticks, min_ticks, tol, vel_tol, dt, S, sc, coef, dyn, gains, mem, ws, nolog):
     """Run ticks (one servo_loop tick at a time, compiled: no per-tick call overhead) until the
     current segment has ended and every joint is within ``tol`` (rad) of the target and slower
     than ``vel_tol`` (rad/s) -- but at least ``min_ticks`` and at most ``max_ticks``. Returns the
@@ -254,7 +254,7 @@ def servo_loop_until_settled(max_ticks, min_ticks, tol, vel_tol, dt, S, sc, coef
                     break
             if ok:
                 return k
-        servo_loop(1, dt, S, sc, coef, dyn, gains, mem, ws, nolog)
+        _servo_loop(1, dt, S, sc, coef, dyn, gains, mem, ws, nolog)
         k += 1
     return k
 
@@ -294,7 +294,7 @@ class ServoSimulator:
         self.step_time = float(ccfg.step_time)
         self._train_mode = TRAINING_MODES.index(ccfg.training)
         self.reset(config.initial_joints)
-        mass_bias(self.S[Q], np.zeros(n), self._p.K, self._p.inertia, self._p.grav, self._p.friction,
+        _mass_bias(self.S[Q], np.zeros(n), self._p.K, self._p.inertia, self._p.grav, self._p.friction,
                   self._M, self._h, self._cs)
         self.kp, self.kd = ccfg.gains(self._M.copy())
 
@@ -331,7 +331,7 @@ class ServoSimulator:
     def desired(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Desired (position, velocity, acceleration) at the current time."""
         p, v, a = np.zeros(self.n), np.zeros(self.n), np.zeros(self.n)
-        quintic_eval(self.coef, self.sc[T_SEG], self.sc[T_LEN], p, v, a)
+        _quintic_eval(self.coef, self.sc[T_SEG], self.sc[T_LEN], p, v, a)
         return p, v, a
 
     def command(self, q_desired: Sequence[float], step_time: float | None = None) -> np.ndarray:
@@ -365,7 +365,7 @@ class ServoSimulator:
         else:
             lq = lv = lqd = lt = self._nolog
         gains, mem = self._records()
-        servo_loop(ticks, self.config.dt, self.S, self.sc, self.coef, self._p, gains, mem, self._ws,
+        _servo_loop(ticks, self.config.dt, self.S, self.sc, self.coef, self._p, gains, mem, self._ws,
                    TickLog(lq, lv, lqd, lt) if log else self._nolog_rec)
         return {"q": lq, "qd": lv, "q_des": lqd, "tau": lt} if log else None
 
@@ -380,7 +380,7 @@ class ServoSimulator:
         if max_ticks <= 0:
             return 0.0
         gains, mem = self._records()
-        k = servo_loop_until_settled(max_ticks, min_ticks, float(tol), float(vel_tol), dt, self.S, self.sc,
+        k = _servo_loop_until_settled(max_ticks, min_ticks, float(tol), float(vel_tol), dt, self.S, self.sc,
                                      self.coef, self._p, gains, mem, self._ws, self._nolog_rec)
         return k * dt
 
@@ -401,7 +401,7 @@ class ServoSimulator:
             time=self.time, position=q, velocity=S[QD].copy(), effort=S[TAU].copy(),
             desired_position=S[QDES].copy(), desired_velocity=S[VDES].copy(), target=S[TARGET].copy(),
             feedforward=S[FF].copy(), feedback=S[FB].copy(),
-            hand=np.array(fk(q, self.config.dynamics.links)), contacts=self.contacts())
+            hand=np.array(_fk(q, self.config.dynamics.links)), contacts=self.contacts())
 
     def measured(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(position, velocity, applied torque) copies: the joint_states of a node, without the
@@ -423,12 +423,12 @@ class ServoSimulator:
     def joint_positions(self) -> np.ndarray:
         """(n+1, 2) base, elbows and hand."""
         out = np.zeros((self.n + 1, 2))
-        joint_positions(self.S[Q], self.config.dynamics.links, out)
+        _joint_positions(self.S[Q], self.config.dynamics.links, out)
         return out
 
     def energy(self) -> tuple[float, float]:
         p = self._p
-        return energy_kernel(self.S[Q], self.S[QD], p.K, p.inertia, p.mlev, p.gravity, self._M, self._h, self._cs)
+        return _energy_kernel(self.S[Q], self.S[QD], p.K, p.inertia, p.mlev, p.gravity, self._M, self._h, self._cs)
 
     def settled(self, tol: float = 0.5 * np.pi / 180.0, vel_tol: float = 0.05) -> bool:
         """True once the current segment has ended and every joint is within ``tol`` (rad) of the
@@ -462,4 +462,4 @@ class ServoSimulator:
         self.cmac.bitmap[:] = loaded.bitmap
 
 
-__all__ = ["ServoConfig", "ServoState", "ServoSimulator", "servo_loop", "servo_loop_until_settled"]
+__all__ = ["ServoConfig", "ServoState", "ServoSimulator", "_servo_loop", "_servo_loop_until_settled"]

@@ -34,7 +34,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from artforms_ros.core.cmac import CMAC, CMACArrays, CMACConfig, cmac_addresses, cmac_learn_addr, cmac_lookup
+from artforms_ros.core.cmac import CMAC, CMACArrays, CMACConfig, _cmac_addresses, _cmac_learn_addr, _cmac_lookup
 
 
 class AdaptiveCritic(NamedTuple):
@@ -94,7 +94,7 @@ def widened_phi90_deg(phi_90_deg: float, sigma: float) -> float:
 
 
 @njit(cache=True)
-def widened_cos90(cos_phi90, sigma):
+def _widened_cos90(cos_phi90, sigma):
     """cos(phi_90adj) of the cone whose outer angle has the cosine ``cos_phi90``, widened by the
     confidence ``sigma`` (phi_90adj = 180 - sigma * 180 + sigma * phi_90, :func:`widened_phi90_deg`).
 
@@ -107,7 +107,7 @@ def widened_cos90(cos_phi90, sigma):
 
 
 @njit(cache=True)
-def fm_read(ac, theta):
+def _fm_read(ac, theta):
     """Read the forward model's Jacobian at ``theta`` into ``ac.jac`` and the confidence there into
     ``ac.sigma[0]`` (clipped to [0, 1]); both CMACs' cells are marked used. Returns sigma.
 
@@ -116,18 +116,18 @@ def fm_read(ac, theta):
     """
     n = theta.shape[0]
     fm, conf = ac.fm, ac.conf
-    cmac_lookup(fm.weights, fm.bitmap, fm.tables, theta, ac.addr, ac.act, ac.out)
+    _cmac_lookup(fm.weights, fm.bitmap, fm.tables, theta, ac.addr, ac.act, ac.out)
     for i in range(n):
         ac.jac[0, i] = ac.out[i]
         ac.jac[1, i] = ac.out[n + i]
-    cmac_lookup(conf.weights, conf.bitmap, conf.tables, theta, ac.addr, ac.act, ac.c_out)
+    _cmac_lookup(conf.weights, conf.bitmap, conf.tables, theta, ac.addr, ac.act, ac.c_out)
     s = min(max(ac.c_out[0], 0.0), 1.0)
     ac.sigma[0] = s
     return s
 
 
 @njit(cache=True)
-def fm_learn(ac, theta0, dth, sx, sy, eta, eta_conf):
+def _fm_learn(ac, theta0, dth, sx, sy, eta, eta_conf):
     """Learn one executed step: the confidence at ``theta0`` toward max(0, 1 - |e| / |s|) (at
     ``eta_conf``; not when the hand did not move), then the forward model toward the Jacobian that
     predicts the step exactly, J + e dth^T / |dth|^2 (at ``eta``), e = s - J dth the prediction
@@ -148,7 +148,7 @@ def fm_learn(ac, theta0, dth, sx, sy, eta, eta_conf):
         dd += dth[i] * dth[i]
     if dd <= 0.0:
         return np.inf
-    ss = cmac_addresses(theta0, fm.tables, ac.addr, ac.act)
+    ss = _cmac_addresses(theta0, fm.tables, ac.addr, ac.act)
     for k in range(ac.addr.shape[0]):
         fm.bitmap[ac.addr[k]] = 1
         conf.bitmap[ac.addr[k]] = 1
@@ -167,7 +167,7 @@ def fm_learn(ac, theta0, dth, sx, sy, eta, eta_conf):
     rel = np.sqrt(ex * ex + ey * ey) / L if L > 0.0 else np.inf
     if L > 0.0:
         ac.c_target[0] = max(0.0, 1.0 - rel)
-        cmac_learn_addr(conf.weights, conf.counts, ac.addr, ac.act, ss, ac.c_target, eta_conf, ac.c_work)
+        _cmac_learn_addr(conf.weights, conf.counts, ac.addr, ac.act, ss, ac.c_target, eta_conf, ac.c_work)
     # the exemplar: J (the current output) plus the rank-one correction
     for j in range(2 * n):
         ac.out[j] = 0.0
@@ -179,11 +179,11 @@ def fm_learn(ac, theta0, dth, sx, sy, eta, eta_conf):
     for i in range(n):
         ac.target[i] = ac.out[i] + ex * dth[i] / dd
         ac.target[n + i] = ac.out[n + i] + ey * dth[i] / dd
-    cmac_learn_addr(fm.weights, fm.counts, ac.addr, ac.act, ss, ac.target, eta, ac.work)
+    _cmac_learn_addr(fm.weights, fm.counts, ac.addr, ac.act, ss, ac.target, eta, ac.work)
     return rel
 
 
 def fm_predict(ac: AdaptiveCritic, theta: np.ndarray, dth: np.ndarray) -> np.ndarray:
     """The forward model's predicted hand step (lu) of the move ``dth`` at ``theta`` (tests, studies)."""
-    fm_read(ac, np.asarray(theta, dtype=np.float64))
+    _fm_read(ac, np.asarray(theta, dtype=np.float64))
     return ac.jac @ np.asarray(dth, dtype=np.float64)

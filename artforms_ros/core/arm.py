@@ -38,7 +38,7 @@ def check_joints(q: object, n: int, what: str = "posture") -> np.ndarray:
 
 
 @njit(cache=True)
-def fk(theta, links):
+def _fk(theta, links):
     """Hand position (x, y) of the chain.
 
     theta           float64[n]     posture (rad)
@@ -55,8 +55,27 @@ def fk(theta, links):
     return x, y
 
 
+def hand_position(theta, links) -> tuple[float, float]:
+    """The hand (x, y) in lu of the planar chain with link lengths ``links`` (lu) at posture
+    ``theta`` (rad, relative joint angles as the seed's): the validating entry of the forward
+    kinematics for callers outside the core (the hand_fk node, check-driver, playback).
+    Raises JointStateError when the posture does not have one finite angle per link, ValueError
+    when a link length is not finite and positive."""
+    th = np.asarray(theta, dtype=np.float64).ravel()
+    lk = np.asarray(links, dtype=np.float64).ravel()
+    if not (np.all(np.isfinite(lk)) and np.all(lk > 0.0)):
+        raise ValueError(f"link lengths must be finite and positive, got {lk.tolist()}")
+    if th.shape != lk.shape:
+        raise JointStateError(f"a posture of {th.size} joint angles for an arm of {lk.size} links; give one angle "
+                              f"per joint, in the order of the links")
+    if not np.all(np.isfinite(th)):
+        raise JointStateError(f"the posture holds a non-finite joint angle: {th.tolist()}")
+    x, y = _fk(th, lk)
+    return float(x), float(y)
+
+
 @njit(cache=True)
-def to_target(theta, links, tx, ty):
+def _to_target(theta, links, tx, ty):
     """The hand (hx, hy) at posture ``theta``, the vector to target (tx, ty) from it and its
     length: (hx, hy, rx, ry, dist), all in lu.
 
@@ -64,14 +83,14 @@ def to_target(theta, links, tx, ty):
     links           float64[n]     link lengths (lu)
     tx, ty          float          target (lu)
     """
-    hx, hy = fk(theta, links)
+    hx, hy = _fk(theta, links)
     rx = tx - hx
     ry = ty - hy
     return hx, hy, rx, ry, np.sqrt(rx * rx + ry * ry)
 
 
 @njit(cache=True)
-def joint_positions(theta, links, out):
+def _joint_positions(theta, links, out):
     """Fill out[(n+1), 2] with the base, each joint (elbow) and the hand.
 
     theta           float64[n]     posture (rad)
@@ -89,7 +108,7 @@ def joint_positions(theta, links, out):
 
 
 @njit(cache=True)
-def closest_on_segment(ax, ay, bx, by, cx, cy):
+def _closest_on_segment(ax, ay, bx, by, cx, cy):
     """Closest point (px, py) on segment a-b to point c, and its distance to c.
 
     ax, ay, bx, by  float          the segment's ends (lu)
@@ -106,7 +125,7 @@ def closest_on_segment(ax, ay, bx, by, cx, cy):
 
 
 @njit(cache=True)
-def jacobian(theta, links, pts, jac):
+def _jacobian(theta, links, pts, jac):
     """Hand Jacobian d(x, y)/d(theta) into jac[2, n]; pts is (n+1, 2) scratch.
 
     theta           float64[n]     posture (rad)
@@ -114,7 +133,7 @@ def jacobian(theta, links, pts, jac):
     pts             float64[n+1, 2]  scratch: the joint positions
     jac             float64[2, n]  out: the Jacobian (lu / rad)
     """
-    joint_positions(theta, links, pts)
+    _joint_positions(theta, links, pts)
     n = theta.shape[0]
     hx = pts[n, 0]
     hy = pts[n, 1]
@@ -124,7 +143,7 @@ def jacobian(theta, links, pts, jac):
 
 
 @njit(cache=True)
-def project_null(jac, v):
+def _project_null(jac, v):
     """v -= J^T (J J^T)^-1 J v in place: the part of joint change v that leaves the hand still (to
     first order). Near a singularity (det(J J^T) ~ 0) v is zeroed.
 
@@ -155,11 +174,11 @@ def project_null(jac, v):
 
 
 @njit(cache=True)
-def project_null_stops(theta, lo, hi, jac, v, orig, frozen):
+def _project_null_stops(theta, lo, hi, jac, v, orig, frozen):
     """v := the part of joint change v that leaves the hand still (to first order) and that the
     stops let happen: a joint of ``theta`` at a stop that v would push further out is frozen (v 0
     there, its column of ``jac`` zeroed) and v is projected into the null space of the hand
-    Jacobian of the free joints (:func:`project_null`), the active set grown until no free joint
+    Jacobian of the free joints (:func:`_project_null`), the active set grown until no free joint
     pushes past its stop. ``orig`` (float64[n]) is scratch, ``frozen`` (bool[n]) is filled. The
     secondary task of a null-space method ranked under the hand's primary one: where the stops
     leave no null space, v is 0.
@@ -183,7 +202,7 @@ def project_null_stops(theta, lo, hi, jac, v, orig, frozen):
                 jac[1, j] = 0.0
             else:
                 v[j] = orig[j]
-        project_null(jac, v)
+        _project_null(jac, v)
         more = False
         for j in range(n):
             if not frozen[j] and ((theta[j] <= lo[j] and v[j] < 0.0) or (theta[j] >= hi[j] and v[j] > 0.0)):
@@ -196,7 +215,7 @@ def project_null_stops(theta, lo, hi, jac, v, orig, frozen):
 
 
 @njit(cache=True)
-def clamp_joints(theta, lo, hi, out):
+def _clamp_joints(theta, lo, hi, out):
     """out = clip(theta, lo, hi); returns True when any joint hit a stop.
 
     theta           float64[n]     posture (rad)
@@ -217,7 +236,7 @@ def clamp_joints(theta, lo, hi, out):
 
 
 @njit(cache=True)
-def ratchet_update(theta, lo, hi, engaged):
+def _ratchet_update(theta, lo, hi, engaged):
     """Engage the ratchet once every non-base joint lies in [90, 180] deg (§4.4.1.1):
     from then on 90 and 180 deg are hard stops (tightening, never loosening, the limits).
 
@@ -290,21 +309,21 @@ class PlanarArm:
         return float(self.links.sum())
 
     def hand(self, theta: Sequence[float]) -> np.ndarray:
-        return np.array(fk(np.asarray(theta, dtype=np.float64), self.links))
+        return np.array(_fk(np.asarray(theta, dtype=np.float64), self.links))
 
     def positions(self, theta: Sequence[float]) -> np.ndarray:
         out = np.zeros((self.num_joints + 1, 2))
-        joint_positions(np.asarray(theta, dtype=np.float64), self.links, out)
+        _joint_positions(np.asarray(theta, dtype=np.float64), self.links, out)
         return out
 
     def jacobian(self, theta: Sequence[float]) -> np.ndarray:
         jac = np.zeros((2, self.num_joints))
-        jacobian(np.asarray(theta, dtype=np.float64), self.links, self._pts, jac)
+        _jacobian(np.asarray(theta, dtype=np.float64), self.links, self._pts, jac)
         return jac
 
     def clamp(self, theta: Sequence[float]) -> np.ndarray:
         out = np.zeros(self.num_joints)
-        clamp_joints(np.asarray(theta, dtype=np.float64), self.min_joints, self.max_joints, out)
+        _clamp_joints(np.asarray(theta, dtype=np.float64), self.min_joints, self.max_joints, out)
         return out
 
     @property
@@ -318,7 +337,7 @@ class PlanarArm:
 
     def update_ratchet(self, theta: Sequence[float]) -> bool:
         if self.ratchet:
-            self.ratchet_engaged = bool(ratchet_update(np.asarray(theta, dtype=np.float64), self.min_joints,
+            self.ratchet_engaged = bool(_ratchet_update(np.asarray(theta, dtype=np.float64), self.min_joints,
                                                        self.max_joints, self.ratchet_engaged))
         return self.ratchet_engaged
 
@@ -342,11 +361,11 @@ class PlanarArm:
 
     def solve(self, point: Sequence[float]) -> tuple[np.ndarray, float]:
         """The posture within :meth:`reach_limits` that puts the hand closest to ``point`` (found
-        by :func:`reach_search`) and that distance (lu)."""
+        by :func:`_reach_search`) and that distance (lu)."""
         lo, hi = self.reach_limits()
         p = np.asarray(point, dtype=np.float64).reshape(1, 2)
         best = np.zeros((1, self.num_joints))
-        dist = reach_search(p, self.links, lo, hi, reach_starts(lo, hi), REACH_ITERATIONS, self.reach_tolerance, best)
+        dist = _reach_search(p, self.links, lo, hi, reach_starts(lo, hi), REACH_ITERATIONS, self.reach_tolerance, best)
         return best[0], float(dist[0])
 
     @property
@@ -361,7 +380,7 @@ class PlanarArm:
         pts = np.ascontiguousarray(np.asarray(points, dtype=np.float64).reshape(-1, 2))
         lo, hi = self.reach_limits()
         scratch = np.zeros((pts.shape[0], self.num_joints))
-        return reach_search(pts, self.links, lo, hi, reach_starts(lo, hi), REACH_ITERATIONS, self.reach_tolerance,
+        return _reach_search(pts, self.links, lo, hi, reach_starts(lo, hi), REACH_ITERATIONS, self.reach_tolerance,
                             scratch)
 
     def reachable_many(self, points: np.ndarray) -> np.ndarray:
@@ -427,7 +446,7 @@ def reach_starts(lo: np.ndarray, hi: np.ndarray, count: int = REACH_STARTS) -> n
 
 
 @njit(cache=True)
-def stop_aware_dls(theta, lo, hi, jac, ex, ey, mu2, frozen, step):
+def _stop_aware_dls(theta, lo, hi, jac, ex, ey, mu2, frozen, step):
     """step = J_f^T (J_f J_f^T + mu2 I)^-1 (ex, ey) over the free joints, where a joint is frozen
     (``frozen``, filled here) when it sits at a stop and the step would push it further out:
     the active-set damped-least-squares step that respects the stops instead of being clipped
@@ -471,7 +490,7 @@ def stop_aware_dls(theta, lo, hi, jac, ex, ey, mu2, frozen, step):
 
 
 @njit(cache=True)
-def descend(theta, px, py, links, lo, hi, iters, tol, pts, jac, frozen):
+def _descend(theta, px, py, links, lo, hi, iters, tol, pts, jac, frozen):
     """Projected LM descent from theta (in place) toward (px, py); returns the final distance.
 
     theta           float64[n]     start posture (rad), updated to the end posture
@@ -485,7 +504,7 @@ def descend(theta, px, py, links, lo, hi, iters, tol, pts, jac, frozen):
     """
     n = theta.shape[0]
     mu2 = 1e-2 * (links.sum() ** 2)
-    hx, hy = fk(theta, links)
+    hx, hy = _fk(theta, links)
     ex, ey = px - hx, py - hy
     err = np.sqrt(ex * ex + ey * ey)
     trial = np.empty(n)
@@ -493,15 +512,15 @@ def descend(theta, px, py, links, lo, hi, iters, tol, pts, jac, frozen):
     for _ in range(iters):
         if err <= tol:
             return err
-        jacobian(theta, links, pts, jac)
-        stop_aware_dls(theta, lo, hi, jac, ex, ey, mu2, frozen, step)
+        _jacobian(theta, links, pts, jac)
+        _stop_aware_dls(theta, lo, hi, jac, ex, ey, mu2, frozen, step)
         big = 0.0
         for j in range(n):
             big = max(big, abs(step[j]))
         scale = 1.0 if big <= 0.5 else 0.5 / big
         for j in range(n):
             trial[j] = min(max(theta[j] + scale * step[j], lo[j]), hi[j])
-        tx, ty = fk(trial, links)
+        tx, ty = _fk(trial, links)
         e2 = np.sqrt((px - tx) ** 2 + (py - ty) ** 2)
         if e2 < err:
             for j in range(n):
@@ -542,7 +561,7 @@ def _arc_start(theta, px, py, links, lo, hi, sign, part):
         for j in range(1, n):
             bend = mid if j0 <= j < j1 else 0.0
             theta[j] = min(max(np.pi + sign * bend, lo[j]), hi[j])
-        hx, hy = fk(theta, links)
+        hx, hy = _fk(theta, links)
         if np.sqrt(hx * hx + hy * hy) > r:
             a = mid
         else:
@@ -551,7 +570,7 @@ def _arc_start(theta, px, py, links, lo, hi, sign, part):
     for j in range(1, n):
         bend = 0.5 * (a + b) if j0 <= j < j1 else 0.0
         theta[j] = min(max(np.pi + sign * bend, lo[j]), hi[j])
-    hx, hy = fk(theta, links)
+    hx, hy = _fk(theta, links)
     rot = np.arctan2(py, px) - np.arctan2(hy, hx)
     while rot < lo[0]:
         rot += 2.0 * np.pi
@@ -561,7 +580,7 @@ def _arc_start(theta, px, py, links, lo, hi, sign, part):
 
 
 @njit(cache=True)
-def reach_search(points, links, lo, hi, starts, iters, tol, best):
+def _reach_search(points, links, lo, hi, starts, iters, tol, best):
     """Smallest hand-to-point distance found within the stops for every row of ``points``; the
     posture achieving it goes to ``best`` (rows). See the comment above REACH_REL_TOL.
 
@@ -591,7 +610,7 @@ def reach_search(points, links, lo, hi, starts, iters, tol, best):
             else:
                 for j in range(n):
                     theta[j] = starts[s - N_ARC_STARTS, j]
-            e = descend(theta, points[k, 0], points[k, 1], links, lo, hi, iters, tol, pts, jac, frozen)
+            e = _descend(theta, points[k, 0], points[k, 1], links, lo, hi, iters, tol, pts, jac, frozen)
             if e < out[k]:
                 out[k] = e
                 for j in range(n):

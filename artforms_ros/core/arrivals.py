@@ -6,7 +6,7 @@ of that line stalls, detours and reconfigures again, or holds the posture far of
 allows. At a segment's start, on the first ``CHECKS`` visits of the point it starts from that
 find no goal on trial (a goal is found in the first passes or not at all: one looked for after
 the arrivals settled was not reached), the planner follows the line on the arm's model from the
-posture at hand and from other postures on its start (``planner.arrival_search``); when another
+posture at hand and from other postures on its start (``planner._arrival_search``); when another
 start posture does clearly better, the nearest such one becomes the point's **arrival goal**, and the postural training of the segments that end
 there heads for it (``planner._train_at``): the LTM's own moves come to arrive in it. A goal is
 kept only if it works, judged on what the arm did, not on the model, one goal at a time (a
@@ -19,7 +19,7 @@ none. Every segment counts, not only those to and from the point: a changed arri
 postures the rest of a chained task starts from. docs/learning.md, change 15.
 
 With ``arrival_settle`` a segment from a point whose goal is on trial and not reached yet first
-moves into it by self-motion, the hand held on the point (``planner.settle_move``), on the first
+moves into it by self-motion, the hand held on the point (``planner._settle_move``), on the first
 ``SETTLES`` segments from the point (:meth:`ArrivalGoals.settle_goal`): where the arrivals come
 from across the point's self-motion, the training that heads for the goal does not bring them
 there, and one settling takes the chained task into the goal's branch. docs/learning.md, change 16.

@@ -15,7 +15,7 @@ CMACs", §3.3.1.2), each with its own generalization.
   output is summed into the LTM's recall (the move sent to the arm) and into the LTM's training
   exemplar (§2.5.4, §3.4, §3.4.5: "the LTM and STM are summed to form exemplars").
 * SLAP: the step just executed put a link inside a presented obstacle (clearance < 0; the
-  planner's ``learn_step``).
+  planner's ``_learn_step``).
 
 The kernels take an :class:`Artforms1Layers` record; with one layer off it holds a one-vector
 placeholder for it and the kernels are not called for it (the flags are ``ip[I_INHIBIT]``,
@@ -31,7 +31,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from artforms_ros.core.cmac import CMAC, CMACArrays, CMACConfig, cmac_learn, cmac_lookup, cmac_lookup_addr
+from artforms_ros.core.cmac import CMAC, CMACArrays, CMACConfig, _cmac_learn, _cmac_lookup, _cmac_lookup_addr
 
 #: the learning rate of both layers on SLAP (the seed: "exemplar data of 0.0 with a learning rate of
 #: 1.0" for the inhibitor, "a large learning rate, of eta = 1.0" for the repeller, §3.3, §3.4)
@@ -101,7 +101,7 @@ def layers_record(cfg, inhibitor: CMAC | None, repeller: CMAC | None) -> Artform
 
 
 @njit(cache=True)
-def inhibit(layers, x, slap, eta_inh):
+def _inhibit(layers, x, slap, eta_inh):
     """Train the inhibitor at ``x``: toward 1.0 at ``eta_inh``, or toward 0.0 at SLAP_ETA when
     ``slap``; return the LTM's learning rate for this training step, 1 - r with r the
     inhibitor's output at ``x`` after it (clipped to [0, 1]; left in ``layers.inh_out``).
@@ -113,15 +113,15 @@ def inhibit(layers, x, slap, eta_inh):
     """
     inh = layers.inh
     layers.inh_target[0] = 0.0 if slap else 1.0
-    cmac_learn(inh.weights, inh.bitmap, inh.counts, inh.tables, x, layers.inh_target, SLAP_ETA if slap else eta_inh,
+    _cmac_learn(inh.weights, inh.bitmap, inh.counts, inh.tables, x, layers.inh_target, SLAP_ETA if slap else eta_inh,
                layers.inh_addr, layers.inh_act, layers.inh_work)
-    cmac_lookup_addr(inh.weights, layers.inh_addr, layers.inh_act, layers.inh_out)
+    _cmac_lookup_addr(inh.weights, layers.inh_addr, layers.inh_act, layers.inh_out)
     r = min(max(layers.inh_out[0], 0.0), 1.0)
     return 1.0 - r
 
 
 @njit(cache=True)
-def repel(layers, x, dth, slap, decay):
+def _repel(layers, x, dth, slap, decay):
     """Train the repeller at ``x``: toward -``dth`` at SLAP_ETA when ``slap``, else toward the zero
     vector at ``decay``; its output at ``x`` after it goes to ``layers.rep_out``.
 
@@ -135,13 +135,13 @@ def repel(layers, x, dth, slap, decay):
     t = layers.rep_target
     for i in range(t.shape[0]):
         t[i] = -dth[i] if slap else 0.0
-    cmac_learn(rep.weights, rep.bitmap, rep.counts, rep.tables, x, t, SLAP_ETA if slap else decay,
+    _cmac_learn(rep.weights, rep.bitmap, rep.counts, rep.tables, x, t, SLAP_ETA if slap else decay,
                layers.rep_addr, layers.rep_act, layers.rep_work)
-    cmac_lookup_addr(rep.weights, layers.rep_addr, layers.rep_act, layers.rep_out)
+    _cmac_lookup_addr(rep.weights, layers.rep_addr, layers.rep_act, layers.rep_out)
 
 
 @njit(cache=True)
-def repel_recall(layers, x, out):
+def _repel_recall(layers, x, out):
     """The repeller's output at ``x`` into ``out``.
 
     layers          Artforms1Layers  its repeller is read (its bitmap marked)
@@ -149,4 +149,4 @@ def repel_recall(layers, x, out):
     out             float64[n]     out: the repeller's output (rad)
     """
     rep = layers.rep
-    cmac_lookup(rep.weights, rep.bitmap, rep.tables, x, layers.rep_addr, layers.rep_act, out)
+    _cmac_lookup(rep.weights, rep.bitmap, rep.tables, x, layers.rep_addr, layers.rep_act, out)

@@ -21,7 +21,7 @@ Structure
   which for rectangular fields is eq. 4.8 (``eta (t - y) / C``): ``eta = 1`` learns in one shot.
 
 Two implementations of the single-sample path exist on purpose: ``*_numpy`` (vectorised numpy,
-readable reference) and the numba kernels (``cmac_lookup``/``cmac_learn``, used by the planner's
+readable reference) and the numba kernels (``_cmac_lookup``/``_cmac_learn``, used by the planner's
 compiled loop). Tests assert they agree.
 """
 
@@ -43,7 +43,7 @@ import numpy as np
 from numba import njit
 
 from artforms_ros.core.errors import ConfigError, MemoryFileError
-from artforms_ros.core.rng import GOLDEN, mix64, mix64_array
+from artforms_ros.core.rng import GOLDEN, _mix64, mix64_array
 
 FORMAT_VERSION = 2   # 2: the checksum covers the access bitmap too
 FIELD_RECTANGULAR = 0
@@ -136,7 +136,7 @@ _PRIME = np.uint64(0x100000001B3)
 
 
 @njit(cache=True)
-def cmac_addresses(x, tables, addr, act):
+def _cmac_addresses(x, tables, addr, act):
     """Fill ``addr`` (int64[C]) and ``act`` (float64[C]); return sum of act**2.
 
     x       float64[d]  the input (physical units)
@@ -185,7 +185,7 @@ def cmac_addresses(x, tables, addr, act):
             if fld == FIELD_TAPERED:
                 taper += 1.0 - abs(2.0 * (r + 0.5) / C - 1.0)
         if hashing == HASH_MIXED:
-            addr[k] = np.int64(mix64(h) % Mu)
+            addr[k] = np.int64(_mix64(h) % Mu)
         else:
             addr[k] = hv % M
         a = 1.0 if fld == FIELD_RECTANGULAR else taper / d
@@ -195,7 +195,7 @@ def cmac_addresses(x, tables, addr, act):
 
 
 @njit(cache=True)
-def cmac_lookup_addr(weights, addr, act, out):
+def _cmac_lookup_addr(weights, addr, act, out):
     """out (float64[m]) = the response sum_k act[k] * weights[addr[k]] at addresses already computed."""
     m = weights.shape[1]
     for j in range(m):
@@ -208,7 +208,7 @@ def cmac_lookup_addr(weights, addr, act, out):
 
 
 @njit(cache=True)
-def cmac_learn_addr(weights, counts, addr, act, ss, target, eta, work):
+def _cmac_learn_addr(weights, counts, addr, act, ss, target, eta, work):
     """One delta-rule step at pre-computed addresses; ``work`` (float64[m]) is scratch.
 
     weights         float64[M, m]  the memory, updated
@@ -219,7 +219,7 @@ def cmac_learn_addr(weights, counts, addr, act, ss, target, eta, work):
     eta             float          learning rate in (0, 1]
     work            float64[m]     scratch
     """
-    cmac_lookup_addr(weights, addr, act, work)
+    _cmac_lookup_addr(weights, addr, act, work)
     m = weights.shape[1]
     for j in range(m):
         work[j] = eta * (target[j] - work[j]) / ss
@@ -233,7 +233,7 @@ def cmac_learn_addr(weights, counts, addr, act, ss, target, eta, work):
 
 
 @njit(cache=True)
-def cmac_lookup(weights, bitmap, tables, x, addr, act, out):
+def _cmac_lookup(weights, bitmap, tables, x, addr, act, out):
     """Recall at ``x`` into ``out`` and mark the cells used in ``bitmap``.
 
     weights  float64[M, m]  the memory
@@ -244,14 +244,14 @@ def cmac_lookup(weights, bitmap, tables, x, addr, act, out):
     act      float64[C]     scratch: activations
     out      float64[m]     the response
     """
-    cmac_addresses(x, tables, addr, act)
+    _cmac_addresses(x, tables, addr, act)
     for k in range(addr.shape[0]):
         bitmap[addr[k]] = 1
-    cmac_lookup_addr(weights, addr, act, out)
+    _cmac_lookup_addr(weights, addr, act, out)
 
 
 @njit(cache=True)
-def cmac_learn(weights, bitmap, counts, tables, x, target, eta, addr, act, work):
+def _cmac_learn(weights, bitmap, counts, tables, x, target, eta, addr, act, work):
     """One delta-rule step toward ``target`` at ``x`` (eta = 1 learns it in one shot).
 
     weights  float64[M, m]  the memory, updated
@@ -265,14 +265,14 @@ def cmac_learn(weights, bitmap, counts, tables, x, target, eta, addr, act, work)
     act      float64[C]     scratch: activations
     work     float64[m]     scratch
     """
-    ss = cmac_addresses(x, tables, addr, act)
+    ss = _cmac_addresses(x, tables, addr, act)
     for k in range(addr.shape[0]):
         bitmap[addr[k]] = 1
-    cmac_learn_addr(weights, counts, addr, act, ss, target, eta, work)
+    _cmac_learn_addr(weights, counts, addr, act, ss, target, eta, work)
 
 
 @njit(cache=True)
-def cmac_lookup_learn(weights, bitmap, counts, tables, x, target, eta, addr, act, out, work):
+def _cmac_lookup_learn(weights, bitmap, counts, tables, x, target, eta, addr, act, out, work):
     """Recall at x into ``out`` (the response before learning), then learn ``target`` there;
     the addresses are computed once (the seed's rembr() + learn() on the same inp_vec).
 
@@ -287,11 +287,11 @@ def cmac_lookup_learn(weights, bitmap, counts, tables, x, target, eta, addr, act
     out             float64[m]     out: the response before learning
     work            float64[m]     scratch
     """
-    ss = cmac_addresses(x, tables, addr, act)
+    ss = _cmac_addresses(x, tables, addr, act)
     for k in range(addr.shape[0]):
         bitmap[addr[k]] = 1
-    cmac_lookup_addr(weights, addr, act, out)
-    cmac_learn_addr(weights, counts, addr, act, ss, target, eta, work)
+    _cmac_lookup_addr(weights, addr, act, out)
+    _cmac_learn_addr(weights, counts, addr, act, ss, target, eta, work)
 
 
 @njit(cache=True)
@@ -305,7 +305,7 @@ def _learn_batch(weights, bitmap, counts, tables, xs, targets, eta, addr, act, w
     addr, act, work  scratch (as cmac_learn)
     """
     for s in range(xs.shape[0]):
-        cmac_learn(weights, bitmap, counts, tables, xs[s], targets[s], eta, addr, act, work)
+        _cmac_learn(weights, bitmap, counts, tables, xs[s], targets[s], eta, addr, act, work)
 
 
 @njit(cache=True)
@@ -318,7 +318,7 @@ def _lookup_batch(weights, bitmap, tables, xs, addr, act, out):
     out             float64[k, m]  out: the responses
     """
     for s in range(xs.shape[0]):
-        cmac_lookup(weights, bitmap, tables, xs[s], addr, act, out[s])
+        _cmac_lookup(weights, bitmap, tables, xs[s], addr, act, out[s])
 
 
 @njit(cache=True)
@@ -353,7 +353,7 @@ def _virtual_keys(x, tables, keys):
             q = np.int64(np.floor(x[i] * inv_q[i]))
             c = (q + off[k, i]) // C
             h = (h ^ np.uint64(c & 0xFFFFFFFFFFFF)) * _PRIME
-        keys[k] = mix64(h)
+        keys[k] = _mix64(h)
 
 
 def _odd_displacements(d: int) -> np.ndarray:
@@ -411,7 +411,7 @@ class CMAC:
 
     @property
     def tables(self) -> CMACTables:
-        """The structure the numba kernels take (see ``cmac_addresses``)."""
+        """The structure the numba kernels take (see ``_cmac_addresses``)."""
         return self._tables
 
     def _check_x(self, x: Any) -> np.ndarray:
@@ -424,14 +424,14 @@ class CMAC:
 
     def lookup(self, x: Sequence[float]) -> np.ndarray:
         out = np.zeros(self.config.output_dims)
-        cmac_lookup(self.weights, self.bitmap, self._tables, self._check_x(x), self._addr, self._act, out)
+        _cmac_lookup(self.weights, self.bitmap, self._tables, self._check_x(x), self._addr, self._act, out)
         return out
 
     def learn(self, x: Sequence[float], target: Sequence[float], eta: float = 1.0) -> None:
         t = np.asarray(target, dtype=np.float64)
         if t.shape != (self.config.output_dims,) or not np.all(np.isfinite(t)):
             raise ValueError(f"CMAC target must be finite with shape ({self.config.output_dims},), got {t}")
-        cmac_learn(self.weights, self.bitmap, self.counts, self._tables, self._check_x(x), t,
+        _cmac_learn(self.weights, self.bitmap, self.counts, self._tables, self._check_x(x), t,
                    float(eta), self._addr, self._act, self._work)
 
     def learn_batch(self, xs: np.ndarray, targets: np.ndarray, eta: float = 1.0) -> None:
@@ -457,7 +457,7 @@ class CMAC:
     def addresses(self, x: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
         addr = np.zeros(self.config.generalization, dtype=np.int64)
         act = np.zeros(self.config.generalization)
-        cmac_addresses(self._check_x(x), self._tables, addr, act)
+        _cmac_addresses(self._check_x(x), self._tables, addr, act)
         return addr, act
 
     def experience(self, x: Sequence[float]) -> float:
@@ -538,7 +538,7 @@ class CMAC:
         for x in xs:
             x = self._check_x(x)
             _virtual_keys(x, self._tables, keys)
-            cmac_addresses(x, self._tables, addr, act)
+            _cmac_addresses(x, self._tables, addr, act)
             intra += C - len(np.unique(addr))
             for k in range(C):
                 owners.setdefault(int(addr[k]), set()).add((k << 64) | int(keys[k]))
@@ -699,5 +699,5 @@ def read_memory_file(path: str | os.PathLike[str]) -> tuple[dict[str, Any], CMAC
     return header, config, arrays
 
 
-__all__ = ["CMAC", "CMACConfig", "CMACTables", "CollisionStats", "cmac_lookup", "cmac_learn", "cmac_addresses",
-           "cmac_lookup_addr", "cmac_learn_addr", "FORMAT_VERSION", "read_memory_file"]
+__all__ = ["CMAC", "CMACConfig", "CMACTables", "CollisionStats", "_cmac_lookup", "_cmac_learn", "_cmac_addresses",
+           "_cmac_lookup_addr", "_cmac_learn_addr", "FORMAT_VERSION", "read_memory_file"]

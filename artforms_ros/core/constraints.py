@@ -23,12 +23,12 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from artforms_ros.core.arm import PlanarArm, closest_on_segment, joint_positions
-from artforms_ros.core.cmac import CMACTables, cmac_addresses, cmac_learn_addr, cmac_lookup, cmac_lookup_addr
+from artforms_ros.core.arm import PlanarArm, _closest_on_segment, _joint_positions
+from artforms_ros.core.cmac import CMACTables, _cmac_addresses, _cmac_learn_addr, _cmac_lookup, _cmac_lookup_addr
 
 
 @njit(cache=True)
-def residual(theta, kv, i):
+def _residual(theta, kv, i):
     """f_i for 1 <= i <= n-2.
 
     theta           float64[n]     posture (rad)
@@ -39,7 +39,7 @@ def residual(theta, kv, i):
 
 
 @njit(cache=True)
-def residual_sq_sum(theta, kv):
+def _residual_sq_sum(theta, kv):
     """sum_i f_i^2 (in the squared unit of theta).
 
     theta           float64[n]     posture (rad)
@@ -48,13 +48,13 @@ def residual_sq_sum(theta, kv):
     n = theta.shape[0]
     s = 0.0
     for i in range(1, n - 1):
-        f = residual(theta, kv, i)
+        f = _residual(theta, kv, i)
         s += f * f
     return s
 
 
 @njit(cache=True)
-def postural_step(theta, kv, gain, out):
+def _postural_step(theta, kv, gain, out):
     """Fill ``out`` with eq. 4.7's delta_theta (same unit as theta).
 
     theta  float64[n]    posture (rad)
@@ -69,11 +69,11 @@ def postural_step(theta, kv, gain, out):
         return
     for i in range(1, n):
         if i == 1:
-            out[i] = -gain * kv[0] * residual(theta, kv, 1)
+            out[i] = -gain * kv[0] * _residual(theta, kv, 1)
         elif i == n - 1:
-            out[i] = gain * kv[i - 1] * residual(theta, kv, i - 1)
+            out[i] = gain * kv[i - 1] * _residual(theta, kv, i - 1)
         else:
-            out[i] = gain * kv[i - 1] * (residual(theta, kv, i - 1) - residual(theta, kv, i))
+            out[i] = gain * kv[i - 1] * (_residual(theta, kv, i - 1) - _residual(theta, kv, i))
 
 
 @njit(cache=True)
@@ -112,7 +112,7 @@ def _solve_in_place(A, b, m):
 
 
 @njit(cache=True)
-def posture_optimal_step(theta, jac, lo, hi, ex, ey, kv, mu, kkt, rhs, fixed, dth):
+def _posture_optimal_step(theta, jac, lo, hi, ex, ey, kv, mu, kkt, rhs, fixed, dth):
     """The hand step (ex, ey) lu at ``theta`` with the posture held as well as the stops allow, as
     a null-space controller with a converged secondary task does: dth minimises
     sum_i f_i(theta + dth)^2 + mu |dth|^2 subject to J dth = (ex, ey) (first order), with an active
@@ -214,7 +214,7 @@ def posture_optimal_step(theta, jac, lo, hi, ex, ey, kv, mu, kkt, rhs, fixed, dt
 
 def postural_step_np(theta: np.ndarray, kv: np.ndarray, gain: float) -> np.ndarray:
     out = np.zeros(len(theta))
-    postural_step(np.asarray(theta, dtype=np.float64), np.asarray(kv, dtype=np.float64), float(gain), out)
+    _postural_step(np.asarray(theta, dtype=np.float64), np.asarray(kv, dtype=np.float64), float(gain), out)
     return out
 
 
@@ -297,7 +297,7 @@ def line_floor(arm: PlanarArm, theta: np.ndarray, a: np.ndarray, b: np.ndarray, 
         th, ok = _hold(arm, th, p, F, H, lo, hi, newton)
         if not ok:
             return math.inf, th
-        acc += residual_sq_sum(th, kv)
+        acc += _residual_sq_sum(th, kv)
     return math.degrees(math.sqrt(acc / len(pts))), th
 
 
@@ -382,7 +382,7 @@ def attainable_floor(arm: PlanarArm, a: np.ndarray, b: np.ndarray, kv: np.ndarra
         for th, o, oa in zip(routes, own, own_acc):
             th, ok = _hold(arm, th, p, F, H, lo, hi, newton)
             if ok:
-                r = residual_sq_sum(th, kv)
+                r = _residual_sq_sum(th, kv)
                 held.append(th)
                 res.append(r)
                 held_own.append(o)
@@ -393,7 +393,7 @@ def attainable_floor(arm: PlanarArm, a: np.ndarray, b: np.ndarray, kv: np.ndarra
             held = _reseed(arm, p, F, H, lo, hi, 3 * newton)
             if not held:
                 return Floor(math.inf, False, math.inf, reached / len(pts))
-            res = [residual_sq_sum(th, kv) for th in held]
+            res = [_residual_sq_sum(th, kv) for th in held]
             held_own, held_acc = [False] * len(held), [0.0] * len(held)
         if any(held_own):
             reached += 1
@@ -452,17 +452,17 @@ class ObstacleLayer(NamedTuple):
 
 
 @njit(cache=True)
-def local_k(obs, x, kv, out):
+def _local_k(obs, x, kv, out):
     """out (float64[n-1]) = K at context x (float64[n+2]: direction, posture): the configured
     kv (float64[n-1]) plus the K-CMAC's learned deviation; ``obs`` an ObstacleLayer."""
-    cmac_addresses(x, obs.k_tables, obs.k_addr, obs.k_act)
-    cmac_lookup_addr(obs.k_w, obs.k_addr, obs.k_act, obs.k_vec)
+    _cmac_addresses(x, obs.k_tables, obs.k_addr, obs.k_act)
+    _cmac_lookup_addr(obs.k_w, obs.k_addr, obs.k_act, obs.k_vec)
     for i in range(out.shape[0]):
         out[i] = kv[i] + obs.k_vec[i]
 
 
 @njit(cache=True)
-def obstacle_step(theta, links, pts, x, obs, eta):
+def _obstacle_step(theta, links, pts, x, obs, eta):
     """Sense every elbow on the retina and adjust/train the K-CMAC at x. Returns how many
     elbows were near an obstacle.
 
@@ -480,18 +480,18 @@ def obstacle_step(theta, links, pts, x, obs, eta):
     kvec = obs.k_vec
     rout = obs.r_out
     ofp = obs.ofp
-    joint_positions(theta, links, pts)
+    _joint_positions(theta, links, pts)
     n = theta.shape[0]
     p = np.empty(2)
     count = 0
     for j in range(1, n):
         p[0] = pts[j, 0]
         p[1] = pts[j, 1]
-        cmac_lookup(obs.retina_w, obs.retina_bitmap, obs.retina_tables, p, obs.r_addr, obs.r_act, rout)
+        _cmac_lookup(obs.retina_w, obs.retina_bitmap, obs.retina_tables, p, obs.r_addr, obs.r_act, rout)
         g = min(rout[0], 1.0)
         if g > ofp[OFP_THRESHOLD]:
-            ss = cmac_addresses(x, obs.k_tables, kaddr, kact)
-            cmac_lookup_addr(obs.k_w, kaddr, kact, kvec)
+            ss = _cmac_addresses(x, obs.k_tables, kaddr, kact)
+            _cmac_lookup_addr(obs.k_w, kaddr, kact, kvec)
             c = j - 1
             d = ofp[OFP_K_GAIN] * g
             kvec[c] -= d
@@ -499,13 +499,13 @@ def obstacle_step(theta, links, pts, x, obs, eta):
                 kvec[c - 1] += d
             if c + 1 < n - 1:
                 kvec[c + 1] += d
-            cmac_learn_addr(obs.k_w, obs.k_counts, kaddr, kact, ss, kvec, eta, obs.k_work)
+            _cmac_learn_addr(obs.k_w, obs.k_counts, kaddr, kact, ss, kvec, eta, obs.k_work)
             count += 1
     return count
 
 
 @njit(cache=True)
-def clearance(theta, links, pts, obs):
+def _clearance(theta, links, pts, obs):
     """Smallest distance (lu) from any link to any registered obstacle's surface (inf if none);
     theta float64[n] (rad), links float64[n] (lu), pts float64[n+1, 2] scratch, obs an ObstacleLayer."""
     centers = obs.centers
@@ -513,14 +513,14 @@ def clearance(theta, links, pts, obs):
     best = np.inf
     if count == 0:
         return best
-    joint_positions(theta, links, pts)
+    _joint_positions(theta, links, pts)
     n = theta.shape[0]
     for o in range(count):
         cx = centers[o, 0]
         cy = centers[o, 1]
         r = centers[o, 2]
         for i in range(n):
-            _, _, d = closest_on_segment(pts[i, 0], pts[i, 1], pts[i + 1, 0], pts[i + 1, 1], cx, cy)
+            _, _, d = _closest_on_segment(pts[i, 0], pts[i, 1], pts[i + 1, 0], pts[i + 1, 1], cx, cy)
             if d - r < best:
                 best = d - r
     return best

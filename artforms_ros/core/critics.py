@@ -8,7 +8,7 @@ zero-mean uniform noise is added to that dot product (section 4.8.12: variance s
 The AGC scales a joint move until the
 predicted hand step is within [agc_low, agc_high] step lengths, assuming local linearity
 (Appendix C). With the adaptive critic (core/adaptive_critic.py) the hand step is predicted by
-its learned forward model instead (:func:`model_step`, ``use_jac``).
+its learned forward model instead (:func:`_model_step`, ``use_jac``).
 """
 
 from __future__ import annotations
@@ -16,9 +16,9 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from artforms_ros.core.adaptive_critic import widened_cos90
-from artforms_ros.core.arm import fk
-from artforms_ros.core.rng import uniform
+from artforms_ros.core.adaptive_critic import _widened_cos90
+from artforms_ros.core.arm import _fk
+from artforms_ros.core.rng import _uniform
 
 AGC_OK = 0
 AGC_ZERO = 1      # the move produces no hand motion
@@ -26,7 +26,7 @@ AGC_NO_FIT = 2    # could not land in the window within the allowed iterations
 
 
 @njit(cache=True)
-def cone_critic(dx, dy, sx, sy, cos_phi0, cos_phi90, noise_amp, rng):
+def _cone_critic(dx, dy, sx, sy, cos_phi0, cos_phi90, noise_amp, rng):
     """True when the hand step (sx, sy) lies inside the allowed cone around direction (dx, dy).
 
     dx, dy     float  desired unit hand direction
@@ -43,31 +43,31 @@ def cone_critic(dx, dy, sx, sy, cos_phi0, cos_phi90, noise_amp, rng):
     if noise_amp > 0.0:
         # the noisy reading is still a cosine: clipped to [-1, 1]. Unclipped, phi_0 = 0 (cos = 1)
         # would reject every other perfect move, at any noise level.
-        c += noise_amp * (2.0 * uniform(rng) - 1.0)
+        c += noise_amp * (2.0 * _uniform(rng) - 1.0)
         c = min(max(c, -1.0), 1.0)
     return cos_phi90 - 1e-12 <= c <= cos_phi0 + 1e-12
 
 
 @njit(cache=True)
-def critic_accepts(dx, dy, sx, sy, cos_phi0, cos_phi90, noise_amp, rng, adaptive, sigma):
-    """The critic's verdict on the predicted hand step (sx, sy): :func:`cone_critic`, or with
+def _critic_accepts(dx, dy, sx, sy, cos_phi0, cos_phi90, noise_amp, rng, adaptive, sigma):
+    """The critic's verdict on the predicted hand step (sx, sy): :func:`_cone_critic`, or with
     ``adaptive`` (the adaptive critic, core/adaptive_critic.py) the cone widened by the confidence
     ``sigma``, phi_90adj = 180 - sigma * 180 + sigma * phi_90; a naive critic (sigma = 0) lets any
     move pass, also one whose step its forward model cannot predict (seed §6.3.1).
 
-    dx, dy, sx, sy, cos_phi0, cos_phi90, noise_amp, rng   as :func:`cone_critic`
+    dx, dy, sx, sy, cos_phi0, cos_phi90, noise_amp, rng   as :func:`_cone_critic`
     adaptive        bool           the adaptive critic judges
     sigma           float          its confidence at the posture, in [0, 1] (read with ``adaptive``)
     """
     if adaptive:
         if sigma <= 0.0:
             return True
-        cos_phi90 = widened_cos90(cos_phi90, sigma)
-    return cone_critic(dx, dy, sx, sy, cos_phi0, cos_phi90, noise_amp, rng)
+        cos_phi90 = _widened_cos90(cos_phi90, sigma)
+    return _cone_critic(dx, dy, sx, sy, cos_phi0, cos_phi90, noise_amp, rng)
 
 
 @njit(cache=True)
-def predict_posture(theta, dth, lo, hi, out):
+def _predict_posture(theta, dth, lo, hi, out):
     """``out`` = the posture ``theta + dth`` as the stops let the plant take it. A joint already
     past a stop (a real arm overshoots a tightened ratchet stop) is not snapped back: the stop
     only blocks moving further out. Returns True when a stop cut the move.
@@ -92,7 +92,7 @@ def predict_posture(theta, dth, lo, hi, out):
 
 
 @njit(cache=True)
-def agc(theta, hx, hy, dth, links, lo, hi, step, agc_low, agc_high, iterations, max_gain, trial):
+def _agc(theta, hx, hy, dth, links, lo, hi, step, agc_low, agc_high, iterations, max_gain, trial):
     """Scale ``dth`` in place toward a unit hand step. ``trial`` receives the clamped posture.
     The total scale factor may not exceed ``max_gain`` (a move that barely moves the hand is
     mostly null-space motion; amplifying it would amplify that too). Returns (status, sx, sy):
@@ -109,28 +109,28 @@ def agc(theta, hx, hy, dth, links, lo, hi, step, agc_low, agc_high, iterations, 
     max_gain    float       largest total scale factor
     trial       float64[n]  out: the predicted posture theta + dth within the stops (rad)
     """
-    return agc_part(theta, hx, hy, dth[:0], dth, links, lo, hi, step, agc_low, agc_high, iterations, max_gain, trial)
+    return _agc_part(theta, hx, hy, dth[:0], dth, links, lo, hi, step, agc_low, agc_high, iterations, max_gain, trial)
 
 
 @njit(cache=True)
-def agc_part(theta, hx, hy, keep, dth, links, lo, hi, step, agc_low, agc_high, iterations, max_gain, trial):
-    """:func:`agc` of the move ``keep + dth`` that scales ``dth`` alone (``keep`` executed as it is;
+def _agc_part(theta, hx, hy, keep, dth, links, lo, hi, step, agc_low, agc_high, iterations, max_gain, trial):
+    """:func:`_agc` of the move ``keep + dth`` that scales ``dth`` alone (``keep`` executed as it is;
     a zero-length ``keep``: none, the AGC of ``dth``). The planner scales the hand-moving part of
     a trusted recall this way, where the part that leaves the hand still must not be amplified.
 
     keep        float64[n] or float64[0]  the part of the move that is not scaled (rad)
-    (the other arguments as :func:`agc`; ``trial`` = theta + keep + dth within the stops)
+    (the other arguments as :func:`_agc`; ``trial`` = theta + keep + dth within the stops)
 
-    theta, hx, hy, links, lo, hi, step, agc_low, agc_high, iterations, max_gain   as :func:`agc`
+    theta, hx, hy, links, lo, hi, step, agc_low, agc_high, iterations, max_gain   as :func:`_agc`
     dth             float64[n]     the part that is scaled (rad), in place
     trial           float64[n]     out: theta + keep + dth within the stops (rad)
     """
-    return agc_model(theta, hx, hy, keep, dth, links, np.zeros((2, 0)), False, lo, hi, step, agc_low, agc_high,
+    return _agc_model(theta, hx, hy, keep, dth, links, np.zeros((2, 0)), False, lo, hi, step, agc_low, agc_high,
                      iterations, max_gain, np.inf, trial)
 
 
 @njit(cache=True)
-def model_step(theta, trial, hx, hy, links, jac, use_jac):
+def _model_step(theta, trial, hx, hy, links, jac, use_jac):
     """The hand step (sx, sy) lu the model predicts for moving from ``theta`` (hand at (hx, hy)) to
     ``trial``: the analytic forward model fk(trial) - hand, or with ``use_jac`` the adaptive
     critic's forward model, jac (trial - theta) (core/adaptive_critic.py).
@@ -149,12 +149,12 @@ def model_step(theta, trial, hx, hy, links, jac, use_jac):
             sx += jac[0, i] * d
             sy += jac[1, i] * d
         return sx, sy
-    x, y = fk(trial, links)
+    x, y = _fk(trial, links)
     return x - hx, y - hy
 
 
 @njit(cache=True)
-def model_empty(jac):
+def _model_empty(jac):
     """True when the forward model's Jacobian ``jac`` (float64[2, n]) is zero: it has no data there."""
     for j in range(jac.shape[1]):
         if jac[0, j] != 0.0 or jac[1, j] != 0.0:
@@ -163,18 +163,18 @@ def model_empty(jac):
 
 
 @njit(cache=True)
-def agc_model(theta, hx, hy, keep, dth, links, jac, use_jac, lo, hi, step, agc_low, agc_high, iterations, max_gain,
+def _agc_model(theta, hx, hy, keep, dth, links, jac, use_jac, lo, hi, step, agc_low, agc_high, iterations, max_gain,
               cap, trial):
-    """:func:`agc_part` with the hand step predicted by :func:`model_step`: the analytic forward
+    """:func:`_agc_part` with the hand step predicted by :func:`_model_step`: the analytic forward
     model, or with ``use_jac`` the adaptive critic's. A forward model with no data at ``theta``
-    (:func:`model_empty`) cannot scale: the move is taken as it is (AGC_OK, predicted step (0, 0);
+    (:func:`_model_empty`) cannot scale: the move is taken as it is (AGC_OK, predicted step (0, 0);
     the adaptive critic's naive cone lets it pass, docs/adaptive_critic.md). A move that needs a
     total gain above ``cap`` (but within ``max_gain``) is taken at the gain ``cap`` (AGC_OK, its
     predicted step returned): a young forward model that underestimates the hand step would
     otherwise refuse every move, and the arm, executing none, would teach it nothing.
 
     theta, hx, hy, keep, dth, links, lo, hi, step, agc_low, agc_high, iterations, max_gain, trial
-                    as :func:`agc_part` (``links`` not read with ``use_jac``)
+                    as :func:`_agc_part` (``links`` not read with ``use_jac``)
     jac             float64[2, n] or float64[2, 0]  the forward model's Jacobian at theta (lu / rad)
     use_jac         bool           predict with ``jac``
     cap             float          critic_max_gain with the adaptive critic; inf: no cap (the analytic AGC)
@@ -188,12 +188,12 @@ def agc_model(theta, hx, hy, keep, dth, links, jac, use_jac, lo, hi, step, agc_l
         if part:
             for i in range(n):
                 trial[i] = keep[i] + dth[i]
-            predict_posture(theta, trial, lo, hi, trial)
+            _predict_posture(theta, trial, lo, hi, trial)
         else:
-            predict_posture(theta, dth, lo, hi, trial)
-        if use_jac and it == 0 and model_empty(jac):
+            _predict_posture(theta, dth, lo, hi, trial)
+        if use_jac and it == 0 and _model_empty(jac):
             return AGC_OK, 0.0, 0.0
-        sx, sy = model_step(theta, trial, hx, hy, links, jac, use_jac)
+        sx, sy = _model_step(theta, trial, hx, hy, links, jac, use_jac)
         L = np.sqrt(sx * sx + sy * sy)
         if L < 1e-9 * step:
             return AGC_ZERO, sx, sy
@@ -209,10 +209,10 @@ def agc_model(theta, hx, hy, keep, dth, links, jac, use_jac, lo, hi, step, agc_l
             if part:
                 for i in range(n):
                     trial[i] = keep[i] + dth[i]
-                predict_posture(theta, trial, lo, hi, trial)
+                _predict_posture(theta, trial, lo, hi, trial)
             else:
-                predict_posture(theta, dth, lo, hi, trial)
-            sx, sy = model_step(theta, trial, hx, hy, links, jac, use_jac)
+                _predict_posture(theta, dth, lo, hi, trial)
+            sx, sy = _model_step(theta, trial, hx, hy, links, jac, use_jac)
             return AGC_OK, sx, sy
         gain *= f
         for i in range(n):
@@ -221,7 +221,7 @@ def agc_model(theta, hx, hy, keep, dth, links, jac, use_jac, lo, hi, step, agc_l
 
 
 @njit(cache=True)
-def stop_share(theta, hx, hy, dth, links, lo, hi, tmp):
+def _stop_share(theta, hx, hy, dth, links, lo, hi, tmp):
     """How much a joint stop shortens the hand step of the joint move ``dth``: the hand step
     without the stops over the hand step with them (1.0 when no joint runs past a stop; inf when
     the stops leave no hand motion). The LTM bound applies to a recall's own shortfall; the part
@@ -234,25 +234,25 @@ def stop_share(theta, hx, hy, dth, links, lo, hi, tmp):
     lo, hi      float64[n]  joint stops (rad); a joint already past one may stay there
     tmp         float64[n]  scratch
     """
-    return stop_share_model(theta, hx, hy, dth, links, np.zeros((2, 0)), False, lo, hi, tmp)
+    return _stop_share_model(theta, hx, hy, dth, links, np.zeros((2, 0)), False, lo, hi, tmp)
 
 
 @njit(cache=True)
-def stop_share_model(theta, hx, hy, dth, links, jac, use_jac, lo, hi, tmp):
-    """:func:`stop_share` with the hand steps predicted by :func:`model_step` (the analytic forward
+def _stop_share_model(theta, hx, hy, dth, links, jac, use_jac, lo, hi, tmp):
+    """:func:`_stop_share` with the hand steps predicted by :func:`_model_step` (the analytic forward
     model, or with ``use_jac`` the adaptive critic's).
 
-    theta, hx, hy, dth, links, lo, hi, tmp   as :func:`stop_share` (``links`` not read with ``use_jac``)
+    theta, hx, hy, dth, links, lo, hi, tmp   as :func:`_stop_share` (``links`` not read with ``use_jac``)
     jac             float64[2, n] or float64[2, 0]  the forward model's Jacobian at theta (lu / rad)
     use_jac         bool           predict with ``jac``
     """
-    if not predict_posture(theta, dth, lo, hi, tmp):
+    if not _predict_posture(theta, dth, lo, hi, tmp):
         return 1.0
-    x, y = model_step(theta, tmp, hx, hy, links, jac, use_jac)
+    x, y = _model_step(theta, tmp, hx, hy, links, jac, use_jac)
     stopped = np.sqrt(x * x + y * y)
     for i in range(theta.shape[0]):
         tmp[i] = theta[i] + dth[i]
-    x, y = model_step(theta, tmp, hx, hy, links, jac, use_jac)
+    x, y = _model_step(theta, tmp, hx, hy, links, jac, use_jac)
     free = np.sqrt(x * x + y * y)
     if stopped <= 1e-12 * max(free, 1e-300):
         return np.inf

@@ -21,9 +21,9 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from artforms_ros.core.arm import jacobian
+from artforms_ros.core.arm import _jacobian
 from artforms_ros.core.metrics import CODE_NOT_ASCENDING, CODE_OK, CODE_ZERO_SUGGESTION
-from artforms_ros.core.rng import sign, uniform
+from artforms_ros.core.rng import _sign, _uniform
 
 BERKINBLITT = 6
 
@@ -41,23 +41,23 @@ def _berkinblitt(theta, links, jac_known, dx, dy, pts, jac, out):
     out             float64[n]     out: the suggested joint move (rad)
     """
     if not jac_known:
-        jacobian(theta, links, pts, jac)
+        _jacobian(theta, links, pts, jac)
     for j in range(theta.shape[0]):
         out[j] = jac[0, j] * dx + jac[1, j] * dy
 
 
 @njit(cache=True)
-def suggest(mode, theta, links, dx, dy, max_step, rng, pts, jac, out):
+def _suggest(mode, theta, links, dx, dy, max_step, rng, pts, jac, out):
     """Write the heuristic joint move of ``mode`` to ``out``; returns a failure code
-    (:func:`suggest_model` with the Jacobian computed from the links).
+    (:func:`_suggest_model` with the Jacobian computed from the links).
 
-    mode, theta, links, dx, dy, max_step, rng, pts, jac, out   as :func:`suggest_model`
+    mode, theta, links, dx, dy, max_step, rng, pts, jac, out   as :func:`_suggest_model`
     """
-    return suggest_model(mode, theta, links, False, dx, dy, max_step, rng, pts, jac, out)
+    return _suggest_model(mode, theta, links, False, dx, dy, max_step, rng, pts, jac, out)
 
 
 @njit(cache=True)
-def suggest_model(mode, theta, links, jac_known, dx, dy, max_step, rng, pts, jac, out):
+def _suggest_model(mode, theta, links, jac_known, dx, dy, max_step, rng, pts, jac, out):
     """Write the heuristic joint move of ``mode`` to ``out``; returns a failure code. Modes 4 and 6
     use the hand Jacobian: from the links, or with ``jac_known`` the one ``jac`` holds (the
     adaptive critic's forward model, core/adaptive_critic.py); the others use no model.
@@ -86,35 +86,35 @@ def suggest_model(mode, theta, links, jac_known, dx, dy, max_step, rng, pts, jac
         return CODE_OK
     if mode == 0:
         for j in range(n):
-            out[j] = max_step * (2.0 * uniform(rng) - 1.0)
+            out[j] = max_step * (2.0 * _uniform(rng) - 1.0)
     elif mode == 1:
-        mag = max_step * uniform(rng)
+        mag = max_step * _uniform(rng)
         for j in range(n):
-            out[j] = mag * sign(rng)
+            out[j] = mag * _sign(rng)
     elif mode == 2:
-        s = sign(rng)
+        s = _sign(rng)
         for j in range(n):
-            out[j] = s * max_step * uniform(rng)
+            out[j] = s * max_step * _uniform(rng)
     elif mode == 3:
         mags = np.empty(n)
         for j in range(n):
-            mags[j] = max_step * uniform(rng)
+            mags[j] = max_step * _uniform(rng)
         mags.sort()
         for j in range(n):
-            out[j] = mags[j] * sign(rng)
+            out[j] = mags[j] * _sign(rng)
     else:  # modes 4 and 5
-        base = max_step * (0.5 + 0.5 * uniform(rng))
+        base = max_step * (0.5 + 0.5 * _uniform(rng))
         rest = np.empty(n - 1)
         for j in range(n - 1):
-            rest[j] = base * uniform(rng)
+            rest[j] = base * _uniform(rng)
         rest.sort()
         if mode == 4:
             _berkinblitt(theta, links, jac_known, dx, dy, pts, jac, out)  # only its base sign is used
             bs = 1.0 if out[0] >= 0.0 else -1.0
         else:
-            bs = sign(rng)
+            bs = _sign(rng)
         for j in range(n - 1):
-            out[j + 1] = rest[j] * sign(rng)
+            out[j + 1] = rest[j] * _sign(rng)
         out[0] = bs * base
         for j in range(2, n):
             if abs(out[j]) < abs(out[j - 1]):

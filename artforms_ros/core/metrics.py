@@ -89,7 +89,7 @@ def new_accumulator() -> np.ndarray:
 
 
 @njit(cache=True)
-def reset_accumulator(acc):
+def _reset_accumulator(acc):
     """A new segment: every accumulated figure back to zero.
 
     acc             float64[ACC_SIZE]  the segment's accumulator
@@ -107,7 +107,7 @@ def set_segment_line(acc: np.ndarray, start: Sequence[float], target: Sequence[f
 
 
 @njit(cache=True)
-def accumulate_obstacles(acc, clear, adjustments):
+def _accumulate_obstacles(acc, clear, adjustments):
     """A step's obstacle figures: the least clearance so far and the elbows the retina moved.
 
     acc             float64[ACC_SIZE]  the segment's accumulator
@@ -122,14 +122,14 @@ def accumulate_obstacles(acc, clear, adjustments):
 
 
 @njit(cache=True)
-def count_code(acc, code):
+def _count_code(acc, code):
     """Count one failure ``code`` (a CODE_* above) in ``acc``; CODE_OK and unknown codes are not counted."""
     if 0 < code < N_CODES:
         acc[A_CODES + code] += 1.0
 
 
 @njit(cache=True)
-def accumulate_step(acc, theta_new, dtheta, sx, sy, dx, dy, heuristic, kv, x, prev_x, inv_q, C):
+def _accumulate_step(acc, theta_new, dtheta, sx, sy, dx, dy, heuristic, kv, x, prev_x, inv_q, C):
     """Add one executed step to the accumulator.
 
     acc        float64[ACC_SIZE]  the segment's accumulator (new_accumulator), updated in place

@@ -1,10 +1,10 @@
 """ArtformsPlanner: the ARTISTS / ARTFORMS-2 per-step loop (§2.4.3, §3.2, §4.1, Fig. 4.1,
 Appendix F parts III, VII, VIII). Pure python + numpy + numba; no ROS.
 
-One planning step (``plan_step``):
+One planning step (``_plan_step``):
  1. context: posture theta and unit direction d from hand to target: CMAC input (d, theta); with
     ``line_lookahead`` > 0 from hand to the point that far ahead on the segment's straight line
-    (``aim_point``: a hand that left the line is steered back onto it).
+    (``_aim_point``: a hand that left the line is steered back onto it).
  2. recall dtheta from the LTM. If sum |dtheta| < n * agc_threshold at a context that is not
     experienced (below) the memory has nothing here (code 9): go to 5.
  3. AGC: scale dtheta until the predicted hand step is within [agc_low, agc_high] (code 10 if
@@ -16,7 +16,7 @@ One planning step (``plan_step``):
     projected into the hand's null space (``heuristic_posture``); each suggestion AGC-scaled and
     judged by the heuristic critic (codes 4, 5, 6, 8); ``heuristic_tries`` suggestions at most
     (code 7), then one more round with the cone widened to ``escape_phi_90_deg`` (code 13).
-Then the plant executes the move and ``train_step`` learns what it actually did:
+Then the plant executes the move and ``_train_step`` learns what it actually did:
  6. direct inverse step: learn dtheta_observed at the observed context (teacher 0), the desired
     context (1) or both (2) -- code 1 for no joint motion, 2 for no hand motion;
  7. postural step (constraints = 5): recall at the same context, add eq. 4.7's delta_theta
@@ -32,7 +32,7 @@ inhibitor and the repeller learn first at each training context (SLAP, a link in
 obstacle after the step, trains the inhibitor to 0 and the negated move into the repeller), then
 the LTM learns at rate 1 - the inhibitor's output the move plus the repeller's output.
 
-Both are numba kernels; ``kinematic_segment`` fuses them with a kinematic plant for in-process
+Both are numba kernels; ``_kinematic_segment`` fuses them with a kinematic plant for in-process
 experiments, and the ROS node calls ``propose``/``observe`` around the real plant.
 """
 
@@ -46,29 +46,29 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from artforms_ros.core.arm import (PlanarArm, check_joints, clamp_joints, descend, fk, jacobian, project_null, project_null_stops,
-                  ratchet_update, reach_starts, stop_aware_dls, to_target)
+from artforms_ros.core.arm import (PlanarArm, check_joints, _clamp_joints, _descend, _fk, _jacobian, _project_null, _project_null_stops,
+                  _ratchet_update, reach_starts, _stop_aware_dls, _to_target)
 from artforms_ros.core.arrivals import METADATA_KEY as ARRIVAL_KEY, ArrivalGoals, segment_cost
-from artforms_ros.core.artforms1 import (Artforms1Layers, inhibit, inhibitor_config, layers_record, repel, repel_recall,
+from artforms_ros.core.artforms1 import (Artforms1Layers, _inhibit, inhibitor_config, layers_record, _repel, _repel_recall,
                                         repeller_config)
-from artforms_ros.core.resolved_rate import DLSScratch, dls_move
-from artforms_ros.core.cmac import CMAC, CMACConfig, cmac_addresses, cmac_learn_addr, cmac_lookup, cmac_lookup_addr
+from artforms_ros.core.resolved_rate import DLSScratch, _dls_move
+from artforms_ros.core.cmac import CMAC, CMACConfig, _cmac_addresses, _cmac_learn_addr, _cmac_lookup, _cmac_lookup_addr
 from artforms_ros.core.config import Config
 from artforms_ros.core.constraints import (MAX_OBSTACLES, N_OBS_FP, N_OBS_STATE, OBS_ACTIVE, OBS_COUNT, OFP_K_GAIN, OFP_THRESHOLD,
-                          ObstacleLayer, clearance, local_k, obstacle_step, postural_step, posture_optimal_step,
-                          residual_sq_sum)
-from artforms_ros.core.adaptive_critic import (AdaptiveCritic, confidence_config, critic_record, fm_learn, fm_read,
+                          ObstacleLayer, _clearance, _local_k, _obstacle_step, _postural_step, _posture_optimal_step,
+                          _residual_sq_sum)
+from artforms_ros.core.adaptive_critic import (AdaptiveCritic, confidence_config, critic_record, _fm_learn, _fm_read,
                                               forward_model_config)
 from artforms_ros.core.arm import ArmArrays
-from artforms_ros.core.critics import (AGC_NO_FIT, AGC_OK, AGC_ZERO, agc_model, cone_critic, critic_accepts,
-                                       model_step, stop_share_model)
+from artforms_ros.core.critics import (AGC_NO_FIT, AGC_OK, AGC_ZERO, _agc_model, _cone_critic, _critic_accepts,
+                                       _model_step, _stop_share_model)
 from artforms_ros.core.errors import JointStateError, MemoryFileError, TargetError
-from artforms_ros.core.heuristics import suggest_model
+from artforms_ros.core.heuristics import _suggest_model
 from artforms_ros.core.metrics import (A_NOMOVE, CODE_DETOUR, CODE_ESCAPE, CODE_HEURISTICS_FAILED, CODE_LTM_AGC_FAILED, CODE_LTM_CRITIC,
                       CODE_NO_DATA, CODE_NO_HAND_MOTION, CODE_NO_JOINT_MOTION, CODE_NO_UNIT_STEP, CODE_OK,
                       CODE_JOINT_DOT, CODE_NO_RETRAIN, CODE_OUTSIDE_CONE, CODE_RECONFIGURE, CODE_SETTLE, CODE_SLAP,
-                      CODE_ZERO_SUGGESTION, SegmentMetrics, accumulate_obstacles, accumulate_step,
-                      count_code, new_accumulator, reset_accumulator, set_segment_line)
+                      CODE_ZERO_SUGGESTION, SegmentMetrics, _accumulate_obstacles, _accumulate_step,
+                      _count_code, new_accumulator, _reset_accumulator, set_segment_line)
 from artforms_ros.core.rng import make_state
 
 # The kernels' parameter vectors, built from a Config by parameter_arrays(). The one home of
@@ -316,7 +316,7 @@ class Workspace(NamedTuple):
 
 
 @njit(cache=True)
-def aim_point(sx, sy, tx, ty, hx, hy, look):
+def _aim_point(sx, sy, tx, ty, hx, hy, look):
     """Where a step aims: with ``look`` > 0 the point ``look`` lu ahead of the hand's foot on the
     straight line from the segment's start (sx, sy) to the target (tx, ty), the target itself once
     that is nearer (pure pursuit: a hand off the line is steered back onto it); with ``look`` <= 0
@@ -344,7 +344,7 @@ def aim_point(sx, sy, tx, ty, hx, hy, look):
 
 
 @njit(cache=True)
-def reset_progress(prog):
+def _reset_progress(prog):
     """A new segment: no distance seen yet.
 
     prog            float64[7]     the segment's progress (Workspace.prog)
@@ -355,7 +355,7 @@ def reset_progress(prog):
 
 
 @njit(cache=True)
-def note_progress(prog, dist, step, stall):
+def _note_progress(prog, dist, step, stall):
     """Count a step that starts ``dist`` lu from the target; returns True when the segment is
     stalled: ``stall`` > 0 steps have passed since the distance last fell below its least value
     by a tenth of ``step``. A stalled segment stays so until the hand is nearer than ever before
@@ -371,17 +371,17 @@ def note_progress(prog, dist, step, stall):
         prog[1] = 0.0
     else:
         prog[1] += 1.0
-    return stalled(prog, stall)
+    return _stalled(prog, stall)
 
 
 @njit(cache=True)
-def stalled(prog, stall):
+def _stalled(prog, stall):
     """Whether the segment of ``prog`` (note_progress) is stalled: ``stall`` > 0 steps without progress."""
     return stall > 0 and prog[1] >= stall
 
 
 @njit(cache=True)
-def reconfigure_step(theta, tx, ty, arm, fp, ws, y):
+def _reconfigure_step(theta, tx, ty, arm, fp, ws, y):
     """A step of a reconfiguring segment into ``y``: on its first call (``ws.prog[6]`` = 0) the
     posture nearest ``theta`` (in joint space) found to put the hand on the target (tx, ty) within
     a tenth of acura, by projected descent from ``theta`` and from ``ws.starts``, goes to
@@ -406,7 +406,7 @@ def reconfigure_step(theta, tx, ty, arm, fp, ws, y):
         for k in range(ws.starts.shape[0] + 1):
             for i in range(n):
                 th[i] = theta[i] if k == 0 else min(max(ws.starts[k - 1, i], lo[i]), hi[i])
-            err = descend(th, tx, ty, links, lo, hi, 200, tol, ws.pts, ws.jac, ws.frozen)
+            err = _descend(th, tx, ty, links, lo, hi, 200, tol, ws.pts, ws.jac, ws.frozen)
             if err <= tol:
                 d = 0.0
                 for i in range(n):
@@ -425,11 +425,11 @@ def reconfigure_step(theta, tx, ty, arm, fp, ws, y):
     if big <= 1e-9:
         return False
     a = min(1.0, RECONFIGURE_MAX_JOINT / big)
-    hx, hy = fk(theta, links)
+    hx, hy = _fk(theta, links)
     for _ in range(8):
         for i in range(n):
             ws.trial[i] = theta[i] + a * y[i]
-        px, py = fk(ws.trial, links)
+        px, py = _fk(ws.trial, links)
         if np.sqrt((px - hx) ** 2 + (py - hy) ** 2) <= 1.5 * step:
             break
         a *= 0.5
@@ -439,7 +439,7 @@ def reconfigure_step(theta, tx, ty, arm, fp, ws, y):
 
 
 @njit(cache=True)
-def detour_move(theta, arm, ex, ey, kv, fp, ws, y):
+def _detour_move(theta, arm, ex, ey, kv, fp, ws, y):
     """The stall detour's joint move for the hand step (ex, ey) lu at ``theta``, into ``y``: the
     comparator's (resolved_rate.dls_move, its null-space pulls bounded as a stored move's are).
 
@@ -452,13 +452,13 @@ def detour_move(theta, arm, ex, ey, kv, fp, ws, y):
     y               float64[n]     out: the joint move (rad)
     """
     step = fp[F_STEP]
-    dls_move(theta, arm, ex, ey, 0.25 * step * step, kv, fp[F_GAIN], DETOUR_LIMIT_GAIN, ws.dls, y)
+    _dls_move(theta, arm, ex, ey, 0.25 * step * step, kv, fp[F_GAIN], DETOUR_LIMIT_GAIN, ws.dls, y)
     if fp[F_NULL_RATIO] > 0.0:
-        bound_null_motion(theta, arm.links, y, fp[F_NULL_RATIO], ws)
+        _bound_null_motion(theta, arm.links, y, fp[F_NULL_RATIO], ws)
 
 
 @njit(cache=True)
-def guard_move(theta, arm, ex, ey, kv, fp, ws, y):
+def _guard_move(theta, arm, ex, ey, kv, fp, ws, y):
     """The line guard's joint move for the hand step (ex, ey) lu at ``theta``, into ``y``: the
     posture-optimal step (constraints.posture_optimal_step) with detour_damping > 0, else the stall
     detour's move.
@@ -473,14 +473,14 @@ def guard_move(theta, arm, ex, ey, kv, fp, ws, y):
     """
     links, lo, hi = arm.links, arm.lo, arm.hi
     if fp[F_DETOUR_MU] > 0.0:
-        jacobian(theta, links, ws.pts, ws.jac)
-        posture_optimal_step(theta, ws.jac, lo, hi, ex, ey, kv, fp[F_DETOUR_MU], ws.kkt, ws.rhs, ws.frozen, y)
+        _jacobian(theta, links, ws.pts, ws.jac)
+        _posture_optimal_step(theta, ws.jac, lo, hi, ex, ey, kv, fp[F_DETOUR_MU], ws.kkt, ws.rhs, ws.frozen, y)
     else:
-        detour_move(theta, arm, ex, ey, kv, fp, ws, y)
+        _detour_move(theta, arm, ex, ey, kv, fp, ws, y)
 
 
 @njit(cache=True)
-def route_cost(theta, arm, sx, sy, tx, ty, kv, fp, stall, ws):
+def _route_cost(theta, arm, sx, sy, tx, ty, kv, fp, stall, ws):
     """The line guard's own move (the posture-optimal step toward the aim point on the line
     (sx, sy) -> (tx, ty), detour_damping) repeated from ``theta`` on the arm's model: returns
     (held, density): held is True when it brings the hand to the target, at most 4 times as many
@@ -503,7 +503,7 @@ def route_cost(theta, arm, sx, sy, tx, ty, kv, fp, stall, ws):
     th = theta.copy()
     d = np.empty(n)
     step = fp[F_STEP]
-    hx, hy = fk(th, links)
+    hx, hy = _fk(th, links)
     best = np.sqrt((tx - hx) ** 2 + (ty - hy) ** 2)
     limit = int(4.0 * (best + np.sqrt((sx - hx) ** 2 + (sy - hy) ** 2)) / step) + 10
     idle = 0
@@ -512,7 +512,7 @@ def route_cost(theta, arm, sx, sy, tx, ty, kv, fp, stall, ws):
     for _ in range(limit):
         dist = np.sqrt((tx - hx) ** 2 + (ty - hy) ** 2)
         if dist <= fp[F_ACURA]:
-            return True, np.sqrt(acc / taken) if taken > 0 else np.sqrt(residual_sq_sum(th, kv))
+            return True, np.sqrt(acc / taken) if taken > 0 else np.sqrt(_residual_sq_sum(th, kv))
         if dist < best - 0.1 * step:
             best = dist
             idle = 0
@@ -520,24 +520,24 @@ def route_cost(theta, arm, sx, sy, tx, ty, kv, fp, stall, ws):
             idle += 1
             if stall > 0 and idle >= stall:
                 return False, np.inf
-        ax, ay = aim_point(sx, sy, tx, ty, hx, hy, max(fp[F_LOOK], step))
+        ax, ay = _aim_point(sx, sy, tx, ty, hx, hy, max(fp[F_LOOK], step))
         ex = ax - hx
         ey = ay - hy
         e = np.sqrt(ex * ex + ey * ey)
         if e <= 1e-12:
             return False, np.inf
         s = min(step, e) / e
-        guard_move(th, arm, s * ex, s * ey, kv, fp, ws, d)
+        _guard_move(th, arm, s * ex, s * ey, kv, fp, ws, d)
         for i in range(n):
             th[i] = min(max(th[i] + d[i], lo[i]), hi[i])
-        hx, hy = fk(th, links)
-        acc += residual_sq_sum(th, kv)
+        hx, hy = _fk(th, links)
+        acc += _residual_sq_sum(th, kv)
         taken += 1
     return False, np.inf
 
 
 @njit(cache=True)
-def arrival_search(theta, arm, sx, sy, tx, ty, kv, fp, stall, margin, ws, out):
+def _arrival_search(theta, arm, sx, sy, tx, ty, kv, fp, stall, margin, ws, out):
     """How well the line (sx, sy) -> (tx, ty) can be followed from ``theta`` (its start) and from
     the other postures that put the hand on its start: route_cost from ``theta`` as it is, and
     from each of ``ws.starts`` brought onto (sx, sy) (projected descent, within a tenth of acura)
@@ -561,7 +561,7 @@ def arrival_search(theta, arm, sx, sy, tx, ty, kv, fp, stall, margin, ws, out):
     """
     links, lo, hi = arm.links, arm.lo, arm.hi
     n = theta.shape[0]
-    held, here = route_cost(theta, arm, sx, sy, tx, ty, kv, fp, stall, ws)
+    held, here = _route_cost(theta, arm, sx, sy, tx, ty, kv, fp, stall, ws)
     if not held:
         here = np.inf
     if here <= margin:
@@ -575,19 +575,19 @@ def arrival_search(theta, arm, sx, sy, tx, ty, kv, fp, stall, margin, ws, out):
     for k in range(ws.starts.shape[0]):
         for i in range(n):
             th[i] = min(max(ws.starts[k, i], lo[i]), hi[i])
-        if descend(th, sx, sy, links, lo, hi, 200, tol, ws.pts, ws.jac, ws.frozen) > tol:
+        if _descend(th, sx, sy, links, lo, hi, 200, tol, ws.pts, ws.jac, ws.frozen) > tol:
             continue
         for _ in range(ARRIVAL_SETTLE):
-            hx, hy = fk(th, links)
-            jacobian(th, links, ws.pts, ws.jac)
-            if not posture_optimal_step(th, ws.jac, lo, hi, sx - hx, sy - hy, kv, mu, ws.kkt, ws.rhs, ws.frozen, d):
+            hx, hy = _fk(th, links)
+            _jacobian(th, links, ws.pts, ws.jac)
+            if not _posture_optimal_step(th, ws.jac, lo, hi, sx - hx, sy - hy, kv, mu, ws.kkt, ws.rhs, ws.frozen, d):
                 break
             for i in range(n):
                 th[i] = min(max(th[i] + d[i], lo[i]), hi[i])
-        hx, hy = fk(th, links)
+        hx, hy = _fk(th, links)
         if np.sqrt((sx - hx) ** 2 + (sy - hy) ** 2) > fp[F_ACURA]:
             continue
-        ok, c = route_cost(th, arm, sx, sy, tx, ty, kv, fp, stall, ws)
+        ok, c = _route_cost(th, arm, sx, sy, tx, ty, kv, fp, stall, ws)
         if not ok or c + margin >= here:
             continue
         dj = 0.0
@@ -602,7 +602,7 @@ def arrival_search(theta, arm, sx, sy, tx, ty, kv, fp, stall, margin, ws, out):
 
 
 @njit(cache=True)
-def settle_move(theta, goal, px, py, arm, ws, cmd):
+def _settle_move(theta, goal, px, py, arm, ws, cmd):
     """One step of self-motion toward the posture ``goal`` with the hand held on (px, py): the
     way to the goal projected into the null space of the hand Jacobian over the joints the stops
     leave free (project_null_stops), no joint turned further than SETTLE_MAX_JOINT, then
@@ -623,8 +623,8 @@ def settle_move(theta, goal, px, py, arm, ws, cmd):
     v = ws.ddj
     for i in range(n):
         v[i] = goal[i] - theta[i]
-    jacobian(theta, links, ws.pts, ws.jac)
-    project_null_stops(theta, lo, hi, ws.jac, v, ws.orig, ws.frozen)
+    _jacobian(theta, links, ws.pts, ws.jac)
+    _project_null_stops(theta, lo, hi, ws.jac, v, ws.orig, ws.frozen)
     big = 0.0
     for i in range(n):
         big = max(big, abs(v[i]))
@@ -633,9 +633,9 @@ def settle_move(theta, goal, px, py, arm, ws, cmd):
         cmd[i] = min(max(theta[i] + f * v[i], lo[i]), hi[i])
     mu2 = SETTLE_DAMPING * links.sum() ** 2
     for _ in range(SETTLE_CORRECTIONS):
-        hx, hy = fk(cmd, links)
-        jacobian(cmd, links, ws.pts, ws.jac)
-        stop_aware_dls(cmd, lo, hi, ws.jac, px - hx, py - hy, mu2, ws.frozen, ws.y)
+        hx, hy = _fk(cmd, links)
+        _jacobian(cmd, links, ws.pts, ws.jac)
+        _stop_aware_dls(cmd, lo, hi, ws.jac, px - hx, py - hy, mu2, ws.frozen, ws.y)
         for i in range(n):
             cmd[i] = min(max(cmd[i] + ws.y[i], lo[i]), hi[i])
     d = 0.0
@@ -645,7 +645,7 @@ def settle_move(theta, goal, px, py, arm, ws, cmd):
 
 
 @njit(cache=True)
-def guard_line(prog, theta, arm, sx, sy, tx, ty, hx, hy, kv, fp, stall, ws):
+def _guard_line(prog, theta, arm, sx, sy, tx, ty, hx, hy, kv, fp, stall, ws):
     """Set ``prog[2]`` to 1 (this step detours back toward the line) when line_guard > 0 and the
     hand (hx, hy) at ``theta`` is farther than line_guard lu from the straight line
     (sx, sy) -> (tx, ty), else to 0. The guard takes over only where its own move can finish the
@@ -670,7 +670,7 @@ def guard_line(prog, theta, arm, sx, sy, tx, ty, hx, hy, kv, fp, stall, ws):
     step = fp[F_STEP]
     if guard <= 0.0 or prog[2] < 0.0:
         return
-    if stalled(prog, stall):
+    if _stalled(prog, stall):
         prog[2] = -1.0
         return
     ux = tx - sx
@@ -685,7 +685,7 @@ def guard_line(prog, theta, arm, sx, sy, tx, ty, hx, hy, kv, fp, stall, ws):
         return
     if prog[2] == 0.0:
         prog[5] += 1.0     # a new excursion
-        if prog[5] > GUARD_EXCURSIONS or not route_cost(theta, arm, sx, sy, tx, ty, kv, fp, stall, ws)[0]:
+        if prog[5] > GUARD_EXCURSIONS or not _route_cost(theta, arm, sx, sy, tx, ty, kv, fp, stall, ws)[0]:
             prog[2] = -1.0
             return
         prog[3] = off
@@ -701,7 +701,7 @@ def guard_line(prog, theta, arm, sx, sy, tx, ty, hx, hy, kv, fp, stall, ws):
 
 
 @njit(cache=True)
-def range_agc(theta, hx, hy, arm, step, fp, ip, ws, y, trial):
+def _range_agc(theta, hx, hy, arm, step, fp, ip, ws, y, trial):
     """The AGC of a trusted recall (``ws.work``, as recalled) that the bound refuses, on its
     hand-moving part alone: null + g * range (range = J+ J recall at ``theta``, null the rest), g
     rescaled to a unit hand step, at most agc_max_gain_range (critics.agc_part; its first try is
@@ -723,16 +723,16 @@ def range_agc(theta, hx, hy, arm, step, fp, ip, ws, y, trial):
     n = theta.shape[0]
     for i in range(n):
         ws.ddj[i] = ws.work[i]
-    jacobian(theta, links, ws.pts, ws.jac)
-    project_null(ws.jac, ws.ddj)
+    _jacobian(theta, links, ws.pts, ws.jac)
+    _project_null(ws.jac, ws.ddj)
     for i in range(n):
         y[i] = ws.work[i] - ws.ddj[i]
-    return agc_model(theta, hx, hy, ws.ddj, y, links, ws.jac, False, lo, hi, step, fp[F_AGC_LO], fp[F_AGC_HI],
+    return _agc_model(theta, hx, hy, ws.ddj, y, links, ws.jac, False, lo, hi, step, fp[F_AGC_LO], fp[F_AGC_HI],
                      ip[I_AGC_IT] + 1, fp[F_AGC_RANGE], np.inf, trial)
 
 
 @njit(cache=True)
-def recall_has_data(y, counts, addr, fp):
+def _recall_has_data(y, counts, addr, fp):
     """Returns (has data, trusted): whether the LTM's recall ``y`` (at the cells ``addr``) is data
     by the seed's test, its size |y|_1 at least n agc_threshold, or comes from an experienced
     context (``trusted``: its cells trained agc_trust_count times on average, whatever the size:
@@ -758,7 +758,7 @@ def recall_has_data(y, counts, addr, fp):
 
 
 @njit(cache=True)
-def endpoint_step(theta, hx, hy, y, links, jac, use_jac, lo, hi, limit, trial):
+def _endpoint_step(theta, hx, hy, y, links, jac, use_jac, lo, hi, limit, trial):
     """Endpoint control's move (dontnormalize): the recall ``y`` taken as recalled, clamped at the
     stops into ``trial``; returns (AGC status, predicted hand step): AGC_ZERO when it moves no
     joint, AGC_NO_FIT when the model predicts a hand step longer than ``limit`` (lu).
@@ -777,14 +777,14 @@ def endpoint_step(theta, hx, hy, y, links, jac, use_jac, lo, hi, limit, trial):
             moved = True
     if not moved:
         return AGC_ZERO, 0.0, 0.0
-    sx, sy = model_step(theta, trial, hx, hy, links, jac, use_jac)
+    sx, sy = _model_step(theta, trial, hx, hy, links, jac, use_jac)
     if sx * sx + sy * sy > limit * limit:
         return AGC_NO_FIT, sx, sy
     return AGC_OK, sx, sy
 
 
 @njit(cache=True)
-def ltm_step(theta, hx, hy, dx, dy, arm, mem, ac, fp, ip, rng, ws, cmd, acc):
+def _ltm_step(theta, hx, hy, dx, dy, arm, mem, ac, fp, ip, rng, ws, cmd, acc):
     """The LTM's move for hand direction (dx, dy) at ``theta`` (plan_step's arguments): the recall
     at context ``ws.xd`` (plus the repeller's output ``ws.stm`` with ARTFORMS-1's repeller on,
     ``ip[I_REPEL]``), scaled by the AGC to a unit hand step and judged by the training critic
@@ -822,24 +822,24 @@ def ltm_step(theta, hx, hy, dx, dy, arm, mem, ac, fp, ip, rng, ws, cmd, acc):
         jac = ac.jac
         sigma = ac.sigma[0]
     cap = fp[F_AC_GAIN]   # inf with the analytic critic
-    cmac_lookup(W, bitmap, tables, ws.xd, ws.addr, ws.act, y)
+    _cmac_lookup(W, bitmap, tables, ws.xd, ws.addr, ws.act, y)
     if ip[I_REPEL] != 0:
         # the STM's output is summed into the LTM's forward activation (section 3.3, Fig. 3.2)
         for i in range(n):
             y[i] += ws.stm[i]
-    data, trusted = recall_has_data(y, counts, ws.addr, fp)
+    data, trusted = _recall_has_data(y, counts, ws.addr, fp)
     if data and ip[I_ENDPOINT] != 0:
         # endpoint control: the recall as recalled (the desired context asked for the displacement)
-        st, sx, sy = endpoint_step(theta, hx, hy, y, links, jac, adaptive, lo, hi, fp[F_AGC_HI] * step, trial)
+        st, sx, sy = _endpoint_step(theta, hx, hy, y, links, jac, adaptive, lo, hi, fp[F_AGC_HI] * step, trial)
         if st == AGC_OK:
-            if ip[I_TRAIN_CRITIC] == 0 or critic_accepts(dx, dy, sx, sy, fp[F_COS0], fp[F_COS90], fp[F_NOISE], rng,
+            if ip[I_TRAIN_CRITIC] == 0 or _critic_accepts(dx, dy, sx, sy, fp[F_COS0], fp[F_COS90], fp[F_NOISE], rng,
                                                          adaptive, sigma):
                 for i in range(n):
                     cmd[i] = trial[i]
                 return STATUS_OK
-            count_code(acc, CODE_LTM_CRITIC)
+            _count_code(acc, CODE_LTM_CRITIC)
         else:
-            count_code(acc, CODE_LTM_AGC_FAILED)
+            _count_code(acc, CODE_LTM_AGC_FAILED)
     elif data:
         # an experienced context whose recall needs a large gain is inconsistent, not merely
         # faint: its gain is bounded by agc_max_gain_ltm, since every executed move is trained
@@ -849,36 +849,36 @@ def ltm_step(theta, hx, hy, dx, dy, arm, mem, ac, fp, ip, rng, ws, cmd, acc):
         if bounded:
             for i in range(n):
                 ws.work[i] = y[i]     # the recall as recalled, for a second try below
-        st, sx, sy = agc_model(theta, hx, hy, y[:0], y, links, jac, adaptive, lo, hi, step, fp[F_AGC_LO], fp[F_AGC_HI],
+        st, sx, sy = _agc_model(theta, hx, hy, y[:0], y, links, jac, adaptive, lo, hi, step, fp[F_AGC_LO], fp[F_AGC_HI],
                                ip[I_AGC_IT], gmax, cap, trial)
         if st == AGC_NO_FIT and bounded:
             # ... unless a joint stop is what makes it short: the bound is on the recall's own
             # shortfall; the share of the hand step a stop cuts off may be made up by the other
             # joints (docs/learning.md, change 2)
-            share = stop_share_model(theta, hx, hy, ws.work, links, jac, adaptive, lo, hi, trial)
+            share = _stop_share_model(theta, hx, hy, ws.work, links, jac, adaptive, lo, hi, trial)
             if share > 1.0:
                 for i in range(n):
                     y[i] = ws.work[i]
-                st, sx, sy = agc_model(theta, hx, hy, y[:0], y, links, jac, adaptive, lo, hi, step, fp[F_AGC_LO],
+                st, sx, sy = _agc_model(theta, hx, hy, y[:0], y, links, jac, adaptive, lo, hi, step, fp[F_AGC_LO],
                                        fp[F_AGC_HI], ip[I_AGC_IT], min(gmax * share, fp[F_AGC_MAX]), cap, trial)
         if st == AGC_NO_FIT and bounded and fp[F_AGC_RANGE] > gmax:
-            st, sx, sy = range_agc(theta, hx, hy, arm, step, fp, ip, ws, y, trial)
+            st, sx, sy = _range_agc(theta, hx, hy, arm, step, fp, ip, ws, y, trial)
         if st == AGC_OK:
-            if ip[I_TRAIN_CRITIC] == 0 or critic_accepts(dx, dy, sx, sy, fp[F_COS0], fp[F_COS90], fp[F_NOISE], rng,
+            if ip[I_TRAIN_CRITIC] == 0 or _critic_accepts(dx, dy, sx, sy, fp[F_COS0], fp[F_COS90], fp[F_NOISE], rng,
                                                          adaptive, sigma):
                 for i in range(n):
                     cmd[i] = trial[i]
                 return STATUS_OK
-            count_code(acc, CODE_LTM_CRITIC)
+            _count_code(acc, CODE_LTM_CRITIC)
         else:
-            count_code(acc, CODE_LTM_AGC_FAILED)
+            _count_code(acc, CODE_LTM_AGC_FAILED)
     else:
-        count_code(acc, CODE_NO_DATA)
+        _count_code(acc, CODE_NO_DATA)
     return STATUS_NO_MOVE
 
 
 @njit(cache=True)
-def plan_step(theta, hx, hy, tx, ty, arm, mem, a1, ac, fp, ip, kv, rng, ws, cmd, acc):
+def _plan_step(theta, hx, hy, tx, ty, arm, mem, a1, ac, fp, ip, kv, rng, ws, cmd, acc):
     """Choose the next move. Writes the commanded posture to ``cmd``; returns (status, source):
     STATUS_OK or STATUS_NO_MOVE, SOURCE_LTM or SOURCE_HEURISTIC. ``ws.xd`` holds the desired
     context afterwards; each failure on the way is counted in ``acc`` (metrics.CODE_*).
@@ -908,7 +908,7 @@ def plan_step(theta, hx, hy, tx, ty, arm, mem, a1, ac, fp, ip, kv, rng, ws, cmd,
     dy = ty - hy
     dist = np.sqrt(dx * dx + dy * dy)
     if dist <= 1e-12:
-        count_code(acc, CODE_NO_HAND_MOTION)
+        _count_code(acc, CODE_NO_HAND_MOTION)
         return STATUS_NO_MOVE, SOURCE_LTM
     dx /= dist
     dy /= dist
@@ -929,10 +929,10 @@ def plan_step(theta, hx, hy, tx, ty, arm, mem, a1, ac, fp, ip, kv, rng, ws, cmd,
         jac = ws.jac
     else:
         adaptive = ip[I_ADAPTIVE] != 0
-        sigma = fm_read(ac, theta) if adaptive else 0.0
+        sigma = _fm_read(ac, theta) if adaptive else 0.0
         jac = ac.jac if adaptive else ws.jac
     cap = fp[F_AC_GAIN]   # inf with the analytic critic
-    if stalled(ws.prog, ip[I_STALL]) or ws.prog[2] > 0.5:
+    if _stalled(ws.prog, ip[I_STALL]) or ws.prog[2] > 0.5:
         # stalled (the stops hold the hand off the way it was going): the comparator's move, the
         # stop-aware resolved-rate step toward (dx, dy) (the caller aims at the target itself)
         # with the posture and joint-limit pulls in its null space (no larger than the rule for a
@@ -942,88 +942,88 @@ def plan_step(theta, hx, hy, tx, ty, arm, mem, a1, ac, fp, ip, kv, rng, ws, cmd,
         if ws.prog[6] > 0.0 or (ip[I_STALL] > 0 and ws.prog[1] >= RECONFIGURE_AFTER * ip[I_STALL]):
             # the detour stalled as long again: straight in joint space to a posture on the target
             # (the stop box is convex, so that way stays inside it); held for the rest of the segment
-            if reconfigure_step(theta, tx, ty, arm, fp, ws, y):
+            if _reconfigure_step(theta, tx, ty, arm, fp, ws, y):
                 for i in range(n):
                     cmd[i] = min(max(theta[i] + y[i], lo[i]), hi[i])
-                count_code(acc, CODE_RECONFIGURE)
+                _count_code(acc, CODE_RECONFIGURE)
                 return STATUS_OK, SOURCE_HEURISTIC
-        if stalled(ws.prog, ip[I_STALL]):
-            detour_move(theta, arm, s * dx, s * dy, kv, fp, ws, y)
+        if _stalled(ws.prog, ip[I_STALL]):
+            _detour_move(theta, arm, s * dx, s * dy, kv, fp, ws, y)
         else:
-            guard_move(theta, arm, s * dx, s * dy, kv, fp, ws, y)
+            _guard_move(theta, arm, s * dx, s * dy, kv, fp, ws, y)
         for i in range(n):
             y[i] += theta[i]
-        clamp_joints(y, lo, hi, trial)
-        sx, sy = fk(trial, links)
-        if cone_critic(dx, dy, sx - hx, sy - hy, fp[F_COS0], min(fp[F_COS_ESC], fp[F_COS90]), fp[F_NOISE], rng):
+        _clamp_joints(y, lo, hi, trial)
+        sx, sy = _fk(trial, links)
+        if _cone_critic(dx, dy, sx - hx, sy - hy, fp[F_COS0], min(fp[F_COS_ESC], fp[F_COS90]), fp[F_NOISE], rng):
             for i in range(n):
                 cmd[i] = trial[i]
-            count_code(acc, CODE_DETOUR)
+            _count_code(acc, CODE_DETOUR)
             return STATUS_OK, SOURCE_HEURISTIC
     else:
         if a1 is not None:
             if ip[I_REPEL] != 0:
-                repel_recall(a1, xd, ws.stm)
-        if ltm_step(theta, hx, hy, dx, dy, arm, mem, ac, fp, ip, rng, ws, cmd, acc) == STATUS_OK:
+                _repel_recall(a1, xd, ws.stm)
+        if _ltm_step(theta, hx, hy, dx, dy, arm, mem, ac, fp, ip, rng, ws, cmd, acc) == STATUS_OK:
             return STATUS_OK, SOURCE_LTM
     for t in range(ip[I_HTRIES]):
         mode = ip[I_HMODE] if t == 0 else ip[I_FALLBACK]
-        c = suggest_model(mode, theta, links, adaptive, dx, dy, fp[F_MAX_STEP], rng, ws.pts,
+        c = _suggest_model(mode, theta, links, adaptive, dx, dy, fp[F_MAX_STEP], rng, ws.pts,
                           jac, y)
         if c != CODE_OK:
-            count_code(acc, c)
+            _count_code(acc, c)
             continue
         if ip[I_HPOSTURE] != 0 and ip[I_CONSTRAINTS] != 0:
             # the suggestion carries eq. 4.7's postural step too, projected into the hand's null
             # space (the heuristics, like the critics, may use the arm's model) and no larger than
             # the suggestion itself: heuristic moves then do not kink the arm onto its stops
             # (docs/learning.md)
-            postural_step(theta, kv, fp[F_GAIN], ws.ddj)
+            _postural_step(theta, kv, fp[F_GAIN], ws.ddj)
             if adaptive:
-                project_null(jac, ws.ddj)
+                _project_null(jac, ws.ddj)
             else:
-                jacobian(theta, links, ws.pts, ws.jac)
-                project_null(ws.jac, ws.ddj)
+                _jacobian(theta, links, ws.pts, ws.jac)
+                _project_null(ws.jac, ws.ddj)
             m = 0.0
             for i in range(n):
                 m = max(m, abs(ws.ddj[i]))
             f = 1.0 if m <= fp[F_MAX_STEP] else fp[F_MAX_STEP] / m
             for i in range(n):
                 y[i] += f * ws.ddj[i]
-        st, sx, sy = agc_model(theta, hx, hy, y[:0], y, links, jac, adaptive, lo, hi, step, fp[F_AGC_LO], fp[F_AGC_HI],
+        st, sx, sy = _agc_model(theta, hx, hy, y[:0], y, links, jac, adaptive, lo, hi, step, fp[F_AGC_LO], fp[F_AGC_HI],
                                ip[I_AGC_IT], fp[F_AGC_MAX], cap, trial)
         if st != AGC_OK:
-            count_code(acc, CODE_ZERO_SUGGESTION if st == AGC_ZERO else CODE_NO_UNIT_STEP)
+            _count_code(acc, CODE_ZERO_SUGGESTION if st == AGC_ZERO else CODE_NO_UNIT_STEP)
             continue
-        if critic_accepts(dx, dy, sx, sy, fp[F_COS0], fp[F_COS90], fp[F_NOISE], rng, adaptive, sigma):
+        if _critic_accepts(dx, dy, sx, sy, fp[F_COS0], fp[F_COS90], fp[F_NOISE], rng, adaptive, sigma):
             for i in range(n):
                 cmd[i] = trial[i]
             return STATUS_OK, SOURCE_HEURISTIC
-        count_code(acc, CODE_OUTSIDE_CONE)
-    count_code(acc, CODE_HEURISTICS_FAILED)
+        _count_code(acc, CODE_OUTSIDE_CONE)
+    _count_code(acc, CODE_HEURISTICS_FAILED)
     if fp[F_COS_ESC] < fp[F_COS90]:
         # stuck: no suggestion keeps the hand inside the allowed cone (typically joints pinned on
         # their stops in a kinked posture). Try the fallback generator once more with the cone
         # widened to escape_phi_90 (the seed's Lyapunov counter-example, section 4.9: a move
         # that first increases the distance to the target can be the only way on).
         for t in range(ip[I_HTRIES]):
-            c = suggest_model(ip[I_FALLBACK], theta, links, adaptive, dx, dy, fp[F_MAX_STEP], rng, ws.pts,
+            c = _suggest_model(ip[I_FALLBACK], theta, links, adaptive, dx, dy, fp[F_MAX_STEP], rng, ws.pts,
                               jac, y)
             if c != CODE_OK:
                 continue
-            st, sx, sy = agc_model(theta, hx, hy, y[:0], y, links, jac, adaptive, lo, hi, step, fp[F_AGC_LO],
+            st, sx, sy = _agc_model(theta, hx, hy, y[:0], y, links, jac, adaptive, lo, hi, step, fp[F_AGC_LO],
                                    fp[F_AGC_HI], ip[I_AGC_IT], fp[F_AGC_MAX], cap, trial)
-            if st == AGC_OK and critic_accepts(dx, dy, sx, sy, fp[F_COS0], fp[F_COS_ESC], fp[F_NOISE], rng, adaptive,
+            if st == AGC_OK and _critic_accepts(dx, dy, sx, sy, fp[F_COS0], fp[F_COS_ESC], fp[F_NOISE], rng, adaptive,
                                                sigma):
                 for i in range(n):
                     cmd[i] = trial[i]
-                count_code(acc, CODE_ESCAPE)
+                _count_code(acc, CODE_ESCAPE)
                 return STATUS_OK, SOURCE_HEURISTIC
     return STATUS_NO_MOVE, SOURCE_HEURISTIC
 
 
 @njit(cache=True)
-def bound_null_motion(theta0, links, y, ratio, ws):
+def _bound_null_motion(theta0, links, y, ratio, ws):
     """Scale the part of move ``y`` that leaves the hand still (at ``theta0``, first order) down to
     at most ``ratio`` times the rest (the minimum-norm joint motion of the same hand step), in
     place; ``ws.ddj`` is scratch. The stored move then carries a posture correction proportional
@@ -1039,8 +1039,8 @@ def bound_null_motion(theta0, links, y, ratio, ws):
     n = y.shape[0]
     for i in range(n):
         ws.ddj[i] = y[i]
-    jacobian(theta0, links, ws.pts, ws.jac)
-    project_null(ws.jac, ws.ddj)
+    _jacobian(theta0, links, ws.pts, ws.jac)
+    _project_null(ws.jac, ws.ddj)
     nn = 0.0
     rr = 0.0
     for i in range(n):
@@ -1081,11 +1081,11 @@ def _train_at(x, theta0, dth, mem, eta, fp, ip, kv, ws, obs, constrain, arm, pul
     links, lo, hi = arm.links, arm.lo, arm.hi
     W, bitmap, counts, tables = mem.weights, mem.bitmap, mem.counts, mem.tables
     addr, act, y = ws.addr, ws.act, ws.y
-    ss = cmac_addresses(x, tables, addr, act)
+    ss = _cmac_addresses(x, tables, addr, act)
     if ip[I_RETRAIN] != RETRAIN_ALWAYS:
         # the retraining rules (dontretrain, nodot false) ask what the LTM holds here already
-        cmac_lookup_addr(W, addr, act, y)
-        data, _ = recall_has_data(y, counts, addr, fp)
+        _cmac_lookup_addr(W, addr, act, y)
+        data, _ = _recall_has_data(y, counts, addr, fp)
         if data:
             if ip[I_RETRAIN] == RETRAIN_NEVER:
                 return CODE_NO_RETRAIN
@@ -1096,9 +1096,9 @@ def _train_at(x, theta0, dth, mem, eta, fp, ip, kv, ws, obs, constrain, arm, pul
                 return CODE_JOINT_DOT
     for k in range(addr.shape[0]):
         bitmap[addr[k]] = 1
-    cmac_learn_addr(W, counts, addr, act, ss, dth, eta, ws.work)
+    _cmac_learn_addr(W, counts, addr, act, ss, dth, eta, ws.work)
     if constrain:
-        cmac_lookup_addr(W, addr, act, y)
+        _cmac_lookup_addr(W, addr, act, y)
         # eq. 4.7's gradient at the context posture (the seed) or at the posture the recalled
         # move leads to ('end': F is linear, so this adds -gain * H * y, a damping of the stored
         # constraint-violating motion that the seed's integrating update lacks; docs/learning.md)
@@ -1109,10 +1109,10 @@ def _train_at(x, theta0, dth, mem, eta, fp, ip, kv, ws, obs, constrain, arm, pul
             for i in range(y.shape[0]):
                 ws.trial[i] = theta0[i]
         if obs.state[OBS_ACTIVE] != 0:
-            local_k(obs, x, kv, ws.kloc)
-            postural_step(ws.trial, ws.kloc, fp[F_GAIN], ws.ddj)
+            _local_k(obs, x, kv, ws.kloc)
+            _postural_step(ws.trial, ws.kloc, fp[F_GAIN], ws.ddj)
         else:
-            postural_step(ws.trial, kv, fp[F_GAIN], ws.ddj)
+            _postural_step(ws.trial, kv, fp[F_GAIN], ws.ddj)
         if pull > 0.0:
             # near a target whose following line the stops forbid from the posture eq. 4.7 leads
             # to, the step heads for the arrival posture that line was found to need (arrival_search)
@@ -1124,8 +1124,8 @@ def _train_at(x, theta0, dth, mem, eta, fp, ip, kv, ws, obs, constrain, arm, pul
             # where the constraint cannot be held the stored move still puts the hand on the line
             for i in range(y.shape[0]):
                 ws.trial[i] = min(max(theta0[i] + y[i], lo[i]), hi[i])
-            jacobian(theta0, links, ws.pts, ws.jac)
-            project_null_stops(ws.trial, lo, hi, ws.jac, ws.ddj, ws.orig, ws.frozen)
+            _jacobian(theta0, links, ws.pts, ws.jac)
+            _project_null_stops(ws.trial, lo, hi, ws.jac, ws.ddj, ws.orig, ws.frozen)
             if ip[I_PNULL] == 2:
                 # graded: the share of the step that the hand's null space holds decides how much of
                 # the rest (the part that would move the hand) is kept
@@ -1141,13 +1141,13 @@ def _train_at(x, theta0, dth, mem, eta, fp, ip, kv, ws, obs, constrain, arm, pul
         for i in range(y.shape[0]):
             y[i] += min(max(ws.ddj[i], -pmax), pmax)
         if fp[F_NULL_RATIO] > 0.0:
-            bound_null_motion(theta0, links, y, fp[F_NULL_RATIO], ws)
-        cmac_learn_addr(W, counts, addr, act, ss, y, eta, ws.work)
+            _bound_null_motion(theta0, links, y, fp[F_NULL_RATIO], ws)
+        _cmac_learn_addr(W, counts, addr, act, ss, y, eta, ws.work)
     return CODE_OK
 
 
 @njit(cache=True)
-def train_step(theta0, h0x, h0y, theta1, h1x, h1y, dx, dy, tx, ty, mem, a1, fp, ip, kv, ws, obs, arm, slap):
+def _train_step(theta0, h0x, h0y, theta1, h1x, h1y, dx, dy, tx, ty, mem, a1, fp, ip, kv, ws, obs, arm, slap):
     """Learn what the plant did. Returns (code, k_adjustments): code CODE_OK (trained),
     CODE_NO_JOINT_MOTION or CODE_NO_HAND_MOTION, or the retraining rules' CODE_NO_RETRAIN /
     CODE_JOINT_DOT (a context not learned: _train_at); the training context's hand part is the
@@ -1211,16 +1211,16 @@ def train_step(theta0, h0x, h0y, theta1, h1x, h1y, dx, dy, tx, ty, mem, a1, fp, 
         for i in range(n):
             xt[2 + i] = theta0[i]
         if obs.state[OBS_ACTIVE] != 0 and constrain and nadj == 0:
-            nadj = obstacle_step(theta1, links, ws.pts, xt, obs, fp[F_ETA])
+            nadj = _obstacle_step(theta1, links, ws.pts, xt, obs, fp[F_ETA])
         eta = fp[F_ETA]
         ex = ws.exemplar
         for i in range(n):
             ex[i] = dth[i]
         if a1 is not None:   # pruned at compile time with ARTFORMS-1's layers off (None)
             if ip[I_INHIBIT] != 0:
-                eta = inhibit(a1, xt, slap, fp[F_INH_ETA])
+                eta = _inhibit(a1, xt, slap, fp[F_INH_ETA])
             if ip[I_REPEL] != 0:
-                repel(a1, xt, dth, slap, fp[F_REP_DECAY])
+                _repel(a1, xt, dth, slap, fp[F_REP_DECAY])
                 for i in range(n):
                     ex[i] += a1.rep_out[i]
         c = _train_at(xt, theta0, ex, mem, eta, fp, ip, kv, ws, obs, constrain, arm, pull)
@@ -1230,7 +1230,7 @@ def train_step(theta0, h0x, h0y, theta1, h1x, h1y, dx, dy, tx, ty, mem, a1, fp, 
 
 
 @njit(cache=True)
-def propose_step(theta, hx, hy, tx, ty, sx, sy, on_line, arm, mem, a1, ac, fp, ip, kv, rng, ws, cmd, acc):
+def _propose_step(theta, hx, hy, tx, ty, sx, sy, on_line, arm, mem, a1, ac, fp, ip, kv, rng, ws, cmd, acc):
     """One step's choice, the same on both paths (kinematic_segment; ArtformsPlanner.propose around
     an external plant): the segment's progress noted, the aim point on the line (the target once
     stalled), the line guard, then plan_step. Returns plan_step's (status, source); a step with no
@@ -1245,20 +1245,20 @@ def propose_step(theta, hx, hy, tx, ty, sx, sy, on_line, arm, mem, a1, ac, fp, i
     arm, mem, a1, ac, fp, ip, kv, rng, ws, cmd, acc   as plan_step
     """
     dist = np.sqrt((tx - hx) * (tx - hx) + (ty - hy) * (ty - hy))
-    if note_progress(ws.prog, dist, fp[F_STEP], ip[I_STALL]) or not on_line:
+    if _note_progress(ws.prog, dist, fp[F_STEP], ip[I_STALL]) or not on_line:
         ax, ay = tx, ty
     else:
-        ax, ay = aim_point(sx, sy, tx, ty, hx, hy, fp[F_LOOK])
+        ax, ay = _aim_point(sx, sy, tx, ty, hx, hy, fp[F_LOOK])
     if on_line:
-        guard_line(ws.prog, theta, arm, sx, sy, tx, ty, hx, hy, kv, fp, ip[I_STALL], ws)
-    status, src = plan_step(theta, hx, hy, ax, ay, arm, mem, a1, ac, fp, ip, kv, rng, ws, cmd, acc)
+        _guard_line(ws.prog, theta, arm, sx, sy, tx, ty, hx, hy, kv, fp, ip[I_STALL], ws)
+    status, src = _plan_step(theta, hx, hy, ax, ay, arm, mem, a1, ac, fp, ip, kv, rng, ws, cmd, acc)
     if status != STATUS_OK:
         acc[A_NOMOVE] += 1.0
     return status, src
 
 
 @njit(cache=True)
-def learn_step(theta0, h0x, h0y, theta1, h1x, h1y, tx, ty, heuristic, arm, mem, a1, ac, fp, ip, kv, ws, obs, acc):
+def _learn_step(theta0, h0x, h0y, theta1, h1x, h1y, tx, ty, heuristic, arm, mem, a1, ac, fp, ip, kv, ws, obs, acc):
     """What a step did, learned and measured, the same on both paths: train_step with the
     direction to the target from the hand before the step (``ws.xd``'s when the hand is on it),
     the step's code, clearance and metrics into ``acc`` against the desired context ``ws.xd``
@@ -1281,7 +1281,7 @@ def learn_step(theta0, h0x, h0y, theta1, h1x, h1y, tx, ty, heuristic, arm, mem, 
         if ip[I_ADAPTIVE] != 0:
             for i in range(theta0.shape[0]):
                 ws.dth[i] = theta1[i] - theta0[i]
-            fm_learn(ac, theta0, ws.dth, h1x - h0x, h1y - h0y, fp[F_AC_ETA], fp[F_CONF_ETA])
+            _fm_learn(ac, theta0, ws.dth, h1x - h0x, h1y - h0y, fp[F_AC_ETA], fp[F_CONF_ETA])
     rx = tx - h0x
     ry = ty - h0y
     dist = np.sqrt(rx * rx + ry * ry)
@@ -1291,22 +1291,22 @@ def learn_step(theta0, h0x, h0y, theta1, h1x, h1y, tx, ty, heuristic, arm, mem, 
     else:
         dx = ws.xd[0]
         dy = ws.xd[1]
-    clear = clearance(theta1, arm.links, ws.pts, obs) if obs.state[OBS_COUNT] > 0 else np.inf
+    clear = _clearance(theta1, arm.links, ws.pts, obs) if obs.state[OBS_COUNT] > 0 else np.inf
     slap = (ip[I_INHIBIT] != 0 or ip[I_REPEL] != 0) and obs.state[OBS_ACTIVE] != 0 and clear < 0.0
-    code, nadj = train_step(theta0, h0x, h0y, theta1, h1x, h1y, dx, dy, tx, ty, mem, a1, fp, ip, kv, ws, obs, arm, slap)
-    count_code(acc, code)
+    code, nadj = _train_step(theta0, h0x, h0y, theta1, h1x, h1y, dx, dy, tx, ty, mem, a1, fp, ip, kv, ws, obs, arm, slap)
+    _count_code(acc, code)
     if slap and code == CODE_OK:
-        count_code(acc, CODE_SLAP)
+        _count_code(acc, CODE_SLAP)
     if obs.state[OBS_COUNT] > 0:
-        accumulate_obstacles(acc, clear, nadj)
+        _accumulate_obstacles(acc, clear, nadj)
     # ws.dth: the step's joint change, which train_step leaves there
-    accumulate_step(acc, theta1, ws.dth, h1x - h0x, h1y - h0y, dx, dy, heuristic, kv, ws.xd, ws.prev_x, ws.inv_q,
+    _accumulate_step(acc, theta1, ws.dth, h1x - h0x, h1y - h0y, dx, dy, heuristic, kv, ws.xd, ws.prev_x, ws.inv_q,
                     ws.addr.shape[0])
     return code
 
 
 @njit(cache=True)
-def settle_metrics(theta0, h0x, h0y, theta1, h1x, h1y, tx, ty, arm, kv, ws, obs, acc):
+def _settle_metrics(theta0, h0x, h0y, theta1, h1x, h1y, tx, ty, arm, kv, ws, obs, acc):
     """A settling step (settle_move) measured as every executed step is, not trained (it moves
     no hand, and the LTM maps hand steps): code CODE_SETTLE, a heuristic step (it uses the arm's
     model), the clearance and the step's metrics into ``acc`` against the direction to the target.
@@ -1331,15 +1331,15 @@ def settle_metrics(theta0, h0x, h0y, theta1, h1x, h1y, tx, ty, arm, kv, ws, obs,
     for i in range(n):
         ws.xd[2 + i] = theta0[i]
         ws.dth[i] = theta1[i] - theta0[i]
-    count_code(acc, CODE_SETTLE)
+    _count_code(acc, CODE_SETTLE)
     if obs.state[OBS_COUNT] > 0:
-        accumulate_obstacles(acc, clearance(theta1, arm.links, ws.pts, obs), 0)
-    accumulate_step(acc, theta1, ws.dth, h1x - h0x, h1y - h0y, dx, dy, True, kv, ws.xd, ws.prev_x, ws.inv_q,
+        _accumulate_obstacles(acc, _clearance(theta1, arm.links, ws.pts, obs), 0)
+    _accumulate_step(acc, theta1, ws.dth, h1x - h0x, h1y - h0y, dx, dy, True, kv, ws.xd, ws.prev_x, ws.inv_q,
                     ws.addr.shape[0])
 
 
 @njit(cache=True)
-def kinematic_segment(theta, sx, sy, tx, ty, max_steps, arm, plant, ratchet, engaged, mem, a1, ac, fp, ip, kv, rng, ws, obs,
+def _kinematic_segment(theta, sx, sy, tx, ty, max_steps, arm, plant, ratchet, engaged, mem, a1, ac, fp, ip, kv, rng, ws, obs,
                       acc):
     """Run one path segment on a kinematic plant (joint stops, ratchet): propose_step, the move
     clamped to the stops, learn_step. ``theta`` is updated in place. Returns (completed,
@@ -1372,22 +1372,22 @@ def kinematic_segment(theta, sx, sy, tx, ty, max_steps, arm, plant, ratchet, eng
     acura = fp[F_ACURA]
     steps = 0
     while steps < max_steps:
-        hx, hy, rx, ry, dist = to_target(theta, links, tx, ty)
+        hx, hy, rx, ry, dist = _to_target(theta, links, tx, ty)
         if dist <= acura:
             return True, steps
         steps += 1
-        status, src = propose_step(theta, hx, hy, tx, ty, sx, sy, True, arm, mem, a1, ac, fp, ip, kv, rng, ws, cmd, acc)
+        status, src = _propose_step(theta, hx, hy, tx, ty, sx, sy, True, arm, mem, a1, ac, fp, ip, kv, rng, ws, cmd, acc)
         if status != STATUS_OK:
             continue
-        clamp_joints(cmd, lo, hi, theta1)
-        h1x, h1y = fk(theta1, links)
-        learn_step(theta, hx, hy, theta1, h1x, h1y, tx, ty, src == SOURCE_HEURISTIC, arm, mem, a1, ac, fp, ip, kv, ws,
+        _clamp_joints(cmd, lo, hi, theta1)
+        h1x, h1y = _fk(theta1, links)
+        _learn_step(theta, hx, hy, theta1, h1x, h1y, tx, ty, src == SOURCE_HEURISTIC, arm, mem, a1, ac, fp, ip, kv, ws,
                    obs, acc)
         for i in range(n):
             theta[i] = theta1[i]
         if ratchet:
-            engaged[0] = ratchet_update(theta, lo, hi, engaged[0])
-    hx, hy = fk(theta, links)
+            engaged[0] = _ratchet_update(theta, lo, hi, engaged[0])
+    hx, hy = _fk(theta, links)
     return np.sqrt((tx - hx) ** 2 + (ty - hy) ** 2) <= acura, steps
 
 
@@ -1525,12 +1525,12 @@ class ArtformsPlanner:
         """The K vector the postural step uses at context (direction, theta)."""
         x = np.concatenate([np.asarray(direction, dtype=np.float64)[:2], self.check_posture(theta)])
         out = np.zeros(self.num_joints - 1)
-        local_k(self._obs, x, self.kv, out)
+        _local_k(self._obs, x, self.kv, out)
         return out
 
     def clearance(self, theta: object) -> float:
         """Smallest distance from a link to a presented obstacle's surface (inf without obstacles)."""
-        return float(clearance(self.check_posture(theta), self.arm.links, self.ws.pts, self._obs))
+        return float(_clearance(self.check_posture(theta), self.arm.links, self.ws.pts, self._obs))
 
     # -- input validation ---------------------------------------------------------------
     @property
@@ -1562,8 +1562,8 @@ class ArtformsPlanner:
         (:meth:`_settle_command`)."""
         self.segment_target = self.check_target(target)
         self.segment_start = np.asarray(hand, dtype=np.float64).reshape(-1)[:2].copy()
-        reset_accumulator(self.acc)
-        reset_progress(self.ws.prog)
+        _reset_accumulator(self.acc)
+        _reset_progress(self.ws.prog)
         set_segment_line(self.acc, self.segment_start, self.segment_target)
         self.ws.arrive[0] = 0.0
         self._settle = None
@@ -1602,7 +1602,7 @@ class ArtformsPlanner:
             return None
         start = self.segment_start
         assert start is not None   # _settle is set by begin_segment only
-        d = settle_move(theta, goal, float(start[0]), float(start[1]), self.model, self.ws, self._cmd)
+        d = _settle_move(theta, goal, float(start[0]), float(start[1]), self.model, self.ws, self._cmd)
         if d > here - SETTLE_PROGRESS:
             self._settle = None
             return None
@@ -1612,7 +1612,7 @@ class ArtformsPlanner:
     def _settle_measured(self, theta0: np.ndarray, hand0: np.ndarray, theta1: np.ndarray, hand1: np.ndarray) -> None:
         tgt = self.segment_target
         assert tgt is not None
-        settle_metrics(theta0, float(hand0[0]), float(hand0[1]), theta1, float(hand1[0]), float(hand1[1]), float(tgt[0]),
+        _settle_metrics(theta0, float(hand0[0]), float(hand0[1]), theta1, float(hand1[0]), float(hand1[1]), float(tgt[0]),
                        float(tgt[1]), self.model, self.kv, self.ws, self._obs, self.acc)
         self.arm.update_ratchet(theta1)
         self.total_steps += 1
@@ -1623,7 +1623,7 @@ class ArtformsPlanner:
         follow it with a postural error density lower by more than the postural bound (3 deg per
         constraint row in quadrature), None when there is none."""
         margin = math.radians(3.0 * math.sqrt(max(self.num_joints - 2, 1)))
-        here, best = arrival_search(theta, self.model, float(start[0]), float(start[1]), float(target[0]),
+        here, best = _arrival_search(theta, self.model, float(start[0]), float(start[1]), float(target[0]),
                                     float(target[1]), self.kv, self.fp, int(self.ip[I_STALL]), margin, self.ws,
                                     self._found)
         return self._found.copy() if best + margin < here else None
@@ -1667,7 +1667,7 @@ class ArtformsPlanner:
             return Proposal(command=settle, ok=True, heuristic=True, direction=r / max(float(np.hypot(*r)), 1e-300),
                             settle=True)
         start = self.segment_start if on_line else tgt
-        status, src = propose_step(th, float(h[0]), float(h[1]), float(tgt[0]), float(tgt[1]), float(start[0]),
+        status, src = _propose_step(th, float(h[0]), float(h[1]), float(tgt[0]), float(tgt[1]), float(start[0]),
                                    float(start[1]), on_line, self.model, self.ltm.arrays, self._a1, self._ac, self.fp,
                                    self.ip, self.kv, self.rng, self.ws, self._cmd, self.acc)
         return Proposal(command=self._cmd.copy() if status == STATUS_OK else th.copy(), ok=status == STATUS_OK,
@@ -1689,7 +1689,7 @@ class ArtformsPlanner:
         # the hand, as the fused loop (kinematic_segment) does: both paths learn and measure the same
         self.ws.xd[:2] = proposal.direction
         self.ws.xd[2:] = t0
-        code = learn_step(t0, float(h0[0]), float(h0[1]), t1, float(h1[0]), float(h1[1]), float(tgt[0]), float(tgt[1]),
+        code = _learn_step(t0, float(h0[0]), float(h0[1]), t1, float(h1[0]), float(h1[1]), float(tgt[0]), float(tgt[1]),
                           bool(proposal.heuristic), self.model, self.ltm.arrays, self._a1, self._ac, self.fp, self.ip,
                           self.kv, self.ws, self._obs, self.acc)
         self.arm.update_ratchet(t1)
@@ -1698,7 +1698,7 @@ class ArtformsPlanner:
 
     def train_exemplar(self, theta0: np.ndarray, hand0: np.ndarray, theta1: np.ndarray, hand1: np.ndarray) -> int:
         """Playback training (§4.8.10.1): direct inverse + postural step from a recorded move."""
-        code, _ = train_step(np.asarray(theta0, dtype=np.float64), hand0[0], hand0[1],
+        code, _ = _train_step(np.asarray(theta0, dtype=np.float64), hand0[0], hand0[1],
                              np.asarray(theta1, dtype=np.float64), hand1[0], hand1[1], 0.0, 0.0, NO_TARGET, NO_TARGET,
                              self.ltm.arrays, self._a1, self.fp, self._playback_ip(), self.kv, self.ws, self._obs,
                              self.model, False)
@@ -1720,7 +1720,7 @@ class ArtformsPlanner:
                  and bool(np.array_equal(tgt, self.segment_target)))
         start = self.segment_start if begun else self.arm.hand(theta)
         if not begun:
-            reset_progress(self.ws.prog)
+            _reset_progress(self.ws.prog)
         settled = 0   # settling steps first (arrival_settle): not counted against max_steps_per_segment
         while begun and self._settle is not None:
             cmd = self._settle_command(theta)
@@ -1733,7 +1733,7 @@ class ArtformsPlanner:
             if max_steps is not None and settled >= max_steps:   # a segment run a step at a time
                 return bool(self.reached(self.arm.hand(theta))), settled
         self._engaged[0] = self.arm.ratchet_engaged
-        done, steps = kinematic_segment(theta, float(start[0]), float(start[1]), float(tgt[0]), float(tgt[1]),
+        done, steps = _kinematic_segment(theta, float(start[0]), float(start[1]), float(tgt[0]), float(tgt[1]),
                                         int(max_steps or self.cfg["max_steps_per_segment"]), self.model, self.arm.links,
                                         bool(self.cfg["ratchet"]), self._engaged, self.ltm.arrays, self._a1, self._ac,
                                         self.fp, self.ip, self.kv, self.rng, self.ws, self._obs, self.acc)

@@ -1,6 +1,6 @@
 """Damped-least-squares (DLS) resolved-rate control with joint stops, as kernels: the comparator's
 step and segment (``studies.baseline`` runs them as ``artforms compare``) and the move the
-planner's stall detour borrows (``planner.detour_move``). Model-based: they need the Jacobian.
+planner's stall detour borrows (``planner._detour_move``). Model-based: they need the Jacobian.
 
 Each step moves the hand one step length toward the target: dtheta = J^T (J J^T + mu^2 I)^-1 dx
 over the joints not held at a stop, plus a null-space term pulling toward the curvate posture (the
@@ -13,10 +13,10 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from artforms_ros.core.arm import clamp_joints, fk, jacobian, ratchet_update, stop_aware_dls, to_target
-from artforms_ros.core.constraints import postural_step
+from artforms_ros.core.arm import _clamp_joints, _fk, _jacobian, _ratchet_update, _stop_aware_dls, _to_target
+from artforms_ros.core.constraints import _postural_step
 
-__all__ = ["DLSScratch", "dls_step", "dls_move", "dls_segment"]
+__all__ = ["DLSScratch", "_dls_step", "_dls_move", "_dls_segment"]
 
 
 class DLSScratch(NamedTuple):
@@ -36,7 +36,7 @@ class DLSScratch(NamedTuple):
 
 
 @njit(cache=True)
-def dls_step(theta, links, dx, dy, mu, pts, jac, out):
+def _dls_step(theta, links, dx, dy, mu, pts, jac, out):
     """out = J^T (J J^T + mu^2 I)^-1 (dx, dy) for the 2 x n hand Jacobian.
 
     theta           float64[n]     posture (rad)
@@ -46,7 +46,7 @@ def dls_step(theta, links, dx, dy, mu, pts, jac, out):
     pts, jac        float64[n+1, 2], float64[2, n]  scratch
     out             float64[n]     out: the joint step (rad)
     """
-    jacobian(theta, links, pts, jac)
+    _jacobian(theta, links, pts, jac)
     n = theta.shape[0]
     a = mu * mu
     b = 0.0
@@ -63,9 +63,9 @@ def dls_step(theta, links, dx, dy, mu, pts, jac, out):
 
 
 @njit(cache=True)
-def dls_move(theta, arm, ex, ey, mu2, kv, null_gain, limit_gain, sc, dth):
+def _dls_move(theta, arm, ex, ey, mu2, kv, null_gain, limit_gain, sc, dth):
     """The comparator's joint move for the hand step (ex, ey) lu at ``theta``, into ``dth``: the
-    active-set DLS step over the joints the stops leave free (``stop_aware_dls``, damping
+    active-set DLS step over the joints the stops leave free (``_stop_aware_dls``, damping
     ``mu2`` lu^2), plus, projected into the null space of the free joints' Jacobian, null_gain
     times the postural step of eq. 4.7 and limit_gain times the pull toward the middle of each
     joint's range, (mid - theta) / half-range (rad).
@@ -83,11 +83,11 @@ def dls_move(theta, arm, ex, ey, mu2, kv, null_gain, limit_gain, sc, dth):
     links, lo, hi = arm.links, arm.lo, arm.hi
     pts, jac, frozen, ddj, proj = sc.pts, sc.jac, sc.frozen, sc.ddj, sc.proj
     n = theta.shape[0]
-    jacobian(theta, links, pts, jac)
-    stop_aware_dls(theta, lo, hi, jac, ex, ey, mu2, frozen, dth)
+    _jacobian(theta, links, pts, jac)
+    _stop_aware_dls(theta, lo, hi, jac, ex, ey, mu2, frozen, dth)
     if null_gain > 0.0 or limit_gain > 0.0:
         if null_gain > 0.0:
-            postural_step(theta, kv, null_gain, ddj)
+            _postural_step(theta, kv, null_gain, ddj)
         else:
             for j in range(n):
                 ddj[j] = 0.0
@@ -103,14 +103,14 @@ def dls_move(theta, arm, ex, ey, mu2, kv, null_gain, limit_gain, sc, dth):
                 ddj[j] = 0.0
             jx += jac[0, j] * ddj[j]
             jy += jac[1, j] * ddj[j]
-        stop_aware_dls(theta, lo, hi, jac, jx, jy, 1e-12, frozen, proj)
+        _stop_aware_dls(theta, lo, hi, jac, jx, jy, 1e-12, frozen, proj)
         for j in range(n):
             if not frozen[j]:
                 dth[j] += ddj[j] - proj[j]
 
 
 @njit(cache=True)
-def dls_segment(theta, tx, ty, arm, step, acura, mu, kv, null_gain, limit_gain, ratchet, engaged, max_steps, sc):
+def _dls_segment(theta, tx, ty, arm, step, acura, mu, kv, null_gain, limit_gain, ratchet, engaged, max_steps, sc):
     """Run a straight-line segment with DLS; returns (completed, steps). theta updated in place;
     the stops ``arm.lo``/``arm.hi`` are tightened in place when the ratchet engages (engaged[0]).
 
@@ -127,7 +127,7 @@ def dls_segment(theta, tx, ty, arm, step, acura, mu, kv, null_gain, limit_gain, 
     arm             ArmArrays      links and stops (tightened by the ratchet)
     step, acura     float          hand step and target radius (lu)
     mu              float          damping (lu)
-    kv, null_gain, limit_gain      as :func:`dls_move`
+    kv, null_gain, limit_gain      as :func:`_dls_move`
     ratchet         bool           the seed's ratchet is on
     engaged         bool[1]        the ratchet's state, updated
     max_steps       int            steps at most
@@ -139,16 +139,16 @@ def dls_segment(theta, tx, ty, arm, step, acura, mu, kv, null_gain, limit_gain, 
     trial = np.empty(n)
     steps = 0
     while steps < max_steps:
-        hx, hy, rx, ry, dist = to_target(theta, links, tx, ty)
+        hx, hy, rx, ry, dist = _to_target(theta, links, tx, ty)
         if dist <= acura:
             return True, steps
         s = min(step, dist)
-        dls_move(theta, arm, s * rx / dist, s * ry / dist, mu * mu, kv, null_gain, limit_gain, sc, dth)
+        _dls_move(theta, arm, s * rx / dist, s * ry / dist, mu * mu, kv, null_gain, limit_gain, sc, dth)
         for j in range(n):
             trial[j] = theta[j] + dth[j]
-        clamp_joints(trial, lo, hi, theta)
+        _clamp_joints(trial, lo, hi, theta)
         if ratchet:
-            engaged[0] = ratchet_update(theta, lo, hi, engaged[0])
+            engaged[0] = _ratchet_update(theta, lo, hi, engaged[0])
         steps += 1
-    hx, hy = fk(theta, links)
+    hx, hy = _fk(theta, links)
     return np.sqrt((tx - hx) ** 2 + (ty - hy) ** 2) <= acura, steps

@@ -67,7 +67,7 @@ import numpy as np
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from artforms_ros.core.arm import fk
+from artforms_ros.core.arm import hand_position as arm_hand
 from artforms_ros.core.contract import CHECK_DRIVER_NODE_NAME
 from artforms_ros.core.errors import JointStateError
 from artforms_ros.ros.hand import hand_message_type, hand_xy
@@ -470,7 +470,7 @@ class _Sequence:
         prev_hand = prev_fk = None
         stale_updates = missing = 0
         for q, h, seen in self.rest_postures:
-            f = np.array(fk(q, self.links))
+            f = np.array(arm_hand(q, self.links))
             if h is None:
                 missing += seen    # the hand had been arriving, and none came after this move
                 continue

@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 from rclpy.node import Node
 
-from artforms_ros.core.arm import fk
+from artforms_ros.core.arm import hand_position
 from artforms_ros.ros.hand_fk_params import NODE_NAME, PARAMS
 
 
@@ -77,7 +77,7 @@ class HandFkNode(Node):
                             throttle=self.throttle)
         if q is None:
             return
-        x, y = fk(q, self.links)
+        x, y = hand_position(q, self.links)
         stamp = msg.header.stamp if (msg.header.stamp.sec or msg.header.stamp.nanosec) else \
             self.get_clock().now().to_msg()
         if safe_publish(self.pub, hand_message(self.kind, x, y, str(self.p["frame_id"]), stamp), self.counts):

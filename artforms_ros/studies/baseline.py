@@ -14,7 +14,7 @@ import numpy as np
 
 from artforms_ros.core.arm import ArmArrays
 from artforms_ros.core.errors import ConfigError
-from artforms_ros.core.resolved_rate import DLSScratch, dls_segment, dls_step
+from artforms_ros.core.resolved_rate import DLSScratch, _dls_segment, _dls_step
 
 
 class DLSController:
@@ -33,11 +33,11 @@ class DLSController:
 
     def step_once(self, theta: np.ndarray, direction: np.ndarray) -> np.ndarray:
         sc = self._sc
-        dls_step(theta, self.links, float(direction[0]), float(direction[1]), self.mu, sc.pts, sc.jac, sc.dth)
+        _dls_step(theta, self.links, float(direction[0]), float(direction[1]), self.mu, sc.pts, sc.jac, sc.dth)
         return sc.dth.copy()
 
     def segment(self, theta: np.ndarray, target: np.ndarray, max_steps: int = 1000) -> tuple[bool, int]:
-        done, steps = dls_segment(theta, float(target[0]), float(target[1]), self._arm, self.step, self.acura, self.mu,
+        done, steps = _dls_segment(theta, float(target[0]), float(target[1]), self._arm, self.step, self.acura, self.mu,
                                   self.kv, self.null_gain, self.limit_gain, self.ratchet, self.engaged, max_steps,
                                   self._sc)
         return bool(done), int(steps)
@@ -76,7 +76,7 @@ def run_dls_experiment(cfg, segments: int, *, mu: float = 0.5, null_gain: float 
     from artforms_ros.core.sequencer import RESTART_HOME, RESTART_SEGMENT
 
     from artforms_ros.studies.experiment import make_sequencer
-    from artforms_ros.core.metrics import SegmentMetrics, accumulate_step, new_accumulator, set_segment_line
+    from artforms_ros.core.metrics import SegmentMetrics, _accumulate_step, new_accumulator, set_segment_line
     from artforms_ros.core.planner import ArtformsPlanner
 
     planner = ArtformsPlanner(cfg)   # for the arm model, home posture and sequencing only
@@ -113,7 +113,7 @@ def run_dls_experiment(cfg, segments: int, *, mu: float = 0.5, null_gain: float 
             ctl.segment(theta, tgt, max_steps=1)
             h1 = arm.hand(theta)
             d = r / dist
-            accumulate_step(acc, theta, theta - before, h1[0] - h[0], h1[1] - h[1], d[0], d[1], False,
+            _accumulate_step(acc, theta, theta - before, h1[0] - h[0], h1[1] - h[1], d[0], d[1], False,
                             np.asarray(cfg["kv"], dtype=np.float64), np.concatenate([d, before]), prev, inv_q,
                             cfg["general"])
         rows.append(SegmentMetrics.from_accumulator(

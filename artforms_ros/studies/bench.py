@@ -17,8 +17,8 @@ from typing import Any, Callable
 import numpy as np
 from numba import njit
 
-from artforms_ros.core.resolved_rate import dls_step
-from artforms_ros.core.cmac import CMAC, CMACConfig, cmac_lookup, cmac_lookup_learn
+from artforms_ros.core.resolved_rate import _dls_step
+from artforms_ros.core.cmac import CMAC, CMACConfig, _cmac_lookup, _cmac_lookup_learn
 from artforms_ros.core.config import load_config, make_config
 from artforms_ros.studies.experiment import run_experiment
 from artforms_ros.core.paths import DEFAULT_CONFIG, config_file
@@ -47,7 +47,7 @@ def _kernel_loop_lookup(weights, bitmap, tables, xs, addr, act, out):
     out             float64[m]     out: the last response
     """
     for s in range(xs.shape[0]):
-        cmac_lookup(weights, bitmap, tables, xs[s], addr, act, out)
+        _cmac_lookup(weights, bitmap, tables, xs[s], addr, act, out)
 
 
 @njit(cache=True)
@@ -62,7 +62,7 @@ def _kernel_loop_learn(weights, bitmap, counts, tables, xs, ts, eta, addr, act, 
     out             float64[m]     out: the last response
     """
     for s in range(xs.shape[0]):
-        cmac_lookup_learn(weights, bitmap, counts, tables, xs[s], ts[s], eta, addr, act, out, work)
+        _cmac_lookup_learn(weights, bitmap, counts, tables, xs[s], ts[s], eta, addr, act, out, work)
 
 
 def _median_kernel(fn: Callable[[], None], n: int, repeats: int = 15) -> float:
@@ -88,10 +88,10 @@ def bench_cmac(field: str = "rectangular") -> dict[str, float]:
     w, bm, cnt, tab = c.weights, c.bitmap, c.counts, c.tables
 
     def lookup_call() -> None:
-        cmac_lookup(w, bm, tab, x, addr, act, out)
+        _cmac_lookup(w, bm, tab, x, addr, act, out)
 
     def learn_call() -> None:
-        cmac_lookup_learn(w, bm, cnt, tab, x, t, 0.5, addr, act, out, work)
+        _cmac_lookup_learn(w, bm, cnt, tab, x, t, 0.5, addr, act, out, work)
 
     res = {
         "numpy_lookup_us": _median_per_call(lambda: c.lookup_numpy(x), calls=300),
@@ -179,7 +179,7 @@ def bench_dls(n: int) -> dict[str, float]:
     links = np.full(n, 37.0 / n)
     theta = np.radians(np.r_[90.0, np.full(n - 1, 150.0)])
     pts, jac, out = np.zeros((n + 1, 2)), np.zeros((2, n)), np.zeros(n)
-    us = _median_per_call(lambda: dls_step(theta, links, 0.6, 0.8, 0.5, pts, jac, out))
+    us = _median_per_call(lambda: _dls_step(theta, links, 0.6, 0.8, 0.5, pts, jac, out))
     return {f"dls_step_{n}joint_us": us}
 
 

@@ -436,7 +436,7 @@ def cut_unit_steps(stretch: MotionStretch, step_length: float = 1.0, links: Sequ
     order in the sample spacing. A motion that goes out and comes back within ``step_length``
     gives no step. ``interpolate=False`` cuts at the first recorded sample at or beyond the
     distance instead (steps then lie in [step_length, step_length + spacing)).
-    ``links`` is needed (hand from :func:`artforms_ros.core.arm.fk`) when ``stretch.hand`` is None.
+    ``links`` is needed (hand from :func:`artforms_ros.core.arm.hand_position`) when ``stretch.hand`` is None.
     """
     if not (step_length > 0 and math.isfinite(step_length)):
         raise ValueError(f"step_length must be finite and > 0, got {step_length}")
@@ -446,11 +446,11 @@ def cut_unit_steps(stretch: MotionStretch, step_length: float = 1.0, links: Sequ
     if hand is None:
         if links is None:
             raise BagError("this stretch has no recorded hand positions: pass links= to compute them by fk")
-        from artforms_ros.core.arm import fk
+        from artforms_ros.core.arm import hand_position as arm_hand
         lk = np.asarray(links, dtype=np.float64)
         if lk.shape[0] != n:
             raise BagError(f"links has {lk.shape[0]} entries but the stretch has {n} joints")
-        hand = np.array([fk(th, lk) for th in theta]).reshape(-1, 2)
+        hand = np.array([arm_hand(th, lk) for th in theta]).reshape(-1, 2)
     hand = np.asarray(hand, dtype=np.float64)
     cuts_th = [theta[0]] if theta.shape[0] else []
     cuts_h = [hand[0]] if theta.shape[0] else []

@@ -140,7 +140,7 @@ def test_hand_fk_maps_matches_by_name_and_rejects_bad_joint_states(ros_context, 
     from rclpy.parameter import Parameter
     from sensor_msgs.msg import JointState
 
-    from artforms_ros.core.arm import fk
+    from artforms_ros.core.arm import _fk
     from artforms_ros.ros.hand import hand_xy
     from artforms_ros.ros.hand_fk_node import HandFkNode
     from artforms_ros.ros.ros_contract import qos
@@ -173,7 +173,7 @@ def test_hand_fk_maps_matches_by_name_and_rejects_bad_joint_states(ros_context, 
             ex.spin_once(timeout_sec=0.01)
         assert len(got) == 1
         planner = np.array([robot["shoulder"], robot["elbow"] + math.pi, robot["wrist"] + math.pi])
-        assert hand_xy(got[0]) == pytest.approx(fk(planner, np.array([10.0, 12.0, 15.0])), abs=1e-9)
+        assert hand_xy(got[0]) == pytest.approx(_fk(planner, np.array([10.0, 12.0, 15.0])), abs=1e-9)
         assert (got[0].header.stamp.sec, got[0].header.stamp.nanosec) == (42, 7)
         assert got[0].header.frame_id == "arm_base"
         assert node.filter.rejected_total == 2 and node.counts["published"] == 1

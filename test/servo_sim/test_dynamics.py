@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from artforms_ros.core.arm import joint_positions
+from artforms_ros.core.arm import _joint_positions
 from artforms_ros.core.errors import ConfigError
 from servo_sim.dynamics import ArmDynamics, ArmDynamicsConfig, link_contacts
 
@@ -46,7 +46,7 @@ def test_two_link_matches_closed_form(model):
 
 def _com_positions(q, cfg):
     pts = np.zeros((len(q) + 1, 2))
-    joint_positions(np.asarray(q, dtype=np.float64), cfg.links, pts)
+    _joint_positions(np.asarray(q, dtype=np.float64), cfg.links, pts)
     frac = 0.5 if cfg.link_model == "rod" else 1.0
     return pts[:-1] + frac * (pts[1:] - pts[:-1])
 

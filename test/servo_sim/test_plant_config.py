@@ -33,6 +33,6 @@ def test_the_warm_up_loads_the_command_path_and_touches_nothing_of_the_node(tmp_
         before = ff.read_bytes()
     warm_up_plant(cfg, p, arm)
     if plant == "dynamic":
-        assert sim_mod.servo_loop_until_settled.signatures, "the servo loop was not loaded"
+        assert sim_mod._servo_loop_until_settled.signatures, "the servo loop was not loaded"
         assert ff.read_bytes() == before
     assert np.allclose(node_plant.q, np.radians(cfg["max_joints_deg"])) and node_plant.time == 0.0

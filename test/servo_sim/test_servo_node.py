@@ -334,7 +334,7 @@ def test_zero_is_straight_mapping_reliable_joint_states_no_clock_and_hardware_id
     reliable (a reliable subscriber matches), no /clock by default, diagnostics carry hardware_id."""
     from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-    from artforms_ros.core.arm import fk
+    from artforms_ros.core.arm import _fk
 
     cfg = tmp_path / "urdf.yaml"
     cfg.write_text("artforms:\n  joint_offsets_deg: [0.0, 180.0, 180.0]\n  home_posture_deg: [90.0, 120.0, 120.0]\n")
@@ -350,7 +350,7 @@ def test_zero_is_straight_mapping_reliable_joint_states_no_clock_and_hardware_id
     assert ros.spin_until(lambda: any(np.allclose(m.position, robot_cmd) for m in ros.of("js", t0)))
     assert np.allclose(servo.plant.q, np.radians([92.0, 122.0, 119.0]))      # the planner's
     hand = ros.of("hand", t0)[-1]
-    assert np.allclose((hand.x, hand.y), fk(servo.plant.q, np.array([10.0, 12.0, 15.0])))
+    assert np.allclose((hand.x, hand.y), _fk(servo.plant.q, np.array([10.0, 12.0, 15.0])))
     assert ros.spin_until(lambda: last_health(ros, t0)[1] is not None, 2.0)
     assert last_health(ros, t0)[1].hardware_id == "/servo_sim"
     assert not servo.clocked and ros.of("clock") == []
@@ -375,7 +375,7 @@ def test_event_driven_step_publishes_settled_hand_then_joint_states_and_clock(ro
     t0 = ros.send(q)
     assert ros.spin_until(lambda: any(np.max(np.abs(np.array(m.position) - q)) <= math.radians(0.0005)
                                       for m in ros.of("js", t0)), 3.0)
-    from artforms_ros.core.arm import fk
+    from artforms_ros.core.arm import _fk
 
     # event-driven: no intermediate states, only the posture before the command and the settled one
     err = [np.max(np.abs(np.array(m.position) - q)) for m in ros.of("js", t0)]
@@ -388,7 +388,7 @@ def test_event_driven_step_publishes_settled_hand_then_joint_states_and_clock(ro
     assert np.max(np.abs(js.velocity)) <= 1e-3
     assert after[first - 1][0] == "hand", "hand_position must come just before the joint_states"
     hand = after[first - 1][1]
-    assert np.allclose((hand.x, hand.y), fk(np.array(js.position), np.array([10.0, 12.0, 15.0])), atol=1e-9)
+    assert np.allclose((hand.x, hand.y), _fk(np.array(js.position), np.array([10.0, 12.0, 15.0])), atol=1e-9)
     # simulated time advanced by at least the interpolation; joint_states are stamped with it
     assert ros.spin_until(lambda: len(ros.of("clock", t0)) > 0)
     c1 = ros.of("clock", t0)[-1].clock

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from artforms_ros.core.arm import fk
+from artforms_ros.core.arm import _fk
 from artforms_ros.core.errors import ConfigError, MemoryFileError
 from servo_sim.controller import ControllerConfig
 from servo_sim.dynamics import ArmDynamicsConfig
@@ -138,7 +138,7 @@ def test_state_hand_and_contacts():
     links = np.array([1.0, 1.0, 1.0])
     sim, _ = _sim(obstacles=[(10.0, 10.0, 0.5)])
     st = sim.state()
-    np.testing.assert_allclose(st.hand, fk(st.position, links))
+    np.testing.assert_allclose(st.hand, _fk(st.position, links))
     assert st.contacts == [] and st.position.shape == st.velocity.shape == st.effort.shape == (3,)
     elbow = sim.joint_positions()[1]
     sim.set_obstacles([(elbow[0], elbow[1], 0.1)])

@@ -7,10 +7,10 @@ import math
 import numpy as np
 import pytest
 
-from artforms_ros.core.adaptive_critic import fm_learn, fm_predict, widened_cos90, widened_phi90_deg
+from artforms_ros.core.adaptive_critic import _fm_learn, fm_predict, _widened_cos90, widened_phi90_deg
 from artforms_ros.core.arm import PlanarArm
 from artforms_ros.core.config import load_config
-from artforms_ros.core.critics import critic_accepts
+from artforms_ros.core.critics import _critic_accepts
 from artforms_ros.core.errors import ConfigError, MemoryFileError
 from artforms_ros.core.planner import ArtformsPlanner
 from artforms_ros.core.rng import make_state
@@ -56,7 +56,7 @@ def test_the_forward_model_learns_a_known_arms_hand_step_and_the_confidence_rise
         th, d = batch(400)
         for t, m in zip(th, d):
             s = arm.hand(t + m) - arm.hand(t)
-            fm_learn(p._ac, t, m, s[0], s[1], adaptive["critic_eta"], adaptive["confidence_eta"])
+            _fm_learn(p._ac, t, m, s[0], s[1], adaptive["critic_eta"], adaptive["confidence_eta"])
         curve.append(error())
     errs, sigs = np.array(curve).T
     assert errs[-1] < 0.15 < e0 and errs[-1] < errs[0]        # it learns the hand step
@@ -74,17 +74,17 @@ def test_the_cone_is_widened_by_the_confidence():
     assert widened_phi90_deg(135.0, 0.25) == pytest.approx(180.0 - 45.0 + 33.75)
     assert widened_phi90_deg(60.0, 2.0) == 60.0        # sigma clipped to [0, 1]
     for phi, sig in ((90.0, 0.3), (135.0, 0.8), (45.0, 1.0)):
-        assert widened_cos90(math.cos(math.radians(phi)), sig) == pytest.approx(
+        assert _widened_cos90(math.cos(math.radians(phi)), sig) == pytest.approx(
             math.cos(math.radians(widened_phi90_deg(phi, sig))))
     st = make_state(0)
     c0, c90 = 1.0, 0.0
     back = (-1.0, 0.1)           # 174 deg off the desired direction (1, 0)
-    assert not critic_accepts(1.0, 0.0, *back, c0, c90, 0.0, st, False, 0.0)     # the analytic cone: no
-    assert critic_accepts(1.0, 0.0, *back, c0, c90, 0.0, st, True, 0.0)          # a naive critic: anything goes
-    assert critic_accepts(1.0, 0.0, 0.0, 0.0, c0, c90, 0.0, st, True, 0.0)       # even a step it cannot predict
-    assert critic_accepts(1.0, 0.0, -0.2, 1.0, c0, c90, 0.0, st, True, 0.5)      # 101 deg inside 135
-    assert not critic_accepts(1.0, 0.0, -1.0, 0.5, c0, c90, 0.0, st, True, 0.5)  # 153 deg outside 135
-    assert not critic_accepts(1.0, 0.0, -0.2, 1.0, c0, c90, 0.0, st, True, 1.0)  # sigma 1: the configured 90
+    assert not _critic_accepts(1.0, 0.0, *back, c0, c90, 0.0, st, False, 0.0)     # the analytic cone: no
+    assert _critic_accepts(1.0, 0.0, *back, c0, c90, 0.0, st, True, 0.0)          # a naive critic: anything goes
+    assert _critic_accepts(1.0, 0.0, 0.0, 0.0, c0, c90, 0.0, st, True, 0.0)       # even a step it cannot predict
+    assert _critic_accepts(1.0, 0.0, -0.2, 1.0, c0, c90, 0.0, st, True, 0.5)      # 101 deg inside 135
+    assert not _critic_accepts(1.0, 0.0, -1.0, 0.5, c0, c90, 0.0, st, True, 0.5)  # 153 deg outside 135
+    assert not _critic_accepts(1.0, 0.0, -0.2, 1.0, c0, c90, 0.0, st, True, 1.0)  # sigma 1: the configured 90
 
 
 def _run(p, cfg, segments):

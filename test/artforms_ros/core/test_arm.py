@@ -83,7 +83,7 @@ def test_reach_and_validation():
 def test_null_space_projection_leaves_the_hand_still_and_holds_the_stops(seed):
     """project_null_stops: the projected change does not move the hand (to first order), a joint
     on a stop is never pushed further out, and with no stop in the way it is project_null."""
-    from artforms_ros.core.arm import project_null, project_null_stops
+    from artforms_ros.core.arm import _project_null, _project_null_stops
 
     rng = np.random.default_rng(seed)
     n = 6
@@ -92,15 +92,15 @@ def test_null_space_projection_leaves_the_hand_still_and_holds_the_stops(seed):
     J = arm.jacobian(theta)
     v = rng.normal(size=n)
     free = v.copy()
-    project_null_stops(theta, arm.min_joints, arm.max_joints, J, free, np.zeros(n), np.zeros(n, dtype=np.bool_))
+    _project_null_stops(theta, arm.min_joints, arm.max_joints, J, free, np.zeros(n), np.zeros(n, dtype=np.bool_))
     plain = v.copy()
-    project_null(J, plain)
+    _project_null(J, plain)
     np.testing.assert_allclose(free, plain, atol=1e-12)
     theta[2], theta[4] = arm.max_joints[2], arm.min_joints[4]     # two joints on their stops
     v[2], v[4] = 1.0, -1.0                                        # ... and pushed outward
     frozen = np.zeros(n, dtype=np.bool_)
     out = v.copy()
-    project_null_stops(theta, arm.min_joints, arm.max_joints, arm.jacobian(theta), out, np.zeros(n), frozen)
+    _project_null_stops(theta, arm.min_joints, arm.max_joints, arm.jacobian(theta), out, np.zeros(n), frozen)
     assert frozen[2] and frozen[4] and out[2] == 0.0 and out[4] == 0.0
     np.testing.assert_allclose(arm.jacobian(theta) @ out, 0.0, atol=1e-9)
     assert not np.allclose(out, 0.0)
@@ -118,3 +118,19 @@ def test_the_kernel_record_holds_the_arms_own_arrays_so_the_ratchet_tightens_bot
     assert np.degrees(rec.lo[1]) == pytest.approx(90.0) and np.degrees(rec.hi[1]) == pytest.approx(180.0)
     arm.max_joints = np.radians([200.0] * 4)
     assert arm.arrays.hi is arm.max_joints
+
+
+def test_hand_position_is_the_arms_forward_kinematics_and_refuses_what_it_cannot_compute():
+    from artforms_ros.core.arm import hand_position
+    from artforms_ros.core.errors import JointStateError
+
+    arm = PlanarArm([10.0, 8.0, 6.0], np.radians([0.0] * 3), np.radians([360.0] * 3))
+    th = np.radians([80.0, 120.0, 140.0])
+    assert hand_position(th, arm.links) == pytest.approx(tuple(arm.hand(th)), abs=1e-12)
+    assert hand_position(list(th), [10, 8, 6]) == pytest.approx(tuple(arm.hand(th)), abs=1e-12)   # any sequence
+    with pytest.raises(JointStateError, match="2 joint angles for an arm of 3 links"):
+        hand_position(th[:2], arm.links)
+    with pytest.raises(JointStateError, match="non-finite"):
+        hand_position([0.1, float("nan"), 0.2], arm.links)
+    with pytest.raises(ValueError, match="finite and positive"):
+        hand_position(th, [10.0, 0.0, 6.0])

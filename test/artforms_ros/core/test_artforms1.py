@@ -5,7 +5,7 @@ flags at their defaults."""
 import numpy as np
 import pytest
 
-from artforms_ros.core.artforms1 import inhibit, repel
+from artforms_ros.core.artforms1 import _inhibit, _repel
 from artforms_ros.core.config import NOT_APPLICABLE, load_config, planner_memory_bytes
 from artforms_ros.core.errors import MemoryFileError
 from artforms_ros.core.metrics import A_CODES, CODE_SLAP
@@ -34,13 +34,13 @@ def test_the_inhibitor_rises_toward_one_with_visits_and_falls_to_zero_on_slap(a1
     p = ArtformsPlanner(a1)
     x = _context(p, p.home, [0.6, 0.8])
     eta_inh = a1["inhibitor_eta"]
-    rates = [inhibit(p._a1, x, False, eta_inh) for _ in range(40)]
+    rates = [_inhibit(p._a1, x, False, eta_inh) for _ in range(40)]
     r = 1.0 - np.array(rates)
     # rectangular fields: each visit moves the output at x a share eta_inh of the way to 1.0
     np.testing.assert_allclose(r, 1.0 - (1.0 - eta_inh) ** np.arange(1, 41), rtol=1e-9)
     assert r[-1] > 0.85 and np.all(np.diff(r) > 0)
     assert p.inhibitor.lookup(x)[0] == pytest.approx(r[-1])
-    assert inhibit(p._a1, x, True, eta_inh) == pytest.approx(1.0)   # SLAP: trained to 0 at rate 1.0
+    assert _inhibit(p._a1, x, True, eta_inh) == pytest.approx(1.0)   # SLAP: trained to 0 at rate 1.0
     assert abs(p.inhibitor.lookup(x)[0]) < 1e-12
     # a context sharing no cell is untouched; one sharing some is lowered with it (generalization)
     assert p.inhibitor.lookup(_context(p, p.home + 1.0, [0.6, 0.8]))[0] == 0.0
@@ -70,10 +70,10 @@ def test_the_repeller_holds_the_negated_move_after_slap_and_decays_over_visits(a
     p = ArtformsPlanner(a1)
     x = _context(p, p.home, [0.0, 1.0])
     move = np.radians([1.0, -2.0, 0.5])
-    repel(p._a1, x, move, True, a1["repeller_decay"])
+    _repel(p._a1, x, move, True, a1["repeller_decay"])
     np.testing.assert_allclose(p.repeller.lookup(x), -move, rtol=1e-12)
     for k in range(1, 11):
-        repel(p._a1, x, move, False, a1["repeller_decay"])
+        _repel(p._a1, x, move, False, a1["repeller_decay"])
         np.testing.assert_allclose(p._a1.rep_out, -move * (1.0 - a1["repeller_decay"]) ** k, rtol=1e-9)
     assert p.repeller.memory_vectors() == a1["repeller_general"]
 

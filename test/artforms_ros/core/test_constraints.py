@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from artforms_ros.core.arm import PlanarArm
-from artforms_ros.core.constraints import constraint_matrix, line_floor, postural_step_np, residual_sq_sum
+from artforms_ros.core.constraints import constraint_matrix, line_floor, postural_step_np, _residual_sq_sum
 
 
 @pytest.mark.parametrize("n", [3, 4, 6, 9])
@@ -13,7 +13,7 @@ def test_eq_4_7_is_the_negative_gradient(n):
     gain = 0.37
 
     def G(t):
-        return 0.5 * residual_sq_sum(t, kv)
+        return 0.5 * _residual_sq_sum(t, kv)
 
     e = 1e-6
     grad = np.array([(G(th + e * np.eye(n)[j]) - G(th - e * np.eye(n)[j])) / (2 * e) for j in range(n)])
@@ -38,8 +38,8 @@ def test_equal_angles_satisfy_the_curvate_constraint_and_two_joints_have_none():
 def test_constraint_step_reduces_the_residual():
     th = np.array([0.5, 1.6, 2.9, 2.2])
     kv = np.ones(3)
-    before = residual_sq_sum(th, kv)
-    after = residual_sq_sum(th + postural_step_np(th, kv, 0.05), kv)
+    before = _residual_sq_sum(th, kv)
+    after = _residual_sq_sum(th + postural_step_np(th, kv, 0.05), kv)
     assert after < before
 
 
@@ -82,7 +82,7 @@ def test_constraint_matrix_rows_are_eq_4_7():
     rng = np.random.default_rng(3)
     kv = rng.uniform(0.5, 1.5, 5)
     th = rng.uniform(0, 3, 6)
-    assert (constraint_matrix(kv) @ th) @ (constraint_matrix(kv) @ th) == pytest.approx(residual_sq_sum(th, kv))
+    assert (constraint_matrix(kv) @ th) @ (constraint_matrix(kv) @ th) == pytest.approx(_residual_sq_sum(th, kv))
 
 
 def test_attainable_floor_matches_a_brute_force_search_on_a_three_joint_arm():
@@ -141,7 +141,7 @@ def test_a_floor_in_the_units_of_a_runs_postural_error_follows_the_hand_step():
     step has the density floor_density(residual, s), 1.28x the residual at s = 0.608 (a 36th of
     a 22-lu reach), the residual itself at the seed's 1 lu."""
     from artforms_ros.core.constraints import floor_density
-    from artforms_ros.core.metrics import SegmentMetrics, accumulate_step, new_accumulator, set_segment_line
+    from artforms_ros.core.metrics import SegmentMetrics, _accumulate_step, new_accumulator, set_segment_line
 
     theta = np.radians([90.0, 140.0, 160.0])          # one row of eq. 4.7: theta_1 - theta_2 = -20 deg
     for s in (0.608, 1.0, 1.3785):
@@ -150,7 +150,7 @@ def test_a_floor_in_the_units_of_a_runs_postural_error_follows_the_hand_step():
         set_segment_line(acc, (0.0, 0.0), (L, 0.0))
         prev = np.zeros(5)
         for _ in range(int(round(L / s))):
-            accumulate_step(acc, theta, np.zeros(3), s, 0.0, 1.0, 0.0, False, np.ones(2), np.zeros(5), prev,
+            _accumulate_step(acc, theta, np.zeros(3), s, 0.0, 1.0, 0.0, False, np.ones(2), np.zeros(5), prev,
                             np.ones(5), 64)
         m = SegmentMetrics.from_accumulator(acc, segment=0, target_index=0, target=(L, 0.0), completed=True,
                                             pathlength=L, memory_vectors=0, memory_fraction=0.0, wall_time_s=0.0)
@@ -163,11 +163,11 @@ def test_a_floor_in_the_units_of_a_runs_postural_error_follows_the_hand_step():
 
 
 def _optimal_step(n, theta, links, lo, hi, e, mu):
-    from artforms_ros.core.constraints import posture_optimal_step
+    from artforms_ros.core.constraints import _posture_optimal_step
 
     jac = PlanarArm(links, [-600.0] * n, [600.0] * n).jacobian(theta)   # the stops are the kernel's
     d = np.zeros(n)
-    ok = posture_optimal_step(theta, np.ascontiguousarray(jac), lo, hi, float(e[0]), float(e[1]),
+    ok = _posture_optimal_step(theta, np.ascontiguousarray(jac), lo, hi, float(e[0]), float(e[1]),
                               np.ones(n - 1), mu, np.zeros((n + 2, n + 2)), np.zeros(n + 2),
                               np.zeros(n, dtype=np.bool_), d)
     return ok, d, jac

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from artforms_ros.core.arm import PlanarArm
-from artforms_ros.core.critics import AGC_OK, agc
-from artforms_ros.core.heuristics import suggest
+from artforms_ros.core.critics import AGC_OK, _agc
+from artforms_ros.core.heuristics import _suggest
 from artforms_ros.core.rng import make_state
 
 
@@ -26,7 +26,7 @@ def test_berkinblitt_reduces_the_hand_target_distance(n):
         tgt = h + rng.normal(size=2) * 5
         d = (tgt - h) / np.linalg.norm(tgt - h)
         out = np.zeros(n)
-        assert suggest(6, th, arm.links, d[0], d[1], math.radians(2), st, pts, jac, out) == 0
+        assert _suggest(6, th, arm.links, d[0], d[1], math.radians(2), st, pts, jac, out) == 0
         assert np.max(np.abs(out)) == pytest.approx(math.radians(2))
         # first order: a small move along the suggestion always closes the distance
         eps = 1e-4
@@ -34,7 +34,7 @@ def test_berkinblitt_reduces_the_hand_target_distance(n):
         # the AGC-scaled unit step closes it in the vast majority of cases
         dth = out.copy()
         trial = np.zeros(n)
-        status, sx, sy = agc(th, h[0], h[1], dth, arm.links, arm.min_joints, arm.max_joints, 1.0, 0.8, 1.2, 5, 1e9, trial)
+        status, sx, sy = _agc(th, h[0], h[1], dth, arm.links, arm.min_joints, arm.max_joints, 1.0, 0.8, 1.2, 5, 1e9, trial)
         if status == AGC_OK and np.linalg.norm(tgt - arm.hand(trial)) < np.linalg.norm(tgt - h):
             improved += 1
     assert improved >= 190
@@ -47,7 +47,7 @@ def test_random_modes_stay_within_max_step(mode):
     th = np.radians([80, 120, 130, 140, 150])
     for _ in range(50):
         out = np.zeros(5)
-        code = suggest(mode, th, arm.links, 0.6, 0.8, 0.03, st, pts, jac, out)
+        code = _suggest(mode, th, arm.links, 0.6, 0.8, 0.03, st, pts, jac, out)
         assert code in (0, 5)
         assert np.all(np.abs(out) <= 0.03 + 1e-15)
         if mode == 1:

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from artforms_ros.core.arm import fk
+from artforms_ros.core.arm import _fk
 from artforms_ros.core.config import make_config
 from artforms_ros.core.errors import ConfigError, JointStateError
 from artforms_ros.core.joint_map import JointMap, joint_map_from_config
@@ -25,7 +25,7 @@ def test_urdf_zero_is_straight_worked_example():
     for _ in range(50):
         q_robot = rng.uniform(-math.pi, math.pi, 3)
         # the same physical arm: the planner's fk of the mapped angles is the URDF's fk
-        assert np.allclose(fk(m.to_planner(q_robot), links), urdf_fk(q_robot, links), atol=1e-9)
+        assert np.allclose(_fk(m.to_planner(q_robot), links), urdf_fk(q_robot, links), atol=1e-9)
     home = np.radians(cfg["home_posture_deg"])      # 90/90/90 planner = 90/-90/-90 robot
     assert np.allclose(np.degrees(m.to_robot(home)), [90.0, -90.0, -90.0])
     assert not m.identity and "elbow" in m.describe()

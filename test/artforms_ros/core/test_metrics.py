@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from artforms_ros.core.metrics import (A_CODES, A_HEUR, A_POST, A_STEPS, CODE_DETOUR, CODE_OK, CSV_FIELDS, N_CODES,
-                                       MetricsWriter, SegmentMetrics, count_code, new_accumulator, read_metric_rows,
+                                       MetricsWriter, SegmentMetrics, _count_code, new_accumulator, read_metric_rows,
                                        read_metrics, summarize, summary_lines)
 
 
@@ -16,7 +16,7 @@ def _row(i, **kw):
     acc[A_STEPS] = 10 + i
     acc[A_HEUR] = i % 3
     acc[A_POST] = 4.0 * (i + 1)
-    count_code(acc, CODE_DETOUR)
+    _count_code(acc, CODE_DETOUR)
     values = dict(segment=i, target_index=i % 4, target=(1.0 * i, -2.0), completed=i % 5 != 0, pathlength=4.0,
                   memory_vectors=100 + i, memory_fraction=0.01, wall_time_s=0.5)
     values.update(kw)
@@ -30,7 +30,7 @@ def _comparable(m):
 def test_count_code_counts_failures_and_ignores_ok_and_unknown_codes():
     acc = new_accumulator()
     for c in (CODE_OK, CODE_DETOUR, CODE_DETOUR, N_CODES, -1):
-        count_code(acc, c)
+        _count_code(acc, c)
     assert acc[A_CODES + CODE_DETOUR] == 2.0
     assert acc[A_CODES + CODE_OK] == 0.0 and acc[A_CODES:A_CODES + N_CODES].sum() == 2.0
 

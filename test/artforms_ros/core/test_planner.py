@@ -181,14 +181,14 @@ def test_postural_training_converges_when_the_arm_executes_its_recall(config_dir
     """A context visited again and again, executing what the LTM recalls there (a converged
     chained run): the seed's rule ('start') integrates eq. 4.7's gradient at the context posture
     on every visit and overshoots the constraint far; the end-posture rule settles on it."""
-    from artforms_ros.core.constraints import residual_sq_sum
+    from artforms_ros.core.constraints import _residual_sq_sum
     from artforms_ros.core.planner import Proposal
 
     p = ArtformsPlanner(load_config(config_dir / "seed_4joint_chained.yaml", {"postural_target": rule}))
     th0 = np.radians([80.0, 120.0, 140.0, 130.0])
     h0 = p.arm.hand(th0)
     th1 = th0 + np.linalg.pinv(p.arm.jacobian(th0)) @ np.array([0.0, 1.0])
-    start = math.sqrt(residual_sq_sum(th0, p.kv))
+    start = math.sqrt(_residual_sq_sum(th0, p.kv))
     res = []
     for _ in range(300):
         h1 = p.arm.hand(th1)
@@ -196,7 +196,7 @@ def test_postural_training_converges_when_the_arm_executes_its_recall(config_dir
         p.begin_segment(h0, h0 + 10 * d)
         p.observe(th0, h0, th1, h1, Proposal(command=th1, ok=True, heuristic=False, direction=d))
         th1 = th0 + p.ltm.lookup(np.r_[d, th0])
-        res.append(math.sqrt(residual_sq_sum(th1, p.kv)))
+        res.append(math.sqrt(_residual_sq_sum(th1, p.kv)))
     if rule == "end":
         assert res[-1] < 0.01 * start and max(res[100:]) < 0.05 * start
     else:
@@ -222,7 +222,7 @@ def test_escape_round_takes_a_move_when_no_suggestion_fits_the_cone(chained):
 
 def test_heuristic_postural_step_leaves_the_hand_direction_alone():
     """The postural part added to heuristic suggestions is projected into the hand's null space."""
-    from artforms_ros.core.arm import PlanarArm, project_null
+    from artforms_ros.core.arm import PlanarArm, _project_null
 
     rng = np.random.default_rng(3)
     for n in (3, 5, 9):
@@ -231,13 +231,13 @@ def test_heuristic_postural_step_leaves_the_hand_direction_alone():
         J = arm.jacobian(th)
         v = rng.normal(size=n)
         w = v.copy()
-        project_null(J, w)
+        _project_null(J, w)
         assert np.allclose(J @ w, 0.0, atol=1e-9)
         assert np.allclose(w, v - np.linalg.pinv(J) @ (J @ v), atol=1e-9)
 
 
 def test_path_deviation_is_the_largest_distance_from_the_straight_line():
-    from artforms_ros.core.metrics import SegmentMetrics, accumulate_step, new_accumulator, set_segment_line
+    from artforms_ros.core.metrics import SegmentMetrics, _accumulate_step, new_accumulator, set_segment_line
 
     acc = new_accumulator()
     set_segment_line(acc, (0.0, 0.0), (2.0, 0.0))
@@ -245,7 +245,7 @@ def test_path_deviation_is_the_largest_distance_from_the_straight_line():
     prev = np.zeros(5)
     th = np.radians([90.0, 150.0, 150.0])
     for sx, sy in ((1.0, 1.0), (1.0, -1.0)):      # up one off the line, back onto it at the target
-        accumulate_step(acc, th, np.zeros(3), sx, sy, 1.0, 0.0, False, kv, np.zeros(5), prev, q, 64)
+        _accumulate_step(acc, th, np.zeros(3), sx, sy, 1.0, 0.0, False, kv, np.zeros(5), prev, q, 64)
     m = SegmentMetrics.from_accumulator(acc, segment=0, target_index=0, target=(2.0, 0.0), completed=True,
                                         pathlength=2.0, memory_vectors=0, memory_fraction=0.0, wall_time_s=0.0)
     assert m.path_deviation == pytest.approx(0.5) and m.hand_effort == pytest.approx(1.0)
@@ -387,18 +387,18 @@ def test_the_null_space_postural_step_leaves_the_stored_hand_step_alone(config_d
 def test_aim_point_steers_a_hand_off_the_line_back_onto_it():
     """line_lookahead: a step aims at the point `look` ahead of the hand's foot on the straight
     start-target line, the target once that is nearer; 0 aims at the target (the seed)."""
-    from artforms_ros.core.planner import aim_point
+    from artforms_ros.core.planner import _aim_point
 
     s, t = np.array([0.0, 0.0]), np.array([10.0, 0.0])
-    assert aim_point(*s, *t, 2.0, 1.5, 0.0) == (10.0, 0.0)            # look 0: the target
-    ax, ay = aim_point(*s, *t, 2.0, 1.5, 3.0)
+    assert _aim_point(*s, *t, 2.0, 1.5, 0.0) == (10.0, 0.0)            # look 0: the target
+    ax, ay = _aim_point(*s, *t, 2.0, 1.5, 3.0)
     assert (ax, ay) == (5.0, 0.0)                                       # on the line, 3 ahead of the foot
     d_aim = np.array([ax - 2.0, ay - 1.5])
     d_tgt = t - np.array([2.0, 1.5])
     assert d_aim[1] / np.linalg.norm(d_aim) < d_tgt[1] / np.linalg.norm(d_tgt) < 0   # turns back harder
-    assert aim_point(*s, *t, 8.5, 0.2, 3.0) == (10.0, 0.0)            # near the end: the target
-    assert aim_point(*s, *t, -4.0, 1.0, 3.0) == (0.0, 0.0)            # behind the start: never behind it
-    assert aim_point(*s, *s, 1.0, 1.0, 3.0) == (0.0, 0.0)             # a zero-length line: the target
+    assert _aim_point(*s, *t, 8.5, 0.2, 3.0) == (10.0, 0.0)            # near the end: the target
+    assert _aim_point(*s, *t, -4.0, 1.0, 3.0) == (0.0, 0.0)            # behind the start: never behind it
+    assert _aim_point(*s, *s, 1.0, 1.0, 3.0) == (0.0, 0.0)             # a zero-length line: the target
 
 
 # A generated 4-joint arm (the user family's generator, seed 2, u04_a1) whose chained task has one
@@ -440,7 +440,7 @@ def test_bound_null_motion_keeps_the_hand_step_and_bounds_the_posture_part():
     most ratio times the minimum-norm part; the hand's first-order motion J y is unchanged, and a
     move already within the bound is left as it is."""
     from artforms_ros.core.arm import PlanarArm
-    from artforms_ros.core.planner import Workspace, bound_null_motion
+    from artforms_ros.core.planner import Workspace, _bound_null_motion
 
     rng = np.random.default_rng(4)
     for n in (3, 5, 9):
@@ -453,13 +453,13 @@ def test_bound_null_motion_keeps_the_hand_step_and_bounds_the_posture_part():
         ws = Workspace.allocate(n, 8)
         for ratio in (0.5, 1.0, 2.0):
             y = rng_part + null
-            bound_null_motion(th, arm.links, y, ratio, ws)
+            _bound_null_motion(th, arm.links, y, ratio, ws)
             assert np.allclose(J @ y, J @ (rng_part + null), atol=1e-9)
             kept = (np.eye(n) - np.linalg.pinv(J) @ J) @ y
             assert np.linalg.norm(kept) == pytest.approx(ratio * np.linalg.norm(rng_part), rel=1e-6)
         small = rng_part + 0.1 * null
         y = small.copy()
-        bound_null_motion(th, arm.links, y, 1.0, ws)
+        _bound_null_motion(th, arm.links, y, 1.0, ws)
         assert np.allclose(y, small)
 
 
@@ -469,7 +469,7 @@ def _trusted_short_recall(n, range_gain):
     direction; returns (planner, theta, the stored move, its null-space part, J, its ltm_step
     status, the command, the failure counts)."""
     from artforms_ros.core.metrics import ACC_SIZE
-    from artforms_ros.core.planner import STATUS_OK, ltm_step
+    from artforms_ros.core.planner import STATUS_OK, _ltm_step
 
     rng = np.random.default_rng(11)
     links = list(np.round(rng.uniform(1.0, 6.0, n), 3))
@@ -492,7 +492,7 @@ def _trusted_short_recall(n, range_gain):
     cmd = np.zeros(n)
     acc = np.zeros(ACC_SIZE)
     hx, hy = p.arm.hand(th)
-    st = ltm_step(th, hx, hy, d[0], d[1], p.arm.arrays, p.ltm.arrays, p._ac, p.fp, p.ip, p.rng, p.ws, cmd, acc)
+    st = _ltm_step(th, hx, hy, d[0], d[1], p.arm.arrays, p.ltm.arrays, p._ac, p.fp, p.ip, p.rng, p.ws, cmd, acc)
     return p, th, p.ltm.lookup(x), J, st == STATUS_OK, cmd, acc
 
 
@@ -522,19 +522,19 @@ def test_note_progress_stalls_after_the_given_steps_and_stays_stalled():
     """stall_steps: a segment is stalled once the hand has not come a tenth of a step nearer the
     target for that many steps, and stays so, also while the hand moves away, until it is nearer
     than ever before; 0 never stalls."""
-    from artforms_ros.core.planner import note_progress, reset_progress
+    from artforms_ros.core.planner import _note_progress, _reset_progress
 
     prog = np.zeros(2)
-    reset_progress(prog)
-    assert not any(note_progress(prog, d, 1.0, 3) for d in (10.0, 9.0, 8.0, 7.95, 7.99))
-    assert note_progress(prog, 7.96, 1.0, 3)          # third step since 8.0 without 0.1 of progress
-    assert note_progress(prog, 12.0, 1.0, 3)          # a detour away from the target: still stalled
-    assert note_progress(prog, 7.95, 1.0, 3)          # back, but not nearer than 8.0 - 0.1
-    assert not note_progress(prog, 7.5, 1.0, 3)       # nearer than ever: the LTM leads again
-    reset_progress(prog)
-    assert not note_progress(prog, 5.0, 1.0, 3)
-    reset_progress(prog)
-    assert not any(note_progress(prog, 5.0, 1.0, 0) for _ in range(50))
+    _reset_progress(prog)
+    assert not any(_note_progress(prog, d, 1.0, 3) for d in (10.0, 9.0, 8.0, 7.95, 7.99))
+    assert _note_progress(prog, 7.96, 1.0, 3)          # third step since 8.0 without 0.1 of progress
+    assert _note_progress(prog, 12.0, 1.0, 3)          # a detour away from the target: still stalled
+    assert _note_progress(prog, 7.95, 1.0, 3)          # back, but not nearer than 8.0 - 0.1
+    assert not _note_progress(prog, 7.5, 1.0, 3)       # nearer than ever: the LTM leads again
+    _reset_progress(prog)
+    assert not _note_progress(prog, 5.0, 1.0, 3)
+    _reset_progress(prog)
+    assert not any(_note_progress(prog, 5.0, 1.0, 0) for _ in range(50))
 
 
 # A generated 5-joint arm (the user family's generator, seed 1, u05_a3: a 2-lu link between a 10-

@@ -13,7 +13,7 @@ from artforms_ros.core.arrivals import KEPT, METADATA_KEY, PENDING
 from artforms_ros.core.cmac import CMAC
 from artforms_ros.core.config import make_config
 from artforms_ros.core.errors import MemoryFileError
-from artforms_ros.core.planner import ArtformsPlanner, arrival_search, route_cost
+from artforms_ros.core.planner import ArtformsPlanner, _arrival_search, _route_cost
 from artforms_ros.studies.experiment import run_experiment
 
 # a 5-joint arm of the user family (seed 7, u05_a1): its base stop (52.5 deg) holds the arm that
@@ -48,15 +48,15 @@ def test_the_model_check_finds_a_start_posture_from_which_a_line_the_arrival_for
     pl = ArtformsPlanner(_cfg(ARM5, TARGETS5))
     s, t = np.asarray(TARGETS5[2]), np.asarray(TARGETS5[3])
     th = np.radians(CURLED)
-    held, _ = route_cost(th, pl.arm.arrays, s[0], s[1], t[0], t[1], pl.kv, pl.fp, 10, pl.ws)
+    held, _ = _route_cost(th, pl.arm.arrays, s[0], s[1], t[0], t[1], pl.kv, pl.fp, 10, pl.ws)
     assert not held
     out = np.zeros(5)
     margin = math.radians(3.0 * math.sqrt(3))
-    here, best = arrival_search(th, pl.arm.arrays, s[0], s[1], t[0], t[1], pl.kv, pl.fp, 10, margin, pl.ws, out)
+    here, best = _arrival_search(th, pl.arm.arrays, s[0], s[1], t[0], t[1], pl.kv, pl.fp, 10, margin, pl.ws, out)
     assert here == np.inf and np.isfinite(best)
     assert np.hypot(*(pl.arm.hand(out) - s)) <= pl.cfg["acura"]
     assert np.all(out >= pl.arm.min_joints - 1e-9) and np.all(out <= pl.arm.max_joints + 1e-9)
-    held, dens = route_cost(out, pl.arm.arrays, s[0], s[1], t[0], t[1], pl.kv, pl.fp, 10, pl.ws)
+    held, dens = _route_cost(out, pl.arm.arrays, s[0], s[1], t[0], t[1], pl.kv, pl.fp, 10, pl.ws)
     assert held and dens == pytest.approx(best)
 
 

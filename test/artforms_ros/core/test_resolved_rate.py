@@ -4,15 +4,15 @@ planner's detour move), called as the planner and the comparator call them."""
 import numpy as np
 import pytest
 
-from artforms_ros.core.arm import ArmArrays, PlanarArm, fk
-from artforms_ros.core.resolved_rate import DLSScratch, dls_move, dls_segment, dls_step
+from artforms_ros.core.arm import ArmArrays, PlanarArm, _fk
+from artforms_ros.core.resolved_rate import DLSScratch, _dls_move, _dls_segment, _dls_step
 
 WIDE = np.radians([-720.0] * 3), np.radians([720.0] * 3)
 
 
 def _step(th, links, d, mu):
     sc = DLSScratch.allocate(len(links))
-    dls_step(th, links, float(d[0]), float(d[1]), mu, sc.pts, sc.jac, sc.dth)
+    _dls_step(th, links, float(d[0]), float(d[1]), mu, sc.pts, sc.jac, sc.dth)
     return sc.dth.copy()
 
 
@@ -22,7 +22,7 @@ def _segment(th, links, lo, hi, target, *, mu=0.5, step=1.0, acura=1.0, null_gai
     arm = ArmArrays(np.asarray(links, float), np.array(lo, float), np.array(hi, float))
     engaged = np.zeros(1, dtype=np.bool_)
     kv = np.ones(len(links) - 1)
-    done, steps = dls_segment(th, float(target[0]), float(target[1]), arm, step, acura, mu, kv, null_gain, limit_gain,
+    done, steps = _dls_segment(th, float(target[0]), float(target[1]), arm, step, acura, mu, kv, null_gain, limit_gain,
                               ratchet, engaged, max_steps, DLSScratch.allocate(len(links)))
     return bool(done), int(steps), arm, bool(engaged[0])
 
@@ -76,17 +76,17 @@ def test_dls_ratchet_engages_like_the_planners():
     links = np.full(4, 4.0)
     th = np.radians([90.0, 150.0, 150.0, 150.0])
     _, _, arm, engaged = _segment(th, links, np.radians([10.0] * 4), np.radians([210.0] * 4),
-                                  np.array(fk(th, links)) + 3.0, ratchet=True, max_steps=2)
+                                  np.array(_fk(th, links)) + 3.0, ratchet=True, max_steps=2)
     assert engaged and np.degrees(arm.lo[1]) == pytest.approx(90) and np.degrees(arm.hi[1]) == pytest.approx(180)
 
 
 def test_dls_segment_reaches_a_target_and_reports_the_steps_it_took():
     links = np.array([10.0, 12.0, 15.0])
     th = np.radians([60.0, 130.0, 120.0])
-    target = np.array(fk(np.radians([80.0, 150.0, 140.0]), links))
+    target = np.array(_fk(np.radians([80.0, 150.0, 140.0]), links))
     done, steps, _, _ = _segment(th, links, *WIDE, target, step=1.0, acura=0.5)
     assert done and 1 <= steps < 100
-    assert np.hypot(*(np.array(fk(th, links)) - target)) <= 0.5
+    assert np.hypot(*(np.array(_fk(th, links)) - target)) <= 0.5
     th2 = np.radians([60.0, 130.0, 120.0])
     done2, steps2, _, _ = _segment(th2, links, *WIDE, target, step=1.0, acura=0.5, max_steps=2)
     assert not done2 and steps2 == 2
@@ -95,7 +95,7 @@ def test_dls_segment_reaches_a_target_and_reports_the_steps_it_took():
 def test_dls_move_pulls_toward_the_posture_without_moving_the_hand_more():
     """null_gain adds eq. 4.7's postural step in the free joints' null space: the hand step is
     the same (first order), the posture comes nearer the constraint."""
-    from artforms_ros.core.constraints import residual_sq_sum
+    from artforms_ros.core.constraints import _residual_sq_sum
 
     links = np.full(4, 5.0)
     lo, hi = np.radians([-720.0] * 4), np.radians([720.0] * 4)
@@ -105,10 +105,10 @@ def test_dls_move_pulls_toward_the_posture_without_moving_the_hand_more():
     out = {}
     for g in (0.0, 0.2):
         dth = np.zeros(4)
-        dls_move(th, arm, 0.05, 0.05, 0.01, kv, g, 0.0, DLSScratch.allocate(4), dth)
+        _dls_move(th, arm, 0.05, 0.05, 0.01, kv, g, 0.0, DLSScratch.allocate(4), dth)
         out[g] = dth
     J = np.zeros((2, 4))
-    from artforms_ros.core.arm import jacobian
-    jacobian(th, links, np.zeros((5, 2)), J)
+    from artforms_ros.core.arm import _jacobian
+    _jacobian(th, links, np.zeros((5, 2)), J)
     np.testing.assert_allclose(J @ out[0.2], J @ out[0.0], atol=1e-9)
-    assert residual_sq_sum(th + out[0.2], kv) < residual_sq_sum(th + out[0.0], kv)
+    assert _residual_sq_sum(th + out[0.2], kv) < _residual_sq_sum(th + out[0.0], kv)

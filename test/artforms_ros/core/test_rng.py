@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from artforms_ros.core.rng import GOLDEN, make_state, mix64, mix64_array, next_u64, sign, uniform
+from artforms_ros.core.rng import GOLDEN, make_state, _mix64, mix64_array, _next_u64, _sign, _uniform
 
 
 def _splitmix64_reference(x: int, k: int) -> list[int]:
@@ -21,24 +21,24 @@ def test_next_u64_is_splitmix64_and_its_state_is_the_seed_scrambled():
     st = make_state(1234)
     x0 = int(st[0])
     assert x0 == 1234 ^ 0x5DEECE66D
-    got = [int(next_u64(st)) for _ in range(5)]
+    got = [int(_next_u64(st)) for _ in range(5)]
     assert got == _splitmix64_reference(x0, 5)
     assert int(st[0]) == (x0 + 5 * int(GOLDEN)) % (1 << 64)
 
 
 def test_mix64_scalar_and_array_agree():
     z = np.array([0, 1, 2**63, 2**64 - 1, 0x123456789ABCDEF], dtype=np.uint64)
-    np.testing.assert_array_equal(mix64_array(z), np.array([mix64(v) for v in z], dtype=np.uint64))
+    np.testing.assert_array_equal(mix64_array(z), np.array([_mix64(v) for v in z], dtype=np.uint64))
 
 
 def test_uniform_and_sign_are_reproducible_and_in_range():
     a, b = make_state(7), make_state(7)
-    xa = np.array([uniform(a) for _ in range(20000)])
-    xb = np.array([uniform(b) for _ in range(20000)])
+    xa = np.array([_uniform(a) for _ in range(20000)])
+    xb = np.array([_uniform(b) for _ in range(20000)])
     np.testing.assert_array_equal(xa, xb)
     assert 0.0 <= xa.min() and xa.max() < 1.0
     assert abs(xa.mean() - 0.5) < 0.01                       # 20000 draws: sd of the mean 0.002
-    s = np.array([sign(a) for _ in range(20000)])
+    s = np.array([_sign(a) for _ in range(20000)])
     assert set(np.unique(s)) == {-1.0, 1.0} and abs(s.mean()) < 0.03
     c = make_state(8)
-    assert [uniform(c) for _ in range(3)] != list(xa[:3])    # another seed, another stream
+    assert [_uniform(c) for _ in range(3)] != list(xa[:3])    # another seed, another stream

@@ -18,7 +18,7 @@ from geometry_msgs.msg import Point, PointStamped  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
-from artforms_ros.core.arm import fk  # noqa: E402
+from artforms_ros.core.arm import _fk  # noqa: E402
 from artforms_ros.ros.check_driver import RULES, CheckOptions, check_driver  # noqa: E402
 from artforms_ros.run.processes import node_env  # noqa: E402
 from artforms_ros.ros.inputs import JointStateFilter  # noqa: E402
@@ -127,13 +127,13 @@ class StandIn(Node):
                                                                   or self.commands < self.hand_until):
             if self.hand_lag:
                 stamp, q = self.history[0]
-                x, y = fk(q, LINKS)
+                x, y = _fk(q, LINKS)
                 h = PointStamped()
                 h.header.stamp = stamp
                 h.point = Point(x=float(x) + self.hand_offset, y=float(y))
                 self.pub_hand.publish(h)
             else:
-                x, y = fk(self.q, LINKS)
+                x, y = _fk(self.q, LINKS)
                 self.pub_hand.publish(Point(x=float(x) + self.hand_offset, y=float(y)))
         self.pub_js.publish(m)
 

@@ -13,7 +13,7 @@ from ros_testing import NodeHarness
 from geometry_msgs.msg import Point, PointStamped  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
-from artforms_ros.core.arm import fk  # noqa: E402
+from artforms_ros.core.arm import _fk  # noqa: E402
 from artforms_ros.ros.hand_fk_node import HandFkNode  # noqa: E402
 from artforms_ros.ros.ros_contract import qos  # noqa: E402
 
@@ -44,7 +44,7 @@ def test_the_hand_is_the_planners_fk_of_the_mapped_posture(ros_context, tmp_path
         # sent in another order than the configured one: taken by name
         assert h.spin_until(lambda: (pub.publish(_js(NAMES[::-1], robot[::-1], 2_000_000_123)), bool(got))[1])
         planner = robot + np.radians([0.0, 180.0, 180.0])
-        x, y = fk(planner, LINKS)
+        x, y = _fk(planner, LINKS)
         p = got[-1] if kind == "point" else got[-1].point
         assert (p.x, p.y) == pytest.approx((x, y), abs=1e-9)
         if kind == "point_stamped":

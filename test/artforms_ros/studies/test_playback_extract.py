@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from artforms_ros import bags
-from artforms_ros.core.arm import fk
+from artforms_ros.core.arm import _fk
 from artforms_ros.core.errors import BagError
 from artforms_ros.studies.playback import cut_all_unit_steps, cut_unit_steps, extract_motion
 
@@ -26,7 +26,7 @@ def _path(n: int, th0=TH0, th1=TH1) -> np.ndarray:
 
 
 def _hand(theta: np.ndarray) -> np.ndarray:
-    return np.array([fk(th, LINKS) for th in theta])
+    return np.array([_fk(th, LINKS) for th in theta])
 
 
 def _write(path: Path, theta: np.ndarray, t_ns: np.ndarray, *, hand=True, hand_offset_ns=3_000_000,
