@@ -901,8 +901,7 @@ def _plan_step(theta, hx, hy, tx, ty, arm, mem, a1, ac, fp, ip, kv, rng, ws, cmd
     cmd             float64[n]     out: the commanded posture (rad)
     acc             float64[ACC_SIZE]  the segment's metrics accumulator
     """
-    links, lo, hi = arm.links, arm.lo, arm.hi
-    xd, y, trial = ws.xd, ws.y, ws.trial
+    xd = ws.xd
     n = theta.shape[0]
     dx = tx - hx
     dy = ty - hy
@@ -931,34 +930,8 @@ def _plan_step(theta, hx, hy, tx, ty, arm, mem, a1, ac, fp, ip, kv, rng, ws, cmd
         adaptive = ip[I_ADAPTIVE] != 0
         sigma = _fm_read(ac, theta) if adaptive else 0.0
         jac = ac.jac if adaptive else ws.jac
-    cap = fp[F_AC_GAIN]   # inf with the analytic critic
     if _stalled(ws.prog, ip[I_STALL]) or ws.prog[2] > 0.5:
-        # stalled (the stops hold the hand off the way it was going): the comparator's move, the
-        # stop-aware resolved-rate step toward (dx, dy) (the caller aims at the target itself)
-        # with the posture and joint-limit pulls in its null space (no larger than the rule for a
-        # stored move allows), in any direction the escape cone allows; the LTM is not asked (it
-        # led here)
-        s = min(step, dist)
-        if ws.prog[6] > 0.0 or (ip[I_STALL] > 0 and ws.prog[1] >= RECONFIGURE_AFTER * ip[I_STALL]):
-            # the detour stalled as long again: straight in joint space to a posture on the target
-            # (the stop box is convex, so that way stays inside it); held for the rest of the segment
-            if _reconfigure_step(theta, tx, ty, arm, fp, ws, y):
-                for i in range(n):
-                    cmd[i] = min(max(theta[i] + y[i], lo[i]), hi[i])
-                _count_code(acc, CODE_RECONFIGURE)
-                return STATUS_OK, SOURCE_HEURISTIC
-        if _stalled(ws.prog, ip[I_STALL]):
-            _detour_move(theta, arm, s * dx, s * dy, kv, fp, ws, y)
-        else:
-            _guard_move(theta, arm, s * dx, s * dy, kv, fp, ws, y)
-        for i in range(n):
-            y[i] += theta[i]
-        _clamp_joints(y, lo, hi, trial)
-        sx, sy = _fk(trial, links)
-        if _cone_critic(dx, dy, sx - hx, sy - hy, fp[F_COS0], min(fp[F_COS_ESC], fp[F_COS90]), fp[F_NOISE], rng):
-            for i in range(n):
-                cmd[i] = trial[i]
-            _count_code(acc, CODE_DETOUR)
+        if _stall_step(theta, hx, hy, tx, ty, dx, dy, dist, arm, fp, ip, kv, rng, ws, cmd, acc):
             return STATUS_OK, SOURCE_HEURISTIC
     else:
         if a1 is not None:
@@ -966,6 +939,77 @@ def _plan_step(theta, hx, hy, tx, ty, arm, mem, a1, ac, fp, ip, kv, rng, ws, cmd
                 _repel_recall(a1, xd, ws.stm)
         if _ltm_step(theta, hx, hy, dx, dy, arm, mem, ac, fp, ip, rng, ws, cmd, acc) == STATUS_OK:
             return STATUS_OK, SOURCE_LTM
+    if _heuristic_step(theta, hx, hy, dx, dy, arm, jac, adaptive, sigma, fp, ip, kv, rng, ws, cmd, acc) == STATUS_OK:
+        return STATUS_OK, SOURCE_HEURISTIC
+    return STATUS_NO_MOVE, SOURCE_HEURISTIC
+
+
+@njit(cache=True)
+def _stall_step(theta, hx, hy, tx, ty, dx, dy, dist, arm, fp, ip, kv, rng, ws, cmd, acc):
+    """The move of a stalled segment (the stops hold the hand off the way it was going): the
+    comparator's move, the stop-aware resolved-rate step toward (dx, dy) (the caller aims at the
+    target itself) with the posture and joint-limit pulls in its null space (no larger than the rule
+    for a stored move allows), in any direction the escape cone allows; or, once the detour has
+    stalled as long again, the reconfiguration: straight in joint space to a posture on the target.
+    The LTM is not asked (it led here). Writes ``cmd`` and returns True, or False when the cone
+    refused the move (the heuristics are tried next).
+
+    theta, hx, hy   float64[n], float, float  posture (rad) and hand (lu)
+    tx, ty          float          the point aimed at (lu)
+    dx, dy, dist    float          the unit direction to it and its distance (lu)
+    arm, fp, ip, kv, rng, ws, cmd, acc   as plan_step
+    """
+    links, lo, hi = arm.links, arm.lo, arm.hi
+    y, trial = ws.y, ws.trial
+    n = theta.shape[0]
+    step = fp[F_STEP]
+    s = min(step, dist)
+    if ws.prog[6] > 0.0 or (ip[I_STALL] > 0 and ws.prog[1] >= RECONFIGURE_AFTER * ip[I_STALL]):
+        # the detour stalled as long again: straight in joint space to a posture on the target
+        # (the stop box is convex, so that way stays inside it); held for the rest of the segment
+        if _reconfigure_step(theta, tx, ty, arm, fp, ws, y):
+            for i in range(n):
+                cmd[i] = min(max(theta[i] + y[i], lo[i]), hi[i])
+            _count_code(acc, CODE_RECONFIGURE)
+            return True
+    if _stalled(ws.prog, ip[I_STALL]):
+        _detour_move(theta, arm, s * dx, s * dy, kv, fp, ws, y)
+    else:
+        _guard_move(theta, arm, s * dx, s * dy, kv, fp, ws, y)
+    for i in range(n):
+        y[i] += theta[i]
+    _clamp_joints(y, lo, hi, trial)
+    sx, sy = _fk(trial, links)
+    if _cone_critic(dx, dy, sx - hx, sy - hy, fp[F_COS0], min(fp[F_COS_ESC], fp[F_COS90]), fp[F_NOISE], rng):
+        for i in range(n):
+            cmd[i] = trial[i]
+        _count_code(acc, CODE_DETOUR)
+        return True
+    return False
+
+
+@njit(cache=True)
+def _heuristic_step(theta, hx, hy, dx, dy, arm, jac, adaptive, sigma, fp, ip, kv, rng, ws, cmd, acc):
+    """The heuristics' move toward the unit direction (dx, dy) when the LTM gave none: up to
+    heuristic_tries suggestions (the first of heuristic_mode, then of fallback_heuristic_mode),
+    each with eq. 4.7's postural step in the hand's null space when heuristic_posture is on,
+    scaled by the AGC to a hand step and judged by the heuristic critic; then, stuck, the fallback
+    once more with the cone widened to escape_phi_90. Writes ``cmd`` and returns STATUS_OK, or
+    STATUS_NO_MOVE; each failure is counted in ``acc``.
+
+    theta, hx, hy   float64[n], float, float  posture (rad) and hand (lu)
+    dx, dy          float          the desired unit hand direction
+    arm             ArmArrays      link lengths (lu; not read with ``adaptive``) and joint stops (rad)
+    jac             float64[2, n]  the adaptive critic's Jacobian at theta (read with ``adaptive``)
+    adaptive        bool           the adaptive critic judges and predicts
+    sigma           float          its confidence at theta (with ``adaptive``)
+    fp, ip, kv, rng, ws, cmd, acc   as plan_step
+    """
+    links, lo, hi = arm.links, arm.lo, arm.hi
+    y, trial = ws.y, ws.trial
+    n = theta.shape[0]
+    step = fp[F_STEP]
+    cap = fp[F_AC_GAIN]   # inf with the analytic critic
     for t in range(ip[I_HTRIES]):
         mode = ip[I_HMODE] if t == 0 else ip[I_FALLBACK]
         c = _suggest_model(mode, theta, links, adaptive, dx, dy, fp[F_MAX_STEP], rng, ws.pts,
@@ -998,7 +1042,7 @@ def _plan_step(theta, hx, hy, tx, ty, arm, mem, a1, ac, fp, ip, kv, rng, ws, cmd
         if _critic_accepts(dx, dy, sx, sy, fp[F_COS0], fp[F_COS90], fp[F_NOISE], rng, adaptive, sigma):
             for i in range(n):
                 cmd[i] = trial[i]
-            return STATUS_OK, SOURCE_HEURISTIC
+            return STATUS_OK
         _count_code(acc, CODE_OUTSIDE_CONE)
     _count_code(acc, CODE_HEURISTICS_FAILED)
     if fp[F_COS_ESC] < fp[F_COS90]:
@@ -1018,8 +1062,8 @@ def _plan_step(theta, hx, hy, tx, ty, arm, mem, a1, ac, fp, ip, kv, rng, ws, cmd
                 for i in range(n):
                     cmd[i] = trial[i]
                 _count_code(acc, CODE_ESCAPE)
-                return STATUS_OK, SOURCE_HEURISTIC
-    return STATUS_NO_MOVE, SOURCE_HEURISTIC
+                return STATUS_OK
+    return STATUS_NO_MOVE
 
 
 @njit(cache=True)
