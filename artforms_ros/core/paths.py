@@ -55,3 +55,19 @@ def write_text_atomic(path: Path, text: str) -> None:
     finally:
         if os.path.exists(tmp):
             os.unlink(tmp)
+
+
+#: the memories a planner keeps beside its LTM file, by tag (``memory.<tag>.npz`` beside
+#: ``memory.npz``): the K-CMAC (the learned constraint field), ARTFORMS-1's inhibitor (the seed's
+#: cmac_name.* files) and repeller (its EXAMPLE.REP), the adaptive critic's forward model and
+#: confidence
+MEMORY_SIDECARS = ("kfield", "inhibitor", "repeller", "forward", "confidence")
+
+
+def beside_memory(memory_path: str | Path, tag: str) -> Path:
+    """The file of the memory ``tag`` (one of MEMORY_SIDECARS) kept beside the LTM file
+    ``memory_path``: its stem, ``.tag``, its suffix."""
+    if tag not in MEMORY_SIDECARS:
+        raise ValueError(f"unknown memory {tag!r}; the memories kept beside an LTM file are {MEMORY_SIDECARS}")
+    p = Path(memory_path)
+    return p.with_name(p.stem + "." + tag + p.suffix)

@@ -70,6 +70,7 @@ from artforms_ros.core.metrics import (A_NOMOVE, CODE_DETOUR, CODE_ESCAPE, CODE_
                       CODE_ZERO_SUGGESTION, SegmentMetrics, _accumulate_obstacles, _accumulate_step,
                       _count_code, new_accumulator, _reset_accumulator, set_segment_line)
 from artforms_ros.core.rng import make_state
+from artforms_ros.core.paths import beside_memory
 
 # The kernels' parameter vectors, built from a Config by parameter_arrays(). The one home of
 # their indices (module-level ints: numba compiles them as constants).
@@ -1445,12 +1446,6 @@ class Proposal:
                           # and not one of the segment's max_steps_per_segment
 
 
-def _beside(memory_path: str | Path, tag: str) -> Path:
-    """The file of a memory kept beside the LTM file ``memory_path``: its stem, ``.tag``, its suffix."""
-    p = Path(memory_path)
-    return p.with_name(p.stem + "." + tag + p.suffix)
-
-
 class ArtformsPlanner:
     """The planner for one arm. The LTM is a :class:`CMAC`; metrics accumulate per segment."""
 
@@ -1787,49 +1782,31 @@ class ArtformsPlanner:
 
     # -- persistence ---------------------------------------------------------------------------
     @staticmethod
-    def k_field_path(memory_path: str | Path) -> Path:
-        """Where the K-CMAC (the learned constraint field) is kept beside an LTM file."""
-        return _beside(memory_path, "kfield")
+    def memory_file(memory_path: str | Path, tag: str) -> Path:
+        """Where the memory ``tag`` is kept beside an LTM file (paths.MEMORY_SIDECARS: "kfield" the
+        K-CMAC, "inhibitor" / "repeller" ARTFORMS-1's layers, "forward" / "confidence" the adaptive
+        critic's)."""
+        return beside_memory(memory_path, tag)
 
-    @staticmethod
-    def inhibitor_path(memory_path: str | Path) -> Path:
-        """Where ARTFORMS-1's inhibitor is kept beside an LTM file (the seed's cmac_name.* files)."""
-        return _beside(memory_path, "inhibitor")
-
-    @staticmethod
-    def repeller_path(memory_path: str | Path) -> Path:
-        """Where ARTFORMS-1's repeller is kept beside an LTM file (the seed's EXAMPLE.REP)."""
-        return _beside(memory_path, "repeller")
-
-    @staticmethod
-    def forward_model_path(memory_path: str | Path) -> Path:
-        """Where the adaptive critic's forward model is kept beside an LTM file."""
-        return _beside(memory_path, "forward")
-
-    @staticmethod
-    def confidence_path(memory_path: str | Path) -> Path:
-        """Where the adaptive critic's confidence is kept beside an LTM file."""
-        return _beside(memory_path, "confidence")
+    def _sidecars(self) -> list[tuple[str, CMAC | None]]:
+        """The memories kept beside the LTM file, by tag (None: not built)."""
+        return [("inhibitor", self.inhibitor), ("repeller", self.repeller), ("forward", self.forward_model),
+                ("confidence", self.confidence)]
 
     def save_memory(self, path: str | Path, metadata: dict | None = None) -> Path:
         """Atomically save the LTM to ``path`` (the arrival goals in its metadata), once obstacles
-        have shaped it the K-CMAC beside it (``k_field_path``), and ARTFORMS-1's inhibitor and
-        repeller beside it when they are built (``inhibitor_path``, ``repeller_path``), and so the
-        adaptive critic's forward model and confidence (``forward_model_path``, ``confidence_path``);
-        the retina is a short-term memory and is not saved."""
+        have shaped it the K-CMAC beside it, and ARTFORMS-1's inhibitor and repeller and the
+        adaptive critic's forward model and confidence beside it when they are built (each in
+        ``memory_file(path, tag)``); the retina is a short-term memory and is not saved."""
         meta = dict(metadata or {})
         if len(self.arrivals):
             meta[ARRIVAL_KEY] = self.arrivals.to_metadata()
         out = self.ltm.save(path, metadata=meta)
         if self.kcmac.memory_vectors() > 0:
-            self.kcmac.save(self.k_field_path(path), metadata=metadata)
-        if self.inhibitor is not None:
-            self.inhibitor.save(self.inhibitor_path(path), metadata=metadata)
-        if self.repeller is not None:
-            self.repeller.save(self.repeller_path(path), metadata=metadata)
-        if self.forward_model is not None and self.confidence is not None:
-            self.forward_model.save(self.forward_model_path(path), metadata=metadata)
-            self.confidence.save(self.confidence_path(path), metadata=metadata)
+            self.kcmac.save(self.memory_file(path, "kfield"), metadata=metadata)
+        for tag, layer in self._sidecars():
+            if layer is not None:
+                layer.save(self.memory_file(path, tag), metadata=metadata)
         return out
 
     def clear_memory(self) -> None:
@@ -1851,13 +1828,12 @@ class ArtformsPlanner:
         saved = CMAC.read_header(path).get("metadata", {}).get(ARRIVAL_KEY)
         if saved is not None:
             planner.arrivals.restore(saved, *planner.arm.reach_limits(), path)
-        kpath = cls.k_field_path(path)
+        kpath = cls.memory_file(path, "kfield")
         if kpath.is_file():
             k = CMAC.load(kpath, expect=planner.kcmac.config)
             planner.kcmac.weights[:], planner.kcmac.counts[:] = k.weights, k.counts
-        for layer, lpath in ((planner.inhibitor, cls.inhibitor_path(path)), (planner.repeller, cls.repeller_path(path)),
-                             (planner.forward_model, cls.forward_model_path(path)),
-                             (planner.confidence, cls.confidence_path(path))):
+        for tag, layer in planner._sidecars():
+            lpath = cls.memory_file(path, tag)
             if layer is not None and lpath.is_file():
                 saved_layer = CMAC.load(lpath, expect=layer.config)
                 layer.weights[:], layer.counts[:], layer.bitmap[:] = saved_layer.weights, saved_layer.counts, saved_layer.bitmap

@@ -12,14 +12,15 @@ from pathlib import Path
 from typing import Any
 
 from artforms_ros.core.errors import OutputDirError
+from artforms_ros.core.paths import MEMORY_SIDECARS
 
 __all__ = ["RUN_FILES", "RUN_MANIFEST", "describe_run", "missing_dirs", "prepare_out_dir", "remove_empty",
            "read_run_manifest", "record_run"]
 
 
 #: what a run leaves in its output directory (what --force removes)
-RUN_FILES = ("metrics.csv", "summary.json", "memory.npz", "memory.kfield.npz", "memory.inhibitor.npz",
-             "memory.repeller.npz", "task.json", "servo_feedforward.npz")
+RUN_FILES = ("metrics.csv", "summary.json", "memory.npz", *(f"memory.{tag}.npz" for tag in MEMORY_SIDECARS),
+             "task.json", "servo_feedforward.npz")
 #: what artforms run ran in the directory (not a sign of a run by itself: a run that stopped at
 #: start-up leaves it, and the next one may take the directory); --force removes it too
 RUN_MANIFEST = "run.json"

@@ -125,7 +125,7 @@ def test_it_persists_beside_the_ltm_a_corrupt_file_is_refused_and_clear_memory_c
     p = ArtformsPlanner(adaptive)
     _run(p, adaptive, 4)
     path = p.save_memory(tmp_path / "m.npz", metadata={"source": "test"})
-    fpath, cpath = ArtformsPlanner.forward_model_path(path), ArtformsPlanner.confidence_path(path)
+    fpath, cpath = ArtformsPlanner.memory_file(path, "forward"), ArtformsPlanner.memory_file(path, "confidence")
     assert fpath.name == "m.forward.npz" and cpath.name == "m.confidence.npz" and fpath.is_file() and cpath.is_file()
     q = ArtformsPlanner.from_memory(adaptive, path)
     assert_same_cmacs([(p.ltm, q.ltm), (p.forward_model, q.forward_model), (p.confidence, q.confidence)])

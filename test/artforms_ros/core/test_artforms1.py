@@ -141,7 +141,7 @@ def test_the_flags_at_their_defaults_build_nothing_and_change_nothing(chained, c
         rows.append([(m.steps, m.postural_error, m.memory_vectors, m.failure_codes) for m in res.rows])
         weights.append(res.planner.ltm.weights.copy())
         path = res.planner.save_memory(tmp_path / "m.npz")
-        assert not ArtformsPlanner.inhibitor_path(path).exists() and not ArtformsPlanner.repeller_path(path).exists()
+        assert not ArtformsPlanner.memory_file(path, "inhibitor").exists() and not ArtformsPlanner.memory_file(path, "repeller").exists()
     assert rows[0] == rows[1]
     np.testing.assert_array_equal(weights[0], weights[1])
 
@@ -168,7 +168,7 @@ def test_the_layers_persist_beside_the_ltm_and_a_corrupt_one_is_refused(a1, conf
     x = _context(p, p.home, [0.0, 1.0])
     p.repeller.learn(x, [0.01, -0.02, 0.03], eta=1.0)
     path = p.save_memory(tmp_path / "m.npz", metadata={"source": "test"})
-    ipath, rpath = ArtformsPlanner.inhibitor_path(path), ArtformsPlanner.repeller_path(path)
+    ipath, rpath = ArtformsPlanner.memory_file(path, "inhibitor"), ArtformsPlanner.memory_file(path, "repeller")
     assert ipath.name == "m.inhibitor.npz" and rpath.name == "m.repeller.npz" and ipath.is_file() and rpath.is_file()
     q = ArtformsPlanner.from_memory(a1, path)
     assert_same_cmacs([(p.ltm, q.ltm), (p.inhibitor, q.inhibitor), (p.repeller, q.repeller)])

@@ -151,7 +151,7 @@ def test_memory_and_k_field_persist_together(config_dir, tmp_path):
     p = res.planner
     assert p.kcmac.memory_vectors() > 0
     path = p.save_memory(tmp_path / "m.npz")
-    assert ArtformsPlanner.k_field_path(path).is_file()
+    assert ArtformsPlanner.memory_file(path, "kfield").is_file()
     q = ArtformsPlanner.from_memory(cfg, path)
     np.testing.assert_array_equal(q.ltm.weights, p.ltm.weights)
     np.testing.assert_array_equal(q.kcmac.weights, p.kcmac.weights)

@@ -67,3 +67,19 @@ def test_run_json_keeps_every_bag_of_the_directory_and_goes_with_force(tmp_path)
     (out / "metrics.csv").write_text("segment\n")
     prepare_out_dir(out, resume=False, force=True)
     assert not (out / RUN_MANIFEST).exists() and not (out / "metrics.csv").exists()
+
+
+def test_force_removes_every_memory_a_planner_keeps_beside_its_ltm(tmp_path):
+    """A stale forward model or inhibitor left by --force would be loaded into the next run."""
+    from artforms_ros.core.paths import MEMORY_SIDECARS, beside_memory
+
+    out = tmp_path / "out"
+    out.mkdir()
+    files = [out / "memory.npz"] + [beside_memory(out / "memory.npz", tag) for tag in MEMORY_SIDECARS]
+    assert {f.name for f in files} >= {"memory.forward.npz", "memory.confidence.npz", "memory.inhibitor.npz"}
+    for f in files:
+        f.write_bytes(b"x")
+    assert prepare_out_dir(out, resume=False, force=True) == ""
+    assert not any(f.exists() for f in files)
+    with pytest.raises(ValueError, match="unknown memory"):
+        beside_memory(out / "memory.npz", "retina")
