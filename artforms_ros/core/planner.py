@@ -829,19 +829,13 @@ def _ltm_step(theta, hx, hy, dx, dy, arm, mem, ac, fp, ip, rng, ws, cmd, acc):
         for i in range(n):
             y[i] += ws.stm[i]
     data, trusted = _recall_has_data(y, counts, ws.addr, fp)
-    if data and ip[I_ENDPOINT] != 0:
+    if not data:
+        _count_code(acc, CODE_NO_DATA)
+        return STATUS_NO_MOVE
+    if ip[I_ENDPOINT] != 0:
         # endpoint control: the recall as recalled (the desired context asked for the displacement)
         st, sx, sy = _endpoint_step(theta, hx, hy, y, links, jac, adaptive, lo, hi, fp[F_AGC_HI] * step, trial)
-        if st == AGC_OK:
-            if ip[I_TRAIN_CRITIC] == 0 or _critic_accepts(dx, dy, sx, sy, fp[F_COS0], fp[F_COS90], fp[F_NOISE], rng,
-                                                         adaptive, sigma):
-                for i in range(n):
-                    cmd[i] = trial[i]
-                return STATUS_OK
-            _count_code(acc, CODE_LTM_CRITIC)
-        else:
-            _count_code(acc, CODE_LTM_AGC_FAILED)
-    elif data:
+    else:
         # an experienced context whose recall needs a large gain is inconsistent, not merely
         # faint: its gain is bounded by agc_max_gain_ltm, since every executed move is trained
         # back (docs/learning.md)
@@ -851,7 +845,7 @@ def _ltm_step(theta, hx, hy, dx, dy, arm, mem, ac, fp, ip, rng, ws, cmd, acc):
             for i in range(n):
                 ws.work[i] = y[i]     # the recall as recalled, for a second try below
         st, sx, sy = _agc_model(theta, hx, hy, y[:0], y, links, jac, adaptive, lo, hi, step, fp[F_AGC_LO], fp[F_AGC_HI],
-                               ip[I_AGC_IT], gmax, cap, trial)
+                                ip[I_AGC_IT], gmax, cap, trial)
         if st == AGC_NO_FIT and bounded:
             # ... unless a joint stop is what makes it short: the bound is on the recall's own
             # shortfall; the share of the hand step a stop cuts off may be made up by the other
@@ -861,20 +855,18 @@ def _ltm_step(theta, hx, hy, dx, dy, arm, mem, ac, fp, ip, rng, ws, cmd, acc):
                 for i in range(n):
                     y[i] = ws.work[i]
                 st, sx, sy = _agc_model(theta, hx, hy, y[:0], y, links, jac, adaptive, lo, hi, step, fp[F_AGC_LO],
-                                       fp[F_AGC_HI], ip[I_AGC_IT], min(gmax * share, fp[F_AGC_MAX]), cap, trial)
+                                        fp[F_AGC_HI], ip[I_AGC_IT], min(gmax * share, fp[F_AGC_MAX]), cap, trial)
         if st == AGC_NO_FIT and bounded and fp[F_AGC_RANGE] > gmax:
             st, sx, sy = _range_agc(theta, hx, hy, arm, step, fp, ip, ws, y, trial)
-        if st == AGC_OK:
-            if ip[I_TRAIN_CRITIC] == 0 or _critic_accepts(dx, dy, sx, sy, fp[F_COS0], fp[F_COS90], fp[F_NOISE], rng,
-                                                         adaptive, sigma):
-                for i in range(n):
-                    cmd[i] = trial[i]
-                return STATUS_OK
-            _count_code(acc, CODE_LTM_CRITIC)
-        else:
-            _count_code(acc, CODE_LTM_AGC_FAILED)
-    else:
-        _count_code(acc, CODE_NO_DATA)
+    if st != AGC_OK:
+        _count_code(acc, CODE_LTM_AGC_FAILED)
+        return STATUS_NO_MOVE
+    if ip[I_TRAIN_CRITIC] == 0 or _critic_accepts(dx, dy, sx, sy, fp[F_COS0], fp[F_COS90], fp[F_NOISE], rng,
+                                                  adaptive, sigma):
+        for i in range(n):
+            cmd[i] = trial[i]
+        return STATUS_OK
+    _count_code(acc, CODE_LTM_CRITIC)
     return STATUS_NO_MOVE
 
 
