@@ -110,6 +110,7 @@ def test_a_ctrl_c_while_the_nodes_are_stopped_lets_the_stopping_finish(tmp_path,
 
     monkeypatch.setattr(launcher, "_stop_all", ctrl_c_then_stop)
     out = io.StringIO()
+    before = signal.getsignal(signal.SIGINT)   # SIG_IGN when pytest runs as a background job
     with pytest.raises(KeyboardInterrupt):
         launcher.run_hierarchy("seed_3joint_chained", segments=3, record=False, out_dir=tmp_path / "run",
                                domain_id=ros_domain, stream=out, progress_bar=False, timeout_s=120)
@@ -119,4 +120,4 @@ def test_a_ctrl_c_while_the_nodes_are_stopped_lets_the_stopping_finish(tmp_path,
     assert "stopping the nodes already" in text, text
     assert "interrupted: 3 segments in metrics.csv" in text, text
     assert (tmp_path / "run" / "summary.json").is_file() and (tmp_path / "run" / "memory.npz").is_file()
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler   # the handlers are restored
+    assert signal.getsignal(signal.SIGINT) is before   # the handlers are restored
