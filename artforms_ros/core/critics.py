@@ -163,6 +163,26 @@ def _model_empty(jac):
 
 
 @njit(cache=True)
+def _predict_move(theta, keep, dth, part, lo, hi, trial):
+    """The posture the move ``dth`` (on top of ``keep`` when ``part``) leads to from ``theta``, the
+    stops applied (:func:`_predict_posture`), into ``trial``.
+
+    theta           float64[n]     posture (rad)
+    keep            float64[n] or float64[0]  the part of the move kept as it is (read with ``part``)
+    dth             float64[n]     the part scaled (rad)
+    part            bool           ``keep`` is given
+    lo, hi          float64[n]     joint stops (rad)
+    trial           float64[n]     out: the predicted posture (rad)
+    """
+    if part:
+        for i in range(theta.shape[0]):
+            trial[i] = keep[i] + dth[i]
+        _predict_posture(theta, trial, lo, hi, trial)
+    else:
+        _predict_posture(theta, dth, lo, hi, trial)
+
+
+@njit(cache=True)
 def _agc_model(theta, hx, hy, keep, dth, links, jac, use_jac, lo, hi, step, agc_low, agc_high, iterations, max_gain,
               cap, trial):
     """:func:`_agc_part` with the hand step predicted by :func:`_model_step`: the analytic forward
@@ -185,12 +205,7 @@ def _agc_model(theta, hx, hy, keep, dth, links, jac, use_jac, lo, hi, step, agc_
     gain = 1.0
     part = keep.shape[0] > 0
     for it in range(iterations):
-        if part:
-            for i in range(n):
-                trial[i] = keep[i] + dth[i]
-            _predict_posture(theta, trial, lo, hi, trial)
-        else:
-            _predict_posture(theta, dth, lo, hi, trial)
+        _predict_move(theta, keep, dth, part, lo, hi, trial)
         if use_jac and it == 0 and _model_empty(jac):
             return AGC_OK, 0.0, 0.0
         sx, sy = _model_step(theta, trial, hx, hy, links, jac, use_jac)
@@ -206,12 +221,7 @@ def _agc_model(theta, hx, hy, keep, dth, links, jac, use_jac, lo, hi, step, agc_
             f = cap / gain
             for i in range(n):
                 dth[i] *= f
-            if part:
-                for i in range(n):
-                    trial[i] = keep[i] + dth[i]
-                _predict_posture(theta, trial, lo, hi, trial)
-            else:
-                _predict_posture(theta, dth, lo, hi, trial)
+            _predict_move(theta, keep, dth, part, lo, hi, trial)
             sx, sy = _model_step(theta, trial, hx, hy, links, jac, use_jac)
             return AGC_OK, sx, sy
         gain *= f
