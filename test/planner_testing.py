@@ -13,12 +13,15 @@ from artforms_ros.core.errors import MemoryFileError
 from artforms_ros.core.planner import ArtformsPlanner
 
 
-def split_segment(planner: ArtformsPlanner, theta: np.ndarray, target, max_steps: int, plant=None) -> np.ndarray:
+def split_segment(planner: ArtformsPlanner, theta: np.ndarray, target, max_steps: int, plant=None,
+                  posture: bool = False) -> np.ndarray:
     """One segment the ROS way (begin_segment, then propose -> kinematic plant -> observe until the
     target is reached or max_steps); returns the posture at its end. ``plant`` (a PlanarArm; default
-    the planner's own ``planner.arm``) is the world: the planner is given its hands, never its links."""
+    the planner's own ``planner.arm``) is the world: the planner is given its hands, never its links.
+    With ``posture`` the segment is begun with its start posture (as the PRIM stepper begins it:
+    the arrival goals and line vias see it)."""
     plant = planner.arm if plant is None else plant
-    planner.begin_segment(plant.hand(theta), target)
+    planner.begin_segment(plant.hand(theta), target, theta.copy() if posture else None)
     for _ in range(max_steps):
         h = plant.hand(theta)
         if planner.reached(h):
@@ -33,20 +36,25 @@ def split_segment(planner: ArtformsPlanner, theta: np.ndarray, target, max_steps
 
 
 def assert_split_equals_fused(fused: ArtformsPlanner, split: ArtformsPlanner, segments: int, plant=None,
-                              each=None) -> None:
+                              each=None, posture: bool = False) -> None:
     """Chained round the configuration's targets for ``segments`` segments, ``fused`` by
     run_kinematic_segment and ``split`` by :func:`split_segment`, from the same home: after every
     segment the same posture and the same metrics accumulator (``each(fused)`` is called then);
-    at the end the same LTM."""
+    at the end the same LTM. With ``posture`` both begin each segment with its start posture and
+    end it (end_segment), as the experiment loop and the PRIM stepper do."""
     cfg = fused.cfg
     ta, tb = fused.home.copy(), split.home.copy()
     for k in range(segments):
         tgt = np.array(cfg["targets"][k % len(cfg["targets"])])
-        fused.begin_segment(fused.arm.hand(ta), tgt)
+        fused.begin_segment(fused.arm.hand(ta), tgt, ta.copy() if posture else None)
         fused.run_kinematic_segment(ta, tgt)
-        tb = split_segment(split, tb, tgt, cfg["max_steps_per_segment"], plant)
+        tb = split_segment(split, tb, tgt, cfg["max_steps_per_segment"], plant, posture=posture)
         np.testing.assert_array_equal(ta, tb)
         np.testing.assert_array_equal(fused.acc, split.acc)
+        if posture:
+            for p, th in ((fused, ta), (split, tb)):
+                p.end_segment(bool(p.reached(p.arm.hand(th))), segment=k, target_index=k % len(cfg["targets"]),
+                              wall_time_s=0.0)
         if each is not None:
             each(fused)
     assert_same_cmacs([(fused.ltm, split.ltm)])

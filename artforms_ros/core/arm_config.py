@@ -36,7 +36,7 @@ RANGE_GAIN = 2.5       # the rule's agc_max_gain_range: a trusted recall of 0.4 
 SETTLE_STEPS = 200     # the rule's arrival_settle: self-motion steps into a start's unreached arrival goal, at most
 #: the rule's keys that rank the posture under the hand (docs/learning.md, "The primary task first")
 PRIMARY_TASK_KEYS = ("postural_projection", "line_lookahead", "postural_null_ratio", "stall_steps", "line_guard",
-                     "detour_damping", "agc_max_gain_range", "arrival_goals", "arrival_settle")
+                     "detour_damping", "agc_max_gain_range", "arrival_goals", "arrival_settle", "line_vias")
 
 
 def null_ratio(n: int) -> float:
@@ -69,8 +69,9 @@ def derived_config(n: int, reach: float | None = None) -> dict[str, Any]:
     a trusted recall that the LTM gain bound refuses scaled on its hand-moving part alone
     up to RANGE_GAIN (``agc_max_gain_range``), arrival goals for the start postures a line needs
     (``arrival_goals``), into which a segment first settles by self-motion, at most SETTLE_STEPS
-    steps, while its arrivals have not reached them (``arrival_settle``; docs/learning.md, "The
-    primary task first").
+    steps, while its arrivals have not reached them (``arrival_settle``), and a via beside a line
+    whose segments stall, through which they go where the straight line cannot be followed
+    (``line_vias``; docs/learning.md, "The primary task first").
     Given the arm's ``reach`` the hand step, the target radius, the lookahead and the guard scale with it
     (``step_length`` = ``acura`` = reach / SEED_REACH: 1 lu on the seed's 36-lu arms), so an arm of
     another size or drawn in other units takes the same number of steps along a line."""
@@ -84,7 +85,7 @@ def derived_config(n: int, reach: float | None = None) -> dict[str, Any]:
                            "postural_null_ratio": null_ratio(n), "stall_steps": STALL_STEPS,
                            "line_guard": round(GUARD_STEPS * step, 4), "detour_damping": DETOUR_DAMPING,
                            "agc_max_gain_range": RANGE_GAIN, "arrival_goals": True,
-                           "arrival_settle": SETTLE_STEPS}
+                           "arrival_settle": SETTLE_STEPS, "line_vias": True}
     if reach is not None:
         out["step_length"] = out["acura"] = step
     return out

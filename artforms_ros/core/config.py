@@ -123,6 +123,14 @@ SCHEMA: tuple[ParamSpec, ...] = spec_table((
       "against max_steps_per_segment), at most this many steps, only while they come nearer the goal, on "
       "the first two segments from the point at most and within the point's first 7 visits; the LTM's own arrivals are taught to arrive there as before (docs/learning.md, change 16); 0 = never, as the "
       "seed", "steps", 0, 100000, change=Change.RUNTIME),
+    P("line_vias", False, "bool", "a line whose segments stall (3 of its last 5 took a stall detour or a "
+      "reconfiguration, or failed; after its first 20) is followed on the arm's model from the posture at the "
+      "next segment's start (a check using the arm's model, as the line guard's); where the straight line fails "
+      "there and two straight legs through a point beside it are followed (the nearest such point found, at "
+      "most 0.3 of the line's length off it), the line's segments go through that via, each leg learned by the LTM like any "
+      "line; a via is kept only if the line's segments cost less with it (the hand's distance off the line "
+      "counted) than before, looked for again nearer the line, and dropped when the straight line costs less "
+      "again (core/vias.py; docs/learning.md, change 17); off = as the seed", "", change=Change.RUNTIME),
     P("detour_damping", 0.0, "float", "the line guard's move: > 0 = the posture-optimal hand step "
       "(constraints.posture_optimal_step: the posture held as well as the stops allow, this damping on the "
       "joint motion), 0 = the stall detour's (the DLS comparator's) move", "", 0.0, 1e6, change=Change.RUNTIME),
@@ -187,7 +195,7 @@ SCHEMA: tuple[ParamSpec, ...] = spec_table((
       "model CMAC (posture -> hand Jacobian, trained after every executed step on what the arm did) whose cone is "
       "widened by a confidence CMAC, phi_90adj = 180 - sigma * 180 + sigma * phi_90 (section 6.3.1); the planner "
       "then reads no link lengths, and the keys that need them (stall_steps, line_guard, arrival_goals, "
-      "arrival_settle, postural_projection, postural_null_ratio, agc_max_gain_range, obstacles) are refused. "
+      "arrival_settle, line_vias, postural_projection, postural_null_ratio, agc_max_gain_range, obstacles) are refused. "
       "Independent of no_adaptive_critic, which turns the training critic off", "", change=Change.READ_ONLY),
     P("critic_general", 64, "int", "the adaptive critic's generalization (cells per receptive field) of its "
       "forward model and confidence CMACs, over the posture with the LTM's joint quantization", "cells", 1, 4096,
@@ -330,7 +338,7 @@ SEED_RULES: dict[str, Any] = {"postural_target": "start", "agc_max_gain_ltm": 1.
                               "postural_projection": "none", "line_lookahead": 0.0,
                               "postural_null_ratio": 0.0, "stall_steps": 0, "line_guard": 0.0,
                               "detour_damping": 0.0, "agc_max_gain_range": 0.0,
-                              "arrival_goals": False, "arrival_settle": 0}
+                              "arrival_goals": False, "arrival_settle": 0, "line_vias": False}
 
 
 #: the planner's CMAC arrays may take at most this many bytes (and at most half the RAM)
@@ -421,6 +429,7 @@ MODEL_KEYS: tuple[tuple[str, Any, str], ...] = (
     ("line_guard", 0.0, "the line guard follows the line on the arm's model before it takes over"),
     ("arrival_goals", False, "the arrival check follows each line on the arm's model"),
     ("arrival_settle", 0, "settling holds the hand by least-squares corrections on the arm's model"),
+    ("line_vias", False, "the via search follows each leg on the arm's model"),
     ("postural_projection", "none", "the postural training step is projected with the Jacobian"),
     ("postural_null_ratio", 0.0, "the null-space bound of a stored move uses the Jacobian"),
     ("agc_max_gain_range", 0.0, "the range AGC splits a recall with the Jacobian"),

@@ -49,6 +49,7 @@ from numba import njit
 from artforms_ros.core.arm import (PlanarArm, check_joints, _clamp_joints, _descend, _fk, _jacobian, _project_null, _project_null_stops,
                   _ratchet_update, reach_starts, _stop_aware_dls, _to_target)
 from artforms_ros.core.arrivals import METADATA_KEY as ARRIVAL_KEY, ArrivalGoals, segment_cost
+from artforms_ros.core.vias import METADATA_KEY as VIAS_KEY, LineVias, via_cost
 from artforms_ros.core.artforms1 import (Artforms1Layers, _inhibit, inhibitor_config, layers_record, _repel, _repel_recall,
                                         repeller_config)
 from artforms_ros.core.resolved_rate import DLSScratch, _dls_move
@@ -64,7 +65,7 @@ from artforms_ros.core.critics import (AGC_NO_FIT, AGC_OK, AGC_ZERO, _agc_model,
                                        _model_step, _stop_share_model)
 from artforms_ros.core.errors import JointStateError, MemoryFileError, TargetError
 from artforms_ros.core.heuristics import _suggest_model
-from artforms_ros.core.metrics import (A_NOMOVE, CODE_DETOUR, CODE_ESCAPE, CODE_HEURISTICS_FAILED, CODE_LTM_AGC_FAILED, CODE_LTM_CRITIC,
+from artforms_ros.core.metrics import (A_CODES, A_NOMOVE, CODE_DETOUR, CODE_ESCAPE, CODE_HEURISTICS_FAILED, CODE_LTM_AGC_FAILED, CODE_LTM_CRITIC,
                       CODE_NO_DATA, CODE_NO_HAND_MOTION, CODE_NO_JOINT_MOTION, CODE_NO_UNIT_STEP, CODE_OK,
                       CODE_JOINT_DOT, CODE_NO_RETRAIN, CODE_OUTSIDE_CONE, CODE_RECONFIGURE, CODE_SETTLE, CODE_SLAP,
                       CODE_ZERO_SUGGESTION, SegmentMetrics, _accumulate_obstacles, _accumulate_step,
@@ -186,6 +187,12 @@ SETTLE_CORRECTIONS = 3    # least-squares corrections holding the hand on its po
 SETTLE_DAMPING = 1e-6     # their damping, in units of the arm's reach squared
 SETTLE_REACHED = 0.0175   # rad RMS per joint: a settling segment is in its goal within this (1 deg)
 SETTLE_PROGRESS = 1e-5    # rad RMS: a settling step that comes no nearer the goal than this ends the settling
+VIA_OFFSETS = (0.05, 0.075, 0.1, 0.15, 0.2, 0.25, 0.3)   # a via's distance off its line, in line lengths (via_search)
+VIA_FRACTIONS = (0.1, 0.25, 0.4, 0.5, 0.6, 0.75, 0.9)   # and where along it
+VIA_BISECTIONS = 4        # halvings of the offset between two levels that find the least one that still works
+VIA_NOT_NEEDED = 0        # via_search: the straight line is followed on the model
+VIA_FOUND = 1             # a via found
+VIA_NOT_FOUND = 2         # none of the points tried
 GUARD_EXCURSIONS = 2      # the line guard brings the hand back this often per segment at most (guard_line)
 DETOUR_LIMIT_GAIN = 1.0   # the detour's pull toward mid-range (rad per step at a stop; baseline.dls_move)
 STATUS_OK = 0
@@ -482,13 +489,8 @@ def _guard_move(theta, arm, ex, ey, kv, fp, ws, y):
 
 @njit(cache=True)
 def _route_cost(theta, arm, sx, sy, tx, ty, kv, fp, stall, ws):
-    """The line guard's own move (the posture-optimal step toward the aim point on the line
-    (sx, sy) -> (tx, ty), detour_damping) repeated from ``theta`` on the arm's model: returns
-    (held, density): held is True when it brings the hand to the target, at most 4 times as many
-    steps as the line and the way back to it are long, giving up after ``stall`` steps without
-    coming nearer the target (by a tenth of a step); density is the postural error density of
-    the postures it passed (RMS of sqrt(sum f_i^2) over its steps, rad; inf when not held).
-    ``ws.kkt``, ``ws.rhs``, ``ws.frozen`` are scratch.
+    """route (below) from a copy of ``theta``, the guard's move to within acura of the target:
+    (held, density).
 
     theta           float64[n]     posture (rad)
     arm             ArmArrays      link lengths (lu) and joint stops (rad)
@@ -499,9 +501,35 @@ def _route_cost(theta, arm, sx, sy, tx, ty, kv, fp, stall, ws):
     stall           int            stall_steps
     ws              Workspace      scratch
     """
+    return _route(theta.copy(), arm, sx, sy, tx, ty, fp[F_ACURA], kv, fp, stall, ws, False)
+
+
+@njit(cache=True)
+def _route(th, arm, sx, sy, tx, ty, radius, kv, fp, stall, ws, bounded):
+    """The line guard's own move (the posture-optimal step toward the aim point on the line
+    (sx, sy) -> (tx, ty), detour_damping), or with ``bounded`` the stall detour's (its posture
+    pulls bounded as a stored move's are: the pace at which the LTM's own moves change the
+    posture), repeated from ``th`` on the arm's model: returns
+    (held, density): held is True when it brings the hand within ``radius`` of the target, at most 4 times as many
+    steps as the line and the way back to it are long, giving up after ``stall`` steps without
+    coming nearer the target (by a tenth of a step); density is the postural error density of
+    the postures it passed (RMS of sqrt(sum f_i^2) over its steps, rad; inf when not held).
+    ``th`` ends as the last posture the route passed. ``ws.kkt``, ``ws.rhs``, ``ws.frozen`` are
+    scratch.
+
+    th              float64[n]     posture (rad), updated
+    arm             ArmArrays      link lengths (lu) and joint stops (rad)
+    sx, sy          float          the line starts here (lu)
+    tx, ty          float          target (lu)
+    radius          float          how near the target the hand must come (lu)
+    kv              float64[n-1]   the K vector of eq. 4.7
+    fp              float64[N_FP]  parameters (index table above)
+    stall           int            stall_steps
+    ws              Workspace      scratch
+    bounded         bool           the stall detour's move, not the guard's
+    """
     links, lo, hi = arm.links, arm.lo, arm.hi
-    n = theta.shape[0]
-    th = theta.copy()
+    n = th.shape[0]
     d = np.empty(n)
     step = fp[F_STEP]
     hx, hy = _fk(th, links)
@@ -512,7 +540,7 @@ def _route_cost(theta, arm, sx, sy, tx, ty, kv, fp, stall, ws):
     taken = 0
     for _ in range(limit):
         dist = np.sqrt((tx - hx) ** 2 + (ty - hy) ** 2)
-        if dist <= fp[F_ACURA]:
+        if dist <= radius:
             return True, np.sqrt(acc / taken) if taken > 0 else np.sqrt(_residual_sq_sum(th, kv))
         if dist < best - 0.1 * step:
             best = dist
@@ -528,7 +556,10 @@ def _route_cost(theta, arm, sx, sy, tx, ty, kv, fp, stall, ws):
         if e <= 1e-12:
             return False, np.inf
         s = min(step, e) / e
-        _guard_move(th, arm, s * ex, s * ey, kv, fp, ws, d)
+        if bounded:
+            _detour_move(th, arm, s * ex, s * ey, kv, fp, ws, d)
+        else:
+            _guard_move(th, arm, s * ex, s * ey, kv, fp, ws, d)
         for i in range(n):
             th[i] = min(max(th[i] + d[i], lo[i]), hi[i])
         hx, hy = _fk(th, links)
@@ -600,6 +631,100 @@ def _arrival_search(theta, arm, sx, sy, tx, ty, kv, fp, stall, margin, ws, out):
             for i in range(n):
                 out[i] = th[i]
     return here, best
+
+
+@njit(cache=True)
+def _via_search(theta, arm, sx, sy, tx, ty, kv, fp, stall, limit, ws, out):
+    """A via for the line (sx, sy) -> (tx, ty) from ``theta`` (its start; core/vias.py): when
+    route (bounded: at the pace of the LTM's own posture changes) does not follow the straight
+    line from ``theta``, the points beside it at VIA_FRACTIONS of its length and VIA_OFFSETS of it
+    across (either side, those below ``limit`` only), the smallest offset first, each tried as
+    route to it and then route from there to the target (via_legs); of the smallest offset at
+    which some point's two legs both hold, the one whose legs pass the lowest postural error,
+    brought nearer the line by VIA_BISECTIONS halvings toward the level below while it still
+    works, goes to ``out`` (x, y, and the offset). Returns VIA_FOUND when one was found,
+    VIA_NOT_NEEDED when the straight line is followed, VIA_NOT_FOUND when no point's legs are.
+
+    theta           float64[n]     the posture at the line's start (rad)
+    arm             ArmArrays      link lengths (lu) and joint stops (rad)
+    sx, sy          float          the line starts here (lu)
+    tx, ty          float          target (lu)
+    kv              float64[n-1]   the K vector of eq. 4.7
+    fp              float64[N_FP]  parameters (index table above)
+    stall           int            stall_steps
+    limit           float          only vias nearer the line than this (line lengths)
+    ws              Workspace      scratch
+    out             float64[3]     out: the via (lu) and its offset (line lengths)
+    """
+    th = theta.copy()
+    acura = fp[F_ACURA]
+    corner = max(acura, fp[F_LOOK])   # the first leg hands over this near the via (ArtformsPlanner._leg_radius)
+    if _route(th, arm, sx, sy, tx, ty, acura, kv, fp, stall, ws, True)[0]:
+        return VIA_NOT_NEEDED
+    ux = tx - sx
+    uy = ty - sy
+    L = np.sqrt(ux * ux + uy * uy)
+    if L <= 1e-12:
+        return VIA_NOT_NEEDED
+    best = np.inf
+    bf = bs = 0.0
+    below = 0.0   # the offset level below the one tried
+    for o in VIA_OFFSETS:
+        if o >= limit:
+            break
+        for f in VIA_FRACTIONS:
+            for side in (1.0, -1.0):
+                c = _via_legs(theta, th, arm, sx, sy, tx, ty, f, o, side, corner, kv, fp, stall, ws)
+                if c < best:
+                    best, bf, bs = c, f, side
+        if np.isfinite(best):
+            # the least offset between the level below and this one at which the point still works
+            hi = o
+            lo = below
+            for _ in range(VIA_BISECTIONS):
+                mid = 0.5 * (lo + hi)
+                if np.isfinite(_via_legs(theta, th, arm, sx, sy, tx, ty, bf, mid, bs, corner, kv, fp, stall, ws)):
+                    hi = mid
+                else:
+                    lo = mid
+            out[0] = sx + bf * ux - bs * hi * uy
+            out[1] = sy + bf * uy + bs * hi * ux
+            out[2] = hi
+            return VIA_FOUND
+        below = o
+    return VIA_NOT_FOUND
+
+
+@njit(cache=True)
+def _via_legs(theta, th, arm, sx, sy, tx, ty, f, o, side, corner, kv, fp, stall, ws):
+    """via_search's trial of one point: ``f`` of the way along the line (sx, sy) -> (tx, ty) and
+    ``o`` of its length off it on ``side`` (+1: left of the way to the target), the route to it
+    from ``theta`` (handing over ``corner`` lu before it) and on from there to the target; returns
+    the sum of the two legs' squared postural error densities, inf when either is not held.
+
+    theta           float64[n]     the posture at the line's start (rad)
+    th              float64[n]     scratch: the routes' posture
+    arm             ArmArrays      link lengths (lu) and joint stops (rad)
+    sx, sy          float          the line starts here (lu)
+    tx, ty          float          target (lu)
+    f, o, side      float          where the point is: share of the way, offset (line lengths), side
+    corner          float          the first leg ends this near the point (lu)
+    kv              float64[n-1]   the K vector of eq. 4.7
+    fp              float64[N_FP]  parameters (index table above)
+    stall           int            stall_steps
+    ws              Workspace      scratch
+    """
+    ux = tx - sx
+    uy = ty - sy
+    vx = sx + f * ux - side * o * uy
+    vy = sy + f * uy + side * o * ux
+    for i in range(th.shape[0]):
+        th[i] = theta[i]
+    ok, c1 = _route(th, arm, sx, sy, vx, vy, corner, kv, fp, stall, ws, True)
+    if not ok:
+        return np.inf
+    ok, c2 = _route(th, arm, vx, vy, tx, ty, fp[F_ACURA], kv, fp, stall, ws, True)
+    return c1 * c1 + c2 * c2 if ok else np.inf
 
 
 @njit(cache=True)
@@ -1376,8 +1501,8 @@ def _settle_metrics(theta0, h0x, h0y, theta1, h1x, h1y, tx, ty, arm, kv, ws, obs
 
 
 @njit(cache=True)
-def _kinematic_segment(theta, sx, sy, tx, ty, max_steps, arm, plant, ratchet, engaged, mem, a1, ac, fp, ip, kv, rng, ws, obs,
-                      acc):
+def _kinematic_segment(theta, sx, sy, tx, ty, radius, max_steps, arm, plant, ratchet, engaged, mem, a1, ac, fp, ip, kv, rng,
+                       ws, obs, acc):
     """Run one path segment on a kinematic plant (joint stops, ratchet): propose_step, the move
     clamped to the stops, learn_step. ``theta`` is updated in place. Returns (completed,
     steps_taken). The plant (the world: where the hand is) has its own link lengths ``plant``; the
@@ -1386,6 +1511,8 @@ def _kinematic_segment(theta, sx, sy, tx, ty, max_steps, arm, plant, ratchet, en
     theta           float64[n]  posture (rad), updated
     sx, sy          float       where the segment's straight line starts (lu; the aim point's line)
     tx, ty          float       target (lu)
+    radius          float       the segment ends with the hand this near the target (lu): acura, or the
+                                lookahead on a via's first leg (the next leg takes over there)
     max_steps       int         steps at most
     arm             ArmArrays   the planner's model: link lengths (lu) and joint stops (rad); the ratchet
                                 tightens the stops
@@ -1406,11 +1533,10 @@ def _kinematic_segment(theta, sx, sy, tx, ty, max_steps, arm, plant, ratchet, en
     n = theta.shape[0]
     cmd = np.empty(n)
     theta1 = np.empty(n)
-    acura = fp[F_ACURA]
     steps = 0
     while steps < max_steps:
         hx, hy, rx, ry, dist = _to_target(theta, links, tx, ty)
-        if dist <= acura:
+        if dist <= radius:
             return True, steps
         steps += 1
         status, src = _propose_step(theta, hx, hy, tx, ty, sx, sy, True, arm, mem, a1, ac, fp, ip, kv, rng, ws, cmd, acc)
@@ -1425,7 +1551,7 @@ def _kinematic_segment(theta, sx, sy, tx, ty, max_steps, arm, plant, ratchet, en
         if ratchet:
             engaged[0] = _ratchet_update(theta, lo, hi, engaged[0])
     hx, hy = _fk(theta, links)
-    return np.sqrt((tx - hx) ** 2 + (ty - hy) ** 2) <= acura, steps
+    return np.sqrt((tx - hx) ** 2 + (ty - hy) ** 2) <= radius, steps
 
 
 @dataclass
@@ -1469,6 +1595,13 @@ class ArtformsPlanner:
         self._tracked = False   # the segment was begun with its posture: its cost goes to the arrivals
         self._settle: np.ndarray | None = None   # the goal this segment settles into before it starts (arrival_settle)
         self._settle_left = 0
+        # line vias (begin_segment, end_segment; core/vias.py): the segment's via and its leg (0: to the via)
+        self.vias = LineVias(cfg["acura"])
+        self._via: np.ndarray | None = None
+        self._leg = 1
+        self._arrive0 = 0.0       # ws.arrive[0] of the segment, held off while it heads for its via
+        self._via_tracked = False
+        self._via_out = np.zeros(3)
         self._init_obstacle_layer(cfg)
         # ARTFORMS-1's layers (core/artforms1.py): None unless dontinhibit / dontrepel is false
         self.inhibitor: CMAC | None = None if cfg["dontinhibit"] else CMAC(inhibitor_config(cfg))
@@ -1610,6 +1743,52 @@ class ArtformsPlanner:
             settle = self.arrivals.settle_goal(self.segment_start) if self.cfg["arrival_settle"] > 0 else None
             if settle is not None:
                 self._settle, self._settle_left = settle.copy(), int(self.cfg["arrival_settle"])
+        self._begin_via(theta)
+
+    def _begin_via(self, theta: object | None) -> None:
+        """With ``line_vias`` and the posture at the segment's start: look for a via where the
+        line's segments stall (the table asks: LineVias.search_limit; via_search on the arm's
+        model from ``theta``), and send the segment through its line's via, if it has one
+        (core/vias.py)."""
+        self._via, self._leg = None, 1
+        self._via_tracked = bool(self.cfg["line_vias"]) and theta is not None
+        if not self._via_tracked:
+            return
+        s, t = self.segment_start, self.segment_target
+        assert s is not None and t is not None
+        limit = self.vias.search_limit(s, t)
+        if limit is not None:
+            found = _via_search(self.check_posture(theta), self.model, float(s[0]), float(s[1]), float(t[0]),
+                                float(t[1]), self.kv, self.fp, int(self.ip[I_STALL]), min(limit, 1e300), self.ws,
+                                self._via_out)
+            self.vias.found(s, t, self._via_out[:2].copy() if found == VIA_FOUND else None, float(self._via_out[2]),
+                            needed=found != VIA_NOT_NEEDED)
+        self._via = self.vias.via(s, t)
+        if self._via is not None:
+            self._leg, self._arrive0 = 0, float(self.ws.arrive[0])
+            self.ws.arrive[0] = 0.0   # the arrival goal is the target's, not the via's
+
+    def _leg_line(self) -> tuple[np.ndarray, np.ndarray]:
+        """The straight line the segment follows now: start to target, or through its via, the
+        start to the via and then the via to the target."""
+        s, t = self.segment_start, self.segment_target
+        assert s is not None and t is not None
+        if self._via is None:
+            return s, t
+        return (s, self._via) if self._leg == 0 else (self._via, t)
+
+    def _leg_radius(self) -> float:
+        """How near its end the hand must come on the leg it is on: the target radius, or on a
+        via's first leg the lookahead (then the aim point already lies on the second leg: the
+        corner is cut as pure pursuit along the two legs cuts it, with no stop at the via)."""
+        acura = float(self.cfg["acura"])
+        return max(acura, float(self.cfg["line_lookahead"])) if self._via is not None and self._leg == 0 else acura
+
+    def _next_leg(self) -> None:
+        """The hand is at the via: on to the target, the progress counted afresh."""
+        self._leg = 1
+        _reset_progress(self.ws.prog)
+        self.ws.arrive[0] = self._arrive0
 
     @property
     def settling(self) -> bool:
@@ -1668,8 +1847,13 @@ class ArtformsPlanner:
             self.acc, segment=segment, target_index=target_index, target=self.segment_target, completed=completed,
             pathlength=pathlength, memory_vectors=used, memory_fraction=used / self.ltm.config.memory_size,
             wall_time_s=wall_time_s)
+        cost = segment_cost(m.postural_error, m.heuristic_steps, completed)
         if self._tracked:
-            self.arrivals.end(segment_cost(m.postural_error, m.heuristic_steps, completed))
+            self.arrivals.end(cost)
+        if self._via_tracked:
+            stalled = not completed or self.acc[A_CODES + CODE_DETOUR] + self.acc[A_CODES + CODE_RECONFIGURE] > 0
+            self.vias.end(self.segment_start, self.segment_target, via_cost(cost, m.path_deviation), bool(stalled))
+        self._via, self._leg = None, 1
         return m
 
     def reached(self, hand: object) -> bool:
@@ -1698,6 +1882,10 @@ class ArtformsPlanner:
             return Proposal(command=settle, ok=True, heuristic=True, direction=r / max(float(np.hypot(*r)), 1e-300),
                             settle=True)
         start = self.segment_start if on_line else tgt
+        if on_line and self._via is not None:
+            if self._leg == 0 and math.hypot(float(h[0]) - float(self._via[0]), float(h[1]) - float(self._via[1])) <= self._leg_radius():
+                self._next_leg()
+            start, tgt = self._leg_line()
         status, src = _propose_step(th, float(h[0]), float(h[1]), float(tgt[0]), float(tgt[1]), float(start[0]),
                                    float(start[1]), on_line, self.model, self.ltm.arrays, self._a1, self._ac, self.fp,
                                    self.ip, self.kv, self.rng, self.ws, self._cmd, self.acc)
@@ -1711,7 +1899,7 @@ class ArtformsPlanner:
         t1 = self.check_posture(theta1, "posture after the step")
         h0 = np.asarray(hand0, dtype=np.float64)[:2]
         h1 = np.asarray(hand1, dtype=np.float64)[:2]
-        tgt = self._target(target)
+        tgt = self._target(target) if target is not None or self._via is None else self._leg_line()[1]
         if proposal.settle:
             self._settle_measured(t0, h0, t1, h1)
             return CODE_SETTLE
@@ -1764,13 +1952,25 @@ class ArtformsPlanner:
             if max_steps is not None and settled >= max_steps:   # a segment run a step at a time
                 return bool(self.reached(self.arm.hand(theta))), settled
         self._engaged[0] = self.arm.ratchet_engaged
-        done, steps = _kinematic_segment(theta, float(start[0]), float(start[1]), float(tgt[0]), float(tgt[1]),
-                                        int(max_steps or self.cfg["max_steps_per_segment"]), self.model, self.arm.links,
-                                        bool(self.cfg["ratchet"]), self._engaged, self.ltm.arrays, self._a1, self._ac,
-                                        self.fp, self.ip, self.kv, self.rng, self.ws, self._obs, self.acc)
+        budget = int(max_steps or self.cfg["max_steps_per_segment"])
+        taken = 0
+        while True:
+            if begun and self._via is not None:
+                start, tgt = self._leg_line()
+            done, steps = _kinematic_segment(theta, float(start[0]), float(start[1]), float(tgt[0]), float(tgt[1]),
+                                            self._leg_radius(), budget - taken, self.model, self.arm.links, bool(self.cfg["ratchet"]),
+                                            self._engaged, self.ltm.arrays, self._a1, self._ac, self.fp, self.ip,
+                                            self.kv, self.rng, self.ws, self._obs, self.acc)
+            taken += int(steps)
+            if not (done and begun and self._via is not None and self._leg == 0):
+                break
+            self._next_leg()   # at the via: on to the target
+            done = False
+            if taken >= budget:
+                break
         self.arm.ratchet_engaged = bool(self._engaged[0])
-        self.total_steps += int(steps)
-        return bool(done), int(steps) + settled
+        self.total_steps += taken
+        return bool(done), taken + settled
 
     # -- persistence ---------------------------------------------------------------------------
     @staticmethod
@@ -1793,6 +1993,8 @@ class ArtformsPlanner:
         meta = dict(metadata or {})
         if len(self.arrivals):
             meta[ARRIVAL_KEY] = self.arrivals.to_metadata()
+        if len(self.vias):
+            meta[VIAS_KEY] = self.vias.to_metadata()
         out = self.ltm.save(path, metadata=meta)
         if self.kcmac.memory_vectors() > 0:
             self.kcmac.save(self.memory_file(path, "kfield"), metadata=metadata)
@@ -1817,9 +2019,12 @@ class ArtformsPlanner:
         ``path``; MemoryFileError when a file is
         corrupt or was made for another configuration."""
         planner = cls(cfg, ltm=CMAC.load(path, expect=ltm_config(cfg)))
-        saved = CMAC.read_header(path).get("metadata", {}).get(ARRIVAL_KEY)
+        header = CMAC.read_header(path).get("metadata", {})
+        saved = header.get(ARRIVAL_KEY)
         if saved is not None:
             planner.arrivals.restore(saved, *planner.arm.reach_limits(), path)
+        if header.get(VIAS_KEY) is not None:
+            planner.vias.restore(header[VIAS_KEY], path)
         kpath = cls.memory_file(path, "kfield")
         if kpath.is_file():
             k = CMAC.load(kpath, expect=planner.kcmac.config)
