@@ -634,7 +634,7 @@ def _arrival_search(theta, arm, sx, sy, tx, ty, kv, fp, stall, margin, ws, out):
 
 
 @njit(cache=True)
-def _via_search(theta, arm, sx, sy, tx, ty, kv, fp, stall, limit, ws, out):
+def _via_search(theta, arm, sx, sy, tx, ty, corner, kv, fp, stall, limit, ws, out):
     """A via for the line (sx, sy) -> (tx, ty) from ``theta`` (its start; core/vias.py): when
     route (bounded: at the pace of the LTM's own posture changes) does not follow the straight
     line from ``theta``, the points beside it at VIA_FRACTIONS of its length and VIA_OFFSETS of it
@@ -649,6 +649,8 @@ def _via_search(theta, arm, sx, sy, tx, ty, kv, fp, stall, limit, ws, out):
     arm             ArmArrays      link lengths (lu) and joint stops (rad)
     sx, sy          float          the line starts here (lu)
     tx, ty          float          target (lu)
+    corner          float          the first leg hands over to the second this near the via (lu;
+                                   ArtformsPlanner._via_corner)
     kv              float64[n-1]   the K vector of eq. 4.7
     fp              float64[N_FP]  parameters (index table above)
     stall           int            stall_steps
@@ -657,9 +659,7 @@ def _via_search(theta, arm, sx, sy, tx, ty, kv, fp, stall, limit, ws, out):
     out             float64[3]     out: the via (lu) and its offset (line lengths)
     """
     th = theta.copy()
-    acura = fp[F_ACURA]
-    corner = max(acura, fp[F_LOOK])   # the first leg hands over this near the via (ArtformsPlanner._leg_radius)
-    if _route(th, arm, sx, sy, tx, ty, acura, kv, fp, stall, ws, True)[0]:
+    if _route(th, arm, sx, sy, tx, ty, fp[F_ACURA], kv, fp, stall, ws, True)[0]:
         return VIA_NOT_NEEDED
     ux = tx - sx
     uy = ty - sy
@@ -1759,8 +1759,8 @@ class ArtformsPlanner:
         limit = self.vias.search_limit(s, t)
         if limit is not None:
             found = _via_search(self.check_posture(theta), self.model, float(s[0]), float(s[1]), float(t[0]),
-                                float(t[1]), self.kv, self.fp, int(self.ip[I_STALL]), min(limit, 1e300), self.ws,
-                                self._via_out)
+                                float(t[1]), self._via_corner(), self.kv, self.fp, int(self.ip[I_STALL]),
+                                min(limit, 1e300), self.ws, self._via_out)
             self.vias.found(s, t, self._via_out[:2].copy() if found == VIA_FOUND else None, float(self._via_out[2]),
                             needed=found != VIA_NOT_NEEDED)
         self._via = self.vias.via(s, t)
@@ -1777,12 +1777,16 @@ class ArtformsPlanner:
             return s, t
         return (s, self._via) if self._leg == 0 else (self._via, t)
 
+    def _via_corner(self) -> float:
+        """How near a via the hand hands over from the first leg to the second: the lookahead (the
+        aim point then already lies on the second leg: the corner is cut as pure pursuit along the
+        two legs cuts it, with no stop at the via), at least the target radius."""
+        return max(float(self.cfg["acura"]), float(self.cfg["line_lookahead"]))
+
     def _leg_radius(self) -> float:
         """How near its end the hand must come on the leg it is on: the target radius, or on a
-        via's first leg the lookahead (then the aim point already lies on the second leg: the
-        corner is cut as pure pursuit along the two legs cuts it, with no stop at the via)."""
-        acura = float(self.cfg["acura"])
-        return max(acura, float(self.cfg["line_lookahead"])) if self._via is not None and self._leg == 0 else acura
+        via's first leg the corner (_via_corner)."""
+        return self._via_corner() if self._via is not None and self._leg == 0 else float(self.cfg["acura"])
 
     def _next_leg(self) -> None:
         """The hand is at the via: on to the target, the progress counted afresh."""
@@ -1957,8 +1961,9 @@ class ArtformsPlanner:
         while True:
             if begun and self._via is not None:
                 start, tgt = self._leg_line()
+            radius = self._leg_radius() if begun else float(self.cfg["acura"])
             done, steps = _kinematic_segment(theta, float(start[0]), float(start[1]), float(tgt[0]), float(tgt[1]),
-                                            self._leg_radius(), budget - taken, self.model, self.arm.links, bool(self.cfg["ratchet"]),
+                                            radius, budget - taken, self.model, self.arm.links, bool(self.cfg["ratchet"]),
                                             self._engaged, self.ltm.arrays, self._a1, self._ac, self.fp, self.ip,
                                             self.kv, self.rng, self.ws, self._obs, self.acc)
             taken += int(steps)

@@ -49,23 +49,25 @@ def test_the_via_search_finds_a_point_beside_a_line_the_arrival_cannot_follow_an
     stall = int(pl.cfg["stall_steps"])
     assert not _route(th.copy(), pl.arm.arrays, s[0], s[1], t[0], t[1], pl.cfg["acura"], pl.kv, pl.fp, stall, pl.ws, True)[0]
     out = np.zeros(3)
-    assert _via_search(th, pl.arm.arrays, s[0], s[1], t[0], t[1], pl.kv, pl.fp, stall, 1e300, pl.ws, out) == VIA_FOUND
+    corner = pl._via_corner()
+    assert _via_search(th, pl.arm.arrays, s[0], s[1], t[0], t[1], corner, pl.kv, pl.fp, stall, 1e300, pl.ws,
+                       out) == VIA_FOUND
     v, off = out[:2], out[2]
     assert 0.0 < off <= max(VIA_OFFSETS)
     u = (t - s) / np.hypot(*(t - s))
     w = v - s
     assert abs(float(u[0] * w[1] - u[1] * w[0])) / np.hypot(*(t - s)) == pytest.approx(off)   # that far off the line
     leg = th.copy()
-    assert _route(leg, pl.arm.arrays, s[0], s[1], v[0], v[1], pl.cfg["line_lookahead"], pl.kv, pl.fp, stall, pl.ws, True)[0]
+    assert _route(leg, pl.arm.arrays, s[0], s[1], v[0], v[1], corner, pl.kv, pl.fp, stall, pl.ws, True)[0]
     assert _route(leg, pl.arm.arrays, v[0], v[1], t[0], t[1], pl.cfg["acura"], pl.kv, pl.fp, stall, pl.ws, True)[0]
     # nothing nearer the line than the smallest offset: none looked for
-    assert _via_search(th, pl.arm.arrays, s[0], s[1], t[0], t[1], pl.kv, pl.fp, stall, VIA_OFFSETS[0], pl.ws,
-                       out) != VIA_FOUND
+    assert _via_search(th, pl.arm.arrays, s[0], s[1], t[0], t[1], corner, pl.kv, pl.fp, stall, VIA_OFFSETS[0],
+                       pl.ws, out) != VIA_FOUND
     # the line back from the hard target to target 0 is followed from where the arm arrives: no via needed
     k = max(i for i, r in enumerate(res.rows) if r.target_index == HARD + 1)
     th = res.end_postures[k - 1]
     s, t = pl.arm.hand(th), np.asarray(TARGETS5[HARD + 1])
-    assert _via_search(th, pl.arm.arrays, s[0], s[1], t[0], t[1], pl.kv, pl.fp, stall, 1e300, pl.ws,
+    assert _via_search(th, pl.arm.arrays, s[0], s[1], t[0], t[1], corner, pl.kv, pl.fp, stall, 1e300, pl.ws,
                        out) == VIA_NOT_NEEDED
 
 
